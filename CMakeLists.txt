@@ -1,0 +1,107 @@
+cmake_minimum_required(VERSION 3.18)
+project(dcmpc VERSION 0.1.0 LANGUAGES CXX)
+
+# ---------------------------------------------------------------------------
+# Options
+option(DCMPC_BUILD_TESTS "Build the GoogleTest unit tests (needs GTest)" ON)
+option(DCMPC_BUILD_PYTHON "Build the nanobind Python extension" OFF)
+option(DCMPC_NATIVE "Compile with -march=native (opt-in; not portable)" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# ---------------------------------------------------------------------------
+# Dependencies: Eigen from PyPI (cmeel-eigen) when a Python interpreter has it,
+# otherwise any Eigen 3.4 CMake package (e.g. Debian's libeigen3-dev).
+find_package(Python 3.9 COMPONENTS Interpreter)
+if(Python_Interpreter_FOUND)
+  execute_process(COMMAND "${Python_EXECUTABLE}" -m cmeel cmake
+    OUTPUT_VARIABLE DCMPC_CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  if(DCMPC_CMEEL_PREFIX)
+    list(PREPEND CMAKE_PREFIX_PATH "${DCMPC_CMEEL_PREFIX}")  # pinned PyPI copies win over /usr
+  endif()
+endif()
+find_package(Eigen3 3.4 REQUIRED CONFIG)
+
+# ---------------------------------------------------------------------------
+# The core library, one folder per layer (model -> pattern -> controllers -> simulation).
+add_library(dcmpc_core
+  src/model/lipfm.cpp
+  src/model/robot.cpp
+  src/model/torso.cpp
+  src/pattern/footstep_plan.cpp
+  src/pattern/preview_control.cpp
+  src/pattern/zmp_window.cpp
+  src/pattern/dcm_reference.cpp
+  src/pattern/swing_foot.cpp
+  src/controllers/controller.cpp
+  src/controllers/no_reaction.cpp
+  src/controllers/ankle.cpp
+  src/simulation/plant.cpp
+  src/simulation/disturbance.cpp
+  src/simulation/signal_log.cpp
+  src/simulation/walking_loop.cpp
+)
+add_library(dcmpc::core ALIAS dcmpc_core)
+set_target_properties(dcmpc_core PROPERTIES OUTPUT_NAME dcmpc EXPORT_NAME core)
+target_include_directories(dcmpc_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(dcmpc_core PUBLIC Eigen3::Eigen)
+target_compile_features(dcmpc_core PUBLIC cxx_std_17)
+if(NOT MSVC)
+  target_compile_options(dcmpc_core PRIVATE -Wall -Wextra -Wpedantic)
+endif()
+if(DCMPC_NATIVE)
+  target_compile_options(dcmpc_core PUBLIC -march=native)
+endif()
+
+# ---------------------------------------------------------------------------
+# Python extension (built by scikit-build-core; `pip install .`)
+if(DCMPC_BUILD_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+    OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
+  find_package(nanobind CONFIG REQUIRED)
+  nanobind_add_module(_core NOMINSIZE bindings/module.cpp)
+  target_link_libraries(_core PRIVATE dcmpc_core)
+  install(TARGETS _core LIBRARY DESTINATION dcmpc)
+endif()
+
+# ---------------------------------------------------------------------------
+# Tests (GoogleTest via CTest). Optional so that `pip install .` never needs it.
+if(DCMPC_BUILD_TESTS AND NOT SKBUILD)
+  find_package(GTest)
+  if(GTest_FOUND)
+    enable_testing()
+    add_subdirectory(tests/cpp)
+  else()
+    message(STATUS "GTest not found: C++ unit tests are not built")
+  endif()
+endif()
+
+# ---------------------------------------------------------------------------
+# Install + export so that find_package(dcmpc) works (not for the wheel).
+if(NOT SKBUILD)
+  include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
+  install(TARGETS dcmpc_core EXPORT dcmpcTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY include/dcmpc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT dcmpcTargets NAMESPACE dcmpc::
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcmpc)
+  configure_package_config_file(cmake/dcmpcConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/dcmpcConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcmpc)
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/dcmpcConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/dcmpcConfig.cmake
+    ${CMAKE_CURRENT_BINARY_DIR}/dcmpcConfigVersion.cmake
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dcmpc)
+endif()

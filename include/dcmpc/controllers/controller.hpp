@@ -1,0 +1,81 @@
+#pragma once
+// The controller interface every push-recovery controller implements (none, ankle, nmpc,
+// baseline). Plain input/output structs; all memory is sized at construction; compute() is
+// noexcept, never allocates, and always returns a finite command inside the limits it was given.
+//
+// Axis conventions: x forward, y left. Hip (body angular) accelerations are ordered
+// (roll, pitch): roll moves the CMP in y, pitch moves it in x.
+#include "dcmpc/pattern/dcm_reference.hpp"
+
+#include <Eigen/Core>
+
+namespace dcmpc {
+
+using Vec2 = Eigen::Vector2d;
+
+/// Status of one controller call.
+enum class Status : int {
+  kOk = 0,             ///< converged / solved
+  kIterationCap = 1,   ///< SQP or QP iteration cap reached; the command is the last feasible iterate
+  kQpFailure = 2,      ///< the QP failed; a safe fallback command was returned
+  kInvalidInput = 3,   ///< NaN/inf or out-of-range input; a safe fallback command was returned
+};
+const char* to_string(Status s);
+
+/// Everything a controller may read in one tick.
+struct ControllerInput {
+  double time = 0.0;                 ///< time since the walk started [s]
+  int phase = 0;                     ///< current gait phase (see footstep_plan.hpp)
+  int phase_count = 0;               ///< number of phases of the walk
+  bool double_support = true;        ///< the current phase is a double-support phase
+  bool step_adjustable = false;      ///< the next foothold may still be moved (single support,
+                                     ///< not the final phase); the loop ignores delta u otherwise
+  double time_in_step = 0.0;         ///< t_s, time since the current phase began [s]
+  double step_duration_ref = 0.7;    ///< nominal duration of the current phase T_ref [s]
+  Vec2 dcm_error = Vec2::Zero();     ///< xi_err = xi - xi_ref [m]
+  Vec2 dcm = Vec2::Zero();           ///< measured DCM xi [m, world]
+  Vec2 dcm_ref = Vec2::Zero();       ///< reference DCM now [m, world]
+  Vec2 support_foot = Vec2::Zero();  ///< reference ZMP of the current phase (support foot) [m, world]
+  Vec2 next_foothold = Vec2::Zero(); ///< nominal next foothold (before this step's adaptation) [m, world]
+  Vec2 zmp_offset_min = Vec2::Zero();///< support region relative to support_foot [m] (lower corner)
+  Vec2 zmp_offset_max = Vec2::Zero();///< support region relative to support_foot [m] (upper corner)
+  Vec2 torso_angle = Vec2::Zero();   ///< (roll, pitch) [rad]
+  Vec2 torso_velocity = Vec2::Zero();///< (roll, pitch) [rad/s]
+  Vec2 previous_step_position_change = Vec2::Zero();  ///< delta u applied on the previous tick [m]
+  double previous_step_time_change = 0.0;             ///< delta T applied on the previous tick [s]
+  double tick = 0.001;               ///< control period [s]
+  const HorizonReference* horizon = nullptr;  ///< reference over the horizon (may be null)
+};
+
+/// Everything a controller commands in one tick.
+struct ControllerOutput {
+  Vec2 zmp_offset = Vec2::Zero();            ///< control ZMP p_c relative to the support foot [m]
+  Vec2 hip_acceleration = Vec2::Zero();      ///< body angular acceleration (roll, pitch) [rad/s^2]
+  Vec2 step_position_change = Vec2::Zero();  ///< delta u of the next foothold [m]
+  double step_time_change = 0.0;             ///< delta T of the current step [s]
+  Vec2 dcm_offset_change = Vec2::Zero();     ///< delta b (slack, not applied) [m]
+  Status status = Status::kOk;
+  int sqp_iterations = 0;
+  int qp_iterations = 0;
+  // Optional internal signals (logged as-is): e.g. stage-1 control ZMP of a sequential controller.
+  Vec2 aux0 = Vec2::Zero();
+  Vec2 aux1 = Vec2::Zero();
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  /// Short name used in logs and summaries ("none", "ankle", ...).
+  virtual const char* name() const noexcept = 0;
+  /// Forget all internal state (warm starts, previous plans).
+  virtual void reset() noexcept {}
+  /// Horizon length the controller wants in ControllerInput::horizon (0 = none needed).
+  virtual int horizon_length() const noexcept { return 0; }
+  /// One control tick. Never allocates, never throws, always writes a finite, bounded command.
+  virtual Status compute(const ControllerInput& in, ControllerOutput& out) noexcept = 0;
+};
+
+/// True when every numeric field of the input is finite (and the time/phase fields make sense).
+bool input_is_valid(const ControllerInput& in) noexcept;
+
+}  // namespace dcmpc

@@ -1,0 +1,44 @@
+#pragma once
+// Robot parameters of the LIPFM (linear inverted pendulum with flywheel) and the robot's limits.
+//
+// Defaults are those of the authors' released code (PARA.m) and Table I "flat foot" of the paper.
+//
+// | parameter             | unit     | default | allowed range   | meaning                                  |
+// |-----------------------|----------|---------|-----------------|------------------------------------------|
+// | mass                  | kg       | 44.04   | (0, 1000]       | total mass m                             |
+// | com_height            | m        | 0.74    | (0.05, 5]       | constant COM height z_c                  |
+// | gravity               | m/s^2    | 9.81    | (0, 100]        | g                                        |
+// | inertia_roll          | kg m^2   | 2.0     | [0, 1000]       | J_x, body inertia about x (moves CMP in y)|
+// | inertia_pitch         | kg m^2   | 2.0     | [0, 1000]       | J_y, body inertia about y (moves CMP in x)|
+// | foot_length           | m        | 0.18    | [0, 1]          | l_F,x (0 = point foot)                   |
+// | foot_width            | m        | 0.13    | [0, 1]          | l_F,y (0 = point foot)                   |
+// | pelvis_width          | m        | 0.22    | (0, 2]          | lateral distance between the feet at rest|
+// | torso.*               | see TorsoLimits in torso.hpp                                               |
+#include "dcmpc/model/torso.hpp"
+
+#include <string>
+
+namespace dcmpc {
+
+struct RobotParameters {
+  double mass = 44.04;
+  double com_height = 0.74;
+  double gravity = 9.81;
+  double inertia_roll = 2.0;
+  double inertia_pitch = 2.0;
+  double foot_length = 0.18;
+  double foot_width = 0.13;
+  double pelvis_width = 0.22;
+  TorsoLimits torso{};
+
+  /// Natural frequency omega = sqrt(g / z_c) [1/s].
+  double omega() const;
+  /// CMP shift per unit body angular acceleration, J/(m g) [m per rad/s^2], x (pitch) and y (roll).
+  double cmp_per_pitch_accel() const { return inertia_pitch / (mass * gravity); }
+  double cmp_per_roll_accel() const { return inertia_roll / (mass * gravity); }
+};
+
+/// Returns an empty string when valid, else a one-line message naming the field and its range.
+std::string validate(const RobotParameters& p);
+
+}  // namespace dcmpc

@@ -1,0 +1,99 @@
+#include "dcmpc/simulation/disturbance.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace dcmpc {
+
+std::string validate(const PushParameters& p, int number_of_steps, double step_duration) {
+  std::ostringstream s;
+  if (!std::isfinite(p.force.x()) || !std::isfinite(p.force.y()) || p.force.norm() > 1e5) {
+    s << "push.force: must be finite with magnitude <= 1e5 N";
+  } else if (p.step < 0 || p.step > number_of_steps) {
+    s << "push.step: must be in [0, " << number_of_steps << "] (steps of the walk), got " << p.step;
+  } else if (!std::isfinite(p.time_in_step) || p.time_in_step < 0.0 || p.time_in_step >= step_duration) {
+    s << "push.time: must be in [0, " << step_duration << ") s (time since the step began), got " << p.time_in_step;
+  } else if (!p.is_profile() && (!std::isfinite(p.duration) || p.duration < 0.0 || p.duration > 10.0)) {
+    s << "push.duration: must be in [0, 10] s, got " << p.duration;
+  } else if (p.is_profile()) {
+    if (p.profile_fx.size() != p.profile_time.size() || p.profile_fy.size() != p.profile_time.size()) {
+      s << "push.profile: time, fx and fy must have the same length";
+    } else {
+      for (size_t i = 0; i < p.profile_time.size(); ++i) {
+        if (!std::isfinite(p.profile_time[i]) || p.profile_time[i] < 0.0 || p.profile_time[i] > 60.0 ||
+            (i > 0 && p.profile_time[i] <= p.profile_time[i - 1])) {
+          s << "push.profile: times must be finite, in [0, 60] s and strictly increasing (row " << i + 1 << ")";
+          break;
+        }
+        if (!std::isfinite(p.profile_fx[i]) || !std::isfinite(p.profile_fy[i]) ||
+            std::hypot(p.profile_fx[i], p.profile_fy[i]) > 1e5) {
+          s << "push.profile: forces must be finite with magnitude <= 1e5 N (row " << i + 1 << ")";
+          break;
+        }
+      }
+    }
+  }
+  return s.str();
+}
+
+Disturbance::Disturbance(std::vector<PushParameters> pushes, double tick)
+    : pushes_(std::move(pushes)), state_(pushes_.size()), tick_(tick),
+      first_start_(std::numeric_limits<double>::quiet_NaN()) {}
+
+void Disturbance::reset() {
+  for (auto& a : state_) a = Active{};
+  first_start_ = std::numeric_limits<double>::quiet_NaN();
+  impulse_.setZero();
+}
+
+namespace {
+double interpolate(const std::vector<double>& t, const std::vector<double>& f, double x) {
+  if (x < t.front()) return 0.0;
+  if (x > t.back()) return 0.0;
+  size_t i = 1;
+  while (i < t.size() && t[i] < x) ++i;
+  if (i >= t.size()) return f.back();
+  const double w = (x - t[i - 1]) / (t[i] - t[i - 1]);
+  return f[i - 1] + w * (f[i] - f[i - 1]);
+}
+}  // namespace
+
+Vec2 Disturbance::force(int phase, double time_in_step) {
+  Vec2 total = Vec2::Zero();
+  for (size_t k = 0; k < pushes_.size(); ++k) {
+    const PushParameters& p = pushes_[k];
+    Active& a = state_[k];
+    if (a.finished) continue;
+    if (!a.started) {
+      if (phase == p.step + 1 && time_in_step >= p.time_in_step - 1e-9) {
+        a.started = true;
+        if (std::isnan(first_start_)) first_start_ = now_;
+      } else {
+        continue;
+      }
+    }
+    Vec2 f;
+    if (p.is_profile()) {
+      const double elapsed = static_cast<double>(a.ticks) * tick_;
+      if (elapsed > p.profile_time.back() + 1e-12) {
+        a.finished = true;
+        continue;
+      }
+      f = Vec2(interpolate(p.profile_time, p.profile_fx, elapsed), interpolate(p.profile_time, p.profile_fy, elapsed));
+    } else {
+      const long n_ticks = static_cast<long>(std::floor(p.duration / tick_ + 1e-9)) + 1;
+      if (p.duration <= 0.0 || a.ticks >= n_ticks) {
+        a.finished = true;
+        continue;
+      }
+      f = p.force;
+    }
+    ++a.ticks;
+    total += f;
+  }
+  impulse_ += total * tick_;
+  return total;
+}
+
+}  // namespace dcmpc
