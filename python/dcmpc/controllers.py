@@ -1,0 +1,161 @@
+"""Controller registry: ``[controller] type = "..."`` -> a compiled ``dcmpc._core`` controller.
+
+Adding a controller type is adding one :class:`ControllerType` entry (with :func:`register`): its
+name, a one-line description, its allowed TOML keys (typed, ranged :mod:`dcmpc.fields`) and a
+builder. Everything else (TOML validation with suggestions, ``resolved`` dicts, CLI choices
+``--controller``, summaries) follows from the entry. Example for a future NMPC::
+
+    register(ControllerType(
+        name="nmpc",
+        description="seamless NMPC (ankle, hip, step position and timing)",
+        keys={
+            "preset": Choice("flat_foot", "Table I weight row", choices=("flat_foot", "point_foot", ...)),
+            "variant": Choice("paper", "formulation variant", choices=("paper", "released_code")),
+            "disable": ChoiceSet((), "strategies to switch off",
+                                 choices=("ankle", "hip", "step_position", "step_time")),
+        },
+        build=_build_nmpc,          # (params: dict, context: BuildContext) -> _core.Controller
+    ))
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, Mapping, Optional
+
+from . import _core
+from .errors import ScenarioError
+from .fields import Choice, Field, Float, Table, type_name, show, unknown_key_error
+
+
+@dataclass(frozen=True)
+class BuildContext:
+    """What a controller builder may read: the validated C++ parameter objects of the scenario."""
+
+    robot: Any  # _core.RobotParameters
+    gait: Any  # _core.GaitParameters
+    settings: Any  # _core.LoopSettings
+
+
+@dataclass(frozen=True)
+class ControllerType:
+    """One registry entry.
+
+    Attributes:
+        name: value of ``controller.type`` (also the CLI ``--controller`` choice).
+        description: one line for help texts.
+        keys: TOML keys of ``[controller]`` besides ``type``, with types, ranges and defaults.
+        build: ``build(params, context) -> _core.Controller``; ``params`` holds every key of
+            ``keys`` (validated, defaults filled in). May raise ScenarioError for rules that
+            involve other tables (``context``).
+        check: optional cross-table check ``check(params, scenario_tables) -> None`` run at load
+            time (raise ScenarioError); ``scenario_tables`` maps table name -> validated dict.
+    """
+
+    name: str
+    description: str
+    keys: Mapping[str, Field]
+    build: Callable[[Dict[str, Any], BuildContext], Any]
+    check: Optional[Callable[[Dict[str, Any], Mapping[str, dict]], None]] = None
+    table: Table = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        if "type" in self.keys:
+            raise ValueError("'type' is reserved")
+        object.__setattr__(self, "table", Table("controller", dict(self.keys)))
+
+
+_REGISTRY: Dict[str, ControllerType] = {}
+
+
+def register(entry: ControllerType) -> ControllerType:
+    """Add (or replace) a controller type."""
+    _REGISTRY[entry.name] = entry
+    return entry
+
+
+def controller_types() -> Dict[str, ControllerType]:
+    """The registered controller types, in registration order."""
+    return dict(_REGISTRY)
+
+
+def get(name: str) -> ControllerType:
+    return _REGISTRY[name]
+
+
+def type_field(default: str) -> Choice:
+    return Choice(default, "controller type", choices=tuple(_REGISTRY))
+
+
+def parse_table(raw: Any, default_type: str) -> dict:
+    """Validate a raw ``[controller]`` table: ``type`` first, then that type's keys."""
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        raise ScenarioError("controller", f"must be a table, got {type_name(raw)} {show(raw)}")
+    name = type_field(default_type).parse(raw.get("type", default_type), "controller.type")
+    entry = _REGISTRY[name]
+    for k in raw:
+        if k != "type" and k not in entry.keys:
+            owners = [n for n, e in _REGISTRY.items() if k in e.keys]
+            if owners:
+                raise ScenarioError(f"controller.{k}", f"not a key of controller type '{name}' "
+                                    f"(it belongs to type '{owners[0]}'); keys of '{name}': "
+                                    + (", ".join(["type", *entry.keys])))
+            raise unknown_key_error(f"controller.{k}", str(k), ["type", *entry.keys])
+    params = entry.table.parse({k: v for k, v in raw.items() if k != "type"})
+    return {"type": name, **params}
+
+
+def to_plain(values: Mapping[str, Any]) -> dict:
+    entry = _REGISTRY[values["type"]]
+    return {"type": values["type"], **entry.table.to_plain(values)}
+
+
+def build(values: Mapping[str, Any], context: BuildContext):
+    """Construct the compiled controller; C++ constructor errors become ScenarioError."""
+    entry = _REGISTRY[values["type"]]
+    params = {k: v for k, v in values.items() if k != "type"}
+    try:
+        return entry.build(params, context)
+    except ValueError as exc:  # C++ std::invalid_argument, already "field: message"
+        if isinstance(exc, ScenarioError):
+            raise
+        raise ScenarioError(None, str(exc)) from exc
+
+
+# ---------------------------------------------------------------------------------------------
+# Built-in controllers
+
+
+def _build_none(params: Dict[str, Any], context: BuildContext):
+    return _core.NoReactionController()
+
+
+def _build_ankle(params: Dict[str, Any], context: BuildContext):
+    p = _core.AnkleParameters()
+    p.law = getattr(_core.AnkleLaw, params["law"])
+    p.gain = params["gain"]
+    p.min_remaining_time = params["min_remaining_time"]
+    p.omega = context.robot.omega()
+    return _core.AnkleController(p)
+
+
+register(ControllerType(
+    name="none",
+    description="no reaction: the CMP stays on the planned foothold",
+    keys={},
+    build=_build_none,
+))
+
+register(ControllerType(
+    name="ankle",
+    description="DCM feedback through the control ZMP only (ankle strategy), saturated to the foot",
+    keys={
+        "law": Choice("deadbeat", "deadbeat: zero DCM error at the planned step end; proportional: gain * error",
+                      choices=("deadbeat", "proportional")),
+        "gain": Float(3.0, "gain of the proportional law (unused by deadbeat)", "", lo=0.0, hi=100.0),
+        "min_remaining_time": Float(0.025, "floor of the remaining step time in the deadbeat law", "s",
+                                    lo=1e-3, hi=1.0),
+    },
+    build=_build_ankle,
+))

@@ -1,0 +1,19 @@
+"""The one exception type for bad user input (scenario files, dicts, CLI flags, CSV profiles)."""
+from __future__ import annotations
+
+from typing import Optional
+
+
+class ScenarioError(ValueError):
+    """Invalid scenario input. ``str(error)`` is one line: ``"<key>: <what is wrong>"``.
+
+    Attributes:
+        key: dotted scenario key the problem is about (``"gait.step_duration"``), or a file/flag
+            name when the problem is not one key; may be None.
+        reason: the message without the key prefix.
+    """
+
+    def __init__(self, key: Optional[str], reason: str):
+        self.key = key
+        self.reason = " ".join(str(reason).split())  # always one line
+        super().__init__(f"{key}: {self.reason}" if key else self.reason)

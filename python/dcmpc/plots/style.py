@@ -1,0 +1,34 @@
+"""Shared colours and helpers for dcmpc figures (the released code's colour scheme)."""
+from __future__ import annotations
+
+from typing import Iterator, Tuple
+
+import numpy as np
+
+LEFT_FOOT = (0.929, 0.694, 0.125)   # yellow, as in the paper's Fig. 3 and the released code
+RIGHT_FOOT = (0.55, 0.55, 0.55)     # grey
+SUPPORT_ALPHA = 0.25
+COM = "#2a9d3c"                     # green
+DCM = "#1f5fbf"                     # blue
+PUSH = "#d62728"                    # red
+LIMIT = "#555555"
+SIGNAL = "#1a1a1a"
+MUTED = "#8a8a8a"
+
+RAD_TO_DEG = 180.0 / np.pi
+
+
+def runs(values: np.ndarray) -> Iterator[Tuple[int, int, float]]:
+    """Contiguous runs of equal values: (first index, last index + 1, value)."""
+    if len(values) == 0:
+        return
+    edges = np.flatnonzero(np.diff(values) != 0) + 1
+    starts = np.concatenate(([0], edges))
+    stops = np.concatenate((edges, [len(values)]))
+    for a, b in zip(starts, stops):
+        yield int(a), int(b), float(values[a])
+
+
+def foot_color(support_value: float):
+    """Colour of the support foot for a ``support`` channel value (1 left, 2 right), else None."""
+    return {1.0: LEFT_FOOT, 2.0: RIGHT_FOOT}.get(float(support_value))

@@ -1,0 +1,105 @@
+"""CSV force profiles: ``time,fx,fy`` with time in s since the push began and forces in N.
+
+Rules: the header is exactly ``time,fx,fy`` (case and spaces ignored); at least two data rows;
+every value a finite number; times in [0, 60] s and strictly increasing; |force| <= 1e5 N. Blank
+lines are skipped. The C++ side interpolates linearly between samples and applies zero force
+before the first and after the last sample. Errors name the file and the row (spreadsheet
+numbering: the header is row 1).
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass
+from typing import Tuple
+
+from .errors import ScenarioError
+from .fields import fmt_number
+from .schema import PUSH_FORCE_MAX
+
+HEADER = ("time", "fx", "fy")
+MAX_TIME = 60.0  # s, C++ disturbance.cpp
+KEY = "push.profile"
+
+
+@dataclass(frozen=True)
+class ForceProfile:
+    """Samples of a push force profile.
+
+    Attributes:
+        path: absolute path of the CSV file.
+        time: sample times since the push began [s], strictly increasing.
+        fx, fy: force samples [N].
+    """
+
+    path: str
+    time: Tuple[float, ...]
+    fx: Tuple[float, ...]
+    fy: Tuple[float, ...]
+
+    def impulse(self) -> Tuple[float, float]:
+        """Trapezoidal impulse of the profile [N s] (the C++ loop samples it per tick)."""
+        ix = iy = 0.0
+        for i in range(1, len(self.time)):
+            dt = self.time[i] - self.time[i - 1]
+            ix += 0.5 * dt * (self.fx[i] + self.fx[i - 1])
+            iy += 0.5 * dt * (self.fy[i] + self.fy[i - 1])
+        return ix, iy
+
+    def peak(self) -> float:
+        """Largest force magnitude [N]."""
+        return max(math.hypot(x, y) for x, y in zip(self.fx, self.fy))
+
+
+def _number(text: str, what: str, where: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ScenarioError(KEY, f"{where}: {what} must be a number, got {text.strip()!r}") from None
+    if not math.isfinite(value):
+        raise ScenarioError(KEY, f"{where}: {what} must be finite, got {text.strip()!r}")
+    return value
+
+
+def read_profile(path: str) -> ForceProfile:
+    """Read and validate a force profile CSV; raises ScenarioError (key ``push.profile``)."""
+    path = os.path.abspath(os.path.expanduser(path))
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            rows = list(csv.reader(f))
+    except FileNotFoundError:
+        raise ScenarioError(KEY, f"file not found: {path}") from None
+    except IsADirectoryError:
+        raise ScenarioError(KEY, f"is a directory, not a CSV file: {path}") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ScenarioError(KEY, f"cannot read {path}: {exc}") from None
+
+    numbered = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
+    if not numbered:
+        raise ScenarioError(KEY, f"{path}: empty file; expected the header time,fx,fy and at least 2 rows")
+    row_no, header = numbered[0]
+    if tuple(c.strip().lower() for c in header) != HEADER:
+        raise ScenarioError(KEY, f"{path} row {row_no}: header must be time,fx,fy (s, N, N), got {','.join(header)!r}")
+    data = numbered[1:]
+    if len(data) < 2:
+        raise ScenarioError(KEY, f"{path}: needs at least 2 data rows after the header, got {len(data)}")
+
+    t, fx, fy = [], [], []
+    for row_no, row in data:
+        where = f"{path} row {row_no}"
+        if len(row) != 3:
+            raise ScenarioError(KEY, f"{where}: expected 3 values time,fx,fy, got {len(row)}")
+        ti = _number(row[0], "time", where)
+        xi = _number(row[1], "fx", where)
+        yi = _number(row[2], "fy", where)
+        if not 0.0 <= ti <= MAX_TIME:
+            raise ScenarioError(KEY, f"{where}: time must be in [0, {MAX_TIME:g}] s, got {ti!r}")
+        if t and ti <= t[-1]:
+            raise ScenarioError(KEY, f"{where}: times must be strictly increasing, got {ti!r} after {t[-1]!r} s")
+        if math.hypot(xi, yi) > PUSH_FORCE_MAX:
+            raise ScenarioError(KEY, f"{where}: force magnitude must be <= {fmt_number(PUSH_FORCE_MAX)} N, got {math.hypot(xi, yi):g}")
+        t.append(ti)
+        fx.append(xi)
+        fy.append(yi)
+    return ForceProfile(path, tuple(t), tuple(fx), tuple(fy))

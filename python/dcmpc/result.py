@@ -1,0 +1,130 @@
+"""Result of one simulated walk: every logged signal as a numpy array, footholds, summary, files."""
+from __future__ import annotations
+
+import os
+from typing import Any, Dict, List, Mapping, Optional
+
+import numpy as np
+
+from . import __version__
+from .atomic import atomic_open, write_json
+from .scenario import Scenario
+
+
+class Result:
+    """Outcome of :func:`dcmpc.simulate`.
+
+    Signals are 1-D arrays with one sample per control tick (units in the channel names' docs of
+    ``walking_loop.cpp``: m, m/s, s, N, rad, rad/s, rad/s^2; ``support``: 0 double, 1 left, 2 right).
+    Access them as ``result.signals["dcm_error_x"]``, ``result["dcm_error_x"]`` or
+    ``result.dcm_error_x``.
+
+    Attributes:
+        scenario: the validated :class:`~dcmpc.scenario.Scenario`.
+        signals: channel name -> array (read-only views of one log matrix).
+        channels: channel names in log order.
+        t: time since the walk began [s] (same as ``signals["t"]``).
+        footholds: (phases x 2) reference ZMP per phase after step adaptation [m, world].
+        nominal_footholds: (phases x 2) the unadapted plan [m, world].
+        nominal_phase_start_times: (phases + 1) nominal start of each phase and the walk's end [s].
+        core_summary: the C++ summary dict (see :meth:`summary`).
+        wall_time_s: wall time of the C++ run [s].
+    """
+
+    def __init__(self, scenario: Scenario, controller_name: str, log: np.ndarray, channels: List[str],
+                 footholds: np.ndarray, nominal_footholds: np.ndarray, nominal_phase_start_times: List[float],
+                 core_summary: Mapping[str, Any], wall_time_s: float):
+        self.scenario = scenario
+        self.controller = controller_name
+        self.log = np.asarray(log, dtype=float)
+        self.log.setflags(write=False)
+        self.channels = list(channels)
+        self.signals: Dict[str, np.ndarray] = {name: self.log[:, i] for i, name in enumerate(self.channels)}
+        self.footholds = np.asarray(footholds, dtype=float)
+        self.nominal_footholds = np.asarray(nominal_footholds, dtype=float)
+        self.nominal_phase_start_times = np.asarray(nominal_phase_start_times, dtype=float)
+        self.core_summary = dict(core_summary)
+        self.wall_time_s = float(wall_time_s)
+
+    # -- signal access --------------------------------------------------------------------------
+    @property
+    def t(self) -> np.ndarray:
+        return self.signals["t"]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signals[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.signals
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        signals = self.__dict__.get("signals")
+        if signals is not None and name in signals:
+            return signals[name]
+        raise AttributeError(f"{type(self).__name__} has no attribute or signal {name!r}")
+
+    def __dir__(self):
+        return sorted(set(super().__dir__()) | set(self.signals))
+
+    def __repr__(self) -> str:
+        s = self.core_summary
+        state = "recovered" if s["recovered"] else (f"fell at {s['fall_time_s']:.3f} s" if s["fell"] else "not finished")
+        return f"<Result {self.controller}: {state}, max |DCM error| {s['max_dcm_error_m']:.4f} m, {len(self.t)} ticks>"
+
+    # -- summary --------------------------------------------------------------------------------
+    @property
+    def recovered(self) -> bool:
+        return bool(self.core_summary["recovered"])
+
+    def summary(self) -> Dict[str, Any]:
+        """JSON-ready summary: the C++ summary fields plus ``controller``, ``scenario`` (as resolved),
+        ``scenario_file``, ``wall_time_s``, ``real_time_factor`` and ``dcmpc_version``."""
+        out: Dict[str, Any] = {"controller": self.controller}
+        out.update(_plain(self.core_summary))
+        out["recovered"] = bool(out["recovered"])
+        sim_time = float(self.t[-1] + self.scenario.simulation["tick"]) if len(self.t) else 0.0
+        out["wall_time_s"] = self.wall_time_s
+        out["real_time_factor"] = sim_time / self.wall_time_s if self.wall_time_s > 0 else None
+        out["scenario_file"] = self.scenario.source
+        out["scenario"] = self.scenario.to_dict()
+        out["dcmpc_version"] = __version__
+        return out
+
+    # -- files ----------------------------------------------------------------------------------
+    def figure(self):
+        """The Fig.-3-style response figure (a matplotlib Figure, Agg canvas, no display needed)."""
+        from .plots import response_figure
+
+        return response_figure(self)
+
+    def save(self, out_dir: str, figure: bool = True) -> Dict[str, str]:
+        """Write ``log.npz`` (every signal + footholds), ``summary.json`` and ``figure.png``.
+
+        Each file is written to a temporary name in ``out_dir`` and renamed, so it appears
+        complete or not at all. Returns name -> path.
+        """
+        os.makedirs(out_dir, exist_ok=True)
+        paths = {"log": os.path.join(out_dir, "log.npz"), "summary": os.path.join(out_dir, "summary.json")}
+        with atomic_open(paths["log"]) as f:
+            np.savez_compressed(f, **self.signals, footholds=self.footholds, nominal_footholds=self.nominal_footholds,
+                                nominal_phase_start_times=self.nominal_phase_start_times)
+        write_json(paths["summary"], self.summary())
+        if figure:
+            paths["figure"] = os.path.join(out_dir, "figure.png")
+            fig = self.figure()
+            with atomic_open(paths["figure"]) as f:
+                fig.savefig(f, format="png", dpi=110)
+        return paths
+
+
+def _plain(value: Any) -> Any:
+    """numpy scalars/arrays -> Python numbers/lists (for JSON)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

@@ -1,0 +1,311 @@
+"""Scenarios: TOML (or dict) -> validated, resolved parameters -> ``dcmpc._core`` objects.
+
+A scenario file has the tables ``[robot]`` (+ ``[robot.torso]``), ``[gait]``, ``[push]``,
+``[controller]`` and ``[simulation]``; every table and key is optional (defaults:
+:mod:`dcmpc.schema`, controller keys: :mod:`dcmpc.controllers`). Example::
+
+    [gait]
+    number_of_steps = 8
+    origin = [1.0, 0.5]          # m, places the whole walk anywhere in the world
+
+    [push]
+    force = [200.0, 0.0]         # N
+    step = 2                     # "the 2nd step" (step 0 = the half step)
+    time = 0.0                   # s since that step began
+    duration = 0.05              # s
+    # profile = "push.csv"       # instead of force/duration; relative to this file
+
+    [controller]
+    type = "ankle"
+    law = "deadbeat"
+
+Every value is checked in Python before it reaches C++ (:mod:`dcmpc.fields`): unknown keys
+(with a suggestion), wrong types, NaN/inf and out-of-range values raise
+:class:`~dcmpc.errors.ScenarioError` with a one-line message naming the key, range and unit.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import os
+import sys
+from dataclasses import dataclass
+from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Union
+
+import numpy as np
+
+from . import _core
+from . import controllers
+from .errors import ScenarioError
+from .fields import fmt_number, type_name, unknown_key_error
+from .profile import ForceProfile, read_profile
+from .schema import (DEFAULT_CONTROLLER, GAIT, LOG_CHANNELS_ESTIMATE, MAX_LOG_BYTES, MAX_TICK_PREVIEW_PRODUCT,
+                     PUSH, ROBOT, SIMULATION, TABLE_ORDER, TABLES)
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python < 3.11 only
+    import tomli as tomllib
+
+Source = Union[None, "Scenario", Mapping[str, Any], str, "os.PathLike[str]"]
+
+
+class CoreParameters(NamedTuple):
+    """The C++ parameter objects of a scenario (fresh copies on every call)."""
+
+    robot: Any  # _core.RobotParameters
+    gait: Any  # _core.GaitParameters
+    pushes: List[Any]  # list of _core.PushParameters (empty: no push)
+    settings: Any  # _core.LoopSettings
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario with every default filled in. Build one with :func:`load_scenario`.
+
+    Attributes:
+        robot, gait, push, controller, simulation: validated tables (plain values; vectors as
+            tuples; ``push["profile"]`` is an absolute path when set).
+        source: the TOML file it came from, if any.
+        profile: the loaded force profile when ``push.profile`` is set.
+    """
+
+    robot: Dict[str, Any]
+    gait: Dict[str, Any]
+    push: Dict[str, Any]
+    controller: Dict[str, Any]
+    simulation: Dict[str, Any]
+    source: Optional[str] = None
+    profile: Optional[ForceProfile] = None
+
+    @property
+    def controller_type(self) -> str:
+        return self.controller["type"]
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The scenario as resolved: plain TOML/JSON data; ``load_scenario(s.to_dict()) == s``."""
+        return {
+            "robot": ROBOT.to_plain(self.robot),
+            "gait": GAIT.to_plain(self.gait),
+            "push": PUSH.to_plain(self.push),
+            "controller": controllers.to_plain(self.controller),
+            "simulation": SIMULATION.to_plain(self.simulation),
+        }
+
+    def replace(self, overrides: Mapping[str, Any]) -> "Scenario":
+        """A new scenario with dotted-key overrides (``{"push.force": [100, 0]}``), re-validated."""
+        return load_scenario(self, overrides)
+
+    def pushes_applied(self) -> bool:
+        """False when the push cannot apply any force (zero force or zero duration)."""
+        if self.profile is not None:
+            return any(x or y for x, y in zip(self.profile.fx, self.profile.fy))
+        return self.push["duration"] > 0.0 and any(self.push["force"])
+
+    def core_parameters(self) -> CoreParameters:
+        """Fresh ``_core`` parameter objects for :class:`dcmpc._core.WalkingSimulation`."""
+        r = _core.RobotParameters()
+        for k in ("mass", "com_height", "gravity", "inertia_roll", "inertia_pitch", "foot_length", "foot_width",
+                  "pelvis_width"):
+            setattr(r, k, self.robot[k])
+        torso = _core.TorsoLimits()
+        for k in ("angle_min", "angle_max", "velocity_max", "accel_max"):
+            setattr(torso, k, np.array(self.robot["torso"][k], dtype=float))
+        torso.return_kp = self.robot["torso"]["return_kp"]
+        torso.return_kd = self.robot["torso"]["return_kd"]
+        r.torso = torso
+
+        g = _core.GaitParameters()
+        g.number_of_steps = self.gait["number_of_steps"]
+        g.step_length = self.gait["step_length"]
+        g.step_width = self.gait["step_width"]
+        g.step_duration = self.gait["step_duration"]
+        g.first_swing_left = self.gait["first_swing"] == "left"
+        g.origin = np.array(self.gait["origin"], dtype=float)
+
+        pushes = []
+        if self.pushes_applied():
+            p = _core.PushParameters()
+            p.step = self.push["step"]
+            p.time_in_step = self.push["time"]
+            if self.profile is not None:
+                p.profile_time = list(self.profile.time)
+                p.profile_fx = list(self.profile.fx)
+                p.profile_fy = list(self.profile.fy)
+            else:
+                p.force = np.array(self.push["force"], dtype=float)
+                p.duration = self.push["duration"]
+            pushes.append(p)
+
+        s = _core.LoopSettings()
+        for k, v in self.simulation.items():
+            setattr(s, k, v)
+        return CoreParameters(r, g, pushes, s)
+
+    def build_controller(self, core: Optional[CoreParameters] = None):
+        """The compiled controller of ``[controller]`` (via the registry in dcmpc.controllers)."""
+        core = core or self.core_parameters()
+        return controllers.build(self.controller, controllers.BuildContext(core.robot, core.gait, core.settings))
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def read_toml(path: Union[str, "os.PathLike[str]"]) -> dict:
+    """Parse a TOML file; missing/unreadable/malformed files raise ScenarioError naming the file."""
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        raise ScenarioError("scenario", f"file not found: {path}") from None
+    except IsADirectoryError:
+        raise ScenarioError("scenario", f"is a directory, not a TOML file: {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(path, f"invalid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError("scenario", f"cannot read {path}: {exc}") from None
+
+
+def load_scenario(source: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
+                  base_dir: Optional[str] = None) -> Scenario:
+    """Validate a scenario and fill in every default.
+
+    Args:
+        source: None (all defaults), a TOML file path, a dict of tables
+            (``{"gait": {"origin": [1.0, 0.5]}}``) or a :class:`Scenario`.
+        overrides: dotted keys applied on top of ``source`` (what the CLI flags do), e.g.
+            ``{"push.force": [100, 0], "controller.type": "none"}``. Changing ``controller.type``
+            drops the source's other controller keys; setting ``push.force``/``push.duration``
+            drops a ``push.profile`` of the source and vice versa. An override's profile path is
+            relative to the current directory.
+        base_dir: directory a relative ``push.profile`` of a dict source is relative to
+            (default: current directory; for TOML files: the file's directory).
+
+    Raises:
+        ScenarioError: on any invalid input (one-line message naming the key and range).
+    """
+    path = None
+    if isinstance(source, Scenario):
+        raw, path = source.to_dict(), source.source
+        base_dir = base_dir or (os.path.dirname(path) if path else None)
+    elif source is None:
+        raw = {}
+    elif isinstance(source, Mapping):
+        raw = copy.deepcopy(dict(source))
+    elif isinstance(source, (str, os.PathLike)):
+        path = os.path.abspath(os.fspath(source))
+        raw = read_toml(path)
+        base_dir = base_dir or os.path.dirname(path)
+    else:
+        raise ScenarioError("scenario", f"must be a TOML file path, a dict of tables or a Scenario, "
+                            f"got {type(source).__name__}")
+    raw = apply_overrides(raw, overrides or {})
+    return _validate(raw, base_dir or os.getcwd(), path)
+
+
+def apply_overrides(raw: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict:
+    """Raw tables with dotted-key overrides applied (validation happens afterwards)."""
+    raw = copy.deepcopy(dict(raw))
+    order = sorted(overrides, key=lambda k: k != "controller.type")  # type first: it may reset the table
+    for dotted in order:
+        value = overrides[dotted]
+        table, _, key = str(dotted).partition(".")
+        if table not in TABLE_ORDER:
+            raise unknown_key_error(table, table, TABLE_ORDER, "table")
+        if not key:
+            raise ScenarioError(dotted, "override keys must be dotted, like 'push.force'")
+        target = raw.setdefault(table, {})
+        if not isinstance(target, dict):
+            raise ScenarioError(table, f"must be a table, got {type_name(target)}")
+        if dotted == "controller.type" and target.get("type", DEFAULT_CONTROLLER) != value:
+            target.clear()
+        elif dotted in ("push.force", "push.duration"):
+            target.pop("profile", None)
+        elif dotted == "push.profile":
+            target.pop("force", None)
+            target.pop("duration", None)
+            if isinstance(value, (str, os.PathLike)):
+                value = os.path.abspath(os.path.expanduser(os.fspath(value)))
+        *parents, leaf = key.split(".")
+        for p in parents:
+            target = target.setdefault(p, {})
+        target[leaf] = value
+    return raw
+
+
+def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
+    if not isinstance(raw, Mapping):
+        raise ScenarioError("scenario", f"must be a table of tables, got {type_name(raw)}")
+    for name in raw:
+        if name not in TABLE_ORDER:
+            raise unknown_key_error(str(name), str(name), TABLE_ORDER, "table")
+    robot = ROBOT.parse(raw.get("robot"))
+    gait = GAIT.parse(raw.get("gait"))
+    push, profile = _parse_push(raw.get("push"), gait, base_dir)
+    controller = controllers.parse_table(raw.get("controller"), DEFAULT_CONTROLLER)
+    simulation = _parse_simulation(raw.get("simulation"))
+    tables = {"robot": robot, "gait": gait, "push": push, "controller": controller, "simulation": simulation}
+    entry = controllers.get(controller["type"])
+    if entry.check:
+        entry.check(controller, tables)
+    _check_budget(gait, simulation)
+    return Scenario(robot, gait, push, controller, simulation, path, profile)
+
+
+_PUSH_NOTES = {
+    "push.step": " (a step of the walk: 0 = the half step, gait.number_of_steps = the last step)",
+    "push.time": " (time since the step began, below gait.step_duration)",
+}
+
+
+def _parse_push(raw: Any, gait: dict, base_dir: str):
+    if isinstance(raw, Mapping) and "profile" in raw:
+        for k in ("force", "duration"):
+            if k in raw:
+                raise ScenarioError("push.profile", f"cannot be combined with push.{k} (a profile replaces the "
+                                    "rectangular force/duration push); remove one of them")
+    n, period = gait["number_of_steps"], gait["step_duration"]
+    try:
+        push = PUSH.parse(raw, bounds={"step": {"hi": n}, "time": {"hi": period}})
+    except ScenarioError as exc:
+        if exc.key in _PUSH_NOTES:
+            raise ScenarioError(exc.key, exc.reason + _PUSH_NOTES[exc.key]) from None
+        raise
+    profile = None
+    if "profile" in push:
+        profile = read_profile(os.path.join(base_dir, os.path.expanduser(push["profile"])))
+        push["profile"] = profile.path
+        del push["force"], push["duration"]
+    return push, profile
+
+
+def _parse_simulation(raw: Any) -> dict:
+    sim = SIMULATION.parse(raw)
+    tick = sim["tick"]
+    period = sim["control_period"]
+    if period < tick - 1e-12:
+        raise ScenarioError("simulation.control_period", f"must be in [tick, 0.05] s = [{fmt_number(tick)}, 0.05] s, "
+                            f"got {period!r}")
+    if abs(period / tick - round(period / tick)) > 1e-6:
+        raise ScenarioError("simulation.control_period", f"must be a whole multiple of simulation.tick "
+                            f"({fmt_number(tick)} s), got {period!r}")
+    low = max(tick, sim["horizon_stage_time"])
+    if sim["preview_time"] < low:
+        raise ScenarioError("simulation.preview_time", f"must be in [{fmt_number(low)}, 10] s (at least simulation.tick "
+                            f"and simulation.horizon_stage_time), got {sim['preview_time']!r}")
+    return sim
+
+
+def _check_budget(gait: dict, sim: dict) -> None:
+    """Refuse walks that would take many minutes or gigabytes (see schema.MAX_*)."""
+    phases = gait["number_of_steps"] + 3
+    walk_time = phases * gait["step_duration"]
+    ticks = math.ceil((walk_time + phases + 1.0) / sim["tick"]) + 2  # C++ log capacity
+    samples = round(sim["preview_time"] / sim["tick"])
+    log_bytes = ticks * LOG_CHANNELS_ESTIMATE * 8
+    if ticks * samples > MAX_TICK_PREVIEW_PRODUCT or log_bytes > MAX_LOG_BYTES:
+        raise ScenarioError("simulation.tick", f"too fine for this walk: up to {ticks:.3g} ticks x {samples} preview "
+                            f"samples ({log_bytes / 1e9:.1f} GB of log); allowed: ticks x samples <= "
+                            f"{fmt_number(MAX_TICK_PREVIEW_PRODUCT)} and <= {MAX_LOG_BYTES / 1e9:g} GB; use a larger "
+                            "simulation.tick, a shorter simulation.preview_time or a shorter walk")

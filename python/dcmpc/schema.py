@@ -1,0 +1,114 @@
+"""The scenario tables, their fields, ranges, units and defaults: the one place scenario defaults live.
+
+Defaults are those of the released MATLAB code (``PARA.m``, ``main.m``; reference notes §2, §3, §8.5)
+and equal the C++ struct defaults (a test checks that they do). Ranges are those documented in the
+C++ headers, except where the C++ layer is narrower in practice (``simulation.horizon_stage_time``,
+see below). Cross-field rules (push step/time against the walk, control period against the tick, ...)
+are checked in :mod:`dcmpc.scenario`; controller tables are defined by :mod:`dcmpc.controllers`.
+"""
+from __future__ import annotations
+
+import math
+
+from .fields import Bool, Choice, Float, Int, Table, Text, Vec2
+
+_DEG = math.pi / 180.0
+
+TORSO = Table(
+    "robot.torso",
+    {
+        # (roll, pitch) pairs: roll moves the CMP in y, pitch moves it in x.
+        "angle_min": Vec2((-40 * _DEG, -30 * _DEG), "lowest torso angle (roll, pitch)", "rad",
+                          lo=(-math.pi / 2, -math.pi / 2), hi=(0.0, 0.0), names=("roll", "pitch")),
+        "angle_max": Vec2((40 * _DEG, 15 * _DEG), "highest torso angle (roll, pitch)", "rad",
+                          lo=(0.0, 0.0), hi=(math.pi / 2, math.pi / 2), names=("roll", "pitch")),
+        "velocity_max": Vec2((200 * _DEG, 200 * _DEG), "torso rate limit (roll, pitch)", "rad/s",
+                             lo=(1e-9, 1e-9), hi=(100.0, 100.0), names=("roll", "pitch")),
+        "accel_max": Vec2((1000 * _DEG, 1000 * _DEG), "torso (hip) acceleration limit (roll, pitch)", "rad/s^2",
+                          lo=(0.0, 0.0), hi=(1000.0, 1000.0), names=("roll", "pitch")),
+        "return_kp": Float(6.0, "return-to-upright PD stiffness", "1/s^2", lo=0.0, hi=1e4),
+        "return_kd": Float(4.0, "return-to-upright PD damping", "1/s", lo=0.0, hi=1e3),
+    },
+    doc="torso (flywheel) limits and the return-to-upright PD",
+)
+
+ROBOT = Table(
+    "robot",
+    {
+        "mass": Float(44.04, "total mass m", "kg", lo=0.0, hi=1000.0, lo_open=True),
+        "com_height": Float(0.74, "constant COM height z_c", "m", lo=0.05, hi=5.0, lo_open=True),
+        "gravity": Float(9.81, "gravitational acceleration g", "m/s^2", lo=0.0, hi=100.0, lo_open=True),
+        "inertia_roll": Float(2.0, "body inertia about x (moves the CMP in y)", "kg m^2", lo=0.0, hi=1000.0),
+        "inertia_pitch": Float(2.0, "body inertia about y (moves the CMP in x)", "kg m^2", lo=0.0, hi=1000.0),
+        "foot_length": Float(0.18, "foot length l_F,x (0 = point foot)", "m", lo=0.0, hi=1.0),
+        "foot_width": Float(0.13, "foot width l_F,y (0 = point foot)", "m", lo=0.0, hi=1.0),
+        "pelvis_width": Float(0.22, "lateral distance between the feet at rest", "m", lo=0.0, hi=2.0, lo_open=True),
+    },
+    subtables={"torso": TORSO},
+    doc="LIPFM robot model",
+)
+
+GAIT = Table(
+    "gait",
+    {
+        "number_of_steps": Int(8, "steps after the initial half step (N)", "", lo=2, hi=200),
+        "step_length": Float(0.15, "forward stride L of a full step", "m", lo=-1.0, hi=1.0),
+        "step_width": Float(0.22, "lateral distance between footholds W", "m", lo=0.0, hi=1.0, lo_open=True),
+        "step_duration": Float(0.7, "nominal duration T of every phase", "s", lo=0.2, hi=5.0),
+        "first_swing": Choice("left", "foot that swings first", choices=("left", "right")),
+        "origin": Vec2((0.0, 0.0), "world position of the walk's starting centre", "m", lo=(-1e6, -1e6), hi=(1e6, 1e6)),
+    },
+    doc="walking pattern",
+)
+
+PUSH_FORCE_MAX = 1e5  # N, C++ disturbance.hpp
+PUSH = Table(
+    "push",
+    {
+        "force": Vec2((200.0, 0.0), "constant push force [fx, fy] (rectangular push)", "N", norm_max=PUSH_FORCE_MAX,
+                      names=("fx", "fy")),
+        # upper bound narrowed to gait.number_of_steps in scenario.py
+        "step": Int(2, "step during which the push starts (step 0 = the half step)", "", lo=0, hi=200),
+        # upper bound (open) narrowed to gait.step_duration in scenario.py
+        "time": Float(0.0, "time since that step began", "s", lo=0.0, hi=5.0, hi_open=True),
+        "duration": Float(0.05, "duration of the rectangular push", "s", lo=0.0, hi=10.0),
+        "profile": Text(None, "CSV force profile (time,fx,fy) instead of force/duration; relative to the TOML file"),
+    },
+    doc="the external push (rectangular: force + duration, or a CSV profile)",
+)
+
+SIMULATION = Table(
+    "simulation",
+    {
+        "tick": Float(0.001, "plant step and reference rate", "s", lo=1e-4, hi=0.01),
+        # lower bound = tick and whole multiple of tick, checked in scenario.py
+        "control_period": Float(0.001, "controller period (a whole multiple of tick)", "s", lo=1e-4, hi=0.05),
+        # walking_loop.hpp allows 0.2 s, but the preview gains it is used for accept at most 0.1 s
+        # (preview_control.hpp), so 0.1 s is the real upper bound.
+        "horizon_stage_time": Float(0.025, "sampling of the DCM-reference horizon", "s", lo=1e-3, hi=0.1),
+        # lower bound = max(tick, horizon_stage_time), checked in scenario.py
+        "preview_time": Float(1.6, "preview length of both preview controllers", "s", lo=0.0, hi=10.0, lo_open=True),
+        "preview_error_weight": Float(10.0, "preview control weight Q_e on the integrated ZMP error", "",
+                                      lo=0.0, hi=1e6, lo_open=True),
+        "preview_jerk_weight": Float(0.01, "preview control weight R on the jerk", "", lo=0.0, hi=1e6, lo_open=True),
+        "integrator_scale": Float(-1.0, "factor on the 1 kHz integrator in the horizon predictor", "",
+                                  lo=0.0, hi=1.0, special=(-1.0,), special_doc="automatic: tick/horizon_stage_time"),
+        "carry_step_change_over_touchdown": Bool(False, "keep delta u of the last step after touchdown (released code)"),
+        "torso_return_pd": Bool(True, "add the return-to-upright PD to the hip command"),
+        "fall_dcm_error": Float(1.0, "fall when |DCM error| exceeds this", "m", lo=0.0, hi=100.0, lo_open=True),
+    },
+    doc="loop settings",
+)
+
+#: Scenario tables in file order ("controller" is defined by dcmpc.controllers).
+TABLES = {"robot": ROBOT, "gait": GAIT, "push": PUSH, "simulation": SIMULATION}
+TABLE_ORDER = ("robot", "gait", "push", "controller", "simulation")
+
+#: Controller type when a scenario does not name one.
+DEFAULT_CONTROLLER = "ankle"
+
+#: Guards against walks that would run for many minutes or exhaust memory (not physical limits):
+#: ticks x preview samples (about 3.6 ns each on a 2020s laptop core) and bytes of the signal log.
+MAX_TICK_PREVIEW_PRODUCT = 2e10
+MAX_LOG_BYTES = 2e9
+LOG_CHANNELS_ESTIMATE = 64

@@ -1,0 +1,35 @@
+"""``simulate(scenario) -> Result``: one closed-loop walk of the C++ core."""
+from __future__ import annotations
+
+import time
+from typing import Any, Mapping, Optional
+
+from . import _core
+from .errors import ScenarioError
+from .result import Result
+from .scenario import Scenario, Source, load_scenario
+
+
+def simulate(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None) -> Result:
+    """Run one walk.
+
+    Args:
+        scenario: a :class:`Scenario`, a dict of tables, a TOML file path, or None (defaults).
+        overrides: dotted keys applied on top (see :func:`load_scenario`), e.g.
+            ``simulate("walk.toml", {"push.force": [100, 0], "controller.type": "none"})``.
+
+    Raises:
+        ScenarioError: invalid scenario (also when the C++ constructor rejects a parameter).
+    """
+    sc = scenario if isinstance(scenario, Scenario) and not overrides else load_scenario(scenario, overrides)
+    core = sc.core_parameters()
+    controller = sc.build_controller(core)
+    try:
+        sim = _core.WalkingSimulation(core.robot, core.gait, core.pushes, core.settings, controller)
+    except ValueError as exc:  # C++ validation (messages name the field); Python checks should catch these first
+        raise ScenarioError(None, str(exc)) from exc
+    start = time.perf_counter()
+    sim.run()
+    wall = time.perf_counter() - start
+    return Result(sc, controller.name, sim.log(), sim.channels(), sim.footholds(), sim.nominal_footholds(),
+                  sim.nominal_phase_start_times(), sim.summary(), wall)

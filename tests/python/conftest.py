@@ -1,0 +1,42 @@
+"""Shared helpers for the Python tests (they import the installed dcmpc package)."""
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+
+def run_cli(*args, cwd=None, timeout=120):
+    """Run ``python -m dcmpc ARGS``; returns the CompletedProcess (text mode)."""
+    return subprocess.run([sys.executable, "-m", "dcmpc", *map(str, args)], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture
+def write(tmp_path):
+    """write(name, text) -> path of a dedented file in tmp_path."""
+
+    def _write(name, text):
+        path = tmp_path / name
+        path.write_text(textwrap.dedent(text).lstrip("\n"), encoding="utf-8")
+        return str(path)
+
+    return _write
+
+
+@pytest.fixture
+def push_csv(write):
+    """A 0.05 s triangular forward push peaking at 400 N (10 N s)."""
+    return write("push.csv", """
+        time,fx,fy
+        0.0,0,0
+        0.025,400,0
+        0.05,0,0
+    """)
+
+
+def console_script():
+    """Path of the ``dcmpc`` console script next to the interpreter, or None."""
+    path = os.path.join(os.path.dirname(sys.executable), "dcmpc")
+    return path if os.path.exists(path) else None

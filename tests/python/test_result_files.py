@@ -1,0 +1,60 @@
+"""Result.save: log.npz, summary.json, figure.png, written atomically."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+from dcmpc import simulate
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    result = simulate({"push": {"force": [0.0, 120.0], "step": 3, "time": 0.2}})
+    out = tmp_path_factory.mktemp("run")
+    return result, result.save(str(out)), out
+
+
+def test_files_exist_and_no_temporaries_are_left(saved):
+    _, paths, out = saved
+    assert sorted(os.listdir(out)) == ["figure.png", "log.npz", "summary.json"]
+    assert set(paths) == {"log", "summary", "figure"}
+    with open(paths["figure"], "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_log_npz_has_every_channel_and_the_footholds(saved):
+    result, paths, _ = saved
+    with np.load(paths["log"]) as npz:
+        for name in result.channels:
+            np.testing.assert_array_equal(npz[name], result[name])
+        np.testing.assert_array_equal(npz["footholds"], result.footholds)
+        np.testing.assert_array_equal(npz["nominal_footholds"], result.nominal_footholds)
+        assert "nominal_phase_start_times" in npz
+
+
+def test_summary_json_has_the_resolved_scenario(saved):
+    result, paths, _ = saved
+    with open(paths["summary"]) as f:
+        summary = json.load(f)
+    assert summary["recovered"] is True and summary["controller"] == "ankle"
+    assert summary["scenario"] == result.scenario.to_dict()
+    assert summary["scenario"]["push"] == {"force": [0.0, 120.0], "step": 3, "time": 0.2, "duration": 0.05}
+    assert summary["scenario"]["gait"]["number_of_steps"] == 8
+    assert summary["scenario"]["controller"]["law"] == "deadbeat"
+    for key in ("max_dcm_error_m", "fall_time_s", "ticks", "status_counts", "phase_start_times_s",
+                "applied_impulse_Ns", "wall_time_s", "dcmpc_version"):
+        assert key in summary
+
+
+def test_a_failed_write_leaves_the_old_file(tmp_path, monkeypatch):
+    from dcmpc import atomic
+
+    target = tmp_path / "summary.json"
+    target.write_text("old")
+    with pytest.raises(RuntimeError):
+        with atomic.atomic_open(str(target), "w") as f:
+            f.write("partial")
+            raise RuntimeError("boom")
+    assert target.read_text() == "old"
+    assert os.listdir(tmp_path) == ["summary.json"]
