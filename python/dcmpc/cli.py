@@ -1,7 +1,9 @@
 """Command line: ``dcmpc <command> ...`` (argparse front end only; every command calls the API).
 
-Commands are registered in :data:`COMMANDS` as ``name -> (add_arguments, run)``; adding ``max-push``,
-``bench`` or ``reproduce`` is adding one entry. Exit codes: 0 success (also when the simulated
+Commands are registered in :data:`COMMANDS` as ``name -> (help, add_arguments, run)``; adding
+``max-push``, ``bench`` or ``reproduce`` is adding one entry. A command whose flags override scenario
+keys declares them with ``parser.set_defaults(overrides={dest: (scenario key, flag)})`` so that
+errors name the flag too. Exit codes: 0 success (also when the simulated
 robot falls), 2 bad input (one line on stderr naming the field and its allowed range), 1 internal
 error, 130 interrupted. ``--debug`` shows tracebacks.
 """
@@ -11,7 +13,7 @@ import argparse
 import os
 import re
 import sys
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, Optional, Sequence, Tuple
 
 from . import __version__
 from .errors import ScenarioError
@@ -78,11 +80,15 @@ def _add_simulate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=os.path.join("out", "simulate"), metavar="DIR",
                    help="output folder for summary.json, log.npz, figure.png (default: %(default)s)")
     p.add_argument("--no-figure", action="store_true", help="do not draw figure.png (faster)")
+    p.set_defaults(overrides=SIMULATE_OVERRIDES)
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
     from .simulation import simulate
 
+    if args.push_profile is not None and (args.push_force is not None or args.push_duration is not None):
+        raise UsageError("dcmpc simulate: error: --push-profile cannot be combined with --push-force or "
+                         "--push-duration (a profile replaces the rectangular push)")
     overrides = {key: getattr(args, dest) for dest, (key, _) in SIMULATE_OVERRIDES.items()
                  if getattr(args, dest) is not None}
     result = simulate(args.scenario, overrides)
@@ -112,7 +118,8 @@ def _summary_line(result) -> str:
 
 
 def _flag_for(key: Optional[str], args: argparse.Namespace) -> Optional[str]:
-    for dest, (k, flag) in SIMULATE_OVERRIDES.items():
+    """The command-line flag that set scenario ``key``, if any (commands declare ``overrides``)."""
+    for dest, (k, flag) in getattr(args, "overrides", {}).items():
         if k == key and getattr(args, dest, None) is not None:
             return flag
     return None
@@ -157,7 +164,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if debug:
             raise
         flag = _flag_for(exc.key, args) if args is not None else None
-        _print_error(f"dcmpc {args.command}: error: {exc}" + (f" (from {flag})" if flag else ""))
+        prog = f"dcmpc {args.command}" if args is not None else "dcmpc"
+        _print_error(f"{prog}: error: {exc}" + (f" (from {flag})" if flag else ""))
         return EXIT_USAGE
     except KeyboardInterrupt:
         _print_error("dcmpc: interrupted")

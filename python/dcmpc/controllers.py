@@ -120,7 +120,7 @@ def build(values: Mapping[str, Any], context: BuildContext):
     except ValueError as exc:  # C++ std::invalid_argument, already "field: message"
         if isinstance(exc, ScenarioError):
             raise
-        raise ScenarioError(None, str(exc)) from exc
+        raise ScenarioError.from_message(str(exc)) from exc
 
 
 # ---------------------------------------------------------------------------------------------

@@ -17,3 +17,11 @@ class ScenarioError(ValueError):
         self.key = key
         self.reason = " ".join(str(reason).split())  # always one line
         super().__init__(f"{key}: {self.reason}" if key else self.reason)
+
+    @classmethod
+    def from_message(cls, message: str) -> "ScenarioError":
+        """From a ``"key: reason"`` message (as the C++ validators write them)."""
+        key, sep, reason = str(message).partition(": ")
+        if sep and key and " " not in key:
+            return cls(key, reason)
+        return cls(None, message)

@@ -96,7 +96,7 @@ class Scenario:
         """A new scenario with dotted-key overrides (``{"push.force": [100, 0]}``), re-validated."""
         return load_scenario(self, overrides)
 
-    def pushes_applied(self) -> bool:
+    def has_push(self) -> bool:
         """False when the push cannot apply any force (zero force or zero duration)."""
         if self.profile is not None:
             return any(x or y for x, y in zip(self.profile.fx, self.profile.fy))
@@ -124,7 +124,7 @@ class Scenario:
         g.origin = np.array(self.gait["origin"], dtype=float)
 
         pushes = []
-        if self.pushes_applied():
+        if self.has_push():
             p = _core.PushParameters()
             p.step = self.push["step"]
             p.time_in_step = self.push["time"]

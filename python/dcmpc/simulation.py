@@ -27,7 +27,7 @@ def simulate(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
     try:
         sim = _core.WalkingSimulation(core.robot, core.gait, core.pushes, core.settings, controller)
     except ValueError as exc:  # C++ validation (messages name the field); Python checks should catch these first
-        raise ScenarioError(None, str(exc)) from exc
+        raise ScenarioError.from_message(str(exc)) from exc
     start = time.perf_counter()
     sim.run()
     wall = time.perf_counter() - start

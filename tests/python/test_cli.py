@@ -71,6 +71,7 @@ BAD_INPUTS = [
     (["--controller", "ankel"], "controller.type: must be one of \"none\", \"ankle\", got 'ankel'; did you mean"),
     (["--push-force", "1"], "--push-force: expected 2 arguments"),
     (["--frobnicate"], "unrecognized arguments: --frobnicate"),
+    (["--push-profile", "p.csv", "--push-force", "1", "0"], "--push-profile cannot be combined with --push-force"),
 ]
 
 

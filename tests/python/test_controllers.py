@@ -46,7 +46,8 @@ def test_cpp_constructor_errors_become_scenario_errors():
 
     controllers.register(controllers.ControllerType("test_bad", "", {}, bad_builder))
     try:
-        with pytest.raises(ScenarioError, match="controller.gain"):
+        with pytest.raises(ScenarioError, match="controller.gain") as info:
             load_scenario({"controller": {"type": "test_bad"}}).build_controller()
+        assert info.value.key == "controller.gain"
     finally:
         del controllers._REGISTRY["test_bad"]

@@ -23,6 +23,14 @@ def test_files_exist_and_no_temporaries_are_left(saved):
         assert f.read(8) == b"\x89PNG\r\n\x1a\n"
 
 
+def test_files_get_the_usual_permissions(saved):
+    _, paths, _ = saved
+    mask = os.umask(0)
+    os.umask(mask)
+    for path in paths.values():
+        assert os.stat(path).st_mode & 0o777 == 0o666 & ~mask
+
+
 def test_log_npz_has_every_channel_and_the_footholds(saved):
     result, paths, _ = saved
     with np.load(paths["log"]) as npz:

@@ -8,6 +8,7 @@ limits dashed), step-position change, DCM-offset change, step-time change and hi
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, List, Optional, Tuple
 
 import numpy as np
@@ -23,25 +24,33 @@ if TYPE_CHECKING:  # pragma: no cover
 
 _LABEL_BOX = dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.8)
 
-# (label, unit, x-channel, y-channel, scale) for each time-series row
+
+@dataclass(frozen=True)
+class Row:
+    """One row of time series: the x channel in the left column, the y channel in the right."""
+
+    label: str
+    unit: str
+    channels: Tuple[str, str]
+    symbols: Tuple[str, str]
+    scale: float = 1.0          # channel unit -> plotted unit
+    same_y_range: bool = True   # both columns share the y range (comparable magnitudes)
+    foot_limits: Optional[Tuple[str, str]] = None  # robot keys whose half is drawn as +-limit (x, y)
+
+
 ROWS = [
-    ("push force", "N", "push_force_x", "push_force_y", 1.0),
-    ("DCM error", "m", "dcm_error_x", "dcm_error_y", 1.0),
-    ("control ZMP", "m", "zmp_offset_x", "zmp_offset_y", 1.0),
-    ("step-position change", "m", "step_position_change_x", "step_position_change_y", 1.0),
-    ("DCM-offset change", "m", "dcm_offset_change_x", "dcm_offset_change_y", 1.0),
-    ("step-time change", "s", "step_time_change", "step_time_change", 1.0),
-    ("hip acceleration", "deg/s²", "hip_accel_pitch", "hip_accel_roll", style.RAD_TO_DEG),
+    Row("push force", "N", ("push_force_x", "push_force_y"), ("$F_x$", "$F_y$")),
+    Row("DCM error", "m", ("dcm_error_x", "dcm_error_y"), (r"$\xi^{err}_x$", r"$\xi^{err}_y$")),
+    Row("control ZMP", "m", ("zmp_offset_x", "zmp_offset_y"), ("$p_{c,x}$", "$p_{c,y}$"), same_y_range=False,
+        foot_limits=("foot_length", "foot_width")),
+    Row("step-position change", "m", ("step_position_change_x", "step_position_change_y"),
+        (r"$\delta u_x$", r"$\delta u_y$")),
+    Row("DCM-offset change", "m", ("dcm_offset_change_x", "dcm_offset_change_y"), (r"$\delta b_x$", r"$\delta b_y$")),
+    Row("step-time change", "s", ("step_time_change", "step_time_change"), (r"$\delta T$", r"$\delta T$"),
+        same_y_range=False),
+    Row("hip acceleration", "deg/s²", ("hip_accel_pitch", "hip_accel_roll"),
+        (r"$\ddot\theta_{pitch}$", r"$\ddot\theta_{roll}$"), scale=style.RAD_TO_DEG, same_y_range=False),
 ]
-SYMBOLS = {
-    "push_force": ("$F_x$", "$F_y$"),
-    "dcm_error": (r"$\xi^{err}_x$", r"$\xi^{err}_y$"),
-    "zmp_offset": ("$p_{c,x}$", "$p_{c,y}$"),
-    "step_position_change": (r"$\delta u_x$", r"$\delta u_y$"),
-    "dcm_offset_change": (r"$\delta b_x$", r"$\delta b_y$"),
-    "step_time_change": (r"$\delta T$", r"$\delta T$"),
-    "hip_accel": (r"$\ddot\theta_{pitch}$", r"$\ddot\theta_{roll}$"),
-}
 
 
 def response_figure(result: "Result") -> Figure:
@@ -69,7 +78,7 @@ def _push_text(result: "Result") -> str:
     sc = result.scenario
     p = sc.push
     when = f"step {p['step']} + {p['time']:.2f} s"
-    if not sc.pushes_applied():
+    if not sc.has_push():
         return "no push"
     if sc.profile is not None:
         ix, iy = sc.profile.impulse()
@@ -101,39 +110,13 @@ def _shade_support(ax, t: np.ndarray, support: np.ndarray, tick: float) -> None:
 
 
 def _time_series(result: "Result", axes: np.ndarray) -> None:
-    t = result.t
     tick = result.scenario.simulation["tick"]
-    robot = result.scenario.robot
-    support = result["support"]
+    t_end = (result.t[-1] + tick) if len(result.t) else 1.0
     push_start = result.core_summary.get("push_start_time_s")
-    controller = result.controller
-    t_end = (t[-1] + tick) if len(t) else 1.0
-
-    for i, (label, unit, ch_x, ch_y, scale) in enumerate(ROWS):
-        family = ch_x.rsplit("_", 1)[0] if ch_x != "step_time_change" else ch_x
-        for j, channel in enumerate((ch_x, ch_y)):
+    for i, row in enumerate(ROWS):
+        for j in range(2):
             ax = axes[i, j]
-            _shade_support(ax, t, support, tick)
-            y = result[channel] * scale
-            ax.axhline(0.0, color=style.MUTED, lw=0.6, zorder=1)
-            color = style.PUSH if i == 0 else style.SIGNAL
-            ax.plot(t, y, color=color, lw=1.3, zorder=3)
-            if push_start is not None and i > 0:
-                ax.axvline(push_start, color=style.PUSH, lw=0.8, ls=":", zorder=2)
-            if channel.startswith("zmp_offset"):
-                half = 0.5 * (robot["foot_length"] if j == 0 else robot["foot_width"])
-                for sign in (-1, 1):
-                    ax.axhline(sign * half, color=style.LIMIT, lw=0.9, ls="--", zorder=2)
-                # double support may use both feet, so the data can exceed the single-foot limits
-                lim = max(1.35 * half, 1.1 * float(np.max(np.abs(y), initial=0.0)), 0.01)
-                ax.set_ylim(-lim, lim)
-            if not np.any(y):
-                note = "no push force" if i == 0 else f"not used by '{controller}'"
-                ax.text(0.5, 0.62, note, transform=ax.transAxes, ha="center", va="center", color=style.MUTED,
-                        fontsize=9, style="italic", bbox=_LABEL_BOX, zorder=4)
-            ax.set_ylabel(f"{SYMBOLS[family][j]} [{unit}]", fontsize=10)
-            ax.tick_params(labelsize=8.5)
-            ax.grid(True, axis="y", color="0.9", lw=0.6, zorder=0)
+            _panel(ax, result, row, j, push_start)
             ax.set_xlim(0.0, t_end)
             if i < len(ROWS) - 1:
                 ax.tick_params(labelbottom=False)
@@ -141,24 +124,50 @@ def _time_series(result: "Result", axes: np.ndarray) -> None:
                 ax.set_xlabel("time [s]", fontsize=10)
             if i == 0:
                 ax.set_title(("sagittal (x)" if j == 0 else "lateral (y)"), fontsize=11.5, fontweight="bold")
-            if channel == "step_time_change" and j == 1:
-                label += " (one δT for both axes)"
-            ax.text(0.006, 0.94, label, transform=ax.transAxes, ha="left", va="top", fontsize=8.5, color="0.3",
-                    bbox=_LABEL_BOX, zorder=4)
-        # same y-range on both sides for rows with a common meaning
-        if i in (0, 1, 3, 4):
+        if row.same_y_range:
             lo = min(axes[i, 0].get_ylim()[0], axes[i, 1].get_ylim()[0])
             hi = max(axes[i, 0].get_ylim()[1], axes[i, 1].get_ylim()[1])
             for j in range(2):
                 axes[i, j].set_ylim(lo, hi)
+    _support_legend(axes[0, 0].figure, push_start is not None)
 
+
+def _panel(ax, result: "Result", row: Row, j: int, push_start: Optional[float]) -> None:
+    """One time-series panel: support shading, the signal, limits, labels."""
+    t = result.t
+    _shade_support(ax, t, result["support"], result.scenario.simulation["tick"])
+    y = result[row.channels[j]] * row.scale
+    is_force = row.channels[j].startswith("push_force")
+    ax.axhline(0.0, color=style.MUTED, lw=0.6, zorder=1)
+    ax.plot(t, y, color=style.PUSH if is_force else style.SIGNAL, lw=1.3, zorder=3)
+    if push_start is not None and not is_force:
+        ax.axvline(push_start, color=style.PUSH, lw=0.8, ls=":", zorder=2)
+    if row.foot_limits:
+        half = 0.5 * result.scenario.robot[row.foot_limits[j]]
+        for sign in (-1, 1):
+            ax.axhline(sign * half, color=style.LIMIT, lw=0.9, ls="--", zorder=2)
+        # double support may use both feet, so the data can exceed the single-foot limits
+        lim = max(1.35 * half, 1.1 * float(np.max(np.abs(y), initial=0.0)), 0.01)
+        ax.set_ylim(-lim, lim)
+    if not np.any(y):
+        note = "no push force" if is_force else f"not used by '{result.controller}'"
+        ax.text(0.5, 0.62, note, transform=ax.transAxes, ha="center", va="center", color=style.MUTED, fontsize=9,
+                style="italic", bbox=_LABEL_BOX, zorder=4)
+    shared = j == 1 and row.channels[0] == row.channels[1]
+    ax.text(0.006, 0.94, row.label + (" (one δT for both axes)" if shared else ""), transform=ax.transAxes,
+            ha="left", va="top", fontsize=8.5, color="0.3", bbox=_LABEL_BOX, zorder=4)
+    ax.set_ylabel(f"{row.symbols[j]} [{row.unit}]", fontsize=10)
+    ax.tick_params(labelsize=8.5)
+    ax.grid(True, axis="y", color="0.9", lw=0.6, zorder=0)
+
+
+def _support_legend(fig: Figure, with_push: bool) -> None:
     handles = [Patch(color=style.LEFT_FOOT, alpha=0.5, label="left-foot support"),
                Patch(color=style.RIGHT_FOOT, alpha=0.5, label="right-foot support"),
                Line2D([], [], color=style.LIMIT, ls="--", label="foot edge (±l/2)")]
-    if push_start is not None:
+    if with_push:
         handles.append(Line2D([], [], color=style.PUSH, ls=":", label="push start"))
-    axes[0, 0].figure.legend(handles=handles, loc="outside lower center", fontsize=9, ncol=len(handles),
-                             frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", fontsize=9, ncol=len(handles), frameon=False)
 
 
 # --------------------------------------------------------------------------------------------- top view
