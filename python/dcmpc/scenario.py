@@ -78,10 +78,6 @@ class Scenario:
     source: Optional[str] = None
     profile: Optional[ForceProfile] = None
 
-    @property
-    def controller_type(self) -> str:
-        return self.controller["type"]
-
     def to_dict(self) -> Dict[str, Any]:
         """The scenario as resolved: plain TOML/JSON data; ``load_scenario(s.to_dict()) == s``."""
         return {
@@ -105,14 +101,11 @@ class Scenario:
     def core_parameters(self) -> CoreParameters:
         """Fresh ``_core`` parameter objects for :class:`dcmpc._core.WalkingSimulation`."""
         r = _core.RobotParameters()
-        for k in ("mass", "com_height", "gravity", "inertia_roll", "inertia_pitch", "foot_length", "foot_width",
-                  "pelvis_width"):
+        for k in ROBOT.fields:
             setattr(r, k, self.robot[k])
         torso = _core.TorsoLimits()
-        for k in ("angle_min", "angle_max", "velocity_max", "accel_max"):
-            setattr(torso, k, np.array(self.robot["torso"][k], dtype=float))
-        torso.return_kp = self.robot["torso"]["return_kp"]
-        torso.return_kd = self.robot["torso"]["return_kd"]
+        for k, value in self.robot["torso"].items():  # Vec2 fields -> numpy (the bindings reject lists)
+            setattr(torso, k, np.array(value, dtype=float) if isinstance(value, tuple) else value)
         r.torso = torso
 
         g = _core.GaitParameters()
