@@ -104,16 +104,10 @@ def _run_simulate(args: argparse.Namespace) -> int:
 
 def _summary_line(result) -> str:
     s = result.summary()
-    if s["recovered"]:
-        outcome = "recovered"
-    elif s["fell"]:
-        outcome = f"FELL at {s['fall_time_s']:.3f} s"
-    else:
-        outcome = "did not finish"
     ix, iy = s["applied_impulse_Ns"]
     push = (f"push ({ix:.2f}, {iy:.2f}) N·s from {s['push_start_time_s']:.3f} s" if s["push_start_time_s"] is not None
             else "no push applied")
-    return (f"{s['controller']}: {outcome}; max |DCM error| {s['max_dcm_error_m']:.4f} m; {push}; "
+    return (f"{s['controller']}: {result.outcome()}; max |DCM error| {s['max_dcm_error_m']:.4f} m; {push}; "
             f"{s['end_time_s']:.2f} s walked in {1000 * s['wall_time_s']:.0f} ms")
 
 

@@ -24,7 +24,7 @@ from typing import Any, Callable, Dict, Mapping, Optional
 
 from . import _core
 from .errors import ScenarioError
-from .fields import Choice, Field, Float, Table, type_name, show, unknown_key_error
+from .fields import Choice, Field, Float, Table, got, unknown_key_error
 
 
 @dataclass(frozen=True)
@@ -91,7 +91,7 @@ def parse_table(raw: Any, default_type: str) -> dict:
     if raw is None:
         raw = {}
     if not isinstance(raw, Mapping):
-        raise ScenarioError("controller", f"must be a table, got {type_name(raw)} {show(raw)}")
+        raise ScenarioError("controller", f"must be a table, got {got(raw)}")
     name = type_field(default_type).parse(raw.get("type", default_type), "controller.type")
     entry = _REGISTRY[name]
     for k in raw:

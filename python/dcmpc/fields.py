@@ -47,6 +47,11 @@ def show(value: Any) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
+def got(value: Any) -> str:
+    """``"string 'abc'"``, ``"integer 5"``: a wrongly typed value in an error message."""
+    return f"{type_name(value)} {show(value)}"
+
+
 def fmt_number(v: float) -> str:
     """Compact number for ranges: 0.2, 5, 1e5, -1.5708."""
     if math.isfinite(v) and v == int(v) and abs(v) >= 1e4:
@@ -117,7 +122,7 @@ class Float(Field):
         lo = self.lo if lo is None else lo
         hi = self.hi if hi is None else hi
         if not _is_number(value):
-            raise ScenarioError(key, f"must be a number in {self.describe(lo, hi)}, got {type_name(value)} {show(value)}")
+            raise ScenarioError(key, f"must be a number in {self.describe(lo, hi)}, got {got(value)}")
         v = float(value)
         if v in self.special:
             return v
@@ -143,7 +148,7 @@ class Int(Field):
         lo = self.lo if lo is None else lo
         hi = self.hi if hi is None else hi
         if not (isinstance(value, numbers.Integral) and _is_number(value)):
-            raise ScenarioError(key, f"must be an integer in {self.describe(lo, hi)}, got {type_name(value)} {show(value)}")
+            raise ScenarioError(key, f"must be an integer in {self.describe(lo, hi)}, got {got(value)}")
         v = int(value)
         if not lo <= v <= hi:
             raise ScenarioError(key, f"must be in {self.describe(lo, hi)}, got {v}")
@@ -159,7 +164,7 @@ class Bool(Field):
 
     def parse(self, value: Any, key: str) -> bool:
         if not isinstance(value, bool):
-            raise ScenarioError(key, f"must be true or false, got {type_name(value)} {show(value)}")
+            raise ScenarioError(key, f"must be true or false, got {got(value)}")
         return value
 
 
@@ -174,7 +179,7 @@ class Choice(Field):
 
     def parse(self, value: Any, key: str) -> str:
         if not isinstance(value, str):
-            raise ScenarioError(key, f"must be {self.describe()}, got {type_name(value)} {show(value)}")
+            raise ScenarioError(key, f"must be {self.describe()}, got {got(value)}")
         if value not in self.choices:
             close = difflib.get_close_matches(value, self.choices, n=1, cutoff=0.6)
             hint = f"; did you mean '{close[0]}'?" if close else ""
@@ -193,7 +198,7 @@ class ChoiceSet(Field):
 
     def parse(self, value: Any, key: str) -> Tuple[str, ...]:
         if isinstance(value, str) or not isinstance(value, (list, tuple)):
-            raise ScenarioError(key, f"must be {self.describe()}, got {type_name(value)} {show(value)}")
+            raise ScenarioError(key, f"must be {self.describe()}, got {got(value)}")
         seen = []
         for i, item in enumerate(value):
             Choice(default=None, choices=self.choices).parse(item, f"{key}[{i}]")
@@ -232,7 +237,7 @@ class Vec2(Field):
         if hasattr(value, "tolist") and not isinstance(value, (list, tuple)):
             value = value.tolist()
         if isinstance(value, str) or not isinstance(value, (list, tuple)) or len(value) != 2:
-            raise ScenarioError(key, f"must be an array of 2 numbers {self.describe()}, got {type_name(value)} {show(value)}")
+            raise ScenarioError(key, f"must be an array of 2 numbers {self.describe()}, got {got(value)}")
         out = []
         for i, item in enumerate(value):
             if not _is_number(item) or not math.isfinite(float(item)) or not self.lo[i] <= float(item) <= self.hi[i]:
@@ -255,7 +260,7 @@ class Text(Field):
 
     def parse(self, value: Any, key: str) -> str:
         if not isinstance(value, str) or not value.strip():
-            raise ScenarioError(key, f"must be {self.describe()}, got {type_name(value)} {show(value)}")
+            raise ScenarioError(key, f"must be {self.describe()}, got {got(value)}")
         return value
 
 
@@ -280,7 +285,7 @@ class Table:
         if raw is None:
             raw = {}
         if not isinstance(raw, Mapping):
-            raise ScenarioError(prefix, f"must be a table, got {type_name(raw)} {show(raw)}")
+            raise ScenarioError(prefix, f"must be a table, got {got(raw)}")
         valid = list(self.fields) + list(self.subtables)
         for k in raw:
             if k not in valid:

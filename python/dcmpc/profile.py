@@ -98,7 +98,8 @@ def read_profile(path: str) -> ForceProfile:
         if t and ti <= t[-1]:
             raise ScenarioError(KEY, f"{where}: times must be strictly increasing, got {ti!r} after {t[-1]!r} s")
         if math.hypot(xi, yi) > PUSH_FORCE_MAX:
-            raise ScenarioError(KEY, f"{where}: force magnitude must be <= {fmt_number(PUSH_FORCE_MAX)} N, got {math.hypot(xi, yi):g}")
+            raise ScenarioError(KEY, f"{where}: force magnitude must be <= {fmt_number(PUSH_FORCE_MAX)} N, "
+                                f"got {math.hypot(xi, yi):g}")
         t.append(ti)
         fx.append(xi)
         fy.append(yi)

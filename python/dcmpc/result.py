@@ -68,13 +68,22 @@ class Result:
 
     def __repr__(self) -> str:
         s = self.core_summary
-        state = "recovered" if s["recovered"] else (f"fell at {s['fall_time_s']:.3f} s" if s["fell"] else "not finished")
-        return f"<Result {self.controller}: {state}, max |DCM error| {s['max_dcm_error_m']:.4f} m, {len(self.t)} ticks>"
+        return (f"<Result {self.controller}: {self.outcome()}, max |DCM error| {s['max_dcm_error_m']:.4f} m, "
+                f"{len(self.t)} ticks>")
 
     # -- summary --------------------------------------------------------------------------------
     @property
     def recovered(self) -> bool:
         return bool(self.core_summary["recovered"])
+
+    def outcome(self) -> str:
+        """``"recovered"``, ``"FELL at 3.031 s"`` or ``"did not finish"`` (walk cut at the log capacity)."""
+        s = self.core_summary
+        if s["recovered"]:
+            return "recovered"
+        if s["fell"]:
+            return f"FELL at {s['fall_time_s']:.3f} s"
+        return "did not finish"
 
     def summary(self) -> Dict[str, Any]:
         """JSON-ready summary: the C++ summary fields plus ``controller``, ``scenario`` (as resolved),

@@ -88,15 +88,8 @@ def _push_text(result: "Result") -> str:
 
 
 def _title(result: "Result") -> str:
-    s = result.core_summary
-    if s["recovered"]:
-        outcome = "recovered"
-    elif s["fell"]:
-        outcome = f"FELL at {s['fall_time_s']:.2f} s"
-    else:
-        outcome = "did not finish"
-    return (f"controller '{result.controller}' · {_push_text(result)} · {outcome} "
-            f"(max |ξ_err| = {100 * s['max_dcm_error_m']:.1f} cm)")
+    return (f"controller '{result.controller}' · {_push_text(result)} · {result.outcome()} "
+            f"(max |ξ_err| = {100 * result.core_summary['max_dcm_error_m']:.1f} cm)")
 
 
 # --------------------------------------------------------------------------------------------- time series
