@@ -27,6 +27,8 @@ if(Python_Interpreter_FOUND)
   endif()
 endif()
 find_package(Eigen3 3.4 REQUIRED CONFIG)
+# ProxQP (header-only, PyPI: libproxsuite + cmeel-cereal + cmeel-simde) for the dense QP backend.
+find_package(proxsuite CONFIG REQUIRED)
 
 # ---------------------------------------------------------------------------
 # The core library, one folder per layer (model -> pattern -> controllers -> simulation).
@@ -42,6 +44,12 @@ add_library(dcmpc_core
   src/controllers/controller.cpp
   src/controllers/no_reaction.cpp
   src/controllers/ankle.cpp
+  src/controllers/nmpc/nmpc_parameters.cpp
+  src/controllers/nmpc/formulation.cpp
+  src/controllers/nmpc/nmpc_controller.cpp
+  src/solvers/qp.cpp
+  src/solvers/box_qp.cpp
+  src/solvers/proxqp_backend.cpp
   src/simulation/plant.cpp
   src/simulation/disturbance.cpp
   src/simulation/signal_log.cpp
@@ -52,7 +60,7 @@ set_target_properties(dcmpc_core PROPERTIES OUTPUT_NAME dcmpc EXPORT_NAME core)
 target_include_directories(dcmpc_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(dcmpc_core PUBLIC Eigen3::Eigen)
+target_link_libraries(dcmpc_core PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:proxsuite::proxsuite>)
 target_compile_features(dcmpc_core PUBLIC cxx_std_17)
 if(NOT MSVC)
   target_compile_options(dcmpc_core PRIVATE -Wall -Wextra -Wpedantic)

@@ -21,10 +21,13 @@ bool input_is_valid(const ControllerInput& in) noexcept {
   if (!std::isfinite(in.tick) || in.tick <= 0.0) return false;
   if (!finite2(in.dcm_error) || !finite2(in.dcm) || !finite2(in.dcm_ref) || !finite2(in.support_foot) ||
       !finite2(in.next_foothold) || !finite2(in.zmp_offset_min) || !finite2(in.zmp_offset_max) ||
-      !finite2(in.torso_angle) || !finite2(in.torso_velocity) || !finite2(in.previous_step_position_change) ||
+      !finite2(in.torso_angle) || !finite2(in.torso_velocity) || !finite2(in.hip_accel_min) ||
+      !finite2(in.hip_accel_max) || !finite2(in.previous_step_position_change) ||
       !std::isfinite(in.previous_step_time_change))
     return false;
   if ((in.zmp_offset_min.array() > in.zmp_offset_max.array()).any()) return false;
+  if ((in.hip_accel_min.array() > in.hip_accel_max.array()).any()) return false;
+  if (in.phase < 0 || (in.phase_count > 0 && in.phase >= in.phase_count)) return false;
   if (in.horizon) {
     if (in.horizon->length < 0 || in.horizon->length > kMaxHorizon) return false;
     for (int j = 0; j < in.horizon->length; ++j)

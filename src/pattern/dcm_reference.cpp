@@ -7,6 +7,13 @@
 
 namespace dcmpc {
 
+HorizonReference::HorizonReference() {
+  for (int j = 0; j < kMaxHorizon; ++j) {
+    dcm[static_cast<size_t>(j)].setZero();
+    foothold[static_cast<size_t>(j)].setZero();
+  }
+}
+
 DcmReferenceWindow::DcmReferenceWindow(PreviewGains gains, double omega, double tick, double integrator_scale)
     : gains_(std::move(gains)), omega_(omega), tick_(tick), integrator_scale_(integrator_scale),
       window_(gains_.preview_length() + 1, 2) {

@@ -65,6 +65,10 @@ Vec2 Disturbance::force(int phase, double time_in_step) {
     const PushParameters& p = pushes_[k];
     Active& a = state_[k];
     if (a.finished) continue;
+    if (!p.is_profile() && (p.duration <= 0.0 || (p.force.x() == 0.0 && p.force.y() == 0.0))) {
+      a.finished = true;  // no push
+      continue;
+    }
     if (!a.started) {
       if (phase == p.step + 1 && time_in_step >= p.time_in_step - 1e-9) {
         a.started = true;
@@ -83,7 +87,7 @@ Vec2 Disturbance::force(int phase, double time_in_step) {
       f = Vec2(interpolate(p.profile_time, p.profile_fx, elapsed), interpolate(p.profile_time, p.profile_fy, elapsed));
     } else {
       const long n_ticks = static_cast<long>(std::floor(p.duration / tick_ + 1e-9)) + 1;
-      if (p.duration <= 0.0 || a.ticks >= n_ticks) {
+      if (a.ticks >= n_ticks) {
         a.finished = true;
         continue;
       }

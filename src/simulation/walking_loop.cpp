@@ -55,8 +55,14 @@ std::string validate(const LoopSettings& s) {
     m << "simulation.control_period: must be a whole multiple of tick (" << s.tick << " s), got " << s.control_period;
   else if (!(s.horizon_stage_time >= 1e-3 && s.horizon_stage_time <= 0.2))
     m << "simulation.horizon_stage_time: must be in [0.001, 0.2] s, got " << s.horizon_stage_time;
-  else if (!(s.preview_time > 0.0 && s.preview_time <= 10.0))
-    m << "simulation.preview_time: must be in (0, 10] s, got " << s.preview_time;
+  else if (!(s.horizon_stage_time <= 0.1))
+    m << "simulation.horizon_stage_time: must be in [0.001, 0.1] s, got " << s.horizon_stage_time;
+  else if (!(s.preview_time >= std::max(s.tick, s.horizon_stage_time) && s.preview_time <= 10.0))
+    m << "simulation.preview_time: must be in [max(tick, horizon_stage_time), 10] s, got " << s.preview_time;
+  else if (!(s.preview_error_weight > 0.0 && s.preview_error_weight <= 1e6))
+    m << "simulation.preview_error_weight: must be in (0, 1e6], got " << s.preview_error_weight;
+  else if (!(s.preview_jerk_weight > 0.0 && s.preview_jerk_weight <= 1e6))
+    m << "simulation.preview_jerk_weight: must be in (0, 1e6], got " << s.preview_jerk_weight;
   else if (!(s.integrator_scale == -1.0 || (s.integrator_scale >= 0.0 && s.integrator_scale <= 1.0)))
     m << "simulation.integrator_scale: must be -1 (automatic) or in [0, 1], got " << s.integrator_scale;
   else if (!(s.fall_dcm_error > 0.0 && s.fall_dcm_error <= 100.0))
@@ -102,7 +108,7 @@ WalkingSimulation::WalkingSimulation(const RobotParameters& robot, const GaitPar
       log_(channel_names(), 0),
       zmp_window_(gains_tick_.preview_length() + 1, 2) {
   require(controller.horizon_length() >= 0 && controller.horizon_length() <= kMaxHorizon,
-          "controller.horizon: must be in [1, 64]");
+          "controller.horizon: must be in [0, 64] (0: no horizon needed)");
   // Capacity: every phase may be lengthened by at most 1 s by a controller; beyond that the
   // run is cut (and reported as not finished).
   const double max_time = initial_plan_.nominal_total_time() + 1.0 * initial_plan_.phase_count() + 1.0;
@@ -132,7 +138,7 @@ void WalkingSimulation::reset() {
   swing_start_ = left_foot_;
   swing_target_ = l;
   log_.clear();
-  const auto starts = std::move(summary_.phase_start_times);
+  auto starts = std::move(summary_.phase_start_times);  // keep the reserved capacity
   summary_ = SimulationSummary{};
   summary_.phase_start_times = std::move(starts);
   summary_.phase_start_times.clear();
@@ -165,7 +171,7 @@ const SimulationSummary& WalkingSimulation::run() {
   double t = 0.0;
   long k = 0;
   ControllerInput in;
-  in.tick = tick;
+  in.tick = static_cast<double>(control_every_) * tick;
   in.phase_count = plan_.phase_count();
   in.horizon = horizon > 0 ? &horizon_ : nullptr;
   auto set_swing = [&]() {  // at the start of a single-support phase: remember where the swing foot lifts off
@@ -240,6 +246,17 @@ const SimulationSummary& WalkingSimulation::run() {
       support_region(in.zmp_offset_min, in.zmp_offset_max);
       in.torso_angle = plant_.state().torso_angle;
       in.torso_velocity = plant_.state().torso_velocity;
+      // hip command interval this tick: the torso clamp minus the return PD the loop adds
+      for (int a = 0; a < 2; ++a) {
+        const AccelInterval iv = torso_accel_interval(in.torso_angle[a], in.torso_velocity[a], robot_.torso.angle_min[a],
+                                                      robot_.torso.angle_max[a], robot_.torso.velocity_max[a],
+                                                      robot_.torso.accel_max[a], tick);
+        const double pd = settings_.torso_return_pd
+                              ? -robot_.torso.return_kp * in.torso_angle[a] - robot_.torso.return_kd * in.torso_velocity[a]
+                              : 0.0;
+        in.hip_accel_min[a] = iv.lo - pd;
+        in.hip_accel_max[a] = iv.hi - pd;
+      }
       in.previous_step_position_change = previous_step_change_;
       in.previous_step_time_change = previous_step_time_change_;
       const auto t0 = std::chrono::steady_clock::now();
@@ -298,11 +315,7 @@ const SimulationSummary& WalkingSimulation::run() {
       (support == Support::kLeft ? right_foot_ : left_foot_) = p;
     }
 
-    // 9. plant
-    plant_.step_com(cmp, tick);
-    plant_.step_torso(hip_applied, tick);
-
-    // 10. log and bookkeeping
+    // 9. log (every channel at the instant t, after the push, before the plant step)
     summary_.max_dcm_error = std::max(summary_.max_dcm_error, xi_err.norm());
     if (zmp_out) ++summary_.zmp_outside_ticks;
     if (cmp_out) {
@@ -310,6 +323,10 @@ const SimulationSummary& WalkingSimulation::run() {
       if (summary_.first_cmp_outside_time < 0.0) summary_.first_cmp_outside_time = t;
     }
     write_log_row(t, push, xi_err, xi, xi_ref, com_ref, hip_cmd, hip_applied, cmp, zmp, zmp_out, cmp_out, solve_us);
+
+    // 10. plant
+    plant_.step_com(cmp, tick);
+    plant_.step_torso(hip_applied, tick);
     previous_step_change_ = applied_step_change_;
     previous_step_time_change_ = command_.step_time_change;
     xi_err_prev = xi_err;

@@ -450,14 +450,17 @@ TEST(WalkingLoop, RectangularPushTickCount) {
 
 // The same formula for duration 0 gives one tick (the released code's counter 0 <= 0/dt); the
 // implementation applies nothing. One of the two (header or code) is wrong.
-TEST(WalkingLoop, ZeroDurationPushFollowsTheDocumentedFormula) {
+TEST(WalkingLoop, ZeroDurationOrZeroForcePushIsNoPush) {
   dcmpc::AnkleController ankle(ankle_params());
-  WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push(30.0, 0.0, 1, 0.3, 0.0)}, LoopSettings{}, ankle);
-  const SimulationSummary& s = sim.run();
-  int pushed = 0;
-  for (double f : channel(sim.log(), "push_force_x")) pushed += f != 0.0;
-  EXPECT_EQ(pushed, 1) << "floor(0 / tick) + 1 = 1 tick";
-  EXPECT_NEAR(s.applied_impulse.x(), 30.0 * kTick, 1e-12);
+  for (const auto& p : {push(30.0, 0.0, 1, 0.3, 0.0), push(0.0, 0.0, 1, 0.3, 0.05)}) {
+    WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {p}, LoopSettings{}, ankle);
+    const SimulationSummary& s = sim.run();
+    int pushed = 0;
+    for (double f : channel(sim.log(), "push_force_x")) pushed += f != 0.0;
+    EXPECT_EQ(pushed, 0) << "disturbance.hpp: duration 0 or zero force is no push";
+    EXPECT_EQ(s.applied_impulse.x(), 0.0);
+    EXPECT_LT(s.push_start_time, 0.0) << "a push that is no push never starts";
+  }
 }
 
 TEST(WalkingLoop, FallThresholdIsRespected) {

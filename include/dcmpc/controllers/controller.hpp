@@ -41,9 +41,11 @@ struct ControllerInput {
   Vec2 zmp_offset_max = Vec2::Zero();///< support region relative to support_foot [m] (upper corner)
   Vec2 torso_angle = Vec2::Zero();   ///< (roll, pitch) [rad]
   Vec2 torso_velocity = Vec2::Zero();///< (roll, pitch) [rad/s]
+  Vec2 hip_accel_min = Vec2::Constant(-1e3);  ///< (roll, pitch) command interval the torso can
+  Vec2 hip_accel_max = Vec2::Constant(1e3);   ///< execute this tick (limits minus return PD) [rad/s^2]
   Vec2 previous_step_position_change = Vec2::Zero();  ///< delta u applied on the previous tick [m]
   double previous_step_time_change = 0.0;             ///< delta T applied on the previous tick [s]
-  double tick = 0.001;               ///< control period [s]
+  double tick = 0.001;               ///< control period (time until the next controller call) [s]
   const HorizonReference* horizon = nullptr;  ///< reference over the horizon (may be null)
 };
 

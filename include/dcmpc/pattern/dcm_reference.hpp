@@ -2,7 +2,9 @@
 // DCM reference over the NMPC horizon (released code: dcmRefWindow.m, stepTimeRefHorizon.m).
 // From the current 1 kHz cart-table reference state, a preview controller with the horizon's
 // sampling (25 ms) is simulated forward; stage j (j = 0..H-1) holds the reference DCM
-// xi_ref(t + j Delta) = c + c'/omega of the predicted state before its update, the phase and the
+// xi_ref(t + j Delta) ~ c + c'/omega of the predicted state before its update (an estimate:
+// the 25 ms predictor differs from the 1 kHz controller by up to ~3 cm in the default walk,
+// see tests/cpp/test_dcm_reference.cpp), the phase and the
 // time in that phase, the phase's reference ZMP (foothold) and its nominal duration.
 //
 // | parameter         | unit | default      | allowed range | meaning                                      |
@@ -23,6 +25,7 @@ constexpr int kMaxHorizon = 64;
 
 /// Reference quantities of every horizon stage. Fixed capacity, no allocation.
 struct HorizonReference {
+  HorizonReference();  ///< all stages zero (Eigen vectors are not zeroed by {})
   int length = 0;                                 ///< number of valid stages H
   double stage_time = 0.025;                      ///< Delta [s]
   std::array<Vec2, kMaxHorizon> dcm{};            ///< xi_ref at the stage's start [m, world]

@@ -4,7 +4,8 @@
 // sample). A push starts on the first tick of phase step+1 with t_s >= time_in_step (released code
 // section 8.5) and, once started, continues across phase changes. A rectangular push lasts
 // floor(duration/tick) + 1 ticks as in the released code (0.05 s -> 51 ticks at 1 ms, i.e. 2 %
-// more impulse than F * duration; the applied impulse is reported).
+// more impulse than F * duration; the applied impulse is reported). A rectangular push with
+// duration 0 or zero force is no push at all (it never starts).
 //
 // | parameter     | unit | default     | allowed range               |
 // |---------------|------|-------------|-----------------------------|

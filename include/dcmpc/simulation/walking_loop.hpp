@@ -13,14 +13,14 @@
 //  6. apply: next foothold = nominal + delta u (live), T_step = T_ref + delta T;
 //  7. torso: theta'' = hip command (+ return PD), clamped to the angle/velocity/accel limits;
 //  8. CMP = support foothold + p_c + J theta''/(m g) with the applied theta'';
-//  9. exact LIPM step of the plant; 10. log.
+//  9. log (all channels at the tick's instant t); 10. exact LIPM step of the plant.
 //
 // | setting                          | unit | default | allowed range  | meaning                         |
 // |----------------------------------|------|---------|----------------|---------------------------------|
 // | tick                             | s    | 0.001   | [1e-4, 0.01]   | plant step and reference rate   |
 // | control_period                   | s    | 0.001   | [tick, 0.05]   | controller rate (multiple of tick)|
-// | horizon_stage_time               | s    | 0.025   | [1e-3, 0.2]    | Delta of the DCM-reference window|
-// | preview_time                     | s    | 1.6     | (0, 10]        | preview length (both predictors)|
+// | horizon_stage_time               | s    | 0.025   | [1e-3, 0.1]    | Delta of the DCM-reference window|
+// | preview_time                     | s    | 1.6     | [max(tick, stage), 10] | preview length (both predictors)|
 // | preview_error_weight             | -    | 10      | (0, 1e6]       | Q_e                             |
 // | preview_jerk_weight              | -    | 0.01    | (0, 1e6]       | R                               |
 // | integrator_scale                 | -    | -1      | -1 or [0, 1]   | -1: tick/Delta (consistent); 1: released code |

@@ -1,0 +1,110 @@
+#pragma once
+// The NMPC problem of paper Sec. III as data: variables, cost, constraints and their Jacobians.
+// Derivation and the differences to the paper and to the released code: docs/formulation.md.
+//
+// Stage i = 0..H-1 owns 11 variables (stage-wise layout):
+//   [ xi_{i+1} (2) | p_c (2) | delta_u (2) | delta_b (2) | delta_T | theta''_roll | theta''_pitch ]
+// xi_0 is the measured DCM error (a parameter). CMP offset c_i = p_c,i + k .* (theta''_pitch,
+// theta''_roll) with k = J/(m g) (x gets pitch, y gets roll).
+//
+// Equalities per stage and axis:
+//   dynamics:  xi_{i+1} = alpha xi_i - beta c_i
+//       consistent: alpha = e^{omega Delta}, beta = alpha - 1 (exact for a constant CMP over Delta)
+//       reference:  alpha = 1 + omega Delta, beta = omega Delta (paper eq. (6), forward Euler)
+//   end of step (paper eq. (7), derived in docs/formulation.md):
+//     delta_u + delta_b = r_i E_i (e^{omega delta_T} - 1) + (xi_i - c_i) E_i e^{omega delta_T} + c_i
+//       consistent: r_i = xi_ref,i - u_i (reference DCM relative to the support foot of stage i's
+//                   phase), E_i = e^{omega (T_i - tau_i)} with tau_i the stage's own time in its
+//                   phase (t_s + i Delta in the current step); a stage that lies in a later phase
+//                   refers to the end of that phase;
+//       reference:  r_i = xi_ref,i (world frame), E_i = e^{omega (T_i - t_s)} (one t_s for all).
+// Bounds (eqs. (8)-(12)) are simple bounds on single variables; see build_bounds().
+#include "dcmpc/controllers/controller.hpp"
+#include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
+#include "dcmpc/solvers/qp.hpp"
+
+#include <array>
+
+namespace dcmpc {
+
+namespace nmpc {
+constexpr int kStageSize = 11;
+enum Index : int {
+  kStateX = 0, kStateY = 1,
+  kZmpX = 2, kZmpY = 3,
+  kStepX = 4, kStepY = 5,
+  kOffsetX = 6, kOffsetY = 7,
+  kTime = 8,
+  kHipRoll = 9, kHipPitch = 10,
+};
+constexpr double kFree = 1e3;  ///< magnitude used as "unbounded" for states and delta_b
+// Condensed layout (states and delta_b eliminated), 7 variables per stage:
+constexpr int kReducedStageSize = 7;
+enum ReducedIndex : int { kRZmpX = 0, kRZmpY = 1, kRStepX = 2, kRStepY = 3, kRTime = 4, kRHipRoll = 5, kRHipPitch = 6 };
+/// Full-layout index of each reduced variable.
+constexpr int kReducedToFull[kReducedStageSize] = {kZmpX, kZmpY, kStepX, kStepY, kTime, kHipRoll, kHipPitch};
+}  // namespace nmpc
+
+class NmpcFormulation {
+ public:
+  explicit NmpcFormulation(const NmpcParameters& p);
+
+  int horizon() const { return H_; }
+  int variables() const { return nmpc::kStageSize * H_; }
+  int equalities() const { return 4 * H_; }
+  static int index(int stage, int k) { return nmpc::kStageSize * stage + k; }
+
+  /// Reads the controller input: xi_0, per-stage r_i, E_i and the bounds. No allocation.
+  void set_input(const ControllerInput& in);
+  /// Cost Hessian (2 diag(Q, R), constant) and gradient (0) into qp.
+  void fill_cost(DenseQp& qp) const;
+  /// Bounds lb/ub into qp.
+  void fill_bounds(DenseQp& qp) const;
+  /// Equalities linearised at v:  A(v) w = A(v) v - F(v)  (the QP is solved for the new iterate w).
+  void fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) const;
+  /// Condensed sub-QP at the linearisation point v: the dynamics give the states and the
+  /// linearised end-of-step relation gives delta_b as affine functions of the 7H remaining
+  /// inputs, so the QP is  min 1/2 z'Hz + g'z  s.t. lb <= z <= ub  (no equalities). Its solution
+  /// equals the full sub-QP's (fill_equalities) exactly. qp must be sized (7H, 0, 0).
+  void fill_condensed(const Eigen::VectorXd& v, DenseQp& qp);
+  /// Full-layout iterate from the condensed solution z (states by the dynamics, delta_b by the
+  /// relation linearised at v).
+  void expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out) const;
+  int reduced_variables() const { return nmpc::kReducedStageSize * H_; }
+
+  /// Residual of all equalities at v (4H values: dynamics x,y then end-of-step x,y per stage).
+  void residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::VectorXd> out) const;
+  /// Cost value at v.
+  double cost(const Eigen::VectorXd& v) const;
+  /// Scale of every variable for the convergence test (bound ranges, or 0.1 m / 1 rad/s^2).
+  const Eigen::VectorXd& scale() const { return scale_; }
+
+  // Stage data (for tests, the Python layer and the attribution analysis).
+  const Vec2& initial_error() const { return xi0_; }
+  const Vec2& dcm_ref_lever(int i) const { return r_[static_cast<size_t>(i)]; }
+  double time_lever(int i) const { return E_[static_cast<size_t>(i)]; }
+  double alpha() const { return alpha_; }
+  double beta() const { return beta_; }
+  const Eigen::VectorXd& lower() const { return lb_; }
+  const Eigen::VectorXd& upper() const { return ub_; }
+  const NmpcParameters& parameters() const { return p_; }
+
+ private:
+  Vec2 stage_cmp(const Eigen::VectorXd& v, int i) const;
+  NmpcParameters p_;
+  int H_;
+  double alpha_, beta_;
+  Vec2 xi0_ = Vec2::Zero();
+  std::array<Vec2, kMaxHorizon> r_{};
+  std::array<double, kMaxHorizon> E_{};
+  Eigen::VectorXd lb_, ub_, scale_;
+  // condensing workspace (sized at construction)
+  Eigen::MatrixXd gamma_;           // gamma_(k, j): d xi_k / d c_j (k = 0..H, j < k)
+  Eigen::VectorXd alpha_pow_;       // alpha^k
+  Eigen::MatrixXd gram_[2];         // per axis: c-c block
+  Eigen::MatrixXd cross_u_[2], cross_t_[2];  // per axis: c - delta_u_i, c - delta_T_i
+  Eigen::VectorXd lin_c_[2];        // per axis: gradient wrt c
+  Eigen::VectorXd row_;             // scratch row (c coefficients)
+};
+
+}  // namespace dcmpc

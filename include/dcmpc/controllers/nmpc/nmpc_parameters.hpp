@@ -1,0 +1,91 @@
+#pragma once
+// Parameters of the seamless-reaction NMPC (paper Sec. III, Table I). Defaults: Table I
+// "flat foot", H = 15, Delta = 25 ms, variant "consistent".
+//
+// Weights (eq. (4); cost = sum_i xi_i' Q xi_i + sum_i v_i' R v_i, no factor 1/2):
+// | parameter              | unit      | default       | range      |
+// |------------------------|-----------|---------------|------------|
+// | dcm_error (x, y)       | 1/m^2     | (1, 1)        | (0, 1e8]   |
+// | zmp_offset (x, y)      | 1/m^2     | (10, 50)      | (0, 1e8]   |
+// | step_position (x, y)   | 1/m^2     | (1, 100)      | (0, 1e8]   |
+// | dcm_offset (x, y)      | 1/m^2     | (1000, 1000)  | (0, 1e8]   |
+// | step_time              | 1/s^2     | 100           | (0, 1e8]   |
+// | hip (roll, pitch)      | s^4/rad^2 | (0.1, 0.01)   | (0, 1e8]   |
+//
+// Limits (eqs. (8)-(12)):
+// | parameter                     | unit     | default          | range          |
+// |-------------------------------|----------|------------------|----------------|
+// | zmp_offset_max (x, y)         | m        | (0.09, 0.065)    | [0, 1]         | half foot size
+// | step_position_change_max (x,y)| m        | (0.3, 0.2)       | [0, 2]         |
+// | hip_accel_max (roll, pitch)   | rad/s^2  | 17.4533 (1000 deg/s^2) | [0, 1000] |
+// | step_time_change_min          | s        | -0.2             | [-5, 0]        |
+// | step_time_change_max          | s        | 0.0              | [0, 5]         |
+// | foot_speed_max (x, y)         | m/s      | (0.7, 0.6)       | [0, 100]       |
+//
+// Solver and model:
+// | parameter            | unit | default     | range         | meaning                                 |
+// |----------------------|------|-------------|---------------|-----------------------------------------|
+// | variant              | -    | consistent  | enum          | consistent / reference (released code)  |
+// | horizon              | -    | 15          | [1, 64]       | H stages                                |
+// | stage_time           | s    | 0.025       | [1e-3, 0.2]   | Delta                                   |
+// | max_sqp_iterations   | -    | 3           | [1, 200]      | SQP cap (reference variant: 101)        |
+// | sqp_tolerance        | -    | 1e-6        | (0, 10]       | stop when the scaled step's inf-norm is below (reference: 2-norm of the raw step < 1) |
+// | max_qp_iterations    | -    | 200         | [1, 1e5]      | cap per QP                              |
+// | qp_tolerance         | -    | 1e-10       | (0, 1e-2]     | QP residual tolerance                   |
+// | warm_start           | -    | true        | bool          | shift the previous solution (reference: cold start) |
+// | omega                | 1/s  | 3.641       | (0, 100]      | sqrt(g / z_c)                           |
+// | cmp_per_hip_accel    | m s^2/rad | (J_x, J_y)/(m g) = 4.629e-3 | [0, 1] | CMP shift per (roll, pitch) accel |
+// | disable_*            | -    | false       | bool          | ablation: bounds of that strategy set to 0 |
+#include <Eigen/Core>
+#include <string>
+
+namespace dcmpc {
+
+using Vec2 = Eigen::Vector2d;
+
+enum class NmpcVariant : int { kConsistent = 0, kReference = 1 };
+
+struct NmpcWeights {
+  Vec2 dcm_error{1.0, 1.0};
+  Vec2 zmp_offset{10.0, 50.0};
+  Vec2 step_position{1.0, 100.0};
+  Vec2 dcm_offset{1000.0, 1000.0};
+  double step_time = 100.0;
+  Vec2 hip{0.1, 0.01};  ///< (roll, pitch)
+};
+
+struct NmpcLimits {
+  Vec2 zmp_offset_max{0.09, 0.065};
+  Vec2 step_position_change_max{0.3, 0.2};
+  Vec2 hip_accel_max{17.453292519943295, 17.453292519943295};  ///< (roll, pitch)
+  double step_time_change_min = -0.2;
+  double step_time_change_max = 0.0;
+  Vec2 foot_speed_max{0.7, 0.6};
+};
+
+struct NmpcParameters {
+  NmpcVariant variant = NmpcVariant::kConsistent;
+  int horizon = 15;
+  double stage_time = 0.025;
+  NmpcWeights weights{};
+  NmpcLimits limits{};
+  int max_sqp_iterations = 3;
+  double sqp_tolerance = 1e-6;
+  int max_qp_iterations = 200;
+  double qp_tolerance = 1e-10;
+  bool warm_start = true;
+  double omega = 3.6410;
+  Vec2 cmp_per_hip_accel{2.0 / (44.04 * 9.81), 2.0 / (44.04 * 9.81)};  ///< (roll -> y, pitch -> x)
+  bool disable_ankle = false;
+  bool disable_hip = false;
+  bool disable_step_position = false;
+  bool disable_step_timing = false;
+
+  /// The released code's settings (H = 20, cold start, ||dv|| < 1, at most 101 QPs).
+  static NmpcParameters reference_defaults();
+};
+
+/// Empty when valid, else a one-line message naming the field (prefix "controller.").
+std::string validate(const NmpcParameters& p);
+
+}  // namespace dcmpc

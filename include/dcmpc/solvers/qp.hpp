@@ -1,0 +1,64 @@
+#pragma once
+// The project's small dense QP interface. The problem
+//   min  1/2 x'Hx + g'x   s.t.  A x = b,   l <= C x <= u,   lb <= x <= ub
+// lives in one block sized at construction (n variables, n_eq equalities, n_in general
+// inequality rows); a backend solves it into a QpSolution that is also sized at construction
+// and doubles as the warm start (primal x, multipliers y for A, z for C, z_box for the bounds).
+// solve() is noexcept and must not allocate after the first call.
+#include <Eigen/Core>
+
+namespace dcmpc {
+
+enum class QpStatus : int {
+  kSolved = 0,
+  kIterationCap = 1,  ///< iteration cap reached; x is the last iterate
+  kInfeasible = 2,
+  kFailed = 3,        ///< numerical failure or a non-finite result
+};
+const char* to_string(QpStatus s);
+
+/// | setting         | unit | default | range      | meaning                                  |
+/// |-----------------|------|---------|------------|------------------------------------------|
+/// | max_iterations  | -    | 200     | [1, 1e5]   | cap on the backend's iterations          |
+/// | tolerance       | -    | 1e-10   | (0, 1e-2]  | absolute primal/dual residual tolerance  |
+/// | warm_start      | -    | true    | bool       | start from the QpSolution passed in      |
+struct QpSettings {
+  int max_iterations = 200;
+  double tolerance = 1e-10;
+  bool warm_start = true;
+};
+
+struct DenseQp {
+  DenseQp(int n, int n_eq, int n_in);
+  int n, n_eq, n_in;
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  Eigen::MatrixXd A;
+  Eigen::VectorXd b;
+  Eigen::MatrixXd C;
+  Eigen::VectorXd l, u;
+  Eigen::VectorXd lb, ub;
+  bool hessian_changed = true;  ///< set by the caller when H differs from the previous solve
+};
+
+struct QpSolution {
+  QpSolution(int n, int n_eq, int n_in);
+  Eigen::VectorXd x, y, z, z_box;
+  int iterations = 0;
+  QpStatus status = QpStatus::kFailed;
+  bool valid = false;  ///< x/y/z hold a previous solution usable as a warm start
+};
+
+class QpSolver {
+ public:
+  virtual ~QpSolver() = default;
+  virtual const char* name() const noexcept = 0;
+  virtual QpStatus solve(DenseQp& qp, QpSolution& solution, const QpSettings& settings) noexcept = 0;
+  /// Forget factorizations / warm-start data (e.g. after a structural change).
+  virtual void reset() noexcept {}
+};
+
+/// Max violation of the QP's constraints at x (equalities, rows, bounds).
+double qp_constraint_violation(const DenseQp& qp, const Eigen::VectorXd& x);
+
+}  // namespace dcmpc

@@ -1,0 +1,59 @@
+#include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace dcmpc {
+
+NmpcParameters NmpcParameters::reference_defaults() {
+  NmpcParameters p;
+  p.variant = NmpcVariant::kReference;
+  p.horizon = 20;
+  p.max_sqp_iterations = 101;
+  p.sqp_tolerance = 1.0;
+  p.warm_start = false;
+  return p;
+}
+
+namespace {
+bool ok(double v, double lo, double hi, bool lo_open = false) {
+  return std::isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi;
+}
+}  // namespace
+
+std::string validate(const NmpcParameters& p) {
+  std::ostringstream s;
+  auto check = [&](const char* name, double v, double lo, double hi, bool lo_open, const char* unit) {
+    if (!s.str().empty() || ok(v, lo, hi, lo_open)) return;
+    s << "controller." << name << ": must be in " << (lo_open ? "(" : "[") << lo << ", " << hi << "] " << unit
+      << ", got " << v;
+  };
+  if (p.horizon < 1 || p.horizon > 64) s << "controller.horizon: must be in [1, 64], got " << p.horizon;
+  check("stage_time", p.stage_time, 1e-3, 0.2, false, "s");
+  const NmpcWeights& w = p.weights;
+  for (int a = 0; a < 2; ++a) {
+    check("weights.dcm_error", w.dcm_error[a], 0, 1e8, true, "");
+    check("weights.zmp_offset", w.zmp_offset[a], 0, 1e8, true, "");
+    check("weights.step_position", w.step_position[a], 0, 1e8, true, "");
+    check("weights.dcm_offset", w.dcm_offset[a], 0, 1e8, true, "");
+    check("weights.hip", w.hip[a], 0, 1e8, true, "");
+    check("limits.zmp_offset_max", p.limits.zmp_offset_max[a], 0, 1, false, "m");
+    check("limits.step_position_change_max", p.limits.step_position_change_max[a], 0, 2, false, "m");
+    check("limits.hip_accel_max", p.limits.hip_accel_max[a], 0, 1000, false, "rad/s^2");
+    check("limits.foot_speed_max", p.limits.foot_speed_max[a], 0, 100, false, "m/s");
+    check("cmp_per_hip_accel", p.cmp_per_hip_accel[a], 0, 1, false, "m s^2/rad");
+  }
+  check("weights.step_time", w.step_time, 0, 1e8, true, "");
+  check("limits.step_time_change_min", p.limits.step_time_change_min, -5, 0, false, "s");
+  check("limits.step_time_change_max", p.limits.step_time_change_max, 0, 5, false, "s");
+  if (s.str().empty() && (p.max_sqp_iterations < 1 || p.max_sqp_iterations > 200))
+    s << "controller.max_sqp_iterations: must be in [1, 200], got " << p.max_sqp_iterations;
+  check("sqp_tolerance", p.sqp_tolerance, 0, 10, true, "");
+  if (s.str().empty() && (p.max_qp_iterations < 1 || p.max_qp_iterations > 100000))
+    s << "controller.max_qp_iterations: must be in [1, 100000], got " << p.max_qp_iterations;
+  check("qp_tolerance", p.qp_tolerance, 0, 1e-2, true, "");
+  check("omega", p.omega, 0, 100, true, "1/s");
+  return s.str();
+}
+
+}  // namespace dcmpc

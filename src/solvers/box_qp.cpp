@@ -1,0 +1,146 @@
+#include "dcmpc/solvers/box_qp.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace dcmpc {
+
+BoxQpSolver::BoxQpSolver(int n)
+    : n_(n), state_(static_cast<size_t>(n), 0), free_(static_cast<size_t>(n), 0), L_(n, n), rhs_(n), xf_(n), x_(n),
+      grad_(n) {}
+
+void BoxQpSolver::reset() noexcept { have_state_ = false; }
+
+// Solves H_FF x_F = -(g_F + H_FW x_W) for the current working set into xf_ (indexed like free_).
+bool BoxQpSolver::solve_free_subproblem(const DenseQp& qp) noexcept {
+  int m = 0;
+  for (int i = 0; i < n_; ++i)
+    if (state_[static_cast<size_t>(i)] == 0) free_[static_cast<size_t>(m++)] = i;
+  for (int a = 0; a < m; ++a) {
+    const int i = free_[static_cast<size_t>(a)];
+    double r = -qp.g[i];
+    for (int j = 0; j < n_; ++j)
+      if (state_[static_cast<size_t>(j)] != 0) r -= qp.H(i, j) * x_[j];
+    rhs_[a] = r;
+  }
+  // In-place Cholesky L L' = H_FF (lower triangle of L_).
+  for (int c = 0; c < m; ++c) {
+    const int ic = free_[static_cast<size_t>(c)];
+    double d = qp.H(ic, ic);
+    for (int k = 0; k < c; ++k) d -= L_(c, k) * L_(c, k);
+    if (!(d > 1e-300)) return false;
+    d = std::sqrt(d);
+    L_(c, c) = d;
+    for (int r = c + 1; r < m; ++r) {
+      double v = qp.H(free_[static_cast<size_t>(r)], ic);
+      for (int k = 0; k < c; ++k) v -= L_(r, k) * L_(c, k);
+      L_(r, c) = v / d;
+    }
+  }
+  for (int a = 0; a < m; ++a) {  // forward
+    double v = rhs_[a];
+    for (int k = 0; k < a; ++k) v -= L_(a, k) * xf_[k];
+    xf_[a] = v / L_(a, a);
+  }
+  for (int a = m - 1; a >= 0; --a) {  // backward
+    double v = xf_[a];
+    for (int k = a + 1; k < m; ++k) v -= L_(k, a) * xf_[k];
+    xf_[a] = v / L_(a, a);
+  }
+  return true;
+}
+
+QpStatus BoxQpSolver::solve(DenseQp& qp, QpSolution& s, const QpSettings& settings) noexcept {
+  s.iterations = 0;
+  if (qp.n != n_ || qp.n_eq != 0 || qp.n_in != 0) {
+    s.status = QpStatus::kFailed;
+    s.valid = false;
+    return s.status;
+  }
+  for (int i = 0; i < n_; ++i)
+    if (!(qp.lb[i] <= qp.ub[i])) {
+      s.status = QpStatus::kInfeasible;
+      s.valid = false;
+      return s.status;
+    }
+  const bool warm = settings.warm_start && have_state_;
+  // Initial point: the warm start projected onto the bounds, with its working set.
+  for (int i = 0; i < n_; ++i) {
+    signed char st = warm ? state_[static_cast<size_t>(i)] : 0;
+    if (qp.lb[i] == qp.ub[i]) st = -1;
+    if (st == -1) x_[i] = qp.lb[i];
+    else if (st == 1) x_[i] = qp.ub[i];
+    else x_[i] = std::clamp(s.x.size() == n_ && std::isfinite(s.x[i]) ? s.x[i] : 0.0, qp.lb[i], qp.ub[i]);
+    state_[static_cast<size_t>(i)] = st;
+  }
+  const double tol = 1e-12;
+  QpStatus status = QpStatus::kIterationCap;
+  for (int it = 0; it < settings.max_iterations; ++it) {
+    s.iterations = it + 1;
+    if (!solve_free_subproblem(qp)) {
+      status = QpStatus::kFailed;
+      break;
+    }
+    int m = 0;
+    for (int i = 0; i < n_; ++i)
+      if (state_[static_cast<size_t>(i)] == 0) ++m;
+    // Largest step toward the subproblem optimum that keeps the bounds.
+    double t = 1.0;
+    int block = -1;
+    signed char block_side = 0;
+    for (int a = 0; a < m; ++a) {
+      const int i = free_[static_cast<size_t>(a)];
+      const double target = xf_[a], cur = x_[i];
+      if (target < qp.lb[i] - tol) {
+        const double ti = (qp.lb[i] - cur) / (target - cur);
+        if (ti < t) { t = ti; block = i; block_side = -1; }
+      } else if (target > qp.ub[i] + tol) {
+        const double ti = (qp.ub[i] - cur) / (target - cur);
+        if (ti < t) { t = ti; block = i; block_side = 1; }
+      }
+    }
+    t = std::clamp(t, 0.0, 1.0);
+    for (int a = 0; a < m; ++a) {
+      const int i = free_[static_cast<size_t>(a)];
+      x_[i] = std::clamp(x_[i] + t * (xf_[a] - x_[i]), qp.lb[i], qp.ub[i]);
+    }
+    if (block >= 0) {
+      state_[static_cast<size_t>(block)] = block_side;
+      x_[block] = block_side < 0 ? qp.lb[block] : qp.ub[block];
+      continue;
+    }
+    // Subproblem optimum reached: check the multipliers of the bounds in the working set.
+    grad_.noalias() = qp.H * x_ + qp.g;
+    int release = -1;
+    double worst = 0.0;
+    const double gtol = 1e-12 * (1.0 + grad_.cwiseAbs().maxCoeff());
+    for (int i = 0; i < n_; ++i) {
+      const signed char st = state_[static_cast<size_t>(i)];
+      if (st == 0 || qp.lb[i] == qp.ub[i]) continue;
+      // at the lower bound the gradient must be >= 0, at the upper bound <= 0
+      const double viol = (st < 0) ? -grad_[i] : grad_[i];
+      if (viol > gtol && viol > worst) { worst = viol; release = i; }
+    }
+    if (release < 0) {
+      status = QpStatus::kSolved;
+      break;
+    }
+    state_[static_cast<size_t>(release)] = 0;
+  }
+  if (status == QpStatus::kSolved || status == QpStatus::kIterationCap) {
+    // multipliers of the bounds: z_box = -gradient on active bounds (lower: <= 0, upper: >= 0)
+    if (status == QpStatus::kIterationCap) grad_.noalias() = qp.H * x_ + qp.g;
+    for (int i = 0; i < n_; ++i) s.z_box[i] = state_[static_cast<size_t>(i)] != 0 ? -grad_[i] : 0.0;
+    s.x = x_;
+    have_state_ = true;
+    s.valid = x_.allFinite();
+    if (!s.valid) status = QpStatus::kFailed;
+  } else {
+    have_state_ = false;
+    s.valid = false;
+  }
+  s.status = status;
+  return status;
+}
+
+}  // namespace dcmpc

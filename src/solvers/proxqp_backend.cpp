@@ -1,0 +1,72 @@
+#include "dcmpc/solvers/proxqp_backend.hpp"
+
+#include <proxsuite/proxqp/dense/dense.hpp>
+
+#include <cmath>
+
+namespace dcmpc {
+
+namespace pq = proxsuite::proxqp;
+
+struct ProxQpBackend::Impl {
+  Impl(int n, int n_eq, int n_in) : qp(n, n_eq, n_in, true) {}
+  pq::dense::QP<double> qp;
+  bool initialised = false;
+};
+
+ProxQpBackend::ProxQpBackend(int n, int n_eq, int n_in) : impl_(std::make_unique<Impl>(n, n_eq, n_in)) {}
+ProxQpBackend::~ProxQpBackend() = default;
+
+void ProxQpBackend::reset() noexcept { impl_->initialised = false; }
+
+QpStatus ProxQpBackend::solve(DenseQp& d, QpSolution& s, const QpSettings& settings) noexcept {
+  try {
+    auto& qp = impl_->qp;
+    qp.settings.eps_abs = settings.tolerance;
+    qp.settings.eps_rel = 0.0;
+    qp.settings.max_iter = settings.max_iterations;
+    qp.settings.verbose = false;
+    // ProxQP's warm start (WARM_START, WARM_START_WITH_PREVIOUS_RESULT) diverged on the NMPC's
+    // sub-QPs here (false primal-infeasibility reports, then NaN), while cold solves of the same
+    // data were exact; so this backend always cold-starts (settings.warm_start is ignored).
+    qp.settings.initial_guess = pq::InitialGuessStatus::NO_INITIAL_GUESS;
+    if (!impl_->initialised) {
+      qp.init(d.H, d.g, d.A, d.b, d.C, d.l, d.u, d.lb, d.ub);
+      impl_->initialised = true;
+    } else if (d.hessian_changed) {
+      qp.update(d.H, d.g, d.A, d.b, d.C, d.l, d.u, d.lb, d.ub);
+    } else {
+      qp.update(proxsuite::nullopt, d.g, d.A, d.b, d.C, d.l, d.u, d.lb, d.ub);
+    }
+    d.hessian_changed = false;
+    qp.solve();
+    const auto& r = qp.results;
+    s.iterations = static_cast<int>(r.info.iter);
+    s.x = r.x;
+    s.y = r.y;
+    s.z = r.z.head(d.n_in);
+    s.z_box = r.z.tail(d.n);
+    if (!s.x.allFinite()) {
+      s.status = QpStatus::kFailed;
+    } else if (r.info.status == pq::QPSolverOutput::PROXQP_SOLVED) {
+      s.status = QpStatus::kSolved;
+    } else if (r.info.status == pq::QPSolverOutput::PROXQP_MAX_ITER_REACHED) {
+      s.status = QpStatus::kIterationCap;
+    } else if (r.info.status == pq::QPSolverOutput::PROXQP_PRIMAL_INFEASIBLE ||
+               r.info.status == pq::QPSolverOutput::PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE) {
+      s.status = QpStatus::kInfeasible;
+    } else {
+      s.status = QpStatus::kFailed;
+    }
+    s.valid = s.status == QpStatus::kSolved || s.status == QpStatus::kIterationCap;
+    if (!s.valid) impl_->initialised = false;  // re-initialise (fresh proximal parameters) next time
+    return s.status;
+  } catch (...) {
+    impl_->initialised = false;
+    s.valid = false;
+    s.status = QpStatus::kFailed;
+    return s.status;
+  }
+}
+
+}  // namespace dcmpc
