@@ -54,6 +54,7 @@ add_library(dcmpc_core
   src/simulation/disturbance.cpp
   src/simulation/signal_log.cpp
   src/simulation/walking_loop.cpp
+  src/simulation/recording_controller.cpp
 )
 add_library(dcmpc::core ALIAS dcmpc_core)
 set_target_properties(dcmpc_core PROPERTIES OUTPUT_NAME dcmpc EXPORT_NAME core)

@@ -7,11 +7,14 @@
 
 #include "dcmpc/controllers/ankle.hpp"
 #include "dcmpc/controllers/no_reaction.hpp"
+#include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
+#include "dcmpc/simulation/recording_controller.hpp"
 #include "dcmpc/pattern/footstep_plan.hpp"
 #include "dcmpc/pattern/preview_control.hpp"
 #include "dcmpc/simulation/walking_loop.hpp"
 
 #include <cstring>
+#include <nanobind/stl/unique_ptr.h>
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -53,6 +56,129 @@ nb::dict summary_dict(const SimulationSummary& s) {
   d["push_start_time_s"] = s.push_start_time < 0.0 ? nb::none() : nb::cast(s.push_start_time);
   d["max_solve_time_us"] = s.max_solve_time_us;
   d["phase_start_times_s"] = s.phase_start_times;
+  return d;
+}
+
+
+// ---- single-problem access (numpy dicts <-> ControllerInput) --------------------------------
+nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
+  nb::dict d;
+  d["time"] = in.time;
+  d["phase"] = in.phase;
+  d["phase_count"] = in.phase_count;
+  d["double_support"] = in.double_support;
+  d["step_adjustable"] = in.step_adjustable;
+  d["time_in_step"] = in.time_in_step;
+  d["step_duration_ref"] = in.step_duration_ref;
+  d["dcm_error"] = Eigen::Vector2d(in.dcm_error);
+  d["dcm"] = Eigen::Vector2d(in.dcm);
+  d["dcm_ref"] = Eigen::Vector2d(in.dcm_ref);
+  d["support_foot"] = Eigen::Vector2d(in.support_foot);
+  d["next_foothold"] = Eigen::Vector2d(in.next_foothold);
+  d["zmp_offset_min"] = Eigen::Vector2d(in.zmp_offset_min);
+  d["zmp_offset_max"] = Eigen::Vector2d(in.zmp_offset_max);
+  d["torso_angle"] = Eigen::Vector2d(in.torso_angle);
+  d["torso_velocity"] = Eigen::Vector2d(in.torso_velocity);
+  d["hip_accel_min"] = Eigen::Vector2d(in.hip_accel_min);
+  d["hip_accel_max"] = Eigen::Vector2d(in.hip_accel_max);
+  d["previous_step_position_change"] = Eigen::Vector2d(in.previous_step_position_change);
+  d["previous_step_time_change"] = in.previous_step_time_change;
+  d["tick"] = in.tick;
+  if (h) {
+    const int n = h->length;
+    Eigen::MatrixX2d dcm(n, 2), foot(n, 2);
+    Eigen::VectorXi phase(n);
+    Eigen::VectorXd tau(n), T(n);
+    for (int j = 0; j < n; ++j) {
+      dcm.row(j) = h->dcm[static_cast<size_t>(j)].transpose();
+      foot.row(j) = h->foothold[static_cast<size_t>(j)].transpose();
+      phase[j] = h->phase[static_cast<size_t>(j)];
+      tau[j] = h->time_in_phase[static_cast<size_t>(j)];
+      T[j] = h->step_duration[static_cast<size_t>(j)];
+    }
+    d["horizon_stage_time"] = h->stage_time;
+    d["horizon_dcm"] = dcm;
+    d["horizon_foothold"] = foot;
+    d["horizon_phase"] = phase;
+    d["horizon_time_in_phase"] = tau;
+    d["horizon_step_duration"] = T;
+  }
+  return d;
+}
+
+template <typename T>
+T get(const nb::dict& d, const char* key, T fallback) {
+  return d.contains(key) ? nb::cast<T>(d[key]) : fallback;
+}
+
+void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h) {
+  for (auto item : d) {
+    const std::string k = nb::cast<std::string>(item.first);
+    static const char* known[] = {"time", "phase", "phase_count", "double_support", "step_adjustable", "time_in_step",
+                                  "step_duration_ref", "dcm_error", "dcm", "dcm_ref", "support_foot", "next_foothold",
+                                  "zmp_offset_min", "zmp_offset_max", "torso_angle", "torso_velocity", "hip_accel_min",
+                                  "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "tick",
+                                  "horizon_stage_time", "horizon_dcm", "horizon_foothold", "horizon_phase",
+                                  "horizon_time_in_phase", "horizon_step_duration"};
+    bool ok = false;
+    for (const char* q : known) ok = ok || k == q;
+    if (!ok) throw nb::value_error(("problem: unknown key '" + k + "'").c_str());
+  }
+  in.time = get(d, "time", in.time);
+  in.phase = get(d, "phase", in.phase);
+  in.phase_count = get(d, "phase_count", in.phase_count);
+  in.double_support = get(d, "double_support", in.double_support);
+  in.step_adjustable = get(d, "step_adjustable", in.step_adjustable);
+  in.time_in_step = get(d, "time_in_step", in.time_in_step);
+  in.step_duration_ref = get(d, "step_duration_ref", in.step_duration_ref);
+  in.dcm_error = get<Eigen::Vector2d>(d, "dcm_error", in.dcm_error);
+  in.dcm = get<Eigen::Vector2d>(d, "dcm", in.dcm);
+  in.dcm_ref = get<Eigen::Vector2d>(d, "dcm_ref", in.dcm_ref);
+  in.support_foot = get<Eigen::Vector2d>(d, "support_foot", in.support_foot);
+  in.next_foothold = get<Eigen::Vector2d>(d, "next_foothold", in.next_foothold);
+  in.zmp_offset_min = get<Eigen::Vector2d>(d, "zmp_offset_min", in.zmp_offset_min);
+  in.zmp_offset_max = get<Eigen::Vector2d>(d, "zmp_offset_max", in.zmp_offset_max);
+  in.torso_angle = get<Eigen::Vector2d>(d, "torso_angle", in.torso_angle);
+  in.torso_velocity = get<Eigen::Vector2d>(d, "torso_velocity", in.torso_velocity);
+  in.hip_accel_min = get<Eigen::Vector2d>(d, "hip_accel_min", in.hip_accel_min);
+  in.hip_accel_max = get<Eigen::Vector2d>(d, "hip_accel_max", in.hip_accel_max);
+  in.previous_step_position_change = get<Eigen::Vector2d>(d, "previous_step_position_change", in.previous_step_position_change);
+  in.previous_step_time_change = get(d, "previous_step_time_change", in.previous_step_time_change);
+  in.tick = get(d, "tick", in.tick);
+  in.horizon = nullptr;
+  if (d.contains("horizon_dcm")) {
+    const Eigen::MatrixX2d dcm = nb::cast<Eigen::MatrixX2d>(d["horizon_dcm"]);
+    const int n = static_cast<int>(dcm.rows());
+    if (n < 1 || n > kMaxHorizon) throw nb::value_error("problem.horizon_dcm: must have 1..64 rows");
+    const Eigen::MatrixX2d foot = nb::cast<Eigen::MatrixX2d>(d["horizon_foothold"]);
+    const Eigen::VectorXi phase = nb::cast<Eigen::VectorXi>(d["horizon_phase"]);
+    const Eigen::VectorXd tau = nb::cast<Eigen::VectorXd>(d["horizon_time_in_phase"]);
+    const Eigen::VectorXd T = nb::cast<Eigen::VectorXd>(d["horizon_step_duration"]);
+    if (foot.rows() != n || phase.size() != n || tau.size() != n || T.size() != n)
+      throw nb::value_error("problem.horizon_*: all horizon arrays must have the same length");
+    h.length = n;
+    h.stage_time = get(d, "horizon_stage_time", 0.025);
+    for (int j = 0; j < n; ++j) {
+      h.dcm[static_cast<size_t>(j)] = dcm.row(j).transpose();
+      h.foothold[static_cast<size_t>(j)] = foot.row(j).transpose();
+      h.phase[static_cast<size_t>(j)] = phase[j];
+      h.time_in_phase[static_cast<size_t>(j)] = tau[j];
+      h.step_duration[static_cast<size_t>(j)] = T[j];
+    }
+    in.horizon = &h;
+  }
+}
+
+nb::dict output_dict(const ControllerOutput& o) {
+  nb::dict d;
+  d["zmp_offset"] = Eigen::Vector2d(o.zmp_offset);
+  d["hip_acceleration"] = Eigen::Vector2d(o.hip_acceleration);
+  d["step_position_change"] = Eigen::Vector2d(o.step_position_change);
+  d["step_time_change"] = o.step_time_change;
+  d["dcm_offset_change"] = Eigen::Vector2d(o.dcm_offset_change);
+  d["status"] = std::string(to_string(o.status));
+  d["sqp_iterations"] = o.sqp_iterations;
+  d["qp_iterations"] = o.qp_iterations;
   return d;
 }
 
@@ -145,6 +271,92 @@ NB_MODULE(_core, m) {
       .def_rw("min_remaining_time", &AnkleParameters::min_remaining_time)
       .def_rw("omega", &AnkleParameters::omega);
   nb::class_<AnkleController, Controller>(m, "AnkleController").def(nb::init<const AnkleParameters&>());
+
+
+  nb::enum_<NmpcVariant>(m, "NmpcVariant").value("consistent", NmpcVariant::kConsistent).value("reference", NmpcVariant::kReference);
+  nb::enum_<QpBackend>(m, "QpBackend").value("active_set", QpBackend::kActiveSet).value("proxqp", QpBackend::kProxQp);
+  nb::class_<NmpcWeights>(m, "NmpcWeights")
+      .def(nb::init<>())
+      .def_rw("dcm_error", &NmpcWeights::dcm_error)
+      .def_rw("zmp_offset", &NmpcWeights::zmp_offset)
+      .def_rw("step_position", &NmpcWeights::step_position)
+      .def_rw("dcm_offset", &NmpcWeights::dcm_offset)
+      .def_rw("step_time", &NmpcWeights::step_time)
+      .def_rw("hip", &NmpcWeights::hip);
+  nb::class_<NmpcLimits>(m, "NmpcLimits")
+      .def(nb::init<>())
+      .def_rw("zmp_offset_max", &NmpcLimits::zmp_offset_max)
+      .def_rw("step_position_change_max", &NmpcLimits::step_position_change_max)
+      .def_rw("hip_accel_max", &NmpcLimits::hip_accel_max)
+      .def_rw("step_time_change_min", &NmpcLimits::step_time_change_min)
+      .def_rw("step_time_change_max", &NmpcLimits::step_time_change_max)
+      .def_rw("foot_speed_max", &NmpcLimits::foot_speed_max);
+  nb::class_<NmpcParameters>(m, "NmpcParameters")
+      .def(nb::init<>())
+      .def_static("reference_defaults", &NmpcParameters::reference_defaults)
+      .def_rw("variant", &NmpcParameters::variant)
+      .def_rw("horizon", &NmpcParameters::horizon)
+      .def_rw("stage_time", &NmpcParameters::stage_time)
+      .def_rw("weights", &NmpcParameters::weights)
+      .def_rw("limits", &NmpcParameters::limits)
+      .def_rw("max_sqp_iterations", &NmpcParameters::max_sqp_iterations)
+      .def_rw("sqp_tolerance", &NmpcParameters::sqp_tolerance)
+      .def_rw("max_qp_iterations", &NmpcParameters::max_qp_iterations)
+      .def_rw("qp_tolerance", &NmpcParameters::qp_tolerance)
+      .def_rw("warm_start", &NmpcParameters::warm_start)
+      .def_rw("omega", &NmpcParameters::omega)
+      .def_rw("cmp_per_hip_accel", &NmpcParameters::cmp_per_hip_accel)
+      .def_rw("disable_ankle", &NmpcParameters::disable_ankle)
+      .def_rw("disable_hip", &NmpcParameters::disable_hip)
+      .def_rw("disable_step_position", &NmpcParameters::disable_step_position)
+      .def_rw("disable_step_timing", &NmpcParameters::disable_step_timing)
+      .def("validate", [](const NmpcParameters& p) { return validate(p); });
+  nb::class_<NmpcController, Controller>(m, "NmpcController")
+      .def(nb::init<const NmpcParameters&, QpBackend>(), "parameters"_a, "backend"_a = QpBackend::kActiveSet)
+      .def("reset", &NmpcController::reset)
+      .def(
+          "solve",
+          [](NmpcController& c, const nb::dict& problem) {
+            ControllerInput in;
+            HorizonReference h;
+            input_from_dict(problem, in, h);
+            ControllerOutput out;
+            c.compute(in, out);
+            nb::dict d = output_dict(out);
+            d["solution"] = Eigen::VectorXd(c.solution());
+            d["lower"] = Eigen::VectorXd(c.formulation().lower());
+            d["upper"] = Eigen::VectorXd(c.formulation().upper());
+            d["residual"] = c.last_residual();
+            d["last_step"] = c.last_step();
+            Eigen::VectorXd E(c.formulation().horizon());
+            Eigen::MatrixX2d r(c.formulation().horizon(), 2);
+            for (int i = 0; i < c.formulation().horizon(); ++i) {
+              E[i] = c.formulation().time_lever(i);
+              r.row(i) = c.formulation().dcm_ref_lever(i).transpose();
+            }
+            d["time_lever"] = E;
+            d["dcm_ref_lever"] = r;
+            d["alpha"] = c.formulation().alpha();
+            d["beta"] = c.formulation().beta();
+            return d;
+          },
+          "problem"_a, "Solve one problem (dict of ControllerInput fields and horizon_* arrays).");
+
+  nb::class_<RecordingController, Controller>(m, "RecordingController")
+      .def(nb::init<Controller&, int, int>(), "inner"_a, "capacity"_a, "every"_a = 1, nb::keep_alive<1, 2>())
+      .def("problems", [](const RecordingController& r) {
+        nb::list out;
+        for (const auto& rec : r.records()) {
+          nb::dict d = input_dict(rec.input, rec.has_horizon ? &rec.horizon : nullptr);
+          out.append(d);
+        }
+        return out;
+      })
+      .def("outputs", [](const RecordingController& r) {
+        nb::list out;
+        for (const auto& rec : r.records()) out.append(output_dict(rec.output));
+        return out;
+      });
 
   nb::class_<WalkingSimulation>(m, "WalkingSimulation")
       .def(nb::init<const RobotParameters&, const GaitParameters&, std::vector<PushParameters>, const LoopSettings&,
