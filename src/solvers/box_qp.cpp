@@ -23,25 +23,20 @@ bool BoxQpSolver::solve_free_subproblem(const DenseQp& qp) noexcept {
       if (state_[static_cast<size_t>(j)] != 0) r -= qp.H(i, j) * x_[j];
     rhs_[a] = r;
   }
-  // In-place Cholesky L L' = H_FF (lower triangle of L_).
-  for (int c = 0; c < m; ++c) {
-    const int ic = free_[static_cast<size_t>(c)];
-    double d = qp.H(ic, ic);
-    for (int k = 0; k < c; ++k) d -= L_(c, k) * L_(c, k);
+  // Gather H_FF, then in-place Cholesky L L' = H_FF (lower triangle of L_, row by row).
+  for (int r = 0; r < m; ++r) {
+    const int ir = free_[static_cast<size_t>(r)];
+    for (int c = 0; c <= r; ++c) L_(r, c) = qp.H(ir, free_[static_cast<size_t>(c)]);
+  }
+  for (int r = 0; r < m; ++r) {
+    for (int c = 0; c < r; ++c)
+      L_(r, c) = (L_(r, c) - L_.row(r).head(c).dot(L_.row(c).head(c))) / L_(c, c);
+    const double d = L_(r, r) - L_.row(r).head(r).squaredNorm();
     if (!(d > 1e-300)) return false;
-    d = std::sqrt(d);
-    L_(c, c) = d;
-    for (int r = c + 1; r < m; ++r) {
-      double v = qp.H(free_[static_cast<size_t>(r)], ic);
-      for (int k = 0; k < c; ++k) v -= L_(r, k) * L_(c, k);
-      L_(r, c) = v / d;
-    }
+    L_(r, r) = std::sqrt(d);
   }
-  for (int a = 0; a < m; ++a) {  // forward
-    double v = rhs_[a];
-    for (int k = 0; k < a; ++k) v -= L_(a, k) * xf_[k];
-    xf_[a] = v / L_(a, a);
-  }
+  for (int a = 0; a < m; ++a)  // forward
+    xf_[a] = (rhs_[a] - L_.row(a).head(a).dot(xf_.head(a))) / L_(a, a);
   for (int a = m - 1; a >= 0; --a) {  // backward
     double v = xf_[a];
     for (int k = a + 1; k < m; ++k) v -= L_(k, a) * xf_[k];

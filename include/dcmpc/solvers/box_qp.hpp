@@ -33,7 +33,9 @@ class BoxQpSolver final : public QpSolver {
   std::vector<signed char> state_;
   bool have_state_ = false;
   std::vector<int> free_;
-  Eigen::MatrixXd L_;          // Cholesky buffer (top-left |F| x |F| used)
+  // Cholesky buffer (top-left |F| x |F| used), row-major so that the inner products of the
+  // factorisation run over contiguous memory.
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> L_;
   Eigen::VectorXd rhs_, xf_, x_, grad_;
 };
 
