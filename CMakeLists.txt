@@ -44,6 +44,7 @@ add_library(dcmpc_core
   src/controllers/controller.cpp
   src/controllers/no_reaction.cpp
   src/controllers/ankle.cpp
+  src/controllers/baseline.cpp
   src/controllers/nmpc/nmpc_parameters.cpp
   src/controllers/nmpc/formulation.cpp
   src/controllers/nmpc/nmpc_controller.cpp

@@ -6,6 +6,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "dcmpc/controllers/ankle.hpp"
+#include "dcmpc/controllers/baseline.hpp"
 #include "dcmpc/controllers/no_reaction.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/simulation/recording_controller.hpp"
@@ -341,6 +342,37 @@ NB_MODULE(_core, m) {
             return d;
           },
           "problem"_a, "Solve one problem (dict of ControllerInput fields and horizon_* arrays).");
+
+  nb::enum_<BaselineAnkleLaw>(m, "BaselineAnkleLaw")
+      .value("deadbeat_ref", BaselineAnkleLaw::kDeadbeatRef)
+      .value("deadbeat_prev", BaselineAnkleLaw::kDeadbeatPrev)
+      .value("proportional", BaselineAnkleLaw::kProportional);
+  nb::class_<BaselineParameters>(m, "BaselineParameters")
+      .def(nb::init<>())
+      .def_rw("ankle_law", &BaselineParameters::ankle_law)
+      .def_rw("ankle_gain", &BaselineParameters::ankle_gain)
+      .def_rw("weights", &BaselineParameters::weights)
+      .def_rw("limits", &BaselineParameters::limits)
+      .def_rw("omega", &BaselineParameters::omega)
+      .def_rw("cmp_per_hip_accel", &BaselineParameters::cmp_per_hip_accel)
+      .def_rw("return_kp", &BaselineParameters::return_kp)
+      .def_rw("return_kd", &BaselineParameters::return_kd)
+      .def_rw("max_qp_iterations", &BaselineParameters::max_qp_iterations)
+      .def("validate", [](const BaselineParameters& p) { return validate(p); });
+  nb::class_<BaselineController, Controller>(m, "BaselineController")
+      .def(nb::init<const BaselineParameters&>(), "parameters"_a)
+      .def("reset", &BaselineController::reset)
+      .def("solve", [](BaselineController& c, const nb::dict& problem) {
+        ControllerInput in;
+        HorizonReference h;
+        input_from_dict(problem, in, h);
+        ControllerOutput out;
+        c.compute(in, out);
+        nb::dict d = output_dict(out);
+        d["stage1_zmp_offset"] = Eigen::Vector2d(out.aux0);
+        d["relation_residual"] = Eigen::Vector2d(c.last_relation_residual());
+        return d;
+      }, "problem"_a);
 
   nb::class_<RecordingController, Controller>(m, "RecordingController")
       .def(nb::init<Controller&, int, int>(), "inner"_a, "capacity"_a, "every"_a = 1, nb::keep_alive<1, 2>())
