@@ -105,7 +105,8 @@ QpStatus BoxQpSolver::solve(DenseQp& qp, QpSolution& s, const QpSettings& settin
       continue;
     }
     // Subproblem optimum reached: check the multipliers of the bounds in the working set.
-    grad_.noalias() = qp.H * x_ + qp.g;
+    grad_.noalias() = qp.H * x_;  // product first: H * x + g would evaluate into a temporary
+    grad_ += qp.g;
     int release = -1;
     double worst = 0.0;
     const double gtol = 1e-12 * (1.0 + grad_.cwiseAbs().maxCoeff());
@@ -124,7 +125,10 @@ QpStatus BoxQpSolver::solve(DenseQp& qp, QpSolution& s, const QpSettings& settin
   }
   if (status == QpStatus::kSolved || status == QpStatus::kIterationCap) {
     // multipliers of the bounds: z_box = -gradient on active bounds (lower: <= 0, upper: >= 0)
-    if (status == QpStatus::kIterationCap) grad_.noalias() = qp.H * x_ + qp.g;
+    if (status == QpStatus::kIterationCap) {
+      grad_.noalias() = qp.H * x_;
+      grad_ += qp.g;
+    }
     for (int i = 0; i < n_; ++i) s.z_box[i] = state_[static_cast<size_t>(i)] != 0 ? -grad_[i] : 0.0;
     s.x = x_;
     have_state_ = true;

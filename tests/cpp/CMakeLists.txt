@@ -8,6 +8,7 @@ set(DCMPC_TESTS
   test_controllers
   test_walking_loop
   test_allocations
+  test_baseline
 )
 find_package(Threads REQUIRED)
 foreach(t ${DCMPC_TESTS})
