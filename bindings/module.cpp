@@ -275,7 +275,10 @@ NB_MODULE(_core, m) {
 
 
   nb::enum_<NmpcVariant>(m, "NmpcVariant").value("consistent", NmpcVariant::kConsistent).value("reference", NmpcVariant::kReference);
-  nb::enum_<QpBackend>(m, "QpBackend").value("active_set", QpBackend::kActiveSet).value("proxqp", QpBackend::kProxQp);
+  nb::enum_<QpBackend>(m, "QpBackend")
+      .value("riccati", QpBackend::kRiccati)
+      .value("active_set", QpBackend::kActiveSet)
+      .value("proxqp", QpBackend::kProxQp);
   nb::class_<NmpcWeights>(m, "NmpcWeights")
       .def(nb::init<>())
       .def_rw("dcm_error", &NmpcWeights::dcm_error)
@@ -313,7 +316,7 @@ NB_MODULE(_core, m) {
       .def_rw("disable_step_timing", &NmpcParameters::disable_step_timing)
       .def("validate", [](const NmpcParameters& p) { return validate(p); });
   nb::class_<NmpcController, Controller>(m, "NmpcController")
-      .def(nb::init<const NmpcParameters&, QpBackend>(), "parameters"_a, "backend"_a = QpBackend::kActiveSet)
+      .def(nb::init<const NmpcParameters&, QpBackend>(), "parameters"_a, "backend"_a = QpBackend::kRiccati)
       .def("reset", &NmpcController::reset)
       .def(
           "solve",

@@ -385,3 +385,74 @@ void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v,
 }
 
 }  // namespace dcmpc
+
+namespace dcmpc {
+
+using namespace nmpc;
+
+void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) const {
+  const int H = H_;
+  const double w = p_.omega;
+  const NmpcWeights& W = p_.weights;
+  const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
+  const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
+  const int zmp_of_axis[2] = {kRZmpX, kRZmpY};
+  const int step_of_axis[2] = {kRStepX, kRStepY};
+  qp.horizon = H;
+  qp.x0 = xi0_;
+  const double wz[kReducedStageSize] = {W.zmp_offset.x(), W.zmp_offset.y(), W.step_position.x(), W.step_position.y(),
+                                        W.step_time, W.hip[0], W.hip[1]};
+  for (int i = 0; i < H; ++i) {
+    auto& st = qp.stage[static_cast<size_t>(i)];
+    const int o = kStageSize * i;
+    st.A = alpha_ * Eigen::Matrix2d::Identity();
+    st.B.setZero();
+    st.c.setZero();
+    for (int a = 0; a < 2; ++a) {
+      st.B(a, zmp_of_axis[a]) = -beta_;
+      st.B(a, hip_of_axis[a]) = -beta_ * k[a];
+    }
+    // state cost of x_i (i >= 1; x_0 is given), 1/2 x'(2Q)x
+    st.Q.setZero();
+    if (i > 0) st.Q.diagonal() = 2.0 * W.dcm_error;
+    st.S.setZero();
+    st.R.setZero();
+    st.q.setZero();
+    st.r.setZero();
+    for (int q = 0; q < kReducedStageSize; ++q) {
+      st.R(q, q) = 2.0 * wz[q];
+      st.lb[q] = lb_[o + kReducedToFull[q]];
+      st.ub[q] = ub_[o + kReducedToFull[q]];
+    }
+    const double dT = v[o + kTime];
+    const double eT = std::exp(w * dT);
+    const double E = E_[static_cast<size_t>(i)];
+    for (int a = 0; a < 2; ++a) {
+      // delta_b_{i,a} = e0 + gx x_{i,a} + rho_u . u_i   (the linearised relation)
+      const double cbar = v[o + kZmpX + a] + k[a] * v[o + (a == 0 ? kHipPitch : kHipRoll)];
+      const double xbar = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
+      const double r = r_[static_cast<size_t>(i)][a];
+      const double rhs = r * E * (eT - 1.0) + (xbar - cbar) * E * eT + cbar;
+      const double gT = w * E * eT * (r + xbar - cbar);
+      const double gc = 1.0 - E * eT;
+      const double gx = E * eT;
+      const double e0 = rhs - gT * dT - gc * cbar - gx * xbar;
+      Eigen::Matrix<double, kReducedStageSize, 1> ru = Eigen::Matrix<double, kReducedStageSize, 1>::Zero();
+      ru[kRTime] = gT;
+      ru[zmp_of_axis[a]] = gc;
+      ru[hip_of_axis[a]] = gc * k[a];
+      ru[step_of_axis[a]] = -1.0;
+      const double Wb2 = 2.0 * W.dcm_offset[a];
+      st.R.noalias() += Wb2 * ru * ru.transpose();
+      st.r.noalias() += Wb2 * e0 * ru;
+      st.S.col(a).noalias() += Wb2 * gx * ru;
+      st.Q(a, a) += Wb2 * gx * gx;
+      st.q[a] += Wb2 * e0 * gx;
+    }
+  }
+  qp.QN.setZero();
+  qp.QN.diagonal() = 2.0 * W.dcm_error;
+  qp.qN.setZero();
+}
+
+}  // namespace dcmpc

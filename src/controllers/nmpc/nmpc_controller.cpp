@@ -26,6 +26,7 @@ NmpcController::NmpcController(const NmpcParameters& p, QpBackend backend)
       qp_solution_(qp_.n, qp_.n_eq, 0),
       v_(Eigen::VectorXd::Zero(formulation_.variables())),
       v_next_(Eigen::VectorXd::Zero(formulation_.variables())),
+      z_(Eigen::VectorXd::Zero(formulation_.reduced_variables())),
       residual_(Eigen::VectorXd::Zero(formulation_.equalities())) {
   switch (backend) {
     case QpBackend::kProxQp:
@@ -34,6 +35,10 @@ NmpcController::NmpcController(const NmpcParameters& p, QpBackend backend)
       break;
     case QpBackend::kActiveSet:
       solver_ = std::make_unique<BoxQpSolver>(qp_.n);
+      break;
+    case QpBackend::kRiccati:
+      stage_qp_ = std::make_unique<NmpcStageQp>();
+      riccati_ = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();
       break;
     default:
       throw std::invalid_argument("controller.qp_backend: unknown backend");
@@ -54,7 +59,8 @@ void NmpcController::reset() noexcept {
   plan_phase_ = -1;
   have_last_good_ = false;
   qp_solution_.valid = false;
-  solver_->reset();
+  if (solver_) solver_->reset();
+  if (riccati_) riccati_->reset();
   qp_.hessian_changed = true;
 }
 
@@ -134,19 +140,31 @@ Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out)
   }
   v_ = v_.cwiseMax(formulation_.lower()).cwiseMin(formulation_.upper());
   const bool condensed = backend_ == QpBackend::kActiveSet;
-  if (!condensed) formulation_.fill_bounds(qp_);
+  const bool stagewise = backend_ == QpBackend::kRiccati;
+  if (backend_ == QpBackend::kProxQp) formulation_.fill_bounds(qp_);
 
   Status status = Status::kIterationCap;
   int qp_iters = 0;
   bool solved_once = false;
   last_step_ = 0.0;
   for (int it = 0; it < p_.max_sqp_iterations; ++it) {
-    if (condensed) {
+    QpStatus qs;
+    if (stagewise) {
+      formulation_.fill_stagewise(v_, *stage_qp_);
+      const StagewiseStatus ss = riccati_->solve(*stage_qp_, p_.max_qp_iterations, true);
+      qs = ss == StagewiseStatus::kSolved ? QpStatus::kSolved
+           : ss == StagewiseStatus::kIterationCap ? QpStatus::kIterationCap
+           : ss == StagewiseStatus::kInfeasible ? QpStatus::kInfeasible : QpStatus::kFailed;
+      qp_solution_.iterations = riccati_->iterations();
+      for (int i = 0; i < formulation_.horizon(); ++i) z_.segment<kReducedStageSize>(kReducedStageSize * i) = riccati_->u(i);
+      if (!z_.allFinite()) qs = QpStatus::kFailed;
+    } else if (condensed) {
       formulation_.fill_condensed(v_, qp_);
       if (!qp_.H.allFinite() || !qp_.g.allFinite()) {
         status = Status::kQpFailure;
         break;
       }
+      qs = solver_->solve(qp_, qp_solution_, qp_settings_);
     } else {
       formulation_.fill_equalities(v_, qp_);
       if (!qp_.A.allFinite() || !qp_.b.allFinite()) {
@@ -154,8 +172,8 @@ Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out)
         break;
       }
       qp_solution_.x = v_;
+      qs = solver_->solve(qp_, qp_solution_, qp_settings_);
     }
-    const QpStatus qs = solver_->solve(qp_, qp_solution_, qp_settings_);
     qp_iters += qp_solution_.iterations;
     out.sqp_iterations = it + 1;
     if (qs != QpStatus::kSolved && qs != QpStatus::kIterationCap) {
@@ -163,7 +181,8 @@ Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out)
       break;
     }
     // step size (scaled inf-norm; reference: raw 2-norm as the released code)
-    if (condensed) formulation_.expand(qp_solution_.x, v_, v_next_);
+    if (stagewise) formulation_.expand(z_, v_, v_next_);
+    else if (condensed) formulation_.expand(qp_solution_.x, v_, v_next_);
     else v_next_ = qp_solution_.x;
     double step = 0.0;
     if (consistent) {

@@ -22,6 +22,7 @@
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
 #include "dcmpc/solvers/qp.hpp"
+#include "dcmpc/solvers/riccati_box_qp.hpp"
 
 #include <array>
 
@@ -44,6 +45,9 @@ enum ReducedIndex : int { kRZmpX = 0, kRZmpY = 1, kRStepX = 2, kRStepY = 3, kRTi
 /// Full-layout index of each reduced variable.
 constexpr int kReducedToFull[kReducedStageSize] = {kZmpX, kZmpY, kStepX, kStepY, kTime, kHipRoll, kHipPitch};
 }  // namespace nmpc
+
+/// The NMPC's sub-QP in stage-wise form: state = DCM error (2), input = the 7 reduced variables.
+using NmpcStageQp = StagewiseQp<2, nmpc::kReducedStageSize, kMaxHorizon>;
 
 class NmpcFormulation {
  public:
@@ -71,6 +75,10 @@ class NmpcFormulation {
   /// relation linearised at v).
   void expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out) const;
   int reduced_variables() const { return nmpc::kReducedStageSize * H_; }
+  /// The same condensed sub-QP in stage-wise (optimal-control) form for the Riccati solver:
+  /// x_{i+1} = alpha x_i - beta c_i, stage cost from the state rows, the delta_b rows (which
+  /// couple x_i and u_i) and the input weights.
+  void fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) const;
 
   /// Residual of all equalities at v (4H values: dynamics x,y then end-of-step x,y per stage).
   void residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::VectorXd> out) const;

@@ -23,14 +23,16 @@
 
 namespace dcmpc {
 
-/// kActiveSet (default): our condensed box-QP active-set solver (solvers/box_qp.hpp);
-/// kProxQp: ProxQP on the full (multiple-shooting) sub-QP. Both solve the same sub-QP.
-enum class QpBackend : int { kActiveSet = 0, kProxQp = 1 };
+/// kRiccati (default): our stage-wise active-set solver with Riccati subproblems
+/// (solvers/riccati_box_qp.hpp, O(H) per iteration); kActiveSet: our active-set solver on the
+/// dense condensed box QP (solvers/box_qp.hpp, O(H^3)); kProxQp: ProxQP on the full
+/// (multiple-shooting) sub-QP. All three solve the same sub-QP.
+enum class QpBackend : int { kActiveSet = 0, kProxQp = 1, kRiccati = 2 };
 
 class NmpcController final : public Controller {
  public:
   /// Throws std::invalid_argument on invalid parameters.
-  explicit NmpcController(const NmpcParameters& p, QpBackend backend = QpBackend::kActiveSet);
+  explicit NmpcController(const NmpcParameters& p, QpBackend backend = QpBackend::kRiccati);
   ~NmpcController() override;
   const char* name() const noexcept override { return "nmpc"; }
   void reset() noexcept override;
@@ -60,6 +62,9 @@ class NmpcController final : public Controller {
   DenseQp qp_;
   QpSolution qp_solution_;
   std::unique_ptr<QpSolver> solver_;
+  std::unique_ptr<NmpcStageQp> stage_qp_;
+  std::unique_ptr<RiccatiBoxQpSolver<2, nmpc::kReducedStageSize, kMaxHorizon>> riccati_;
+  Eigen::VectorXd z_;
   QpSettings qp_settings_;
   Eigen::VectorXd v_, v_next_, residual_;
   bool have_plan_ = false;

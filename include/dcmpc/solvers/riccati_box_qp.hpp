@@ -1,0 +1,245 @@
+#pragma once
+// Stage-wise QP solver for box-constrained linear-quadratic optimal-control problems
+//
+//   min  sum_{i<H} ( 1/2 x_i'Q_i x_i + u_i'S_i x_i + 1/2 u_i'R_i u_i + q_i'x_i + r_i'u_i )
+//        + 1/2 x_H'Q_H x_H + q_H'x_H
+//   s.t. x_{i+1} = A_i x_i + B_i u_i + c_i,   x_0 given,   lb_i <= u_i <= ub_i
+//
+// (the NMPC's sub-QP: state = the 2-D DCM error, input = (p_c, du, dT, hip) per stage, with
+// delta_b eliminated as in the condensed form; docs/solver.md).
+//
+// Method: primal active set over the input bounds, as BoxQpSolver, but every subproblem (free
+// inputs optimal, fixed inputs at their bounds) is solved by one backward Riccati recursion and
+// one forward pass: O(H (NU^3 + NU^2 NX)) per iteration instead of O((NU H)^3). Multipliers of the
+// fixed inputs come from the costate lambda_{i+1} = P_{i+1} x_{i+1} + p_{i+1}:
+//   dJ/du_i = R_i u_i + S_i x_i + r_i + B_i' lambda_{i+1}.
+// The working set is warm-started from the previous solve. Fixed-size storage, no allocation.
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace dcmpc {
+
+template <int NX, int NU, int MaxStages = 64>
+struct StagewiseQp {
+  using VecX = Eigen::Matrix<double, NX, 1>;
+  using VecU = Eigen::Matrix<double, NU, 1>;
+  struct Stage {
+    Eigen::Matrix<double, NX, NX> Q, A;
+    Eigen::Matrix<double, NU, NX> S;
+    Eigen::Matrix<double, NU, NU> R;
+    Eigen::Matrix<double, NX, NU> B;
+    VecX q, c;
+    VecU r, lb, ub;
+  };
+  int horizon = 0;
+  VecX x0 = VecX::Zero();
+  std::array<Stage, MaxStages> stage{};
+  Eigen::Matrix<double, NX, NX> QN = Eigen::Matrix<double, NX, NX>::Zero();
+  VecX qN = VecX::Zero();
+};
+
+enum class StagewiseStatus : int { kSolved = 0, kIterationCap = 1, kInfeasible = 2, kFailed = 3 };
+
+template <int NX, int NU, int MaxStages = 64>
+class RiccatiBoxQpSolver {
+ public:
+  using Problem = StagewiseQp<NX, NU, MaxStages>;
+  using VecX = Eigen::Matrix<double, NX, 1>;
+  using VecU = Eigen::Matrix<double, NU, 1>;
+
+  /// Solves `qp`; u/x hold the solution afterwards. warm_start reuses the previous working set.
+  StagewiseStatus solve(const Problem& qp, int max_iterations, bool warm_start) noexcept;
+  void reset() noexcept { have_state_ = false; }
+
+  int iterations() const { return iterations_; }
+  const VecU& u(int i) const { return u_[static_cast<size_t>(i)]; }
+  const VecX& x(int i) const { return x_[static_cast<size_t>(i)]; }
+  /// Working set of input j of stage i: 0 free, -1 lower, +1 upper.
+  signed char state(int i, int j) const { return state_[static_cast<size_t>(i)][static_cast<size_t>(j)]; }
+
+ private:
+  bool subproblem(const Problem& qp) noexcept;  // fills us_/xs_ (subproblem optimum), P_, p_
+  using MatU = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, NU, NU>;
+  using MatUX = Eigen::Matrix<double, Eigen::Dynamic, NX, 0, NU, NX>;
+  using VecUd = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, NU, 1>;
+  std::array<std::array<signed char, NU>, MaxStages> state_{};
+  bool have_state_ = false;
+  int iterations_ = 0;
+  std::array<VecU, MaxStages> u_{}, us_{};
+  std::array<VecX, MaxStages + 1> x_{}, xs_{};
+  std::array<Eigen::Matrix<double, NX, NX>, MaxStages + 1> P_{};
+  std::array<VecX, MaxStages + 1> p_{};
+  std::array<Eigen::Matrix<double, NU, NX>, MaxStages> K_{};  // full-size feedback (zero rows: fixed)
+  std::array<VecU, MaxStages> k_{};
+  MatU quu_;
+  MatUX qux_;
+  VecUd qu_;
+  Eigen::LLT<MatU> llt_{NU};
+};
+
+// ------------------------------------------------------------------------------------------------
+
+template <int NX, int NU, int MaxStages>
+bool RiccatiBoxQpSolver<NX, NU, MaxStages>::subproblem(const Problem& qp) noexcept {
+  const int H = qp.horizon;
+  P_[static_cast<size_t>(H)] = qp.QN;
+  p_[static_cast<size_t>(H)] = qp.qN;
+  int free_idx[NU];
+  for (int i = H - 1; i >= 0; --i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    const auto& s = state_[static_cast<size_t>(i)];
+    const auto& P = P_[static_cast<size_t>(i + 1)];
+    const auto& p = p_[static_cast<size_t>(i + 1)];
+    VecU ufix;
+    int m = 0;
+    for (int j = 0; j < NU; ++j) {
+      ufix[j] = s[static_cast<size_t>(j)] < 0 ? st.lb[j] : (s[static_cast<size_t>(j)] > 0 ? st.ub[j] : 0.0);
+      if (s[static_cast<size_t>(j)] == 0) free_idx[m++] = j;
+    }
+    const VecX cw = st.c + st.B * ufix;              // affine part of the dynamics with fixed inputs
+    const VecX lam = P * cw + p;                     // costate contribution of the affine part
+    const Eigen::Matrix<double, NX, NU> PB = P * st.B;
+    const Eigen::Matrix<double, NU, NU> Quu = st.R + st.B.transpose() * PB;
+    const Eigen::Matrix<double, NU, NX> Qux = st.S + PB.transpose() * st.A;
+    const Eigen::Matrix<double, NX, NX> Qxx = st.Q + st.A.transpose() * P * st.A;
+    const VecU qu = st.r + st.R * ufix + st.B.transpose() * lam;
+    const VecX qx = st.q + st.S.transpose() * ufix + st.A.transpose() * lam;
+    auto& K = K_[static_cast<size_t>(i)];
+    auto& k = k_[static_cast<size_t>(i)];
+    K.setZero();
+    k = ufix;  // fixed rows: the bound value; free rows: filled below
+    Eigen::Matrix<double, NX, NX> Pi = Qxx;
+    VecX pi = qx;
+    if (m > 0) {
+      quu_.resize(m, m);
+      qux_.resize(m, NX);
+      qu_.resize(m);
+      for (int a = 0; a < m; ++a) {
+        for (int b = 0; b < m; ++b) quu_(a, b) = Quu(free_idx[a], free_idx[b]);
+        qux_.row(a) = Qux.row(free_idx[a]);
+        qu_[a] = qu[free_idx[a]];
+      }
+      llt_.compute(quu_);
+      if (llt_.info() != Eigen::Success) return false;
+      // u_F = -Quu^-1 (Qux x + qu)
+      const MatUX KF = -llt_.solve(qux_);
+      const VecUd kF = -llt_.solve(qu_);
+      for (int a = 0; a < m; ++a) {
+        K.row(free_idx[a]) = KF.row(a);
+        k[free_idx[a]] = kF[a];
+      }
+      Pi.noalias() += qux_.transpose() * KF;
+      pi.noalias() += qux_.transpose() * kF;
+    }
+    P_[static_cast<size_t>(i)] = 0.5 * (Pi + Pi.transpose());
+    p_[static_cast<size_t>(i)] = pi;
+  }
+  xs_[0] = qp.x0;
+  for (int i = 0; i < H; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    us_[static_cast<size_t>(i)] = K_[static_cast<size_t>(i)] * xs_[static_cast<size_t>(i)] + k_[static_cast<size_t>(i)];
+    xs_[static_cast<size_t>(i + 1)] = st.A * xs_[static_cast<size_t>(i)] + st.B * us_[static_cast<size_t>(i)] + st.c;
+  }
+  return true;
+}
+
+template <int NX, int NU, int MaxStages>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, int max_iterations,
+                                                              bool warm_start) noexcept {
+  const int H = qp.horizon;
+  iterations_ = 0;
+  if (H < 1 || H > MaxStages) return StagewiseStatus::kFailed;
+  for (int i = 0; i < H; ++i)
+    for (int j = 0; j < NU; ++j)
+      if (!(qp.stage[static_cast<size_t>(i)].lb[j] <= qp.stage[static_cast<size_t>(i)].ub[j]))
+        return StagewiseStatus::kInfeasible;
+  const bool warm = warm_start && have_state_;
+  // Initial feasible point: the working set's bound values, free inputs at the clamped
+  // previous solution.
+  for (int i = 0; i < H; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    for (int j = 0; j < NU; ++j) {
+      signed char s = warm ? state_[static_cast<size_t>(i)][static_cast<size_t>(j)] : 0;
+      if (st.lb[j] == st.ub[j]) s = -1;
+      state_[static_cast<size_t>(i)][static_cast<size_t>(j)] = s;
+      double v = warm && std::isfinite(u_[static_cast<size_t>(i)][j]) ? u_[static_cast<size_t>(i)][j] : 0.0;
+      u_[static_cast<size_t>(i)][j] = s < 0 ? st.lb[j] : (s > 0 ? st.ub[j] : std::min(std::max(v, st.lb[j]), st.ub[j]));
+    }
+  }
+  const double tol = 1e-12;
+  StagewiseStatus status = StagewiseStatus::kIterationCap;
+  for (int it = 0; it < max_iterations; ++it) {
+    iterations_ = it + 1;
+    if (!subproblem(qp)) {
+      have_state_ = false;
+      return StagewiseStatus::kFailed;
+    }
+    // largest step toward the subproblem optimum that keeps the bounds
+    double t = 1.0;
+    int bi = -1, bj = -1;
+    signed char bside = 0;
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] != 0) continue;
+        const double target = us_[static_cast<size_t>(i)][j], cur = u_[static_cast<size_t>(i)][j];
+        if (target < st.lb[j] - tol) {
+          const double ti = (st.lb[j] - cur) / (target - cur);
+          if (ti < t) { t = ti; bi = i; bj = j; bside = -1; }
+        } else if (target > st.ub[j] + tol) {
+          const double ti = (st.ub[j] - cur) / (target - cur);
+          if (ti < t) { t = ti; bi = i; bj = j; bside = 1; }
+        }
+      }
+    }
+    t = std::min(std::max(t, 0.0), 1.0);
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] != 0) continue;
+        double& u = u_[static_cast<size_t>(i)][j];
+        u = std::min(std::max(u + t * (us_[static_cast<size_t>(i)][j] - u), st.lb[j]), st.ub[j]);
+      }
+    }
+    if (bi >= 0) {
+      state_[static_cast<size_t>(bi)][static_cast<size_t>(bj)] = bside;
+      const auto& st = qp.stage[static_cast<size_t>(bi)];
+      u_[static_cast<size_t>(bi)][bj] = bside < 0 ? st.lb[bj] : st.ub[bj];
+      continue;
+    }
+    // subproblem optimum: u_ == us_; multipliers of the fixed inputs from the costate
+    int ri = -1, rj = -1;
+    double worst = 0.0, scale = 0.0;
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      const VecX lam = P_[static_cast<size_t>(i + 1)] * xs_[static_cast<size_t>(i + 1)] + p_[static_cast<size_t>(i + 1)];
+      const VecU g = st.R * us_[static_cast<size_t>(i)] + st.S * xs_[static_cast<size_t>(i)] + st.r + st.B.transpose() * lam;
+      scale = std::max(scale, g.cwiseAbs().maxCoeff());
+      for (int j = 0; j < NU; ++j) {
+        const signed char s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        if (s == 0 || st.lb[j] == st.ub[j]) continue;
+        const double viol = s < 0 ? -g[j] : g[j];
+        if (viol > worst) { worst = viol; ri = i; rj = j; }
+      }
+    }
+    if (ri < 0 || worst <= 1e-12 * (1.0 + scale)) {
+      status = StagewiseStatus::kSolved;
+      break;
+    }
+    state_[static_cast<size_t>(ri)][static_cast<size_t>(rj)] = 0;
+  }
+  // states of the returned (feasible) inputs
+  x_[0] = qp.x0;
+  for (int i = 0; i < H; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    x_[static_cast<size_t>(i + 1)] = st.A * x_[static_cast<size_t>(i)] + st.B * u_[static_cast<size_t>(i)] + st.c;
+  }
+  have_state_ = true;
+  return status;
+}
+
+}  // namespace dcmpc
