@@ -9,6 +9,10 @@ set(DCMPC_TESTS
   test_walking_loop
   test_allocations
   test_baseline
+  test_qp_agreement
+  test_box_qp
+  test_qp_backends
+  test_nmpc_formulation
 )
 find_package(Threads REQUIRED)
 foreach(t ${DCMPC_TESTS})

@@ -1,0 +1,166 @@
+// Agreement of our QP solvers with ProxQP on sub-QPs recorded from pushed and nominal walks
+// (both variants): the stage-wise Riccati active set (default backend) and the dense condensed
+// active set against ProxQP on the full multiple-shooting sub-QP. The count of recorded QPs per
+// walk is reduced in CI (every 100th tick); DCMPC_AGREEMENT_EVERY=7 compares >= 10^4 QPs.
+#include "dcmpc/controllers/nmpc/formulation.hpp"
+#include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
+#include "dcmpc/simulation/recording_controller.hpp"
+#include "dcmpc/simulation/walking_loop.hpp"
+#include "dcmpc/solvers/box_qp.hpp"
+#include "dcmpc/solvers/proxqp_backend.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <algorithm>
+#include <iostream>
+#include <vector>
+
+using namespace dcmpc;
+using namespace dcmpc::nmpc;
+
+namespace {
+
+struct Stats {
+  int qps = 0;
+  double max_riccati_vs_proxqp = 0.0;
+  double max_dense_vs_riccati = 0.0;
+  int active_set_mismatches = 0;
+  int compared_bounds = 0;
+  int proxqp_unsolved = 0;
+  int beyond_1e8 = 0;             // QPs whose solutions differ by more than 1e-8
+  int beyond_1e8_ours_better = 0; // ... where ours is feasible and has a cost <= ProxQP's
+  std::vector<double> diffs;
+};
+
+void compare_walk(NmpcParameters p, const Vec2& force, LoopSettings loop, int every, Stats& st) {
+  NmpcController inner(p);
+  RecordingController rec(inner, 20000, every);
+  PushParameters push;
+  push.force = force;
+  WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push}, loop, rec);
+  sim.run();
+  // Replay: the linearisation point of each compared QP is the controller's own iterate.
+  NmpcController ctl(p);
+  NmpcFormulation f(p);
+  const int n = f.variables(), nr = f.reduced_variables();
+  DenseQp full(n, f.equalities(), 0), dense(nr, 0, 0);
+  QpSolution full_sol(n, f.equalities(), 0), dense_sol(nr, 0, 0);
+  ProxQpBackend proxqp(n, f.equalities(), 0);
+  BoxQpSolver box(nr);
+  RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> riccati;
+  auto stage_qp = std::make_unique<NmpcStageQp>();
+  QpSettings tight;
+  tight.tolerance = 1e-12;
+  tight.max_iterations = 2000;
+  f.fill_cost(full);
+  for (const RecordedProblem& r : rec.records()) {
+    ControllerInput in = r.input;
+    in.horizon = r.has_horizon ? &r.horizon : nullptr;
+    ControllerOutput out;
+    ctl.compute(in, out);
+    const Eigen::VectorXd v = ctl.solution();
+    f.set_input(in);
+    // full QP by ProxQP
+    f.fill_bounds(full);
+    f.fill_equalities(v, full);
+    full.hessian_changed = true;
+    const QpStatus ps = proxqp.solve(full, full_sol, tight);
+    if (ps != QpStatus::kSolved) {
+      ++st.proxqp_unsolved;
+      continue;  // counted and reported; the comparison needs a solved reference
+    }
+    // stage-wise Riccati
+    f.fill_stagewise(v, *stage_qp);
+    ASSERT_EQ(riccati.solve(*stage_qp, 1000, true), StagewiseStatus::kSolved);
+    // dense condensed active set
+    f.fill_condensed(v, dense);
+    QpSettings cold;
+    cold.max_iterations = 5000;
+    ASSERT_EQ(box.solve(dense, dense_sol, cold), QpStatus::kSolved);
+    double diff = 0.0;
+    for (int i = 0; i < f.horizon(); ++i)
+      for (int q = 0; q < kReducedStageSize; ++q) {
+        const int k = NmpcFormulation::index(i, kReducedToFull[q]);
+        const double zr = riccati.u(i)[q];
+        diff = std::max(diff, std::abs(zr - full_sol.x[k]));
+        st.max_dense_vs_riccati = std::max(st.max_dense_vs_riccati, std::abs(zr - dense_sol.x[kReducedStageSize * i + q]));
+        // active set: compare the bounds that are strictly active in ProxQP's solution
+        // (|multiplier| > 1e-7) and the non-degenerate free ones; fixed variables are skipped.
+        const double lb = full.lb[k], ub = full.ub[k];
+        if (lb == ub) continue;
+        const double z = full_sol.z_box[k];
+        const signed char ours = riccati.state(i, q);
+        if (std::abs(z) > 1e-7) {
+          ++st.compared_bounds;
+          const signed char theirs = z < 0 ? -1 : 1;
+          if (ours != theirs) ++st.active_set_mismatches;
+        } else if (full_sol.x[k] > lb + 1e-7 && full_sol.x[k] < ub - 1e-7) {
+          ++st.compared_bounds;
+          if (ours != 0) ++st.active_set_mismatches;
+        }
+      }
+    st.max_riccati_vs_proxqp = std::max(st.max_riccati_vs_proxqp, diff);
+    st.diffs.push_back(diff);
+    if (diff > 1e-8) {
+      ++st.beyond_1e8;
+      // Which one is the better solution of the same QP? Expand ours to the full layout and
+      // compare cost (g = 0: 1/2 v'Hv) and feasibility.
+      Eigen::VectorXd z(nr), ours(n);
+      for (int i = 0; i < f.horizon(); ++i) z.segment<kReducedStageSize>(kReducedStageSize * i) = riccati.u(i);
+      f.expand(z, v, ours);
+      const double cost_ours = 0.5 * ours.dot(full.H * ours), cost_theirs = 0.5 * full_sol.x.dot(full.H * full_sol.x);
+      const double viol_ours = qp_constraint_violation(full, ours), viol_theirs = qp_constraint_violation(full, full_sol.x);
+      if (viol_ours < 1e-10 && cost_ours <= cost_theirs + 1e-12 * (1.0 + std::abs(cost_theirs))) ++st.beyond_1e8_ours_better;
+      else
+        std::cout << "[agreement] worse: cost ours " << cost_ours << " theirs " << cost_theirs << " viol ours " << viol_ours
+                  << " theirs " << viol_theirs << "\n";
+    }
+    ++st.qps;
+  }
+}
+
+int every_from_env(int fallback) {
+  const char* e = std::getenv("DCMPC_AGREEMENT_EVERY");
+  return e ? std::max(1, std::atoi(e)) : fallback;
+}
+
+}  // namespace
+
+TEST(QpAgreement, RiccatiAndDenseActiveSetMatchProxQp) {
+  const int every = every_from_env(100);
+  Stats st;
+  NmpcParameters consistent;
+  consistent.omega = RobotParameters{}.omega();
+  NmpcParameters reference = NmpcParameters::reference_defaults();
+  reference.omega = consistent.omega;
+  LoopSettings ref_loop;
+  ref_loop.carry_step_change_over_touchdown = true;
+  ref_loop.integrator_scale = 1.0;
+  for (const Vec2& force : {Vec2(0, 0), Vec2(470, 0), Vec2(0, 320), Vec2(0, -320), Vec2(300, 200)}) {
+    compare_walk(consistent, force, LoopSettings{}, every, st);
+    compare_walk(reference, force, ref_loop, every, st);
+  }
+  std::cout << "[agreement] QPs " << st.qps << ", max |riccati - proxqp| " << st.max_riccati_vs_proxqp
+            << ", max |dense - riccati| " << st.max_dense_vs_riccati << ", active-set mismatches "
+            << st.active_set_mismatches << " of " << st.compared_bounds << " compared bounds, ProxQP unsolved "
+            << st.proxqp_unsolved << "\n";
+  RecordProperty("qps", st.qps);
+  EXPECT_GT(st.qps, 500);
+  // ProxQP itself sometimes stops at its iteration cap at this tight tolerance; those QPs are
+  // skipped (no reference) and must stay rare.
+  EXPECT_LE(st.proxqp_unsolved, st.qps / 50 + 1);
+  std::sort(st.diffs.begin(), st.diffs.end());
+  const double p95 = st.diffs[st.diffs.size() * 95 / 100];
+  std::cout << "[agreement] |riccati - proxqp|: median " << st.diffs[st.diffs.size() / 2] << ", p95 " << p95
+            << "; QPs beyond 1e-8: " << st.beyond_1e8 << ", of which ours is feasible with a cost <= ProxQP's: "
+            << st.beyond_1e8_ours_better << "\n";
+  EXPECT_LT(st.diffs[st.diffs.size() / 2], 1e-10);
+  EXPECT_LT(p95, 1e-8);
+  // Beyond 1e-8 the difference is ProxQP's accuracy (its residual tolerance, not the solution
+  // error, is 1e-12): ours must then be at least as good a solution of the same QP.
+  EXPECT_EQ(st.beyond_1e8, st.beyond_1e8_ours_better);
+  EXPECT_LT(st.max_dense_vs_riccati, 1e-9);
+  EXPECT_EQ(st.active_set_mismatches, 0);
+}
