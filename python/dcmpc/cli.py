@@ -1,15 +1,17 @@
 """Command line: ``dcmpc <command> ...`` (argparse front end only; every command calls the API).
 
-Commands are registered in :data:`COMMANDS` as ``name -> (help, add_arguments, run)``; adding
-``max-push``, ``bench`` or ``reproduce`` is adding one entry. A command whose flags override scenario
-keys declares them with ``parser.set_defaults(overrides={dest: (scenario key, flag)})`` so that
-errors name the flag too. Exit codes: 0 success (also when the simulated
-robot falls), 2 bad input (one line on stderr naming the field and its allowed range), 1 internal
-error, 130 interrupted. ``--debug`` shows tracebacks.
+Commands are registered in :data:`COMMANDS` as ``name -> (help, add_arguments, run)``
+(``simulate``, ``presets``, ``max-push``); adding ``bench`` or ``reproduce`` is adding one entry.
+A command whose flags override scenario keys declares them with
+``parser.set_defaults(overrides={dest: (scenario key, flag)})`` so that errors name the flag too.
+Exit codes: 0 success (also when the simulated robot falls), 2 bad input (one line on stderr
+naming the field and its allowed range), 1 internal error, 130 interrupted. ``--debug`` shows
+tracebacks.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import sys
@@ -51,6 +53,14 @@ def _number(text: str):
 # ------------------------------------------------------------------------------------ simulate
 
 #: flag destination -> scenario key (for overrides and for naming the flag in error messages)
+#: NMPC flags shared by simulate and max-push (they need --controller nmpc or an nmpc scenario)
+NMPC_OVERRIDES: Dict[str, Tuple[str, str]] = {
+    "preset": ("controller.preset", "--preset"),
+    "variant": ("controller.variant", "--variant"),
+    "disable": ("controller.disable", "--disable"),
+    "qp_backend": ("controller.qp_backend", "--qp-backend"),
+}
+
 SIMULATE_OVERRIDES: Dict[str, Tuple[str, str]] = {
     "controller": ("controller.type", "--controller"),
     "push_force": ("push.force", "--push-force"),
@@ -58,10 +68,11 @@ SIMULATE_OVERRIDES: Dict[str, Tuple[str, str]] = {
     "push_step": ("push.step", "--push-step"),
     "push_time": ("push.time", "--push-time"),
     "push_profile": ("push.profile", "--push-profile"),
+    **NMPC_OVERRIDES,
 }
 
 
-def _add_simulate(p: argparse.ArgumentParser) -> None:
+def _add_scenario_and_controller(p: argparse.ArgumentParser) -> None:
     from . import controllers
 
     names = list(controllers.controller_types())
@@ -70,6 +81,25 @@ def _add_simulate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", metavar="{" + ",".join(names) + "}",
                    help="controller type (default: the scenario's, else 'ankle'); a different type than the "
                         "scenario's drops the scenario's controller keys")
+
+
+def _add_nmpc_flags(p: argparse.ArgumentParser) -> None:
+    from .nmpc import config
+
+    p.add_argument("--preset", metavar="P", help="nmpc: Table I preset (default flat-foot; see dcmpc presets): "
+                   + ", ".join(config.KEYS["preset"].choices))
+    p.add_argument("--variant", metavar="V", help="nmpc: consistent (default) or reference (the released code)")
+    p.add_argument("--disable", nargs="+", metavar="S",
+                   help="nmpc: strategies to switch off (their bounds become 0): " + ", ".join(config.STRATEGIES))
+    p.add_argument("--qp-backend", metavar="B", help="nmpc: sub-QP solver, active-set (default) or proxqp")
+
+
+def _overrides(args: argparse.Namespace, table: Dict[str, Tuple[str, str]]) -> dict:
+    return {key: getattr(args, dest) for dest, (key, _) in table.items() if getattr(args, dest) is not None}
+
+
+def _add_simulate(p: argparse.ArgumentParser) -> None:
+    _add_scenario_and_controller(p)
     p.add_argument("--push-force", nargs=2, type=_number, metavar=("FX", "FY"), help="push force [N]")
     p.add_argument("--push-duration", type=_number, metavar="S", help="push duration [s]")
     p.add_argument("--push-step", type=_number, metavar="K",
@@ -80,18 +110,20 @@ def _add_simulate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=os.path.join("out", "simulate"), metavar="DIR",
                    help="output folder for summary.json, log.npz, figure.png (default: %(default)s)")
     p.add_argument("--no-figure", action="store_true", help="do not draw figure.png (faster)")
+    _add_nmpc_flags(p)
+    p.add_argument("--list-presets", action="store_true", help="list the nmpc presets and exit")
     p.set_defaults(overrides=SIMULATE_OVERRIDES)
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
     from .simulation import simulate
 
+    if args.list_presets:
+        return _print_presets()
     if args.push_profile is not None and (args.push_force is not None or args.push_duration is not None):
         raise UsageError("dcmpc simulate: error: --push-profile cannot be combined with --push-force or "
                          "--push-duration (a profile replaces the rectangular push)")
-    overrides = {key: getattr(args, dest) for dest, (key, _) in SIMULATE_OVERRIDES.items()
-                 if getattr(args, dest) is not None}
-    result = simulate(args.scenario, overrides)
+    result = simulate(args.scenario, _overrides(args, SIMULATE_OVERRIDES))
     try:
         paths = result.save(args.out, figure=not args.no_figure)
     except OSError as exc:
@@ -107,14 +139,103 @@ def _summary_line(result) -> str:
     ix, iy = s["applied_impulse_Ns"]
     push = (f"push ({ix:.2f}, {iy:.2f}) N·s from {s['push_start_time_s']:.3f} s" if s["push_start_time_s"] is not None
             else "no push applied")
-    return (f"{s['controller']}: {result.outcome()}; max |DCM error| {s['max_dcm_error_m']:.4f} m; {push}; "
+    nmpc = ""
+    if "preset" in s:
+        off = f", disabled {'/'.join(s['disabled'])}" if s["disabled"] else ""
+        nmpc = (f" (preset {s['preset']}, variant {s['variant']}{off}; solve median "
+                f"{s['solve_time_us']['median']:.0f} us, max {s['solve_time_us']['max']:.0f} us)")
+    return (f"{s['controller']}{nmpc}: {result.outcome()}; max |DCM error| {s['max_dcm_error_m']:.4f} m; {push}; "
             f"{s['end_time_s']:.2f} s walked in {1000 * s['wall_time_s']:.0f} ms")
+
+
+# ------------------------------------------------------------------------------------ presets
+
+
+def _add_presets(p: argparse.ArgumentParser) -> None:
+    p.add_argument("name", nargs="?", metavar="NAME", help="print this preset's TOML file instead of the list")
+
+
+def _run_presets(args: argparse.Namespace) -> int:
+    if args.name is None:
+        return _print_presets()
+    from .fields import Choice
+    from .nmpc import config
+
+    name = Choice(None, choices=config.KEYS["preset"].choices).parse(args.name, "preset")
+    with open(config.load_preset(name).path, encoding="utf-8") as f:
+        sys.stdout.write(f.read())
+    return EXIT_OK
+
+
+def _print_presets() -> int:
+    from .nmpc import config
+
+    names = config.KEYS["preset"].choices
+    width = max(map(len, names))
+    for name in names:
+        mark = " (default)" if name == config.DEFAULT_PRESET else ""
+        print(f"{name:<{width}}  {config.load_preset(name).description}{mark}")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------ max-push
+
+MAX_PUSH_OVERRIDES: Dict[str, Tuple[str, str]] = {
+    "controller": ("controller.type", "--controller"),
+    "step": ("push.step", "--step"),
+    "time": ("push.time", "--time"),
+    "duration": ("push.duration", "--duration"),
+    **NMPC_OVERRIDES,
+}
+#: search settings (not scenario keys), for naming the flag in errors
+MAX_PUSH_SETTINGS: Dict[str, Tuple[str, str]] = {
+    "direction": ("max_push.direction", "--direction"),
+    "resolution": ("max_push.resolution", "--resolution"),
+    "start": ("max_push.start", "--start"),
+    "cap": ("max_push.cap", "--cap"),
+}
+
+
+def _add_max_push(p: argparse.ArgumentParser) -> None:
+    _add_scenario_and_controller(p)
+    p.add_argument("--direction", nargs=2, type=_number, metavar=("DX", "DY"), default=[1.0, 0.0],
+                   help="push direction, normalised (default: 1 0, forward)")
+    p.add_argument("--step", type=_number, metavar="K", help="step in which the push starts (default: the scenario's)")
+    p.add_argument("--time", type=_number, metavar="S", help="push start [s] after that step began (default: the "
+                   "scenario's)")
+    p.add_argument("--duration", type=_number, metavar="S", help="push duration [s] (default: the scenario's, 0.05)")
+    _add_nmpc_flags(p)
+    p.add_argument("--resolution", type=_number, default=10.0, metavar="N",
+                   help="force grid step [N] (default: %(default)s)")
+    p.add_argument("--start", type=_number, default=80.0, metavar="N",
+                   help="first force of the doubling bracket [N] (default: %(default)s)")
+    p.add_argument("--cap", type=_number, default=5000.0, metavar="N",
+                   help="largest force tried [N] (default: %(default)s)")
+    p.add_argument("--no-monotone-check", action="store_true", help="skip the extra walk at max + 2 resolution")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(overrides={**MAX_PUSH_OVERRIDES, **MAX_PUSH_SETTINGS})
+
+
+def _run_max_push(args: argparse.Namespace) -> int:
+    from .experiments.max_push import max_push
+
+    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    out = max_push(args.scenario, _overrides(args, MAX_PUSH_OVERRIDES), direction=args.direction,
+                   resolution=args.resolution, start=args.start, cap=args.cap,
+                   check_monotone=not args.no_monotone_check, progress=progress)
+    print(_json_lines(out))
+    return EXIT_OK
+
+
+def _json_lines(d: dict) -> str:
+    """A JSON object with one top-level key per line (values compact)."""
+    return "{\n" + ",\n".join(f"  {json.dumps(k)}: {json.dumps(v)}" for k, v in d.items()) + "\n}"
 
 
 def _flag_for(key: Optional[str], args: argparse.Namespace) -> Optional[str]:
     """The command-line flag that set scenario ``key``, if any (commands declare ``overrides``)."""
     for dest, (k, flag) in getattr(args, "overrides", {}).items():
-        if k == key and getattr(args, dest, None) is not None:
+        if key is not None and (key == k or key.startswith(k + "[")) and getattr(args, dest, None) is not None:
             return flag
     return None
 
@@ -124,6 +245,9 @@ def _flag_for(key: Optional[str], args: argparse.Namespace) -> Optional[str]:
 #: command -> (help, add_arguments(parser), run(args) -> exit code)
 COMMANDS: Dict[str, Tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {
     "simulate": ("simulate one walk and write summary.json, log.npz and figure.png", _add_simulate, _run_simulate),
+    "presets": ("list the nmpc presets (Table I rows), or print one", _add_presets, _run_presets),
+    "max-push": ("largest recovered push force along a direction (bisection on a force grid; prints JSON)",
+                 _add_max_push, _run_max_push),
 }
 
 
@@ -164,6 +288,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except KeyboardInterrupt:
         _print_error("dcmpc: interrupted")
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # stdout closed early (dcmpc presets | head): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except Exception as exc:  # a bug, not bad input
         if debug:
             raise

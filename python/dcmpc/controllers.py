@@ -1,20 +1,23 @@
 """Controller registry: ``[controller] type = "..."`` -> a compiled ``dcmpc._core`` controller.
 
 Adding a controller type is adding one :class:`ControllerType` entry (with :func:`register`): its
-name, a one-line description, its allowed TOML keys (typed, ranged :mod:`dcmpc.fields`) and a
-builder. Everything else (TOML validation with suggestions, ``resolved`` dicts, CLI choices
-``--controller``, summaries) follows from the entry. Example for a future NMPC::
+name, a one-line description, its allowed TOML keys (typed, ranged :mod:`dcmpc.fields`), optional
+sub-tables (``[controller.weights]``) and a builder. Everything else (TOML validation with
+suggestions, ``resolved`` dicts, CLI choices ``--controller``, summaries) follows from the entry.
+The NMPC (:mod:`dcmpc.nmpc.config`) is the full example::
 
     register(ControllerType(
         name="nmpc",
         description="seamless NMPC (ankle, hip, step position and timing)",
         keys={
-            "preset": Choice("flat_foot", "Table I weight row", choices=("flat_foot", "point_foot", ...)),
-            "variant": Choice("paper", "formulation variant", choices=("paper", "released_code")),
-            "disable": ChoiceSet((), "strategies to switch off",
-                                 choices=("ankle", "hip", "step_position", "step_time")),
+            "preset": Choice("flat-foot", "Table I preset", choices=presets.names()),
+            "variant": Choice("consistent", "formulation variant", choices=("consistent", "reference")),
+            "disable": ChoiceSet((), "strategies to switch off", choices=("ankle", "hip", ...)),
         },
+        subtables={"weights": WEIGHTS, "limits": LIMITS},
         build=_build_nmpc,          # (params: dict, context: BuildContext) -> _core.Controller
+        underlay=_preset_tables,    # raw [controller] -> raw tables placed below the scenario's
+        summary=_summary_fields,    # (params, scenario) -> extra summary.json fields
     ))
 """
 from __future__ import annotations
@@ -49,6 +52,12 @@ class ControllerType:
             involve other tables (``context``).
         check: optional cross-table check ``check(params, scenario_tables) -> None`` run at load
             time (raise ScenarioError); ``scenario_tables`` maps table name -> validated dict.
+        subtables: sub-tables of ``[controller]`` (``[controller.weights]``); their values are
+            dicts in ``params``.
+        underlay: optional ``underlay(raw_controller_table) -> {table: raw dict}``: raw tables
+            (``robot``, ``controller``, ``simulation``, ...) merged *below* the scenario's own
+            values before validation (presets: defaults < underlay < scenario < overrides).
+        summary: optional ``summary(params, scenario) -> dict`` of extra ``summary.json`` fields.
     """
 
     name: str
@@ -56,12 +65,19 @@ class ControllerType:
     keys: Mapping[str, Field]
     build: Callable[[Dict[str, Any], BuildContext], Any]
     check: Optional[Callable[[Dict[str, Any], Mapping[str, dict]], None]] = None
+    subtables: Mapping[str, Table] = field(default_factory=dict)
+    underlay: Optional[Callable[[Mapping[str, Any]], Mapping[str, dict]]] = None
+    summary: Optional[Callable[[Dict[str, Any], Any], Dict[str, Any]]] = None
     table: Table = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        if "type" in self.keys:
+        if "type" in self.keys or "type" in self.subtables:
             raise ValueError("'type' is reserved")
-        object.__setattr__(self, "table", Table("controller", dict(self.keys)))
+        object.__setattr__(self, "table", Table("controller", dict(self.keys), dict(self.subtables)))
+
+    def names(self) -> list:
+        """Every key of ``[controller]`` for this type (including ``type`` and sub-tables)."""
+        return ["type", *self.keys, *self.subtables]
 
 
 _REGISTRY: Dict[str, ControllerType] = {}
@@ -92,18 +108,41 @@ def parse_table(raw: Any, default_type: str) -> dict:
         raw = {}
     if not isinstance(raw, Mapping):
         raise ScenarioError("controller", f"must be a table, got {got(raw)}")
-    name = type_field(default_type).parse(raw.get("type", default_type), "controller.type")
+    name = type_name_of(raw, default_type)
     entry = _REGISTRY[name]
     for k in raw:
-        if k != "type" and k not in entry.keys:
-            owners = [n for n, e in _REGISTRY.items() if k in e.keys]
+        if k not in entry.names():
+            owners = [n for n, e in _REGISTRY.items() if k in e.names()]
             if owners:
                 raise ScenarioError(f"controller.{k}", f"not a key of controller type '{name}' "
                                     f"(it belongs to type '{owners[0]}'); keys of '{name}': "
-                                    + (", ".join(["type", *entry.keys])))
-            raise unknown_key_error(f"controller.{k}", str(k), ["type", *entry.keys])
+                                    + ", ".join(entry.names()))
+            raise unknown_key_error(f"controller.{k}", str(k), entry.names())
     params = entry.table.parse({k: v for k, v in raw.items() if k != "type"})
     return {"type": name, **params}
+
+
+def type_name_of(raw: Mapping[str, Any], default_type: str) -> str:
+    """The validated ``controller.type`` of a raw ``[controller]`` table."""
+    return type_field(default_type).parse(raw.get("type", default_type), "controller.type")
+
+
+def underlay(raw_tables: Mapping[str, Any], default_type: str) -> Dict[str, dict]:
+    """The raw tables the scenario's controller type places below the scenario (see ControllerType)."""
+    raw = raw_tables.get("controller")
+    raw = {} if raw is None else raw
+    if not isinstance(raw, Mapping):
+        return {}  # parse_table reports it
+    entry = _REGISTRY[type_name_of(raw, default_type)]
+    return dict(entry.underlay(raw)) if entry.underlay else {}
+
+
+def summary_fields(values: Mapping[str, Any], scenario: Any) -> Dict[str, Any]:
+    """Extra summary fields of the controller type (empty for types without a summary hook)."""
+    entry = _REGISTRY[values["type"]]
+    if entry.summary is None:
+        return {}
+    return entry.summary({k: v for k, v in values.items() if k != "type"}, scenario)
 
 
 def to_plain(values: Mapping[str, Any]) -> dict:
@@ -159,3 +198,6 @@ register(ControllerType(
     },
     build=_build_ankle,
 ))
+
+
+from .nmpc import config as _nmpc_config  # noqa: E402,F401  (registers "nmpc")

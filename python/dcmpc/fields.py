@@ -213,22 +213,29 @@ class ChoiceSet(Field):
 
 @dataclass(frozen=True)
 class Vec2(Field):
-    """Two real numbers ``[x, y]``, each in [lo, hi] (per component, may differ), and |v| <= norm_max."""
+    """Two real numbers ``[x, y]``, each in [lo, hi] (per component, may differ; the lower end open
+    with ``lo_open``), and |v| <= norm_max."""
 
     lo: Tuple[float, float] = (-math.inf, -math.inf)
     hi: Tuple[float, float] = (math.inf, math.inf)
     norm_max: float = math.inf
     names: Tuple[str, str] = ("x", "y")
+    lo_open: bool = False
+
+    def _interval(self, i: int) -> str:
+        return f"{'(' if self.lo_open else '['}{fmt_number(self.lo[i])}, {fmt_number(self.hi[i])}]"
+
+    def _inside(self, v: float, i: int) -> bool:
+        return (v > self.lo[i] if self.lo_open else v >= self.lo[i]) and v <= self.hi[i]
 
     def describe(self) -> str:
         a, b = self.names
         unit = f" in {self.unit}" if self.unit else ""
         if self.lo[0] == self.lo[1] and self.hi[0] == self.hi[1]:
             bounded = math.isfinite(self.lo[0]) or math.isfinite(self.hi[0])
-            limits = f"each in [{fmt_number(self.lo[0])}, {fmt_number(self.hi[0])}]" if bounded else "each finite"
+            limits = f"each in {self._interval(0)}" if bounded else "each finite"
         else:
-            limits = (f"{a} in [{fmt_number(self.lo[0])}, {fmt_number(self.hi[0])}], "
-                      f"{b} in [{fmt_number(self.lo[1])}, {fmt_number(self.hi[1])}]")
+            limits = f"{a} in {self._interval(0)}, {b} in {self._interval(1)}"
         if math.isfinite(self.norm_max):
             limits += f", magnitude <= {fmt_number(self.norm_max)}{' ' + self.unit if self.unit else ''}"
         return f"[{a}, {b}]{unit}, {limits}"
@@ -240,7 +247,7 @@ class Vec2(Field):
             raise ScenarioError(key, f"must be an array of 2 numbers {self.describe()}, got {got(value)}")
         out = []
         for i, item in enumerate(value):
-            if not _is_number(item) or not math.isfinite(float(item)) or not self.lo[i] <= float(item) <= self.hi[i]:
+            if not _is_number(item) or not math.isfinite(float(item)) or not self._inside(float(item), i):
                 raise ScenarioError(key, f"must be {self.describe()}, got {show(list(value))}")
             out.append(float(item))
         if math.hypot(*out) > self.norm_max:

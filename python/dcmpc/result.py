@@ -6,7 +6,7 @@ from typing import Any, Dict, List, Mapping, Optional
 
 import numpy as np
 
-from . import __version__
+from . import __version__, controllers
 from .atomic import atomic_open, write_json
 from .scenario import Scenario
 
@@ -87,10 +87,15 @@ class Result:
 
     def summary(self) -> Dict[str, Any]:
         """JSON-ready summary: the C++ summary fields plus ``controller``, ``scenario`` (as resolved),
-        ``scenario_file``, ``wall_time_s``, ``real_time_factor`` and ``dcmpc_version``."""
+        ``scenario_file``, ``wall_time_s``, ``real_time_factor``, ``dcmpc_version``, the controller
+        call statistics (``solve_time_us`` median/p99/max over the controller calls,
+        ``max_sqp_iterations``, ``max_qp_iterations``) and the controller type's own fields (nmpc:
+        ``preset``, ``variant``, ``disabled``, ``qp_backend``, ``nmpc_parameters``)."""
         out: Dict[str, Any] = {"controller": self.controller}
         out.update(_plain(self.core_summary))
         out["recovered"] = bool(out["recovered"])
+        out.update(self.call_statistics())
+        out.update(_plain(controllers.summary_fields(self.scenario.controller, self.scenario)))
         sim_time = float(self.t[-1] + self.scenario.simulation["tick"]) if len(self.t) else 0.0
         out["wall_time_s"] = self.wall_time_s
         out["real_time_factor"] = sim_time / self.wall_time_s if self.wall_time_s > 0 else None
@@ -98,6 +103,23 @@ class Result:
         out["scenario"] = self.scenario.to_dict()
         out["dcmpc_version"] = __version__
         return out
+
+    def controller_calls(self) -> np.ndarray:
+        """Boolean mask of the ticks on which the controller was called (every control period)."""
+        every = max(1, round(self.scenario.simulation["control_period"] / self.scenario.simulation["tick"]))
+        return np.arange(len(self.t)) % every == 0
+
+    def call_statistics(self) -> Dict[str, Any]:
+        """Solve time [us] (median, 99th percentile, max) and the largest SQP/QP iteration counts
+        over the controller calls (None when nothing was called)."""
+        calls = self.controller_calls()
+        if not np.any(calls):
+            return {"solve_time_us": None, "max_sqp_iterations": None, "max_qp_iterations": None}
+        t = self.signals["solve_time_us"][calls]
+        return {"solve_time_us": {"median": float(np.median(t)), "p99": float(np.percentile(t, 99)),
+                                  "max": float(np.max(t))},
+                "max_sqp_iterations": int(np.max(self.signals["sqp_iterations"][calls])),
+                "max_qp_iterations": int(np.max(self.signals["qp_iterations"][calls]))}
 
     # -- files ----------------------------------------------------------------------------------
     def figure(self):

@@ -19,6 +19,10 @@ A scenario file has the tables ``[robot]`` (+ ``[robot.torso]``), ``[gait]``, ``
     type = "ankle"
     law = "deadbeat"
 
+A controller type may bring a preset (``type = "nmpc"``, ``preset = "point-foot"``): the preset's
+``[robot]``/``[controller]``/``[simulation]`` values sit between the built-in defaults and this
+file (defaults < preset < scenario file < overrides such as CLI flags).
+
 Every value is checked in Python before it reaches C++ (:mod:`dcmpc.fields`): unknown keys
 (with a suggestion), wrong types, NaN/inf and out-of-range values raise
 :class:`~dcmpc.errors.ScenarioError` with a one-line message naming the key, range and unit.
@@ -29,7 +33,7 @@ import copy
 import math
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Union
 
 import numpy as np
@@ -68,6 +72,9 @@ class Scenario:
             tuples; ``push["profile"]`` is an absolute path when set).
         source: the TOML file it came from, if any.
         profile: the loaded force profile when ``push.profile`` is set.
+        raw: the tables as given (after overrides, before the controller's preset was merged in);
+            :meth:`replace` starts from them, so changing ``controller.preset`` takes the new
+            preset's values. Not part of equality.
     """
 
     robot: Dict[str, Any]
@@ -77,6 +84,7 @@ class Scenario:
     simulation: Dict[str, Any]
     source: Optional[str] = None
     profile: Optional[ForceProfile] = None
+    raw: Optional[Dict[str, Any]] = field(default=None, compare=False, repr=False)
 
     def to_dict(self) -> Dict[str, Any]:
         """The scenario as resolved: plain TOML/JSON data; ``load_scenario(s.to_dict()) == s``."""
@@ -89,7 +97,8 @@ class Scenario:
         }
 
     def replace(self, overrides: Mapping[str, Any]) -> "Scenario":
-        """A new scenario with dotted-key overrides (``{"push.force": [100, 0]}``), re-validated."""
+        """A new scenario with dotted-key overrides (``{"push.force": [100, 0]}``), re-validated
+        (from :attr:`raw`, so a changed ``controller.preset`` brings its own values)."""
         return load_scenario(self, overrides)
 
     def has_push(self) -> bool:
@@ -180,7 +189,7 @@ def load_scenario(source: Source = None, overrides: Optional[Mapping[str, Any]] 
     """
     path = None
     if isinstance(source, Scenario):
-        raw, path = source.to_dict(), source.source
+        raw, path = copy.deepcopy(source.raw) if source.raw is not None else source.to_dict(), source.source
         base_dir = base_dir or (os.path.dirname(path) if path else None)
     elif source is None:
         raw = {}
@@ -233,6 +242,8 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     for name in raw:
         if name not in TABLE_ORDER:
             raise unknown_key_error(str(name), str(name), TABLE_ORDER, "table")
+    given = copy.deepcopy(dict(raw))
+    raw = merge_tables(controllers.underlay(raw, DEFAULT_CONTROLLER), raw)
     robot = ROBOT.parse(raw.get("robot"))
     gait = GAIT.parse(raw.get("gait"))
     push, profile = _parse_push(raw.get("push"), gait, base_dir)
@@ -243,7 +254,18 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     if entry.check:
         entry.check(controller, tables)
     _check_budget(gait, simulation)
-    return Scenario(robot, gait, push, controller, simulation, path, profile)
+    return Scenario(robot, gait, push, controller, simulation, path, profile, given)
+
+
+def merge_tables(below: Mapping[str, Any], above: Mapping[str, Any]) -> dict:
+    """Raw tables ``above`` laid over ``below`` (nested tables merged key by key; ``above`` wins)."""
+    out = copy.deepcopy(dict(below))
+    for k, v in above.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = merge_tables(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
 
 
 _PUSH_NOTES = {

@@ -7,7 +7,7 @@ from typing import Any, Mapping, Optional
 from . import _core
 from .errors import ScenarioError
 from .result import Result
-from .scenario import Scenario, Source, load_scenario
+from .scenario import CoreParameters, Scenario, Source, load_scenario
 
 
 def simulate(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None) -> Result:
@@ -21,9 +21,18 @@ def simulate(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
     Raises:
         ScenarioError: invalid scenario (also when the C++ constructor rejects a parameter).
     """
-    sc = scenario if isinstance(scenario, Scenario) and not overrides else load_scenario(scenario, overrides)
+    sc = resolve(scenario, overrides)
     core = sc.core_parameters()
-    controller = sc.build_controller(core)
+    return run_walk(sc, core, sc.build_controller(core))
+
+
+def resolve(scenario: Source, overrides: Optional[Mapping[str, Any]] = None) -> Scenario:
+    """The validated scenario (a Scenario without overrides is used as it is)."""
+    return scenario if isinstance(scenario, Scenario) and not overrides else load_scenario(scenario, overrides)
+
+
+def run_walk(sc: Scenario, core: CoreParameters, controller: Any) -> Result:
+    """Run the walk of ``sc`` with an already built ``_core`` controller (``core``: its parameters)."""
     try:
         sim = _core.WalkingSimulation(core.robot, core.gait, core.pushes, core.settings, controller)
     except ValueError as exc:  # C++ validation (messages name the field); Python checks should catch these first

@@ -1,0 +1,1 @@
+"""Experiments built on :func:`dcmpc.simulate`: one module per experiment (``max_push``, ...)."""

@@ -1,0 +1,202 @@
+"""``max_push``: the largest push force that is still recovered (the paper's Fig. 4 quantity).
+
+The push is rectangular, ``F d`` for ``duration`` seconds (d: the unit ``direction``), starting at
+``time`` s into step ``step``. Forces are searched on the grid of multiples of ``resolution`` (N):
+
+1. bracket: walk at ``start``, 2 ``start``, 4 ``start``, ... (the last one capped at ``cap``)
+   until one falls; if ``start`` already falls the bracket is [0, start]; if ``cap`` is
+   recovered the search stops there (``capped``: the true maximum is higher);
+2. integer bisection between the largest recovered and the smallest failing grid point, so the
+   result is the largest recovered grid force and ``first_failing_force_N`` = max + resolution;
+3. when the maximum is 0 N, the unpushed walk is also run (it must recover).
+
+The search **assumes monotonicity** (every force below a recovered one is recovered, every force
+above a failing one fails); it is not guaranteed in closed loop (e.g. a larger push can trigger an
+earlier, more favourable step). A cheap check: max + resolution fails by construction, and one
+more walk at max + 2 resolution must fail too (``monotone_check``). Typical cost: about 10 walks
+(a failing walk stops at the fall, so it is shorter).
+
+``impulse_Ns`` = ``max_force_N`` x ``duration`` (the paper's convention: 470 N x 0.05 s = 23.5 N s);
+``applied_impulse_Ns`` is what the loop applied at that force (the push lasts 51 ticks for 0.05 s).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+from ..errors import ScenarioError
+from ..fields import Float, Vec2, fmt_number
+from ..scenario import Source, load_scenario
+from ..schema import PUSH_FORCE_MAX
+from ..simulation import simulate
+
+RESOLUTION = Float(10.0, "force grid step", "N", lo=0.0, hi=1000.0, lo_open=True)
+START = Float(80.0, "first force of the bracket search", "N", lo=0.0, hi=PUSH_FORCE_MAX, lo_open=True)
+CAP = Float(5000.0, "largest force tried", "N", lo=0.0, hi=PUSH_FORCE_MAX, lo_open=True)
+DURATION = Float(0.05, "push duration", "s", lo=0.0, hi=10.0, lo_open=True)
+DIRECTION = Vec2((1.0, 0.0), "push direction (normalised)", "", names=("dx", "dy"))
+
+
+@dataclass
+class GridSearch:
+    """Outcome of :func:`search_grid`, in grid units (force = units x resolution).
+
+    Attributes:
+        largest_recovered: the largest recovered grid point (0 when even the first one failed;
+            0 itself is not evaluated by the search).
+        first_failing: the smallest failing grid point (None when capped).
+        capped: the cap itself was recovered.
+        trace: (units, recovered) in evaluation order.
+    """
+
+    largest_recovered: int
+    first_failing: Optional[int]
+    capped: bool
+    trace: List[Tuple[int, bool]] = field(default_factory=list)
+
+
+def search_grid(recovers: Callable[[int], bool], start: int, cap: int) -> GridSearch:
+    """Doubling bracket from ``start`` (capped at ``cap``), then integer bisection (see module doc).
+
+    ``recovers(k)`` is called at most once per k; assumes it is monotone (True below, False above).
+    """
+    if not 1 <= start <= cap:
+        raise ValueError(f"need 1 <= start <= cap, got start {start}, cap {cap}")
+    trace: List[Tuple[int, bool]] = []
+
+    def ok(k: int) -> bool:
+        value = bool(recovers(k))
+        trace.append((k, value))
+        return value
+
+    lo, k = 0, start
+    while ok(k):
+        lo = k
+        if k >= cap:
+            return GridSearch(lo, None, True, trace)
+        k = min(2 * k, cap)
+    hi = k
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return GridSearch(lo, hi, False, trace)
+
+
+def unit_direction(direction: Sequence[float]) -> Tuple[float, float]:
+    """The normalised direction; a zero (or non-finite) vector raises ScenarioError."""
+    dx, dy = DIRECTION.parse(direction, "max_push.direction")
+    norm = math.hypot(dx, dy)
+    if norm == 0.0:
+        raise ScenarioError("max_push.direction", f"must be a nonzero vector [dx, dy] (it is normalised), "
+                            f"got [{fmt_number(dx)}, {fmt_number(dy)}]")
+    return dx / norm, dy / norm
+
+
+def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
+             controller: Optional[str] = None, direction: Sequence[float] = (1.0, 0.0), step: Optional[int] = None,
+             time_s: Optional[float] = None, duration: Optional[float] = None, preset: Optional[str] = None,
+             variant: Optional[str] = None, disable: Optional[Sequence[str]] = None,
+             qp_backend: Optional[str] = None, resolution: float = 10.0, start: float = 80.0, cap: float = 5000.0,
+             check_monotone: bool = True, progress: Optional[Callable[[str], None]] = None) -> Dict[str, Any]:
+    """Largest recovered push force along ``direction`` (see the module docstring for the search).
+
+    Args:
+        scenario, overrides: the walk, as for :func:`dcmpc.simulate` (its push force is replaced).
+        controller, preset, variant, disable, qp_backend: shortcuts for ``controller.*`` overrides.
+        direction: push direction [dx, dy] (normalised; zero is an error).
+        step, time_s: push start (step index, s since that step began); default: the scenario's.
+        duration: push duration [s]; default: the scenario's rectangular push's, else 0.05 s.
+        resolution: force grid step [N], in (0, 1000]; start, cap: bracket start and cap [N].
+        check_monotone: also walk at max + 2 resolution (one walk).
+        progress: called with one line per evaluation (e.g. ``print`` to stderr).
+
+    Returns:
+        JSON-ready dict: ``max_force_N``, ``impulse_Ns``, ``applied_impulse_Ns``,
+        ``first_failing_force_N``, ``capped``, ``controller``, ``preset``, ``variant``,
+        ``disabled``, ``resolution_N``, ``direction``, ``step``, ``time_s``, ``duration_s``,
+        ``evaluations``, ``wall_time_s``, ``monotone_check``, ``trace`` ([force N, recovered] in
+        evaluation order), ``scenario_file``.
+
+    Raises:
+        ScenarioError: invalid scenario or search settings (one line, naming the key).
+    """
+    t0 = time.perf_counter()
+    unit = unit_direction(direction)
+    res = RESOLUTION.parse(resolution, "max_push.resolution")
+    start = START.parse(start, "max_push.start")
+    cap = CAP.parse(cap, "max_push.cap")
+    start_units = max(1, math.ceil(start / res - 1e-9))
+    cap_units = math.floor(cap / res + 1e-9)
+    if cap_units < start_units:
+        raise ScenarioError("max_push.cap", f"must be at least max_push.start rounded up to the resolution "
+                            f"({fmt_number(start_units * res)} N), got {fmt_number(cap)}")
+
+    ov: Dict[str, Any] = dict(overrides or {})
+    for key, value in (("controller.type", controller), ("controller.preset", preset),
+                       ("controller.variant", variant), ("controller.disable", disable),
+                       ("controller.qp_backend", qp_backend), ("push.step", step), ("push.time", time_s)):
+        if value is not None:
+            ov[key] = list(value) if key == "controller.disable" else value
+    if duration is None:
+        duration = ov.get("push.duration")
+    if duration is not None:  # explicit: must be positive
+        ov["push.duration"] = duration = DURATION.parse(duration, "push.duration")
+    base = load_scenario(scenario, ov)
+    if duration is None:  # the scenario's rectangular push, else the default
+        duration = base.push.get("duration") or DURATION.default
+    base = base.replace({"push.duration": duration, "push.force": [unit[0] * res, unit[1] * res]})
+
+    walks: Dict[int, Dict[str, Any]] = {}
+
+    def walk(k: int) -> bool:
+        if k in walks:
+            return walks[k]["recovered"]
+        force = k * res
+        t = time.perf_counter()
+        result = simulate(base.replace({"push.force": [force * unit[0], force * unit[1]]}))
+        ix, iy = result.core_summary["applied_impulse_Ns"]
+        walks[k] = {"recovered": result.recovered, "applied_impulse_Ns": math.hypot(ix, iy)}
+        if progress:
+            progress(f"max-push: walk {len(walks)}: {fmt_number(force)} N -> {result.outcome()} "
+                     f"({time.perf_counter() - t:.1f} s)")
+        return result.recovered
+
+    search = search_grid(walk, start_units, cap_units)
+    if search.largest_recovered == 0 and not walk(0):
+        raise ScenarioError("scenario", "the walk falls even without a push; max-push needs a walk that recovers "
+                            "at 0 N")
+    check = None
+    if check_monotone and not search.capped:
+        extra = search.first_failing + 1
+        fails = not walk(extra)
+        check = {"forces_N": [search.first_failing * res, extra * res], "fail": [True, fails], "passed": fails}
+
+    best = search.largest_recovered
+    ctrl = base.controller
+    nmpc = ctrl["type"] == "nmpc"
+    return {
+        "max_force_N": best * res,
+        "impulse_Ns": best * res * duration,
+        "applied_impulse_Ns": walks[best]["applied_impulse_Ns"] if best in walks else 0.0,
+        "first_failing_force_N": None if search.capped else search.first_failing * res,
+        "capped": search.capped,
+        "controller": ctrl["type"],
+        "preset": ctrl["preset"] if nmpc else None,
+        "variant": ctrl["variant"] if nmpc else None,
+        "disabled": list(ctrl["disable"]) if nmpc else [],
+        "resolution_N": res,
+        "direction": [unit[0], unit[1]],
+        "step": base.push["step"],
+        "time_s": base.push["time"],
+        "duration_s": duration,
+        "evaluations": len(walks),
+        "wall_time_s": time.perf_counter() - t0,
+        "monotone_check": check,
+        "trace": [[k * res, walks[k]["recovered"]] for k in walks],
+        "scenario_file": base.source,
+    }

@@ -1,0 +1,222 @@
+"""The ``nmpc`` controller type: TOML keys, Table I presets and the ``_core.NmpcParameters`` builder.
+
+``[controller]`` keys (besides ``type = "nmpc"``)::
+
+    preset = "flat-foot"        # a Table I preset (dcmpc presets lists them)
+    variant = "consistent"      # or "reference" (the released MATLAB code; never the default)
+    disable = ["step-timing"]   # strategies whose bounds are set to zero: ankle, hip,
+                                # step-position, step-timing
+    qp_backend = "active-set"   # or "proxqp"
+    horizon = 15                # optional overrides: H, SQP cap, SQP tolerance
+    max_sqp_iterations = 3
+    sqp_tolerance = 1e-6
+    [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
+    zmp_offset = [10.0, 50.0]
+    [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
+    step_time_change_min = -0.2
+
+2-vectors are ``[x, y]``; hip values are ``[roll, pitch]``. Ranges and units are those of
+``include/dcmpc/controllers/nmpc/nmpc_parameters.hpp``.
+
+Resolution (builder :func:`parameters`): start from ``NmpcParameters()`` (consistent) or
+``NmpcParameters.reference_defaults()`` (reference: H = 20, cold start, ||dv|| < 1, <= 101 QPs);
+``omega = robot.omega()``, ``cmp_per_hip_accel = (inertia_roll, inertia_pitch) / (mass gravity)``,
+``stage_time = simulation.horizon_stage_time`` (the Delta of the DCM-reference window),
+``limits.zmp_offset_max = (foot_length / 2, foot_width / 2)``; then the preset's and the scenario's
+``weights``/``limits``/``horizon``/... (the preset sits below the scenario). With the reference
+variant the preset's solver keys (``horizon``, ``max_sqp_iterations``, ``sqp_tolerance``) are not
+used, only its weights and limits, and the loop settings of the released code are placed below the
+scenario: ``carry_step_change_over_touchdown = true``, ``integrator_scale = 1.0``,
+``torso_return_pd = true`` (explicit scenario values or flags win).
+"""
+from __future__ import annotations
+
+import copy
+import functools
+from typing import Any, Dict, Mapping
+
+import numpy as np
+
+from .. import _core, presets
+from ..controllers import BuildContext, ControllerType, register
+from ..errors import ScenarioError
+from ..fields import Choice, ChoiceSet, Float, Int, Table, Vec2, fmt_number
+from ..schema import ROBOT, SIMULATION
+
+DEFAULT_PRESET = "flat-foot"
+VARIANTS = ("consistent", "reference")
+STRATEGIES = ("ankle", "hip", "step-position", "step-timing")
+BACKENDS = {"active-set": _core.QpBackend.active_set, "proxqp": _core.QpBackend.proxqp}
+#: ``disable`` entry -> NmpcParameters flag
+DISABLE_FLAGS = {"ankle": "disable_ankle", "hip": "disable_hip", "step-position": "disable_step_position",
+                 "step-timing": "disable_step_timing"}
+#: Loop settings of the released code, placed below the scenario for the reference variant.
+REFERENCE_LOOP_SETTINGS = {"carry_step_change_over_touchdown": True, "integrator_scale": 1.0, "torso_return_pd": True}
+#: Preset keys the reference variant does not take (it keeps the released code's solver settings).
+PRESET_SOLVER_KEYS = ("horizon", "max_sqp_iterations", "sqp_tolerance")
+
+_W = dict(lo=(0.0, 0.0), hi=(1e8, 1e8), lo_open=True)
+WEIGHTS = Table(
+    "controller.weights",
+    {
+        "dcm_error": Vec2(None, "w_xi: DCM error (x, y)", "1/m^2", **_W),
+        "zmp_offset": Vec2(None, "w_pc: control ZMP (x, y)", "1/m^2", **_W),
+        "step_position": Vec2(None, "w_du: step-position change (x, y)", "1/m^2", **_W),
+        "dcm_offset": Vec2(None, "w_db: DCM-offset change (x, y)", "1/m^2", **_W),
+        "step_time": Float(None, "w_dT: step-time change", "1/s^2", lo=0.0, hi=1e8, lo_open=True),
+        "hip": Vec2(None, "w_theta'': hip acceleration (roll, pitch)", "s^4/rad^2", names=("roll", "pitch"), **_W),
+    },
+    doc="NMPC cost weights (eq. (4)); unset: the preset's, else the C++ defaults (Table I flat foot)",
+)
+
+LIMITS = Table(
+    "controller.limits",
+    {
+        "zmp_offset_max": Vec2(None, "half support size for p_c (default: half the robot's foot)", "m",
+                               lo=(0.0, 0.0), hi=(1.0, 1.0)),
+        "step_position_change_max": Vec2(None, "delta u range (x, y)", "m", lo=(0.0, 0.0), hi=(2.0, 2.0)),
+        "hip_accel_max": Vec2(None, "hip acceleration bound (roll, pitch)", "rad/s^2", lo=(0.0, 0.0),
+                              hi=(1000.0, 1000.0), names=("roll", "pitch")),
+        "step_time_change_min": Float(None, "lowest delta T", "s", lo=-5.0, hi=0.0),
+        "step_time_change_max": Float(None, "highest delta T", "s", lo=0.0, hi=5.0),
+        "foot_speed_max": Vec2(None, "swing-foot speed limit of delta u (x, y)", "m/s", lo=(0.0, 0.0),
+                               hi=(100.0, 100.0)),
+    },
+    doc="NMPC bounds (eqs. (8)-(12)); unset: the preset's, else the C++ defaults (Table I simulation)",
+)
+
+KEYS = {
+    "preset": Choice(DEFAULT_PRESET, "Table I preset (see dcmpc presets)", choices=presets.names()),
+    "variant": Choice("consistent", "consistent (default) or reference (the released MATLAB code)", choices=VARIANTS),
+    "disable": ChoiceSet((), "strategies whose bounds are set to zero", choices=STRATEGIES),
+    "qp_backend": Choice("active-set", "sub-QP solver", choices=tuple(BACKENDS)),
+    "horizon": Int(None, "horizon length H (default: the preset's; reference variant: 20)", "", lo=1, hi=64),
+    "max_sqp_iterations": Int(None, "SQP iteration cap (default 3; reference variant: 101)", "", lo=1, hi=200),
+    "sqp_tolerance": Float(None, "SQP stop tolerance (default 1e-6 scaled; reference: 1 raw)", "", lo=0.0, hi=10.0,
+                           lo_open=True),
+}
+SUBTABLES = {"weights": WEIGHTS, "limits": LIMITS}
+
+#: What a preset's [controller] table may hold.
+_PRESET_CONTROLLER = Table("controller", {k: f for k, f in KEYS.items() if k not in ("preset", "variant")}, SUBTABLES)
+
+
+# ------------------------------------------------------------------------------------------ presets
+
+
+@functools.lru_cache(maxsize=None)
+def load_preset(name: str) -> presets.PresetFile:
+    """Read and validate one packaged preset (same schema as scenarios; errors name the file)."""
+    preset = presets.read(name)
+    tables = preset.tables
+    try:
+        ctrl = tables.get("controller", {})
+        for k in ("type", "preset", "variant"):
+            if k in ctrl:
+                raise ScenarioError(f"controller.{k}", "cannot be set by a preset (it is chosen by the scenario)")
+        ROBOT.parse(tables.get("robot"))
+        SIMULATION.parse(tables.get("simulation"))
+        _PRESET_CONTROLLER.parse(ctrl)
+    except ScenarioError as exc:
+        raise ScenarioError(exc.key, f"{exc.reason} (in preset '{name}', {preset.path})") from None
+    return preset
+
+
+def underlay(raw: Mapping[str, Any]) -> Dict[str, dict]:
+    """Raw tables below the scenario: the preset's, plus the reference variant's loop settings."""
+    name = KEYS["preset"].parse(raw.get("preset", DEFAULT_PRESET), "controller.preset")
+    variant = KEYS["variant"].parse(raw.get("variant", "consistent"), "controller.variant")
+    tables = copy.deepcopy(load_preset(name).tables)
+    if variant == "reference":
+        ctrl = tables.setdefault("controller", {})
+        for k in PRESET_SOLVER_KEYS:
+            ctrl.pop(k, None)
+        tables.setdefault("simulation", {}).update(REFERENCE_LOOP_SETTINGS)
+    return tables
+
+
+# ------------------------------------------------------------------------------------------ builder
+
+
+def _vec(value):
+    return np.array(value, dtype=float) if isinstance(value, (tuple, list)) else value
+
+
+def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
+    """``_core.NmpcParameters`` from validated ``[controller]`` values, a ``_core.RobotParameters``
+    and a ``_core.LoopSettings`` (see the module docstring for the order of precedence)."""
+    reference = params["variant"] == "reference"
+    p = _core.NmpcParameters.reference_defaults() if reference else _core.NmpcParameters()
+    p.variant = getattr(_core.NmpcVariant, params["variant"])
+    p.stage_time = settings.horizon_stage_time
+    p.omega = robot.omega()
+    p.cmp_per_hip_accel = np.array([robot.inertia_roll, robot.inertia_pitch]) / (robot.mass * robot.gravity)
+    for k in PRESET_SOLVER_KEYS:
+        if params.get(k) is not None:
+            setattr(p, k, params[k])
+    weights = p.weights
+    for k, v in params.get("weights", {}).items():
+        setattr(weights, k, _vec(v))
+    p.weights = weights
+    limits = p.limits
+    limits.zmp_offset_max = np.array([robot.foot_length / 2.0, robot.foot_width / 2.0])
+    for k, v in params.get("limits", {}).items():
+        setattr(limits, k, _vec(v))
+    p.limits = limits
+    for name in params.get("disable", ()):
+        setattr(p, DISABLE_FLAGS[name], True)
+    return p
+
+
+def describe(p: Any) -> Dict[str, Any]:
+    """The effective ``NmpcParameters`` as plain JSON data (for summary.json)."""
+    def vec(v):
+        return [float(x) for x in v]
+
+    w, lim = p.weights, p.limits
+    return {
+        "variant": p.variant.name, "horizon": p.horizon, "stage_time_s": p.stage_time,
+        "max_sqp_iterations": p.max_sqp_iterations, "sqp_tolerance": p.sqp_tolerance,
+        "max_qp_iterations": p.max_qp_iterations, "qp_tolerance": p.qp_tolerance, "warm_start": p.warm_start,
+        "omega_per_s": p.omega, "cmp_per_hip_accel": vec(p.cmp_per_hip_accel),
+        "weights": {"dcm_error": vec(w.dcm_error), "zmp_offset": vec(w.zmp_offset),
+                    "step_position": vec(w.step_position), "dcm_offset": vec(w.dcm_offset),
+                    "step_time": w.step_time, "hip": vec(w.hip)},
+        "limits": {"zmp_offset_max": vec(lim.zmp_offset_max),
+                   "step_position_change_max": vec(lim.step_position_change_max),
+                   "hip_accel_max": vec(lim.hip_accel_max), "step_time_change_min": lim.step_time_change_min,
+                   "step_time_change_max": lim.step_time_change_max, "foot_speed_max": vec(lim.foot_speed_max)},
+        "disabled": [s for s, flag in DISABLE_FLAGS.items() if getattr(p, flag)],
+    }
+
+
+def _build(params: Dict[str, Any], context: BuildContext):
+    return _core.NmpcController(parameters(params, context.robot, context.settings), BACKENDS[params["qp_backend"]])
+
+
+def _check(params: Dict[str, Any], tables: Mapping[str, dict]) -> None:
+    robot = tables["robot"]
+    for axis in ("roll", "pitch"):
+        k = robot[f"inertia_{axis}"] / (robot["mass"] * robot["gravity"])
+        if k > 1.0:
+            raise ScenarioError(f"robot.inertia_{axis}", f"with controller nmpc, inertia_{axis} / (mass gravity) "
+                                f"(the CMP shift per rad/s^2) must be in [0, 1] m s^2/rad, got {fmt_number(k)}")
+
+
+def _summary(params: Dict[str, Any], scenario: Any) -> Dict[str, Any]:
+    core = scenario.core_parameters()
+    return {"preset": params["preset"], "variant": params["variant"], "disabled": list(params["disable"]),
+            "qp_backend": params["qp_backend"], "nmpc_parameters": describe(parameters(params, core.robot,
+                                                                                       core.settings))}
+
+
+ENTRY = register(ControllerType(
+    name="nmpc",
+    description="seamless-reaction NMPC (ankle, hip, step position and timing), Table I presets",
+    keys=KEYS,
+    subtables=SUBTABLES,
+    build=_build,
+    check=_check,
+    underlay=underlay,
+    summary=_summary,
+))

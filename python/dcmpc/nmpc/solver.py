@@ -1,0 +1,216 @@
+"""``NMPC``: the compiled NMPC controller, one problem at a time (numpy in, numpy out).
+
+Example::
+
+    problems, result, _ = dcmpc.record_problems({"controller": {"type": "nmpc"}}, every=50)
+    mpc = dcmpc.NMPC("flat-foot", max_sqp_iterations=50, sqp_tolerance=1e-12)
+    mpc.reset()                                  # cold start
+    sol = mpc.solve(problems[0])
+    sol.zmp_offset, sol.step_time_change         # stage-0 command [m], [s]
+    sol.stages.step_time_change                  # every stage's delta T [s]
+
+Stage layout of the full decision vector (11 per stage, ``formulation.hpp``):
+``[xi_{i+1} (x, y) | p_c (x, y) | delta_u (x, y) | delta_b (x, y) | delta_T | theta''_roll | theta''_pitch]``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Dict, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from .. import _core
+from ..errors import ScenarioError
+from ..schema import ROBOT
+from . import config
+
+STAGE_SIZE = 11
+_INT_KEYS = ("phase", "phase_count")
+_BOOL_KEYS = ("double_support", "step_adjustable")
+
+
+@dataclass(frozen=True)
+class Stages:
+    """Per-stage values, row i = stage i = 0..H-1 (all numpy arrays).
+
+    Attributes:
+        dcm_error: (H, 2) predicted DCM error after stage i, xi_{i+1} [m].
+        zmp_offset: (H, 2) control ZMP p_c relative to the support foot [m].
+        step_position_change: (H, 2) delta u [m].
+        dcm_offset_change: (H, 2) delta b [m].
+        step_time_change: (H,) delta T [s].
+        hip_acceleration: (H, 2) body angular acceleration (roll, pitch) [rad/s^2].
+    """
+
+    dcm_error: np.ndarray
+    zmp_offset: np.ndarray
+    step_position_change: np.ndarray
+    dcm_offset_change: np.ndarray
+    step_time_change: np.ndarray
+    hip_acceleration: np.ndarray
+
+    @classmethod
+    def from_vector(cls, v: Any) -> "Stages":
+        m = np.asarray(v, dtype=float).reshape(-1, STAGE_SIZE)
+        return cls(m[:, 0:2].copy(), m[:, 2:4].copy(), m[:, 4:6].copy(), m[:, 6:8].copy(), m[:, 8].copy(),
+                   m[:, 9:11].copy())
+
+    def to_vector(self) -> np.ndarray:
+        """The stage-wise 11H vector again."""
+        m = np.column_stack([self.dcm_error, self.zmp_offset, self.step_position_change, self.dcm_offset_change,
+                             self.step_time_change, self.hip_acceleration])
+        return m.reshape(-1)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Result of :meth:`NMPC.solve`.
+
+    Attributes:
+        zmp_offset, hip_acceleration (roll, pitch), step_position_change, dcm_offset_change:
+            the stage-0 command, (2,) arrays [m, rad/s^2, m, m]; projected onto stage 0's bounds.
+        step_time_change: stage-0 delta T [s].
+        status: "ok", "iteration_cap", "qp_failure" or "invalid_input".
+        sqp_iterations, qp_iterations: iterations of this call.
+        residual: max |equality residual| at the solution; last_step: size of the last SQP step.
+        stages: every stage's values (:class:`Stages`); lower, upper: their bounds.
+        vector, lower_vector, upper_vector: the same as stage-wise 11H vectors.
+        time_lever: (H,) E_i; dcm_ref_lever: (H, 2) r_i [m]; alpha, beta: the stage map
+            xi_{i+1} = alpha xi_i - beta c_i (formulation.hpp).
+    """
+
+    zmp_offset: np.ndarray
+    hip_acceleration: np.ndarray
+    step_position_change: np.ndarray
+    step_time_change: float
+    dcm_offset_change: np.ndarray
+    status: str
+    sqp_iterations: int
+    qp_iterations: int
+    residual: float
+    last_step: float
+    stages: Stages
+    lower: Stages
+    upper: Stages
+    vector: np.ndarray
+    lower_vector: np.ndarray
+    upper_vector: np.ndarray
+    time_lever: np.ndarray
+    dcm_ref_lever: np.ndarray
+    alpha: float
+    beta: float
+
+    @classmethod
+    def from_core(cls, d: Mapping[str, Any]) -> "Solution":
+        vec = lambda k: np.asarray(d[k], dtype=float).copy()  # noqa: E731
+        return cls(vec("zmp_offset"), vec("hip_acceleration"), vec("step_position_change"),
+                   float(d["step_time_change"]), vec("dcm_offset_change"), str(d["status"]), int(d["sqp_iterations"]),
+                   int(d["qp_iterations"]), float(d["residual"]), float(d["last_step"]),
+                   Stages.from_vector(d["solution"]), Stages.from_vector(d["lower"]), Stages.from_vector(d["upper"]),
+                   vec("solution"), vec("lower"), vec("upper"), vec("time_lever"), vec("dcm_ref_lever"),
+                   float(d["alpha"]), float(d["beta"]))
+
+
+def core_problem(ctx: Mapping[str, Any]) -> Dict[str, Any]:
+    """A problem dict with the value types the bindings take (floats/ints/bools, float64 arrays,
+    int32 ``horizon_phase``); lists and numpy scalars are accepted."""
+    out: Dict[str, Any] = {}
+    for k, v in ctx.items():
+        if k == "horizon_phase":
+            out[k] = np.ascontiguousarray(v, dtype=np.int32)
+        elif k in _INT_KEYS:
+            out[k] = int(v)
+        elif k in _BOOL_KEYS:
+            out[k] = bool(v)
+        elif np.ndim(v) > 0:
+            out[k] = np.ascontiguousarray(v, dtype=float)
+        else:
+            out[k] = float(v)
+    return out
+
+
+def _robot_table(robot: Any) -> Optional[dict]:
+    if robot is None or isinstance(robot, Mapping):
+        return dict(robot) if robot else None
+    if isinstance(robot, _core.RobotParameters):
+        return {k: getattr(robot, k) for k in ROBOT.fields}
+    raise ScenarioError("robot", f"must be a dict of [robot] keys or a _core.RobotParameters, got {type(robot).__name__}")
+
+
+class NMPC:
+    """The seamless-reaction NMPC (``_core.NmpcController``) for single problems.
+
+    Args:
+        preset_or_params: a Table I preset name (``dcmpc presets``) or a ready ``_core.NmpcParameters``.
+        variant: "consistent" (default) or "reference".
+        disable: strategies whose bounds are zero: "ankle", "hip", "step-position", "step-timing".
+        robot: ``[robot]`` keys (dict) or a ``_core.RobotParameters``; default: the preset's robot.
+        qp_backend: "active-set" (default) or "proxqp".
+        simulation: ``[simulation]`` keys (``horizon_stage_time`` is the NMPC's stage time).
+        **controller_keys: other ``[controller]`` keys of the nmpc type: ``horizon``,
+            ``max_sqp_iterations``, ``sqp_tolerance``, ``weights={...}``, ``limits={...}``.
+
+    With a ``_core.NmpcParameters``, only ``variant``, ``disable`` and ``qp_backend`` may be given
+    (applied on top of it).
+
+    Raises:
+        ScenarioError: invalid keys or values (same messages as scenario files).
+    """
+
+    def __init__(self, preset_or_params: Union[str, Any] = config.DEFAULT_PRESET, variant: Optional[str] = None,
+                 disable: Sequence[str] = (), robot: Any = None, *, qp_backend: str = "active-set",
+                 simulation: Optional[Mapping[str, Any]] = None, **controller_keys: Any):
+        if isinstance(preset_or_params, _core.NmpcParameters):
+            if robot is not None or simulation is not None or controller_keys:
+                raise TypeError("NMPC(params): robot, simulation and controller keys apply to presets only")
+            p = preset_or_params
+            if variant is not None:
+                p.variant = getattr(_core.NmpcVariant, config.KEYS["variant"].parse(variant, "variant"))
+            for name in config.KEYS["disable"].parse(list(disable), "disable"):
+                setattr(p, config.DISABLE_FLAGS[name], True)
+            self.scenario = None
+        else:
+            from ..scenario import load_scenario
+
+            table = {"type": "nmpc", "preset": preset_or_params, "disable": list(disable), "qp_backend": qp_backend,
+                     **controller_keys}
+            if variant is not None:
+                table["variant"] = variant
+            raw = {"controller": table}
+            if robot is not None:
+                raw["robot"] = _robot_table(robot)
+            if simulation is not None:
+                raw["simulation"] = dict(simulation)
+            self.scenario = load_scenario(raw)
+            core = self.scenario.core_parameters()
+            p = config.parameters(self.scenario.controller, core.robot, core.settings)
+        backend = config.KEYS["qp_backend"].parse(qp_backend, "qp_backend")
+        message = p.validate()
+        if message:
+            raise ScenarioError.from_message(message)
+        self.parameters = p
+        self.controller = _core.NmpcController(p, config.BACKENDS[backend])
+
+    @property
+    def horizon(self) -> int:
+        """Number of stages H."""
+        return self.controller.horizon_length()
+
+    @property
+    def variant(self) -> str:
+        return self.parameters.variant.name
+
+    def reset(self) -> None:
+        """Forget the warm start and the previous plan (the next solve is a cold start)."""
+        self.controller.reset()
+
+    def solve(self, ctx: Mapping[str, Any]) -> Solution:
+        """Solve one problem (a dict as ``record_problems`` returns; unknown keys raise ValueError)."""
+        return Solution.from_core(self.controller.solve(core_problem(ctx)))
+
+    def describe(self) -> Dict[str, Any]:
+        """The effective parameters as plain data."""
+        return config.describe(self.parameters)
+
+    def __repr__(self) -> str:
+        return f"<NMPC {self.variant}, H = {self.horizon}>"

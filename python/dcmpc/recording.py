@@ -1,0 +1,58 @@
+"""``record_problems(scenario)``: the controller problems of one walk, for solver comparisons.
+
+The walk runs with the scenario's controller wrapped in ``_core.RecordingController``; every
+``every``-th controller call is kept (its input as a problem dict that
+:meth:`dcmpc.NMPC.solve` / ``_core.NmpcController.solve`` accept, and the command it produced).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Dict, List, Mapping, NamedTuple, Optional
+
+from . import _core
+from .errors import ScenarioError
+from .result import Result
+from .scenario import Source
+from .simulation import resolve, run_walk
+
+
+class Recording(NamedTuple):
+    """``problems, result, outputs = record_problems(...)``.
+
+    Attributes:
+        problems: problem dicts (ControllerInput fields and ``horizon_*`` arrays, numpy values).
+        result: the walk's :class:`~dcmpc.result.Result`.
+        outputs: the command of each recorded call (dicts: zmp_offset, hip_acceleration (roll,
+            pitch), step_position_change, step_time_change, dcm_offset_change, status, iterations).
+    """
+
+    problems: List[Dict[str, Any]]
+    result: Result
+    outputs: List[Dict[str, Any]]
+
+
+def record_problems(scenario: Source = None, every: int = 10, capacity: Optional[int] = None,
+                    overrides: Optional[Mapping[str, Any]] = None) -> Recording:
+    """Run one walk and keep every ``every``-th controller problem.
+
+    Args:
+        scenario, overrides: as for :func:`dcmpc.simulate`.
+        every: keep calls 0, every, 2 every, ... (>= 1).
+        capacity: at most this many records (default: enough for the whole walk). Memory is
+            reserved up front, about 3.5 kB per record.
+    """
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise ScenarioError("every", f"must be an integer >= 1, got {every!r}")
+    sc = resolve(scenario, overrides)
+    if capacity is None:
+        sim = sc.simulation
+        phases = sc.gait["number_of_steps"] + 3
+        calls = math.ceil((phases * sc.gait["step_duration"] + phases + 1.0) / sim["control_period"]) + 2
+        capacity = calls // every + 1
+    if isinstance(capacity, bool) or not isinstance(capacity, int) or not 0 <= capacity <= 10**6:
+        raise ScenarioError("capacity", f"must be an integer in [0, 1000000], got {capacity!r}")
+    core = sc.core_parameters()
+    inner = sc.build_controller(core)
+    recorder = _core.RecordingController(inner, capacity, every)
+    result = run_walk(sc, core, recorder)
+    return Recording(list(recorder.problems()), result, list(recorder.outputs()))

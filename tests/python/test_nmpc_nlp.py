@@ -1,0 +1,148 @@
+"""Agreement of the NMPC with an independent NLP solve (CasADi + IPOPT) on recorded problems.
+
+The NLP is written here from the equations documented in
+``include/dcmpc/controllers/nmpc/formulation.hpp`` (stage i = 0..H-1, 11 variables each,
+``[xi_{i+1} (2) | p_c (2) | du (2) | db (2) | dT | hip_roll | hip_pitch]``):
+
+* cost  sum_i xi_{i+1}' Q xi_{i+1} + v_i' R v_i  (Table I weights, no factor 1/2);
+* dynamics  xi_{i+1} = alpha xi_i - beta c_i,  c_i = p_c,i + (k_pitch hip_pitch, k_roll hip_roll);
+* end of step  du + db = r_i E_i (e^{omega dT} - 1) + (xi_i - c_i) E_i e^{omega dT} + c_i;
+* consistent: alpha = e^{omega Delta}, beta = alpha - 1, r_i = xi_ref,i - u_i,
+  E_i = e^{omega max(T_i - tau_i, 0)}; reference: alpha = 1 + omega Delta, beta = omega Delta,
+  r_i = xi_ref,i, E_i = e^{omega (T_i - t_s)};
+
+with E_i, r_i, alpha and beta computed here from the problem dict (and checked against the
+controller's), and the bounds the controller reports (a few of them also checked by hand).
+"""
+import math
+
+import numpy as np
+import pytest
+
+import dcmpc
+from dcmpc import NMPC, record_problems
+
+ca = pytest.importorskip("casadi", reason="casadi is not installed (pip install 'dcmpc[test]'); the independent "
+                         "NLP check needs CasADi + IPOPT")
+
+STEP = 11
+COMMAND = [2, 3, 4, 5, 8, 9, 10]  # p_c, du, dT, hip (roll, pitch) of a stage
+GAIT = {"number_of_steps": 3}
+#: (variant, push force [N], push time in step 1 [s], keep every n-th controller call)
+WALKS = [
+    ("consistent", [0.0, 0.0], 0.0, 40),
+    ("consistent", [300.0, 0.0], 0.1, 15),
+    ("consistent", [0.0, -220.0], 0.3, 30),
+    ("reference", [300.0, 0.0], 0.0, 30),
+    ("reference", [0.0, 200.0], 0.2, 30),
+]
+
+
+def build_nlp(H, omega, w):
+    """IPOPT solver over v (11H) with parameters (xi_0, r (H x 2), E (H), alpha, beta, k_roll, k_pitch)."""
+    v = ca.SX.sym("v", STEP * H)
+    xi0, r, E = ca.SX.sym("xi0", 2), ca.SX.sym("r", H, 2), ca.SX.sym("E", H)
+    alpha, beta, k = ca.SX.sym("alpha"), ca.SX.sym("beta"), ca.SX.sym("k", 2)
+    cost, g, xi_prev = 0, [], xi0
+    for i in range(H):
+        s = v[STEP * i: STEP * (i + 1)]
+        xi, pc, du, db, dT, roll, pitch = s[0:2], s[2:4], s[4:6], s[6:8], s[8], s[9], s[10]
+        c = ca.vertcat(pc[0] + k[1] * pitch, pc[1] + k[0] * roll)
+        g.append(xi - (alpha * xi_prev - beta * c))
+        e = ca.exp(omega * dT)
+        for a in range(2):
+            g.append(du[a] + db[a] - (r[i, a] * E[i] * (e - 1) + (xi_prev[a] - c[a]) * E[i] * e + c[a]))
+        q = [w["dcm_error"], w["zmp_offset"], w["step_position"], w["dcm_offset"]]
+        for weight, x in zip(q, (xi, pc, du, db)):
+            cost += weight[0] * x[0] ** 2 + weight[1] * x[1] ** 2
+        cost += w["step_time"] * dT ** 2 + w["hip"][0] * roll ** 2 + w["hip"][1] * pitch ** 2
+        xi_prev = xi
+    nlp = {"x": v, "p": ca.vertcat(xi0, ca.vec(r), E, alpha, beta, k), "f": cost, "g": ca.vertcat(*g)}
+    opts = {"ipopt.tol": 1e-12, "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.bound_relax_factor": 0.0}  # exact bounds (IPOPT relaxes them by 1e-8 by default)
+    return ca.nlpsol("nmpc_nlp", "ipopt", nlp, opts)
+
+
+def levers(problem, variant, omega, delta):
+    """(E (H,), r (H, 2), alpha, beta) from the problem dict (formulation.hpp)."""
+    T, tau = problem["horizon_step_duration"], problem["horizon_time_in_phase"]
+    if variant == "consistent":
+        alpha = math.exp(omega * delta)
+        return (np.exp(omega * np.maximum(T - tau, 0.0)), problem["horizon_dcm"] - problem["horizon_foothold"],
+                alpha, alpha - 1.0)
+    return (np.exp(omega * (T - problem["time_in_step"])), np.array(problem["horizon_dcm"]), 1.0 + omega * delta,
+            omega * delta)
+
+
+def check_bounds_by_hand(problem, sol, variant, p):
+    lim = p["limits"]
+    half = np.array(lim["zmp_offset_max"])
+    np.testing.assert_allclose(half, [0.09, 0.065])  # half of the 0.18 x 0.13 m foot
+    lo, hi = sol.lower, sol.upper
+    assert np.all(lo.zmp_offset >= -half - 1e-15) and np.all(hi.zmp_offset <= half + 1e-15)
+    assert np.all(lo.step_time_change >= -0.2) and np.all(hi.step_time_change <= 0.0)
+    assert np.all(lo.step_time_change <= hi.step_time_change)
+    assert np.all(np.abs(lo.step_position_change) <= [0.3, 0.2]) and np.all(np.abs(hi.step_position_change) <= [0.3, 0.2])
+    assert np.all(np.abs(lo.hip_acceleration) <= math.radians(1000) + 1e-9)
+    assert np.all(np.abs(hi.hip_acceleration) <= math.radians(1000) + 1e-9)
+    prev, reach = problem["previous_step_position_change"], np.array(lim["foot_speed_max"]) * problem["tick"]
+    if problem["step_adjustable"]:  # eq. (11): one control period of foot speed around the previous delta u
+        assert np.all(lo.step_position_change[0] >= prev - reach - 1e-12)
+        assert np.all(hi.step_position_change[0] <= prev + reach + 1e-12)
+    if variant == "consistent":
+        assert np.all(lo.hip_acceleration[0] >= problem["hip_accel_min"] - 1e-12)
+        assert np.all(hi.hip_acceleration[0] <= problem["hip_accel_max"] + 1e-12)
+        tau_minus_T = problem["horizon_time_in_phase"] - problem["horizon_step_duration"]
+        assert np.all(lo.step_time_change >= np.minimum(tau_minus_T, 0.0) - 1e-12)
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    out = []
+    for variant, force, time_s, every in WALKS:
+        scenario = {"gait": GAIT, "push": {"force": force, "step": 1, "time": time_s, "duration": 0.05},
+                    "controller": {"type": "nmpc", "variant": variant}}
+        problems, result, _ = record_problems(scenario, every=every)
+        start = result.summary()["push_start_time_s"]
+        pushed = 0 if start is None else sum(start - 1e-9 <= p["time"] < start + 0.051 for p in problems)
+        out.append((variant, force, problems, pushed))
+    return out
+
+
+def test_recorded_set_covers_nominal_and_pushed_ticks(recorded):
+    assert sum(len(problems) for _, _, problems, _ in recorded) >= 200
+    assert {variant for variant, *_ in recorded} == {"consistent", "reference"}
+    for variant, force, problems, pushed in recorded:
+        if any(force):
+            assert pushed >= 1, (variant, force)  # ticks while the push acts are included
+
+
+def test_stage0_command_matches_ipopt(recorded):
+    count, worst, nonlinear = 0, 0.0, 0
+    for variant, force, problems, _ in recorded:
+        mpc = NMPC("flat-foot", variant=variant, max_sqp_iterations=50, sqp_tolerance=1e-12)
+        p = mpc.describe()
+        H, omega, delta = p["horizon"], p["omega_per_s"], p["stage_time_s"]
+        solver = build_nlp(H, omega, p["weights"])
+        for problem in problems:
+            mpc.reset()  # cold start
+            sol = mpc.solve(problem)
+            E, r, alpha, beta = levers(problem, variant, omega, delta)
+            np.testing.assert_allclose(sol.time_lever, E, rtol=1e-13, atol=0)
+            np.testing.assert_allclose(sol.dcm_ref_lever, r, rtol=0, atol=1e-14)
+            assert sol.alpha == pytest.approx(alpha, abs=1e-15) and sol.beta == pytest.approx(beta, abs=1e-15)
+            check_bounds_by_hand(problem, sol, variant, p)
+            params = np.concatenate([problem["dcm_error"], r.T.reshape(-1), E, [alpha, beta], p["cmp_per_hip_accel"]])
+            ref = solver(x0=np.zeros(STEP * H), p=params, lbx=sol.lower_vector, ubx=sol.upper_vector, lbg=0, ubg=0)
+            assert solver.stats()["return_status"] == "Solve_Succeeded", (variant, problem["time"])
+            v = np.asarray(ref["x"]).ravel()
+            diff = np.abs(v[COMMAND] - sol.vector[COMMAND]).max()
+            assert diff < 1e-5, (variant, force, problem["time"], v[COMMAND], sol.vector[COMMAND])
+            # the exported stage-0 command is stage 0 of the solution
+            np.testing.assert_array_equal(sol.vector[[2, 3]], sol.zmp_offset)
+            assert sol.vector[8] == sol.step_time_change
+            worst = max(worst, diff)
+            nonlinear += abs(sol.step_time_change) > 1e-3
+            count += 1
+    assert count >= 200 and nonlinear >= 10, (count, nonlinear)  # delta T active: the nonlinear term matters
+    print(f"{count} problems, worst stage-0 difference {worst:.2e}")
