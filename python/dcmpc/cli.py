@@ -193,6 +193,7 @@ MAX_PUSH_SETTINGS: Dict[str, Tuple[str, str]] = {
     "resolution": ("max_push.resolution", "--resolution"),
     "start": ("max_push.start", "--start"),
     "cap": ("max_push.cap", "--cap"),
+    "jobs": ("max_push.jobs", "--jobs"),
 }
 
 
@@ -212,6 +213,8 @@ def _add_max_push(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cap", type=_number, default=5000.0, metavar="N",
                    help="largest force tried [N] (default: %(default)s)")
     p.add_argument("--no-monotone-check", action="store_true", help="skip the extra walk at max + 2 resolution")
+    p.add_argument("--jobs", type=_number, default=1, metavar="N",
+                   help="walks at the same time (threads): fewer rounds, more walks (default: %(default)s)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(overrides={**MAX_PUSH_OVERRIDES, **MAX_PUSH_SETTINGS})
 
@@ -222,7 +225,7 @@ def _run_max_push(args: argparse.Namespace) -> int:
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     out = max_push(args.scenario, _overrides(args, MAX_PUSH_OVERRIDES), direction=args.direction,
                    resolution=args.resolution, start=args.start, cap=args.cap,
-                   check_monotone=not args.no_monotone_check, progress=progress)
+                   check_monotone=not args.no_monotone_check, jobs=args.jobs, progress=progress)
     print(_json_lines(out))
     return EXIT_OK
 

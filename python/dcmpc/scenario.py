@@ -254,6 +254,8 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     if entry.check:
         entry.check(controller, tables)
     _check_budget(gait, simulation)
+    if profile is not None and isinstance(given.get("push"), dict):
+        given["push"]["profile"] = profile.path  # absolute: replace() must not depend on base_dir
     return Scenario(robot, gait, push, controller, simulation, path, profile, given)
 
 

@@ -68,7 +68,8 @@ BAD_INPUTS = [
     (["--push-time", "-1e-3"], "push.time: must be in [0, 0.7) s, got -0.001"),
     (["--push-time", "-inf"], "push.time: must be in [0, 0.7) s"),
     (["--push-time", "0.7"], "push.time: must be in [0, 0.7) s, got 0.7"),
-    (["--controller", "ankel"], "controller.type: must be one of \"none\", \"ankle\", \"nmpc\", got 'ankel'; did you mean"),
+    (["--controller", "ankel"], "controller.type: must be one of \"none\", \"ankle\", \"nmpc\", got 'ankel'; "
+                                "did you mean"),
     (["--push-force", "1"], "--push-force: expected 2 arguments"),
     (["--frobnicate"], "unrecognized arguments: --frobnicate"),
     (["--push-profile", "p.csv", "--push-force", "1", "0"], "--push-profile cannot be combined with --push-force"),

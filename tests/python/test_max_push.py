@@ -27,9 +27,35 @@ def test_search_finds_the_largest_recovered_grid_point(threshold):
     assert len(calls) <= 2 * 7 + 2  # doubling to 500 from 8, then bisection
 
 
+@pytest.mark.parametrize("width", [2, 3, 5])
+def test_wider_rounds_find_the_same_point_in_fewer_rounds(width):
+    for threshold in [0, 1, 5, 8, 9, 63, 64, 200, 499, 500]:
+        rounds = []
+
+        def evaluate(points):
+            rounds.append(points)
+            assert len(points) <= width and len(set(points)) == len(points)
+            return [k <= threshold for k in points]
+
+        out = search_grid(None, start=8, cap=500, width=width, evaluate=evaluate)
+        one = search_grid(lambda k: k <= threshold, start=8, cap=500)
+        assert (out.largest_recovered, out.first_failing, out.capped) == (one.largest_recovered, one.first_failing,
+                                                                          one.capped)
+        assert len(rounds) <= len(one.trace)
+        seen = [k for r in rounds for k in r]
+        assert len(seen) == len(set(seen))
+
+
 def test_search_rejects_a_bad_bracket():
     with pytest.raises(ValueError):
         search_grid(lambda k: True, start=0, cap=10)
+    with pytest.raises(ValueError):
+        search_grid(lambda k: True, start=1, cap=10, width=0)
+
+
+def test_parallel_walks_give_the_same_maximum(ankle_forward):
+    out = max_push(controller="ankle", direction=(1.0, 0.0), step=2, time_s=0.1, jobs=2)
+    assert out["max_force_N"] == ankle_forward[0]["max_force_N"] and out["jobs"] == 2
 
 
 def test_direction_is_normalised_and_must_be_nonzero():
@@ -97,7 +123,8 @@ def test_cli_json_fields_for_nmpc(tmp_path, write):
 
 BAD = [
     (["--controller", "nmpc", "--preset", "flat-fot"], "did you mean 'flat-foot'? (from --preset)"),
-    (["--controller", "nmpc", "--variant", "paper"], "controller.variant: must be one of \"consistent\", \"reference\""),
+    (["--controller", "nmpc", "--variant", "paper"], "controller.variant: must be one of \"consistent\", "
+                                                     "\"reference\""),
     (["--controller", "nmpc", "--disable", "ankel"], "controller.disable[0]: must be one of"),
     (["--direction", "0", "0"], "max_push.direction: must be a nonzero vector [dx, dy] (it is normalised), got [0, 0] "
                                 "(from --direction)"),
@@ -107,6 +134,7 @@ BAD = [
     (["--duration", "0"], "push.duration: must be in (0, 10] s, got 0.0 (from --duration)"),
     (["--start", "100", "--cap", "50"], "max_push.cap: must be at least max_push.start"),
     (["--direction", "1"], "--direction: expected 2 arguments"),
+    (["--jobs", "0"], "max_push.jobs: must be an integer in [1, 64], got 0 (from --jobs)"),
 ]
 
 

@@ -82,7 +82,8 @@ def check_bounds_by_hand(problem, sol, variant, p):
     assert np.all(lo.zmp_offset >= -half - 1e-15) and np.all(hi.zmp_offset <= half + 1e-15)
     assert np.all(lo.step_time_change >= -0.2) and np.all(hi.step_time_change <= 0.0)
     assert np.all(lo.step_time_change <= hi.step_time_change)
-    assert np.all(np.abs(lo.step_position_change) <= [0.3, 0.2]) and np.all(np.abs(hi.step_position_change) <= [0.3, 0.2])
+    for bound in (lo, hi):
+        assert np.all(np.abs(bound.step_position_change) <= [0.3, 0.2])
     assert np.all(np.abs(lo.hip_acceleration) <= math.radians(1000) + 1e-9)
     assert np.all(np.abs(hi.hip_acceleration) <= math.radians(1000) + 1e-9)
     prev, reach = problem["previous_step_position_change"], np.array(lim["foot_speed_max"]) * problem["tick"]

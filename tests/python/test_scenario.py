@@ -178,3 +178,10 @@ def test_public_api():
     for name in ("simulate", "Result", "Scenario", "load_scenario", "ScenarioError", "__version__"):
         assert hasattr(dcmpc, name)
     assert issubclass(dcmpc.ScenarioError, ValueError)
+
+
+def test_replace_keeps_a_relative_profile_of_a_dict_source(tmp_path, push_csv, monkeypatch):
+    sc = load_scenario({"push": {"profile": "push.csv"}}, base_dir=str(tmp_path))
+    monkeypatch.chdir("/")
+    moved = sc.replace({"push.step": 3})
+    assert moved.push["profile"] == push_csv and moved.push["step"] == 3

@@ -14,7 +14,8 @@ The search **assumes monotonicity** (every force below a recovered one is recove
 above a failing one fails); it is not guaranteed in closed loop (e.g. a larger push can trigger an
 earlier, more favourable step). A cheap check: max + resolution fails by construction, and one
 more walk at max + 2 resolution must fail too (``monotone_check``). Typical cost: about 10 walks
-(a failing walk stops at the fall, so it is shorter).
+(a failing walk stops at the fall, so it is shorter); ``jobs`` > 1 runs that many walks per round
+in threads (fewer rounds, somewhat more walks).
 
 ``impulse_Ns`` = ``max_force_N`` x ``duration`` (the paper's convention: 470 N x 0.05 s = 23.5 N s);
 ``applied_impulse_Ns`` is what the loop applied at that force (the push lasts 51 ticks for 0.05 s).
@@ -22,7 +23,9 @@ more walk at max + 2 resolution must fail too (``monotone_check``). Typical cost
 from __future__ import annotations
 
 import math
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
@@ -57,33 +60,46 @@ class GridSearch:
     trace: List[Tuple[int, bool]] = field(default_factory=list)
 
 
-def search_grid(recovers: Callable[[int], bool], start: int, cap: int) -> GridSearch:
+def search_grid(recovers: Callable[[int], bool], start: int, cap: int, width: int = 1,
+                evaluate: Optional[Callable[[List[int]], List[bool]]] = None) -> GridSearch:
     """Doubling bracket from ``start`` (capped at ``cap``), then integer bisection (see module doc).
 
     ``recovers(k)`` is called at most once per k; assumes it is monotone (True below, False above).
+    ``width`` > 1 evaluates that many points per round (``evaluate(points) -> results``, e.g. in
+    parallel): the next doublings at once, then ``width`` evenly spaced points of the bracket.
     """
     if not 1 <= start <= cap:
         raise ValueError(f"need 1 <= start <= cap, got start {start}, cap {cap}")
+    if width < 1:
+        raise ValueError(f"need width >= 1, got {width}")
     trace: List[Tuple[int, bool]] = []
+    run = evaluate or (lambda points: [recovers(k) for k in points])
 
-    def ok(k: int) -> bool:
-        value = bool(recovers(k))
-        trace.append((k, value))
-        return value
+    def batch(points: List[int]) -> Tuple[Optional[int], Optional[int]]:
+        """(largest recovered below the smallest failing, smallest failing) among ``points``."""
+        results = [bool(r) for r in run(points)]
+        trace.extend(zip(points, results))
+        failing = [k for k, ok in zip(points, results) if not ok]
+        first_fail = min(failing) if failing else None
+        good = [k for k, ok in zip(points, results) if ok and (first_fail is None or k < first_fail)]
+        return (max(good) if good else None), first_fail
 
     lo, k = 0, start
-    while ok(k):
-        lo = k
-        if k >= cap:
+    while True:
+        points = sorted({min(k * 2 ** j, cap) for j in range(width)})
+        good, fail = batch(points)
+        lo = good if good is not None else lo
+        if fail is not None:
+            hi = fail
+            break
+        if points[-1] >= cap:
             return GridSearch(lo, None, True, trace)
-        k = min(2 * k, cap)
-    hi = k
+        k = min(2 * points[-1], cap)
     while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if ok(mid):
-            lo = mid
-        else:
-            hi = mid
+        points = sorted({lo + max(1, round(j * (hi - lo) / (width + 1))) for j in range(1, width + 1)} - {hi})
+        good, fail = batch([p for p in points if lo < p < hi])
+        lo = good if good is not None else lo
+        hi = fail if fail is not None else hi
     return GridSearch(lo, hi, False, trace)
 
 
@@ -102,7 +118,8 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
              time_s: Optional[float] = None, duration: Optional[float] = None, preset: Optional[str] = None,
              variant: Optional[str] = None, disable: Optional[Sequence[str]] = None,
              qp_backend: Optional[str] = None, resolution: float = 10.0, start: float = 80.0, cap: float = 5000.0,
-             check_monotone: bool = True, progress: Optional[Callable[[str], None]] = None) -> Dict[str, Any]:
+             check_monotone: bool = True, jobs: int = 1,
+             progress: Optional[Callable[[str], None]] = None) -> Dict[str, Any]:
     """Largest recovered push force along ``direction`` (see the module docstring for the search).
 
     Args:
@@ -113,6 +130,8 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
         duration: push duration [s]; default: the scenario's rectangular push's, else 0.05 s.
         resolution: force grid step [N], in (0, 1000]; start, cap: bracket start and cap [N].
         check_monotone: also walk at max + 2 resolution (one walk).
+        jobs: walks run at the same time (threads; the C++ walk releases the GIL). With jobs > 1
+            each round evaluates ``jobs`` grid points: fewer rounds (less wall time), more walks.
         progress: called with one line per evaluation (e.g. ``print`` to stderr).
 
     Returns:
@@ -130,6 +149,8 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
     res = RESOLUTION.parse(resolution, "max_push.resolution")
     start = START.parse(start, "max_push.start")
     cap = CAP.parse(cap, "max_push.cap")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= 64:
+        raise ScenarioError("max_push.jobs", f"must be an integer in [1, 64], got {jobs!r}")
     start_units = max(1, math.ceil(start / res - 1e-9))
     cap_units = math.floor(cap / res + 1e-9)
     if cap_units < start_units:
@@ -152,21 +173,26 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
     base = base.replace({"push.duration": duration, "push.force": [unit[0] * res, unit[1] * res]})
 
     walks: Dict[int, Dict[str, Any]] = {}
+    lock = threading.Lock()
 
     def walk(k: int) -> bool:
-        if k in walks:
-            return walks[k]["recovered"]
+        with lock:
+            if k in walks:
+                return walks[k]["recovered"]
         force = k * res
         t = time.perf_counter()
         result = simulate(base.replace({"push.force": [force * unit[0], force * unit[1]]}))
         ix, iy = result.core_summary["applied_impulse_Ns"]
-        walks[k] = {"recovered": result.recovered, "applied_impulse_Ns": math.hypot(ix, iy)}
-        if progress:
-            progress(f"max-push: walk {len(walks)}: {fmt_number(force)} N -> {result.outcome()} "
-                     f"({time.perf_counter() - t:.1f} s)")
+        with lock:
+            walks[k] = {"recovered": result.recovered, "applied_impulse_Ns": math.hypot(ix, iy)}
+            if progress:
+                progress(f"max-push: walk {len(walks)}: {fmt_number(force)} N -> {result.outcome()} "
+                         f"({time.perf_counter() - t:.1f} s)")
         return result.recovered
 
-    search = search_grid(walk, start_units, cap_units)
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        search = search_grid(walk, start_units, cap_units, width=jobs,
+                             evaluate=lambda points: list(pool.map(walk, points)))
     if search.largest_recovered == 0 and not walk(0):
         raise ScenarioError("scenario", "the walk falls even without a push; max-push needs a walk that recovers "
                             "at 0 N")
@@ -195,6 +221,7 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
         "time_s": base.push["time"],
         "duration_s": duration,
         "evaluations": len(walks),
+        "jobs": jobs,
         "wall_time_s": time.perf_counter() - t0,
         "monotone_check": check,
         "trace": [[k * res, walks[k]["recovered"]] for k in walks],

@@ -134,7 +134,8 @@ def _robot_table(robot: Any) -> Optional[dict]:
         return dict(robot) if robot else None
     if isinstance(robot, _core.RobotParameters):
         return {k: getattr(robot, k) for k in ROBOT.fields}
-    raise ScenarioError("robot", f"must be a dict of [robot] keys or a _core.RobotParameters, got {type(robot).__name__}")
+    raise ScenarioError("robot", "must be a dict of [robot] keys or a _core.RobotParameters, got "
+                        + type(robot).__name__)
 
 
 class NMPC:
