@@ -47,7 +47,7 @@ def test_explicit_overrides_and_sub_tables():
     ({"disable": ["hips"]}, "controller.disable[0]: must be one of \"ankle\", \"hip\", \"step-position\", "
                             "\"step-timing\", got 'hips'; did you mean 'hip'?"),
     ({"disable": "hip"}, "controller.disable: must be an array"),
-    ({"qp_backend": "qpswift"}, "controller.qp_backend: must be one of \"active-set\", \"proxqp\""),
+    ({"qp_backend": "qpswift"}, "controller.qp_backend: must be one of \"active-set\", \"riccati\", \"proxqp\""),
     ({"horizon": 0}, "controller.horizon: must be in [1, 64], got 0"),
     ({"weights": {"zmp_offset": [0.0, 1.0]}}, "controller.weights.zmp_offset: must be [x, y] in 1/m^2, each in (0, "
                                               "1e8], got [0.0, 1.0]"),
@@ -144,7 +144,8 @@ def test_cli_nmpc_flags_and_their_errors(tmp_path):
         (["--controller", "nmpc", "--variant", "paper"], "controller.variant: must be one of"),
         (["--controller", "nmpc", "--disable", "hips"], "did you mean 'hip'? (from --disable)"),
         (["--controller", "nmpc", "--qp-backend", "qpswift"], "controller.qp_backend: must be one of \"active-set\", "
-                                                              "\"proxqp\", got 'qpswift' (from --qp-backend)"),
+                                                              "\"riccati\", \"proxqp\", got 'qpswift' (from "
+                                                              "--qp-backend)"),
         (["--preset", "flat-foot"], "not a key of controller type 'ankle' (it belongs to type 'nmpc')"),
     ]:
         proc = run_cli("simulate", *args, "--out", tmp_path / "bad", "--no-figure")
@@ -230,13 +231,21 @@ def test_nmpc_constructor_variants():
         NMPC(_core.NmpcParameters(), horizon=4)
 
 
-def test_proxqp_backend_agrees_on_single_problems(recording):
+@pytest.mark.parametrize("backend", ["riccati", "proxqp"])
+def test_other_backends_agree_on_single_problems(recording, backend):
     problems, _, _ = recording
     active = NMPC(max_sqp_iterations=30, sqp_tolerance=1e-10)
-    prox = NMPC(max_sqp_iterations=30, sqp_tolerance=1e-10, qp_backend="proxqp")
+    other = NMPC(max_sqp_iterations=30, sqp_tolerance=1e-10, qp_backend=backend)
     for problem in problems[::4]:
         active.reset()
-        prox.reset()
-        a, b = active.solve(problem), prox.solve(problem)
+        other.reset()
+        a, b = active.solve(problem), other.solve(problem)
         assert a.status == b.status == "ok"
         np.testing.assert_allclose(a.vector, b.vector, rtol=0, atol=1e-7)
+
+
+def test_riccati_backend_walk_matches_the_default(all_strategies):
+    r = simulate({**SHORT, "controller": {"type": "nmpc", "qp_backend": "riccati"}})
+    assert r.summary()["qp_backend"] == "riccati"
+    for ch in ("zmp_offset_x", "step_position_change_x", "step_time_change", "hip_accel_cmd_pitch"):
+        np.testing.assert_allclose(r[ch], all_strategies[ch], rtol=0, atol=1e-8, err_msg=ch)

@@ -6,7 +6,7 @@
     variant = "consistent"      # or "reference" (the released MATLAB code; never the default)
     disable = ["step-timing"]   # strategies whose bounds are set to zero: ankle, hip,
                                 # step-position, step-timing
-    qp_backend = "active-set"   # or "proxqp"
+    qp_backend = "active-set"   # or "riccati", "proxqp"
     horizon = 15                # optional overrides: H, SQP cap, SQP tolerance
     max_sqp_iterations = 3
     sqp_tolerance = 1e-6
@@ -46,7 +46,10 @@ from ..schema import ROBOT, SIMULATION
 DEFAULT_PRESET = "flat-foot"
 VARIANTS = ("consistent", "reference")
 STRATEGIES = ("ankle", "hip", "step-position", "step-timing")
-BACKENDS = {"active-set": _core.QpBackend.active_set, "proxqp": _core.QpBackend.proxqp}
+#: sub-QP solvers: the condensed dense active set (default), the stage-wise Riccati active set,
+#: ProxQP on the full sub-QP (all solve the same sub-QP; ProxQP is much slower in closed loop)
+BACKENDS = {"active-set": _core.QpBackend.active_set, "riccati": _core.QpBackend.riccati,
+            "proxqp": _core.QpBackend.proxqp}
 #: ``disable`` entry -> NmpcParameters flag
 DISABLE_FLAGS = {"ankle": "disable_ankle", "hip": "disable_hip", "step-position": "disable_step_position",
                  "step-timing": "disable_step_timing"}

@@ -146,7 +146,7 @@ class NMPC:
         variant: "consistent" (default) or "reference".
         disable: strategies whose bounds are zero: "ankle", "hip", "step-position", "step-timing".
         robot: ``[robot]`` keys (dict) or a ``_core.RobotParameters``; default: the preset's robot.
-        qp_backend: "active-set" (default) or "proxqp".
+        qp_backend: "active-set" (default), "riccati" or "proxqp".
         simulation: ``[simulation]`` keys (``horizon_stage_time`` is the NMPC's stage time).
         **controller_keys: other ``[controller]`` keys of the nmpc type: ``horizon``,
             ``max_sqp_iterations``, ``sqp_tolerance``, ``weights={...}``, ``limits={...}``.
