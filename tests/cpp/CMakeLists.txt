@@ -13,6 +13,7 @@ set(DCMPC_TESTS
   test_box_qp
   test_qp_backends
   test_nmpc_formulation
+  test_nmpc_controller
 )
 find_package(Threads REQUIRED)
 foreach(t ${DCMPC_TESTS})

@@ -1,0 +1,547 @@
+// NmpcFormulation (include/dcmpc/controllers/nmpc/formulation.hpp): the end-of-step relation as
+// the exact LIPFM closed form, Jacobians against finite differences, the stage dynamics, the
+// condensed (and stage-wise) sub-QP against the full multiple-shooting sub-QP, the bounds of
+// eqs. (8)-(12) and the frame (in)dependence of the stage data.
+#include "dcmpc/controllers/nmpc/formulation.hpp"
+#include "dcmpc/model/lipfm.hpp"
+#include "dcmpc/solvers/box_qp.hpp"
+#include "dcmpc/solvers/proxqp_backend.hpp"
+#include "dcmpc/solvers/riccati_box_qp.hpp"
+#include "nmpc_test_utils.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <random>
+#include <vector>
+
+namespace {
+
+using namespace dcmpc;
+using namespace dcmpc::nmpc;
+using test::RandomProblem;
+
+const RobotParameters kRobot{};
+const double kOmega = kRobot.omega();
+
+NmpcParameters consistent_params(int H = 15) {
+  NmpcParameters p = test::nmpc_for(kRobot);
+  p.horizon = H;
+  return p;
+}
+NmpcParameters reference_params(int H = 15) {
+  NmpcParameters p = test::reference_for(kRobot);
+  p.horizon = H;
+  return p;
+}
+
+// ------------------------------------------------------------------------------------------------
+// (a) The end-of-step relation is the exact LIPFM closed form.
+//
+// Per axis, at time t_s in a step with support foot u and nominal end T, the actual DCM is
+// xi = xi_ref + xi_err and the actual CMP u + c (c = p_c + k theta''). Under a constant CMP the
+// DCM obeys xi(t + h) = p + (xi(t) - p) e^{omega h} (propagate_dcm), so
+//   actual DCM at the adapted end:    xi(T + dT) = u + c + (xi_ref + xi_err - u - c) e^{omega (T + dT - t_s)}
+//   reference DCM at the nominal end: xi_ref(T) = u + (xi_ref - u) e^{omega (T - t_s)}
+// (the reference CMP during the step is the support foot). With E = e^{omega (T - t_s)},
+// r = xi_ref - u and e = e^{omega dT}:
+//   xi(T + dT) - xi_ref(T) = c + (r - c) E e + xi_err E e - r E
+//                          = r E (e - 1) + (xi_err - c) E e + c.
+// The next foot moves by du and the DCM offset at touchdown changes by db, with
+// du + db = xi(T + dT) - xi_ref(T): the relation the formulation imposes (consistent variant).
+TEST(NmpcFormulation, EndOfStepRelationIsTheExactClosedForm) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> U(-1.0, 1.0), P(0.0, 1.0);
+  double worst_closed = 0.0, worst_residual = 0.0, worst_reference = 0.0;
+  NmpcParameters pc = consistent_params(1), pr = reference_params(1);
+  NmpcFormulation fc(pc), fr(pr);
+  const Vec2 k(pc.cmp_per_hip_accel[1], pc.cmp_per_hip_accel[0]);  // x: pitch, y: roll
+  for (int rep = 0; rep < 300; ++rep) {
+    const double T = 0.4 + 0.6 * P(rng);
+    const double ts = 0.98 * T * P(rng);
+    const double dT = std::max(ts - T, -0.2) + (0.25 + std::min(T - ts, 0.2)) * P(rng);  // T + dT >= t_s
+    const Vec2 u(2.0 * U(rng), 2.0 * U(rng));
+    const Vec2 xi_ref = u + Vec2(0.1 * U(rng), 0.1 * U(rng));
+    const Vec2 xi_err(0.1 * U(rng), 0.1 * U(rng));
+    const Vec2 c(0.1 * U(rng), 0.08 * U(rng));
+    const double E = std::exp(kOmega * (T - ts)), e = std::exp(kOmega * dT);
+    Vec2 relation, simulated;
+    for (int a = 0; a < 2; ++a) {
+      const double xi_end = propagate_dcm(xi_ref[a] + xi_err[a], u[a] + c[a], kOmega, T + dT - ts);
+      const double ref_end = propagate_dcm(xi_ref[a], u[a], kOmega, T - ts);
+      simulated[a] = xi_end - ref_end;
+      relation[a] = (xi_ref[a] - u[a]) * E * (e - 1.0) + (xi_err[a] - c[a]) * E * e + c[a];
+    }
+    worst_closed = std::max(worst_closed, (relation - simulated).cwiseAbs().maxCoeff());
+    EXPECT_LT((relation - simulated).cwiseAbs().maxCoeff(), 1e-12) << "rep " << rep;
+
+    // The formulation's residual vanishes at du + db = xi(T + dT) - xi_ref(T) (one stage, with
+    // a hip share in c and the dynamics row satisfied).
+    RandomProblem pb;
+    pb.in.phase = 3;
+    pb.in.phase_count = 11;
+    pb.in.step_adjustable = true;
+    pb.in.time_in_step = ts;
+    pb.in.step_duration_ref = T;
+    pb.in.dcm_error = xi_err;
+    pb.in.dcm_ref = xi_ref;
+    pb.in.support_foot = u;
+    pb.horizon.length = 1;
+    pb.horizon.phase[0] = 3;
+    pb.horizon.time_in_phase[0] = ts;
+    pb.horizon.step_duration[0] = T;
+    pb.horizon.dcm[0] = xi_ref;
+    pb.horizon.foothold[0] = u;
+    pb.in.horizon = &pb.horizon;
+    fc.set_input(pb.in);
+    EXPECT_NEAR(fc.time_lever(0), E, 1e-13 * E);
+    EXPECT_LT((fc.dcm_ref_lever(0) - (xi_ref - u)).cwiseAbs().maxCoeff(), 1e-15);
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(kStageSize);
+    const Vec2 hip(5.0 * U(rng), 5.0 * U(rng));  // (roll, pitch)
+    v[kHipRoll] = hip[0];
+    v[kHipPitch] = hip[1];
+    v[kZmpX] = c.x() - k.x() * hip[1];
+    v[kZmpY] = c.y() - k.y() * hip[0];
+    v[kTime] = dT;
+    const Vec2 du(0.2 * U(rng), 0.2 * U(rng));
+    v[kStepX] = du.x();
+    v[kStepY] = du.y();
+    v[kOffsetX] = simulated.x() - du.x();
+    v[kOffsetY] = simulated.y() - du.y();
+    const Vec2 xi1(propagate_dcm(xi_err.x(), c.x(), kOmega, pc.stage_time),
+                   propagate_dcm(xi_err.y(), c.y(), kOmega, pc.stage_time));
+    v[kStateX] = xi1.x();
+    v[kStateY] = xi1.y();
+    Eigen::VectorXd res(4);
+    fc.residual(v, res);
+    worst_residual = std::max(worst_residual, res.cwiseAbs().maxCoeff());
+    EXPECT_LT(res.cwiseAbs().maxCoeff(), 1e-12) << "rep " << rep << ": " << res.transpose();
+
+    // The reference variant uses the world-frame xi_ref (r = xi_ref): its relation differs from
+    // the closed form by exactly u E (e - 1), i.e. it is the closed form only for u = 0.
+    fr.set_input(pb.in);
+    Eigen::VectorXd rr(4);
+    fr.residual(v, rr);
+    for (int a = 0; a < 2; ++a) {
+      const double expected = -u[a] * E * (e - 1.0);  // F_ref - F_consistent
+      worst_reference = std::max(worst_reference, std::abs((rr[2 + a] - res[2 + a]) - expected));
+      EXPECT_NEAR(rr[2 + a] - res[2 + a], expected, 1e-12 * (1.0 + std::abs(expected)));
+    }
+  }
+  std::cout << "[ end-of-step relation ] max |closed form - simulation| " << worst_closed
+            << ", max formulation residual at the simulated end " << worst_residual
+            << ", reference-variant offset error " << worst_reference << "\n";
+}
+
+// ------------------------------------------------------------------------------------------------
+// (b) Jacobians of fill_equalities against central differences of residual().
+TEST(NmpcFormulation, JacobiansMatchCentralDifferences) {
+  std::mt19937 rng(32);
+  for (const bool consistent : {true, false}) {
+    const NmpcParameters p = consistent ? consistent_params() : reference_params();
+    NmpcFormulation f(p);
+    const int n = f.variables(), m = f.equalities(), H = f.horizon();
+    DenseQp qp(n, m, 0);
+    double worst = 0.0, worst_b = 0.0;
+    for (int rep = 0; rep < 8; ++rep) {
+      const RandomProblem pb = test::random_problem(rng, H, p.stage_time);
+      f.set_input(pb.in);
+      const Eigen::VectorXd v = test::random_point(rng, H, rep == 0 ? 0.0 : 1.0);
+      f.fill_equalities(v, qp);
+      Eigen::VectorXd F(m), Fp(m), Fm(m);
+      f.residual(v, F);
+      // b = A(v) v - F(v)
+      const Eigen::VectorXd b_check = qp.A * v - F;
+      worst_b = std::max(worst_b, (b_check - qp.b).cwiseAbs().maxCoeff() / (1.0 + qp.b.cwiseAbs().maxCoeff()));
+      for (int j = 0; j < n; ++j) {
+        const double h = 1e-6 * std::max(1.0, std::abs(v[j]));
+        Eigen::VectorXd vp = v, vm = v;
+        vp[j] += h;
+        vm[j] -= h;
+        f.residual(vp, Fp);
+        f.residual(vm, Fm);
+        for (int r = 0; r < m; ++r) {
+          const double fd = (Fp[r] - Fm[r]) / (2.0 * h);
+          const double err = std::abs(fd - qp.A(r, j)) / std::max(1.0, std::abs(qp.A(r, j)));
+          worst = std::max(worst, err);
+          if (err >= 1e-6) ADD_FAILURE() << (consistent ? "consistent" : "reference") << " rep " << rep << " row " << r
+                                         << " col " << j << ": A " << qp.A(r, j) << " fd " << fd;
+        }
+      }
+    }
+    std::cout << "[ jacobian ] " << (consistent ? "consistent" : "reference") << ": max relative error " << worst
+              << ", max |A v - F - b| (relative) " << worst_b << "\n";
+    EXPECT_LT(worst, 1e-6);
+    EXPECT_LT(worst_b, 1e-13);
+  }
+}
+
+// ------------------------------------------------------------------------------------------------
+// (c) Stage dynamics.
+TEST(NmpcFormulation, ConsistentDynamicsAreExactReferenceIsForwardEuler) {
+  const NmpcParameters pc = consistent_params(), pr = reference_params();
+  NmpcFormulation fc(pc), fr(pr);
+  const double D = pc.stage_time;
+  EXPECT_DOUBLE_EQ(fc.alpha(), std::exp(kOmega * D));
+  EXPECT_DOUBLE_EQ(fc.beta(), fc.alpha() - 1.0);
+  EXPECT_DOUBLE_EQ(fr.alpha(), 1.0 + kOmega * D);
+  EXPECT_DOUBLE_EQ(fr.beta(), kOmega * D);
+  // one stage of xi_{i+1} = alpha xi_i - beta c_i is propagate_dcm over Delta (exact)
+  std::mt19937 rng(33);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  double worst = 0.0, euler_gap = 0.0;
+  for (int rep = 0; rep < 1000; ++rep) {
+    const double xi = 0.2 * U(rng), c = 0.1 * U(rng);
+    const double exact = propagate_dcm(xi, c, kOmega, D);
+    worst = std::max(worst, std::abs(fc.alpha() * xi - fc.beta() * c - exact));
+    euler_gap = std::max(euler_gap, std::abs(fr.alpha() * xi - fr.beta() * c - exact) / std::max(std::abs(xi - c), 1e-12));
+  }
+  EXPECT_LT(worst, 1e-15);
+  // forward Euler misses (e^{omega Delta} - 1 - omega Delta) (xi - c) per stage
+  EXPECT_NEAR(euler_gap, std::exp(kOmega * D) - 1.0 - kOmega * D, 1e-12);
+  // the whole horizon: states chained with propagate_dcm satisfy every dynamics row
+  const RandomProblem pb = test::walk_problem(3, 0.2, fc.horizon(), D);
+  fc.set_input(pb.in);
+  Eigen::VectorXd v = test::random_point(rng, fc.horizon());
+  Vec2 x = fc.initial_error();
+  const Vec2 k(pc.cmp_per_hip_accel[1], pc.cmp_per_hip_accel[0]);
+  for (int i = 0; i < fc.horizon(); ++i) {
+    const int o = kStageSize * i;
+    const Vec2 c(v[o + kZmpX] + k.x() * v[o + kHipPitch], v[o + kZmpY] + k.y() * v[o + kHipRoll]);
+    x = Vec2(propagate_dcm(x.x(), c.x(), kOmega, D), propagate_dcm(x.y(), c.y(), kOmega, D));
+    v[o + kStateX] = x.x();
+    v[o + kStateY] = x.y();
+  }
+  Eigen::VectorXd res(fc.equalities());
+  fc.residual(v, res);
+  double dyn = 0.0;
+  for (int i = 0; i < fc.horizon(); ++i) dyn = std::max({dyn, std::abs(res[4 * i]), std::abs(res[4 * i + 1])});
+  EXPECT_LT(dyn, 1e-14);
+  std::cout << "[ dynamics ] consistent max |alpha xi - beta c - exact| " << worst << ", chained horizon residual "
+            << dyn << "; Euler gap per stage per unit (xi - c) " << euler_gap << "\n";
+}
+
+// ------------------------------------------------------------------------------------------------
+// (d) Condensed = full: at random linearisation points and inputs, the condensed box QP
+// (fill_condensed, BoxQpSolver, expand) and the stage-wise QP (fill_stagewise, Riccati active set,
+// expand) give the same new iterate as the full multiple-shooting QP (fill_cost, fill_bounds,
+// fill_equalities) solved by ProxQP at tolerance 1e-12 (a fresh backend per problem).
+TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
+  std::mt19937 rng(34);
+  double worst_condensed = 0.0, worst_stagewise = 0.0, worst_full_violation = 0.0;
+  int problems = 0, active_bounds = 0, prox_capped = 0;
+  for (const bool consistent : {true, false}) {
+    for (const int H : {15, 20, 6}) {
+      const NmpcParameters p = consistent ? consistent_params(H) : reference_params(H);
+      NmpcFormulation f(p);
+      DenseQp full(f.variables(), f.equalities(), 0), reduced(f.reduced_variables(), 0, 0);
+      NmpcStageQp stage;
+      RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> riccati;
+      BoxQpSolver box(reduced.n);
+      QpSolution sb(reduced.n, 0, 0);
+      Eigen::VectorXd w_condensed(f.variables()), w_stagewise(f.variables()), z(f.reduced_variables());
+      for (int rep = 0; rep < 5; ++rep) {
+        RandomProblem pb = rep == 0 ? test::walk_problem(3, 0.55, H, p.stage_time) : test::random_problem(rng, H, p.stage_time);
+        if (rep == 1) pb.in.dcm_error = Vec2(0.25, -0.15);  // a large push: many bounds active
+        f.set_input(pb.in);
+        const Eigen::VectorXd v = rep == 0 ? Eigen::VectorXd::Zero(f.variables()) : test::random_point(rng, H);
+        f.fill_cost(full);
+        f.fill_bounds(full);
+        f.fill_equalities(v, full);
+        ProxQpBackend prox(full.n, full.n_eq, 0);
+        QpSolution sp(full.n, full.n_eq, 0);
+        QpSettings tight;
+        tight.tolerance = 1e-12;
+        tight.max_iterations = 1000;
+        const QpStatus ps = prox.solve(full, sp, tight);
+        ASSERT_TRUE(ps == QpStatus::kSolved || ps == QpStatus::kIterationCap) << to_string(ps);
+        if (ps == QpStatus::kIterationCap) ++prox_capped;
+        worst_full_violation = std::max(worst_full_violation, qp_constraint_violation(full, sp.x));
+
+        f.fill_condensed(v, reduced);
+        box.reset();
+        ASSERT_EQ(box.solve(reduced, sb, QpSettings{}), QpStatus::kSolved);
+        f.expand(sb.x, v, w_condensed);
+
+        f.fill_stagewise(v, stage);
+        riccati.reset();
+        ASSERT_EQ(riccati.solve(stage, 1000, false), StagewiseStatus::kSolved);
+        for (int i = 0; i < H; ++i) z.segment<kReducedStageSize>(kReducedStageSize * i) = riccati.u(i);
+        f.expand(z, v, w_stagewise);
+
+        const double dc = (w_condensed - sp.x).cwiseAbs().maxCoeff();
+        const double ds = (w_stagewise - sp.x).cwiseAbs().maxCoeff();
+        worst_condensed = std::max(worst_condensed, dc);
+        worst_stagewise = std::max(worst_stagewise, ds);
+        EXPECT_LT(dc, 1e-7) << (consistent ? "consistent" : "reference") << " H " << H << " rep " << rep;
+        EXPECT_LT(ds, 1e-7) << (consistent ? "consistent" : "reference") << " H " << H << " rep " << rep;
+        // the expanded condensed iterate satisfies the full QP's constraints to round-off
+        EXPECT_LT(qp_constraint_violation(full, w_condensed), 1e-12);
+        for (int i = 0; i < reduced.n; ++i)
+          if (reduced.lb[i] < reduced.ub[i] && (sb.x[i] == reduced.lb[i] || sb.x[i] == reduced.ub[i])) ++active_bounds;
+        ++problems;
+      }
+    }
+  }
+  std::cout << "[ condensed = full ] " << problems << " sub-QPs (" << active_bounds
+            << " active non-fixed bounds): max |condensed - full| " << worst_condensed
+            << ", max |stage-wise - full| " << worst_stagewise << ", ProxQP max constraint violation "
+            << worst_full_violation << ", ProxQP at its iteration cap " << prox_capped << "\n";
+  RecordProperty("condensed_vs_full_max_abs_diff_e12", static_cast<int>(std::lround(worst_condensed * 1e12)));
+  EXPECT_GT(active_bounds, 20);
+}
+
+// ------------------------------------------------------------------------------------------------
+// (e) Bounds (eqs. (8)-(12)) as stated in formulation.cpp / docs/formulation.md section 5.
+struct Box {
+  double lo, hi;
+};
+Box bound(const NmpcFormulation& f, int stage, int k) {
+  return {f.lower()[NmpcFormulation::index(stage, k)], f.upper()[NmpcFormulation::index(stage, k)]};
+}
+
+TEST(NmpcFormulation, BoundsConsistentVariant) {
+  const NmpcParameters p = consistent_params();
+  const NmpcLimits& L = p.limits;
+  NmpcFormulation f(p);
+  const int H = f.horizon();
+  const double D = p.stage_time;
+  // phase 3, 0.6 s into a 0.7 s step: stages 0..3 in phase 3, stages 4..14 in phase 4
+  RandomProblem pb = test::walk_problem(3, 0.6, H, D);
+  ControllerInput& in = pb.in;
+  in.tick = 0.002;
+  in.zmp_offset_min = Vec2(-0.02, -0.1);  // narrower than the foot in x (lower), wider in y
+  in.zmp_offset_max = Vec2(0.05, 0.03);
+  in.hip_accel_min = Vec2(-3.0, -30.0);
+  in.hip_accel_max = Vec2(2.0, 30.0);
+  in.previous_step_position_change = Vec2(0.05, -0.19);
+  f.set_input(in);
+  int current = 0;
+  for (int i = 0; i < H; ++i) {
+    const bool cur = pb.horizon.phase[static_cast<size_t>(i)] == in.phase;
+    current += cur;
+    const double tau = pb.horizon.time_in_phase[static_cast<size_t>(i)];
+    const double T = pb.horizon.step_duration[static_cast<size_t>(i)];
+    // states and delta_b: free
+    for (int k : {kStateX, kStateY, kOffsetX, kOffsetY}) {
+      EXPECT_EQ(bound(f, i, k).lo, -kFree);
+      EXPECT_EQ(bound(f, i, k).hi, kFree);
+    }
+    // (8) control ZMP: the foot, and in the current phase also the support region
+    for (int a = 0; a < 2; ++a) {
+      const Box z = bound(f, i, kZmpX + a);
+      const double lo = cur ? std::max(-L.zmp_offset_max[a], in.zmp_offset_min[a]) : -L.zmp_offset_max[a];
+      const double hi = cur ? std::min(L.zmp_offset_max[a], in.zmp_offset_max[a]) : L.zmp_offset_max[a];
+      EXPECT_DOUBLE_EQ(z.lo, lo) << "stage " << i << " axis " << a;
+      EXPECT_DOUBLE_EQ(z.hi, hi) << "stage " << i << " axis " << a;
+      EXPECT_GE(z.lo, -L.zmp_offset_max[a]);
+      EXPECT_LE(z.hi, L.zmp_offset_max[a]);
+    }
+    // (9), (11), (12) step position: +-max; current phase also prev +- reach,
+    // reach = foot_speed * tick (stage 0) or foot_speed * i * Delta (stage i >= 1)
+    for (int a = 0; a < 2; ++a) {
+      const Box u = bound(f, i, kStepX + a);
+      double lo = -L.step_position_change_max[a], hi = L.step_position_change_max[a];
+      if (cur) {
+        const double reach = L.foot_speed_max[a] * (i == 0 ? in.tick : i * D);
+        const double prev = in.previous_step_position_change[a];
+        lo = std::max(lo, prev - reach);
+        hi = std::min(hi, prev + reach);
+      }
+      EXPECT_NEAR(u.lo, lo, 1e-15) << "stage " << i << " axis " << a;
+      EXPECT_NEAR(u.hi, hi, 1e-15) << "stage " << i << " axis " << a;
+    }
+    // (10) step time: [min, max], and the step cannot end before the stage's own time
+    const Box t = bound(f, i, kTime);
+    EXPECT_DOUBLE_EQ(t.hi, L.step_time_change_max);
+    EXPECT_NEAR(t.lo, std::min(std::max(L.step_time_change_min, tau - T), L.step_time_change_max), 1e-15) << "stage " << i;
+    EXPECT_GE(T + t.lo, tau - 1e-12) << "stage " << i;
+    // (9) hip: +-max; stage 0 also inside the torso's interval of this tick
+    for (int a = 0; a < 2; ++a) {
+      const Box h = bound(f, i, kHipRoll + a);
+      const double lo = i == 0 ? std::max(-L.hip_accel_max[a], in.hip_accel_min[a]) : -L.hip_accel_max[a];
+      const double hi = i == 0 ? std::min(L.hip_accel_max[a], in.hip_accel_max[a]) : L.hip_accel_max[a];
+      EXPECT_DOUBLE_EQ(h.lo, lo) << "stage " << i << " axis " << a;
+      EXPECT_DOUBLE_EQ(h.hi, hi) << "stage " << i << " axis " << a;
+    }
+  }
+  EXPECT_EQ(current, 4);
+  // the explicit numbers of stage 0 and 1 (tick 2 ms, Delta 25 ms)
+  EXPECT_NEAR(bound(f, 0, kStepX).lo, 0.05 - 0.7 * 0.002, 1e-15);
+  EXPECT_NEAR(bound(f, 0, kStepX).hi, 0.05 + 0.7 * 0.002, 1e-15);
+  EXPECT_NEAR(bound(f, 1, kStepY).lo, -0.2, 1e-15);  // -0.19 - 0.015 clipped to -0.2
+  EXPECT_NEAR(bound(f, 1, kStepY).hi, -0.19 + 0.6 * 0.025, 1e-15);
+  EXPECT_NEAR(bound(f, 3, kStepX).hi, 0.05 + 0.7 * 3 * 0.025, 1e-15);
+  EXPECT_NEAR(bound(f, 0, kTime).lo, -0.1, 1e-15);   // tau - T = 0.6 - 0.7
+  EXPECT_NEAR(bound(f, 3, kTime).lo, -0.025, 1e-12);  // 0.675 - 0.7
+  EXPECT_NEAR(bound(f, 5, kTime).lo, -0.2, 1e-15);    // next phase, tau = 0.025
+  EXPECT_EQ(bound(f, 0, kHipRoll).lo, -3.0);
+  EXPECT_EQ(bound(f, 0, kHipRoll).hi, 2.0);
+
+  // step_adjustable = false: delta u = 0 in the current phase (the next phase keeps its range)
+  in.step_adjustable = false;
+  f.set_input(in);
+  for (int i = 0; i < H; ++i) {
+    const bool cur = pb.horizon.phase[static_cast<size_t>(i)] == in.phase;
+    for (int a = 0; a < 2; ++a) {
+      const Box u = bound(f, i, kStepX + a);
+      if (cur) {
+        EXPECT_EQ(u.lo, 0.0) << "stage " << i;
+        EXPECT_EQ(u.hi, 0.0) << "stage " << i;
+      } else {
+        EXPECT_EQ(u.lo, -L.step_position_change_max[a]);
+        EXPECT_EQ(u.hi, L.step_position_change_max[a]);
+      }
+    }
+  }
+  in.step_adjustable = true;
+
+  // previous delta u outside the range: the interval collapses onto the nearest feasible value
+  in.previous_step_position_change = Vec2(0.35, 0.0);
+  f.set_input(in);
+  EXPECT_EQ(bound(f, 0, kStepX).lo, 0.3);
+  EXPECT_EQ(bound(f, 0, kStepX).hi, 0.3);
+
+  // hip interval of the torso outside the limits: the executable value nearest to the range
+  in.previous_step_position_change = Vec2::Zero();
+  in.hip_accel_min = Vec2(20.0, -40.0);
+  in.hip_accel_max = Vec2(30.0, -35.0);
+  f.set_input(in);
+  EXPECT_DOUBLE_EQ(bound(f, 0, kHipRoll).lo, L.hip_accel_max[0]);
+  EXPECT_DOUBLE_EQ(bound(f, 0, kHipRoll).hi, L.hip_accel_max[0]);
+  EXPECT_DOUBLE_EQ(bound(f, 0, kHipPitch).lo, -L.hip_accel_max[1]);
+  EXPECT_DOUBLE_EQ(bound(f, 0, kHipPitch).hi, -L.hip_accel_max[1]);
+
+  // the final phase has no step time to change, and its foothold is fixed
+  RandomProblem last = test::walk_problem(9, 0.6, H, D);  // phases 9 (last single support) and 10 (final)
+  f.set_input(last.in);
+  for (int i = 0; i < H; ++i) {
+    if (last.horizon.phase[static_cast<size_t>(i)] != 10) continue;
+    EXPECT_EQ(bound(f, i, kTime).lo, 0.0) << "stage " << i;
+    EXPECT_EQ(bound(f, i, kTime).hi, 0.0) << "stage " << i;
+    EXPECT_EQ(bound(f, i, kStepX).lo, 0.0);
+    EXPECT_EQ(bound(f, i, kStepY).hi, 0.0);
+  }
+}
+
+TEST(NmpcFormulation, BoundsReferenceVariant) {
+  const NmpcParameters p = reference_params();
+  const NmpcLimits& L = p.limits;
+  NmpcFormulation f(p);
+  const int H = f.horizon();
+  const double D = p.stage_time;
+  RandomProblem pb = test::walk_problem(3, 0.6, H, D);
+  ControllerInput& in = pb.in;
+  in.tick = 0.001;
+  in.zmp_offset_min = Vec2(-0.02, -0.1);
+  in.zmp_offset_max = Vec2(0.05, 0.03);
+  in.hip_accel_min = Vec2(-3.0, -30.0);
+  in.hip_accel_max = Vec2(2.0, 30.0);
+  in.previous_step_position_change = Vec2(0.05, -0.1);
+  in.step_adjustable = false;  // ignored by the reference variant
+  f.set_input(in);
+  for (int i = 0; i < H; ++i) {
+    for (int a = 0; a < 2; ++a) {
+      // (8): the foot only (no support-region intersection)
+      EXPECT_DOUBLE_EQ(bound(f, i, kZmpX + a).lo, -L.zmp_offset_max[a]);
+      EXPECT_DOUBLE_EQ(bound(f, i, kZmpX + a).hi, L.zmp_offset_max[a]);
+      // (11)/(12) as the released code: stage i gets (i+1) Delta, stage 0 one control period
+      // (min(tick, Delta)), on every stage of the horizon
+      const double reach = L.foot_speed_max[a] * (i == 0 ? std::min(in.tick, D) : (i + 1) * D);
+      const double prev = in.previous_step_position_change[a];
+      EXPECT_NEAR(bound(f, i, kStepX + a).lo, std::max(-L.step_position_change_max[a], prev - reach), 1e-15) << i;
+      EXPECT_NEAR(bound(f, i, kStepX + a).hi, std::min(L.step_position_change_max[a], prev + reach), 1e-15) << i;
+      // (9) hip: +-max on every stage
+      EXPECT_DOUBLE_EQ(bound(f, i, kHipRoll + a).lo, -L.hip_accel_max[a]);
+      EXPECT_DOUBLE_EQ(bound(f, i, kHipRoll + a).hi, L.hip_accel_max[a]);
+    }
+    // (10): [min, max] without the stage-time condition
+    EXPECT_DOUBLE_EQ(bound(f, i, kTime).lo, L.step_time_change_min);
+    EXPECT_DOUBLE_EQ(bound(f, i, kTime).hi, L.step_time_change_max);
+  }
+  EXPECT_NEAR(bound(f, 0, kStepX).hi, 0.05 + 0.0007, 1e-15);
+  EXPECT_NEAR(bound(f, 1, kStepX).hi, 0.05 + 0.7 * 2 * 0.025, 1e-15);
+}
+
+TEST(NmpcFormulation, DisableSwitchesZeroTheBounds) {
+  for (const bool consistent : {true, false}) {
+    for (int which = 0; which < 4; ++which) {
+      NmpcParameters p = consistent ? consistent_params() : reference_params();
+      p.disable_ankle = which == 0;
+      p.disable_hip = which == 1;
+      p.disable_step_position = which == 2;
+      p.disable_step_timing = which == 3;
+      NmpcFormulation f(p);
+      RandomProblem pb = test::walk_problem(3, 0.3, f.horizon(), p.stage_time);
+      pb.in.hip_accel_min = Vec2(-5.0, -5.0);
+      pb.in.hip_accel_max = Vec2(5.0, 5.0);
+      f.set_input(pb.in);
+      const int ks[4][2] = {{kZmpX, kZmpY}, {kHipRoll, kHipPitch}, {kStepX, kStepY}, {kTime, kTime}};
+      for (int i = 0; i < f.horizon(); ++i) {
+        for (int j = 0; j < 2; ++j) {
+          EXPECT_EQ(bound(f, i, ks[which][j]).lo, 0.0) << consistent << " switch " << which << " stage " << i;
+          EXPECT_EQ(bound(f, i, ks[which][j]).hi, 0.0) << consistent << " switch " << which << " stage " << i;
+        }
+        // the other strategies keep a non-empty range (stage 0 of the step position is rate
+        // limited around the previous delta u, which is not zero here)
+        for (int other = 0; other < 4; ++other) {
+          if (other == which) continue;
+          EXPECT_LT(bound(f, i, ks[other][0]).lo, bound(f, i, ks[other][0]).hi)
+              << consistent << " switch " << which << " other " << other << " stage " << i;
+        }
+      }
+    }
+  }
+}
+
+// ------------------------------------------------------------------------------------------------
+// (f) Frame (in)dependence of the stage data: shift xi_ref, footholds, support foot by (+1, +0.5).
+TEST(NmpcFormulation, ConsistentStageDataAreTranslationInvariantReferenceIsNot) {
+  const Vec2 shift(1.0, 0.5);
+  for (const bool consistent : {true, false}) {
+    const NmpcParameters p = consistent ? consistent_params() : reference_params();
+    NmpcFormulation f0(p), f1(p);
+    const RandomProblem a = test::walk_problem(3, 0.45, f0.horizon(), p.stage_time);
+    const RandomProblem b = test::walk_problem(3, 0.45, f0.horizon(), p.stage_time, 11, shift);
+    EXPECT_LT((b.in.support_foot - a.in.support_foot - shift).cwiseAbs().maxCoeff(), 1e-15);
+    f0.set_input(a.in);
+    f1.set_input(b.in);
+    double dr = 0.0, dE = 0.0, dshift = 0.0;
+    for (int i = 0; i < f0.horizon(); ++i) {
+      dr = std::max(dr, (f1.dcm_ref_lever(i) - f0.dcm_ref_lever(i)).cwiseAbs().maxCoeff());
+      dshift = std::max(dshift, (f1.dcm_ref_lever(i) - f0.dcm_ref_lever(i) - shift).cwiseAbs().maxCoeff());
+      dE = std::max(dE, std::abs(f1.time_lever(i) - f0.time_lever(i)));
+    }
+    const double dlb = (f1.lower() - f0.lower()).cwiseAbs().maxCoeff();
+    const double dub = (f1.upper() - f0.upper()).cwiseAbs().maxCoeff();
+    EXPECT_EQ(dE, 0.0);
+    EXPECT_EQ(dlb, 0.0);
+    EXPECT_EQ(dub, 0.0);
+    EXPECT_EQ(f1.initial_error(), f0.initial_error());
+    if (consistent) {
+      EXPECT_LT(dr, 1e-14);  // r_i = xi_ref,i - u_i
+    } else {
+      EXPECT_LT(dshift, 1e-14);  // r_i = xi_ref,i (world frame): moves with the shift
+      EXPECT_GT(dr, 0.4);
+    }
+    // and so the condensed sub-QP (at the same linearisation point)
+    DenseQp q0(f0.reduced_variables(), 0, 0), q1(f1.reduced_variables(), 0, 0);
+    std::mt19937 rng(36);
+    const Eigen::VectorXd v = test::random_point(rng, f0.horizon());
+    f0.fill_condensed(v, q0);
+    f1.fill_condensed(v, q1);
+    const double dH = (q1.H - q0.H).cwiseAbs().maxCoeff() / q0.H.cwiseAbs().maxCoeff();
+    const double dg = (q1.g - q0.g).cwiseAbs().maxCoeff() / (1.0 + q0.g.cwiseAbs().maxCoeff());
+    std::cout << "[ translation ] " << (consistent ? "consistent" : "reference") << ": max |delta r_i| " << dr
+              << ", condensed QP relative change: H " << dH << ", g " << dg << "\n";
+    if (consistent) {
+      EXPECT_LT(dH, 1e-12);
+      EXPECT_LT(dg, 1e-12);
+    } else {
+      EXPECT_GT(dH + dg, 1e-3);
+    }
+  }
+}
+
+}  // namespace
