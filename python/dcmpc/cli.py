@@ -249,7 +249,8 @@ def _flag_for(key: Optional[str], args: argparse.Namespace) -> Optional[str]:
 COMMANDS: Dict[str, Tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {
     "simulate": ("simulate one walk and write summary.json, log.npz and figure.png", _add_simulate, _run_simulate),
     "presets": ("list the nmpc presets (Table I rows), or print one", _add_presets, _run_presets),
-    "max-push": ("largest recovered push force along a direction (bisection on a force grid; prints JSON)",
+    "max-push": ("largest recovered push force along a direction: doubling, then bisection on a force grid "
+                 "(assumes recovery is monotone in the force; checks max + 2 resolution); prints JSON",
                  _add_max_push, _run_max_push),
 }
 
