@@ -91,7 +91,7 @@ def _add_nmpc_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--variant", metavar="V", help="nmpc: consistent (default) or reference (the released code)")
     p.add_argument("--disable", nargs="+", metavar="S",
                    help="nmpc: strategies to switch off (their bounds become 0): " + ", ".join(config.STRATEGIES))
-    p.add_argument("--qp-backend", metavar="B", help="nmpc: sub-QP solver: active-set (default), riccati or proxqp")
+    p.add_argument("--qp-backend", metavar="B", help="nmpc: sub-QP solver: riccati (default), active-set or proxqp")
 
 
 def _overrides(args: argparse.Namespace, table: Dict[str, Tuple[str, str]]) -> dict:

@@ -20,6 +20,14 @@ ProxQpBackend::~ProxQpBackend() = default;
 void ProxQpBackend::reset() noexcept { impl_->initialised = false; }
 
 QpStatus ProxQpBackend::solve(DenseQp& d, QpSolution& s, const QpSettings& settings) noexcept {
+  // Reject non-finite data up front (NaN bounds would otherwise be "solved").
+  if (!d.H.allFinite() || !d.g.allFinite() || !d.A.allFinite() || !d.b.allFinite() || !d.C.allFinite() ||
+      d.lb.hasNaN() || d.ub.hasNaN() || d.l.hasNaN() || d.u.hasNaN()) {
+    s.iterations = 0;
+    s.valid = false;
+    s.status = QpStatus::kFailed;
+    return s.status;
+  }
   try {
     auto& qp = impl_->qp;
     qp.settings.eps_abs = settings.tolerance;
@@ -34,9 +42,11 @@ QpStatus ProxQpBackend::solve(DenseQp& d, QpSolution& s, const QpSettings& setti
       qp.init(d.H, d.g, d.A, d.b, d.C, d.l, d.u, d.lb, d.ub);
       impl_->initialised = true;
     } else if (d.hessian_changed) {
-      qp.update(d.H, d.g, d.A, d.b, d.C, d.l, d.u, d.lb, d.ub);
+      // update_preconditioner = true: otherwise every later problem is solved with the first
+      // problem's Ruiz scaling (false infeasibility reports, wrong solutions).
+      qp.update(d.H, d.g, d.A, d.b, d.C, d.l, d.u, d.lb, d.ub, true);
     } else {
-      qp.update(proxsuite::nullopt, d.g, d.A, d.b, d.C, d.l, d.u, d.lb, d.ub);
+      qp.update(proxsuite::nullopt, d.g, d.A, d.b, d.C, d.l, d.u, d.lb, d.ub, true);
     }
     d.hessian_changed = false;
     qp.solve();

@@ -115,7 +115,7 @@ def test_cli_default_470N_forward_push_is_recovered(tmp_path):
     with open(tmp_path / "summary.json") as f:
         s = json.load(f)
     assert s["recovered"] is True and s["controller"] == "nmpc"
-    assert (s["preset"], s["variant"], s["disabled"], s["qp_backend"]) == ("flat-foot", "consistent", [], "active-set")
+    assert (s["preset"], s["variant"], s["disabled"], s["qp_backend"]) == ("flat-foot", "consistent", [], "riccati")
     assert s["applied_impulse_Ns"][0] == pytest.approx(470 * 0.051)
     t = s["solve_time_us"]
     assert 0 < t["median"] <= t["p99"] <= t["max"] == pytest.approx(s["max_solve_time_us"])

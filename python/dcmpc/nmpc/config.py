@@ -6,7 +6,7 @@
     variant = "consistent"      # or "reference" (the released MATLAB code; never the default)
     disable = ["step-timing"]   # strategies whose bounds are set to zero: ankle, hip,
                                 # step-position, step-timing
-    qp_backend = "active-set"   # or "riccati", "proxqp"
+    qp_backend = "riccati"      # or "active-set", "proxqp"
     horizon = 15                # optional overrides: H, SQP cap, SQP tolerance
     max_sqp_iterations = 3
     sqp_tolerance = 1e-6
@@ -92,7 +92,7 @@ KEYS = {
     "preset": Choice(DEFAULT_PRESET, "Table I preset (see dcmpc presets)", choices=presets.names()),
     "variant": Choice("consistent", "consistent (default) or reference (the released MATLAB code)", choices=VARIANTS),
     "disable": ChoiceSet((), "strategies whose bounds are set to zero", choices=STRATEGIES),
-    "qp_backend": Choice("active-set", "sub-QP solver", choices=tuple(BACKENDS)),
+    "qp_backend": Choice("riccati", "sub-QP solver", choices=tuple(BACKENDS)),
     "horizon": Int(None, "horizon length H (default: the preset's; reference variant: 20)", "", lo=1, hi=64),
     "max_sqp_iterations": Int(None, "SQP iteration cap (default 3; reference variant: 101)", "", lo=1, hi=200),
     "sqp_tolerance": Float(None, "SQP stop tolerance (default 1e-6 scaled; reference: 1 raw)", "", lo=0.0, hi=10.0,

@@ -146,7 +146,7 @@ class NMPC:
         variant: "consistent" (default) or "reference".
         disable: strategies whose bounds are zero: "ankle", "hip", "step-position", "step-timing".
         robot: ``[robot]`` keys (dict) or a ``_core.RobotParameters``; default: the preset's robot.
-        qp_backend: "active-set" (default), "riccati" or "proxqp".
+        qp_backend: "riccati" (default), "active-set" or "proxqp".
         simulation: ``[simulation]`` keys (``horizon_stage_time`` is the NMPC's stage time).
         **controller_keys: other ``[controller]`` keys of the nmpc type: ``horizon``,
             ``max_sqp_iterations``, ``sqp_tolerance``, ``weights={...}``, ``limits={...}``.
@@ -159,7 +159,7 @@ class NMPC:
     """
 
     def __init__(self, preset_or_params: Union[str, Any] = config.DEFAULT_PRESET, variant: Optional[str] = None,
-                 disable: Sequence[str] = (), robot: Any = None, *, qp_backend: str = "active-set",
+                 disable: Sequence[str] = (), robot: Any = None, *, qp_backend: str = "riccati",
                  simulation: Optional[Mapping[str, Any]] = None, **controller_keys: Any):
         if isinstance(preset_or_params, _core.NmpcParameters):
             if robot is not None or simulation is not None or controller_keys:

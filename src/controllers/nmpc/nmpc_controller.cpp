@@ -104,8 +104,9 @@ void NmpcController::fallback(const ControllerInput& in, ControllerOutput& out, 
   if (finite_in) {
     const Vec2 raw = ankle_zmp_offset(ankle_, in);
     Vec2 lo = -zmax, hi = zmax;
-    if (std::isfinite(in.zmp_offset_min.x()) && std::isfinite(in.zmp_offset_min.y()) &&
-        std::isfinite(in.zmp_offset_max.x()) && std::isfinite(in.zmp_offset_max.y())) {
+    // the input's support region only when it is a valid region (finite, min <= max)
+    if (in.zmp_offset_min.allFinite() && in.zmp_offset_max.allFinite() &&
+        (in.zmp_offset_min.array() <= in.zmp_offset_max.array()).all()) {
       lo = lo.cwiseMax(in.zmp_offset_min);
       hi = hi.cwiseMin(in.zmp_offset_max).cwiseMax(lo);
     }
