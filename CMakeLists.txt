@@ -78,9 +78,14 @@ if(DCMPC_BUILD_PYTHON)
   execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
     OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
   find_package(nanobind CONFIG REQUIRED)
-  nanobind_add_module(_core NOMINSIZE bindings/module.cpp)
-  target_link_libraries(_core PRIVATE dcmpc_core)
+  nanobind_add_module(_core NOMINSIZE bindings/module.cpp bindings/bench.cpp)
+  target_link_libraries(_core PRIVATE dcmpc_core ${CMAKE_DL_LIBS})
   install(TARGETS _core LIBRARY DESTINATION dcmpc)
+  if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+    # LD_PRELOAD heap-allocation counter for `dcmpc bench` (bindings/alloc_counter.cpp)
+    add_library(dcmpc_alloc_counter SHARED bindings/alloc_counter.cpp)
+    install(TARGETS dcmpc_alloc_counter LIBRARY DESTINATION dcmpc)
+  endif()
 endif()
 
 # ---------------------------------------------------------------------------

@@ -185,6 +185,8 @@ nb::dict output_dict(const ControllerOutput& o) {
 
 }  // namespace
 
+void dcmpc_register_bench(nb::module_& m, void (*input_from_dict)(const nb::dict&, ControllerInput&, HorizonReference&));  // bench.cpp
+
 NB_MODULE(_core, m) {
   m.doc() = "dcmpc C++ core (LIPFM model, walking pattern, controllers, simulation loop)";
 
@@ -411,4 +413,5 @@ NB_MODULE(_core, m) {
         for (int j = 0; j <= s.initial_plan().phase_count(); ++j) t.push_back(s.initial_plan().nominal_start_time(j));
         return t;
       });
+  dcmpc_register_bench(m, &input_from_dict);
 }

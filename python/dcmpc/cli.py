@@ -243,6 +243,41 @@ def _flag_for(key: Optional[str], args: argparse.Namespace) -> Optional[str]:
     return None
 
 
+# ------------------------------------------------------------------------------------ bench
+
+
+def _add_bench(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--horizon", nargs="+", type=int, default=[10, 15, 20], metavar="H",
+                   help="horizons to measure (default: 10 15 20)")
+    p.add_argument("--variant", default="consistent", choices=["consistent", "reference"], help="nmpc variant")
+    p.add_argument("--backend", default="riccati", choices=["riccati", "active-set", "proxqp"], help="sub-QP solver")
+    p.add_argument("--repeats", type=int, default=5, metavar="N", help="replays / walks per horizon (default 5)")
+    p.add_argument("--every", type=int, default=20, metavar="K", help="record every K-th call (default 20)")
+    p.add_argument("--no-walk", action="store_true", help="skip the closed-loop walk timing (replay only)")
+    p.add_argument("--json", action="store_true", help="print JSON (a list, or one object for one horizon)")
+
+
+def _run_bench(args: argparse.Namespace) -> int:
+    from .experiments import bench
+
+    if any(not 1 <= h <= 64 for h in args.horizon) or args.repeats < 1 or args.every < 1:
+        raise UsageError("dcmpc bench: error: --horizon must be in [1, 64], --repeats and --every >= 1")
+    argv = ["--horizon", *map(str, args.horizon), "--variant", args.variant, "--backend", args.backend,
+            "--repeats", str(args.repeats), "--every", str(args.every)] + ["--no-walk"] * args.no_walk \
+        + ["--json"] * args.json
+    code = bench.reexec_with_counter(argv)  # once, with the LD_PRELOAD allocation counter (Linux)
+    if code is not None:
+        return code
+    rows = bench.bench(args.horizon, args.variant, args.backend, args.repeats, args.every, walk=not args.no_walk)
+    if args.json:
+        print(json.dumps(rows[0] if len(rows) == 1 else rows, indent=2))
+    else:
+        print(bench.machine_line(rows[0]["machine"]))
+        for row in rows:
+            print(bench.format_row(row))
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------------------------ entry point
 
 #: command -> (help, add_arguments(parser), run(args) -> exit code)
@@ -252,6 +287,8 @@ COMMANDS: Dict[str, Tuple[str, Callable[[argparse.ArgumentParser], None], Callab
     "max-push": ("largest recovered push force along a direction: doubling, then bisection on a force grid "
                  "(assumes recovery is monotone in the force; checks max + 2 resolution); prints JSON",
                  _add_max_push, _run_max_push),
+    "bench": ("NMPC solve time (median/p90/p99/max), iterations and heap allocations per solve, per horizon",
+              _add_bench, _run_bench),
 }
 
 

@@ -1,0 +1,97 @@
+// _core.bench_controller / _core.allocation_count: replay recorded problems through a controller
+// and time each compute() call (the Python side: python/dcmpc/experiments/bench.py).
+//
+// All problems are converted to ControllerInput + HorizonReference before timing, into storage
+// allocated up front; the timed region is compute() alone (std::chrono::steady_clock). Heap
+// allocations per call are counted when libdcmpc_alloc_counter.so is preloaded
+// (bindings/alloc_counter.cpp; found with dlsym at run time), else reported as -1.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+
+#include "dcmpc/controllers/controller.hpp"
+
+#include <dlfcn.h>
+
+#include <chrono>
+#include <cstdint>
+#include <vector>
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+using InputFromDict = void (*)(const nb::dict&, dcmpc::ControllerInput&, dcmpc::HorizonReference&);
+
+namespace {
+
+using CountFn = long (*)();
+
+CountFn alloc_counter() {
+  return reinterpret_cast<CountFn>(dlsym(RTLD_DEFAULT, "dcmpc_alloc_count"));
+}
+
+template <typename T>
+nb::ndarray<nb::numpy, T, nb::ndim<2>> to_array(std::vector<T>&& v, size_t rows, size_t cols) {
+  auto* heap = new std::vector<T>(std::move(v));
+  nb::capsule owner(heap, [](void* p) noexcept { delete static_cast<std::vector<T>*>(p); });
+  return nb::ndarray<nb::numpy, T, nb::ndim<2>>(heap->data(), {rows, cols}, owner);
+}
+
+}  // namespace
+
+void dcmpc_register_bench(nb::module_& m, InputFromDict input_from_dict) {
+  m.def(
+      "bench_controller",
+      [input_from_dict](dcmpc::Controller& controller, const nb::list& problems, int repeats, bool reset) {
+        if (repeats < 1) throw nb::value_error("repeats: must be >= 1");
+        const size_t n = nb::len(problems);
+        std::vector<dcmpc::ControllerInput> inputs(n);
+        std::vector<dcmpc::HorizonReference> horizons(n);  // inputs[k].horizon points into this
+        for (size_t k = 0; k < n; ++k) input_from_dict(nb::cast<nb::dict>(problems[k]), inputs[k], horizons[k]);
+        const size_t total = n * static_cast<size_t>(repeats);
+        std::vector<double> time_us(total);
+        std::vector<std::int32_t> sqp(total), qp(total), status(total);
+        std::vector<std::int64_t> allocations(total, -1);
+        const CountFn count = alloc_counter();
+        {
+          nb::gil_scoped_release release;
+          dcmpc::ControllerOutput out;
+          for (int r = 0; r < repeats; ++r) {
+            if (reset) controller.reset();  // every repeat replays the same warm-started sequence
+            for (size_t k = 0; k < n; ++k) {
+              const size_t idx = static_cast<size_t>(r) * n + k;
+              const long c0 = count ? count() : 0;
+              const auto t0 = std::chrono::steady_clock::now();
+              controller.compute(inputs[k], out);
+              const auto t1 = std::chrono::steady_clock::now();
+              const long c1 = count ? count() : 0;
+              time_us[idx] = std::chrono::duration<double, std::micro>(t1 - t0).count();
+              sqp[idx] = out.sqp_iterations;
+              qp[idx] = out.qp_iterations;
+              status[idx] = static_cast<std::int32_t>(out.status);
+              if (count) allocations[idx] = c1 - c0;
+            }
+          }
+        }
+        const size_t R = static_cast<size_t>(repeats);
+        nb::dict d;
+        d["time_us"] = to_array(std::move(time_us), R, n);
+        d["sqp_iterations"] = to_array(std::move(sqp), R, n);
+        d["qp_iterations"] = to_array(std::move(qp), R, n);
+        d["status"] = to_array(std::move(status), R, n);
+        d["allocations"] = to_array(std::move(allocations), R, n);
+        d["allocations_measured"] = count != nullptr;
+        return d;
+      },
+      "controller"_a, "problems"_a, "repeats"_a = 1, "reset"_a = true,
+      "Replay recorded problem dicts through controller.compute() (in order, warm-started; reset() before "
+      "each repeat unless reset=False). Returns a dict of (repeats, n) arrays: time_us (steady_clock wall "
+      "time per call), sqp_iterations, qp_iterations, status, allocations (heap allocations per call, -1 "
+      "when libdcmpc_alloc_counter.so is not preloaded), and allocations_measured.");
+  m.def(
+      "allocation_count",
+      []() -> long {
+        const CountFn count = alloc_counter();
+        return count ? count() : -1;
+      },
+      "Heap allocations made by the calling thread so far (libdcmpc_alloc_counter.so preloaded), else -1.");
+}
