@@ -201,3 +201,4 @@ register(ControllerType(
 
 
 from .nmpc import config as _nmpc_config  # noqa: E402,F401  (registers "nmpc")
+from .baseline import config as _baseline_config  # noqa: E402,F401  (registers "baseline")

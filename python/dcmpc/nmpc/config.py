@@ -89,7 +89,8 @@ LIMITS = Table(
 )
 
 KEYS = {
-    "preset": Choice(DEFAULT_PRESET, "Table I preset (see dcmpc presets)", choices=presets.names()),
+    "preset": presets.PresetChoice(DEFAULT_PRESET, "Table I preset (see dcmpc presets)", choices=presets.names("nmpc"),
+                                   controller_type="nmpc"),
     "variant": Choice("consistent", "consistent (default) or reference (the released MATLAB code)", choices=VARIANTS),
     "disable": ChoiceSet((), "strategies whose bounds are set to zero", choices=STRATEGIES),
     "qp_backend": Choice("riccati", "sub-QP solver", choices=tuple(BACKENDS)),
@@ -111,6 +112,9 @@ _PRESET_CONTROLLER = Table("controller", {k: f for k, f in KEYS.items() if k not
 def load_preset(name: str) -> presets.PresetFile:
     """Read and validate one packaged preset (same schema as scenarios; errors name the file)."""
     preset = presets.read(name)
+    if preset.controller_type != "nmpc":
+        raise ScenarioError("controller.preset", f"preset '{name}' is for controller type "
+                            f"'{preset.controller_type}', not 'nmpc' ({preset.path})")
     tables = preset.tables
     try:
         ctrl = tables.get("controller", {})

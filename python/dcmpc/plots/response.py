@@ -142,6 +142,8 @@ def _panel(ax, result: "Result", row: Row, j: int, push_start: Optional[float]) 
         # double support may use both feet, so the data can exceed the single-foot limits
         lim = max(1.35 * half, 1.1 * float(np.max(np.abs(y), initial=0.0)), 0.01)
         ax.set_ylim(-lim, lim)
+        if result.controller == "baseline" and row.channels[j].startswith("zmp_offset"):
+            _stage1_overlay(ax, result, j, lim)
     if not np.any(y):
         note = "no push force" if is_force else f"not used by '{result.controller}'"
         ax.text(0.5, 0.62, note, transform=ax.transAxes, ha="center", va="center", color=style.MUTED, fontsize=9,
@@ -152,6 +154,17 @@ def _panel(ax, result: "Result", row: Row, j: int, push_start: Optional[float]) 
     ax.set_ylabel(f"{row.symbols[j]} [{row.unit}]", fontsize=10)
     ax.tick_params(labelsize=8.5)
     ax.grid(True, axis="y", color="0.9", lw=0.6, zorder=0)
+
+
+def _stage1_overlay(ax, result: "Result", j: int, lim: float) -> None:
+    """baseline: the stage-1 control ZMP before saturation (channel aux0), clipped to the panel."""
+    channel = ("aux0_x", "aux0_y")[j]
+    if channel not in result.channels:
+        return
+    raw = np.clip(result[channel], -lim, lim)
+    ax.plot(result.t, raw, color=style.SIGNAL, lw=0.9, ls="--", alpha=0.6, zorder=2,
+            label="stage-1 law before saturation (clipped)")
+    ax.legend(loc="lower right", fontsize=7.5, frameon=False)
 
 
 def _support_legend(fig: Figure, with_push: bool) -> None:

@@ -1,4 +1,4 @@
-"""Table I presets of the ``nmpc`` controller: TOML data files next to this module.
+"""Controller presets (Table I rows): TOML data files next to this module.
 
 A preset file holds a one-line ``description`` and any of the scenario tables ``[robot]``,
 ``[controller]`` (NMPC keys except ``type``, ``preset`` and ``variant``, with the sub-tables
@@ -9,16 +9,21 @@ scenario schema.
 
 Files (one per Table I row): ``flat-foot`` (the default), ``point-foot``, ``fig5-ankle``,
 ``fig5-hip``, ``fig5-step-position``, ``fig5-step-timing``, ``experiment``.
+
+Every preset belongs to one controller type: a file may declare ``controller_type = "baseline"``
+at the top level (default ``"nmpc"``). :func:`names` lists one type's presets, and
+:class:`PresetChoice` rejects another type's preset with an error naming the key and the owner,
+so an ``nmpc`` preset cannot be used by the ``baseline`` controller and vice versa.
 """
 from __future__ import annotations
 
 import os
 import sys
 from dataclasses import dataclass
-from typing import Any, Dict, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 from ..errors import ScenarioError
-from ..fields import got
+from ..fields import Choice, got, show
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -30,6 +35,9 @@ PRESET_DIR = os.path.dirname(os.path.abspath(__file__))
 #: Table I order (listing order); files not named here are listed after these, alphabetically.
 TABLE_I_ORDER = ("flat-foot", "point-foot", "fig5-ankle", "fig5-hip", "fig5-step-position", "fig5-step-timing",
                  "experiment")
+
+#: The controller type of a preset file that does not declare ``controller_type``.
+DEFAULT_CONTROLLER_TYPE = "nmpc"
 
 #: Tables a preset may contain.
 PRESET_TABLES = ("robot", "controller", "simulation")
@@ -44,18 +52,48 @@ class PresetFile:
         description: one line for ``dcmpc presets``.
         path: absolute path of the file.
         tables: raw tables (``robot``, ``controller``, ``simulation``), as written.
+        controller_type: the controller type the preset is for (``nmpc`` unless declared).
     """
 
     name: str
     description: str
     path: str
     tables: Dict[str, Any]
+    controller_type: str = DEFAULT_CONTROLLER_TYPE
 
 
-def names() -> Tuple[str, ...]:
-    """Names of the packaged presets, Table I order first."""
+def names(controller_type: Optional[str] = DEFAULT_CONTROLLER_TYPE) -> Tuple[str, ...]:
+    """Names of the packaged presets of ``controller_type`` (None: all), Table I order first."""
     found = sorted(f[:-5] for f in os.listdir(PRESET_DIR) if f.endswith(".toml"))
+    if controller_type is not None:
+        found = [n for n in found if owner(n) == controller_type]
     return tuple([n for n in TABLE_I_ORDER if n in found] + [n for n in found if n not in TABLE_I_ORDER])
+
+
+def owner(name: str) -> Optional[str]:
+    """The controller type preset ``name`` is for, or None if there is no such (readable) file."""
+    try:
+        with open(path(name), "rb") as f:
+            value = tomllib.load(f).get("controller_type", DEFAULT_CONTROLLER_TYPE)
+    except (OSError, tomllib.TOMLDecodeError):
+        return None
+    return value if isinstance(value, str) else None
+
+
+@dataclass(frozen=True)
+class PresetChoice(Choice):
+    """``controller.preset`` of one controller type: another type's preset is rejected by name."""
+
+    controller_type: str = DEFAULT_CONTROLLER_TYPE
+
+    def parse(self, value: Any, key: str) -> str:
+        if isinstance(value, str) and value not in self.choices:
+            other = owner(value)
+            if other is not None and other != self.controller_type:
+                raise ScenarioError(key, f"preset {show(value)} is for controller type '{other}', not "
+                                    f"'{self.controller_type}'; presets of '{self.controller_type}': "
+                                    + ", ".join(self.choices))
+        return super().parse(value, key)
 
 
 def path(name: str) -> str:
@@ -74,12 +112,15 @@ def read(name: str) -> PresetFile:
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ScenarioError(p, f"cannot read preset: {exc}") from None
     description = raw.pop("description", "")
+    controller_type = raw.pop("controller_type", DEFAULT_CONTROLLER_TYPE)
+    if not isinstance(controller_type, str):
+        raise ScenarioError(f"{p}: controller_type", f"must be a string, got {got(controller_type)}")
     if not isinstance(description, str) or "\n" in description:
         raise ScenarioError(f"{p}: description", f"must be a one-line string, got {got(description)}")
     for key, value in raw.items():
         if key not in PRESET_TABLES:
-            raise ScenarioError(f"{p}: {key}", "a preset may only contain description, " + ", ".join(
+            raise ScenarioError(f"{p}: {key}", "a preset may only contain description, controller_type, " + ", ".join(
                 f"[{t}]" for t in PRESET_TABLES) + " (gait and push belong to the scenario)")
         if not isinstance(value, dict):
             raise ScenarioError(f"{p}: {key}", f"must be a table, got {got(value)}")
-    return PresetFile(name, description, p, raw)
+    return PresetFile(name, description, p, raw, controller_type)
