@@ -16,7 +16,10 @@ from dcmpc.scenario import load_scenario
 
 from conftest import run_cli
 
-ca = pytest.importorskip("casadi")
+try:
+    import casadi as ca
+except ImportError:  # pragma: no cover - casadi is a test dependency
+    ca = None
 
 
 def _pushed(force, **sim):
@@ -215,6 +218,7 @@ def _qp_solver():
     return _SOLVER[0]
 
 
+@pytest.mark.skipif(ca is None, reason="needs casadi (pip install dcmpc[test])")
 def test_qp_agrees_with_an_independent_casadi_solve(recorded):
     p = _params()
     assert len(recorded) >= 200
