@@ -68,7 +68,7 @@ BAD_INPUTS = [
     (["--push-time", "-1e-3"], "push.time: must be in [0, 0.7) s, got -0.001"),
     (["--push-time", "-inf"], "push.time: must be in [0, 0.7) s"),
     (["--push-time", "0.7"], "push.time: must be in [0, 0.7) s, got 0.7"),
-    (["--controller", "ankel"], "controller.type: must be one of \"none\", \"ankle\", \"nmpc\", got 'ankel'; "
+    (["--controller", "ankel"], "controller.type: must be one of \"none\", \"ankle\", \"nmpc\", \"baseline\", got 'ankel'; "
                                 "did you mean"),
     (["--push-force", "1"], "--push-force: expected 2 arguments"),
     (["--frobnicate"], "unrecognized arguments: --frobnicate"),
@@ -113,7 +113,7 @@ def test_debug_shows_the_traceback(tmp_path):
 def test_missing_command_and_help():
     _assert_one_line_error(run_cli(), "missing command")
     proc = run_cli("simulate", "--help")
-    assert proc.returncode == 0 and "--push-force" in proc.stdout and "{none,ankle,nmpc}" in proc.stdout
+    assert proc.returncode == 0 and "--push-force" in proc.stdout and "{none,ankle,nmpc,baseline}" in proc.stdout
 
 
 @pytest.mark.skipif(console_script() is None, reason="no dcmpc console script next to the interpreter")

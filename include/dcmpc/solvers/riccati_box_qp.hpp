@@ -14,7 +14,6 @@
 // fixed inputs come from the costate lambda_{i+1} = P_{i+1} x_{i+1} + p_{i+1}:
 //   dJ/du_i = R_i u_i + S_i x_i + r_i + B_i' lambda_{i+1}.
 // The working set is warm-started from the previous solve. Fixed-size storage, no allocation.
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 
 #include <algorithm>
@@ -63,9 +62,6 @@ class RiccatiBoxQpSolver {
 
  private:
   bool subproblem(const Problem& qp) noexcept;  // fills us_/xs_ (subproblem optimum), P_, p_
-  using MatU = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, NU, NU>;
-  using MatUX = Eigen::Matrix<double, Eigen::Dynamic, NX, 0, NU, NX>;
-  using VecUd = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, NU, 1>;
   std::array<std::array<signed char, NU>, MaxStages> state_{};
   bool have_state_ = false;
   int iterations_ = 0;
@@ -75,10 +71,6 @@ class RiccatiBoxQpSolver {
   std::array<VecX, MaxStages + 1> p_{};
   std::array<Eigen::Matrix<double, NU, NX>, MaxStages> K_{};  // full-size feedback (zero rows: fixed)
   std::array<VecU, MaxStages> k_{};
-  MatU quu_;
-  MatUX qux_;
-  VecUd qu_;
-  Eigen::LLT<MatU> llt_{NU};
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -115,25 +107,52 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::subproblem(const Problem& qp) noexce
     Eigen::Matrix<double, NX, NX> Pi = Qxx;
     VecX pi = qx;
     if (m > 0) {
-      quu_.resize(m, m);
-      qux_.resize(m, NX);
-      qu_.resize(m);
+      // Gather the free block and factorise it in place (small dense Cholesky, m <= NU; plain
+      // loops are faster than Eigen's general solvers at this size).
+      double L[NU][NU];
+      double rhs[NU][NX + 1];  // columns: Qux rows (NX), then qu
       for (int a = 0; a < m; ++a) {
-        for (int b = 0; b < m; ++b) quu_(a, b) = Quu(free_idx[a], free_idx[b]);
-        qux_.row(a) = Qux.row(free_idx[a]);
-        qu_[a] = qu[free_idx[a]];
+        for (int b = 0; b <= a; ++b) L[a][b] = Quu(free_idx[a], free_idx[b]);
+        for (int c = 0; c < NX; ++c) rhs[a][c] = Qux(free_idx[a], c);
+        rhs[a][NX] = qu[free_idx[a]];
       }
-      llt_.compute(quu_);
-      if (llt_.info() != Eigen::Success) return false;
-      // u_F = -Quu^-1 (Qux x + qu)
-      const MatUX KF = -llt_.solve(qux_);
-      const VecUd kF = -llt_.solve(qu_);
       for (int a = 0; a < m; ++a) {
-        K.row(free_idx[a]) = KF.row(a);
-        k[free_idx[a]] = kF[a];
+        for (int b = 0; b < a; ++b) {
+          double v = L[a][b];
+          for (int c = 0; c < b; ++c) v -= L[a][c] * L[b][c];
+          L[a][b] = v / L[b][b];
+        }
+        double d = L[a][a];
+        for (int c = 0; c < a; ++c) d -= L[a][c] * L[a][c];
+        if (!(d > 1e-300)) return false;
+        L[a][a] = std::sqrt(d);
       }
-      Pi.noalias() += qux_.transpose() * KF;
-      pi.noalias() += qux_.transpose() * kF;
+      // solve L L' X = rhs (all NX + 1 columns at once), then K_F = -X(:, 0..NX-1), k_F = -X(:, NX)
+      for (int col = 0; col <= NX; ++col) {
+        for (int a = 0; a < m; ++a) {
+          double v = rhs[a][col];
+          for (int c = 0; c < a; ++c) v -= L[a][c] * rhs[c][col];
+          rhs[a][col] = v / L[a][a];
+        }
+        for (int a = m - 1; a >= 0; --a) {
+          double v = rhs[a][col];
+          for (int c = a + 1; c < m; ++c) v -= L[c][a] * rhs[c][col];
+          rhs[a][col] = v / L[a][a];
+        }
+      }
+      for (int a = 0; a < m; ++a) {
+        const int j = free_idx[a];
+        for (int c = 0; c < NX; ++c) K(j, c) = -rhs[a][c];
+        k[j] = -rhs[a][NX];
+      }
+      // P = Qxx + Qux_F' K_F,  p = qx + Qux_F' k_F  (K, k are zero / the bound value on fixed rows)
+      for (int a = 0; a < m; ++a) {
+        const int j = free_idx[a];
+        for (int r = 0; r < NX; ++r) {
+          for (int c = 0; c < NX; ++c) Pi(r, c) += Qux(j, r) * K(j, c);
+          pi[r] += Qux(j, r) * k[j];
+        }
+      }
     }
     P_[static_cast<size_t>(i)] = 0.5 * (Pi + Pi.transpose());
     p_[static_cast<size_t>(i)] = pi;

@@ -212,7 +212,7 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
         "first_failing_force_N": None if search.capped else search.first_failing * res,
         "capped": search.capped,
         "controller": ctrl["type"],
-        "preset": ctrl["preset"] if nmpc else None,
+        "preset": ctrl.get("preset"),  # nmpc and baseline have presets
         "variant": ctrl["variant"] if nmpc else None,
         "disabled": list(ctrl["disable"]) if nmpc else [],
         "resolution_N": res,
