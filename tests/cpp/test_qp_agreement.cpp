@@ -158,6 +158,7 @@ TEST(QpAgreement, RiccatiAndDenseActiveSetMatchProxQp) {
             << st.beyond_1e8_ours_better << "\n";
   EXPECT_LT(st.diffs[st.diffs.size() / 2], 1e-10);
   EXPECT_LT(p95, 1e-8);
+  EXPECT_LT(st.max_riccati_vs_proxqp, 1e-8);
   // Beyond 1e-8 the difference is ProxQP's accuracy (its residual tolerance, not the solution
   // error, is 1e-12): ours must then be at least as good a solution of the same QP.
   EXPECT_EQ(st.beyond_1e8, st.beyond_1e8_ours_better);

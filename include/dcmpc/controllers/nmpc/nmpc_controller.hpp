@@ -1,7 +1,9 @@
 #pragma once
 // The seamless-reaction NMPC controller: a Gauss-Newton (cost-Hessian) SQP over
 // NmpcFormulation, each sub-QP solved by a QpSolver backend. All memory (QP data, solutions,
-// warm start) is allocated at construction; compute() does not allocate and never throws.
+// warm start) is allocated at construction; with the riccati and active-set backends compute()
+// does not allocate (tested with a counting allocator); the ProxQP backend allocates inside
+// proxsuite (tens of allocations per call). compute() never throws.
 //
 // Per call: (1) validate the input (invalid -> ankle-only fallback, Status::kInvalidInput);
 // (2) warm start: the previous solution shifted by one control period along the horizon
