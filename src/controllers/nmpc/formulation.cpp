@@ -50,6 +50,22 @@ Vec2 NmpcFormulation::stage_cmp(const Eigen::VectorXd& v, int i) const {
               v[index(i, kZmpY)] + p_.cmp_per_hip_accel[0] * v[index(i, kHipRoll)]);
 }
 
+LinearisedRelation NmpcFormulation::linearise_relation(const Eigen::VectorXd& v, int i, int a) const {
+  const int o = kStageSize * i;
+  const double k = a == 0 ? p_.cmp_per_hip_accel[1] : p_.cmp_per_hip_accel[0];  // x: pitch, y: roll
+  LinearisedRelation L;
+  L.dT_bar = v[o + kTime];
+  L.c_bar = v[o + kZmpX + a] + k * v[o + (a == 0 ? kHipPitch : kHipRoll)];
+  L.xi_bar = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
+  const double EeT = E_[static_cast<size_t>(i)] * std::exp(p_.omega * L.dT_bar);  // E e^{omega dT}
+  const double r = r_[static_cast<size_t>(i)][a];
+  L.rhs = r * (EeT - E_[static_cast<size_t>(i)]) + (L.xi_bar - L.c_bar) * EeT + L.c_bar;
+  L.gT = p_.omega * EeT * (r + L.xi_bar - L.c_bar);
+  L.gc = 1.0 - EeT;
+  L.gx = EeT;
+  return L;
+}
+
 void NmpcFormulation::set_input(const ControllerInput& in) {
   const bool consistent = p_.variant == NmpcVariant::kConsistent;
   const NmpcLimits& L = p_.limits;
@@ -159,13 +175,9 @@ void NmpcFormulation::fill_bounds(DenseQp& qp) const {
 
 void NmpcFormulation::fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) const {
   qp.A.setZero();
-  const double w = p_.omega;
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
   for (int i = 0; i < H_; ++i) {
     const int o = kStageSize * i;
-    const Vec2 c = stage_cmp(v, i);
-    const double eT = std::exp(w * v[o + kTime]);
-    const double E = E_[static_cast<size_t>(i)];
     for (int a = 0; a < 2; ++a) {
       const int hip = (a == 0) ? kHipPitch : kHipRoll;
       const int zmp = kZmpX + a;
@@ -176,23 +188,19 @@ void NmpcFormulation::fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) con
       qp.A(rd, o + zmp) = beta_;
       qp.A(rd, o + hip) = beta_ * k[a];
       qp.b[rd] = (i == 0) ? alpha_ * xi0_[a] : 0.0;
-      // end of step: F = du + db - r E (e - 1) - (xi_i - c) E e - c = 0, e = e^{omega dT}
+      // end of step: F = du + db - rhs(dT, c, xi_i) = 0 (the relation), linearised at v
       const int rr = 4 * i + 2 + a;
-      const double xi_i = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
-      const double r = r_[static_cast<size_t>(i)][a];
-      const double F = v[o + kStepX + a] + v[o + kOffsetX + a] - r * E * (eT - 1.0) - (xi_i - c[a]) * E * eT - c[a];
-      const double dF_dT = -w * E * eT * (r + xi_i - c[a]);
-      const double dF_dc = E * eT - 1.0;
-      const double dF_dxi = -E * eT;
+      const LinearisedRelation L = linearise_relation(v, i, a);
+      const double F = v[o + kStepX + a] + v[o + kOffsetX + a] - L.rhs;
       qp.A(rr, o + kStepX + a) = 1.0;
       qp.A(rr, o + kOffsetX + a) = 1.0;
-      qp.A(rr, o + kTime) = dF_dT;
-      qp.A(rr, o + zmp) = dF_dc;
-      qp.A(rr, o + hip) = dF_dc * k[a];
-      double lin = v[o + kStepX + a] + v[o + kOffsetX + a] + dF_dT * v[o + kTime] + dF_dc * c[a];
+      qp.A(rr, o + kTime) = -L.gT;
+      qp.A(rr, o + zmp) = -L.gc;
+      qp.A(rr, o + hip) = -L.gc * k[a];
+      double lin = v[o + kStepX + a] + v[o + kOffsetX + a] - L.gT * L.dT_bar - L.gc * L.c_bar;
       if (i > 0) {
-        qp.A(rr, kStageSize * (i - 1) + kStateX + a) = dF_dxi;
-        lin += dF_dxi * xi_i;
+        qp.A(rr, kStageSize * (i - 1) + kStateX + a) = -L.gx;
+        lin -= L.gx * L.xi_bar;
       }
       qp.b[rr] = lin - F;
     }
@@ -200,17 +208,13 @@ void NmpcFormulation::fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) con
 }
 
 void NmpcFormulation::residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::VectorXd> out) const {
-  const double w = p_.omega;
   for (int i = 0; i < H_; ++i) {
     const int o = kStageSize * i;
     const Vec2 c = stage_cmp(v, i);
-    const double eT = std::exp(w * v[o + kTime]);
-    const double E = E_[static_cast<size_t>(i)];
     for (int a = 0; a < 2; ++a) {
       const double xi_i = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
       out[4 * i + a] = v[o + kStateX + a] - alpha_ * xi_i + beta_ * c[a];
-      const double r = r_[static_cast<size_t>(i)][a];
-      out[4 * i + 2 + a] = v[o + kStepX + a] + v[o + kOffsetX + a] - r * E * (eT - 1.0) - (xi_i - c[a]) * E * eT - c[a];
+      out[4 * i + 2 + a] = v[o + kStepX + a] + v[o + kOffsetX + a] - linearise_relation(v, i, a).rhs;
     }
   }
 }
@@ -243,7 +247,6 @@ using namespace nmpc;
 // control ZMP (factor 1) and the hip acceleration (factor k_a).
 void NmpcFormulation::fill_condensed(const Eigen::VectorXd& v, DenseQp& qp) {
   const int H = H_;
-  const double w = p_.omega;
   const NmpcWeights& W = p_.weights;
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
   const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
@@ -274,19 +277,10 @@ void NmpcFormulation::fill_condensed(const Eigen::VectorXd& v, DenseQp& qp) {
     }
     // offset rows i = 0..H-1
     for (int i = 0; i < H; ++i) {
-      const int o = kStageSize * i;
-      const double cbar = v[o + kZmpX + a] + k[a] * v[o + (a == 0 ? kHipPitch : kHipRoll)];
-      const double xbar = (i == 0) ? x0 : v[kStageSize * (i - 1) + kStateX + a];
-      const double dT = v[o + kTime];
-      const double eT = std::exp(w * dT);
-      const double E = E_[static_cast<size_t>(i)];
-      const double r = r_[static_cast<size_t>(i)][a];
-      const double rhs = r * E * (eT - 1.0) + (xbar - cbar) * E * eT + cbar;
-      const double gT = w * E * eT * (r + xbar - cbar);
-      const double gc = 1.0 - E * eT;
-      const double gx = E * eT;
+      const LinearisedRelation L = linearise_relation(v, i, a);
+      const double gT = L.gT, gc = L.gc, gx = L.gx;
       // constant part: rhs - gT dT - gc cbar - gx xbar + gx s_i
-      const double c0 = rhs - gT * dT - gc * cbar - gx * xbar + gx * alpha_pow_[i] * x0;
+      const double c0 = L.rhs - gT * L.dT_bar - gc * L.c_bar - gx * L.xi_bar + gx * alpha_pow_[i] * x0;
       // c coefficients of the row
       for (int j = 0; j < H; ++j) row_[j] = 0.0;
       for (int j = 0; j < i; ++j) row_[j] = gx * gamma_(i, j);
@@ -356,27 +350,16 @@ void NmpcFormulation::fill_condensed(const Eigen::VectorXd& v, DenseQp& qp) {
 }
 
 void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out) const {
-  const double w = p_.omega;
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);
   Vec2 xi = xi0_;
   for (int i = 0; i < H_; ++i) {
     const int o = kStageSize * i, ou = kReducedStageSize * i;
     for (int q = 0; q < kReducedStageSize; ++q) out[o + kReducedToFull[q]] = z[ou + q];
     const Vec2 c(z[ou + kRZmpX] + k[0] * z[ou + kRHipPitch], z[ou + kRZmpY] + k[1] * z[ou + kRHipRoll]);
-    const double dT_bar = v[o + kTime];
-    const double eT = std::exp(w * dT_bar);
-    const double E = E_[static_cast<size_t>(i)];
     for (int a = 0; a < 2; ++a) {
-      const double cbar = v[o + kZmpX + a] + k[a] * v[o + (a == 0 ? kHipPitch : kHipRoll)];
-      const double xbar = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
-      const double r = r_[static_cast<size_t>(i)][a];
-      const double rhs = r * E * (eT - 1.0) + (xbar - cbar) * E * eT + cbar;
-      const double gT = w * E * eT * (r + xbar - cbar);
-      const double gc = 1.0 - E * eT;
-      const double gx = E * eT;
-      // linearised relation: delta_b = rhs + gT (dT - dTbar) + gc (c - cbar) + gx (xi - xbar) - du
-      out[o + kOffsetX + a] = rhs + gT * (z[ou + kRTime] - dT_bar) + gc * (c[a] - cbar) + gx * (xi[a] - xbar) -
-                              z[ou + kRStepX + a];
+      const LinearisedRelation L = linearise_relation(v, i, a);
+      out[o + kOffsetX + a] = L.rhs + L.gT * (z[ou + kRTime] - L.dT_bar) + L.gc * (c[a] - L.c_bar) +
+                              L.gx * (xi[a] - L.xi_bar) - z[ou + kRStepX + a];
     }
     xi = alpha_ * xi - beta_ * c;
     out[o + kStateX] = xi.x();
@@ -392,7 +375,6 @@ using namespace nmpc;
 
 void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) const {
   const int H = H_;
-  const double w = p_.omega;
   const NmpcWeights& W = p_.weights;
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
   const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
@@ -424,19 +406,11 @@ void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) 
       st.lb[q] = lb_[o + kReducedToFull[q]];
       st.ub[q] = ub_[o + kReducedToFull[q]];
     }
-    const double dT = v[o + kTime];
-    const double eT = std::exp(w * dT);
-    const double E = E_[static_cast<size_t>(i)];
     for (int a = 0; a < 2; ++a) {
       // delta_b_{i,a} = e0 + gx x_{i,a} + rho_u . u_i   (the linearised relation)
-      const double cbar = v[o + kZmpX + a] + k[a] * v[o + (a == 0 ? kHipPitch : kHipRoll)];
-      const double xbar = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
-      const double r = r_[static_cast<size_t>(i)][a];
-      const double rhs = r * E * (eT - 1.0) + (xbar - cbar) * E * eT + cbar;
-      const double gT = w * E * eT * (r + xbar - cbar);
-      const double gc = 1.0 - E * eT;
-      const double gx = E * eT;
-      const double e0 = rhs - gT * dT - gc * cbar - gx * xbar;
+      const LinearisedRelation L = linearise_relation(v, i, a);
+      const double gT = L.gT, gc = L.gc, gx = L.gx;
+      const double e0 = L.rhs - gT * L.dT_bar - gc * L.c_bar - gx * L.xi_bar;
       Eigen::Matrix<double, kReducedStageSize, 1> ru = Eigen::Matrix<double, kReducedStageSize, 1>::Zero();
       ru[kRTime] = gT;
       ru[zmp_of_axis[a]] = gc;

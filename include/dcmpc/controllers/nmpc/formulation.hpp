@@ -46,6 +46,14 @@ enum ReducedIndex : int { kRZmpX = 0, kRZmpY = 1, kRStepX = 2, kRStepY = 3, kRTi
 constexpr int kReducedToFull[kReducedStageSize] = {kZmpX, kZmpY, kStepX, kStepY, kTime, kHipRoll, kHipPitch};
 }  // namespace nmpc
 
+/// The end-of-step relation of stage i, axis a, linearised at an iterate v:
+///   delta_b = rhs + gT (dT - dT_bar) + gc (c - c_bar) + gx (xi_i - xi_bar) - delta_u
+/// (rhs = r E (e^{omega dT_bar} - 1) + (xi_bar - c_bar) E e^{omega dT_bar} + c_bar).
+struct LinearisedRelation {
+  double rhs, gT, gc, gx;  ///< value and derivatives wrt delta_T, the CMP offset and xi_i
+  double dT_bar, c_bar, xi_bar;
+};
+
 /// The NMPC's sub-QP in stage-wise form: state = DCM error (2), input = the 7 reduced variables.
 using NmpcStageQp = StagewiseQp<2, nmpc::kReducedStageSize, kMaxHorizon>;
 
@@ -79,6 +87,9 @@ class NmpcFormulation {
   /// x_{i+1} = alpha x_i - beta c_i, stage cost from the state rows, the delta_b rows (which
   /// couple x_i and u_i) and the input weights.
   void fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) const;
+
+  /// The relation of stage i, axis a (0 = x, 1 = y) linearised at v.
+  LinearisedRelation linearise_relation(const Eigen::VectorXd& v, int i, int a) const;
 
   /// Residual of all equalities at v (4H values: dynamics x,y then end-of-step x,y per stage).
   void residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::VectorXd> out) const;

@@ -66,9 +66,8 @@ class NmpcController final : public Controller {
   std::unique_ptr<QpSolver> solver_;
   std::unique_ptr<NmpcStageQp> stage_qp_;
   std::unique_ptr<RiccatiBoxQpSolver<2, nmpc::kReducedStageSize, kMaxHorizon>> riccati_;
-  Eigen::VectorXd z_;
   QpSettings qp_settings_;
-  Eigen::VectorXd v_, v_next_, residual_;
+  Eigen::VectorXd v_, v_next_, z_, residual_;
   bool have_plan_ = false;
   int plan_phase_ = -1;
   ControllerOutput last_good_{};
