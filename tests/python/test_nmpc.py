@@ -27,7 +27,7 @@ def test_builder_takes_the_model_from_the_robot_and_the_loop():
     np.testing.assert_allclose(p.cmp_per_hip_accel, [3.0 / (50 * 9.81), 1.5 / (50 * 9.81)])
     np.testing.assert_allclose(p.limits.zmp_offset_max, [0.09, 0.065])
     assert p.stage_time == 0.02 and p.horizon == 15 and p.variant == _core.NmpcVariant.consistent
-    assert (p.max_sqp_iterations, p.sqp_tolerance, p.warm_start) == (3, 1e-6, True)
+    assert (p.max_sqp_iterations, p.sqp_tolerance, p.warm_start) == (3, 1e-5, True)
 
 
 def test_explicit_overrides_and_sub_tables():

@@ -9,7 +9,7 @@
     qp_backend = "riccati"      # or "active-set", "proxqp"
     horizon = 15                # optional overrides: H, SQP cap, SQP tolerance
     max_sqp_iterations = 3
-    sqp_tolerance = 1e-6
+    sqp_tolerance = 1e-5
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -96,7 +96,7 @@ KEYS = {
     "qp_backend": Choice("riccati", "sub-QP solver", choices=tuple(BACKENDS)),
     "horizon": Int(None, "horizon length H (default: the preset's; reference variant: 20)", "", lo=1, hi=64),
     "max_sqp_iterations": Int(None, "SQP iteration cap (default 3; reference variant: 101)", "", lo=1, hi=200),
-    "sqp_tolerance": Float(None, "SQP stop tolerance (default 1e-6 scaled; reference: 1 raw)", "", lo=0.0, hi=10.0,
+    "sqp_tolerance": Float(None, "SQP stop tolerance (default 1e-5 scaled; reference: 1 raw)", "", lo=0.0, hi=10.0,
                            lo_open=True),
 }
 SUBTABLES = {"weights": WEIGHTS, "limits": LIMITS}

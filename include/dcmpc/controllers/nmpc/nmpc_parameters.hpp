@@ -29,7 +29,7 @@
 // | horizon              | -    | 15          | [1, 64]       | H stages                                |
 // | stage_time           | s    | 0.025       | [1e-3, 0.2]   | Delta                                   |
 // | max_sqp_iterations   | -    | 3           | [1, 200]      | SQP cap (reference variant: 101)        |
-// | sqp_tolerance        | -    | 1e-6        | (0, 10]       | stop when the scaled step's inf-norm is below (reference: 2-norm of the raw step < 1) |
+// | sqp_tolerance        | -    | 1e-5        | (0, 10]       | stop when the scaled step's inf-norm is below (reference: 2-norm of the raw step < 1) |
 // | max_qp_iterations    | -    | 200         | [1, 1e5]      | cap per QP                              |
 // | qp_tolerance         | -    | 1e-10       | (0, 1e-2]     | QP residual tolerance                   |
 // | warm_start           | -    | true        | bool          | shift the previous solution (reference: cold start) |
@@ -70,7 +70,7 @@ struct NmpcParameters {
   NmpcWeights weights{};
   NmpcLimits limits{};
   int max_sqp_iterations = 3;
-  double sqp_tolerance = 1e-6;
+  double sqp_tolerance = 1e-5;
   int max_qp_iterations = 200;
   double qp_tolerance = 1e-10;
   bool warm_start = true;
