@@ -69,22 +69,8 @@ _PRESET_CONTROLLER = Table("controller", {k: f for k, f in KEYS.items() if k != 
 @functools.lru_cache(maxsize=None)
 def load_preset(name: str) -> presets.PresetFile:
     """Read and validate one packaged baseline preset (errors name the file)."""
-    preset = presets.read(name)
-    if preset.controller_type != NAME:
-        raise ScenarioError("controller.preset", f"preset '{name}' is for controller type "
-                            f"'{preset.controller_type}', not '{NAME}' ({preset.path})")
-    tables = preset.tables
-    try:
-        ctrl = tables.get("controller", {})
-        for k in ("type", "preset"):
-            if k in ctrl:
-                raise ScenarioError(f"controller.{k}", "cannot be set by a preset (it is chosen by the scenario)")
-        ROBOT.parse(tables.get("robot"))
-        SIMULATION.parse(tables.get("simulation"))
-        _PRESET_CONTROLLER.parse(ctrl)
-    except ScenarioError as exc:
-        raise ScenarioError(exc.key, f"{exc.reason} (in preset '{name}', {preset.path})") from None
-    return preset
+    return presets.load_for(name, NAME, ("type", "preset"),
+                            {"robot": ROBOT, "simulation": SIMULATION, "controller": _PRESET_CONTROLLER})
 
 
 def underlay(raw: Mapping[str, Any]) -> Dict[str, dict]:

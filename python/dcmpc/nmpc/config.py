@@ -111,22 +111,8 @@ _PRESET_CONTROLLER = Table("controller", {k: f for k, f in KEYS.items() if k not
 @functools.lru_cache(maxsize=None)
 def load_preset(name: str) -> presets.PresetFile:
     """Read and validate one packaged preset (same schema as scenarios; errors name the file)."""
-    preset = presets.read(name)
-    if preset.controller_type != "nmpc":
-        raise ScenarioError("controller.preset", f"preset '{name}' is for controller type "
-                            f"'{preset.controller_type}', not 'nmpc' ({preset.path})")
-    tables = preset.tables
-    try:
-        ctrl = tables.get("controller", {})
-        for k in ("type", "preset", "variant"):
-            if k in ctrl:
-                raise ScenarioError(f"controller.{k}", "cannot be set by a preset (it is chosen by the scenario)")
-        ROBOT.parse(tables.get("robot"))
-        SIMULATION.parse(tables.get("simulation"))
-        _PRESET_CONTROLLER.parse(ctrl)
-    except ScenarioError as exc:
-        raise ScenarioError(exc.key, f"{exc.reason} (in preset '{name}', {preset.path})") from None
-    return preset
+    return presets.load_for(name, "nmpc", ("type", "preset", "variant"),
+                            {"robot": ROBOT, "simulation": SIMULATION, "controller": _PRESET_CONTROLLER})
 
 
 def underlay(raw: Mapping[str, Any]) -> Dict[str, dict]:

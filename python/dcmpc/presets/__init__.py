@@ -124,3 +124,26 @@ def read(name: str) -> PresetFile:
         if not isinstance(value, dict):
             raise ScenarioError(f"{p}: {key}", f"must be a table, got {got(value)}")
     return PresetFile(name, description, p, raw, controller_type)
+
+
+def load_for(name: str, controller_type: str, reserved: Tuple[str, ...], checks: Dict[str, Any]) -> PresetFile:
+    """Read preset ``name`` for ``controller_type`` and validate it.
+
+    ``reserved``: ``[controller]`` keys a preset may not set (they are chosen by the scenario);
+    ``checks``: table name -> schema table (``.parse(dict)``) each present table must satisfy.
+    Errors name the key and the preset's file.
+    """
+    preset = read(name)
+    if preset.controller_type != controller_type:
+        raise ScenarioError("controller.preset", f"preset '{name}' is for controller type "
+                            f"'{preset.controller_type}', not '{controller_type}' ({preset.path})")
+    try:
+        ctrl = preset.tables.get("controller", {})
+        for k in reserved:
+            if k in ctrl:
+                raise ScenarioError(f"controller.{k}", "cannot be set by a preset (it is chosen by the scenario)")
+        for table, schema in checks.items():
+            schema.parse(preset.tables.get(table, {}) if table == "controller" else preset.tables.get(table))
+    except ScenarioError as exc:
+        raise ScenarioError(exc.key, f"{exc.reason} (in preset '{name}', {preset.path})") from None
+    return preset
