@@ -53,6 +53,11 @@ class RiccatiBoxQpSolver {
   /// Solves `qp`; u/x hold the solution afterwards. warm_start reuses the previous working set.
   StagewiseStatus solve(const Problem& qp, int max_iterations, bool warm_start) noexcept;
   void reset() noexcept { have_state_ = false; }
+  /// Warm start of one stage's working set from another stage's (e.g. when stage `to` has just
+  /// moved into the phase that stage `from` already belonged to).
+  void copy_stage_working_set(int to, int from) noexcept {
+    if (to >= 0 && to < MaxStages && from >= 0 && from < MaxStages) state_[static_cast<size_t>(to)] = state_[static_cast<size_t>(from)];
+  }
 
   int iterations() const { return iterations_; }
   const VecU& u(int i) const { return u_[static_cast<size_t>(i)]; }

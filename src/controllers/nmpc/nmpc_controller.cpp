@@ -140,6 +140,18 @@ Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out)
     qp_solution_.valid = false;
   }
   v_ = v_.cwiseMax(formulation_.lower()).cwiseMin(formulation_.upper());
+  // A stage that has just moved into the next phase gets its bounds from that phase: warm-start
+  // its working set from the following stage, which was already there (fewer QP iterations).
+  if (riccati_ && in.horizon && have_plan_ && plan_phase_ == in.phase) {
+    const int H = formulation_.horizon();
+    for (int i = 0; i + 1 < H; ++i)
+      if (in.horizon->phase[static_cast<size_t>(i)] != stage_phase_[static_cast<size_t>(i)] &&
+          in.horizon->phase[static_cast<size_t>(i)] == stage_phase_[static_cast<size_t>(i + 1)])
+        riccati_->copy_stage_working_set(i, i + 1);
+  }
+  if (in.horizon)
+    for (int i = 0; i < formulation_.horizon() && i < in.horizon->length; ++i)
+      stage_phase_[static_cast<size_t>(i)] = in.horizon->phase[static_cast<size_t>(i)];
   const bool condensed = backend_ == QpBackend::kActiveSet;
   const bool stagewise = backend_ == QpBackend::kRiccati;
   if (backend_ == QpBackend::kProxQp) formulation_.fill_bounds(qp_);

@@ -21,6 +21,7 @@
 #include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
 #include "dcmpc/solvers/qp.hpp"
 
+#include <array>
 #include <memory>
 
 namespace dcmpc {
@@ -69,6 +70,7 @@ class NmpcController final : public Controller {
   QpSettings qp_settings_;
   Eigen::VectorXd v_, v_next_, z_, residual_;
   bool have_plan_ = false;
+  std::array<int, kMaxHorizon> stage_phase_{};  ///< phase of every stage at the previous call
   int plan_phase_ = -1;
   ControllerOutput last_good_{};
   bool have_last_good_ = false;
