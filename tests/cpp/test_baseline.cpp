@@ -4,31 +4,21 @@
 #include "dcmpc/controllers/baseline.hpp"
 #include "dcmpc/simulation/recording_controller.hpp"
 #include "dcmpc/simulation/walking_loop.hpp"
+#include "test_utils.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 using namespace dcmpc;
+using dcmpc::test::channel;
+using dcmpc::test::push;
 
 namespace {
 
 BaselineParameters params() {
   BaselineParameters p;
   p.omega = RobotParameters{}.omega();
-  return p;
-}
-
-std::vector<double> channel(const SignalLog& log, const char* name) {
-  const int c = log.index(name);
-  std::vector<double> v(static_cast<size_t>(log.rows()));
-  for (long k = 0; k < log.rows(); ++k) v[static_cast<size_t>(k)] = log.data()[k * log.channel_count() + c];
-  return v;
-}
-
-PushParameters push(double fx, double fy) {
-  PushParameters p;
-  p.force = Vec2(fx, fy);
   return p;
 }
 

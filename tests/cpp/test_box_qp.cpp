@@ -6,7 +6,7 @@
 #include "allocation_counter.hpp"
 
 #include "dcmpc/solvers/box_qp.hpp"
-#include "nmpc_test_utils.hpp"
+#include "test_utils.hpp"
 
 #include <gtest/gtest.h>
 

@@ -6,7 +6,7 @@
 #define DCMPC_DEFINE_ALLOCATION_COUNTER
 #include "allocation_counter.hpp"
 
-#include "nmpc_test_utils.hpp"
+#include "test_utils.hpp"
 
 #include <gtest/gtest.h>
 

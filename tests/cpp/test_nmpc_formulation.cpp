@@ -7,7 +7,7 @@
 #include "dcmpc/solvers/box_qp.hpp"
 #include "dcmpc/solvers/proxqp_backend.hpp"
 #include "dcmpc/solvers/riccati_box_qp.hpp"
-#include "nmpc_test_utils.hpp"
+#include "test_utils.hpp"
 
 #include <gtest/gtest.h>
 

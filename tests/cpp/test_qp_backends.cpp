@@ -5,7 +5,7 @@
 #include "dcmpc/controllers/nmpc/formulation.hpp"
 #include "dcmpc/solvers/box_qp.hpp"
 #include "dcmpc/solvers/proxqp_backend.hpp"
-#include "nmpc_test_utils.hpp"
+#include "test_utils.hpp"
 
 #include <gtest/gtest.h>
 

@@ -5,6 +5,7 @@
 #include "dcmpc/model/lipfm.hpp"
 #include "dcmpc/model/robot.hpp"
 #include "dcmpc/simulation/walking_loop.hpp"
+#include "test_utils.hpp"
 
 #include <gtest/gtest.h>
 
@@ -36,25 +37,8 @@ dcmpc::AnkleParameters ankle_params() {
   return p;
 }
 
-PushParameters push(double fx, double fy, int step = 2, double time_in_step = 0.0, double duration = 0.05) {
-  PushParameters p;
-  p.force = Vec2(fx, fy);
-  p.step = step;
-  p.time_in_step = time_in_step;
-  p.duration = duration;
-  return p;
-}
-
-// Column of a log channel (fails the test if the channel does not exist).
-std::vector<double> channel(const dcmpc::SignalLog& log, const std::string& name) {
-  const int c = log.index(name);
-  EXPECT_GE(c, 0) << "no log channel " << name;
-  std::vector<double> v;
-  if (c < 0) return v;
-  v.reserve(static_cast<size_t>(log.rows()));
-  for (long k = 0; k < log.rows(); ++k) v.push_back(log.data()[k * log.channel_count() + c]);
-  return v;
-}
+using dcmpc::test::channel;
+using dcmpc::test::push;
 
 TEST(WalkingLoop, NominalWalkWithAnkleFinishesRecovered) {
   dcmpc::AnkleController ankle(ankle_params());

@@ -1,7 +1,7 @@
 #pragma once
-// Shared helpers of the NMPC / QP tests (test_nmpc_formulation, test_nmpc_controller,
-// test_box_qp, test_qp_backends): parameters matched to the robot, random problems, walks with a
-// recorder, log access. Header-only, no allocation counter (the including test decides).
+// Shared helpers of the C++ tests (walking loop, baseline, NMPC, QP solvers): parameters matched
+// to the robot, pushes, random problems, walks with a recorder, log access. Header-only, no
+// allocation counter (the including test decides).
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/controllers/nmpc/formulation.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
