@@ -26,11 +26,9 @@ import functools
 import math
 from typing import Any, Dict, Mapping
 
-import numpy as np
 
 from .. import _core, presets
 from ..controllers import ControllerType, register
-from ..errors import ScenarioError
 from ..fields import Choice, Float, Table
 from ..nmpc import config as nmpc_config
 from ..schema import ROBOT, SIMULATION
@@ -79,31 +77,17 @@ def underlay(raw: Mapping[str, Any]) -> Dict[str, dict]:
     return copy.deepcopy(load_preset(name).tables)
 
 
-def _vec(value):
-    return np.array(value, dtype=float) if isinstance(value, (tuple, list)) else value
-
-
 def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     """``_core.BaselineParameters`` from validated ``[controller]`` values, a ``_core.RobotParameters``
     and a ``_core.LoopSettings`` (see the module docstring)."""
     p = _core.BaselineParameters()
     p.ankle_law = ANKLE_LAWS[params.get("ankle_law", "deadbeat-ref")]
     p.ankle_gain = params.get("ankle_gain", 3.0)
-    p.omega = robot.omega()
-    p.cmp_per_hip_accel = np.array([robot.inertia_roll, robot.inertia_pitch]) / (robot.mass * robot.gravity)
     if settings.torso_return_pd:
         p.return_kp, p.return_kd = robot.torso.return_kp, robot.torso.return_kd
     else:
         p.return_kp = p.return_kd = 0.0
-    weights = p.weights
-    for k, v in params.get("weights", {}).items():
-        setattr(weights, k, _vec(v))
-    p.weights = weights
-    limits = p.limits
-    limits.zmp_offset_max = np.array([robot.foot_length / 2.0, robot.foot_width / 2.0])
-    for k, v in params.get("limits", {}).items():
-        setattr(limits, k, _vec(v))
-    p.limits = limits
+    nmpc_config.apply_robot_and_tables(p, robot, params)
     return p
 
 

@@ -135,18 +135,12 @@ def _vec(value):
     return np.array(value, dtype=float) if isinstance(value, (tuple, list)) else value
 
 
-def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
-    """``_core.NmpcParameters`` from validated ``[controller]`` values, a ``_core.RobotParameters``
-    and a ``_core.LoopSettings`` (see the module docstring for the order of precedence)."""
-    reference = params["variant"] == "reference"
-    p = _core.NmpcParameters.reference_defaults() if reference else _core.NmpcParameters()
-    p.variant = getattr(_core.NmpcVariant, params["variant"])
-    p.stage_time = settings.horizon_stage_time
+def apply_robot_and_tables(p: Any, robot: Any, params: Mapping[str, Any]) -> None:
+    """Fill the fields that nmpc and baseline parameters share: omega and the hip's CMP lever from
+    the robot, the control-ZMP bound from its foot (half length, half width), then the
+    ``[controller.weights]`` / ``[controller.limits]`` overrides."""
     p.omega = robot.omega()
     p.cmp_per_hip_accel = np.array([robot.inertia_roll, robot.inertia_pitch]) / (robot.mass * robot.gravity)
-    for k in PRESET_SOLVER_KEYS:
-        if params.get(k) is not None:
-            setattr(p, k, params[k])
     weights = p.weights
     for k, v in params.get("weights", {}).items():
         setattr(weights, k, _vec(v))
@@ -156,6 +150,19 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     for k, v in params.get("limits", {}).items():
         setattr(limits, k, _vec(v))
     p.limits = limits
+
+
+def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
+    """``_core.NmpcParameters`` from validated ``[controller]`` values, a ``_core.RobotParameters``
+    and a ``_core.LoopSettings`` (see the module docstring for the order of precedence)."""
+    reference = params["variant"] == "reference"
+    p = _core.NmpcParameters.reference_defaults() if reference else _core.NmpcParameters()
+    p.variant = getattr(_core.NmpcVariant, params["variant"])
+    p.stage_time = settings.horizon_stage_time
+    for k in PRESET_SOLVER_KEYS:
+        if params.get(k) is not None:
+            setattr(p, k, params[k])
+    apply_robot_and_tables(p, robot, params)
     for name in params.get("disable", ()):
         setattr(p, DISABLE_FLAGS[name], True)
     return p
