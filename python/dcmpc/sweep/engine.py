@@ -1,0 +1,175 @@
+"""Run a sweep: every point once, each finished point appended to the results file at once.
+
+Execution backends:
+- ``scheduler=None, workers=N >= 1``: a ``dask.distributed.LocalCluster`` of N single-threaded
+  worker processes on this machine;
+- ``scheduler="tcp://host:8786"``: the workers of a running Dask cluster (``dask scheduler`` /
+  ``dask worker``; every worker needs dcmpc installed);
+- ``workers=0``: in this process, one point after the other (no Dask; debugging and tests).
+
+Points whose id is already in the results file (``resume=True``) are not run again, so a sweep
+killed at any moment and resumed computes each point exactly once. The points are independent and
+each result depends only on its params, so the canonical (sorted, timing-free) results are the
+same for any number of workers and any completion order.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence
+
+from ..errors import ScenarioError
+from .store import ResultStore, point_id
+from .tasks import TASKS, run_point
+
+
+@dataclass
+class Point:
+    """One unit of work: ``task`` (a name of :data:`dcmpc.sweep.tasks.TASKS`) with JSON ``params``."""
+
+    task: str
+    params: Dict[str, Any]
+    label: str = ""
+
+    @property
+    def id(self) -> str:
+        return point_id(self.task, self.params)
+
+
+@dataclass
+class SweepResult:
+    """Records by point id (``result`` and ``timing``), the ids in point order, counts, wall time."""
+
+    records: Dict[str, Dict[str, Any]]
+    order: List[str]
+    computed: int
+    skipped: int
+    failed: List[str] = field(default_factory=list)
+    wall_time_s: float = 0.0
+
+    def result(self, point: Point) -> Optional[Dict[str, Any]]:
+        rec = self.records.get(point.id)
+        return rec.get("result") if rec else None
+
+
+def _default_workers() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+def run_sweep(points: Sequence[Point], results_path: str, *, workers: Optional[int] = None,
+              scheduler: Optional[str] = None, resume: bool = False,
+              progress: Optional[Callable[[str], None]] = None,
+              describe: Optional[Callable[[Point, Dict[str, Any]], str]] = None) -> SweepResult:
+    """Run ``points`` (duplicates by id run once), appending each finished one to ``results_path``.
+
+    Args:
+        workers: local worker processes (default: the CPU count; 0: run in this process). Ignored
+            with ``scheduler``.
+        scheduler: address of a Dask scheduler (``tcp://host:8786``).
+        resume: skip points already in ``results_path``; without it an existing non-empty file is
+            an error (nothing computed is overwritten).
+        progress: called with one line per finished point (e.g. print to stderr).
+        describe: ``(point, result) -> str`` for the progress line (default: the point's label).
+
+    Raises:
+        ScenarioError: bad ``workers``/``scheduler``, an existing results file without resume, or
+            a scheduler that cannot be reached. A point that raises is recorded as failed (not
+            stored, so a resume retries it) and reported in ``SweepResult.failed``.
+    """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or not 0 <= workers <= 256):
+        raise ScenarioError("workers", f"must be an integer in [0, 256] (0: in-process), got {workers!r}")
+    for p in points:
+        if p.task not in TASKS:
+            raise ScenarioError("task", f"unknown sweep task {p.task!r} (one of: {', '.join(TASKS)})")
+    unique: Dict[str, Point] = {}
+    for p in points:
+        unique.setdefault(p.id, p)
+    order = list(unique)
+    start = time.perf_counter()
+    store = ResultStore(results_path)
+    done = store.open(resume)
+    todo = [p for pid, p in unique.items() if pid not in done]
+    state = {"n": 0, "failed": []}
+    say = progress or (lambda line: None)
+    total = len(todo)
+    if resume and len(done):
+        say(f"sweep: resuming, {sum(pid in done for pid in order)} of {len(order)} points already in {results_path}")
+
+    def finished(p: Point, outcome: Any, error: Optional[BaseException]) -> None:
+        state["n"] += 1
+        elapsed = time.perf_counter() - start
+        eta = elapsed / state["n"] * (total - state["n"])
+        head = f"sweep: [{state['n']}/{total}]"
+        if error is not None:
+            state["failed"].append(p.id)
+            say(f"{head} {p.label or p.id}: FAILED: {type(error).__name__}: {error}")
+            return
+        result, timing = outcome
+        store.append({"id": p.id, "task": p.task, "params": p.params, "result": result, "timing": timing})
+        text = describe(p, result) if describe else (p.label or p.id)
+        say(f"{head} {text} ({timing['wall_time_s']:.1f} s; elapsed {elapsed:.0f} s, eta {eta:.0f} s)")
+
+    try:
+        if todo and scheduler is None and workers == 0:
+            for p in todo:
+                try:
+                    outcome = run_point(p.task, p.params)
+                except Exception as exc:  # noqa: BLE001 - recorded as a failed point
+                    finished(p, None, exc)
+                else:
+                    finished(p, outcome, None)
+        elif todo:
+            _run_on_dask(todo, finished, workers if workers is not None else _default_workers(), scheduler)
+    finally:
+        store.close()
+    records = store.load()
+    return SweepResult(records, order, computed=total - len(state["failed"]), skipped=len(order) - total,
+                       failed=state["failed"], wall_time_s=time.perf_counter() - start)
+
+
+def _run_on_dask(todo: Sequence[Point], finished, workers: int, scheduler: Optional[str]) -> None:
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    try:
+        if scheduler:
+            try:
+                client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise ScenarioError("scheduler", f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
+            client = Client(cluster)
+    except ScenarioError:
+        raise
+    try:
+        futures = {}
+        for p in todo:
+            fut = client.submit(run_point, p.task, p.params, key=f"{p.task}-{p.id}", pure=False)
+            futures[fut.key] = (fut, p)
+        for fut in as_completed([f for f, _ in futures.values()]):
+            p = futures[fut.key][1]
+            try:
+                outcome = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a failing point, recorded as such
+                finished(p, None, exc)
+            else:
+                finished(p, outcome, None)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def progress_printer(stream=None) -> Callable[[str], None]:
+    """A progress callback printing one line per call to ``stream`` (default stderr), flushed."""
+    out = stream or sys.stderr
+
+    def say(line: str) -> None:
+        print(line, file=out, flush=True)
+
+    return say
