@@ -278,6 +278,72 @@ def _run_bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# ------------------------------------------------------------------------------------ reproduce
+
+
+def _add_reproduce(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quick", action="store_true", help="reduced grid (2 timings, fewer controllers): a few minutes")
+    p.add_argument("--out", default=os.path.join("out", "reproduce"), metavar="DIR",
+                   help="output folder (default: %(default)s)")
+    p.add_argument("--workers", type=_number, default=None, metavar="N",
+                   help="local Dask worker processes (default: the CPU count; 0: no Dask, in this process)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler, e.g. tcp://host:8786 (every worker needs dcmpc installed)")
+    p.add_argument("--resume", action="store_true", help="continue the sweep in DIR/sweep.jsonl (skip finished points)")
+    p.add_argument("--no-figures", action="store_true", help="numbers only (results.json, results.md)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(overrides={"workers": ("workers", "--workers"), "scheduler": ("scheduler", "--scheduler"),
+                              "resume": ("resume", "--resume")})
+
+
+def _run_reproduce(args: argparse.Namespace) -> int:
+    from .experiments.reproduce import reproduce
+
+    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    results = reproduce(args.out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
+                        resume=args.resume, figures=not args.no_figures, progress=progress)
+    print(os.path.join(args.out, "results.md"))
+    return EXIT_INTERNAL if results["failed_points"] else EXIT_OK
+
+
+# ------------------------------------------------------------------------------------ soak
+
+
+def _add_soak(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--runs", type=_number, default=10000, metavar="N", help="random pushed walks (default: %(default)s)")
+    p.add_argument("--seed", type=_number, default=0, metavar="S", help="random seed (default: %(default)s)")
+    p.add_argument("--out", default=os.path.join("out", "soak"), metavar="DIR", help="output folder (default: %(default)s)")
+    p.add_argument("--workers", type=_number, default=None, metavar="N",
+                   help="local Dask worker processes (default: the CPU count; 0: in this process)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786)")
+    p.add_argument("--resume", action="store_true", help="continue DIR/soak.jsonl (skip finished runs)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(overrides={"workers": ("workers", "--workers"), "scheduler": ("scheduler", "--scheduler"),
+                              "runs": ("soak.runs", "--runs"), "seed": ("soak.seed", "--seed")})
+
+
+def _run_soak(args: argparse.Namespace) -> int:
+    from .atomic import write_json
+    from .experiments import soak
+    from .sweep import run_sweep
+
+    for name, value, hi in (("soak.runs", args.runs, 10**7), ("soak.seed", args.seed, 2**63 - 1)):
+        if isinstance(value, bool) or not isinstance(value, int) or not (1 if name == "soak.runs" else 0) <= value <= hi:
+            raise ScenarioError(name, f"must be an integer in [{1 if name == 'soak.runs' else 0}, {hi}], got {value!r}")
+    measured = soak.preload_counter()  # the workers started below count heap allocations
+    every = max(1, args.runs // 100)
+    progress = None if args.quiet else (lambda line, n=[0]: (n.__setitem__(0, n[0] + 1), n[0] % every == 0
+                                                               and print(line, file=sys.stderr, flush=True)))
+    res = run_sweep(soak.soak_points(args.runs, args.seed), os.path.join(args.out, "soak.jsonl"),
+                    workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=progress)
+    rep = soak.report([res.records[i] for i in res.order if i in res.records])
+    rep.update(failed_runs=len(res.failed), wall_time_s=res.wall_time_s, seed=args.seed,
+               allocations_counted=measured, promises_hold=soak.promises_hold(rep, len(res.failed)))
+    write_json(os.path.join(args.out, "soak.json"), rep)
+    print(_json_lines(rep))
+    return EXIT_OK if rep["promises_hold"] else EXIT_INTERNAL
+
+
 # ------------------------------------------------------------------------------------ entry point
 
 #: command -> (help, add_arguments(parser), run(args) -> exit code)
@@ -289,6 +355,10 @@ COMMANDS: Dict[str, Tuple[str, Callable[[argparse.ArgumentParser], None], Callab
                  _add_max_push, _run_max_push),
     "bench": ("NMPC solve time (median/p90/p99/max), iterations and heap allocations per solve, per horizon",
               _add_bench, _run_bench),
+    "reproduce": ("the paper's figures and numbers (Figs. 3-8, Fig. 4 map with the ceiling, attribution) on a Dask "
+                  "sweep; writes results.json, results.md, the figures", _add_reproduce, _run_reproduce),
+    "soak": ("random pushes through nmpc and baseline on a Dask sweep: crashes, non-finite values, commands "
+             "outside limits, heap allocations, worst solve time", _add_soak, _run_soak),
 }
 
 

@@ -142,7 +142,7 @@ def _run_on_dask(todo: Sequence[Point], finished, workers: int, scheduler: Optio
                 raise ScenarioError("scheduler", f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
         else:
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.ERROR)
+                                   dashboard_address=":0", silence_logs=logging.CRITICAL)
             client = Client(cluster)
     except ScenarioError:
         raise

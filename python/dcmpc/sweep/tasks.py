@@ -9,7 +9,8 @@ returns a JSON-ready dict that depends on the params only (no wall times: :func:
 | ceiling     | preset, direction, step, time_s, duration, overrides, ... | the ceiling's dict    |
 | attribution | force (N), direction, step, time_s, duration, controller, | recovered, attribution|
 |             | preset, variant, disable, overrides, window_s             | shares (per strategy) |
-| walk        | overrides (dotted scenario keys)                          | the walk's summary    |
+| walk        | controller, force, direction, overrides, ...              | the walk's summary    |
+| soak        | run, seed, controller, force, step, time_s, duration, ... | promise checks        |
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ TASKS: Dict[str, str] = {
     "ceiling": "dcmpc.sweep.tasks:ceiling_point",
     "attribution": "dcmpc.sweep.tasks:attribution_point",
     "walk": "dcmpc.sweep.tasks:walk_point",
+    "soak": "dcmpc.experiments.soak:soak_point",
 }
 
 
