@@ -1,0 +1,538 @@
+"""``ceiling_max_push``: the largest push that ANY controller with our limits could recover.
+
+The "theoretical ceiling" of the Fig. 4 map (method, assumptions and validation: ``docs/ceiling.md``).
+For the same LIPFM, the same limits (those of the scenario's ``nmpc``/``baseline`` controller, after its
+preset, ``[controller.limits]`` and ``disable``) and the same rectangular push as
+:func:`dcmpc.experiments.max_push.max_push`, it maximises the push force ``F`` over everything a
+controller can choose for the **whole remaining walk**: the CMP offset per sample, the hip (torso)
+acceleration, every later foothold and the durations of the pushed step and the next ones.
+
+* State at the push start: the unpushed walk of the scenario's controller at the push tick (the pushed
+  walk is identical until then): DCM, torso angle/rate, the step change already applied, footholds.
+* For fixed step durations the problem is a **linear program** (both axes, one shared ``F``):
+  the DCM is propagated exactly (per sample ``xi' = e^{w h} xi - (e^{w h} - 1) P + push``), the push
+  enters per tick exactly as the plant applies it, the hip through an exact-or-relaxed discretisation of
+  the per-tick torso model (see the docs), footholds through the accumulated step changes; the walk must
+  end with the DCM where the final double-support ZMP can hold it.
+* Step durations enter nonlinearly: the pushed step and the next one are enumerated on a grid of
+  ``time_grid`` s within ``[T + step_time_change_min, T + step_time_change_max]``, then a pattern
+  search refines the best point (all ``timing_steps`` steps) down to ``time_tolerance``.
+
+``impulse_Ns`` = ``max_force_N`` x ``duration`` (the paper's convention, as max_push).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..fields import Float, Int, Vec2, fmt_number
+from ..scenario import Source, load_scenario
+from ..simulation import simulate
+
+DURATION = Float(0.05, "push duration", "s", lo=0.0, hi=10.0, lo_open=True)
+DIRECTION = Vec2((1.0, 0.0), "push direction (normalised)", "", names=("dx", "dy"))
+#: method options (``**method_options``): name -> field (default, doc, unit, range)
+OPTIONS = {
+    "time_grid": Float(0.05, "coarse grid of the enumerated step durations", "s", lo=0.001, hi=1.0),
+    "time_tolerance": Float(0.01, "pattern-search resolution of the step durations", "s", lo=0.001, hi=1.0),
+    "timing_steps": Int(20, "steps (from the pushed one) whose duration is optimised; later: nominal", "",
+                        lo=0, hi=200),
+    "sample_ticks": Int(10, "plant ticks per LP sample (1 = every tick, exact hip model)", "", lo=1, hi=100),
+    "hip_fine_window": Float(1.0, "time after the push sampled at sample_ticks (later: 5x coarser)", "s",
+                             lo=0.0, hi=100.0),
+    "hip_horizon": Float(2.5, "hip LP horizon; later torso motion enters through a bound (docs)", "s",
+                         lo=0.0, hi=100.0, lo_open=True),
+    "terminal_margin": Float(0.0, "slack on the final capture region (per axis, each side)", "m", lo=0.0, hi=100.0),
+}
+CONTROLLERS_WITH_LIMITS = ("nmpc", "baseline")
+
+
+def _option(options: Mapping[str, Any], name: str):
+    field = OPTIONS[name]
+    value = options.get(name, field.default)
+    return field.parse(value, f"ceiling.{name}")
+
+
+def unit_direction(direction: Sequence[float]) -> Tuple[float, float]:
+    """Normalised push direction; zero or non-finite raises ScenarioError (key ``ceiling.direction``)."""
+    dx, dy = DIRECTION.parse(direction, "ceiling.direction")
+    norm = math.hypot(dx, dy)
+    if norm == 0.0:
+        raise ScenarioError("ceiling.direction", f"must be a nonzero vector [dx, dy] (it is normalised), "
+                            f"got [{fmt_number(dx)}, {fmt_number(dy)}]")
+    return dx / norm, dy / norm
+
+
+# ----------------------------------------------------------------------------------- the problem data
+
+
+@dataclass
+class Axis:
+    """Per-axis constants (x: pitch hip, y: roll hip)."""
+
+    xi0: float            # DCM at the push tick [m]
+    zb: float             # |CMP offset from the phase's reference ZMP| bound (ankle) [m]
+    du_max: float         # |step change| bound [m]
+    foot_speed: float     # swing-foot speed bound of the step change [m/s]
+    du_prev: float        # step change applied on the tick before the push [m]
+    hip_lever: float      # CMP shift per rad/s^2 (J/(m g)) [m s^2/rad]
+    accel_max: float      # applied torso acceleration bound (0: hip off) [rad/s^2]
+    velocity_max: float   # [rad/s]
+    angle_min: float      # [rad]
+    angle_max: float      # [rad]
+    q0: float             # torso angle at the push tick [rad]
+    v0: float             # torso rate at the push tick [rad/s]
+    refs: np.ndarray      # reference ZMP (support foot / DS centre) per phase at the push time [m]
+    direction: float      # push direction component
+
+
+@dataclass
+class Problem:
+    omega: float
+    tick: float
+    mass: float
+    p0: int               # pushed phase
+    last: int             # final double-support phase
+    elapsed_ticks: int    # ticks of the pushed phase before the push tick
+    nominal_ticks: List[int]  # nominal duration of every phase in ticks
+    push_ticks: int
+    axes: Tuple[Axis, Axis]
+    terminal_margin: float
+    sample_ticks: int
+
+
+def _limits(sc) -> Tuple[Any, str]:
+    """The controller parameters whose limits the ceiling uses, and where they came from."""
+    from ..baseline import config as baseline_config
+    from ..nmpc import config as nmpc_config
+
+    core = sc.core_parameters()
+    kind = sc.controller["type"]
+    builder = {"nmpc": nmpc_config.parameters, "baseline": baseline_config.parameters}[kind]
+    return builder(sc.controller, core.robot, core.settings), f"{kind} preset {sc.controller.get('preset')}"
+
+
+def _build_problem(base, unit: Tuple[float, float], duration: float, terminal_margin: float,
+                   sample_ticks: int) -> Tuple[Problem, Dict[str, Any]]:
+    params, source = _limits(base)
+    lim = base.robot
+    torso = lim["torso"]
+    settings = base.simulation
+    dt = settings["tick"]
+    mass = lim["mass"]
+    omega = math.sqrt(lim["gravity"] / lim["com_height"])
+    if not math.isclose(omega, params.omega, rel_tol=1e-12):  # pragma: no cover - guards a changed builder
+        raise RuntimeError("omega of the controller parameters differs from the robot's")
+
+    walk = simulate(base.replace({"push.force": [0.0, 0.0]}))
+    if not walk.recovered:
+        raise ScenarioError("scenario", "the walk falls even without a push; the ceiling starts from the unpushed "
+                            "walk's state at the push start")
+    p0 = base.push["step"] + 1
+    phase = walk["phase"]
+    tis = walk["time_in_step"]
+    rows = np.flatnonzero((phase == p0) & (tis >= base.push["time"] - 1e-9))
+    in_phase = np.flatnonzero(phase == p0)
+    if rows.size == 0:
+        raise ScenarioError("push.time", f"the unpushed walk's step {base.push['step']} ends before "
+                            f"{fmt_number(base.push['time'])} s (it lasts {len(in_phase) * dt:.3f} s)")
+    i0 = int(rows[0])
+    elapsed = i0 - int(in_phase[0])
+    nominal = walk.nominal_footholds
+    last = nominal.shape[0] - 1
+    shift = walk.footholds[p0] - nominal[p0]  # every phase >= p0 carries the same shift at the push time
+    refs = nominal + shift
+    starts = walk.nominal_phase_start_times
+    nominal_ticks = [int(round((starts[j + 1] - starts[j]) / dt)) for j in range(last + 1)]
+
+    lims = params.limits
+    half = (lim["foot_length"] / 2.0, lim["foot_width"] / 2.0)
+    pd_bound = [0.0, 0.0]
+    if settings["torso_return_pd"]:
+        for a in range(2):
+            pd_bound[a] = (torso["return_kp"] * max(abs(torso["angle_min"][a]), abs(torso["angle_max"][a])) +
+                           torso["return_kd"] * torso["velocity_max"][a])
+    axes = []
+    disable = lambda flag: bool(getattr(params, flag, False))  # noqa: E731 (baseline has no disable flags)
+    for i, (name, hip) in enumerate((("x", 1), ("y", 0))):  # x <- pitch (index 1), y <- roll (index 0)
+        cmd_max = 0.0 if disable("disable_hip") else float(lims.hip_accel_max[hip])
+        accel = 0.0 if cmd_max == 0.0 else min(torso["accel_max"][hip], cmd_max + pd_bound[hip])
+        prev = float(walk["step_position_change_" + name][i0 - 1]) if elapsed > 0 else 0.0
+        axes.append(Axis(
+            xi0=float(walk["dcm_" + name][i0]),
+            zb=0.0 if disable("disable_ankle") else min(float(lims.zmp_offset_max[i]), half[i]),
+            du_max=0.0 if disable("disable_step_position") else float(lims.step_position_change_max[i]),
+            foot_speed=float(lims.foot_speed_max[i]), du_prev=prev,
+            hip_lever=float(params.cmp_per_hip_accel[hip]), accel_max=accel,
+            velocity_max=torso["velocity_max"][hip], angle_min=torso["angle_min"][hip],
+            angle_max=torso["angle_max"][hip],
+            q0=float(walk["torso_" + ("pitch" if hip else "roll")][i0]),
+            v0=float(walk["torso_rate_" + ("pitch" if hip else "roll")][i0]),
+            refs=refs[:, i].copy(), direction=unit[i]))
+    timing = (0.0, 0.0) if disable("disable_step_timing") else (lims.step_time_change_min,
+                                                                 lims.step_time_change_max)
+    prob = Problem(omega=omega, tick=dt, mass=mass, p0=p0, last=last, elapsed_ticks=elapsed,
+                   nominal_ticks=nominal_ticks, push_ticks=int(math.floor(duration / dt + 1e-9)) + 1,
+                   axes=(axes[0], axes[1]), terminal_margin=terminal_margin, sample_ticks=sample_ticks)
+    info = {"limits_from": source, "push_tick_time_s": float(walk.t[i0]), "timing_range_s": list(timing),
+            "limits": {"zmp_offset_max_m": [axes[0].zb, axes[1].zb],
+                       "step_position_change_max_m": [axes[0].du_max, axes[1].du_max],
+                       "foot_speed_max_m_per_s": [axes[0].foot_speed, axes[1].foot_speed],
+                       "torso_accel_max_rad_per_s2": [axes[0].accel_max, axes[1].accel_max],
+                       "step_time_change_s": list(timing)}}
+    return prob, info
+
+
+# ----------------------------------------------------------------------------------- hip LP
+
+
+def _hip_constants(omega: float, dt: float, n: int) -> Dict[str, float]:
+    """One sample of n ticks: the hip's DCM term sum_j c_j a_j = (c_last v1 - c0 v0 + W Vb) / dt and the
+    bounds of the relaxation (docs/ceiling.md, "hip"); dev_mid and dev_b are in units of accel_max dt."""
+    e = math.exp(omega * dt)
+    c = (e - 1.0) * np.exp(omega * dt * np.arange(n - 1, -1, -1))  # c_j, j = 0..n-1
+    out = {"c0": float(c[0]), "clast": float(c[-1]), "W": float(c[0] - c[-1]), "dev_mid": 0.0, "dev_b": 0.0}
+    if n >= 2:
+        j = np.arange(1, n)
+        out["dev_mid"] = float(np.minimum(j, n - j).sum() / (n - 1))
+    if n >= 3:
+        wb = (c[:-1] - c[1:]) / (c[0] - c[-1])
+        out["dev_b"] = float((n - 2) * 0.5 * np.abs(wb - 1.0 / (n - 1)).sum())
+    return out
+
+
+def hip_samples(total_ticks: int, sample_ticks: int, fine_ticks: int) -> List[int]:
+    """Sample lengths [ticks] from the push tick to the walk's end: ``sample_ticks`` over the first
+    ``fine_ticks``, 5x longer afterwards (the relaxation is valid for any length, only less tight)."""
+    out, k = [], 0
+    while k < total_ticks:
+        n = min(sample_ticks if k < fine_ticks else 5 * sample_ticks, total_ticks - k)
+        out.append(n)
+        k += n
+    return out
+
+
+def hip_range(ax: Axis, omega: float, dt: float, samples: Sequence[int]) -> Tuple[float, float, int]:
+    """Smallest and largest hip contribution to the DCM, discounted to the push tick:
+    lever * sum_i e^{-omega t_{i+1}} sum_j c_j a_j over every torso motion the per-tick clamp allows
+    (relaxed per sample, exact for 1-tick samples). Two LPs; returns (lo, hi, number of variables)."""
+    if ax.accel_max <= 0.0 or ax.hip_lever <= 0.0:
+        return 0.0, 0.0, 0
+    from scipy.optimize import linprog
+    from scipy.sparse import coo_matrix
+
+    A, vmax = ax.accel_max, ax.velocity_max
+    eps = 2.0 * vmax * dt  # the per-tick clamp can overshoot the angle limits by at most two ticks of motion
+    lo: List[float] = []
+    hi: List[float] = []
+
+    def var(lb: float, ub: float) -> int:
+        lo.append(lb)
+        hi.append(ub)
+        return len(lo) - 1
+
+    M = len(samples)
+    v = [var(min(max(ax.v0, -vmax), vmax), min(max(ax.v0, -vmax), vmax))] + [var(-vmax, vmax) for _ in range(M)]
+    q0 = min(max(ax.q0, ax.angle_min - eps), ax.angle_max + eps)
+    q = [var(q0, q0)] + [var(ax.angle_min - eps, ax.angle_max + eps) for _ in range(M)]
+    cost: Dict[int, float] = {}
+    eq: List[Tuple[Dict[int, float], float]] = []
+    ub: List[Tuple[Dict[int, float], float]] = []
+    consts: Dict[int, Dict[str, float]] = {}
+    t = 0
+    for i, n in enumerate(samples):
+        cst = consts.setdefault(n, _hip_constants(omega, dt, n))
+        t += n
+        w = ax.hip_lever * math.exp(-omega * dt * t) / dt
+        cost[v[i + 1]] = cost.get(v[i + 1], 0.0) + w * cst["clast"]
+        cost[v[i]] = cost.get(v[i], 0.0) - w * cst["c0"]
+        for sg in (1.0, -1.0):  # |v_{i+1} - v_i| <= A n dt
+            ub.append(({v[i + 1]: sg, v[i]: -sg}, A * n * dt))
+        if n == 1:  # exact: the plant's theta += theta'_old dt
+            eq.append(({q[i + 1]: 1.0, q[i]: -1.0, v[i]: -dt}, 0.0))
+            continue
+        b = var(-vmax, vmax)  # interior velocities, weighted as in the DCM term
+        u = var(-vmax, vmax) if n >= 3 else b  # interior velocities, uniform average (the angle)
+        cost[b] = cost.get(b, 0.0) + w * cst["W"]
+        eq.append(({q[i + 1]: 1.0, q[i]: -1.0, v[i]: -dt, u: -(n - 1) * dt}, 0.0))
+        for sg in (1.0, -1.0):
+            ub.append(({u: sg, v[i]: -0.5 * sg, v[i + 1]: -0.5 * sg}, A * dt * cst["dev_mid"]))
+            for sd in (1.0, -1.0):
+                ub.append(({u: sg, v[i]: -0.5 * (sg + sd), v[i + 1]: -0.5 * (sg - sd)}, A * n * dt / 2.0))
+            if n >= 3:
+                ub.append(({b: sg, u: -sg}, A * dt * cst["dev_b"]))
+    nv = len(lo)
+
+    def matrix(rows):
+        ri = [r for r, (coef, _) in enumerate(rows) for _ in coef]
+        ci = [c for coef, _ in rows for c in coef]
+        vals = [x for coef, _ in rows for x in coef.values()]
+        return coo_matrix((vals, (ri, ci)), shape=(len(rows), nv)).tocsr(), np.array([r for _, r in rows])
+
+    A_eq, b_eq = matrix(eq)
+    A_ub, b_ub = matrix(ub)
+    c = np.zeros(nv)
+    for k, val in cost.items():
+        c[k] = val
+    out = []
+    for sign in (1.0, -1.0):  # min, then max
+        res = linprog(sign * c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=list(zip(lo, hi)),
+                      method="highs")
+        if res.status != 0:  # pragma: no cover - the torso standing still is always feasible
+            raise RuntimeError(f"hip LP failed: {res.message}")
+        out.append(float(c @ res.x))
+    return out[0], out[1], nv
+
+
+def hip_tail_bound(ax: Axis, omega: float, dt: float, from_tick: int) -> float:
+    """Bound on |hip contribution| (discounted) of the ticks k >= from_tick, whatever the torso does:
+    summation by parts of lever sum_k (e^{w dt} - 1) e^{-w (k+1) dt} (v_{k+1} - v_k)/dt with |v| <= v_max
+    gives 2 v_max lever (e^{w dt} - 1)/dt e^{-w (from_tick+1) dt}."""
+    if ax.accel_max <= 0.0 or ax.hip_lever <= 0.0:
+        return 0.0
+    return 2.0 * ax.velocity_max * ax.hip_lever * math.expm1(omega * dt) / dt * math.exp(-omega * (from_tick + 1) * dt)
+
+
+# ----------------------------------------------------------------------------------- one timing
+
+
+def evaluate_timing(prob: Problem, phase_ticks: Sequence[int], hip: Any) -> Dict[str, Any]:
+    """Largest F for fixed durations ``phase_ticks`` (ticks of phases p0..last, the first one counted
+    from the phase start). ``hip(axis_index, total_ticks) -> (lo, hi)``. The LP over CMP offsets, step
+    changes, hip and F is solved in closed form (it reduces to intervals, docs/ceiling.md); only the hip
+    range needs an LP. Returns ``{"F": float or None (infeasible), ...}``."""
+    dt, w = prob.tick, prob.omega
+    p0, last = prob.p0, prob.last
+    ticks_in = [n - (prob.elapsed_ticks if j == p0 else 0) for j, n in zip(range(p0, last + 1), phase_ticks)]
+    total = int(sum(ticks_in))
+    ends = np.cumsum(ticks_in) * dt
+    starts = ends - np.array(ticks_in) * dt
+    T = float(ends[-1])
+    kk = np.arange(min(prob.push_ticks, total))
+    # the plant adds (F/m)(1.5 dt^2 + dt/w) to the DCM at the start of tick k, i.e. e^{-w k dt} at the push tick
+    push_unit = float(np.sum(np.exp(-w * dt * kk))) * (1.5 * dt * dt + dt / w) / prob.mass
+    lo_F, hi_F = 0.0, math.inf
+    per_axis = []
+    for a, ax in enumerate(prob.axes):
+        refs = ax.refs[p0:last + 1]
+        # everything discounted to the push tick (divided by e^{w T}): well conditioned
+        base = ax.xi0 - float(np.sum(refs * (np.exp(-w * starts) - np.exp(-w * ends)))) - ax.refs[last] * math.exp(-w * T)
+        gain = push_unit * ax.direction
+        steps_lo = steps_hi = 0.0
+        du = []
+        for s, j in enumerate(range(p0, last)):
+            reach = ax.foot_speed * dt * ticks_in[s]
+            if j == p0:
+                lb, ub = max(-ax.du_max, ax.du_prev - reach), min(ax.du_max, ax.du_prev + reach)
+                if lb > ub:
+                    lb = ub = min(max(ax.du_prev, -ax.du_max), ax.du_max)
+            else:
+                lb, ub = -min(ax.du_max, reach), min(ax.du_max, reach)
+            e = math.exp(-w * float(ends[s]))
+            steps_lo += e * lb
+            steps_hi += e * ub
+            du.append((lb, ub))
+        ankle = ax.zb * (1.0 - math.exp(-w * T))
+        hip_lo, hip_hi = hip(a, total)
+        region = (ax.zb + prob.terminal_margin) * math.exp(-w * T)
+        upper = steps_hi + ankle + hip_hi + region  # base + gain F <= upper
+        lower = steps_lo - ankle + hip_lo - region  # base + gain F >= lower
+        if gain > 0.0:
+            hi_F = min(hi_F, (upper - base) / gain)
+            lo_F = max(lo_F, (lower - base) / gain)
+        elif gain < 0.0:
+            hi_F = min(hi_F, (lower - base) / gain)
+            lo_F = max(lo_F, (upper - base) / gain)
+        elif not lower <= base <= upper:
+            hi_F = -math.inf
+        per_axis.append({"base": base, "gain": gain, "du_range": du, "ankle": ankle, "hip": (hip_lo, hip_hi),
+                         "steps": (steps_lo, steps_hi), "region": region})
+    feasible = lo_F <= hi_F and hi_F >= 0.0
+    return {"F": (hi_F if feasible else None), "per_axis": per_axis, "horizon_s": T, "total_ticks": total}
+
+
+# ----------------------------------------------------------------------------------- timing search
+
+
+def _binding_axis(r: Dict[str, Any], force: float) -> Optional[str]:
+    """The axis whose bound gives the maximum (None when no axis bounds it)."""
+    best, name = math.inf, None
+    for label, ax in zip("xy", r["per_axis"]):
+        if ax["gain"] != 0.0:
+            upper = ax["steps"][1] + ax["ankle"] + ax["hip"][1] + ax["region"]
+            lower = ax["steps"][0] - ax["ankle"] + ax["hip"][0] - ax["region"]
+            f = ((upper if ax["gain"] > 0 else lower) - ax["base"]) / ax["gain"]
+            if abs(f - force) < best:
+                best, name = abs(f - force), label
+    return name
+
+
+def _timing_candidates(prob: Problem, timing: Tuple[float, float], steps: int) -> List[Tuple[int, int]]:
+    """Allowed tick range (lo, hi) of the durations of the first ``steps`` adjustable phases."""
+    dt = prob.tick
+    out = []
+    for j in range(prob.p0, min(prob.p0 + steps, prob.last)):
+        nom = prob.nominal_ticks[j]
+        lo = int(round((nom * dt + timing[0]) / dt))
+        hi = int(round((nom * dt + timing[1]) / dt))
+        if j == prob.p0:  # the step cannot end before the push tick (one tick at least)
+            lo = max(lo, prob.elapsed_ticks + 1)
+            hi = max(hi, lo)
+        out.append((max(lo, 1), max(hi, 1)))
+    return out
+
+
+def _grid(lo: int, hi: int, step: int) -> List[int]:
+    pts = list(range(lo, hi + 1, max(step, 1)))
+    if pts[-1] != hi:
+        pts.append(hi)
+    return pts
+
+
+def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
+                     direction: Sequence[float] = (1.0, 0.0), step: Optional[int] = None,
+                     time_s: Optional[float] = None, duration: Optional[float] = None,
+                     **method_options: Any) -> Dict[str, Any]:
+    """Largest push force along ``direction`` that any controller with the scenario's limits could recover.
+
+    Args:
+        scenario, overrides: the walk, as for :func:`dcmpc.experiments.max_push.max_push` (``controller.*``,
+            ``push.step``, ... overrides; the push force is replaced). The limits are those of the
+            scenario's ``nmpc`` or ``baseline`` controller; any other controller type is replaced by
+            ``nmpc`` with its default preset (``flat-foot``).
+        direction: push direction [dx, dy] (normalised; zero is an error).
+        step, time_s: push start (step index, s since that step began); default: the scenario's.
+        duration: push duration [s] in (0, 10]; default: the scenario's rectangular push's, else 0.05 s.
+        method_options: ``time_grid`` (s, default 0.05, [0.001, 1]): coarse grid of the pushed and the
+            next step's durations; ``time_tolerance`` (s, 0.01, [0.001, 1]): resolution of the
+            pattern search that refines it; ``timing_steps`` (0..20, default 2): steps whose duration is
+            optimised (later ones: nominal); ``sample_ticks`` (1..100, default 10): plant ticks per LP
+            sample; ``terminal_margin`` (m, 0, [0, 100]): slack on the final capture region.
+
+    Returns:
+        JSON-ready dict: ``max_force_N``, ``impulse_Ns``, ``direction``, ``step``, ``time_s``,
+        ``duration_s``, ``method``, ``wall_time_s``, ``lp_solves``, ``optimal`` (step durations, step
+        changes, final DCM), ``limits_from``, ``limits``, ``options``, ``scenario_file``.
+
+    Raises:
+        ScenarioError: invalid scenario, direction, push or method option (one line, naming the key).
+    """
+    t0 = time.perf_counter()
+    unknown = sorted(set(method_options) - set(OPTIONS))
+    if unknown:
+        raise ScenarioError(f"ceiling.{unknown[0]}", f"unknown option; valid: {', '.join(OPTIONS)}")
+    opts = {name: _option(method_options, name) for name in OPTIONS}
+    unit = unit_direction(direction)
+    ov: Dict[str, Any] = dict(overrides or {})
+    for key, value in (("push.step", step), ("push.time", time_s)):
+        if value is not None:
+            ov[key] = value
+    if duration is None:
+        duration = ov.get("push.duration")
+    if duration is not None:
+        ov["push.duration"] = duration = DURATION.parse(duration, "push.duration")
+    base = load_scenario(scenario, ov)
+    if base.push.get("profile"):
+        raise ScenarioError("push.profile", "the ceiling needs a rectangular push (force and duration), not a "
+                            "profile")
+    if duration is None:
+        duration = base.push.get("duration") or DURATION.default
+    if base.controller["type"] not in CONTROLLERS_WITH_LIMITS:
+        base = base.replace({"controller.type": "nmpc"})
+    base = base.replace({"push.duration": duration, "push.force": [unit[0], unit[1]]})
+
+    prob, info = _build_problem(base, unit, duration, opts["terminal_margin"], opts["sample_ticks"])
+    timing = tuple(info["timing_range_s"])
+    ranges = _timing_candidates(prob, timing, opts["timing_steps"])
+    nominal = [prob.nominal_ticks[j] for j in range(prob.p0, prob.last + 1)]
+    cache: Dict[Tuple[int, ...], Dict[str, Any]] = {}
+    hips: Dict[Tuple[int, int], Tuple[float, float]] = {}
+    hip_vars = [0]
+    fine_ticks = int(round(opts["hip_fine_window"] / prob.tick))
+
+    horizon_ticks = int(round(opts["hip_horizon"] / prob.tick))
+
+    def hip(a: int, total: int) -> Tuple[float, float]:
+        ticks = min(total, horizon_ticks)
+        key = (a, ticks)
+        if key not in hips:
+            lo_h, hi_h, nv = hip_range(prob.axes[a], prob.omega, prob.tick,
+                                       hip_samples(ticks, prob.sample_ticks, fine_ticks))
+            hips[key] = (lo_h, hi_h)
+            hip_vars[0] = max(hip_vars[0], nv)
+        lo_h, hi_h = hips[key]
+        tail = hip_tail_bound(prob.axes[a], prob.omega, prob.tick, ticks) if total > ticks else 0.0
+        return lo_h - tail, hi_h + tail
+
+    def evaluate(free: Tuple[int, ...]) -> float:
+        if free not in cache:
+            cache[free] = evaluate_timing(prob, list(free) + nominal[len(free):], hip)
+        f = cache[free]["F"]
+        return -math.inf if f is None else f
+
+    grid = max(1, int(round(opts["time_grid"] / prob.tick)))
+    tol = max(1, int(round(opts["time_tolerance"] / prob.tick)))
+    # 1. coarse grid over the first two timed steps (later ones start at nominal, clipped into range)
+    start = [min(max(nominal[i], lo), hi) for i, (lo, hi) in enumerate(ranges)]
+    axes_grid = [_grid(lo, hi, grid) for lo, hi in ranges[:2]]
+    best, best_f = tuple(start), evaluate(tuple(start))
+    for combo in itertools.product(*axes_grid):
+        cand = tuple(combo) + tuple(start[len(axes_grid):])
+        f = evaluate(cand)
+        if f > best_f + 1e-9:
+            best, best_f = cand, f
+    # 2. pattern search on every timed step, step size halved down to the tolerance
+    s = max(grid // 2, tol)
+    while ranges and s >= tol:
+        improved = False
+        for d in range(len(ranges)):
+            for sg in (1, -1):
+                c = list(best)
+                c[d] = min(max(c[d] + sg * s, ranges[d][0]), ranges[d][1])
+                f = evaluate(tuple(c))
+                if f > best_f + 1e-9:
+                    best, best_f, improved = tuple(c), f, True
+        if not improved:
+            s //= 2
+    r = cache[best]
+    if r["F"] is None:
+        force, opt = 0.0, {"feasible": False}
+    else:
+        ticks = list(best) + nominal[len(best):]
+        durations = [t * prob.tick for t in ticks]
+        force = r["F"]
+        opt = {"feasible": True,
+               "step_durations_s": durations[:-1],
+               "step_time_changes_s": [d - n * prob.tick for d, n in zip(durations[:-1], nominal[:-1])],
+               "binding_axis": _binding_axis(r, force),
+               # capacities in DCM metres discounted to the push tick (docs/ceiling.md): what each
+               # strategy can absorb at most, and what the push at max_force_N puts in
+               "capacity_m": [{"ankle": ax["ankle"], "hip": list(ax["hip"]), "steps": list(ax["steps"]),
+                               "final_region": ax["region"], "push": ax["gain"] * force,
+                               "start_offset": ax["base"]} for ax in r["per_axis"]],
+               "step_position_change_range_m": [[list(x) for x in ax["du_range"]] for ax in r["per_axis"]],
+               "horizon_s": r["horizon_s"], "hip_lp_variables": hip_vars[0]}
+    return {
+        "max_force_N": force,
+        "impulse_Ns": force * duration,
+        "direction": [unit[0], unit[1]],
+        "step": base.push["step"],
+        "time_s": base.push["time"],
+        "duration_s": duration,
+        "method": "interval-lp (closed form + hip LP, HiGHS) over a step-time grid and pattern search",
+        "optimal": opt,
+        "timings_evaluated": len(cache),
+        "hip_lp_pairs": len(hips),
+        "limits_from": info["limits_from"],
+        "limits": info["limits"],
+        "push_tick_time_s": info["push_tick_time_s"],
+        "options": opts,
+        "wall_time_s": time.perf_counter() - t0,
+        "scenario_file": base.source,
+    }
