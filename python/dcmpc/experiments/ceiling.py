@@ -519,8 +519,8 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
                "step_position_change_range_m": [[list(x) for x in ax["du_range"]] for ax in r["per_axis"]],
                "horizon_s": r["horizon_s"], "hip_lp_variables": hip_vars[0]}
     return {
-        "max_force_N": force,
-        "impulse_Ns": force * duration,
+        "max_force_N": float(force),
+        "impulse_Ns": float(force * duration),
         "direction": [unit[0], unit[1]],
         "step": base.push["step"],
         "time_s": base.push["time"],
