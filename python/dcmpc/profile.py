@@ -2,7 +2,8 @@
 
 Rules: the header is exactly ``time,fx,fy`` (case and spaces ignored); at least two data rows;
 every value a finite number; times in [0, 60] s and strictly increasing; |force| <= 1e5 N. Blank
-lines are skipped. The C++ side interpolates linearly between samples and applies zero force
+lines and comment lines (first non-blank character ``#``, e.g. a header describing the profile)
+are skipped. The C++ side interpolates linearly between samples and applies zero force
 before the first and after the last sample. Errors name the file and the row (spreadsheet
 numbering: the header is row 1).
 """
@@ -75,7 +76,8 @@ def read_profile(path: str) -> ForceProfile:
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise ScenarioError(KEY, f"cannot read {path}: {exc}") from None
 
-    numbered = [(i + 1, r) for i, r in enumerate(rows) if any(c.strip() for c in r)]
+    numbered = [(i + 1, r) for i, r in enumerate(rows)
+                if any(c.strip() for c in r) and not ",".join(r).lstrip().startswith("#")]
     if not numbered:
         raise ScenarioError(KEY, f"{path}: empty file; expected the header time,fx,fy and at least 2 rows")
     row_no, header = numbered[0]

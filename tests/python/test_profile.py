@@ -35,3 +35,26 @@ def test_bad_profiles_name_the_file_and_row(write, text, expected):
 def test_missing_profile(tmp_path):
     with pytest.raises(ScenarioError, match="push.profile: file not found"):
         read_profile(str(tmp_path / "none.csv"))
+
+
+def test_comment_lines_are_skipped(write):
+    p = read_profile(write("c.csv", """
+        # a comment before the header
+        time,fx,fy
+        # and one between rows
+        0.0,0,0
+        0.1,10,0
+    """))
+    assert p.time == (0.0, 0.1) and p.fx == (0.0, 10.0)
+
+
+def test_the_packaged_fig8_profile():
+    from dcmpc.presets.profiles import fig8_profile_path
+
+    p = read_profile(fig8_profile_path())
+    assert p.peak() == pytest.approx(348.1, abs=1e-9)  # paper Sec. V
+    assert p.time[0] == 0.0 and p.time[-1] == pytest.approx(0.174)
+    assert p.fx[0] == 0.0 and p.fx[-1] == 0.0 and all(y == 0.0 for y in p.fy)
+    assert p.impulse()[0] == pytest.approx(16.8, abs=0.01)  # paper Fig. 7: 16.8 N s
+    i_peak = max(range(len(p.fx)), key=p.fx.__getitem__)
+    assert p.time[i_peak] < 0.05  # fast rise, long tail
