@@ -32,3 +32,25 @@ def runs(values: np.ndarray) -> Iterator[Tuple[int, int, float]]:
 def foot_color(support_value: float):
     """Colour of the support foot for a ``support`` channel value (1 left, 2 right), else None."""
     return {1.0: LEFT_FOOT, 2.0: RIGHT_FOOT}.get(float(support_value))
+
+
+# -- multi-run figures (Fig. 4 map, Fig. 5 overlay, attribution) ------------------------------------
+CEILING = "#222222"
+CEILING_BAND = "#9fb3c8"
+#: fixed colours for the controllers the paper compares; any other label gets the next free colour
+CONTROLLER_COLOURS = {"nmpc": DCM, "nmpc-consistent": DCM, "nmpc-reference": "#8e44ad", "baseline": "#e67e22",
+                      "ankle": COM}
+_CYCLE = ("#17becf", "#bcbd22", "#7f7f7f", "#e377c2", "#8c564b", "#9467bd", "#ff7f0e", "#2ca02c")
+#: strategy colours (attribution bars, overlay legends)
+STRATEGY_COLOURS = {"ankle": "#2a9d3c", "hip": "#9467bd", "step_position": "#1f5fbf", "step_timing": "#17becf",
+                    "residual": "#d62728", "pattern": "#b0b0b0"}
+STRATEGY_LABELS = {"ankle": "ankle (p_c)", "hip": "hip (Jθ''/mg)", "step_position": "step position (δu)",
+                   "step_timing": "step timing (δT)", "residual": "residual (δb)", "pattern": "pattern ripple"}
+
+
+def controller_colours(names) -> dict:
+    """label -> colour: the fixed ones for known controllers, a distinct cycle colour for the rest."""
+    out, free = {}, iter(_CYCLE * 4)
+    for n in names:
+        out[n] = CONTROLLER_COLOURS.get(n) or next(free)
+    return out
