@@ -88,7 +88,8 @@ def _pattern_mismatch(result: "Result", omega: float, h: float) -> Dict[str, np.
     return out
 
 
-def _lookup_nominal(result: "Result", nominal: "Result", mismatch_nominal: Dict[str, np.ndarray]) -> Dict[str, np.ndarray]:
+def _lookup_nominal(result: "Result", nominal: "Result",
+                    mismatch_nominal: Dict[str, np.ndarray]) -> Dict[str, np.ndarray]:
     """The unpushed walk's u − z at each tick's (phase, time in phase); 0 past the nominal phase end."""
     h = result.scenario.simulation["tick"]
     n_phase = nominal["phase"].astype(int)

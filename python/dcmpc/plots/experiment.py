@@ -114,12 +114,12 @@ def experiment_figure(result: "Result", *, title: Optional[str] = None,
                  ("p99", stats["p99"], "#e67e22", "-"), ("paper mean", paper_mean_us, style.PUSH, "--")]
         for name, value, colour, ls in marks:
             hist.axvline(value, color=colour, lw=1.6, ls=ls, zorder=3)
-        hist.legend(handles=[Line2D([], [], color=c, ls=ls, lw=1.6, label=f"{n} {v:.1f} µs") for n, v, c, ls in marks],
-                    loc="upper right", fontsize=8.5, frameon=True, framealpha=0.9)
+        hist.legend(handles=[Line2D([], [], color=c, ls=ls, lw=1.6, label=f"{n} {v:.1f} µs")
+                             for n, v, c, ls in marks], loc="upper right", fontsize=8.5, frameon=True, framealpha=0.9)
         beyond = int(np.sum(data > top))
         if beyond:
-            hist.text(0.98, 0.55, f"{beyond} of {len(data)} calls > {top:.0f} µs\nnot shown (max {stats['max']:.0f} µs)",
-                      transform=hist.transAxes, ha="right", va="top", fontsize=8, color="0.3", bbox=_BOX, zorder=5)
+            note = f"{beyond} of {len(data)} calls > {top:.0f} µs\nnot shown (max {stats['max']:.0f} µs)"
+            hist.text(0.98, 0.55, note, transform=hist.transAxes, ha="right", va="top", fontsize=8, color="0.3", bbox=_BOX, zorder=5)
         hist.set_yscale("log")
     else:
         hist.text(0.5, 0.5, "no controller calls", transform=hist.transAxes, ha="center", color=style.MUTED)
@@ -142,7 +142,8 @@ def experiment_figure(result: "Result", *, title: Optional[str] = None,
               family="monospace", bbox=_BOX)
     fig.legend(handles=[Patch(color=style.LEFT_FOOT, alpha=0.5, label="left-foot support"),
                         Patch(color=style.RIGHT_FOOT, alpha=0.5, label="right-foot support"),
-                        Line2D([], [], color=style.PUSH, ls="--", label=f"paper mean solve time ({paper_mean_us:g} µs)")],
+                        Line2D([], [], color=style.PUSH, ls="--",
+                               label=f"paper mean solve time ({paper_mean_us:g} µs)")],
                loc="outside lower center", ncol=3, fontsize=9, frameon=False)
     fig.suptitle(title or "Experiment preset under the measured-style push (Fig. 8)", fontsize=13, fontweight="bold")
     return fig
