@@ -216,6 +216,7 @@ def _write(result: "Result", paths, fps: float, speed: float, time_window) -> No
     import imageio.v2 as imageio
 
     exts = [_check_path(p) for p in paths]
+    frame_indices(result, fps, speed, time_window)  # validates fps, speed and the window before any file is opened
     frames = render_frames(result, fps, speed=speed, time_window=time_window)
     tmps = [p + ".part" + e for p, e in zip(paths, exts)]
     writers = []

@@ -119,7 +119,8 @@ def experiment_figure(result: "Result", *, title: Optional[str] = None,
         beyond = int(np.sum(data > top))
         if beyond:
             note = f"{beyond} of {len(data)} calls > {top:.0f} µs\nnot shown (max {stats['max']:.0f} µs)"
-            hist.text(0.98, 0.55, note, transform=hist.transAxes, ha="right", va="top", fontsize=8, color="0.3", bbox=_BOX, zorder=5)
+            hist.text(0.98, 0.55, note, transform=hist.transAxes, ha="right", va="top", fontsize=8, color="0.3",
+                      bbox=_BOX, zorder=5)
         hist.set_yscale("log")
     else:
         hist.text(0.5, 0.5, "no controller calls", transform=hist.transAxes, ha="center", color=style.MUTED)
