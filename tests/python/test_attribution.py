@@ -74,6 +74,11 @@ def test_axis_selection(forward, forward_nominal):
         attribute(forward, axis="z", nominal=forward_nominal)
     with pytest.raises(ScenarioError, match="window_s"):
         attribute(forward, window_s=-1.0, nominal=forward_nominal)
+    with pytest.raises(ScenarioError, match="nominal.*push"):
+        attribute(forward, nominal=forward)
+    other = simulate(overrides={"controller.type": "ankle"})
+    with pytest.raises(ScenarioError, match=r"nominal.*\[controller\]"):
+        attribute(forward, nominal=other)
 
 
 def test_ankle_controller_is_all_ankle():

@@ -123,6 +123,17 @@ def unpushed(result: "Result") -> "Result":
     return simulate(result.scenario, {"push.force": [0.0, 0.0], "push.duration": 0.05})
 
 
+def _check_nominal(result: "Result", nominal: "Result") -> None:
+    """The nominal walk must be the same scenario (every table but the push) and must not be pushed."""
+    mine, theirs = result.scenario.to_dict(), nominal.scenario.to_dict()
+    differ = [t for t in mine if t != "push" and mine[t] != theirs.get(t)]
+    if differ:
+        raise ScenarioError("nominal", "must be the same scenario without the push; it differs in "
+                            + ", ".join(f"[{t}]" for t in differ))
+    if nominal.scenario.has_push():
+        raise ScenarioError("nominal", "must be the unpushed walk (see attribution.unpushed), but it has a push")
+
+
 def _window(result: "Result", window_s: Optional[float]) -> Dict[str, Any]:
     t = result.t
     h = result.scenario.simulation["tick"]
@@ -224,6 +235,8 @@ def attribute(result: "Result", *, window_s: Optional[float] = None, axis: Optio
     win = _window(result, window_s)
     if nominal is None:
         nominal = unpushed(result) if win["pushed"] else result
+    else:
+        _check_nominal(result, nominal)
     mismatch = _pattern_mismatch(result, omega, h)
     nominal_mismatch = _lookup_nominal(result, nominal, _pattern_mismatch(nominal, omega, h))
     per_axis = _terms(result, win["k0"], win["k1"], omega, nominal_mismatch, mismatch)
