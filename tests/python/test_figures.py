@@ -72,7 +72,16 @@ def test_robustness_map(tmp_path):
     assert sum("force [N]" in c.get_ylabel() for c in secondary) == 3  # right-hand force axes
     assert any("nmpc: 80 % of ceiling" in t for t in texts) and any("baseline: 50 % of ceiling" in t for t in texts)
     assert {"nmpc", "baseline", "theoretical ceiling", "paper"} <= set(texts)
+    assert not any("above the ceiling" in t for t in texts)
     _saved(fig, tmp_path / "map.png")
+
+
+def test_robustness_map_flags_a_point_above_the_ceiling():
+    recs, ceil = _map_records({"nmpc": 0.8})
+    bad = [dict(r, impulse_Ns=1.2 * r["impulse_Ns"] / 0.8) if r["direction"] == "+y" and r["time_s"] == 0.1 else r
+           for r in recs]
+    texts = _texts(robustness_map_figure(bad, ceil))
+    assert "above the ceiling at 0.1 s" in texts
 
 
 def test_robustness_map_without_ceiling(tmp_path):

@@ -12,7 +12,8 @@ duration). Controllers are lines with markers (a capped point, where the search 
 true maximum is higher, is drawn hollow with an upward arrow); the ceiling is a dark dashed line
 with a hatched band between the best controller and it (the margin no controller reached), and
 every controller's mean fraction of the ceiling (over the timings where both exist) is written in
-the panel. Paper reference points (``{"direction", "time_s", "impulse_Ns", "label"}``) are drawn as
+the panel. A controller point above the ceiling (which must not happen) is circled in red and
+named in the panel. Paper reference points (``{"direction", "time_s", "impulse_Ns", "label"}``) are drawn as
 black crosses.
 """
 from __future__ import annotations
@@ -107,6 +108,13 @@ def robustness_map_figure(records: Sequence[Mapping[str, Any]], ceiling: Optiona
                 ax.fill_between(tc[ok], best[ok], ic[ok], where=ic[ok] >= best[ok], color=style.CEILING_BAND,
                                 alpha=0.35, hatch="///", ec=style.CEILING, lw=0, zorder=1, interpolate=True)
             ax.plot(tc, ic, color=style.CEILING, lw=2.0, ls="--", marker="s", ms=4, zorder=3)
+            above = ok & (best > ic * (1 + 1e-9) + 1e-12)
+            if above.any():  # a controller above the ceiling: the ceiling (or the map) is wrong; say so loudly
+                ax.plot(tc[above], best[above], ls="none", marker="o", ms=14, mfc="none", mec=style.PUSH, mew=2,
+                        zorder=6)
+                ax.text(0.02, 0.97, "above the ceiling at " + ", ".join(f"{a:g} s" for a in tc[above]),
+                        transform=ax.transAxes, ha="left", va="top", color=style.PUSH, fontsize=8.5,
+                        fontweight="bold", zorder=7)
         for p in paper:
             if p.get("direction") == d:
                 ax.plot(float(p["time_s"]), float(p["impulse_Ns"]), marker="X", color="black", ms=10, mew=0.5,
