@@ -1,0 +1,80 @@
+"""`dcmpc reproduce --quick` end to end (the CI run of the issue): files, paper numbers, ceiling."""
+import json
+import os
+
+import pytest
+
+from dcmpc.cli import main
+from dcmpc.experiments.reproduce.paper import PAPER
+from dcmpc.experiments.reproduce.plan import make_plan
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    code = main(["reproduce", "--quick", "--out", str(out), "--workers", "2", "--quiet"])
+    return code, out, json.loads((out / "results.json").read_text())
+
+
+def test_quick_run_writes_results_and_every_figure(quick):
+    code, out, res = quick
+    assert code == 0 and res["failed_points"] == []
+    assert (out / "results.md").stat().st_size > 1000
+    names = " ".join(res["figures"])
+    for fig in ("Fig. 3(a)", "Fig. 3(b)", "Fig. 3(a) animation (gif)", "Fig. 4", "Fig. 5", "Fig. 6", "Fig. 8",
+                "attribution"):
+        assert fig in names, fig
+    for path in res["figures"].values():
+        assert (out / path).stat().st_size > 10_000, path
+    lines = (out / "sweep.jsonl").read_text().splitlines()
+    plan = make_plan(True)
+    assert len(lines) == len(plan.phase_one()) + len(res["attribution"])
+
+
+def test_results_md_puts_every_paper_number_beside_ours(quick):
+    _, out, res = quick
+    md = (out / "results.md").read_text()
+    for key in ("forward_push_Ns", "side_push_Ns", "no_step_timing_Ns", "no_step_timing_change_pct", "point_foot_Ns",
+                "solve_time_mean_us"):
+        paper = PAPER[key][0]
+        rows = [r for r in res["comparisons"] if r["paper"] == paper]
+        assert rows and all(r["ours"] is not None for r in rows), key
+        assert f"| {paper:.1f} " in md
+    for r in res["comparisons"]:
+        assert r["difference"] == pytest.approx(r["ours"] - r["paper"])
+
+
+def test_no_controller_exceeds_the_ceiling_on_the_map(quick):
+    _, _, res = quick
+    ceiling = {(c["direction"], c["time_s"]): c["impulse_Ns"] for c in res["fig4"]["ceiling"]}
+    assert len(ceiling) == 3 * len(res["plan"]["times_s"])
+    checked = 0
+    for r in res["fig4"]["controllers"]:
+        if (r["direction"], r["time_s"]) in ceiling:
+            assert r["impulse_Ns"] <= ceiling[(r["direction"], r["time_s"])] + 1e-9, r
+            checked += 1
+    assert checked >= 18
+
+
+def test_attribution_shares_close_and_the_fig5_presets_pick_their_strategy(quick):
+    _, _, res = quick
+    for r in res["attribution"]:
+        a = r["attribution"]
+        assert sum(a["shares"].values()) == pytest.approx(1.0, abs=1e-6)
+        assert abs(a["closure_error_m"]) < 1e-8
+    walks = res["walks"]
+    assert all(walks[p]["recovered"] for p in ("fig5-ankle", "fig5-hip", "fig5-step-position", "fig5-step-timing"))
+    shares = {p: walks[p]["attribution"]["shares"] for p in ("fig5-ankle", "fig5-step-position")}
+    assert shares["fig5-ankle"]["ankle"] > shares["fig5-step-position"]["ankle"]
+    assert shares["fig5-step-position"]["step_position"] > shares["fig5-ankle"]["step_position"]
+
+
+def test_existing_sweep_needs_resume_and_bad_workers_name_the_flag(quick, capsys):
+    _, out, _ = quick
+    capsys.readouterr()
+    assert main(["reproduce", "--quick", "--out", str(out), "--quiet"]) == 2
+    assert "pass --resume" in capsys.readouterr().err
+    assert main(["reproduce", "--quick", "--out", str(out / "x"), "--workers", "-3", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "workers: must be an integer in [0, 256]" in err and "--workers" in err and "Traceback" not in err
+    assert not os.path.exists(out / "x" / "results.json")
