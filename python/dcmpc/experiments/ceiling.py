@@ -4,19 +4,18 @@ The "theoretical ceiling" of the Fig. 4 map (method, assumptions and validation:
 For the same LIPFM, the same limits (those of the scenario's ``nmpc``/``baseline`` controller, after its
 preset, ``[controller.limits]`` and ``disable``) and the same rectangular push as
 :func:`dcmpc.experiments.max_push.max_push`, it maximises the push force ``F`` over everything a
-controller can choose for the **whole remaining walk**: the CMP offset per sample, the hip (torso)
-acceleration, every later foothold and the durations of the pushed step and the next ones.
+controller can choose for the **whole remaining walk**: the CMP offset on every tick, the hip (torso)
+acceleration, every later foothold and every later step duration.
 
 * State at the push start: the unpushed walk of the scenario's controller at the push tick (the pushed
   walk is identical until then): DCM, torso angle/rate, the step change already applied, footholds.
-* For fixed step durations the problem is a **linear program** (both axes, one shared ``F``):
-  the DCM is propagated exactly (per sample ``xi' = e^{w h} xi - (e^{w h} - 1) P + push``), the push
-  enters per tick exactly as the plant applies it, the hip through an exact-or-relaxed discretisation of
-  the per-tick torso model (see the docs), footholds through the accumulated step changes; the walk must
-  end with the DCM where the final double-support ZMP can hold it.
-* Step durations enter nonlinearly: the pushed step and the next one are enumerated on a grid of
-  ``time_grid`` s within ``[T + step_time_change_min, T + step_time_change_max]``, then a pattern
-  search refines the best point (all ``timing_steps`` steps) down to ``time_tolerance``.
+* For fixed step durations the problem is a linear program in (CMP offsets, step changes, hip, F). The
+  DCM is linear in all of them (exact per-tick propagation, the push as the plant applies it), only the
+  DCM at the walk's end is constrained, and every input has its own bounds, so the LP reduces to
+  intervals and is solved in closed form (:func:`evaluate_timing`), except the torso motion, whose
+  range of DCM shifts is a small LP (:func:`hip_range`, HiGHS, two solves per horizon length).
+* Step durations enter nonlinearly: a grid of ``time_grid`` s over the pushed and the next step, then
+  coordinate sweeps over every step's duration at ``time_tolerance`` s (1 tick by default).
 
 ``impulse_Ns`` = ``max_force_N`` x ``duration`` (the paper's convention, as max_push).
 """
@@ -40,7 +39,8 @@ DIRECTION = Vec2((1.0, 0.0), "push direction (normalised)", "", names=("dx", "dy
 #: method options (``**method_options``): name -> field (default, doc, unit, range)
 OPTIONS = {
     "time_grid": Float(0.05, "coarse grid of the enumerated step durations", "s", lo=0.001, hi=1.0),
-    "time_tolerance": Float(0.01, "pattern-search resolution of the step durations", "s", lo=0.001, hi=1.0),
+    "time_tolerance": Float(0.001, "resolution of the coordinate sweeps over the step durations", "s", lo=0.001,
+                            hi=1.0),
     "timing_steps": Int(20, "steps (from the pushed one) whose duration is optimised; later: nominal", "",
                         lo=0, hi=200),
     "sample_ticks": Int(10, "plant ticks per LP sample (1 = every tick, exact hip model)", "", lo=1, hi=100),
@@ -290,13 +290,18 @@ def hip_range(ax: Axis, omega: float, dt: float, samples: Sequence[int]) -> Tupl
     return out[0], out[1], nv
 
 
-def hip_tail_bound(ax: Axis, omega: float, dt: float, from_tick: int) -> float:
-    """Bound on |hip contribution| (discounted) of the ticks k >= from_tick, whatever the torso does:
-    summation by parts of lever sum_k (e^{w dt} - 1) e^{-w (k+1) dt} (v_{k+1} - v_k)/dt with |v| <= v_max
-    gives 2 v_max lever (e^{w dt} - 1)/dt e^{-w (from_tick+1) dt}."""
+def hip_tail_bound(ax: Axis, omega: float, dt: float, from_tick: int, to_tick: Optional[int] = None) -> float:
+    """Bound on |hip contribution| (discounted) of the ticks from_tick <= k < to_tick, whatever the torso
+    does within its limits: the smaller of (summation by parts with |v| <= v_max)
+    2 v_max lever (e^{w dt} - 1)/dt e^{-w (from_tick+1) dt} and (|a| <= a_max, the weights telescope)
+    a_max lever (e^{-w from_tick dt} - e^{-w to_tick dt})."""
     if ax.accel_max <= 0.0 or ax.hip_lever <= 0.0:
         return 0.0
-    return 2.0 * ax.velocity_max * ax.hip_lever * math.expm1(omega * dt) / dt * math.exp(-omega * (from_tick + 1) * dt)
+    by_rate = 2.0 * ax.velocity_max * ax.hip_lever * math.expm1(omega * dt) / dt * math.exp(-omega * (from_tick + 1) * dt)
+    if to_tick is None:
+        return by_rate
+    by_accel = ax.accel_max * ax.hip_lever * (math.exp(-omega * from_tick * dt) - math.exp(-omega * to_tick * dt))
+    return min(by_rate, by_accel)
 
 
 # ----------------------------------------------------------------------------------- one timing
@@ -410,15 +415,20 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
         step, time_s: push start (step index, s since that step began); default: the scenario's.
         duration: push duration [s] in (0, 10]; default: the scenario's rectangular push's, else 0.05 s.
         method_options: ``time_grid`` (s, default 0.05, [0.001, 1]): coarse grid of the pushed and the
-            next step's durations; ``time_tolerance`` (s, 0.01, [0.001, 1]): resolution of the
-            pattern search that refines it; ``timing_steps`` (0..20, default 2): steps whose duration is
-            optimised (later ones: nominal); ``sample_ticks`` (1..100, default 10): plant ticks per LP
-            sample; ``terminal_margin`` (m, 0, [0, 100]): slack on the final capture region.
+            next step's durations; ``time_tolerance`` (s, 0.001, [0.001, 1]): resolution of the
+            coordinate sweeps that refine them; ``timing_steps`` (0..200, default 20): steps whose
+            duration is optimised (later ones: nominal); ``sample_ticks`` (1..100, default 10): plant
+            ticks per hip-LP sample (1: the exact per-tick torso model); ``hip_fine_window`` (s, 1.0,
+            [0, 100]): time after the push sampled that finely (later: 5x coarser); ``hip_horizon``
+            (s, 2.5, (0, 100]): hip-LP length, later torso motion enters through a bound;
+            ``terminal_margin`` (m, 0, [0, 100]): slack on the final capture region.
 
     Returns:
         JSON-ready dict: ``max_force_N``, ``impulse_Ns``, ``direction``, ``step``, ``time_s``,
-        ``duration_s``, ``method``, ``wall_time_s``, ``lp_solves``, ``optimal`` (step durations, step
-        changes, final DCM), ``limits_from``, ``limits``, ``options``, ``scenario_file``.
+        ``duration_s``, ``method``, ``wall_time_s``, ``optimal`` (``feasible``, ``step_durations_s``,
+        ``step_time_changes_s``, ``binding_axis``, ``capacity_m`` per axis, ``step_position_change_range_m``,
+        ``horizon_s``), ``timings_evaluated``, ``coordinate_sweeps``, ``hip_lp_pairs``, ``limits_from``,
+        ``limits``, ``push_tick_time_s``, ``options``, ``scenario_file``.
 
     Raises:
         ScenarioError: invalid scenario, direction, push or method option (one line, naming the key).
@@ -459,15 +469,18 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
     horizon_ticks = int(round(opts["hip_horizon"] / prob.tick))
 
     def hip(a: int, total: int) -> Tuple[float, float]:
+        # the LP covers [0, ticks) with ticks = min(total, hip_horizon) rounded down to whole coarse
+        # samples (few distinct LPs); the rest of the walk enters through hip_tail_bound
         ticks = min(total, horizon_ticks)
+        ticks -= ticks % (5 * prob.sample_ticks)
         key = (a, ticks)
         if key not in hips:
-            lo_h, hi_h, nv = hip_range(prob.axes[a], prob.omega, prob.tick,
-                                       hip_samples(ticks, prob.sample_ticks, fine_ticks))
+            lo_h, hi_h, nv = (hip_range(prob.axes[a], prob.omega, prob.tick,
+                                        hip_samples(ticks, prob.sample_ticks, fine_ticks)) if ticks > 0 else (0, 0, 0))
             hips[key] = (lo_h, hi_h)
             hip_vars[0] = max(hip_vars[0], nv)
         lo_h, hi_h = hips[key]
-        tail = hip_tail_bound(prob.axes[a], prob.omega, prob.tick, ticks) if total > ticks else 0.0
+        tail = hip_tail_bound(prob.axes[a], prob.omega, prob.tick, ticks, total) if total > ticks else 0.0
         return lo_h - tail, hi_h + tail
 
     def evaluate(free: Tuple[int, ...]) -> float:
@@ -487,19 +500,19 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
         f = evaluate(cand)
         if f > best_f + 1e-9:
             best, best_f = cand, f
-    # 2. pattern search on every timed step, step size halved down to the tolerance
-    s = max(grid // 2, tol)
-    while ranges and s >= tol:
+    # 2. coordinate sweeps: each timed step over its whole range at time_tolerance, until a sweep
+    #    changes nothing
+    sweeps = 0
+    for sweeps in range(1, 51):
         improved = False
-        for d in range(len(ranges)):
-            for sg in (1, -1):
-                c = list(best)
-                c[d] = min(max(c[d] + sg * s, ranges[d][0]), ranges[d][1])
-                f = evaluate(tuple(c))
+        for d, (lo, hi) in enumerate(ranges):
+            for value in _grid(lo, hi, tol):
+                c = best[:d] + (value,) + best[d + 1:]
+                f = evaluate(c)
                 if f > best_f + 1e-9:
-                    best, best_f, improved = tuple(c), f, True
+                    best, best_f, improved = c, f, True
         if not improved:
-            s //= 2
+            break
     r = cache[best]
     if r["F"] is None:
         force, opt = 0.0, {"feasible": False}
@@ -528,6 +541,7 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
         "method": "interval-lp (closed form + hip LP, HiGHS) over a step-time grid and pattern search",
         "optimal": opt,
         "timings_evaluated": len(cache),
+        "coordinate_sweeps": sweeps,
         "hip_lp_pairs": len(hips),
         "limits_from": info["limits_from"],
         "limits": info["limits"],
