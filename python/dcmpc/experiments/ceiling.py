@@ -105,6 +105,7 @@ class Problem:
     axes: Tuple[Axis, Axis]
     terminal_margin: float
     sample_ticks: int
+    carry_step_change: bool = False  # simulation.carry_step_change_over_touchdown
 
 
 def _limits(sc) -> Tuple[Any, str]:
@@ -179,7 +180,8 @@ def _build_problem(base, unit: Tuple[float, float], duration: float, terminal_ma
                                                                  lims.step_time_change_max)
     prob = Problem(omega=omega, tick=dt, mass=mass, p0=p0, last=last, elapsed_ticks=elapsed,
                    nominal_ticks=nominal_ticks, push_ticks=int(math.floor(duration / dt + 1e-9)) + 1,
-                   axes=(axes[0], axes[1]), terminal_margin=terminal_margin, sample_ticks=sample_ticks)
+                   axes=(axes[0], axes[1]), terminal_margin=terminal_margin, sample_ticks=sample_ticks,
+                   carry_step_change=bool(settings["carry_step_change_over_touchdown"]))
     info = {"limits_from": source, "push_tick_time_s": float(walk.t[i0]), "timing_range_s": list(timing),
             "limits": {"zmp_offset_max_m": [axes[0].zb, axes[1].zb],
                        "step_position_change_max_m": [axes[0].du_max, axes[1].du_max],
@@ -338,7 +340,10 @@ def evaluate_timing(prob: Problem, phase_ticks: Sequence[int], hip: Any) -> Dict
                 if lb > ub:
                     lb = ub = min(max(ax.du_prev, -ax.du_max), ax.du_max)
             else:
-                lb, ub = -min(ax.du_max, reach), min(ax.du_max, reach)
+                # from 0 at the step start; when the loop carries the last change over the touchdown, the
+                # start is the previous step's change: relaxed to the whole range
+                lim = ax.du_max if prob.carry_step_change else min(ax.du_max, reach)
+                lb, ub = -lim, lim
             e = math.exp(-w * float(ends[s]))
             steps_lo += e * lb
             steps_hi += e * ub
