@@ -299,7 +299,8 @@ def hip_tail_bound(ax: Axis, omega: float, dt: float, from_tick: int, to_tick: O
     a_max lever (e^{-w from_tick dt} - e^{-w to_tick dt})."""
     if ax.accel_max <= 0.0 or ax.hip_lever <= 0.0:
         return 0.0
-    by_rate = 2.0 * ax.velocity_max * ax.hip_lever * math.expm1(omega * dt) / dt * math.exp(-omega * (from_tick + 1) * dt)
+    by_rate = (2.0 * ax.velocity_max * ax.hip_lever * math.expm1(omega * dt) / dt *
+               math.exp(-omega * (from_tick + 1) * dt))
     if to_tick is None:
         return by_rate
     by_accel = ax.accel_max * ax.hip_lever * (math.exp(-omega * from_tick * dt) - math.exp(-omega * to_tick * dt))
@@ -329,7 +330,8 @@ def evaluate_timing(prob: Problem, phase_ticks: Sequence[int], hip: Any) -> Dict
     for a, ax in enumerate(prob.axes):
         refs = ax.refs[p0:last + 1]
         # everything discounted to the push tick (divided by e^{w T}): well conditioned
-        base = ax.xi0 - float(np.sum(refs * (np.exp(-w * starts) - np.exp(-w * ends)))) - ax.refs[last] * math.exp(-w * T)
+        base = (ax.xi0 - float(np.sum(refs * (np.exp(-w * starts) - np.exp(-w * ends)))) -
+                ax.refs[last] * math.exp(-w * T))
         gain = push_unit * ax.direction
         steps_lo = steps_hi = 0.0
         du = []
