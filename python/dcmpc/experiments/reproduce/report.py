@@ -161,17 +161,20 @@ def _attribution_tables(results: Dict[str, Any]) -> str:
 
 
 def _walk_tables(results: Dict[str, Any]) -> str:
+    from ..attribution import TERMS
+
     walks = results.get("walks") or {}
     out = ["\n## Single walks (Figs. 3, 5, 6, 8)\n",
-           "| walk | recovered | max DCM error (m) | solve time median / p99 / max (us) | dominant strategy |",
-           "|---|---|---:|---|---|"]
+           "Attribution shares over the push start to the 2nd touchdown after it (docs/attribution.md; walking in "
+           "place the footholds do not move with the step time, so an earlier step's effect is credited to step "
+           "position).\n",
+           "| walk | recovered | max DCM error (m) | solve time median / p99 / max (us) | "
+           + " | ".join(TERMS) + " |",
+           "|---|---|---:|---|" + "---:|" * len(TERMS)]
     for name, r in walks.items():
         st = r.get("solve_time_us") or {}
-        att = r.get("attribution")
-        from ..attribution import STRATEGIES
-        shares = {k: v for k, v in (att or {}).get("shares", {}).items() if k in STRATEGIES and k != "residual"
-                  and v is not None}
-        dom = max(shares, key=shares.get) if shares else ""
+        shares = (r.get("attribution") or {}).get("shares") or {}
         times = f"{st['median']:.0f} / {st['p99']:.0f} / {st['max']:.0f}" if st else ""
-        out.append(f"| {name} | {_fmt(r['recovered'])} | {r['max_dcm_error_m']:.3f} | {times} | {dom} |")
+        cells = " | ".join(f"{100 * shares[k]:.0f} %" if shares.get(k) is not None else "" for k in TERMS)
+        out.append(f"| {name} | {_fmt(r['recovered'])} | {r['max_dcm_error_m']:.3f} | {times} | {cells} |")
     return "\n".join(out)
