@@ -30,12 +30,12 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from ..errors import ScenarioError
-from ..fields import Float, Int, Vec2, fmt_number
+from ..fields import Float, Int, fmt_number
 from ..scenario import Source, load_scenario
 from ..simulation import simulate
+from .max_push import unit_direction as normalised_direction
 
 DURATION = Float(0.05, "push duration", "s", lo=0.0, hi=10.0, lo_open=True)
-DIRECTION = Vec2((1.0, 0.0), "push direction (normalised)", "", names=("dx", "dy"))
 #: method options (``**method_options``): name -> field (default, doc, unit, range)
 OPTIONS = {
     "time_grid": Float(0.05, "coarse grid of the enumerated step durations", "s", lo=0.001, hi=1.0),
@@ -61,12 +61,7 @@ def _option(options: Mapping[str, Any], name: str):
 
 def unit_direction(direction: Sequence[float]) -> Tuple[float, float]:
     """Normalised push direction; zero or non-finite raises ScenarioError (key ``ceiling.direction``)."""
-    dx, dy = DIRECTION.parse(direction, "ceiling.direction")
-    norm = math.hypot(dx, dy)
-    if norm == 0.0:
-        raise ScenarioError("ceiling.direction", f"must be a nonzero vector [dx, dy] (it is normalised), "
-                            f"got [{fmt_number(dx)}, {fmt_number(dy)}]")
-    return dx / norm, dy / norm
+    return normalised_direction(direction, "ceiling.direction")
 
 
 # ----------------------------------------------------------------------------------- the problem data

@@ -103,12 +103,12 @@ def search_grid(recovers: Callable[[int], bool], start: int, cap: int, width: in
     return GridSearch(lo, hi, False, trace)
 
 
-def unit_direction(direction: Sequence[float]) -> Tuple[float, float]:
-    """The normalised direction; a zero (or non-finite) vector raises ScenarioError."""
-    dx, dy = DIRECTION.parse(direction, "max_push.direction")
+def unit_direction(direction: Sequence[float], key: str = "max_push.direction") -> Tuple[float, float]:
+    """The normalised direction; a zero (or non-finite) vector raises ScenarioError naming ``key``."""
+    dx, dy = DIRECTION.parse(direction, key)
     norm = math.hypot(dx, dy)
     if norm == 0.0:
-        raise ScenarioError("max_push.direction", f"must be a nonzero vector [dx, dy] (it is normalised), "
+        raise ScenarioError(key, f"must be a nonzero vector [dx, dy] (it is normalised), "
                             f"got [{fmt_number(dx)}, {fmt_number(dy)}]")
     return dx / norm, dy / norm
 
