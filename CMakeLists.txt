@@ -54,6 +54,8 @@ add_library(dcmpc_core
   src/simulation/plant.cpp
   src/simulation/disturbance.cpp
   src/simulation/signal_log.cpp
+  src/simulation/loop_settings.cpp
+  src/simulation/walker.cpp
   src/simulation/walking_loop.cpp
   src/simulation/recording_controller.cpp
 )

@@ -13,7 +13,9 @@
 #include "dcmpc/pattern/footstep_plan.hpp"
 #include "dcmpc/pattern/preview_control.hpp"
 #include "dcmpc/simulation/walking_loop.hpp"
+#include "dcmpc/simulation/walker.hpp"
 
+#include <cmath>
 #include <cstring>
 #include <nanobind/stl/unique_ptr.h>
 
@@ -413,5 +415,97 @@ NB_MODULE(_core, m) {
         for (int j = 0; j <= s.initial_plan().phase_count(); ++j) t.push_back(s.initial_plan().nominal_start_time(j));
         return t;
       });
+
+  // ---- per-tick walker (any plant): numpy in, one preallocated numpy row out -----------------
+  static const std::vector<std::string> target_names = {
+      "t", "phase", "support", "time_in_step", "step_duration",
+      "dcm_x", "dcm_y", "dcm_error_x", "dcm_error_y", "dcm_ref_x", "dcm_ref_y",
+      "com_ref_x", "com_ref_y", "com_ref_velocity_x", "com_ref_velocity_y",
+      "com_ref_acceleration_x", "com_ref_acceleration_y",
+      "support_foothold_x", "support_foothold_y", "zmp_x", "zmp_y", "cmp_x", "cmp_y",
+      "zmp_offset_x", "zmp_offset_y",
+      "hip_accel_cmd_roll", "hip_accel_cmd_pitch", "hip_accel_roll", "hip_accel_pitch",
+      "next_foothold_x", "next_foothold_y", "swing_target_x", "swing_target_y",
+      "left_foot_x", "left_foot_y", "left_foot_z", "right_foot_x", "right_foot_y", "right_foot_z",
+      "step_position_change_x", "step_position_change_y", "step_time_change", "dcm_offset_change_x",
+      "dcm_offset_change_y", "status", "sqp_iterations", "qp_iterations", "controller_called", "solve_time_us",
+      "zmp_outside_support", "cmp_outside_support"};
+  using Vec2In = nb::ndarray<const double, nb::shape<2>, nb::device::cpu>;
+  using RowOut = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+  nb::class_<Walker>(m, "Walker",
+                     "The pattern/controller half of the walking loop, one tick per call (see walker.hpp). "
+                     "tick(dcm, torso_angle, torso_velocity, out) writes the targets into out "
+                     "(float64, len(Walker.target_names)) and returns False when the walk is finished.")
+      .def(nb::init<const RobotParameters&, const GaitParameters&, const LoopSettings&, Controller&>(), "robot"_a,
+           "gait"_a, "settings"_a, "controller"_a, nb::keep_alive<1, 5>())
+      .def_prop_ro_static("target_names", [](nb::handle) { return target_names; })
+      .def("reset", &Walker::reset)
+      .def(
+          "tick",
+          [](Walker& w, Vec2In dcm, Vec2In torso_angle, Vec2In torso_velocity, RowOut out) {
+            if (out.shape(0) < target_names.size())
+              throw nb::value_error("Walker.tick: out must have at least len(Walker.target_names) elements");
+            if (!w.begin_tick()) return false;
+            const WalkerTargets& t = w.update(Vec2(dcm(0), dcm(1)), Vec2(torso_angle(0), torso_angle(1)),
+                                              Vec2(torso_velocity(0), torso_velocity(1)));
+            double* r = out.data();
+            int i = 0;
+            auto put = [&](double v) { r[i++] = v; };
+            auto put2 = [&](const Vec2& v) { r[i++] = v.x(); r[i++] = v.y(); };
+            const ControllerOutput& c = t.command;
+            put(t.time); put(t.phase); put(static_cast<double>(t.support)); put(t.time_in_step); put(t.step_duration);
+            put2(t.dcm); put2(t.dcm_error); put2(t.dcm_ref);
+            put2(t.com_ref); put2(t.com_ref_velocity); put2(t.com_ref_acceleration);
+            put2(t.support_foothold); put2(t.zmp); put2(t.cmp); put2(c.zmp_offset);
+            put2(t.hip_accel_cmd); put2(t.hip_accel);
+            put2(t.next_foothold); put2(t.swing_target);
+            put(t.left_foot.x()); put(t.left_foot.y()); put(t.left_foot.z());
+            put(t.right_foot.x()); put(t.right_foot.y()); put(t.right_foot.z());
+            put2(c.step_position_change); put(c.step_time_change); put2(c.dcm_offset_change);
+            put(static_cast<double>(c.status)); put(c.sqp_iterations); put(c.qp_iterations);
+            put(t.controller_called ? 1.0 : 0.0); put(t.solve_time_us);
+            put(t.zmp_outside ? 1.0 : 0.0); put(t.cmp_outside ? 1.0 : 0.0);
+            return true;
+          },
+          "dcm"_a, "torso_angle"_a, "torso_velocity"_a, "out"_a.noconvert())
+      .def_prop_ro("time", &Walker::time)
+      .def_prop_ro("phase", &Walker::phase)
+      .def_prop_ro("time_in_step", &Walker::time_in_step)
+      .def_prop_ro("step_duration", &Walker::step_duration)
+      .def_prop_ro("max_ticks", &Walker::max_ticks)
+      .def_prop_ro("finished", [](const Walker& w) { return w.stats().finished; })
+      .def_prop_ro("phase_count", [](const Walker& w) { return w.plan().phase_count(); })
+      .def("support", [](const Walker& w, int phase) { return static_cast<int>(w.plan().support(phase)); }, "phase"_a)
+      .def("stats", [](const Walker& w) {
+        const WalkerStats& s = w.stats();
+        nb::dict d;
+        d["finished"] = s.finished;
+        d["controller_calls"] = s.controller_calls;
+        nb::dict st;
+        for (int i = 0; i < 4; ++i) st[to_string(static_cast<Status>(i))] = s.status_counts[i];
+        d["status_counts"] = st;
+        d["max_solve_time_us"] = s.max_solve_time_us;
+        d["phase_start_times_s"] = s.phase_start_times;
+        return d;
+      })
+      .def("footholds", [](const Walker& w) { return footholds(w.plan()); })
+      .def("nominal_footholds", [](const Walker& w) { return footholds(w.initial_plan()); })
+      .def("nominal_phase_start_times", [](const Walker& w) {
+        std::vector<double> t;
+        for (int j = 0; j <= w.initial_plan().phase_count(); ++j) t.push_back(w.initial_plan().nominal_start_time(j));
+        return t;
+      });
+
+  nb::class_<Disturbance>(m, "Disturbance", "The pushes of a walk (force per tick by phase and time in step).")
+      .def(nb::init<std::vector<PushParameters>, double>(), "pushes"_a, "tick"_a)
+      .def("force", [](Disturbance& d, double t, int phase, double time_in_step) {
+        d.set_time(t);
+        return Eigen::Vector2d(d.force(phase, time_in_step));
+      }, "t"_a, "phase"_a, "time_in_step"_a)
+      .def("applied_impulse", [](const Disturbance& d) { return Eigen::Vector2d(d.applied_impulse()); })
+      .def("first_start_time", [](const Disturbance& d) {
+        return std::isnan(d.first_start_time()) ? nb::none() : nb::cast(d.first_start_time());
+      })
+      .def("reset", &Disturbance::reset);
   dcmpc_register_bench(m, &input_from_dict);
 }

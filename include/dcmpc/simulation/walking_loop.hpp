@@ -15,47 +15,21 @@
 //  8. CMP = support foothold + p_c + J theta''/(m g) with the applied theta'';
 //  9. log (all channels at the tick's instant t); 10. exact LIPM step of the plant.
 //
-// | setting                          | unit | default | allowed range  | meaning                         |
-// |----------------------------------|------|---------|----------------|---------------------------------|
-// | tick                             | s    | 0.001   | [1e-4, 0.01]   | plant step and reference rate   |
-// | control_period                   | s    | 0.001   | [tick, 0.05]   | controller rate (multiple of tick)|
-// | horizon_stage_time               | s    | 0.025   | [1e-3, 0.1]    | Delta of the DCM-reference window|
-// | preview_time                     | s    | 1.6     | [max(tick, stage), 10] | preview length (both predictors)|
-// | preview_error_weight             | -    | 10      | (0, 1e6]       | Q_e                             |
-// | preview_jerk_weight              | -    | 0.01    | (0, 1e6]       | R                               |
-// | integrator_scale                 | -    | -1      | -1 or [0, 1]   | -1: tick/Delta (consistent); 1: released code |
-// | carry_step_change_over_touchdown | -    | false   | bool           | true: delta u_prev not reset at touchdown (released code) |
-// | torso_return_pd                  | -    | true    | bool           | add -kp theta - kd theta' to the hip command |
-// | fall_dcm_error                   | m    | 1.0     | (0, 100]       | fall when |xi_err| exceeds it   |
+// WalkingSimulation = Walker (walker.hpp: steps 1, 4-8) + LipfmPlant + disturbance + log.
+// Settings: LoopSettings (loop_settings.hpp); fall_dcm_error is used here.
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/model/robot.hpp"
-#include "dcmpc/pattern/dcm_reference.hpp"
 #include "dcmpc/pattern/footstep_plan.hpp"
-#include "dcmpc/pattern/preview_control.hpp"
 #include "dcmpc/simulation/disturbance.hpp"
 #include "dcmpc/simulation/plant.hpp"
 #include "dcmpc/simulation/signal_log.hpp"
+#include "dcmpc/simulation/walker.hpp"
 
 #include <memory>
 #include <string>
 #include <vector>
 
 namespace dcmpc {
-
-struct LoopSettings {
-  double tick = 0.001;
-  double control_period = 0.001;
-  double horizon_stage_time = 0.025;
-  double preview_time = 1.6;
-  double preview_error_weight = 10.0;
-  double preview_jerk_weight = 0.01;
-  double integrator_scale = -1.0;
-  bool carry_step_change_over_touchdown = false;
-  bool torso_return_pd = true;
-  double fall_dcm_error = 1.0;
-};
-
-std::string validate(const LoopSettings& s);
 
 struct SimulationSummary {
   bool finished = false;            ///< the last phase was completed
@@ -87,49 +61,22 @@ class WalkingSimulation {
 
   const SignalLog& log() const { return log_; }
   const SimulationSummary& summary() const { return summary_; }
-  const FootstepPlan& plan() const { return plan_; }
-  const FootstepPlan& initial_plan() const { return initial_plan_; }
-  const PreviewGains& preview_gains() const { return gains_tick_; }
-  const PreviewGains& horizon_preview_gains() const { return reference_window_.gains(); }
+  const FootstepPlan& plan() const { return walker_.plan(); }
+  const FootstepPlan& initial_plan() const { return walker_.initial_plan(); }
+  const PreviewGains& preview_gains() const { return walker_.preview_gains(); }
+  const PreviewGains& horizon_preview_gains() const { return walker_.horizon_preview_gains(); }
 
  private:
   void reset();
-  void write_log_row(double t, const Vec2& push, const Vec2& xi_err, const Vec2& xi, const Vec2& xi_ref,
-                     const Vec2& com_ref, const Vec2& hip_cmd, const Vec2& hip_applied, const Vec2& cmp,
-                     const Vec2& zmp, bool zmp_out, bool cmp_out, double solve_us);
-  void support_region(Vec2& lo, Vec2& hi) const;
+  void write_log_row(const WalkerTargets& w, const Vec2& push);
 
-  RobotParameters robot_;
-  GaitParameters gait_;
-  LoopSettings settings_;
-  Controller& controller_;
-  FootstepPlan initial_plan_;
-  FootstepPlan plan_;
-  PreviewGains gains_tick_;
-  DcmReferenceWindow reference_window_;
+  bool validated_;  // first member: robot, gait, settings and pushes are checked in this order
+  Walker walker_;
   Disturbance disturbance_;
   LipfmPlant plant_;
   SignalLog log_;
   SimulationSummary summary_;
-  long max_ticks_;
-  int control_every_;
-  Eigen::Matrix<double, Eigen::Dynamic, 2> zmp_window_;
-  HorizonReference horizon_;
-
-  // Loop state
-  CartTableState reference_;
-  int phase_ = 0;
-  double time_in_step_ = 0.0;
-  double step_duration_ = 0.0;
-  ControllerOutput command_;
-  Vec2 applied_step_change_ = Vec2::Zero();
-  Vec2 previous_step_change_ = Vec2::Zero();
-  double previous_step_time_change_ = 0.0;
-  Eigen::Vector3d left_foot_, right_foot_;
-  Eigen::Vector3d swing_start_;
-  Vec2 swing_target_ = Vec2::Zero();
-  ControllerOutput last_output_;
-  double last_solve_us_ = 0.0;
+  double fall_dcm_error_;
 };
 
 }  // namespace dcmpc

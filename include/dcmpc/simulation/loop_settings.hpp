@@ -1,0 +1,36 @@
+#pragma once
+// Settings of the 1 kHz walking loop (Walker and WalkingSimulation).
+//
+// | setting                          | unit | default | allowed range  | meaning                         |
+// |----------------------------------|------|---------|----------------|---------------------------------|
+// | tick                             | s    | 0.001   | [1e-4, 0.01]   | plant step and reference rate   |
+// | control_period                   | s    | 0.001   | [tick, 0.05]   | controller rate (multiple of tick)|
+// | horizon_stage_time               | s    | 0.025   | [1e-3, 0.1]    | Delta of the DCM-reference window|
+// | preview_time                     | s    | 1.6     | [max(tick, stage), 10] | preview length (both predictors)|
+// | preview_error_weight             | -    | 10      | (0, 1e6]       | Q_e                             |
+// | preview_jerk_weight              | -    | 0.01    | (0, 1e6]       | R                               |
+// | integrator_scale                 | -    | -1      | -1 or [0, 1]   | -1: tick/Delta (consistent); 1: released code |
+// | carry_step_change_over_touchdown | -    | false   | bool           | true: delta u_prev not reset at touchdown (released code) |
+// | torso_return_pd                  | -    | true    | bool           | add -kp theta - kd theta' to the hip command |
+// | fall_dcm_error                   | m    | 1.0     | (0, 100]       | fall when |xi_err| exceeds it (WalkingSimulation) |
+#include <string>
+
+namespace dcmpc {
+
+struct LoopSettings {
+  double tick = 0.001;
+  double control_period = 0.001;
+  double horizon_stage_time = 0.025;
+  double preview_time = 1.6;
+  double preview_error_weight = 10.0;
+  double preview_jerk_weight = 0.01;
+  double integrator_scale = -1.0;
+  bool carry_step_change_over_touchdown = false;
+  bool torso_return_pd = true;
+  double fall_dcm_error = 1.0;
+};
+
+/// Empty if valid, else a message naming the field and its allowed range.
+std::string validate(const LoopSettings& s);
+
+}  // namespace dcmpc

@@ -1,0 +1,130 @@
+#pragma once
+// The pattern/controller half of the walking loop, one call per tick, for any plant (the LIPFM
+// of WalkingSimulation or a multibody robot). Per tick the caller:
+//  1. begin_tick(): phase end (if t_s + tick/2 > T_step: the footholds of all later phases and
+//     the COM reference shift by the delta u applied on the previous tick, the swing foot lands,
+//     the next phase starts); returns false after the last phase (walk finished);
+//  2. applies its disturbance for (phase(), time_in_step()) and measures the DCM and the torso
+//     (flywheel) angle and rate;
+//  3. update(dcm, torso_angle, torso_velocity): COM/DCM reference from the 1 kHz preview
+//     controller, DCM reference over the horizon, the controller (every control_period),
+//     next foothold = nominal + delta u, T_step = T_ref + delta T, the hip acceleration
+//     (+ return PD, clamped to the torso limits), CMP = support foothold + p_c + J theta''/(m g),
+//     swing-foot position; returns the targets of this tick and advances the tick clock.
+// Settings: LoopSettings (walking_loop.hpp; the fall check is the caller's).
+#include "dcmpc/controllers/controller.hpp"
+#include "dcmpc/model/robot.hpp"
+#include "dcmpc/pattern/dcm_reference.hpp"
+#include "dcmpc/pattern/footstep_plan.hpp"
+#include "dcmpc/pattern/preview_control.hpp"
+#include "dcmpc/simulation/loop_settings.hpp"
+
+#include <Eigen/Core>
+#include <vector>
+
+namespace dcmpc {
+
+/// Everything a plant needs from the pattern and the controller at one tick (all at time t).
+struct WalkerTargets {
+  double time = 0.0;           ///< t [s]
+  int phase = 0;               ///< phase index (0: initial double support)
+  Support support = Support::kDouble;
+  double time_in_step = 0.0;   ///< t_s [s]
+  double step_duration = 0.0;  ///< T_step of this phase incl. delta T [s]
+  Vec2 dcm = Vec2::Zero();            ///< measured DCM (the input) [m]
+  Vec2 dcm_error = Vec2::Zero();      ///< xi - xi_ref [m]
+  Vec2 dcm_ref = Vec2::Zero();        ///< [m]
+  Vec2 com_ref = Vec2::Zero();        ///< preview-control COM [m]
+  Vec2 com_ref_velocity = Vec2::Zero();      ///< [m/s]
+  Vec2 com_ref_acceleration = Vec2::Zero();  ///< [m/s^2]
+  Vec2 support_foothold = Vec2::Zero();  ///< foothold of this phase (ZMP reference) [m]
+  Vec2 zmp = Vec2::Zero();               ///< control ZMP = foothold + p_c [m]
+  Vec2 cmp = Vec2::Zero();               ///< CMP with the applied hip acceleration [m]
+  Vec2 hip_accel_cmd = Vec2::Zero();     ///< (roll, pitch) command + return PD [rad/s^2]
+  Vec2 hip_accel = Vec2::Zero();         ///< (roll, pitch) after the torso clamp [rad/s^2]
+  Vec2 next_foothold = Vec2::Zero();     ///< foothold of the next phase + applied delta u [m]
+  Vec2 swing_target = Vec2::Zero();      ///< where the swing foot lands [m]
+  Eigen::Vector3d left_foot = Eigen::Vector3d::Zero();   ///< [m]
+  Eigen::Vector3d right_foot = Eigen::Vector3d::Zero();  ///< [m]
+  Vec2 applied_step_change = Vec2::Zero();  ///< delta u applied this tick [m]
+  bool zmp_outside = false;  ///< ZMP outside the support region
+  bool cmp_outside = false;  ///< CMP outside the support region
+  bool controller_called = false;
+  double solve_time_us = 0.0;  ///< 0 when the controller was not called this tick
+  ControllerOutput command;    ///< the controller output in effect
+};
+
+/// Counters of the walk so far.
+struct WalkerStats {
+  bool finished = false;
+  long controller_calls = 0;
+  long status_counts[4] = {0, 0, 0, 0};
+  double max_solve_time_us = 0.0;
+  std::vector<double> phase_start_times;  ///< actual start of every phase reached [s]
+};
+
+class Walker {
+ public:
+  /// Throws std::invalid_argument naming the field on invalid parameters.
+  Walker(const RobotParameters& robot, const GaitParameters& gait, const LoopSettings& settings,
+         Controller& controller);
+
+  /// Back to t = 0, phase 0, the nominal plan; resets the controller.
+  void reset();
+  /// Step 1 of a tick (phase end). False when the walk is finished (nothing else to do).
+  bool begin_tick();
+  /// Steps 4-8 of a tick; then the tick clock advances. Call after begin_tick().
+  const WalkerTargets& update(const Vec2& dcm, const Vec2& torso_angle, const Vec2& torso_velocity);
+
+  double time() const { return static_cast<double>(k_) * settings_.tick; }
+  long tick_index() const { return k_; }
+  int phase() const { return phase_; }
+  double time_in_step() const { return time_in_step_; }
+  double step_duration() const { return step_duration_; }
+  /// Tick budget of a walk: every phase may be lengthened by at most 1 s, plus 1 s.
+  long max_ticks() const { return max_ticks_; }
+  const WalkerTargets& targets() const { return targets_; }
+  const WalkerStats& stats() const { return stats_; }
+  const FootstepPlan& plan() const { return plan_; }
+  const FootstepPlan& initial_plan() const { return initial_plan_; }
+  const PreviewGains& preview_gains() const { return gains_tick_; }
+  const PreviewGains& horizon_preview_gains() const { return reference_window_.gains(); }
+  const RobotParameters& robot() const { return robot_; }
+  const LoopSettings& settings() const { return settings_; }
+
+ private:
+  void support_region(Vec2& lo, Vec2& hi) const;
+
+  RobotParameters robot_;
+  GaitParameters gait_;
+  LoopSettings settings_;
+  Controller& controller_;
+  FootstepPlan initial_plan_;
+  FootstepPlan plan_;
+  PreviewGains gains_tick_;
+  DcmReferenceWindow reference_window_;
+  long max_ticks_;
+  int control_every_;
+  Eigen::Matrix<double, Eigen::Dynamic, 2> zmp_window_;
+  HorizonReference horizon_;
+  ControllerInput in_;
+  WalkerTargets targets_;
+  WalkerStats stats_;
+
+  // Loop state
+  long k_ = 0;
+  CartTableState reference_;
+  int phase_ = 0;
+  double time_in_step_ = 0.0;
+  double step_duration_ = 0.0;
+  ControllerOutput command_;
+  Vec2 applied_step_change_ = Vec2::Zero();
+  Vec2 previous_step_change_ = Vec2::Zero();
+  double previous_step_time_change_ = 0.0;
+  Eigen::Vector3d left_foot_, right_foot_;
+  Eigen::Vector3d swing_start_;
+  Vec2 swing_target_ = Vec2::Zero();
+  ControllerOutput last_output_;
+};
+
+}  // namespace dcmpc

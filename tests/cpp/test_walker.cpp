@@ -1,0 +1,132 @@
+// Walker (include/dcmpc/simulation/walker.hpp): the per-tick pattern/controller API. A loop of
+// Walker + LipfmPlant + Disturbance written here must reproduce WalkingSimulation exactly (the
+// simulation is built on the walker), the walk ends after the last phase, and bad parameters
+// are rejected with the field's name.
+#include "dcmpc/controllers/ankle.hpp"
+#include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
+#include "dcmpc/simulation/walker.hpp"
+#include "dcmpc/simulation/walking_loop.hpp"
+#include "test_utils.hpp"
+
+#include <gtest/gtest.h>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace dcmpc;
+using dcmpc::test::channel;
+
+struct ExternalRun {
+  std::vector<double> dcm_x, dcm_y, cmp_x, cmp_y, left_y, right_x, hip_pitch;
+  bool finished = false;
+  std::vector<double> phase_starts;
+};
+
+ExternalRun run_external(Controller& ctl, const std::vector<PushParameters>& pushes) {
+  const RobotParameters robot;
+  const GaitParameters gait;
+  const LoopSettings settings;
+  Walker walker(robot, gait, settings, ctl);
+  LipfmPlant plant(robot);
+  plant.state().com = gait.origin;
+  Disturbance dist(pushes, settings.tick);
+  ExternalRun out;
+  Vec2 err_prev = Vec2::Zero();
+  for (long k = 0; k < walker.max_ticks(); ++k) {
+    if (!walker.begin_tick()) break;
+    if (err_prev.norm() > settings.fall_dcm_error) break;
+    dist.set_time(walker.time());
+    const Vec2 f = dist.force(walker.phase(), walker.time_in_step());
+    if (f.x() != 0.0 || f.y() != 0.0) plant.apply_push_increment(f, settings.tick);
+    const WalkerTargets& w = walker.update(plant.dcm(), plant.state().torso_angle, plant.state().torso_velocity);
+    out.dcm_x.push_back(w.dcm.x());
+    out.dcm_y.push_back(w.dcm.y());
+    out.cmp_x.push_back(w.cmp.x());
+    out.cmp_y.push_back(w.cmp.y());
+    out.left_y.push_back(w.left_foot.y());
+    out.right_x.push_back(w.right_foot.x());
+    out.hip_pitch.push_back(w.hip_accel.y());
+    plant.step_com(w.cmp, settings.tick);
+    plant.step_torso(w.hip_accel, settings.tick);
+    err_prev = w.dcm_error;
+  }
+  out.finished = walker.stats().finished;
+  out.phase_starts = walker.stats().phase_start_times;
+  return out;
+}
+
+void expect_same_as_simulation(Controller& ctl, const std::vector<PushParameters>& pushes) {
+  const ExternalRun ext = run_external(ctl, pushes);
+  WalkingSimulation sim(RobotParameters{}, GaitParameters{}, pushes, LoopSettings{}, ctl);
+  const SimulationSummary& s = sim.run();
+  ASSERT_EQ(ext.finished, s.finished);
+  ASSERT_EQ(static_cast<long>(ext.dcm_x.size()), sim.log().rows());
+  EXPECT_EQ(ext.dcm_x, channel(sim.log(), "dcm_x"));
+  EXPECT_EQ(ext.dcm_y, channel(sim.log(), "dcm_y"));
+  EXPECT_EQ(ext.cmp_x, channel(sim.log(), "cmp_x"));
+  EXPECT_EQ(ext.cmp_y, channel(sim.log(), "cmp_y"));
+  EXPECT_EQ(ext.left_y, channel(sim.log(), "left_foot_y"));
+  EXPECT_EQ(ext.right_x, channel(sim.log(), "right_foot_x"));
+  EXPECT_EQ(ext.hip_pitch, channel(sim.log(), "hip_accel_pitch"));
+  EXPECT_EQ(ext.phase_starts, s.phase_start_times);
+}
+
+TEST(Walker, ExternalLoopReproducesSimulationNmpcPushed) {
+  const RobotParameters robot;
+  NmpcController nmpc(test::nmpc_for(robot));
+  expect_same_as_simulation(nmpc, {test::push(470.0, 0.0)});
+}
+
+TEST(Walker, ExternalLoopReproducesSimulationAnkleSidePush) {
+  AnkleParameters p;
+  p.omega = RobotParameters{}.omega();
+  AnkleController ankle(p);
+  expect_same_as_simulation(ankle, {test::push(0.0, 60.0, 3, 0.1)});
+}
+
+TEST(Walker, EndsAfterLastPhaseAndTargetsFollowTheInput) {
+  const RobotParameters robot;
+  const GaitParameters gait;
+  AnkleParameters p;
+  p.omega = robot.omega();
+  AnkleController ankle(p);
+  Walker walker(robot, gait, LoopSettings{}, ankle);
+  ASSERT_TRUE(walker.begin_tick());
+  const Vec2 xi(0.03, -0.02);
+  const WalkerTargets& w = walker.update(xi, Vec2::Zero(), Vec2::Zero());
+  EXPECT_EQ(w.dcm_error, xi - w.dcm_ref);
+  EXPECT_TRUE(w.controller_called);
+  EXPECT_EQ(walker.tick_index(), 1);
+  long ticks = 1;
+  // Feed the reference back (a perfect plant): the walk must finish in the nominal time.
+  Vec2 dcm = w.dcm_ref;
+  while (walker.begin_tick()) {
+    dcm = walker.update(dcm, Vec2::Zero(), Vec2::Zero()).dcm_ref;
+    ASSERT_LT(++ticks, walker.max_ticks());
+  }
+  EXPECT_TRUE(walker.stats().finished);
+  EXPECT_FALSE(walker.begin_tick());
+  EXPECT_NEAR(static_cast<double>(ticks) * 0.001, walker.initial_plan().nominal_total_time(), 0.0015);
+  EXPECT_EQ(static_cast<int>(walker.stats().phase_start_times.size()), walker.plan().phase_count());
+  walker.reset();
+  EXPECT_EQ(walker.tick_index(), 0);
+  EXPECT_EQ(walker.phase(), 0);
+  EXPECT_TRUE(walker.begin_tick());
+}
+
+TEST(Walker, RejectsBadParametersNamingTheField) {
+  AnkleController ankle(AnkleParameters{});
+  LoopSettings s;
+  s.tick = 0.5;
+  try {
+    Walker w(RobotParameters{}, GaitParameters{}, s, ankle);
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("simulation.tick"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
