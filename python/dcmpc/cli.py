@@ -289,6 +289,9 @@ COMMANDS: Dict[str, Tuple[str, Callable[[argparse.ArgumentParser], None], Callab
                  _add_max_push, _run_max_push),
     "bench": ("NMPC solve time (median/p90/p99/max), iterations and heap allocations per solve, per horizon",
               _add_bench, _run_bench),
+    "fullbody": ("full-body walk on a MuJoCo biped (extra [fullbody]): simulate (summary, log, video) or max-push",
+                 lambda p: __import__("dcmpc.fullbody.cli", fromlist=["cli"]).add_arguments(p),
+                 lambda a: __import__("dcmpc.fullbody.cli", fromlist=["cli"]).run(a)),
 }
 
 

@@ -119,7 +119,8 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
              variant: Optional[str] = None, disable: Optional[Sequence[str]] = None,
              qp_backend: Optional[str] = None, resolution: float = 10.0, start: float = 80.0, cap: float = 5000.0,
              check_monotone: bool = True, jobs: int = 1,
-             progress: Optional[Callable[[str], None]] = None) -> Dict[str, Any]:
+             progress: Optional[Callable[[str], None]] = None,
+             simulate_fn: Optional[Callable[[Any], Any]] = None) -> Dict[str, Any]:
     """Largest recovered push force along ``direction`` (see the module docstring for the search).
 
     Args:
@@ -133,6 +134,8 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
         jobs: walks run at the same time (threads; the C++ walk releases the GIL). With jobs > 1
             each round evaluates ``jobs`` grid points: fewer rounds (less wall time), more walks.
         progress: called with one line per evaluation (e.g. ``print`` to stderr).
+        simulate_fn: ``scenario -> Result`` used for every walk (default :func:`dcmpc.simulate`;
+            the full-body search passes its MuJoCo walk).
 
     Returns:
         JSON-ready dict: ``max_force_N``, ``impulse_Ns``, ``applied_impulse_Ns``,
@@ -181,7 +184,7 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
                 return walks[k]["recovered"]
         force = k * res
         t = time.perf_counter()
-        result = simulate(base.replace({"push.force": [force * unit[0], force * unit[1]]}))
+        result = (simulate_fn or simulate)(base.replace({"push.force": [force * unit[0], force * unit[1]]}))
         ix, iy = result.core_summary["applied_impulse_Ns"]
         with lock:
             walks[k] = {"recovered": result.recovered, "applied_impulse_Ns": math.hypot(ix, iy)}

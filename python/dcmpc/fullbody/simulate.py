@@ -1,0 +1,247 @@
+"""One closed-loop walk of the full-body robot: ``simulate_fullbody(scenario) -> Result``.
+
+Per 1 ms tick: measure COM/DCM in MuJoCo -> ``_core.Walker.tick`` (pattern, controller, delta u,
+delta T, hip acceleration, swing feet) -> whole-body layer (wholebody.py) -> joint servos ->
+``mj_step``. The push of the scenario is applied at the pelvis as an external force while it
+lasts (same start/duration semantics as the LIPFM walk, via ``_core.Disturbance``).
+Fall: pelvis below ``fall_pelvis_height`` or a body other than a foot touching the ground.
+
+| setting             | unit | default | range      | meaning                                   |
+|---------------------|------|---------|------------|-------------------------------------------|
+| fall_pelvis_height  | m    | 0.5     | (0, 1)     | fall when the pelvis is lower             |
+| debris_count        | -    | 0       | [0, 200]   | random blocks on the floor (0: flat floor) |
+| debris_seed         | -    | 0       | int        | seed of the block layout                   |
+| debris_height       | m    | 0.01    | [0, 0.05]  | block height                               |
+| debris_size         | m    | 0.04    | [0.005, 0.2] | block side length                        |
+| wholebody           | -    | see wholebody.py | - | whole-body layer settings           |
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, List, Mapping, Optional
+
+import mujoco
+import numpy as np
+
+from .. import _core
+from ..errors import ScenarioError
+from ..result import Result
+from ..simulation import resolve
+from .model import DEFAULT_MODEL, Biped
+from .wholebody import WholeBody, WholeBodySettings
+
+SETTLE_TIME = 0.5  # [s] standing on the initial pose before the walk starts (not logged)
+SETTLE_DROP = 0.002  # [m]
+EXTRA_CHANNELS = ["com_z", "pelvis_z", "measured_zmp_x", "measured_zmp_y", "foot_force_left", "foot_force_right",
+                  "com_des_x", "com_des_y", "left_sole_x", "left_sole_y", "left_sole_z",
+                  "right_sole_x", "right_sole_y", "right_sole_z"]
+
+
+@dataclass
+class FullBodySettings:
+    fall_pelvis_height: float = 0.5
+    debris_count: int = 0
+    debris_seed: int = 0
+    debris_height: float = 0.01
+    debris_size: float = 0.04
+    wholebody: WholeBodySettings = field(default_factory=WholeBodySettings)
+
+    def validate(self) -> None:
+        checks = [("fullbody.fall_pelvis_height", 0.0 < self.fall_pelvis_height < 1.0, "(0, 1) m"),
+                  ("fullbody.debris_count", isinstance(self.debris_count, int) and 0 <= self.debris_count <= 200,
+                   "an integer in [0, 200]"),
+                  ("fullbody.debris_height", 0.0 <= self.debris_height <= 0.05, "[0, 0.05] m"),
+                  ("fullbody.debris_size", 0.005 <= self.debris_size <= 0.2, "[0.005, 0.2] m")]
+        for key, ok, rng in checks:
+            if not ok:
+                raise ScenarioError(key, f"must be {rng}")
+
+
+def model_xml(settings: FullBodySettings, x_range=(0.1, 1.1), y_range=(-0.25, 0.25)) -> Optional[str]:
+    """The robot's MJCF with ``debris_count`` seeded random blocks added to the world (None: plain model)."""
+    if settings.debris_count == 0:
+        return None
+    with open(DEFAULT_MODEL, encoding="utf-8") as f:
+        xml = f.read()
+    rng = np.random.default_rng(settings.debris_seed)
+    half, hz = 0.5 * settings.debris_size, 0.5 * settings.debris_height
+    blocks = []
+    for i in range(settings.debris_count):
+        x, y = rng.uniform(*x_range), rng.uniform(*y_range)
+        yaw = rng.uniform(0, np.pi)
+        blocks.append(f'<geom name="debris{i}" type="box" size="{half:.4f} {half:.4f} {hz:.4f}" '
+                      f'pos="{x:.4f} {y:.4f} {hz:.4f}" euler="0 0 {yaw:.4f}" rgba="0.55 0.35 0.2 1"/>')
+    return xml.replace('<geom name="floor"', "\n    ".join(blocks) + '\n    <geom name="floor"', 1)
+
+
+def lipfm_channels() -> List[str]:
+    sim = _core.WalkingSimulation(_core.RobotParameters(), _core.GaitParameters(), [], _core.LoopSettings(),
+                                  _core.NoReactionController())
+    return list(sim.channels())
+
+
+def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = None,
+                      settings: Optional[FullBodySettings] = None,
+                      frame_callback: Optional[Callable[[Biped, float, np.ndarray], None]] = None, frame_every: int = 33) -> Result:
+    """Run one full-body walk. ``scenario``/``overrides`` as for :func:`dcmpc.simulate`.
+
+    ``frame_callback(biped, t, push)`` is called every ``frame_every`` ticks (video rendering).
+    Returns a :class:`~dcmpc.result.Result` whose log has the LIPFM channels (com/dcm measured in
+    MuJoCo, torso from the waist joints) plus EXTRA_CHANNELS; summary has ``fall_reason``.
+    """
+    settings = settings or FullBodySettings()
+    settings.validate()
+    sc = resolve(scenario, overrides)
+    core = sc.core_parameters()
+    controller = sc.build_controller(core)
+    try:
+        walker = _core.Walker(core.robot, core.gait, core.settings, controller)
+        dist = _core.Disturbance(core.pushes, core.settings.tick)
+    except ValueError as exc:
+        raise ScenarioError.from_message(str(exc)) from exc
+    tick = core.settings.tick
+    biped = Biped(xml=model_xml(settings))
+    m, d = biped.model, biped.data
+    if abs(m.opt.timestep - tick) > 1e-12:
+        m.opt.timestep = tick
+    omega = core.robot.omega()
+    wb = WholeBody(biped, omega, tick, settings.wholebody)
+
+    names = list(_core.Walker.target_names)
+    ix = {n: i for i, n in enumerate(names)}
+    out = np.zeros(len(names))
+    channels = lipfm_channels() + EXTRA_CHANNELS
+    ch = {n: i for i, n in enumerate(channels)}
+    log = np.zeros((walker.max_ticks, len(channels)))
+
+    # initial pose: feet on the plan's initial footholds, COM above the origin at com_height
+    lf = np.array([*walker.nominal_footholds()[0], 0.0])
+    feet0 = _initial_feet(core)
+    origin = np.array([core.gait.origin[0], core.gait.origin[1]])
+    pelvis = np.array([origin[0], origin[1], settings.wholebody.com_height + 0.06])
+    for _ in range(20):
+        wb.pose(pelvis, feet0[0], feet0[1], np.zeros(2))
+        mujoco.mj_forward(m, d)
+        err = np.array([origin[0], origin[1], settings.wholebody.com_height]) - biped.com()
+        pelvis += err
+        if np.max(np.abs(err)) < 1e-7:
+            break
+    del lf
+    d.ctrl[biped.leg_ctrl["l"]] = d.qpos[biped.leg_qpos["l"]]
+    d.ctrl[biped.leg_ctrl["r"]] = d.qpos[biped.leg_qpos["r"]]
+    d.ctrl[biped.waist_ctrl] = 0.0
+    d.qpos[2] += SETTLE_DROP  # start just above the floor, let the servos settle on it
+    for _ in range(int(round(SETTLE_TIME / m.opt.timestep))):
+        mujoco.mj_step(m, d)
+    wb.start(biped.com().copy(), float(pelvis[2]))
+
+    forces = np.zeros((2, 3))
+    dcm = np.zeros(2)
+    left, right = np.zeros(3), np.zeros(3)
+    fell, fall_time, fall_reason = False, None, None
+    max_err, zmp_out, cmp_out, first_cmp_out = 0.0, 0, 0, None
+    rows = 0
+    start = time.perf_counter()
+    for k in range(walker.max_ticks):
+        com = biped.com().copy()
+        vel = biped.com_velocity().copy()
+        dcm[:] = com[:2] + vel[:2] / omega
+        t = walker.time
+        phase, tis = walker.phase, walker.time_in_step
+        # the phase (and so the push window) is known only after the walker's phase-end step:
+        # tick() does begin_tick + update; the push computed from the pre-tick phase would lag at
+        # phase boundaries, so it is taken after the tick (same phase/time_in_step as the LIPFM).
+        theta, rate = wb.theta.copy(), wb.theta_rate.copy()
+        if not walker.tick(dcm, theta, rate, out):
+            break
+        t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_step"]]
+        push = dist.force(t, phase, tis)
+        d.xfrc_applied[biped.pelvis, :2] = push
+        left[:] = (out[ix["left_foot_x"]], out[ix["left_foot_y"]], out[ix["left_foot_z"]])
+        right[:] = (out[ix["right_foot_x"]], out[ix["right_foot_y"]], out[ix["right_foot_z"]])
+        cmp = np.array((out[ix["cmp_x"]], out[ix["cmp_y"]]))
+        hip = np.array((out[ix["hip_accel_roll"]], out[ix["hip_accel_pitch"]]))
+        biped.foot_forces(forces)
+        wb.ankle_control(int(out[ix["support"]]), out[[ix["zmp_x"], ix["zmp_y"]]], forces)
+        wb.control(com, vel, d.xpos[biped.pelvis], cmp, hip, left, right, d.ctrl)
+
+        # log (at t, before the physics step)
+        fz = forces[:, 0].sum()
+        zmp_meas = (forces[:, 1].sum() / fz, forces[:, 2].sum() / fz) if fz > 1.0 else (np.nan, np.nan)
+        r = log[rows]
+        _fill_row(r, ch, ix, out, push, com, vel, theta, rate, zmp_meas, forces, wb, biped, d)
+        rows += 1
+        err = float(np.hypot(out[ix["dcm_error_x"]], out[ix["dcm_error_y"]]))
+        max_err = max(max_err, err)
+        zmp_out += int(out[ix["zmp_outside_support"]])
+        if out[ix["cmp_outside_support"]]:
+            cmp_out += 1
+            first_cmp_out = t if first_cmp_out is None else first_cmp_out
+
+        mujoco.mj_step(m, d)
+        if frame_callback is not None and k % frame_every == 0:
+            frame_callback(biped, t, push)
+        reason = None
+        if d.xpos[biped.pelvis][2] < settings.fall_pelvis_height:
+            reason = "pelvis below %.2f m" % settings.fall_pelvis_height
+        else:
+            body = biped.non_foot_ground_contact()
+            if body is not None:
+                reason = f"{body} touched the ground"
+        if reason is not None or not np.all(np.isfinite(d.qpos)):
+            fell, fall_time, fall_reason = True, float(t + tick), reason or "non-finite state"
+            break
+    wall = time.perf_counter() - start
+    stats = walker.stats()
+    finished = bool(stats["finished"]) and not fell
+    impulse = dist.applied_impulse()
+    summary = {
+        "finished": finished, "fell": fell, "recovered": finished and not fell,
+        "fall_time_s": fall_time, "fall_reason": fall_reason,
+        "end_time_s": float(log[rows - 1, 0]) if rows else 0.0, "max_dcm_error_m": max_err, "ticks": rows,
+        "controller_calls": stats["controller_calls"], "zmp_outside_support_ticks": zmp_out,
+        "cmp_outside_support_ticks": cmp_out, "first_cmp_outside_support_time_s": first_cmp_out,
+        "status_counts": stats["status_counts"], "applied_impulse_Ns": [float(impulse[0]), float(impulse[1])],
+        "push_start_time_s": dist.first_start_time(), "max_solve_time_us": stats["max_solve_time_us"],
+        "phase_start_times_s": stats["phase_start_times_s"], "plant": "mujoco full body",
+        "model": "gazelle_like.xml", "debris_count": settings.debris_count, "debris_seed": settings.debris_seed,
+    }
+    return Result(sc, controller.name, log[:rows].copy(), channels, walker.footholds(), walker.nominal_footholds(),
+                  walker.nominal_phase_start_times(), summary, wall)
+
+
+def _initial_feet(core):
+    half = 0.5 * core.robot.pelvis_width
+    ox, oy = core.gait.origin[0], core.gait.origin[1]
+    return np.array([ox, oy + half, 0.0]), np.array([ox, oy - half, 0.0])
+
+
+_COPY = ["t", "phase", "time_in_step", "step_duration", "dcm_error_x", "dcm_error_y", "dcm_x", "dcm_y",
+         "dcm_ref_x", "dcm_ref_y", "com_ref_x", "com_ref_y", "zmp_offset_x", "zmp_offset_y",
+         "step_position_change_x", "step_position_change_y", "dcm_offset_change_x", "dcm_offset_change_y",
+         "step_time_change", "hip_accel_cmd_roll", "hip_accel_cmd_pitch", "hip_accel_roll", "hip_accel_pitch",
+         "cmp_x", "cmp_y", "zmp_x", "zmp_y", "next_foothold_x", "next_foothold_y", "left_foot_x", "left_foot_y",
+         "left_foot_z", "right_foot_x", "right_foot_y", "right_foot_z", "support", "status", "sqp_iterations",
+         "qp_iterations", "solve_time_us", "zmp_outside_support", "cmp_outside_support"]
+
+
+def _fill_row(r, ch, ix, out, push, com, vel, theta, rate, zmp_meas, forces, wb, biped, d):
+    for n in _COPY:
+        r[ch[n]] = out[ix[n]]
+    r[ch["step"]] = out[ix["phase"]] - 1
+    r[ch["push_force_x"]], r[ch["push_force_y"]] = push[0], push[1]
+    r[ch["com_x"]], r[ch["com_y"]] = com[0], com[1]
+    r[ch["com_velocity_x"]], r[ch["com_velocity_y"]] = vel[0], vel[1]
+    r[ch["zmp_ref_x"]], r[ch["zmp_ref_y"]] = out[ix["support_foothold_x"]], out[ix["support_foothold_y"]]
+    r[ch["torso_roll"]], r[ch["torso_pitch"]] = d.qpos[biped.waist_qpos[0]], d.qpos[biped.waist_qpos[1]]
+    r[ch["torso_rate_roll"]], r[ch["torso_rate_pitch"]] = d.qvel[biped.waist_dof[0]], d.qvel[biped.waist_dof[1]]
+    r[ch["com_z"]] = com[2]
+    r[ch["pelvis_z"]] = d.xpos[biped.pelvis][2]
+    r[ch["measured_zmp_x"]], r[ch["measured_zmp_y"]] = zmp_meas
+    r[ch["foot_force_left"]], r[ch["foot_force_right"]] = forces[0, 0], forces[1, 0]
+    r[ch["com_des_x"]], r[ch["com_des_y"]] = wb.c_d
+    for s, name in (("l", "left"), ("r", "right")):
+        p = d.xpos[biped.feet[s]]
+        r[ch[f"{name}_sole_x"]], r[ch[f"{name}_sole_y"]] = p[0], p[1]
+        r[ch[f"{name}_sole_z"]] = p[2] - biped.ankle_height
