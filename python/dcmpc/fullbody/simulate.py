@@ -58,7 +58,7 @@ class FullBodySettings:
                 raise ScenarioError(key, f"must be {rng}")
 
 
-def model_xml(settings: FullBodySettings, x_range=(0.1, 1.1), y_range=(-0.25, 0.25)) -> Optional[str]:
+def model_xml(settings: FullBodySettings, x_range=(0.15, 1.0), y_range=(-0.25, 0.25)) -> Optional[str]:
     """The robot's MJCF with ``debris_count`` seeded random blocks added to the world (None: plain model)."""
     if settings.debris_count == 0:
         return None

@@ -1,0 +1,85 @@
+"""Full-body walk on the MuJoCo biped (dcmpc.fullbody): the model, the leg IK, a short headless
+walk with the NMPC, fall detection, the CLI's input errors. Skipped without mujoco."""
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco", reason="mujoco not installed (pip install '.[fullbody]' or '.[test]')")
+
+from dcmpc.fullbody.ik import leg_ik  # noqa: E402
+from dcmpc.fullbody.model import Biped  # noqa: E402
+from dcmpc.fullbody.simulate import FullBodySettings, model_xml, simulate_fullbody  # noqa: E402
+
+from conftest import run_cli  # noqa: E402
+
+SHORT = {"controller.type": "nmpc", "gait.number_of_steps": 2, "push.force": [0.0, 0.0]}
+
+
+def test_model_matches_the_lipfm_robot():
+    b = Biped()
+    assert b.mass == pytest.approx(44.0, abs=0.1)
+    assert b.foot_size == pytest.approx((0.18, 0.13))
+    assert b.model.nu == 14  # 2 waist + 2 x 6 leg servos
+    assert np.all(b.model.actuator_forcerange[:, 1] > 0)  # torque limits set
+
+
+def test_leg_ik_reaches_random_targets():
+    b = Biped()
+    m, d = b.model, b.data
+    rng = np.random.default_rng(3)
+    q = np.zeros(6)
+    for _ in range(20):
+        d.qpos[:3] = (rng.uniform(-0.1, 0.1), rng.uniform(-0.05, 0.05), rng.uniform(0.72, 0.8))
+        d.qpos[3:7] = (1, 0, 0, 0)
+        for side in "lr":
+            hip = d.qpos[:3] + b.hip_offset[side]
+            sole = np.array([rng.uniform(-0.15, 0.15), hip[1] + rng.uniform(-0.03, 0.03), rng.uniform(0.0, 0.1)])
+            ankle = sole + (0, 0, b.ankle_height)
+            leg_ik(hip, np.eye(3), ankle, np.eye(3), b.thigh, b.shank, q)
+            d.qpos[b.leg_qpos[side]] = q
+            mujoco.mj_kinematics(m, d)
+            np.testing.assert_allclose(d.xpos[b.feet[side]], ankle, atol=1e-9)
+            np.testing.assert_allclose(d.xmat[b.feet[side]].reshape(3, 3), np.eye(3), atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def short_walk():
+    return simulate_fullbody(None, SHORT)
+
+
+def test_short_fullbody_walk_with_nmpc_finishes_upright(short_walk):
+    s = short_walk.core_summary
+    assert s["recovered"] is True and s["fell"] is False and s["fall_reason"] is None
+    assert s["phase_start_times_s"] == pytest.approx(short_walk.nominal_phase_start_times[:-1].tolist(), abs=0.05)
+    # measured in MuJoCo (not the LIPFM): the COM stays near its height, the pelvis upright
+    assert np.all(np.abs(short_walk["com_z"] - 0.74) < 0.03)
+    # only one foot loaded: the measured centre of pressure lies inside that foot (contact physics)
+    left_only = (short_walk["foot_force_left"] > 10.0) & (short_walk["foot_force_right"] == 0.0)
+    right_only = (short_walk["foot_force_right"] > 10.0) & (short_walk["foot_force_left"] == 0.0)
+    assert left_only.sum() > 300 and right_only.sum() > 300  # both feet carried the robot alone
+    foot_x = np.where(left_only, short_walk["left_sole_x"], short_walk["right_sole_x"])
+    ok = left_only | right_only
+    assert np.all(np.abs(short_walk["measured_zmp_x"][ok] - foot_x[ok]) <= 0.09 + 1e-3)
+    # the walk went forward
+    assert short_walk["com_x"][-1] > 0.1
+
+
+def test_a_large_push_without_reaction_is_detected_as_a_fall():
+    r = simulate_fullbody(None, {"controller.type": "none", "gait.number_of_steps": 3, "push.force": [400.0, 0.0],
+                                 "push.step": 1})
+    s = r.core_summary
+    assert s["fell"] is True and s["recovered"] is False
+    assert s["fall_reason"] and s["fall_time_s"] > 0.7
+
+
+def test_debris_blocks_are_seeded():
+    a = model_xml(FullBodySettings(debris_count=5, debris_seed=1))
+    assert a == model_xml(FullBodySettings(debris_count=5, debris_seed=1))
+    assert a != model_xml(FullBodySettings(debris_count=5, debris_seed=2))
+    assert a.count('name="debris') == 5 and model_xml(FullBodySettings()) is None
+
+
+def test_cli_rejects_bad_fullbody_input():
+    p = run_cli("fullbody", "simulate", "--debris", "-1")
+    assert p.returncode == 2 and "fullbody.debris_count" in p.stderr and "Traceback" not in p.stderr
+    p = run_cli("fullbody")
+    assert p.returncode == 2 and "simulate or max-push" in p.stderr
