@@ -35,7 +35,7 @@ SETTLE_TIME = 0.5  # [s] standing on the initial pose before the walk starts (no
 SETTLE_DROP = 0.002  # [m]
 EXTRA_CHANNELS = ["com_z", "pelvis_z", "measured_zmp_x", "measured_zmp_y", "foot_force_left", "foot_force_right",
                   "com_des_x", "com_des_y", "left_sole_x", "left_sole_y", "left_sole_z",
-                  "right_sole_x", "right_sole_y", "right_sole_z"]
+                  "right_sole_x", "right_sole_y", "right_sole_z", "pelvis_roll", "pelvis_pitch"]
 
 
 @dataclass
@@ -164,7 +164,7 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
         hip = np.array((out[ix["hip_accel_roll"]], out[ix["hip_accel_pitch"]]))
         biped.foot_forces(forces)
         wb.ankle_control(int(out[ix["support"]]), out[[ix["zmp_x"], ix["zmp_y"]]], forces)
-        wb.control(com, vel, d.xpos[biped.pelvis], cmp, hip, left, right, d.ctrl)
+        wb.control(com, vel, d.xpos[biped.pelvis], d.xmat[biped.pelvis], cmp, hip, left, right, d.ctrl)
 
         # log (at t, before the physics step)
         fz = forces[:, 0].sum()
@@ -241,6 +241,9 @@ def _fill_row(r, ch, ix, out, push, com, vel, theta, rate, zmp_meas, forces, wb,
     r[ch["measured_zmp_x"]], r[ch["measured_zmp_y"]] = zmp_meas
     r[ch["foot_force_left"]], r[ch["foot_force_right"]] = forces[0, 0], forces[1, 0]
     r[ch["com_des_x"]], r[ch["com_des_y"]] = wb.c_d
+    R = d.xmat[biped.pelvis]  # row-major 3x3: roll = atan2(R21, R22), pitch = -asin(R20)
+    r[ch["pelvis_roll"]] = np.arctan2(R[7], R[8])
+    r[ch["pelvis_pitch"]] = -np.arcsin(max(-1.0, min(1.0, R[6])))
     for s, name in (("l", "left"), ("r", "right")):
         p = d.xpos[biped.feet[s]]
         r[ch[f"{name}_sole_x"]], r[ch[f"{name}_sole_y"]] = p[0], p[1]

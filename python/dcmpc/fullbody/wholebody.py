@@ -12,6 +12,8 @@
   and tau the measured servo torque, so the centre of pressure follows the command.
 * Torso: the waist (pitch/roll) tracks theta integrated from the walker's applied hip
   acceleration (the flywheel of the LIPFM); the walker receives this (theta, theta').
+* Pelvis posture: the pelvis orientation used in the IK integrates the measured pelvis roll/pitch
+  (times -``posture_gain``), so the ankle offsets do not leave the whole robot leaning.
 * Feet: the walker's left/right foot positions (swing curve to the adapted foothold, landing
   at the adapted touchdown time), flat, yaw 0; analytic leg IK (ik.py) for both legs.
 
@@ -23,9 +25,12 @@
 | ankle_damping      | N m s/rad | 100 | (0, 1e4]  | D of the ankle damping control (0: off)     |
 | ankle_return_time  | s     | 0.5     | (0, 10]   | T: the ankle offset returns to 0            |
 | ankle_offset_max   | rad   | 0.2     | [0, 0.5]  | clamp of the ankle target offset            |
+| posture_gain       | 1/s   | 10      | [0, 100]  | integral gain keeping the pelvis upright    |
+| ankle_torque       | -     | false   | bool      | loaded ankles torque-controlled to the commanded ZMP (instead of damping control) |
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,6 +49,8 @@ class WholeBodySettings:
     ankle_damping: float = 100.0
     ankle_return_time: float = 0.5
     ankle_offset_max: float = 0.2
+    posture_gain: float = 10.0
+    ankle_torque: bool = False
 
 
 class WholeBody:
@@ -61,8 +68,13 @@ class WholeBody:
         self._hip = np.zeros(3)
         self._ankle = np.zeros(3)
         self._pelvis = np.zeros(3)
+        self.tilt_cmd = np.zeros(2)  # (roll, pitch) of the pelvis in the IK [rad]
+        self._rot = np.eye(3)
+        self._off = np.zeros(3)
         self.ankle_offset = {"l": np.zeros(2), "r": np.zeros(2)}  # (pitch, roll) [rad]
         self._ankle_ids = {sd: (biped.leg_ctrl[sd][4], biped.leg_ctrl[sd][5]) for sd in "lr"}
+        self._tau_mode = np.zeros(2, dtype=bool)
+        self._tau_target = np.zeros((2, 2))
 
     def pose(self, pelvis: np.ndarray, left: np.ndarray, right: np.ndarray, theta: np.ndarray) -> None:
         """Set qpos to the pose with the pelvis at ``pelvis`` and the soles at left/right."""
@@ -75,11 +87,13 @@ class WholeBody:
             d.qpos[self.b.leg_qpos[side]] = self._q
         d.qpos[self.b.waist_qpos] = theta
 
-    def _leg(self, side: str, pelvis: np.ndarray, sole: np.ndarray, foot_rot: np.ndarray) -> np.ndarray:
-        np.add(pelvis, self.b.hip_offset[side], out=self._hip)
+    def _leg(self, side: str, pelvis: np.ndarray, sole: np.ndarray, foot_rot: np.ndarray,
+             pelvis_rot: np.ndarray = EYE) -> np.ndarray:
+        np.dot(pelvis_rot, self.b.hip_offset[side], out=self._off)
+        np.add(pelvis, self._off, out=self._hip)
         self._ankle[:] = sole
         self._ankle[2] += self.b.ankle_height
-        return leg_ik(self._hip, EYE, self._ankle, foot_rot, self.b.thigh, self.b.shank, self._q)
+        return leg_ik(self._hip, pelvis_rot, self._ankle, foot_rot, self.b.thigh, self.b.shank, self._q)
 
     def start(self, com: np.ndarray, pelvis_z: float) -> None:
         self.c_d[:] = com[:2]
@@ -87,12 +101,45 @@ class WholeBody:
         self.theta[:] = 0.0
         self.theta_rate[:] = 0.0
         self.pelvis_z = pelvis_z
+        self.tilt_cmd[:] = 0.0
         for v in self.ankle_offset.values():
             v[:] = 0.0
+
+    def ankle_torques(self, support: int, zmp: np.ndarray, forces: np.ndarray) -> None:
+        """Torque mode: every loaded foot gets the ankle torque that puts its centre of pressure at
+        its share of the commanded ZMP (double support: the ZMP split along the line between the
+        feet); stored as the servo target q + tau/kp + kv q'/kp (the servo then applies tau)."""
+        d, m = self.b.data, self.b.model
+        pl, pr = d.xpos[self.b.feet["l"]], d.xpos[self.b.feet["r"]]
+        fl, fr = forces[0, 0], forces[1, 0]
+        total = fl + fr
+        self._tau_mode[:] = False
+        if total < 50.0:
+            return
+        # centre of the feet weighted by the measured loads; each foot's COP moves with the ZMP error
+        cx = (fl * pl[0] + fr * pr[0]) / total
+        cy = (fl * pl[1] + fr * pr[1]) / total
+        ex, ey = zmp[0] - cx, zmp[1] - cy
+        half_x, half_y = 0.5 * self.b.foot_size[0] - 0.005, 0.5 * self.b.foot_size[1] - 0.005
+        for k, (side, f, p) in enumerate((("l", fl, pl), ("r", fr, pr))):
+            if f < 20.0:
+                continue
+            dx = min(half_x, max(-half_x, ex))
+            dy = min(half_y, max(-half_y, ey))
+            ip, ir = self._ankle_ids[side]
+            for j, (a, tau) in enumerate(((ip, dx * f), (ir, -dy * f))):
+                jnt = m.actuator_trnid[a, 0]
+                q, qd = d.qpos[m.jnt_qposadr[jnt]], d.qvel[m.jnt_dofadr[jnt]]
+                kp, kv = m.actuator_gainprm[a, 0], -m.actuator_biasprm[a, 2]
+                self._tau_target[k, j] = q + (tau + kv * qd) / kp
+                self._tau_mode[k] = True
 
     def ankle_control(self, support: int, zmp: np.ndarray, forces: np.ndarray) -> None:
         """Damping control of the stance ankle (support: 0 double, 1 left, 2 right)."""
         s, h, d = self.s, self.tick, self.b.data
+        if s.ankle_torque:
+            self.ankle_torques(support, zmp, forces)
+            return
         for k, side in enumerate("lr"):
             off = self.ankle_offset[side]
             stance = (support == 1 and side == "l") or (support == 2 and side == "r")
@@ -108,10 +155,22 @@ class WholeBody:
             else:
                 off -= h * off / s.ankle_return_time
 
-    def control(self, com: np.ndarray, com_vel: np.ndarray, pelvis: np.ndarray, cmp: np.ndarray,
-                hip_accel: np.ndarray, left: np.ndarray, right: np.ndarray, ctrl: np.ndarray) -> None:
-        """One tick: writes the actuator targets into ctrl."""
+    def control(self, com: np.ndarray, com_vel: np.ndarray, pelvis: np.ndarray, pelvis_mat: np.ndarray,
+                cmp: np.ndarray, hip_accel: np.ndarray, left: np.ndarray, right: np.ndarray, ctrl: np.ndarray) -> None:
+        """One tick: writes the actuator targets into ctrl (pelvis_mat: measured, row-major 9)."""
         h, s = self.tick, self.s
+        # pelvis posture: integral action on the measured roll (about x) and pitch (about y)
+        roll = math.atan2(pelvis_mat[7], pelvis_mat[8])
+        pitch = -math.asin(max(-1.0, min(1.0, pelvis_mat[6])))
+        self.tilt_cmd[0] -= s.posture_gain * h * roll
+        self.tilt_cmd[1] -= s.posture_gain * h * pitch
+        np.clip(self.tilt_cmd, -0.3, 0.3, out=self.tilt_cmd)
+        cr, sr = math.cos(self.tilt_cmd[0]), math.sin(self.tilt_cmd[0])
+        cp, sp = math.cos(self.tilt_cmd[1]), math.sin(self.tilt_cmd[1])
+        R = self._rot  # Ry(pitch) Rx(roll)
+        R[0, 0], R[0, 1], R[0, 2] = cp, sp * sr, sp * cr
+        R[1, 0], R[1, 1], R[1, 2] = 0.0, cr, -sr
+        R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
         # desired COM: LIPM under the commanded CMP + pull toward the measurement
         a = self.omega2 * (self.c_d - cmp)
         self.v_d += a * h
@@ -127,8 +186,11 @@ class WholeBody:
         p[1] = self.c_d[1] + (pelvis[1] - com[1])
         p[2] = self.pelvis_z
         for side, foot in (("l", left), ("r", right)):
-            self._leg(side, p, foot, EYE)
+            self._leg(side, p, foot, EYE, R)
             self._q[4] += self.ankle_offset[side][0]
             self._q[5] += self.ankle_offset[side][1]
+            k = 0 if side == "l" else 1
+            if s.ankle_torque and self._tau_mode[k]:
+                self._q[4], self._q[5] = self._tau_target[k]
             ctrl[self.b.leg_ctrl[side]] = self._q
         ctrl[self.b.waist_ctrl] = self.theta
