@@ -25,7 +25,7 @@
 | ankle_damping      | N m s/rad | 100 | (0, 1e4]  | D of the ankle damping control (0: off)     |
 | ankle_return_time  | s     | 0.5     | (0, 10]   | T: the ankle offset returns to 0            |
 | ankle_offset_max   | rad   | 0.2     | [0, 0.5]  | clamp of the ankle target offset            |
-| posture_gain       | 1/s   | 10      | [0, 100]  | integral gain keeping the pelvis upright    |
+| posture_gain       | 1/s   | 0       | [0, 100]  | integral gain keeping the pelvis upright (0: off; 10 removes the 5 deg drift of the flat walk but lowers the debris and push results) |
 | ankle_torque       | -     | false   | bool      | loaded ankles torque-controlled to the commanded ZMP (instead of damping control) |
 """
 from __future__ import annotations
@@ -49,7 +49,7 @@ class WholeBodySettings:
     ankle_damping: float = 100.0
     ankle_return_time: float = 0.5
     ankle_offset_max: float = 0.2
-    posture_gain: float = 10.0
+    posture_gain: float = 0.0
     ankle_torque: bool = False
 
 
