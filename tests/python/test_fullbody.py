@@ -83,3 +83,20 @@ def test_cli_rejects_bad_fullbody_input():
     assert p.returncode == 2 and "fullbody.debris_count" in p.stderr and "Traceback" not in p.stderr
     p = run_cli("fullbody")
     assert p.returncode == 2 and "simulate or max-push" in p.stderr
+
+
+def test_cli_fullbody_simulate_writes_the_lipfm_summary_fields(write, tmp_path):
+    import json
+
+    scenario = write("short.toml", "[gait]\nnumber_of_steps = 2\n[push]\nforce = [0.0, 0.0]\n")
+    out = tmp_path / "fb"
+    p = run_cli("fullbody", "simulate", scenario, "--controller", "nmpc", "--out", out, "--no-figure")
+    assert p.returncode == 0, p.stderr
+    s = json.loads((out / "summary.json").read_text())
+    lipfm = run_cli("simulate", scenario, "--controller", "nmpc", "--out", tmp_path / "lipfm", "--no-figure")
+    assert lipfm.returncode == 0, lipfm.stderr
+    ref = json.loads((tmp_path / "lipfm" / "summary.json").read_text())
+    assert set(ref) - set(s) == set()  # every LIPFM summary field is there
+    assert s["plant"] == "mujoco full body" and s["recovered"] is True
+    log = np.load(out / "log.npz")
+    assert {"dcm_x", "com_z", "measured_zmp_x", "pelvis_z"} <= set(log.files)
