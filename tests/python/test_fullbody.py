@@ -100,3 +100,11 @@ def test_cli_fullbody_simulate_writes_the_lipfm_summary_fields(write, tmp_path):
     assert s["plant"] == "mujoco full body" and s["recovered"] is True
     log = np.load(out / "log.npz")
     assert {"dcm_x", "com_z", "measured_zmp_x", "pelvis_z"} <= set(log.files)
+
+
+def test_bad_wholebody_settings_name_the_field():
+    from dcmpc.errors import ScenarioError
+    from dcmpc.fullbody.wholebody import WholeBodySettings
+
+    with pytest.raises(ScenarioError, match=r"fullbody\.wholebody\.ankle_return_time: must be in \(0, 10\] s"):
+        simulate_fullbody(None, SHORT, FullBodySettings(wholebody=WholeBodySettings(ankle_return_time=0.0)))

@@ -56,6 +56,7 @@ class FullBodySettings:
         for key, ok, rng in checks:
             if not ok:
                 raise ScenarioError(key, f"must be {rng}")
+        self.wholebody.validate()
 
 
 def model_xml(settings: FullBodySettings, x_range=(0.15, 1.0), y_range=(-0.25, 0.25)) -> Optional[str]:
@@ -116,18 +117,19 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     log = np.zeros((walker.max_ticks, len(channels)))
 
     # initial pose: feet on the plan's initial footholds, COM above the origin at com_height
-    lf = np.array([*walker.nominal_footholds()[0], 0.0])
     feet0 = _initial_feet(core)
     origin = np.array([core.gait.origin[0], core.gait.origin[1]])
-    pelvis = np.array([origin[0], origin[1], settings.wholebody.com_height + 0.06])
+    z_com = settings.wholebody.com_height if settings.wholebody.com_height is not None else core.robot.com_height
+    if not 0.6 <= z_com <= 0.8:
+        raise ScenarioError("robot.com_height", f"the full-body robot reaches COM heights in [0.6, 0.8] m, got {z_com}")
+    pelvis = np.array([origin[0], origin[1], z_com + 0.06])
     for _ in range(20):
         wb.pose(pelvis, feet0[0], feet0[1], np.zeros(2))
         mujoco.mj_forward(m, d)
-        err = np.array([origin[0], origin[1], settings.wholebody.com_height]) - biped.com()
+        err = np.array([origin[0], origin[1], z_com]) - biped.com()
         pelvis += err
         if np.max(np.abs(err)) < 1e-7:
             break
-    del lf
     d.ctrl[biped.leg_ctrl["l"]] = d.qpos[biped.leg_qpos["l"]]
     d.ctrl[biped.leg_ctrl["r"]] = d.qpos[biped.leg_qpos["r"]]
     d.ctrl[biped.waist_ctrl] = 0.0

@@ -19,10 +19,10 @@
 
 | setting            | unit  | default | range     | meaning                                    |
 |--------------------|-------|---------|-----------|--------------------------------------------|
-| com_height         | m     | 0.74    | (0.3, 1]  | COM height kept by the pelvis height       |
+| com_height         | m     | None    | [0.6, 0.8] | COM height kept by the pelvis height (None: the scenario's robot.com_height) |
 | com_blend          | 1/s   | 5       | [0, 1000] | pull of c_d toward the measured COM         |
 | velocity_blend     | 1/s   | 5       | [0, 1000] | pull of v_d toward the measured velocity    |
-| ankle_damping      | N m s/rad | 100 | (0, 1e4]  | D of the ankle damping control (0: off)     |
+| ankle_damping      | N m s/rad | 100 | [0, 1e4]  | D of the ankle damping control (0: off)     |
 | ankle_return_time  | s     | 0.5     | (0, 10]   | T: the ankle offset returns to 0            |
 | ankle_offset_max   | rad   | 0.2     | [0, 0.5]  | clamp of the ankle target offset            |
 | posture_gain       | 1/s   | 0       | [0, 100]  | integral gain keeping the pelvis upright (0: off; 10 removes the 5 deg drift of the flat walk but lowers the debris and push results) |
@@ -32,9 +32,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
+from ..errors import ScenarioError
 from .ik import leg_ik
 from .model import Biped
 
@@ -43,7 +45,7 @@ EYE = np.eye(3)
 
 @dataclass
 class WholeBodySettings:
-    com_height: float = 0.74
+    com_height: Optional[float] = None
     com_blend: float = 5.0
     velocity_blend: float = 5.0
     ankle_damping: float = 100.0
@@ -51,6 +53,20 @@ class WholeBodySettings:
     ankle_offset_max: float = 0.2
     posture_gain: float = 0.0
     ankle_torque: bool = False
+
+    def validate(self) -> None:
+        """Raises ScenarioError naming the field (``fullbody.wholebody.<name>``) and its range."""
+        checks = [("com_height", self.com_height is None or 0.6 <= self.com_height <= 0.8, "None or in [0.6, 0.8] m"),
+                  ("com_blend", 0.0 <= self.com_blend <= 1000.0, "in [0, 1000] 1/s"),
+                  ("velocity_blend", 0.0 <= self.velocity_blend <= 1000.0, "in [0, 1000] 1/s"),
+                  ("ankle_damping", 0.0 <= self.ankle_damping <= 1e4, "in [0, 1e4] N m s/rad"),
+                  ("ankle_return_time", 0.0 < self.ankle_return_time <= 10.0, "in (0, 10] s"),
+                  ("ankle_offset_max", 0.0 <= self.ankle_offset_max <= 0.5, "in [0, 0.5] rad"),
+                  ("posture_gain", 0.0 <= self.posture_gain <= 100.0, "in [0, 100] 1/s"),
+                  ("ankle_torque", isinstance(self.ankle_torque, bool), "a bool")]
+        for name, ok, rng in checks:
+            if not ok:
+                raise ScenarioError(f"fullbody.wholebody.{name}", f"must be {rng}, got {getattr(self, name)!r}")
 
 
 class WholeBody:
