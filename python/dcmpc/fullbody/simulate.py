@@ -149,11 +149,9 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
         com = biped.com().copy()
         vel = biped.com_velocity().copy()
         dcm[:] = com[:2] + vel[:2] / omega
-        t = walker.time
-        phase, tis = walker.phase, walker.time_in_step
-        # the phase (and so the push window) is known only after the walker's phase-end step:
-        # tick() does begin_tick + update; the push computed from the pre-tick phase would lag at
-        # phase boundaries, so it is taken after the tick (same phase/time_in_step as the LIPFM).
+        # The push is looked up with this tick's phase/time_in_step (known after the walker's
+        # phase-end step inside tick(), as in the LIPFM walk) and acts during the following
+        # physics step, so the measured DCM sees it one tick (1 ms) later than the LIPFM's does.
         theta, rate = wb.theta.copy(), wb.theta_rate.copy()
         if not walker.tick(dcm, theta, rate, out):
             break
