@@ -344,6 +344,22 @@ def _run_soak(args: argparse.Namespace) -> int:
     return EXIT_OK if rep["promises_hold"] else EXIT_INTERNAL
 
 
+# ------------------------------------------------------------------------------------ fullbody
+# (its own module, imported only when used: the MuJoCo extra is optional)
+
+
+def _add_fullbody(p: argparse.ArgumentParser) -> None:
+    from .fullbody.cli import add_arguments
+
+    add_arguments(p)
+
+
+def _run_fullbody(args: argparse.Namespace) -> int:
+    from .fullbody.cli import run
+
+    return run(args)
+
+
 # ------------------------------------------------------------------------------------ entry point
 
 #: command -> (help, add_arguments(parser), run(args) -> exit code)
@@ -359,6 +375,8 @@ COMMANDS: Dict[str, Tuple[str, Callable[[argparse.ArgumentParser], None], Callab
                   "sweep; writes results.json, results.md, the figures", _add_reproduce, _run_reproduce),
     "soak": ("random pushes through nmpc and baseline on a Dask sweep: crashes, non-finite values, commands "
              "outside limits, heap allocations, worst solve time", _add_soak, _run_soak),
+    "fullbody": ("full-body walk on a MuJoCo biped (extra [fullbody]): simulate (summary, log, video) or max-push",
+                 _add_fullbody, _run_fullbody),
 }
 
 
