@@ -66,7 +66,10 @@ class RiccatiBoxQpSolver {
   signed char state(int i, int j) const { return state_[static_cast<size_t>(i)][static_cast<size_t>(j)]; }
 
  private:
-  bool subproblem(const Problem& qp) noexcept;  // fills us_/xs_ (subproblem optimum), P_, p_
+  // Fills us_/xs_ (subproblem optimum), P_, p_, K_, k_. The backward recursion runs over stages
+  // `from`..0 only: stages after `from` kept their working set since the last call within this
+  // solve (same problem data), so their P_, p_, K_, k_ are still valid.
+  bool subproblem(const Problem& qp, int from) noexcept;
   std::array<std::array<signed char, NU>, MaxStages> state_{};
   bool have_state_ = false;
   int iterations_ = 0;
@@ -81,12 +84,15 @@ class RiccatiBoxQpSolver {
 // ------------------------------------------------------------------------------------------------
 
 template <int NX, int NU, int MaxStages>
-bool RiccatiBoxQpSolver<NX, NU, MaxStages>::subproblem(const Problem& qp) noexcept {
+bool RiccatiBoxQpSolver<NX, NU, MaxStages>::subproblem(const Problem& qp, int from) noexcept {
   const int H = qp.horizon;
-  P_[static_cast<size_t>(H)] = qp.QN;
-  p_[static_cast<size_t>(H)] = qp.qN;
+  if (from >= H - 1) {
+    from = H - 1;
+    P_[static_cast<size_t>(H)] = qp.QN;
+    p_[static_cast<size_t>(H)] = qp.qN;
+  }
   int free_idx[NU];
-  for (int i = H - 1; i >= 0; --i) {
+  for (int i = from; i >= 0; --i) {
     const auto& st = qp.stage[static_cast<size_t>(i)];
     const auto& s = state_[static_cast<size_t>(i)];
     const auto& P = P_[static_cast<size_t>(i + 1)];
@@ -196,9 +202,10 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, 
   }
   const double tol = 1e-12;
   StagewiseStatus status = StagewiseStatus::kIterationCap;
+  int dirty = H - 1;  // last stage whose working set changed since the last subproblem
   for (int it = 0; it < max_iterations; ++it) {
     iterations_ = it + 1;
-    if (!subproblem(qp)) {
+    if (!subproblem(qp, dirty)) {
       have_state_ = false;
       return StagewiseStatus::kFailed;
     }
@@ -233,6 +240,7 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, 
       state_[static_cast<size_t>(bi)][static_cast<size_t>(bj)] = bside;
       const auto& st = qp.stage[static_cast<size_t>(bi)];
       u_[static_cast<size_t>(bi)][bj] = bside < 0 ? st.lb[bj] : st.ub[bj];
+      dirty = bi;
       continue;
     }
     // subproblem optimum: u_ == us_; multipliers of the fixed inputs from the costate
@@ -255,6 +263,7 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, 
       break;
     }
     state_[static_cast<size_t>(ri)][static_cast<size_t>(rj)] = 0;
+    dirty = ri;
   }
   // states of the returned (feasible) inputs
   x_[0] = qp.x0;

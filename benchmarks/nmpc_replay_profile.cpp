@@ -1,0 +1,215 @@
+// Per-call cost of the NMPC (C++ only, no Python): the replay set of `dcmpc bench` (every 20th
+// controller call of a nominal walk and of three pushed walks: 470 N forward at step 2, t = 0;
+// 320 N +y at step 2, t = 0.1 s; 320 N -y at step 3, t = 0.2 s; all 0.05 s) and the default pushed
+// walk (200 N forward, step 2, t = 0). Per call: wall time (steady_clock) and, where the kernel
+// allows it (perf_event_open, user space only), the retired instructions, which do not depend on
+// what else runs on the machine. The profiling driver of docs/benchmarks.md ("Where the time goes").
+//
+//   nmpc_replay_profile [H=15] [repeats=3] [calls.csv]
+//     prints one JSON object (replay and walk: median/p90/p99/max of time [us] and instructions,
+//     SQP/QP iterations); with calls.csv, one line per replayed call of the first repeat:
+//     index, phase change, time_us, instructions, sqp, qp, status and the stage-0 command.
+//   Instruction counts on machines without a PMU: under callgrind, compute() alone is collected
+//   (valgrind --tool=callgrind --collect-atstart=no ...); with DCMPC_CALLGRIND_PER_CALL=1 and
+//   --combine-dumps=yes every call is one dump ("totals:" line per call, in call order: replay
+//   calls of all repeats, then the walk's calls).
+#include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
+#include "dcmpc/simulation/recording_controller.hpp"
+#include "dcmpc/simulation/walking_loop.hpp"
+
+#include <linux/perf_event.h>
+#include <sys/ioctl.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#if __has_include(<valgrind/callgrind.h>)
+#include <valgrind/callgrind.h>
+#define DCMPC_HAVE_CALLGRIND 1
+#endif
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+using namespace dcmpc;
+
+namespace {
+
+/// Retired user-space instructions of this thread (perf_event_open); -1 when unavailable.
+class InstructionCounter {
+ public:
+  InstructionCounter() {
+    perf_event_attr a;
+    std::memset(&a, 0, sizeof(a));
+    a.type = PERF_TYPE_HARDWARE;
+    a.size = sizeof(a);
+    a.config = PERF_COUNT_HW_INSTRUCTIONS;
+    a.disabled = 0;
+    a.exclude_kernel = 1;
+    a.exclude_hv = 1;
+    fd_ = static_cast<int>(syscall(SYS_perf_event_open, &a, 0, -1, -1, 0));
+  }
+  ~InstructionCounter() {
+    if (fd_ >= 0) close(fd_);
+  }
+  long long read_count() const {
+    long long v = -1;
+    if (fd_ < 0 || ::read(fd_, &v, sizeof(v)) != sizeof(v)) return -1;
+    return v;
+  }
+
+ private:
+  int fd_ = -1;
+};
+
+struct Call {
+  double time_us;
+  long long instructions;
+  int sqp, qp, status;
+};
+
+/// Times (and counts) each compute() of the wrapped controller.
+class TimedController final : public Controller {
+ public:
+  TimedController(Controller& inner, const InstructionCounter& ic, std::vector<Call>& calls)
+      : inner_(inner), ic_(ic), calls_(calls) {}
+  const char* name() const noexcept override { return inner_.name(); }
+  void reset() noexcept override { inner_.reset(); }
+  int horizon_length() const noexcept override { return inner_.horizon_length(); }
+  Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override {
+    const long long i0 = ic_.read_count();
+#ifdef DCMPC_HAVE_CALLGRIND
+    CALLGRIND_TOGGLE_COLLECT;
+#endif
+    const auto t0 = std::chrono::steady_clock::now();
+    const Status s = inner_.compute(in, out);
+    const auto t1 = std::chrono::steady_clock::now();
+#ifdef DCMPC_HAVE_CALLGRIND
+    CALLGRIND_TOGGLE_COLLECT;
+    if (per_call_dump) CALLGRIND_DUMP_STATS;
+#endif
+    const long long i1 = ic_.read_count();
+    calls_.push_back({std::chrono::duration<double, std::micro>(t1 - t0).count(), i0 >= 0 ? i1 - i0 : -1,
+                      out.sqp_iterations, out.qp_iterations, static_cast<int>(s)});
+    return s;
+  }
+
+ private:
+  static inline bool per_call_dump = std::getenv("DCMPC_CALLGRIND_PER_CALL") != nullptr;
+  Controller& inner_;
+  const InstructionCounter& ic_;
+  std::vector<Call>& calls_;
+};
+
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double pos = q / 100.0 * static_cast<double>(v.size() - 1);
+  const size_t i = static_cast<size_t>(pos);
+  const double f = pos - static_cast<double>(i);
+  return i + 1 < v.size() ? v[i] * (1.0 - f) + v[i + 1] * f : v[i];
+}
+
+void print_stats(const char* key, const std::vector<Call>& calls) {
+  std::vector<double> t, ins, sqp, qp;
+  for (const Call& c : calls) {
+    t.push_back(c.time_us);
+    ins.push_back(static_cast<double>(c.instructions));
+    sqp.push_back(c.sqp);
+    qp.push_back(c.qp);
+  }
+  std::printf("\"%s\": {\"calls\": %zu, \"median_us\": %.2f, \"p90_us\": %.2f, \"p99_us\": %.2f, \"max_us\": %.2f, "
+              "\"instr_median\": %.0f, \"instr_p90\": %.0f, \"instr_p99\": %.0f, \"instr_max\": %.0f, "
+              "\"instr_mean\": %.0f, \"sqp_median\": %.0f, \"sqp_max\": %.0f, \"qp_median\": %.0f, \"qp_p99\": %.0f, "
+              "\"qp_max\": %.0f}",
+              key, calls.size(), percentile(t, 50), percentile(t, 90), percentile(t, 99),
+              *std::max_element(t.begin(), t.end()), percentile(ins, 50), percentile(ins, 90), percentile(ins, 99),
+              *std::max_element(ins.begin(), ins.end()),
+              [&] { double s = 0; for (double x : ins) s += x; return s / static_cast<double>(ins.size()); }(),
+              percentile(sqp, 50), *std::max_element(sqp.begin(), sqp.end()), percentile(qp, 50),
+              percentile(qp, 99), *std::max_element(qp.begin(), qp.end()));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int H = argc > 1 ? std::atoi(argv[1]) : 15;
+  const int repeats = argc > 2 ? std::max(1, std::atoi(argv[2])) : 3;
+  const char* csv = argc > 3 ? argv[3] : nullptr;
+  RobotParameters robot;
+  GaitParameters gait;
+  LoopSettings settings;
+  NmpcParameters p;
+  p.horizon = H;
+  p.omega = robot.omega();
+  InstructionCounter ic;
+
+  // the recorded set (as python/dcmpc/experiments/bench.py: RECORDED_WALKS, every = 20)
+  struct Walk { Vec2 force; int step; double time; };
+  const Walk walks[] = {{Vec2(0, 0), 2, 0.0}, {Vec2(470, 0), 2, 0.0}, {Vec2(0, 320), 2, 0.1}, {Vec2(0, -320), 3, 0.2}};
+  std::vector<RecordedProblem> problems;
+  for (const Walk& w : walks) {
+    NmpcController inner(p);
+    RecordingController rec(inner, 20000, 20);
+    PushParameters push;
+    push.force = w.force;
+    push.step = w.step;
+    push.time_in_step = w.time;
+    WalkingSimulation sim(robot, gait, {push}, settings, rec);
+    sim.run();
+    problems.insert(problems.end(), rec.records().begin(), rec.records().end());
+  }
+  for (RecordedProblem& r : problems) r.input.horizon = r.has_horizon ? &r.horizon : nullptr;
+
+  std::vector<Call> replay, first;
+  replay.reserve(problems.size() * static_cast<size_t>(repeats));
+  std::vector<ControllerOutput> outs(problems.size());
+  {
+    NmpcController controller(p);
+    std::vector<Call> calls;
+    calls.reserve(problems.size());
+    TimedController timed(controller, ic, calls);
+    for (int r = 0; r < repeats; ++r) {
+      calls.clear();
+      timed.reset();
+      for (size_t k = 0; k < problems.size(); ++k) timed.compute(problems[k].input, outs[k]);
+      replay.insert(replay.end(), calls.begin(), calls.end());
+      if (r == 0) first = calls;
+    }
+  }
+  // the default pushed walk, timed per call inside the loop
+  std::vector<Call> walk;
+  bool recovered = true;
+  for (int r = 0; r < repeats; ++r) {
+    NmpcController controller(p);
+    TimedController timed(controller, ic, walk);
+    WalkingSimulation sim(robot, gait, {PushParameters{}}, settings, timed);
+    recovered = recovered && sim.run().recovered();
+  }
+  std::printf("{\"horizon\": %d, \"repeats\": %d, \"problems\": %zu, \"instructions_counted\": %s, ", H, repeats,
+              problems.size(), first.empty() || first[0].instructions < 0 ? "false" : "true");
+  print_stats("replay", replay);
+  std::printf(", ");
+  print_stats("walk", walk);
+  std::printf(", \"walk_recovered\": %s}\n", recovered ? "true" : "false");
+  if (csv) {
+    FILE* f = std::fopen(csv, "w");
+    if (!f) return 1;
+    std::fprintf(f, "k,phase_change,time_us,instructions,sqp,qp,status,pcx,pcy,hipr,hipp,dux,duy,dT\n");
+    int prev_phase = -1;
+    for (size_t k = 0; k < problems.size(); ++k) {
+      const ControllerInput& in = problems[k].input;
+      const ControllerOutput& o = outs[k];
+      std::fprintf(f, "%zu,%d,%.3f,%lld,%d,%d,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", k,
+                   in.phase != prev_phase ? 1 : 0, first[k].time_us, first[k].instructions, first[k].sqp, first[k].qp,
+                   first[k].status, o.zmp_offset.x(), o.zmp_offset.y(), o.hip_acceleration.x(), o.hip_acceleration.y(),
+                   o.step_position_change.x(), o.step_position_change.y(), o.step_time_change);
+      prev_phase = in.phase;
+    }
+    std::fclose(f);
+  }
+  return 0;
+}
