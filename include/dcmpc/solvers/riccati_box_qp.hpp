@@ -66,9 +66,9 @@ class RiccatiBoxQpSolver {
   signed char state(int i, int j) const { return state_[static_cast<size_t>(i)][static_cast<size_t>(j)]; }
 
  private:
-  // Fills us_/xs_ (subproblem optimum), P_, p_, K_, k_. The backward recursion runs over stages
+  // Fills us_/xs_ (subproblem optimum), P_, p_, factor_. The backward recursion runs over stages
   // `from`..0 only: stages after `from` kept their working set since the last call within this
-  // solve (same problem data), so their P_, p_, K_, k_ are still valid.
+  // solve (same problem data), so their P_, p_, factor_ are still valid.
   bool subproblem(const Problem& qp, int from) noexcept;
   std::array<std::array<signed char, NU>, MaxStages> state_{};
   bool have_state_ = false;
@@ -77,8 +77,20 @@ class RiccatiBoxQpSolver {
   std::array<VecX, MaxStages + 1> x_{}, xs_{};
   std::array<Eigen::Matrix<double, NX, NX>, MaxStages + 1> P_{};
   std::array<VecX, MaxStages + 1> p_{};
-  std::array<Eigen::Matrix<double, NU, NX>, MaxStages> K_{};  // full-size feedback (zero rows: fixed)
-  std::array<VecU, MaxStages> k_{};
+  // Per stage of the last backward recursion: the fixed inputs' values, the free indices, the
+  // Cholesky factor of the free block of Quu and Y = L^{-1} [Qux_F  qu_F].
+  struct StageFactor {
+    VecU ufix = VecU::Zero();
+    int free_idx[NU] = {};
+    int m = 0;
+    double L[NU][NU] = {};
+    double inv_diag[NU] = {};
+    double Y[NU][NX + 1] = {};
+  };
+  std::array<StageFactor, MaxStages> factor_{};
+  std::array<VecU, MaxStages> g_{};  // gradient of the cost w.r.t. u_i at the subproblem optimum
+ public:
+  double release_fraction_ = 0.0;  // experiment
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -91,88 +103,109 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::subproblem(const Problem& qp, int fr
     P_[static_cast<size_t>(H)] = qp.QN;
     p_[static_cast<size_t>(H)] = qp.qN;
   }
-  int free_idx[NU];
   for (int i = from; i >= 0; --i) {
     const auto& st = qp.stage[static_cast<size_t>(i)];
     const auto& s = state_[static_cast<size_t>(i)];
     const auto& P = P_[static_cast<size_t>(i + 1)];
     const auto& p = p_[static_cast<size_t>(i + 1)];
-    VecU ufix;
+    StageFactor& f = factor_[static_cast<size_t>(i)];
+    VecU& ufix = f.ufix;
     int m = 0;
     for (int j = 0; j < NU; ++j) {
       ufix[j] = s[static_cast<size_t>(j)] < 0 ? st.lb[j] : (s[static_cast<size_t>(j)] > 0 ? st.ub[j] : 0.0);
-      if (s[static_cast<size_t>(j)] == 0) free_idx[m++] = j;
+      if (s[static_cast<size_t>(j)] == 0) f.free_idx[m++] = j;
     }
-    const VecX cw = st.c + st.B * ufix;              // affine part of the dynamics with fixed inputs
-    const VecX lam = P * cw + p;                     // costate contribution of the affine part
+    f.m = m;
+    const VecX cw = st.c + st.B * ufix;  // affine part of the dynamics with the fixed inputs
+    const VecX lam = P * cw + p;         // costate contribution of the affine part
     const Eigen::Matrix<double, NX, NU> PB = P * st.B;
-    const Eigen::Matrix<double, NU, NU> Quu = st.R + st.B.transpose() * PB;
-    const Eigen::Matrix<double, NU, NX> Qux = st.S + PB.transpose() * st.A;
-    const Eigen::Matrix<double, NX, NX> Qxx = st.Q + st.A.transpose() * P * st.A;
-    const VecU qu = st.r + st.R * ufix + st.B.transpose() * lam;
-    const VecX qx = st.q + st.S.transpose() * ufix + st.A.transpose() * lam;
-    auto& K = K_[static_cast<size_t>(i)];
-    auto& k = k_[static_cast<size_t>(i)];
-    K.setZero();
-    k = ufix;  // fixed rows: the bound value; free rows: filled below
-    Eigen::Matrix<double, NX, NX> Pi = Qxx;
-    VecX pi = qx;
+    const Eigen::Matrix<double, NX, NX> PA = P * st.A;
+    Eigen::Matrix<double, NX, NX> Pi = st.Q + st.A.transpose() * PA;  // Qxx
+    VecX pi = st.q + st.S.transpose() * ufix + st.A.transpose() * lam;  // qx
     if (m > 0) {
-      // Gather the free block and factorise it in place (small dense Cholesky, m <= NU; plain
-      // loops are faster than Eigen's general solvers at this size).
-      double L[NU][NU];
-      double rhs[NU][NX + 1];  // columns: Qux rows (NX), then qu
+      // Free block only: Quu_FF (lower triangle) = R_FF + B_F' P B_F, Qux_F = S_F + B_F' P A,
+      // qu_F = r_F + R_F. ufix + B_F' lam. Cholesky Quu_FF = L L' in place, then
+      // Y = L^{-1} [Qux_F  qu_F] by forward substitution: P = Qxx - Y_x' Y_x, p = qx - Y_x' y_u;
+      // the forward pass gets u_F = -L^{-T} (Y_x x + y_u) (plain loops: faster than Eigen's
+      // general solvers at m <= NU).
+      auto& L = f.L;
+      auto& Y = f.Y;
       for (int a = 0; a < m; ++a) {
-        for (int b = 0; b <= a; ++b) L[a][b] = Quu(free_idx[a], free_idx[b]);
-        for (int c = 0; c < NX; ++c) rhs[a][c] = Qux(free_idx[a], c);
-        rhs[a][NX] = qu[free_idx[a]];
+        const int ja = f.free_idx[a];
+        for (int b = 0; b <= a; ++b) {
+          const int jb = f.free_idx[b];
+          double v = st.R(ja, jb);
+          for (int r = 0; r < NX; ++r) v += st.B(r, ja) * PB(r, jb);
+          L[a][b] = v;
+        }
+        for (int c = 0; c < NX; ++c) {
+          double v = st.S(ja, c);
+          for (int r = 0; r < NX; ++r) v += PB(r, ja) * st.A(r, c);
+          Y[a][c] = v;
+        }
+        double v = st.r[ja] + st.R.row(ja).dot(ufix);
+        for (int r = 0; r < NX; ++r) v += st.B(r, ja) * lam[r];
+        Y[a][NX] = v;
       }
       for (int a = 0; a < m; ++a) {
         for (int b = 0; b < a; ++b) {
           double v = L[a][b];
           for (int c = 0; c < b; ++c) v -= L[a][c] * L[b][c];
-          L[a][b] = v / L[b][b];
+          L[a][b] = v * f.inv_diag[b];
         }
         double d = L[a][a];
         for (int c = 0; c < a; ++c) d -= L[a][c] * L[a][c];
         if (!(d > 1e-300)) return false;
         L[a][a] = std::sqrt(d);
-      }
-      // solve L L' X = rhs (all NX + 1 columns at once), then K_F = -X(:, 0..NX-1), k_F = -X(:, NX)
-      for (int col = 0; col <= NX; ++col) {
-        for (int a = 0; a < m; ++a) {
-          double v = rhs[a][col];
-          for (int c = 0; c < a; ++c) v -= L[a][c] * rhs[c][col];
-          rhs[a][col] = v / L[a][a];
-        }
-        for (int a = m - 1; a >= 0; --a) {
-          double v = rhs[a][col];
-          for (int c = a + 1; c < m; ++c) v -= L[c][a] * rhs[c][col];
-          rhs[a][col] = v / L[a][a];
+        f.inv_diag[a] = 1.0 / L[a][a];
+        for (int col = 0; col <= NX; ++col) {
+          double v = Y[a][col];
+          for (int c = 0; c < a; ++c) v -= L[a][c] * Y[c][col];
+          Y[a][col] = v * f.inv_diag[a];
         }
       }
-      for (int a = 0; a < m; ++a) {
-        const int j = free_idx[a];
-        for (int c = 0; c < NX; ++c) K(j, c) = -rhs[a][c];
-        k[j] = -rhs[a][NX];
-      }
-      // P = Qxx + Qux_F' K_F,  p = qx + Qux_F' k_F  (K, k are zero / the bound value on fixed rows)
-      for (int a = 0; a < m; ++a) {
-        const int j = free_idx[a];
-        for (int r = 0; r < NX; ++r) {
-          for (int c = 0; c < NX; ++c) Pi(r, c) += Qux(j, r) * K(j, c);
-          pi[r] += Qux(j, r) * k[j];
+      for (int r = 0; r < NX; ++r) {
+        for (int c = 0; c <= r; ++c) {
+          double v = 0.0;
+          for (int a = 0; a < m; ++a) v += Y[a][r] * Y[a][c];
+          Pi(r, c) -= v;
         }
+        double v = 0.0;
+        for (int a = 0; a < m; ++a) v += Y[a][r] * Y[a][NX];
+        pi[r] -= v;
       }
     }
-    P_[static_cast<size_t>(i)] = 0.5 * (Pi + Pi.transpose());
+    // symmetric by construction: mirror the lower triangle
+    for (int r = 0; r < NX; ++r)
+      for (int c = r + 1; c < NX; ++c) Pi(r, c) = (m > 0 ? Pi(c, r) : 0.5 * (Pi(r, c) + Pi(c, r)));
+    if (m == 0)
+      for (int r = 0; r < NX; ++r)
+        for (int c = 0; c < r; ++c) Pi(r, c) = Pi(c, r);
+    P_[static_cast<size_t>(i)] = Pi;
     p_[static_cast<size_t>(i)] = pi;
   }
   xs_[0] = qp.x0;
   for (int i = 0; i < H; ++i) {
     const auto& st = qp.stage[static_cast<size_t>(i)];
-    us_[static_cast<size_t>(i)] = K_[static_cast<size_t>(i)] * xs_[static_cast<size_t>(i)] + k_[static_cast<size_t>(i)];
-    xs_[static_cast<size_t>(i + 1)] = st.A * xs_[static_cast<size_t>(i)] + st.B * us_[static_cast<size_t>(i)] + st.c;
+    const StageFactor& f = factor_[static_cast<size_t>(i)];
+    VecU& u = us_[static_cast<size_t>(i)];
+    const VecX& x = xs_[static_cast<size_t>(i)];
+    u = f.ufix;
+    if (f.m > 0) {
+      double w[NU];
+      for (int a = 0; a < f.m; ++a) {
+        double v = f.Y[a][NX];
+        for (int c = 0; c < NX; ++c) v += f.Y[a][c] * x[c];
+        w[a] = v;
+      }
+      for (int a = f.m - 1; a >= 0; --a) {
+        double v = w[a];
+        for (int c = a + 1; c < f.m; ++c) v -= f.L[c][a] * w[c];
+        w[a] = v * f.inv_diag[a];
+        u[f.free_idx[a]] = -w[a];
+      }
+    }
+    xs_[static_cast<size_t>(i + 1)] = st.A * x + st.B * u + st.c;
   }
   return true;
 }
@@ -244,26 +277,50 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, 
       continue;
     }
     // subproblem optimum: u_ == us_; multipliers of the fixed inputs from the costate
-    int ri = -1, rj = -1;
+    int ri = -1;
     double worst = 0.0, scale = 0.0;
     for (int i = 0; i < H; ++i) {
+      const StageFactor& f = factor_[static_cast<size_t>(i)];
+      if (f.m == NU) continue;  // no fixed input (the free rows of dJ/du are zero)
       const auto& st = qp.stage[static_cast<size_t>(i)];
       const VecX lam = P_[static_cast<size_t>(i + 1)] * xs_[static_cast<size_t>(i + 1)] + p_[static_cast<size_t>(i + 1)];
-      const VecU g = st.R * us_[static_cast<size_t>(i)] + st.S * xs_[static_cast<size_t>(i)] + st.r + st.B.transpose() * lam;
-      scale = std::max(scale, g.cwiseAbs().maxCoeff());
+      const VecU& u = us_[static_cast<size_t>(i)];
+      const VecX& x = xs_[static_cast<size_t>(i)];
+      VecU& g = g_[static_cast<size_t>(i)];
       for (int j = 0; j < NU; ++j) {
         const signed char s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
-        if (s == 0 || st.lb[j] == st.ub[j]) continue;
-        const double viol = s < 0 ? -g[j] : g[j];
-        if (viol > worst) { worst = viol; ri = i; rj = j; }
+        if (s == 0) continue;
+        // dJ/du_j = R_j. u + S_j. x + r_j + B_.j' lam  (fixed rows only)
+        const double gj = st.R.row(j).dot(u) + st.S.row(j).dot(x) + st.r[j] + st.B.col(j).dot(lam);
+        g[j] = gj;
+        scale = std::max(scale, std::abs(gj));
+        if (st.lb[j] == st.ub[j]) continue;
+        const double viol = s < 0 ? -gj : gj;
+        if (viol > worst) { worst = viol; ri = i; }
       }
     }
-    if (ri < 0 || worst <= 1e-12 * (1.0 + scale)) {
+    const double release_tol = 1e-12 * (1.0 + scale);
+    if (ri < 0 || worst <= release_tol) {
       status = StagewiseStatus::kSolved;
       break;
     }
-    state_[static_cast<size_t>(ri)][static_cast<size_t>(rj)] = 0;
-    dirty = ri;
+    // Release every bound whose multiplier has the wrong sign (one iteration instead of one per
+    // bound; the next step is still a descent direction from this feasible point).
+    dirty = -1;
+    for (int i = 0; i < H; ++i) {
+      if (factor_[static_cast<size_t>(i)].m == NU) continue;
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      const VecU& g = g_[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        signed char& s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        if (s == 0 || st.lb[j] == st.ub[j]) continue;
+        const double viol = s < 0 ? -g[j] : g[j];
+        if (viol > release_fraction_ * worst && viol > release_tol) {
+          s = 0;
+          dirty = i;
+        }
+      }
+    }
   }
   // states of the returned (feasible) inputs
   x_[0] = qp.x0;

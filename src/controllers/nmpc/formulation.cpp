@@ -50,14 +50,21 @@ Vec2 NmpcFormulation::stage_cmp(const Eigen::VectorXd& v, int i) const {
               v[index(i, kZmpY)] + p_.cmp_per_hip_accel[0] * v[index(i, kHipRoll)]);
 }
 
+double NmpcFormulation::stage_growth(const Eigen::VectorXd& v, int i) const {
+  return E_[static_cast<size_t>(i)] * std::exp(p_.omega * v[kStageSize * i + kTime]);  // E e^{omega dT}
+}
+
 LinearisedRelation NmpcFormulation::linearise_relation(const Eigen::VectorXd& v, int i, int a) const {
+  return linearise_relation(v, i, a, stage_growth(v, i));
+}
+
+LinearisedRelation NmpcFormulation::linearise_relation(const Eigen::VectorXd& v, int i, int a, double EeT) const {
   const int o = kStageSize * i;
   const double k = a == 0 ? p_.cmp_per_hip_accel[1] : p_.cmp_per_hip_accel[0];  // x: pitch, y: roll
   LinearisedRelation L;
   L.dT_bar = v[o + kTime];
   L.c_bar = v[o + kZmpX + a] + k * v[o + (a == 0 ? kHipPitch : kHipRoll)];
   L.xi_bar = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
-  const double EeT = E_[static_cast<size_t>(i)] * std::exp(p_.omega * L.dT_bar);  // E e^{omega dT}
   const double r = r_[static_cast<size_t>(i)][a];
   L.rhs = r * (EeT - E_[static_cast<size_t>(i)]) + (L.xi_bar - L.c_bar) * EeT + L.c_bar;
   L.gT = p_.omega * EeT * (r + L.xi_bar - L.c_bar);
@@ -406,20 +413,22 @@ void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) 
       st.lb[q] = lb_[o + kReducedToFull[q]];
       st.ub[q] = ub_[o + kReducedToFull[q]];
     }
+    const double EeT = stage_growth(v, i);  // shared by both axes
     for (int a = 0; a < 2; ++a) {
-      // delta_b_{i,a} = e0 + gx x_{i,a} + rho_u . u_i   (the linearised relation)
-      const LinearisedRelation L = linearise_relation(v, i, a);
+      // delta_b_{i,a} = e0 + gx x_{i,a} + rho_u . u_i   (the linearised relation); rho_u has four
+      // nonzeros (dT, p_c, hip, du of axis a): the rank-one terms touch only those entries
+      const LinearisedRelation L = linearise_relation(v, i, a, EeT);
       const double gT = L.gT, gc = L.gc, gx = L.gx;
       const double e0 = L.rhs - gT * L.dT_bar - gc * L.c_bar - gx * L.xi_bar;
-      Eigen::Matrix<double, kReducedStageSize, 1> ru = Eigen::Matrix<double, kReducedStageSize, 1>::Zero();
-      ru[kRTime] = gT;
-      ru[zmp_of_axis[a]] = gc;
-      ru[hip_of_axis[a]] = gc * k[a];
-      ru[step_of_axis[a]] = -1.0;
+      const int idx[4] = {kRTime, zmp_of_axis[a], hip_of_axis[a], step_of_axis[a]};
+      const double ru[4] = {gT, gc, gc * k[a], -1.0};
       const double Wb2 = 2.0 * W.dcm_offset[a];
-      st.R.noalias() += Wb2 * ru * ru.transpose();
-      st.r.noalias() += Wb2 * e0 * ru;
-      st.S.col(a).noalias() += Wb2 * gx * ru;
+      for (int b = 0; b < 4; ++b) {
+        const double wr = Wb2 * ru[b];
+        for (int c = 0; c < 4; ++c) st.R(idx[b], idx[c]) += wr * ru[c];
+        st.r[idx[b]] += wr * e0;
+        st.S(idx[b], a) += wr * gx;
+      }
       st.Q(a, a) += Wb2 * gx * gx;
       st.q[a] += Wb2 * e0 * gx;
     }

@@ -90,6 +90,10 @@ class NmpcFormulation {
 
   /// The relation of stage i, axis a (0 = x, 1 = y) linearised at v.
   LinearisedRelation linearise_relation(const Eigen::VectorXd& v, int i, int a) const;
+  /// The same with E_i e^{omega dT_bar} given (it is shared by both axes of a stage).
+  LinearisedRelation linearise_relation(const Eigen::VectorXd& v, int i, int a, double EeT) const;
+  /// E_i e^{omega dT_bar_i}: the growth factor of stage i at the iterate v.
+  double stage_growth(const Eigen::VectorXd& v, int i) const;
 
   /// Residual of all equalities at v (4H values: dynamics x,y then end-of-step x,y per stage).
   void residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::VectorXd> out) const;
