@@ -10,10 +10,14 @@
 //
 // Method: primal active set over the input bounds, as BoxQpSolver, but every subproblem (free
 // inputs optimal, fixed inputs at their bounds) is solved by one backward Riccati recursion and
-// one forward pass: O(H (NU^3 + NU^2 NX)) per iteration instead of O((NU H)^3). Multipliers of the
-// fixed inputs come from the costate lambda_{i+1} = P_{i+1} x_{i+1} + p_{i+1}:
+// one forward pass: O(H (NU^3 + NU^2 NX)) per iteration instead of O((NU H)^3). After a
+// working-set change at stage k only stages k..0 are recomputed (the later stages' factors are
+// still valid). One blocking bound is added per iteration; at a subproblem optimum every bound
+// whose multiplier has the wrong sign is released at once. Multipliers of the fixed inputs come
+// from the costate lambda_{i+1} = P_{i+1} x_{i+1} + p_{i+1}:
 //   dJ/du_i = R_i u_i + S_i x_i + r_i + B_i' lambda_{i+1}.
 // The working set is warm-started from the previous solve. Fixed-size storage, no allocation.
+// docs/solver.md has the details and the cost.
 #include <Eigen/Core>
 
 #include <algorithm>
@@ -89,8 +93,6 @@ class RiccatiBoxQpSolver {
   };
   std::array<StageFactor, MaxStages> factor_{};
   std::array<VecU, MaxStages> g_{};  // gradient of the cost w.r.t. u_i at the subproblem optimum
- public:
-  double release_fraction_ = 0.0;  // experiment
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -315,7 +317,7 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, 
         signed char& s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
         if (s == 0 || st.lb[j] == st.ub[j]) continue;
         const double viol = s < 0 ? -g[j] : g[j];
-        if (viol > release_fraction_ * worst && viol > release_tol) {
+        if (viol > release_tol) {
           s = 0;
           dirty = i;
         }
