@@ -177,12 +177,9 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::subproblem(const Problem& qp, int fr
         pi[r] -= v;
       }
     }
-    // symmetric by construction: mirror the lower triangle
+    // symmetric: the lower triangle is the result, mirror it
     for (int r = 0; r < NX; ++r)
-      for (int c = r + 1; c < NX; ++c) Pi(r, c) = (m > 0 ? Pi(c, r) : 0.5 * (Pi(r, c) + Pi(c, r)));
-    if (m == 0)
-      for (int r = 0; r < NX; ++r)
-        for (int c = 0; c < r; ++c) Pi(r, c) = Pi(c, r);
+      for (int c = r + 1; c < NX; ++c) Pi(r, c) = Pi(c, r);
     P_[static_cast<size_t>(i)] = Pi;
     p_[static_cast<size_t>(i)] = pi;
   }
