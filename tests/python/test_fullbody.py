@@ -108,3 +108,32 @@ def test_bad_wholebody_settings_name_the_field():
 
     with pytest.raises(ScenarioError, match=r"fullbody\.wholebody\.ankle_return_time: must be in \(0, 10\] s"):
         simulate_fullbody(None, SHORT, FullBodySettings(wholebody=WholeBodySettings(ankle_return_time=0.0)))
+    with pytest.raises(ScenarioError, match=r"fullbody\.wholebody\.zmp_integral: must be in \[0, 100\] 1/s"):
+        WholeBodySettings(zmp_integral=-1.0).validate()
+
+
+def test_zmp_stabiliser_moves_the_cmp_against_a_zmp_running_ahead():
+    """A measured centre of pressure 1 cm ahead (+x) and 1 cm left (+y) of the command: after
+    0.5 s the integral shifts the CMP the desired COM is integrated under backward and right
+    (so the COM accelerates toward the lead), by at most zmp_integral_max."""
+    from dcmpc.fullbody.wholebody import WholeBody, WholeBodySettings
+
+    b = Biped()
+    s = WholeBodySettings(zmp_integral=20.0, zmp_integral_max=0.05)
+    wb = WholeBody(b, 3.6, 0.001, s)
+    wb.start(np.array([0.0, 0.0, 0.74]), 0.8)
+    zmp_cmd = np.array([0.05, 0.10])
+    forces = np.array([[400.0, 400.0 * 0.06, 400.0 * 0.11], [0.0, 0.0, 0.0]])
+    for _ in range(500):
+        wb.stabilise(zmp_cmd, forces)
+    np.testing.assert_allclose(wb.zmp_err, [0.01, 0.01], atol=1e-6)
+    assert 0.0 < wb.zmp_int[0] <= 0.05 and 0.0 < wb.zmp_int[1] <= 0.05
+    ctrl = np.zeros(b.model.nu)
+    mujoco.mj_forward(b.model, b.data)
+    wb.control(np.array([0.0, 0.0, 0.74]), np.zeros(3), b.data.xpos[b.pelvis], b.data.xmat[b.pelvis], zmp_cmd,
+               np.zeros(2), np.array([0.0, 0.11, 0.0]), np.array([0.0, -0.11, 0.0]), ctrl)
+    np.testing.assert_allclose(wb.p_eff, zmp_cmd - wb.zmp_int)
+    # unloaded feet (flight, fz < 50 N): the stabiliser holds its state
+    held = wb.zmp_int.copy()
+    wb.stabilise(zmp_cmd, np.zeros((2, 3)))
+    np.testing.assert_array_equal(wb.zmp_int, held)

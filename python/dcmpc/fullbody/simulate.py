@@ -161,9 +161,13 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
         left[:] = (out[ix["left_foot_x"]], out[ix["left_foot_y"]], out[ix["left_foot_z"]])
         right[:] = (out[ix["right_foot_x"]], out[ix["right_foot_y"]], out[ix["right_foot_z"]])
         cmp = np.array((out[ix["cmp_x"]], out[ix["cmp_y"]]))
+        wb.swing(int(out[ix["support"]]), tis, out[ix["step_duration"]],
+                 out[[ix["swing_target_x"], ix["swing_target_y"]]], left, right)
         hip = np.array((out[ix["hip_accel_roll"]], out[ix["hip_accel_pitch"]]))
         biped.foot_forces(forces)
-        wb.ankle_control(int(out[ix["support"]]), out[[ix["zmp_x"], ix["zmp_y"]]], forces)
+        zmp_cmd = out[[ix["zmp_x"], ix["zmp_y"]]]
+        wb.stabilise(zmp_cmd, forces)
+        wb.ankle_control(int(out[ix["support"]]), zmp_cmd, forces)
         wb.control(com, vel, d.xpos[biped.pelvis], d.xmat[biped.pelvis], cmp, hip, left, right, d.ctrl)
 
         # log (at t, before the physics step)

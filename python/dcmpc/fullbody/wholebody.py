@@ -14,8 +14,12 @@
   acceleration (the flywheel of the LIPFM); the walker receives this (theta, theta').
 * Pelvis posture: the pelvis orientation used in the IK integrates the measured pelvis roll/pitch
   (times -``posture_gain``), so the ankle offsets do not leave the whole robot leaning.
-* Feet: the walker's left/right foot positions (swing curve to the adapted foothold, landing
-  at the adapted touchdown time), flat, yaw 0; analytic leg IK (ik.py) for both legs.
+* COM-ZMP stabiliser (stabilise()): the measured centre of pressure minus the commanded ZMP,
+  low-passed, and its integral shift the CMP the desired COM is integrated under (a ZMP running
+  ahead accelerates the COM forward); removes the lag of the robot behind the pattern.
+* Feet: the walker's swing curve to the adapted foothold, landing at the adapted touchdown time,
+  or with ``soft_landing`` a minimum-jerk path to the same target landing at zero velocity
+  (swing()); flat, yaw 0; analytic leg IK (ik.py) for both legs.
 
 | setting            | unit  | default | range     | meaning                                    |
 |--------------------|-------|---------|-----------|--------------------------------------------|
@@ -27,6 +31,13 @@
 | ankle_offset_max   | rad   | 0.2     | [0, 0.5]  | clamp of the ankle target offset            |
 | posture_gain       | 1/s   | 0       | [0, 100]  | integral gain keeping the pelvis upright (0: off; 10 removes the 5 deg drift of the flat walk but lowers the debris and push results) |
 | ankle_torque       | -     | false   | bool      | loaded ankles torque-controlled to the commanded ZMP (instead of damping control) |
+| zmp_gain           | -     | 0       | [0, 10]   | proportional gain of the COM-ZMP stabiliser (CMP shift per m of ZMP error) |
+| zmp_integral       | 1/s   | 20      | [0, 100]  | integral gain of the COM-ZMP stabiliser (0: off) |
+| zmp_filter         | s     | 0.01    | [0, 1]    | time constant of the low-pass on the ZMP error |
+| zmp_integral_max   | m     | 0.05    | [0, 0.1]  | clamp of the integral's CMP shift            |
+| zmp_error_clip     | m     | 0.1     | [0, 0.2]  | per-sample clip of the ZMP error             |
+| soft_landing       | -     | true    | bool      | minimum-jerk swing foot landing at zero velocity (false: the walker's Bezier curve) |
+| swing_height       | m     | 0.06    | [0, 0.3]  | peak swing height with soft_landing          |
 """
 from __future__ import annotations
 
@@ -53,6 +64,13 @@ class WholeBodySettings:
     ankle_offset_max: float = 0.2
     posture_gain: float = 0.0
     ankle_torque: bool = False
+    zmp_gain: float = 0.0
+    zmp_integral: float = 20.0
+    zmp_filter: float = 0.01
+    zmp_integral_max: float = 0.05
+    zmp_error_clip: float = 0.1
+    soft_landing: bool = True
+    swing_height: float = 0.06
 
     def validate(self) -> None:
         """Raises ScenarioError naming the field (``fullbody.wholebody.<name>``) and its range."""
@@ -63,7 +81,14 @@ class WholeBodySettings:
                   ("ankle_return_time", 0.0 < self.ankle_return_time <= 10.0, "in (0, 10] s"),
                   ("ankle_offset_max", 0.0 <= self.ankle_offset_max <= 0.5, "in [0, 0.5] rad"),
                   ("posture_gain", 0.0 <= self.posture_gain <= 100.0, "in [0, 100] 1/s"),
-                  ("ankle_torque", isinstance(self.ankle_torque, bool), "a bool")]
+                  ("ankle_torque", isinstance(self.ankle_torque, bool), "a bool"),
+                  ("zmp_gain", 0.0 <= self.zmp_gain <= 10.0, "in [0, 10]"),
+                  ("zmp_integral", 0.0 <= self.zmp_integral <= 100.0, "in [0, 100] 1/s"),
+                  ("zmp_filter", 0.0 <= self.zmp_filter <= 1.0, "in [0, 1] s"),
+                  ("zmp_integral_max", 0.0 <= self.zmp_integral_max <= 0.1, "in [0, 0.1] m"),
+                  ("zmp_error_clip", 0.0 <= self.zmp_error_clip <= 0.2, "in [0, 0.2] m"),
+                  ("soft_landing", isinstance(self.soft_landing, bool), "a bool"),
+                  ("swing_height", 0.0 <= self.swing_height <= 0.3, "in [0, 0.3] m")]
         for name, ok, rng in checks:
             if not ok:
                 raise ScenarioError(f"fullbody.wholebody.{name}", f"must be {rng}, got {getattr(self, name)!r}")
@@ -72,6 +97,7 @@ class WholeBodySettings:
 class WholeBody:
     def __init__(self, biped: Biped, omega: float, tick: float, settings: WholeBodySettings):
         self.b = biped
+        self.omega = omega
         self.omega2 = omega * omega
         self.tick = tick
         self.s = settings
@@ -91,6 +117,11 @@ class WholeBody:
         self._ankle_ids = {sd: (biped.leg_ctrl[sd][4], biped.leg_ctrl[sd][5]) for sd in "lr"}
         self._tau_mode = np.zeros(2, dtype=bool)
         self._tau_target = np.zeros((2, 2))
+        self.zmp_err = np.zeros(2)  # filtered measured - commanded ZMP [m]
+        self.zmp_int = np.zeros(2)  # its integral term [m]
+        self._swing_start = np.zeros(2)  # lift-off point of the current swing [m]
+        self._swing_phase = None
+        self.p_eff = np.zeros(2)  # the CMP the desired COM is integrated under [m]
 
     def pose(self, pelvis: np.ndarray, left: np.ndarray, right: np.ndarray, theta: np.ndarray) -> None:
         """Set qpos to the pose with the pelvis at ``pelvis`` and the soles at left/right."""
@@ -120,6 +151,51 @@ class WholeBody:
         self.tilt_cmd[:] = 0.0
         for v in self.ankle_offset.values():
             v[:] = 0.0
+        self.zmp_err[:] = 0.0
+        self.zmp_int[:] = 0.0
+        self._swing_phase = None
+
+    def swing(self, support: int, time_in_step: float, step_duration: float, target: np.ndarray,
+              left: np.ndarray, right: np.ndarray) -> None:
+        """soft_landing: replace the walker's swing curve (a cubic Bezier that lands with a vertical
+        speed of 3 x 0.75 lift_height / T and a horizontal one) by a minimum-jerk path from the
+        lift-off point to the (adapted) swing target, s = t_s / (T - tick), horizontal
+        10 s^3 - 15 s^4 + 6 s^5 (zero velocity and acceleration at both ends) and height
+        swing_height (3125/108) s^3 (1 - s)^2 (peak swing_height at s = 0.6; zero velocity and
+        acceleration at lift-off, zero velocity at touchdown). Edits left/right in place."""
+        if not self.s.soft_landing or support == 0:
+            self._swing_phase = None
+            return
+        foot = right if support == 1 else left
+        if self._swing_phase != support:  # first tick of the single support: the lift-off point
+            self._swing_phase = support
+            self._swing_start[:] = foot[:2]
+        span = max(step_duration - self.tick, self.tick)
+        u = min(1.0, max(0.0, time_in_step / span))
+        mj = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+        foot[0] = self._swing_start[0] + (target[0] - self._swing_start[0]) * mj
+        foot[1] = self._swing_start[1] + (target[1] - self._swing_start[1]) * mj
+        w = 1.0 - u
+        foot[2] = self.s.swing_height * (3125.0 / 108.0) * u * u * u * w * w  # peak swing_height at u = 0.6
+
+    def stabilise(self, zmp_cmd: np.ndarray, forces: np.ndarray) -> None:
+        """COM-ZMP feedback on the measured centre of pressure: e = measured - commanded ZMP (each
+        sample clipped to +-zmp_error_clip, then low-passed with time constant zmp_filter), and
+        its integral zmp_integral * int e (clamped to +-zmp_integral_max). control() integrates
+        the desired COM under CMP - zmp_gain e - integral, so a ZMP running ahead of the command
+        accelerates the COM forward (the ZMP moves back). Held while the feet carry < 50 N."""
+        s, h = self.s, self.tick
+        fz = forces[0, 0] + forces[1, 0]
+        if fz < 50.0:
+            return
+        c = s.zmp_error_clip
+        ex = min(c, max(-c, (forces[0, 1] + forces[1, 1]) / fz - zmp_cmd[0]))
+        ey = min(c, max(-c, (forces[0, 2] + forces[1, 2]) / fz - zmp_cmd[1]))
+        a = 1.0 if s.zmp_filter <= h else h / s.zmp_filter
+        self.zmp_err[0] += a * (ex - self.zmp_err[0])
+        self.zmp_err[1] += a * (ey - self.zmp_err[1])
+        self.zmp_int += s.zmp_integral * h * self.zmp_err
+        np.clip(self.zmp_int, -s.zmp_integral_max, s.zmp_integral_max, out=self.zmp_int)
 
     def ankle_torques(self, support: int, zmp: np.ndarray, forces: np.ndarray) -> None:
         """Torque mode: every loaded foot gets the ankle torque that puts its centre of pressure at
@@ -188,7 +264,11 @@ class WholeBody:
         R[1, 0], R[1, 1], R[1, 2] = 0.0, cr, -sr
         R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
         # desired COM: LIPM under the commanded CMP + pull toward the measurement
-        a = self.omega2 * (self.c_d - cmp)
+        pe = self.p_eff
+        pe[:] = cmp
+        pe -= s.zmp_gain * self.zmp_err
+        pe -= self.zmp_int
+        a = self.omega2 * (self.c_d - pe)
         self.v_d += a * h
         self.c_d += self.v_d * h
         self.c_d += min(1.0, s.com_blend * h) * (com[:2] - self.c_d)
