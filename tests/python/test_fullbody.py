@@ -137,3 +137,28 @@ def test_zmp_stabiliser_moves_the_cmp_against_a_zmp_running_ahead():
     held = wb.zmp_int.copy()
     wb.stabilise(zmp_cmd, np.zeros((2, 3)))
     np.testing.assert_array_equal(wb.zmp_int, held)
+
+
+def test_foot_forces_count_contacts_with_debris_blocks():
+    """Standing on a 1 cm plate (a world geom like the debris blocks): the measured vertical
+    foot forces carry the robot's weight and their centre of pressure lies between the feet."""
+    from dcmpc.fullbody.model import DEFAULT_MODEL
+    from dcmpc.fullbody.wholebody import WholeBody, WholeBodySettings
+
+    with open(DEFAULT_MODEL, encoding="utf-8") as f:
+        xml = f.read()
+    plate = '<geom name="plate" type="box" size="0.5 0.5 0.005" pos="0 0 0.005"/>\n    <geom name="floor"'
+    b = Biped(xml=xml.replace('<geom name="floor"', plate, 1))
+    m, d = b.model, b.data
+    wb = WholeBody(b, 3.6, m.opt.timestep, WholeBodySettings())
+    wb.pose(np.array([0.0, 0.0, 0.83]), np.array([0.0, 0.11, 0.012]), np.array([0.0, -0.11, 0.012]), np.zeros(2))
+    mujoco.mj_forward(m, d)
+    d.ctrl[b.leg_ctrl["l"]] = d.qpos[b.leg_qpos["l"]]
+    d.ctrl[b.leg_ctrl["r"]] = d.qpos[b.leg_qpos["r"]]
+    for _ in range(500):
+        mujoco.mj_step(m, d)
+    forces = b.foot_forces(np.zeros((2, 3)))
+    weight = b.mass * 9.81
+    assert forces[:, 0].sum() == pytest.approx(weight, rel=0.1)
+    assert forces[0, 0] > 0.3 * weight and forces[1, 0] > 0.3 * weight
+    assert abs(forces[:, 2].sum() / forces[:, 0].sum()) < 0.11

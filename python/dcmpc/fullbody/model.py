@@ -24,6 +24,7 @@ class Biped:
         self.torso = m.body("torso").id
         self.feet = {s: m.body(f"{s}_foot").id for s in "lr"}
         self.foot_geoms = {m.geom(f"{s}_foot").id for s in "lr"}
+        self._lfoot, self._rfoot = m.geom("l_foot").id, m.geom("r_foot").id
         self.floor = m.geom("floor").id
         self.mass = float(m.body_subtreemass[self.pelvis])
         # leg dimensions from the kinematic tree
@@ -50,19 +51,27 @@ class Biped:
         return self.data.subtree_linvel[self.pelvis]
 
     def foot_forces(self, out: np.ndarray) -> np.ndarray:
-        """Per foot: vertical contact force [N] and the ZMP moment sums; out (2, 3): fz, fz*x, fz*y."""
+        """Per foot: vertical contact force [N] and the ZMP moment sums; out (2, 3): fz, fz*x, fz*y.
+        Counts every contact of a foot with a world geom (the floor and the debris blocks); fz is
+        the world-z component of the contact force (the contact frame's rows rotated to world)."""
         out[:] = 0.0
         m, d = self.model, self.data
+        bodyid = m.geom_bodyid
         for i in range(d.ncon):
             c = d.contact[i]
-            g = c.geom1 if c.geom2 == self.floor else (c.geom2 if c.geom1 == self.floor else -1)
-            if g < 0:
+            if bodyid[c.geom1] == 0:
+                g = c.geom2
+            elif bodyid[c.geom2] == 0:
+                g = c.geom1
+            else:
                 continue
-            mujoco.mj_contactForce(m, d, i, self._force)
-            fz = abs(self._force[0]) * abs(c.frame[2])  # normal force projected on z (flat floor)
-            k = 0 if g == m.geom("l_foot").id else (1 if g == m.geom("r_foot").id else -1)
+            k = 0 if g == self._lfoot else (1 if g == self._rfoot else -1)
             if k < 0:
                 continue
+            mujoco.mj_contactForce(m, d, i, self._force)
+            f = self._force
+            fr = c.frame  # rows: normal, tangent 1, tangent 2 (world)
+            fz = abs(f[0] * fr[2] + f[1] * fr[5] + f[2] * fr[8])
             out[k, 0] += fz
             out[k, 1] += fz * c.pos[0]
             out[k, 2] += fz * c.pos[1]
