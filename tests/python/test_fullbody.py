@@ -108,3 +108,57 @@ def test_bad_wholebody_settings_name_the_field():
 
     with pytest.raises(ScenarioError, match=r"fullbody\.wholebody\.ankle_return_time: must be in \(0, 10\] s"):
         simulate_fullbody(None, SHORT, FullBodySettings(wholebody=WholeBodySettings(ankle_return_time=0.0)))
+    with pytest.raises(ScenarioError, match=r"fullbody\.wholebody\.zmp_integral: must be in \[0, 100\] 1/s"):
+        WholeBodySettings(zmp_integral=-1.0).validate()
+
+
+def test_zmp_stabiliser_moves_the_cmp_against_a_zmp_running_ahead():
+    """A measured centre of pressure 1 cm ahead (+x) and 1 cm left (+y) of the command: after
+    0.5 s the integral shifts the CMP the desired COM is integrated under backward and right
+    (so the COM accelerates toward the lead), by at most zmp_integral_max."""
+    from dcmpc.fullbody.wholebody import WholeBody, WholeBodySettings
+
+    b = Biped()
+    s = WholeBodySettings(zmp_integral=20.0, zmp_integral_max=0.05)
+    wb = WholeBody(b, 3.6, 0.001, s)
+    wb.start(np.array([0.0, 0.0, 0.74]), 0.8)
+    zmp_cmd = np.array([0.05, 0.10])
+    forces = np.array([[400.0, 400.0 * 0.06, 400.0 * 0.11], [0.0, 0.0, 0.0]])
+    for _ in range(500):
+        wb.stabilise(zmp_cmd, forces)
+    np.testing.assert_allclose(wb.zmp_err, [0.01, 0.01], atol=1e-6)
+    assert 0.0 < wb.zmp_int[0] <= 0.05 and 0.0 < wb.zmp_int[1] <= 0.05
+    ctrl = np.zeros(b.model.nu)
+    mujoco.mj_forward(b.model, b.data)
+    wb.control(np.array([0.0, 0.0, 0.74]), np.zeros(3), b.data.xpos[b.pelvis], b.data.xmat[b.pelvis], zmp_cmd,
+               np.zeros(2), np.array([0.0, 0.11, 0.0]), np.array([0.0, -0.11, 0.0]), ctrl)
+    np.testing.assert_allclose(wb.p_eff, zmp_cmd - wb.zmp_int)
+    # unloaded feet (flight, fz < 50 N): the stabiliser holds its state
+    held = wb.zmp_int.copy()
+    wb.stabilise(zmp_cmd, np.zeros((2, 3)))
+    np.testing.assert_array_equal(wb.zmp_int, held)
+
+
+def test_foot_forces_count_contacts_with_debris_blocks():
+    """Standing on a 1 cm plate (a world geom like the debris blocks): the measured vertical
+    foot forces carry the robot's weight and their centre of pressure lies between the feet."""
+    from dcmpc.fullbody.model import DEFAULT_MODEL
+    from dcmpc.fullbody.wholebody import WholeBody, WholeBodySettings
+
+    with open(DEFAULT_MODEL, encoding="utf-8") as f:
+        xml = f.read()
+    plate = '<geom name="plate" type="box" size="0.5 0.5 0.005" pos="0 0 0.005"/>\n    <geom name="floor"'
+    b = Biped(xml=xml.replace('<geom name="floor"', plate, 1))
+    m, d = b.model, b.data
+    wb = WholeBody(b, 3.6, m.opt.timestep, WholeBodySettings())
+    wb.pose(np.array([0.0, 0.0, 0.83]), np.array([0.0, 0.11, 0.012]), np.array([0.0, -0.11, 0.012]), np.zeros(2))
+    mujoco.mj_forward(m, d)
+    d.ctrl[b.leg_ctrl["l"]] = d.qpos[b.leg_qpos["l"]]
+    d.ctrl[b.leg_ctrl["r"]] = d.qpos[b.leg_qpos["r"]]
+    for _ in range(500):
+        mujoco.mj_step(m, d)
+    forces = b.foot_forces(np.zeros((2, 3)))
+    weight = b.mass * 9.81
+    assert forces[:, 0].sum() == pytest.approx(weight, rel=0.1)
+    assert forces[0, 0] > 0.3 * weight and forces[1, 0] > 0.3 * weight
+    assert abs(forces[:, 2].sum() / forces[:, 0].sum()) < 0.11
