@@ -6,6 +6,7 @@ project(dcmpc VERSION 0.1.0 LANGUAGES CXX)
 option(DCMPC_BUILD_TESTS "Build the GoogleTest unit tests (needs GTest)" ON)
 option(DCMPC_BUILD_PYTHON "Build the nanobind Python extension" OFF)
 option(DCMPC_NATIVE "Compile with -march=native (opt-in; not portable)" OFF)
+option(DCMPC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer (scripts/sanitize)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -56,6 +57,7 @@ add_library(dcmpc_core
   src/simulation/signal_log.cpp
   src/simulation/walking_loop.cpp
   src/simulation/recording_controller.cpp
+  src/simulation/fault_injection.cpp
 )
 add_library(dcmpc::core ALIAS dcmpc_core)
 set_target_properties(dcmpc_core PROPERTIES OUTPUT_NAME dcmpc EXPORT_NAME core)
@@ -69,6 +71,13 @@ if(NOT MSVC)
 endif()
 if(DCMPC_NATIVE)
   target_compile_options(dcmpc_core PUBLIC -march=native)
+endif()
+if(DCMPC_SANITIZE)
+  # PUBLIC: every target linking dcmpc::core (tests, fuzzers, an installed consumer) is
+  # instrumented as well, so the runtimes match.
+  set(DCMPC_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  target_compile_options(dcmpc_core PUBLIC ${DCMPC_SANITIZE_FLAGS})
+  target_link_options(dcmpc_core PUBLIC -fsanitize=address,undefined)
 endif()
 
 # ---------------------------------------------------------------------------

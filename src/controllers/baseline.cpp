@@ -42,6 +42,11 @@ BaselineController::BaselineController(const BaselineParameters& p)
   settings_.max_iterations = p_.max_qp_iterations;
 }
 
+void BaselineController::set_solver_fault(SolverFault fault) noexcept {
+  fault_ = fault;
+  settings_.max_iterations = fault == SolverFault::kIterationCap ? 1 : p_.max_qp_iterations;
+}
+
 void BaselineController::reset() noexcept {
   solver_.reset();
   phase_ = -1;
@@ -146,7 +151,8 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   qp_.ub[kPitch] = hip_hi[1];
   qp_.hessian_changed = true;
 
-  const QpStatus qs = solver_.solve(qp_, solution_, settings_);
+  QpStatus qs = solver_.solve(qp_, solution_, settings_);
+  if (fault_ == SolverFault::kQpFailure) qs = QpStatus::kFailed;
   out.zmp_offset = pc;
   out.aux0 = raw;  // stage-1 control ZMP before saturation (logged; saturated value = zmp_offset)
   out.qp_iterations = solution_.iterations;

@@ -15,26 +15,35 @@ const char* to_string(Status s) {
 }
 
 bool input_is_valid(const ControllerInput& in) noexcept {
-  auto finite2 = [](const Vec2& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); };
-  if (!std::isfinite(in.time) || !std::isfinite(in.time_in_step) || in.time_in_step < 0.0) return false;
-  if (!std::isfinite(in.step_duration_ref) || in.step_duration_ref <= 0.0) return false;
-  if (!std::isfinite(in.tick) || in.tick <= 0.0) return false;
-  if (!finite2(in.dcm_error) || !finite2(in.dcm) || !finite2(in.dcm_ref) || !finite2(in.support_foot) ||
-      !finite2(in.next_foothold) || !finite2(in.zmp_offset_min) || !finite2(in.zmp_offset_max) ||
-      !finite2(in.torso_angle) || !finite2(in.torso_velocity) || !finite2(in.hip_accel_min) ||
-      !finite2(in.hip_accel_max) || !finite2(in.previous_step_position_change) ||
-      !std::isfinite(in.previous_step_time_change))
+  namespace r = input_range;
+  // every comparison is written so that NaN fails it
+  auto in2 = [](const Vec2& v, double m) { return std::abs(v.x()) <= m && std::abs(v.y()) <= m; };
+  auto within = [](double v, double lo, double hi) { return v >= lo && v <= hi; };
+  if (!within(in.time, -r::kMaxTime, r::kMaxTime) || !within(in.time_in_step, 0.0, r::kMaxTimeInStep)) return false;
+  if (!(in.step_duration_ref > 0.0 && in.step_duration_ref <= r::kMaxStepDuration)) return false;
+  if (!(in.tick > 0.0 && in.tick <= r::kMaxTick)) return false;
+  if (!in2(in.dcm, r::kMaxPosition) || !in2(in.dcm_ref, r::kMaxPosition) || !in2(in.support_foot, r::kMaxPosition) ||
+      !in2(in.next_foothold, r::kMaxPosition) || !in2(in.dcm_error, r::kMaxDcmError) ||
+      !in2(in.zmp_offset_min, r::kMaxRegion) || !in2(in.zmp_offset_max, r::kMaxRegion) ||
+      !in2(in.torso_angle, r::kMaxAngle) || !in2(in.torso_velocity, r::kMaxRate) ||
+      !in2(in.hip_accel_min, r::kMaxAccel) || !in2(in.hip_accel_max, r::kMaxAccel) ||
+      !in2(in.previous_step_position_change, r::kMaxStepChange) ||
+      !within(in.previous_step_time_change, -r::kMaxTimeChange, r::kMaxTimeChange))
     return false;
   if ((in.zmp_offset_min.array() > in.zmp_offset_max.array()).any()) return false;
   if ((in.hip_accel_min.array() > in.hip_accel_max.array()).any()) return false;
-  if (in.phase < 0 || (in.phase_count > 0 && in.phase >= in.phase_count)) return false;
+  if (in.phase < 0 || in.phase_count < 0 || (in.phase_count > 0 && in.phase >= in.phase_count)) return false;
   if (in.horizon) {
-    if (in.horizon->length < 0 || in.horizon->length > kMaxHorizon) return false;
-    for (int j = 0; j < in.horizon->length; ++j)
-      if (!finite2(in.horizon->dcm[static_cast<size_t>(j)]) || !finite2(in.horizon->foothold[static_cast<size_t>(j)]) ||
-          !std::isfinite(in.horizon->time_in_phase[static_cast<size_t>(j)]) ||
-          !std::isfinite(in.horizon->step_duration[static_cast<size_t>(j)]))
+    const HorizonReference& h = *in.horizon;
+    if (h.length < 0 || h.length > kMaxHorizon) return false;
+    if (h.length > 0 && !(h.stage_time > 0.0 && h.stage_time <= r::kMaxTick)) return false;
+    for (int j = 0; j < h.length; ++j) {
+      const size_t i = static_cast<size_t>(j);
+      if (!in2(h.dcm[i], r::kMaxPosition) || !in2(h.foothold[i], r::kMaxPosition) ||
+          !within(h.time_in_phase[i], 0.0, r::kMaxTimeInStep) ||
+          !(h.step_duration[i] > 0.0 && h.step_duration[i] <= r::kMaxStepDuration) || h.phase[i] < 0)
         return false;
+    }
   }
   return true;
 }

@@ -14,6 +14,7 @@ set(DCMPC_TESTS
   test_qp_backends
   test_nmpc_formulation
   test_nmpc_controller
+  test_fault_injection
 )
 find_package(Threads REQUIRED)
 foreach(t ${DCMPC_TESTS})

@@ -58,6 +58,8 @@ class BaselineController final : public Controller {
   const char* name() const noexcept override { return "baseline"; }
   void reset() noexcept override;
   Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override;
+  bool supports_solver_faults() const noexcept override { return true; }
+  void set_solver_fault(SolverFault fault) noexcept override;
   /// Residual of the (linearised) step relation of the last solve, per axis [m].
   const Vec2& last_relation_residual() const { return residual_; }
 
@@ -70,6 +72,7 @@ class BaselineController final : public Controller {
   Vec2 residual_ = Vec2::Zero();
   int phase_ = -1;
   double tau_prev_ = 0.0;
+  SolverFault fault_ = SolverFault::kNone;
 };
 
 }  // namespace dcmpc

@@ -64,6 +64,13 @@ struct ControllerOutput {
   Vec2 aux1 = Vec2::Zero();
 };
 
+/// A solver fault a controller can be told to simulate (fault injection, simulation/fault_injection.hpp).
+enum class SolverFault : int {
+  kNone = 0,
+  kQpFailure = 1,     ///< every QP reports failure (the controller's QP-failure fallback runs)
+  kIterationCap = 2,  ///< QP and SQP iteration caps of 1 (the cap bites whenever 1 iteration is not enough)
+};
+
 class Controller {
  public:
   virtual ~Controller() = default;
@@ -75,9 +82,32 @@ class Controller {
   virtual int horizon_length() const noexcept { return 0; }
   /// One control tick. Never allocates, never throws, always writes a finite, bounded command.
   virtual Status compute(const ControllerInput& in, ControllerOutput& out) noexcept = 0;
+  /// True when set_solver_fault() has an effect (controllers that solve a QP).
+  virtual bool supports_solver_faults() const noexcept { return false; }
+  /// Simulate a solver fault from the next compute() on (kNone: normal operation). Testing only.
+  virtual void set_solver_fault(SolverFault fault) noexcept { (void)fault; }
 };
 
-/// True when every numeric field of the input is finite (and the time/phase fields make sense).
+/// The ranges input_is_valid() accepts (docs/input-contract.md). They are wide: their purpose is
+/// to reject garbage (corrupted measurements, unit mistakes) before it reaches a solver, not to
+/// judge whether a state is recoverable.
+namespace input_range {
+constexpr double kMaxTime = 1e6;          ///< time [s]
+constexpr double kMaxStepDuration = 10.0; ///< step_duration_ref, horizon step_duration: (0, 10] s
+constexpr double kMaxTimeInStep = 20.0;   ///< time_in_step, horizon time_in_phase: [0, 20] s
+constexpr double kMaxTick = 1.0;          ///< tick: (0, 1] s; horizon stage_time: (0, 1] s
+constexpr double kMaxPosition = 1e7;      ///< |component| of a world position [m]
+constexpr double kMaxDcmError = 100.0;    ///< |component| of dcm_error [m]
+constexpr double kMaxRegion = 10.0;       ///< |component| of zmp_offset_min/max [m]
+constexpr double kMaxAngle = 3.141592653589793;  ///< |torso_angle| [rad]
+constexpr double kMaxRate = 1e3;          ///< |torso_velocity| [rad/s]
+constexpr double kMaxAccel = 1e7;         ///< |hip_accel_min/max| [rad/s^2]
+constexpr double kMaxStepChange = 10.0;   ///< |previous_step_position_change| [m]
+constexpr double kMaxTimeChange = 10.0;   ///< |previous_step_time_change| [s]
+}  // namespace input_range
+
+/// True when every numeric field of the input is finite and inside input_range, the intervals
+/// are ordered (min <= max) and the phase/horizon fields are consistent.
 bool input_is_valid(const ControllerInput& in) noexcept;
 
 }  // namespace dcmpc

@@ -64,6 +64,11 @@ void NmpcController::reset() noexcept {
   qp_.hessian_changed = true;
 }
 
+void NmpcController::set_solver_fault(SolverFault fault) noexcept {
+  fault_ = fault;
+  qp_settings_.max_iterations = fault == SolverFault::kIterationCap ? 1 : p_.max_qp_iterations;
+}
+
 void NmpcController::write_output(const ControllerInput& in, ControllerOutput& out) const noexcept {
   (void)in;
   const Eigen::VectorXd& lb = formulation_.lower();
@@ -160,11 +165,13 @@ Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out)
   int qp_iters = 0;
   bool solved_once = false;
   last_step_ = 0.0;
-  for (int it = 0; it < p_.max_sqp_iterations; ++it) {
+  const bool capped = fault_ == SolverFault::kIterationCap;
+  const int sqp_cap = capped ? 1 : p_.max_sqp_iterations;
+  for (int it = 0; it < sqp_cap; ++it) {
     QpStatus qs;
     if (stagewise) {
       formulation_.fill_stagewise(v_, *stage_qp_);
-      const StagewiseStatus ss = riccati_->solve(*stage_qp_, p_.max_qp_iterations, true);
+      const StagewiseStatus ss = riccati_->solve(*stage_qp_, capped ? 1 : p_.max_qp_iterations, true);
       qs = ss == StagewiseStatus::kSolved ? QpStatus::kSolved
            : ss == StagewiseStatus::kIterationCap ? QpStatus::kIterationCap
            : ss == StagewiseStatus::kInfeasible ? QpStatus::kInfeasible : QpStatus::kFailed;
@@ -187,6 +194,7 @@ Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out)
       qp_solution_.x = v_;
       qs = solver_->solve(qp_, qp_solution_, qp_settings_);
     }
+    if (fault_ == SolverFault::kQpFailure) qs = QpStatus::kFailed;
     qp_iters += qp_solution_.iterations;
     out.sqp_iterations = it + 1;
     if (qs != QpStatus::kSolved && qs != QpStatus::kIterationCap) {

@@ -41,6 +41,8 @@ class NmpcController final : public Controller {
   void reset() noexcept override;
   int horizon_length() const noexcept override { return formulation_.horizon(); }
   Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override;
+  bool supports_solver_faults() const noexcept override { return true; }
+  void set_solver_fault(SolverFault fault) noexcept override;
 
   /// The last iterate (all stages) and the formulation it belongs to (for tests and analysis).
   const Eigen::VectorXd& solution() const { return v_; }
@@ -76,6 +78,7 @@ class NmpcController final : public Controller {
   bool have_last_good_ = false;
   double last_residual_ = 0.0;
   double last_step_ = 0.0;
+  SolverFault fault_ = SolverFault::kNone;
 };
 
 }  // namespace dcmpc
