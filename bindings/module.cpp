@@ -9,6 +9,7 @@
 #include "dcmpc/controllers/baseline.hpp"
 #include "dcmpc/controllers/no_reaction.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
+#include "dcmpc/simulation/fault_injection.hpp"
 #include "dcmpc/simulation/recording_controller.hpp"
 #include "dcmpc/pattern/footstep_plan.hpp"
 #include "dcmpc/pattern/preview_control.hpp"
@@ -393,6 +394,46 @@ NB_MODULE(_core, m) {
         nb::list out;
         for (const auto& rec : r.records()) out.append(output_dict(rec.output));
         return out;
+      });
+
+  nb::enum_<MeasurementFault>(m, "MeasurementFault")
+      .value("none", MeasurementFault::kNone)
+      .value("nan", MeasurementFault::kNan)
+      .value("inf", MeasurementFault::kInf)
+      .value("stale", MeasurementFault::kStale)
+      .value("out_of_range", MeasurementFault::kOutOfRange);
+  nb::enum_<InjectedSolverFault>(m, "InjectedSolverFault")
+      .value("none", InjectedSolverFault::kNone)
+      .value("qp_failure", InjectedSolverFault::kQpFailure)
+      .value("iteration_cap", InjectedSolverFault::kIterationCap)
+      .value("overrun", InjectedSolverFault::kOverrun);
+  nb::class_<FaultSettings>(m, "FaultSettings")
+      .def(nb::init<>())
+      .def_rw("measurement", &FaultSettings::measurement)
+      .def_rw("measurement_start", &FaultSettings::measurement_start)
+      .def_rw("measurement_duration", &FaultSettings::measurement_duration)
+      .def_rw("out_of_range_value", &FaultSettings::out_of_range_value)
+      .def_rw("noise_std", &FaultSettings::noise_std)
+      .def_rw("bias", &FaultSettings::bias)
+      .def_rw("noise_start", &FaultSettings::noise_start)
+      .def_rw("noise_duration", &FaultSettings::noise_duration)
+      .def_rw("solver", &FaultSettings::solver)
+      .def_rw("solver_start", &FaultSettings::solver_start)
+      .def_rw("solver_duration", &FaultSettings::solver_duration)
+      .def_rw("seed", &FaultSettings::seed)
+      .def("validate", [](const FaultSettings& f) { return validate(f); });
+  nb::class_<FaultInjectingController, Controller>(m, "FaultInjectingController")
+      .def(nb::init<Controller&, const FaultSettings&>(), "inner"_a, "settings"_a, nb::keep_alive<1, 2>())
+      .def("stats", [](const FaultInjectingController& c) {
+        const FaultStats& s = c.stats();
+        nb::dict d;
+        d["calls"] = s.calls;
+        d["noisy_calls"] = s.noisy_calls;
+        d["measurement_faults"] = s.measurement_faults;
+        d["solver_faults"] = s.solver_faults;
+        d["overruns"] = s.overruns;
+        d["unsafe_commands"] = s.unsafe_commands;
+        return d;
       });
 
   nb::class_<WalkingSimulation>(m, "WalkingSimulation")

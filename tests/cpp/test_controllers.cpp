@@ -334,6 +334,59 @@ TEST(InputIsValid, RejectsInconsistentValues) {
   EXPECT_FALSE(dcmpc::input_is_valid(in));
 }
 
+TEST(InputIsValid, RejectsFiniteValuesOutsideTheirRange) {
+  namespace r = dcmpc::input_range;
+  struct Case {
+    const char* name;
+    void (*spoil)(ControllerInput&);
+  };
+  const Case cases[] = {
+      {"time", [](ControllerInput& i) { i.time = 2 * r::kMaxTime; }},
+      {"time_in_step", [](ControllerInput& i) { i.time_in_step = r::kMaxTimeInStep + 1.0; }},
+      {"step_duration_ref", [](ControllerInput& i) { i.step_duration_ref = r::kMaxStepDuration + 1.0; }},
+      {"tick", [](ControllerInput& i) { i.tick = r::kMaxTick * 2.0; }},
+      {"dcm", [](ControllerInput& i) { i.dcm.x() = 1e9; }},
+      {"dcm_ref", [](ControllerInput& i) { i.dcm_ref.y() = -1e9; }},
+      {"support_foot", [](ControllerInput& i) { i.support_foot.x() = 2 * r::kMaxPosition; }},
+      {"next_foothold", [](ControllerInput& i) { i.next_foothold.y() = 2 * r::kMaxPosition; }},
+      {"dcm_error", [](ControllerInput& i) { i.dcm_error.x() = r::kMaxDcmError + 1.0; }},
+      {"zmp_offset_min", [](ControllerInput& i) { i.zmp_offset_min.x() = -r::kMaxRegion - 1.0; }},
+      {"zmp_offset_max", [](ControllerInput& i) { i.zmp_offset_max.y() = r::kMaxRegion + 1.0; }},
+      {"torso_angle", [](ControllerInput& i) { i.torso_angle[1] = 4.0; }},
+      {"torso_velocity", [](ControllerInput& i) { i.torso_velocity[0] = 2 * r::kMaxRate; }},
+      {"hip_accel_min", [](ControllerInput& i) { i.hip_accel_min[0] = -2 * r::kMaxAccel; }},
+      {"hip_accel_max", [](ControllerInput& i) { i.hip_accel_max[1] = 2 * r::kMaxAccel; }},
+      {"previous_step_position_change", [](ControllerInput& i) { i.previous_step_position_change.y() = 11.0; }},
+      {"previous_step_time_change", [](ControllerInput& i) { i.previous_step_time_change = -11.0; }},
+      {"phase_count", [](ControllerInput& i) { i.phase_count = -1; }},
+  };
+  for (const Case& c : cases) {
+    ControllerInput in = single_support(Vec2(0.01, 0.0));
+    ASSERT_TRUE(dcmpc::input_is_valid(in));
+    c.spoil(in);
+    EXPECT_FALSE(dcmpc::input_is_valid(in)) << c.name;
+  }
+  // the horizon's stage values have ranges too
+  ControllerInput in = single_support(Vec2::Zero());
+  dcmpc::HorizonReference h = zero_horizon(10);
+  in.horizon = &h;
+  ASSERT_TRUE(dcmpc::input_is_valid(in));
+  h.step_duration[3] = r::kMaxStepDuration + 1.0;
+  EXPECT_FALSE(dcmpc::input_is_valid(in));
+  h = zero_horizon(10);
+  h.time_in_phase[9] = -1e-3;
+  EXPECT_FALSE(dcmpc::input_is_valid(in));
+  h = zero_horizon(10);
+  h.dcm[0].x() = 1e9;
+  EXPECT_FALSE(dcmpc::input_is_valid(in));
+  h = zero_horizon(10);
+  h.phase[2] = -1;
+  EXPECT_FALSE(dcmpc::input_is_valid(in));
+  h = zero_horizon(10);
+  h.stage_time = 0.0;
+  EXPECT_FALSE(dcmpc::input_is_valid(in));
+}
+
 TEST(InputIsValid, RejectsBadHorizon) {
   ControllerInput in = single_support(Vec2::Zero());
   dcmpc::HorizonReference h = zero_horizon(0);

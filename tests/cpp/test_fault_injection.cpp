@@ -140,7 +140,8 @@ TEST(FaultInjection, NoiseAndBiasAreSeededAndDeterministic) {
 
 TEST(FaultInjection, QpFailureRunsTheFallbackForTheWindow) {
   const NmpcParameters p = test::nmpc_for(RobotParameters{});
-  for (QpBackend backend : {QpBackend::kRiccati, QpBackend::kActiveSet})  // (ProxQP: ~50 s per walk) {
+  // riccati and the dense active set (ProxQP allocates and takes about a minute per walk here)
+  for (QpBackend backend : {QpBackend::kRiccati, QpBackend::kActiveSet}) {
     NmpcController nmpc(p, backend);
     const WalkRun r = run_walk(nmpc, solver(InjectedSolverFault::kQpFailure), {push(300.0, 0.0)});
     print("qp_failure", r);

@@ -201,6 +201,11 @@ std::vector<Mutation> out_of_range() {
       {"step_duration_ref = 0", [](In& in, Hz&, double) { in.step_duration_ref = 0.0; }},
       {"horizon shorter than H", [](In&, Hz& h, double) { h.length = 5; }},
       {"horizon length > kMaxHorizon", [](In&, Hz& h, double) { h.length = kMaxHorizon + 1; }},
+      // finite but outside input_range (a corrupted or mis-scaled measurement)
+      {"dcm.x = 1e9 m", [](In& in, Hz&, double) { in.dcm.x() = 1e9; in.dcm_error.x() = 1e9; }},
+      {"dcm_error.y = 200 m", [](In& in, Hz&, double) { in.dcm_error.y() = 200.0; }},
+      {"step_duration_ref = 1e3 s", [](In& in, Hz&, double) { in.step_duration_ref = 1e3; }},
+      {"horizon.step_duration[4] = 1e3 s", [](In&, Hz& h, double) { h.step_duration[4] = 1e3; }},
   };
 }
 
@@ -265,14 +270,16 @@ TEST(NmpcController, InvalidInputGivesInvalidInputStatusAndBoundedCommand) {
     EXPECT_EQ(oa.step_time_change, ob.step_time_change);
     EXPECT_EQ(oa.status, ob.status);
   }
-  // extreme but finite errors: valid input; the command stays finite and bounded
-  for (double e : {1.0, 1e3, 1e8}) {
+  // extreme but finite errors: valid input up to input_range::kMaxDcmError (100 m), invalid
+  // beyond; either way the command stays finite and bounded
+  for (double e : {1.0, 100.0, 1e3, 1e8}) {
     test::RandomProblem pb = base;
     pb.in.dcm_error = Vec2(e, -e);
     NmpcController c(p);
     ControllerOutput o;
     const Status s = c.compute(pb.in, o);
-    EXPECT_NE(s, Status::kInvalidInput) << e;
+    if (e <= input_range::kMaxDcmError) EXPECT_NE(s, Status::kInvalidInput) << e;
+    else EXPECT_EQ(s, Status::kInvalidInput) << e;
     EXPECT_TRUE(within_limits(o, p)) << "dcm_error " << e << ", status " << to_string(s);
     std::cout << "[ extreme input ] dcm_error (" << e << ", " << -e << "): status " << to_string(s) << "\n";
   }
