@@ -16,6 +16,7 @@
 #include "dcmpc/simulation/walking_loop.hpp"
 
 #include <cstring>
+#include <type_traits>
 #include <nanobind/stl/unique_ptr.h>
 
 namespace nb = nanobind;
@@ -109,8 +110,29 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
 }
 
 template <typename T>
+const char* expected_type() {
+  if constexpr (std::is_same_v<T, bool>) return "true or false";
+  else if constexpr (std::is_same_v<T, int>) return "an integer";
+  else if constexpr (std::is_same_v<T, double>) return "a number";
+  else if constexpr (std::is_same_v<T, Eigen::Vector2d>) return "an array of 2 numbers";
+  else if constexpr (std::is_same_v<T, Eigen::MatrixX2d>) return "an (n, 2) array of numbers";
+  else if constexpr (std::is_same_v<T, Eigen::VectorXi>) return "a 1-D array of integers";
+  else return "a 1-D array of numbers";
+}
+
+// A field of a problem dict; a value of the wrong type or shape is a ValueError naming the key.
+template <typename T>
+T cast_field(const nb::dict& d, const char* key) {
+  try {
+    return nb::cast<T>(d[key]);
+  } catch (const std::exception&) {
+    throw nb::value_error((std::string("problem.") + key + ": must be " + expected_type<T>()).c_str());
+  }
+}
+
+template <typename T>
 T get(const nb::dict& d, const char* key, T fallback) {
-  return d.contains(key) ? nb::cast<T>(d[key]) : fallback;
+  return d.contains(key) ? cast_field<T>(d, key) : fallback;
 }
 
 void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h) {
@@ -149,13 +171,13 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
   in.tick = get(d, "tick", in.tick);
   in.horizon = nullptr;
   if (d.contains("horizon_dcm")) {
-    const Eigen::MatrixX2d dcm = nb::cast<Eigen::MatrixX2d>(d["horizon_dcm"]);
+    const Eigen::MatrixX2d dcm = cast_field<Eigen::MatrixX2d>(d, "horizon_dcm");
     const int n = static_cast<int>(dcm.rows());
     if (n < 1 || n > kMaxHorizon) throw nb::value_error("problem.horizon_dcm: must have 1..64 rows");
-    const Eigen::MatrixX2d foot = nb::cast<Eigen::MatrixX2d>(d["horizon_foothold"]);
-    const Eigen::VectorXi phase = nb::cast<Eigen::VectorXi>(d["horizon_phase"]);
-    const Eigen::VectorXd tau = nb::cast<Eigen::VectorXd>(d["horizon_time_in_phase"]);
-    const Eigen::VectorXd T = nb::cast<Eigen::VectorXd>(d["horizon_step_duration"]);
+    const Eigen::MatrixX2d foot = cast_field<Eigen::MatrixX2d>(d, "horizon_foothold");
+    const Eigen::VectorXi phase = cast_field<Eigen::VectorXi>(d, "horizon_phase");
+    const Eigen::VectorXd tau = cast_field<Eigen::VectorXd>(d, "horizon_time_in_phase");
+    const Eigen::VectorXd T = cast_field<Eigen::VectorXd>(d, "horizon_step_duration");
     if (foot.rows() != n || phase.size() != n || tau.size() != n || T.size() != n)
       throw nb::value_error("problem.horizon_*: all horizon arrays must have the same length");
     h.length = n;

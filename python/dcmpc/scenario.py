@@ -43,8 +43,8 @@ from . import controllers
 from .errors import ScenarioError
 from .fields import fmt_number, type_name, unknown_key_error
 from .profile import ForceProfile, read_profile
-from .schema import (DEFAULT_CONTROLLER, GAIT, LOG_CHANNELS_ESTIMATE, MAX_LOG_BYTES, MAX_TICK_PREVIEW_PRODUCT,
-                     PUSH, ROBOT, SIMULATION, TABLE_ORDER, TABLES)
+from .schema import (DEFAULT_CONTROLLER, FAULTS, GAIT, LOG_CHANNELS_ESTIMATE, MAX_LOG_BYTES,
+                     MAX_TICK_PREVIEW_PRODUCT, PUSH, ROBOT, SIMULATION, SOLVER_FAULT_CONTROLLERS, TABLE_ORDER, TABLES)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -72,6 +72,8 @@ class Scenario:
             tuples; ``push["profile"]`` is an absolute path when set).
         source: the TOML file it came from, if any.
         profile: the loaded force profile when ``push.profile`` is set.
+        faults: the validated ``[faults]`` table when it asks for any fault, else None (no
+            fault injection).
         raw: the tables as given (after overrides, before the controller's preset was merged in);
             :meth:`replace` starts from them, so changing ``controller.preset`` takes the new
             preset's values. Not part of equality.
@@ -85,16 +87,20 @@ class Scenario:
     source: Optional[str] = None
     profile: Optional[ForceProfile] = None
     raw: Optional[Dict[str, Any]] = field(default=None, compare=False, repr=False)
+    faults: Optional[Dict[str, Any]] = None
 
     def to_dict(self) -> Dict[str, Any]:
         """The scenario as resolved: plain TOML/JSON data; ``load_scenario(s.to_dict()) == s``."""
-        return {
+        out = {
             "robot": ROBOT.to_plain(self.robot),
             "gait": GAIT.to_plain(self.gait),
             "push": PUSH.to_plain(self.push),
             "controller": controllers.to_plain(self.controller),
             "simulation": SIMULATION.to_plain(self.simulation),
         }
+        if self.faults is not None:
+            out["faults"] = FAULTS.to_plain(self.faults)
+        return out
 
     def replace(self, overrides: Mapping[str, Any]) -> "Scenario":
         """A new scenario with dotted-key overrides (``{"push.force": [100, 0]}``), re-validated
@@ -143,6 +149,21 @@ class Scenario:
         for k, v in self.simulation.items():
             setattr(s, k, v)
         return CoreParameters(r, g, pushes, s)
+
+    def fault_settings(self):
+        """The ``_core.FaultSettings`` of ``[faults]``, or None when no fault is asked for."""
+        if self.faults is None:
+            return None
+        f = _core.FaultSettings()
+        for k, v in self.faults.items():
+            if k == "measurement":
+                v = getattr(_core.MeasurementFault, v)
+            elif k == "solver":
+                v = getattr(_core.InjectedSolverFault, v)
+            elif isinstance(v, tuple):
+                v = np.array(v, dtype=float)
+            setattr(f, k, v)
+        return f
 
     def build_controller(self, core: Optional[CoreParameters] = None):
         """The compiled controller of ``[controller]`` (via the registry in dcmpc.controllers)."""
@@ -249,6 +270,7 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     push, profile = _parse_push(raw.get("push"), gait, base_dir)
     controller = controllers.parse_table(raw.get("controller"), DEFAULT_CONTROLLER)
     simulation = _parse_simulation(raw.get("simulation"))
+    faults = _parse_faults(raw.get("faults"), controller["type"])
     tables = {"robot": robot, "gait": gait, "push": push, "controller": controller, "simulation": simulation}
     entry = controllers.get(controller["type"])
     if entry.check:
@@ -256,7 +278,7 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     _check_budget(gait, simulation)
     if profile is not None and isinstance(given.get("push"), dict):
         given["push"]["profile"] = profile.path  # absolute: replace() must not depend on base_dir
-    return Scenario(robot, gait, push, controller, simulation, path, profile, given)
+    return Scenario(robot, gait, push, controller, simulation, path, profile, given, faults)
 
 
 def merge_tables(below: Mapping[str, Any], above: Mapping[str, Any]) -> dict:
@@ -312,6 +334,19 @@ def _parse_simulation(raw: Any) -> dict:
         raise ScenarioError("simulation.preview_time", f"must be in [{fmt_number(low)}, 10] s (at least simulation.tick "
                             f"and simulation.horizon_stage_time), got {sim['preview_time']!r}")
     return sim
+
+
+def _parse_faults(raw: Any, controller_type: str) -> Optional[dict]:
+    """The validated [faults] table, or None when it asks for no fault (no injector is built)."""
+    faults = FAULTS.parse(raw)
+    if faults["solver"] in ("qp_failure", "iteration_cap") and controller_type not in SOLVER_FAULT_CONTROLLERS:
+        raise ScenarioError("faults.solver", f"{faults['solver']!r} needs a controller that solves a QP "
+                            f"({', '.join(SOLVER_FAULT_CONTROLLERS)}), got controller.type = {controller_type!r}; "
+                            "'overrun' works with every controller")
+    active = ((faults["measurement"] != "none" and faults["measurement_duration"] > 0.0)
+              or (faults["solver"] != "none" and faults["solver_duration"] > 0.0)
+              or (faults["noise_duration"] > 0.0 and (any(faults["noise_std"]) or any(faults["bias"]))))
+    return faults if active else None
 
 
 def _check_budget(gait: dict, sim: dict) -> None:

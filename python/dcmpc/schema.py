@@ -100,9 +100,37 @@ SIMULATION = Table(
     doc="loop settings",
 )
 
+_WINDOW = dict(lo=0.0, hi=1e4)
+FAULTS = Table(
+    "faults",
+    {
+        # C++: simulation/fault_injection.hpp (FaultSettings); windows are [start, start + duration)
+        # in the walk's time, a fault with duration 0 never happens.
+        "measurement": Choice("none", "corruption of the measured DCM in its window",
+                              choices=("none", "nan", "inf", "stale", "out_of_range")),
+        "measurement_start": Float(0.0, "start of the measurement-fault window", "s", **_WINDOW),
+        "measurement_duration": Float(0.0, "length of the measurement-fault window", "s", **_WINDOW),
+        "out_of_range_value": Float(1e9, "measured DCM x during an out_of_range fault (beyond the input "
+                                    "range of 1e7 m)", "m", lo=1e7, hi=1e300, lo_open=True),
+        "noise_std": Vec2((0.0, 0.0), "standard deviation of Gaussian noise on the measured DCM", "m",
+                          lo=(0.0, 0.0), hi=(1.0, 1.0)),
+        "bias": Vec2((0.0, 0.0), "constant offset of the measured DCM", "m", lo=(-1.0, -1.0), hi=(1.0, 1.0)),
+        "noise_start": Float(0.0, "start of the noise/bias window", "s", **_WINDOW),
+        "noise_duration": Float(1e4, "length of the noise/bias window (default: the whole walk)", "s", **_WINDOW),
+        "solver": Choice("none", "solver fault in its window (qp_failure, iteration_cap: nmpc and baseline only)",
+                         choices=("none", "qp_failure", "iteration_cap", "overrun")),
+        "solver_start": Float(0.0, "start of the solver-fault window", "s", **_WINDOW),
+        "solver_duration": Float(0.0, "length of the solver-fault window", "s", **_WINDOW),
+        "seed": Int(1, "seed of the noise generator", "", lo=0, hi=2**63 - 1),
+    },
+    doc="fault injection (testing): corrupted measurements, sensor noise, solver failures, overruns",
+)
+#: Controller types that solve a QP (the qp_failure and iteration_cap faults need one).
+SOLVER_FAULT_CONTROLLERS = ("nmpc", "baseline")
+
 #: Scenario tables in file order ("controller" is defined by dcmpc.controllers).
-TABLES = {"robot": ROBOT, "gait": GAIT, "push": PUSH, "simulation": SIMULATION}
-TABLE_ORDER = ("robot", "gait", "push", "controller", "simulation")
+TABLES = {"robot": ROBOT, "gait": GAIT, "push": PUSH, "simulation": SIMULATION, "faults": FAULTS}
+TABLE_ORDER = ("robot", "gait", "push", "controller", "simulation", "faults")
 
 #: Controller type when a scenario does not name one.
 DEFAULT_CONTROLLER = "ankle"

@@ -32,13 +32,25 @@ def resolve(scenario: Source, overrides: Optional[Mapping[str, Any]] = None) -> 
 
 
 def run_walk(sc: Scenario, core: CoreParameters, controller: Any) -> Result:
-    """Run the walk of ``sc`` with an already built ``_core`` controller (``core``: its parameters)."""
+    """Run the walk of ``sc`` with an already built ``_core`` controller (``core``: its parameters).
+
+    With a ``[faults]`` table the controller is wrapped in ``_core.FaultInjectingController``; the
+    summary then has a ``faults`` entry (what was injected, and ``unsafe_commands``: commands of
+    the controller that were non-finite or outside the support region / hip interval, replaced).
+    """
+    runner = controller
     try:
-        sim = _core.WalkingSimulation(core.robot, core.gait, core.pushes, core.settings, controller)
+        settings = sc.fault_settings()
+        if settings is not None:
+            runner = _core.FaultInjectingController(controller, settings)
+        sim = _core.WalkingSimulation(core.robot, core.gait, core.pushes, core.settings, runner)
     except ValueError as exc:  # C++ validation (messages name the field); Python checks should catch these first
         raise ScenarioError.from_message(str(exc)) from exc
     start = time.perf_counter()
     sim.run()
     wall = time.perf_counter() - start
+    summary = sim.summary()
+    if runner is not controller:
+        summary["faults"] = runner.stats()
     return Result(sc, controller.name, sim.log(), sim.channels(), sim.footholds(), sim.nominal_footholds(),
-                  sim.nominal_phase_start_times(), sim.summary(), wall)
+                  sim.nominal_phase_start_times(), summary, wall)
