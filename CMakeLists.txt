@@ -7,6 +7,7 @@ option(DCMPC_BUILD_TESTS "Build the GoogleTest unit tests (needs GTest)" ON)
 option(DCMPC_BUILD_PYTHON "Build the nanobind Python extension" OFF)
 option(DCMPC_NATIVE "Compile with -march=native (opt-in; not portable)" OFF)
 option(DCMPC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer (scripts/sanitize)" OFF)
+option(DCMPC_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang only; scripts/fuzz)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -79,6 +80,9 @@ if(DCMPC_SANITIZE)
   target_compile_options(dcmpc_core PUBLIC ${DCMPC_SANITIZE_FLAGS})
   target_link_options(dcmpc_core PUBLIC -fsanitize=address,undefined)
 endif()
+if(DCMPC_FUZZ)
+  target_compile_options(dcmpc_core PUBLIC -fsanitize=fuzzer-no-link)  # coverage feedback from the core
+endif()
 
 # ---------------------------------------------------------------------------
 # Python extension (built by scikit-build-core; `pip install .`)
@@ -107,6 +111,11 @@ if(DCMPC_BUILD_TESTS AND NOT SKBUILD)
   else()
     message(STATUS "GTest not found: C++ unit tests are not built")
   endif()
+endif()
+
+# Fuzz harnesses: the replay of the regression inputs runs with the tests; libFuzzer with DCMPC_FUZZ.
+if((DCMPC_BUILD_TESTS AND NOT SKBUILD) OR DCMPC_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 # ---------------------------------------------------------------------------
