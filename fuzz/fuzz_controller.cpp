@@ -163,7 +163,8 @@ void mutate_input(Bytes& b, ControllerInput& in, HorizonReference& h) {
 
 bool finite2(const Vec2& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
 
-void check(const char* who, const ControllerInput& in, const ControllerOutput& o, Status returned, const NmpcLimits* L) {
+void check(const char* who, const ControllerInput& in, const ControllerOutput& o, Status returned, const NmpcLimits* L,
+           bool hip_relative = false) {
   const double tol = 1e-9;
   if (returned != o.status) fail(who, "returned status differs from out.status", o);
   const int st = static_cast<int>(o.status);
@@ -178,9 +179,15 @@ void check(const char* who, const ControllerInput& in, const ControllerOutput& o
       fail(who, "step_position_change beyond limit", o);
     if (o.step_time_change < L->step_time_change_min - tol || o.step_time_change > L->step_time_change_max + tol)
       fail(who, "step_time_change beyond limit", o);
-    if ((o.hip_acceleration.cwiseAbs().array() > L->hip_accel_max.array() + tol).any())
+    // the NMPC bounds its hip command by the limit; the baseline's command is relative to the
+    // return PD the loop adds, so it is bounded by the interval of the input instead
+    if (!hip_relative && (o.hip_acceleration.cwiseAbs().array() > L->hip_accel_max.array() + tol).any())
       fail(who, "hip_acceleration beyond limit", o);
   }
+  if (hip_relative && input_is_valid(in) &&
+      ((o.hip_acceleration.array() < in.hip_accel_min.array() - tol).any() ||
+       (o.hip_acceleration.array() > in.hip_accel_max.array() + tol).any()))
+    fail(who, "hip_acceleration outside the input's interval", o);
   if (input_is_valid(in) && L == nullptr) {  // ankle: inside the support region it was given
     if ((o.zmp_offset.array() < in.zmp_offset_min.array() - tol).any() ||
         (o.zmp_offset.array() > in.zmp_offset_max.array() + tol).any())
@@ -232,7 +239,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     s = c.ref->compute(in, o);
     check("nmpc/reference", in, o, s, &c.reference.limits);
     s = c.base->compute(in, o);
-    check("baseline", in, o, s, &c.baseline.limits);
+    check("baseline", in, o, s, &c.baseline.limits, true);
     s = c.ankle->compute(in, o);
     check("ankle", in, o, s, nullptr);
     if (b.empty()) break;

@@ -82,7 +82,8 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   ControllerInput ain = in;
   if (p_.ankle_law == BaselineAnkleLaw::kDeadbeatPrev) ain.step_duration_ref = std::log(tau_prev_) / w;
   const Vec2 raw = ankle_zmp_offset(ap, ain);
-  const Vec2 zlo = (-L.zmp_offset_max).cwiseMax(in.zmp_offset_min);
+  // foot limit and support region; a region that misses the foot: the foot's nearest edge
+  const Vec2 zlo = (-L.zmp_offset_max).cwiseMax(in.zmp_offset_min).cwiseMin(L.zmp_offset_max);
   const Vec2 zhi = L.zmp_offset_max.cwiseMin(in.zmp_offset_max).cwiseMax(zlo);
   const Vec2 pc = raw.cwiseMax(zlo).cwiseMin(zhi);
 

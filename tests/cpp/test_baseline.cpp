@@ -119,3 +119,23 @@ TEST(Baseline, InvalidInputGivesStatusAndBoundedCommand) {
   EXPECT_TRUE(std::isfinite(out.step_time_change));
   EXPECT_LE(out.step_position_change.cwiseAbs().maxCoeff(), 0.3);
 }
+
+// Found by fuzz/fuzz_controller.cpp: a support region that misses the foot box gave a control ZMP
+// at the region's edge, beyond the foot limit.
+TEST(Baseline, SupportRegionOutsideTheFootKeepsTheZmpInsideTheLimit) {
+  BaselineController ctl(params());
+  ControllerInput in;
+  in.phase_count = 11;
+  in.phase = 3;
+  in.double_support = false;
+  in.step_adjustable = true;
+  in.time_in_step = 0.3;
+  in.zmp_offset_min = Vec2(-0.09, 0.15);
+  in.zmp_offset_max = Vec2(0.09, 0.20);
+  in.dcm_error = Vec2(0.02, 0.05);
+  ControllerOutput out;
+  const Status s = ctl.compute(in, out);
+  EXPECT_NE(s, Status::kInvalidInput);
+  EXPECT_LE(std::abs(out.zmp_offset.y()), params().limits.zmp_offset_max.y() + 1e-12);
+  EXPECT_LE(std::abs(out.zmp_offset.x()), params().limits.zmp_offset_max.x() + 1e-12);
+}

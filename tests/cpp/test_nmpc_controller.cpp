@@ -286,6 +286,26 @@ TEST(NmpcController, InvalidInputGivesInvalidInputStatusAndBoundedCommand) {
   std::cout << "[ invalid input ] " << cases << " cases\n";
 }
 
+// Found by fuzz/fuzz_controller.cpp: a support region that misses the foot box (valid input, or
+// the fallback of an invalid one) gave a control ZMP at the region's edge, beyond the foot limit.
+TEST(NmpcController, SupportRegionOutsideTheFootKeepsTheZmpInsideTheLimit) {
+  const NmpcParameters p = consistent();
+  for (bool invalid : {false, true}) {
+    for (QpBackend backend : {QpBackend::kRiccati, QpBackend::kActiveSet}) {
+      test::RandomProblem pb = test::walk_problem(3, 0.3, p.horizon, p.stage_time);
+      pb.in.zmp_offset_min = Vec2(-0.09, 0.15);
+      pb.in.zmp_offset_max = Vec2(0.09, 0.20);
+      pb.in.dcm_error = Vec2(0.02, 0.05);
+      if (invalid) pb.in.dcm.x() = kNaN;
+      NmpcController c(p, backend);
+      ControllerOutput o;
+      const Status s = c.compute(pb.in, o);
+      EXPECT_EQ(s == Status::kInvalidInput, invalid);
+      EXPECT_TRUE(within_limits(o, p)) << (invalid ? "invalid" : "valid") << " input, status " << to_string(s);
+    }
+  }
+}
+
 // ------------------------------------------------------------------------------------------------
 // (c) + (d) Pushed walks: every command of every tick is finite and within bounds, the statuses
 // are only ok / iteration_cap, and the pushes of paper Fig. 3 are recovered.

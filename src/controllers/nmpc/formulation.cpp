@@ -101,6 +101,10 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
       zlo = zlo.cwiseMax(in.zmp_offset_min);
       zhi = zhi.cwiseMin(in.zmp_offset_max);
       zhi = zhi.cwiseMax(zlo);
+      // a region that misses the foot: the foot's nearest edge (the limit always holds)
+      const Vec2 zmax = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
+      zlo = zlo.cwiseMin(zmax);
+      zhi = zhi.cwiseMin(zmax);
     }
     lb_.segment<2>(o + kZmpX) = zlo;
     ub_.segment<2>(o + kZmpX) = zhi;

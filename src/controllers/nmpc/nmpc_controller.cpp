@@ -114,6 +114,8 @@ void NmpcController::fallback(const ControllerInput& in, ControllerOutput& out, 
         (in.zmp_offset_min.array() <= in.zmp_offset_max.array()).all()) {
       lo = lo.cwiseMax(in.zmp_offset_min);
       hi = hi.cwiseMin(in.zmp_offset_max).cwiseMax(lo);
+      lo = lo.cwiseMin(zmax);  // a region that misses the foot: the foot's nearest edge
+      hi = hi.cwiseMin(zmax);
     }
     out.zmp_offset = raw.cwiseMax(lo).cwiseMin(hi);
     if (!std::isfinite(out.zmp_offset.x()) || !std::isfinite(out.zmp_offset.y())) out.zmp_offset.setZero();
