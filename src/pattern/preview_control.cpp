@@ -34,11 +34,15 @@ Mat4 solve_dare(const Mat4& A, const Vec4& B, const Mat4& Q, long double R) {
       const Mat4 residual = A.transpose() * X * A -
                             (A.transpose() * X * B) * (B.transpose() * X * A) / denom + Q - X;
       if (residual.cwiseAbs().maxCoeff() > 1e-6L * (1.0L + scale))
-        throw std::runtime_error("preview control: Riccati residual too large");
+        throw std::invalid_argument(
+            "simulation.preview_error_weight: the preview-control Riccati equation has no accurate solution for "
+            "this preview_error_weight / preview_jerk_weight ratio and sample time; use a smaller ratio");
       return X;
     }
   }
-  throw std::runtime_error("preview control: Riccati iteration did not converge");
+  throw std::invalid_argument(
+      "simulation.preview_error_weight: the preview-control Riccati iteration did not converge for this "
+      "preview_error_weight / preview_jerk_weight ratio and sample time; use a smaller ratio");
 }
 }  // namespace
 

@@ -1,9 +1,11 @@
 // Fault injection (include/dcmpc/simulation/fault_injection.hpp): every fault class through the
 // walking loop with the NMPC and the baseline; commands stay finite and within the limits, the
 // status counts say what happened, the walk ends recovered or with a reported fall.
+#include "allocation_counter.hpp"
 #include "dcmpc/controllers/ankle.hpp"
 #include "dcmpc/controllers/baseline.hpp"
 #include "dcmpc/simulation/fault_injection.hpp"
+#include "dcmpc/simulation/recording_controller.hpp"
 #include "test_utils.hpp"
 
 #include <gtest/gtest.h>
@@ -208,6 +210,46 @@ TEST(FaultInjection, PushesAtTouchdownOnTheLastStepAndBackToBack) {
       EXPECT_GT(r.summary.applied_impulse.norm(), 0.0) << what;
       expect_commands_within_limits(r, p.limits, what);
     }
+  }
+}
+
+TEST(FaultInjection, NoHeapAllocationPerTick) {
+  const NmpcParameters p = test::nmpc_for(RobotParameters{});
+  NmpcController recorded(p);
+  RecordingController rec(recorded, 800, 10);
+  WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push(300.0, 0.0)}, LoopSettings{}, rec);
+  sim.run();
+  ASSERT_GT(rec.records().size(), 500u);
+  for (InjectedSolverFault solver : {InjectedSolverFault::kQpFailure, InjectedSolverFault::kOverrun}) {
+    FaultSettings f;
+    f.noise_std = Vec2(0.001, 0.001);
+    f.bias = Vec2(0.002, 0.0);
+    f.measurement = MeasurementFault::kStale;
+    f.measurement_start = 2.0;
+    f.measurement_duration = 0.5;
+    f.solver = solver;
+    f.solver_start = 3.0;
+    f.solver_duration = 0.5;
+    NmpcController inner(p);
+    FaultInjectingController c(inner, f);
+    ControllerOutput out;
+    ControllerInput first = rec.records().front().input;
+    first.horizon = &rec.records().front().horizon;
+    c.compute(first, out);
+    long allocations = 0;
+    {
+      dcmpc::test::AllocationGuard guard;
+      for (const auto& r : rec.records()) {
+        ControllerInput in = r.input;
+        in.horizon = r.has_horizon ? &r.horizon : nullptr;
+        c.compute(in, out);
+      }
+      allocations = static_cast<long>(guard.allocations());
+    }
+    EXPECT_EQ(allocations, 0);
+    EXPECT_GT(c.stats().measurement_faults, 0);
+    EXPECT_GT(c.stats().solver_faults + c.stats().overruns, 0);
+    EXPECT_EQ(c.stats().unsafe_commands, 0);
   }
 }
 

@@ -136,6 +136,8 @@ TEST(PreviewControl, InvalidSettingsThrow) {
   bad([](PreviewSettings&) {}, 0.0);
   bad([](PreviewSettings&) {}, -3.0);
   bad([](PreviewSettings&) {}, std::numeric_limits<double>::infinity());
+  // each weight in range, but no accurate Riccati solution: also invalid_argument (was runtime_error)
+  bad([](PreviewSettings& s) { s.sample_time = 0.001; s.error_weight = 1e6; s.jerk_weight = 1e-6; });
   EXPECT_NO_THROW(dcmpc::compute_preview_gains(PreviewSettings{}, kOmega));
 }
 

@@ -92,6 +92,9 @@ def test_bad_files_exit_2_with_one_line(tmp_path, write):
         ([write("walk.toml", "[gait]\nnumber_of_steps = 4\n[push]\nstep = 5\n")], "push.step: must be in [0, 4]"),
         (["--push-profile", write("bad.csv", "time,fx,fy\n0,0,0\n0.02,1,0\n0.01,0,0\n")], "bad.csv row 4: times must be"),
         (["--push-profile", str(tmp_path / "none.csv")], "push.profile: file not found"),
+        # in range one by one, but no accurate preview-control gains (was an internal error, exit 1)
+        ([write("preview.toml", "[simulation]\npreview_error_weight = 1e6\npreview_jerk_weight = 1e-6\n")],
+         "simulation.preview_error_weight: the preview-control Riccati equation has no accurate solution"),
     ]
     for args, expected in cases:
         proc = run_cli("simulate", *args, "--out", tmp_path / "o", "--no-figure")
