@@ -9,7 +9,15 @@ namespace dcmpc {
 namespace pq = proxsuite::proxqp;
 
 struct ProxQpBackend::Impl {
-  Impl(int n, int n_eq, int n_in) : qp(n, n_eq, n_in, true) {}
+  Impl(int n, int n_eq, int n_in) : qp(n, n_eq, n_in, true) { clear_active_sets(); }
+  // proxsuite 0.7 resizes its workspace's active-set flags without initialising them and reads
+  // them in the first dual-residual computation (UBSan: "load of value 190 ... type 'const bool'",
+  // found by fuzz/fuzz_controller.cpp); start them at false.
+  void clear_active_sets() {
+    qp.work.active_set_up.setConstant(false);
+    qp.work.active_set_low.setConstant(false);
+    qp.work.active_inequalities.setConstant(false);
+  }
   pq::dense::QP<double> qp;
   bool initialised = false;
 };
@@ -40,6 +48,7 @@ QpStatus ProxQpBackend::solve(DenseQp& d, QpSolution& s, const QpSettings& setti
     qp.settings.initial_guess = pq::InitialGuessStatus::NO_INITIAL_GUESS;
     if (!impl_->initialised) {
       qp.init(d.H, d.g, d.A, d.b, d.C, d.l, d.u, d.lb, d.ub);
+      impl_->clear_active_sets();
       impl_->initialised = true;
     } else if (d.hessian_changed) {
       // update_preconditioner = true: otherwise every later problem is solved with the first
