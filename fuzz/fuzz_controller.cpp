@@ -219,7 +219,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   Bytes b(data, size);
   const uint8_t head = b.byte();
   const int calls = 1 + head % 4;
-  const bool use_proxqp = head & 0x10;  // ProxQP is slow: half of the inputs
+  const bool use_proxqp = (head & 0x70) == 0x70;  // ProxQP is slow (dense, ~100x under ASan): 1/8 of the inputs
   c.riccati->reset();
   c.proxqp->reset();
   c.ref->reset();
