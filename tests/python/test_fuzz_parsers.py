@@ -127,7 +127,7 @@ csv_texts = st.one_of(
 
 
 # ---------------------------------------------------------------------------------- the checks
-def _campaign(prop):
+def _campaign(prop, name):
     """Run a Hypothesis property once (normal suite) or repeatedly for CAMPAIGN seconds."""
     count = [0]
 
@@ -139,7 +139,7 @@ def _campaign(prop):
     while CAMPAIGN and time.monotonic() - start < CAMPAIGN:
         run()
     if CAMPAIGN:
-        print(f"\n[ fuzz ] {prop.__name__}: {count[0]} examples in {time.monotonic() - start:.0f} s")
+        print(f"\n[ fuzz ] {name}: {count[0]} examples in {time.monotonic() - start:.0f} s")
     return count[0]
 
 
@@ -167,7 +167,7 @@ def test_toml_scenarios_parse_or_raise_scenario_error(tmp_path):
         path.write_text(text, encoding="utf-8", errors="surrogatepass")
         _load_or_error(str(path))
 
-    assert _campaign(lambda c: prop(c)) > 0
+    assert _campaign(prop, "toml_text") > 0
 
 
 def test_scenario_tables_parse_or_raise_scenario_error(tmp_path):
@@ -179,7 +179,7 @@ def test_scenario_tables_parse_or_raise_scenario_error(tmp_path):
         count[0] += 1
         _load_or_error(raw, base_dir=str(tmp_path))
 
-    assert _campaign(lambda c: prop(c)) > 0
+    assert _campaign(prop, "dict_tables") > 0
 
 
 def test_csv_profiles_parse_or_raise_scenario_error(tmp_path):
@@ -198,4 +198,4 @@ def test_csv_profiles_parse_or_raise_scenario_error(tmp_path):
         assert all(math.isfinite(v) for v in prof.time + prof.fx + prof.fy)
         _load_or_error({"push": {"profile": str(path)}})
 
-    assert _campaign(lambda c: prop(c)) > 0
+    assert _campaign(prop, "csv_text") > 0
