@@ -6,6 +6,8 @@ project(dcmpc VERSION 0.1.0 LANGUAGES CXX)
 option(DCMPC_BUILD_TESTS "Build the GoogleTest unit tests (needs GTest)" ON)
 option(DCMPC_BUILD_PYTHON "Build the nanobind Python extension" OFF)
 option(DCMPC_NATIVE "Compile with -march=native (opt-in; not portable)" OFF)
+option(DCMPC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer (scripts/sanitize)" OFF)
+option(DCMPC_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang only; scripts/fuzz)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -58,6 +60,7 @@ add_library(dcmpc_core
   src/simulation/walker.cpp
   src/simulation/walking_loop.cpp
   src/simulation/recording_controller.cpp
+  src/simulation/fault_injection.cpp
 )
 add_library(dcmpc::core ALIAS dcmpc_core)
 set_target_properties(dcmpc_core PROPERTIES OUTPUT_NAME dcmpc EXPORT_NAME core)
@@ -71,6 +74,16 @@ if(NOT MSVC)
 endif()
 if(DCMPC_NATIVE)
   target_compile_options(dcmpc_core PUBLIC -march=native)
+endif()
+if(DCMPC_SANITIZE)
+  # PUBLIC: every target linking dcmpc::core (tests, fuzzers, an installed consumer) is
+  # instrumented as well, so the runtimes match.
+  set(DCMPC_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  target_compile_options(dcmpc_core PUBLIC ${DCMPC_SANITIZE_FLAGS})
+  target_link_options(dcmpc_core PUBLIC -fsanitize=address,undefined)
+endif()
+if(DCMPC_FUZZ)
+  target_compile_options(dcmpc_core PUBLIC -fsanitize=fuzzer-no-link)  # coverage feedback from the core
 endif()
 
 # ---------------------------------------------------------------------------
@@ -100,6 +113,11 @@ if(DCMPC_BUILD_TESTS AND NOT SKBUILD)
   else()
     message(STATUS "GTest not found: C++ unit tests are not built")
   endif()
+endif()
+
+# Fuzz harnesses: the replay of the regression inputs runs with the tests; libFuzzer with DCMPC_FUZZ.
+if((DCMPC_BUILD_TESTS AND NOT SKBUILD) OR DCMPC_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 # ---------------------------------------------------------------------------

@@ -9,6 +9,7 @@
 #include "dcmpc/controllers/baseline.hpp"
 #include "dcmpc/controllers/no_reaction.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
+#include "dcmpc/simulation/fault_injection.hpp"
 #include "dcmpc/simulation/recording_controller.hpp"
 #include "dcmpc/pattern/footstep_plan.hpp"
 #include "dcmpc/pattern/preview_control.hpp"
@@ -17,6 +18,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 #include <nanobind/stl/unique_ptr.h>
 
 namespace nb = nanobind;
@@ -110,8 +112,29 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
 }
 
 template <typename T>
+const char* expected_type() {
+  if constexpr (std::is_same_v<T, bool>) return "true or false";
+  else if constexpr (std::is_same_v<T, int>) return "an integer";
+  else if constexpr (std::is_same_v<T, double>) return "a number";
+  else if constexpr (std::is_same_v<T, Eigen::Vector2d>) return "an array of 2 numbers";
+  else if constexpr (std::is_same_v<T, Eigen::MatrixX2d>) return "an (n, 2) array of numbers";
+  else if constexpr (std::is_same_v<T, Eigen::VectorXi>) return "a 1-D array of integers";
+  else return "a 1-D array of numbers";
+}
+
+// A field of a problem dict; a value of the wrong type or shape is a ValueError naming the key.
+template <typename T>
+T cast_field(const nb::dict& d, const char* key) {
+  try {
+    return nb::cast<T>(d[key]);
+  } catch (const std::exception&) {
+    throw nb::value_error((std::string("problem.") + key + ": must be " + expected_type<T>()).c_str());
+  }
+}
+
+template <typename T>
 T get(const nb::dict& d, const char* key, T fallback) {
-  return d.contains(key) ? nb::cast<T>(d[key]) : fallback;
+  return d.contains(key) ? cast_field<T>(d, key) : fallback;
 }
 
 void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h) {
@@ -150,13 +173,13 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
   in.tick = get(d, "tick", in.tick);
   in.horizon = nullptr;
   if (d.contains("horizon_dcm")) {
-    const Eigen::MatrixX2d dcm = nb::cast<Eigen::MatrixX2d>(d["horizon_dcm"]);
+    const Eigen::MatrixX2d dcm = cast_field<Eigen::MatrixX2d>(d, "horizon_dcm");
     const int n = static_cast<int>(dcm.rows());
     if (n < 1 || n > kMaxHorizon) throw nb::value_error("problem.horizon_dcm: must have 1..64 rows");
-    const Eigen::MatrixX2d foot = nb::cast<Eigen::MatrixX2d>(d["horizon_foothold"]);
-    const Eigen::VectorXi phase = nb::cast<Eigen::VectorXi>(d["horizon_phase"]);
-    const Eigen::VectorXd tau = nb::cast<Eigen::VectorXd>(d["horizon_time_in_phase"]);
-    const Eigen::VectorXd T = nb::cast<Eigen::VectorXd>(d["horizon_step_duration"]);
+    const Eigen::MatrixX2d foot = cast_field<Eigen::MatrixX2d>(d, "horizon_foothold");
+    const Eigen::VectorXi phase = cast_field<Eigen::VectorXi>(d, "horizon_phase");
+    const Eigen::VectorXd tau = cast_field<Eigen::VectorXd>(d, "horizon_time_in_phase");
+    const Eigen::VectorXd T = cast_field<Eigen::VectorXd>(d, "horizon_step_duration");
     if (foot.rows() != n || phase.size() != n || tau.size() != n || T.size() != n)
       throw nb::value_error("problem.horizon_*: all horizon arrays must have the same length");
     h.length = n;
@@ -395,6 +418,46 @@ NB_MODULE(_core, m) {
         nb::list out;
         for (const auto& rec : r.records()) out.append(output_dict(rec.output));
         return out;
+      });
+
+  nb::enum_<MeasurementFault>(m, "MeasurementFault")
+      .value("none", MeasurementFault::kNone)
+      .value("nan", MeasurementFault::kNan)
+      .value("inf", MeasurementFault::kInf)
+      .value("stale", MeasurementFault::kStale)
+      .value("out_of_range", MeasurementFault::kOutOfRange);
+  nb::enum_<InjectedSolverFault>(m, "InjectedSolverFault")
+      .value("none", InjectedSolverFault::kNone)
+      .value("qp_failure", InjectedSolverFault::kQpFailure)
+      .value("iteration_cap", InjectedSolverFault::kIterationCap)
+      .value("overrun", InjectedSolverFault::kOverrun);
+  nb::class_<FaultSettings>(m, "FaultSettings")
+      .def(nb::init<>())
+      .def_rw("measurement", &FaultSettings::measurement)
+      .def_rw("measurement_start", &FaultSettings::measurement_start)
+      .def_rw("measurement_duration", &FaultSettings::measurement_duration)
+      .def_rw("out_of_range_value", &FaultSettings::out_of_range_value)
+      .def_rw("noise_std", &FaultSettings::noise_std)
+      .def_rw("bias", &FaultSettings::bias)
+      .def_rw("noise_start", &FaultSettings::noise_start)
+      .def_rw("noise_duration", &FaultSettings::noise_duration)
+      .def_rw("solver", &FaultSettings::solver)
+      .def_rw("solver_start", &FaultSettings::solver_start)
+      .def_rw("solver_duration", &FaultSettings::solver_duration)
+      .def_rw("seed", &FaultSettings::seed)
+      .def("validate", [](const FaultSettings& f) { return validate(f); });
+  nb::class_<FaultInjectingController, Controller>(m, "FaultInjectingController")
+      .def(nb::init<Controller&, const FaultSettings&>(), "inner"_a, "settings"_a, nb::keep_alive<1, 2>())
+      .def("stats", [](const FaultInjectingController& c) {
+        const FaultStats& s = c.stats();
+        nb::dict d;
+        d["calls"] = s.calls;
+        d["noisy_calls"] = s.noisy_calls;
+        d["measurement_faults"] = s.measurement_faults;
+        d["solver_faults"] = s.solver_faults;
+        d["overruns"] = s.overruns;
+        d["unsafe_commands"] = s.unsafe_commands;
+        return d;
       });
 
   nb::class_<WalkingSimulation>(m, "WalkingSimulation")

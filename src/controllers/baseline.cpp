@@ -42,6 +42,11 @@ BaselineController::BaselineController(const BaselineParameters& p)
   settings_.max_iterations = p_.max_qp_iterations;
 }
 
+void BaselineController::set_solver_fault(SolverFault fault) noexcept {
+  fault_ = fault;
+  settings_.max_iterations = fault == SolverFault::kIterationCap ? 1 : p_.max_qp_iterations;
+}
+
 void BaselineController::reset() noexcept {
   solver_.reset();
   phase_ = -1;
@@ -77,7 +82,8 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   ControllerInput ain = in;
   if (p_.ankle_law == BaselineAnkleLaw::kDeadbeatPrev) ain.step_duration_ref = std::log(tau_prev_) / w;
   const Vec2 raw = ankle_zmp_offset(ap, ain);
-  const Vec2 zlo = (-L.zmp_offset_max).cwiseMax(in.zmp_offset_min);
+  // foot limit and support region; a region that misses the foot: the foot's nearest edge
+  const Vec2 zlo = (-L.zmp_offset_max).cwiseMax(in.zmp_offset_min).cwiseMin(L.zmp_offset_max);
   const Vec2 zhi = L.zmp_offset_max.cwiseMin(in.zmp_offset_max).cwiseMax(zlo);
   const Vec2 pc = raw.cwiseMax(zlo).cwiseMin(zhi);
 
@@ -146,7 +152,8 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   qp_.ub[kPitch] = hip_hi[1];
   qp_.hessian_changed = true;
 
-  const QpStatus qs = solver_.solve(qp_, solution_, settings_);
+  QpStatus qs = solver_.solve(qp_, solution_, settings_);
+  if (fault_ == SolverFault::kQpFailure) qs = QpStatus::kFailed;
   out.zmp_offset = pc;
   out.aux0 = raw;  // stage-1 control ZMP before saturation (logged; saturated value = zmp_offset)
   out.qp_iterations = solution_.iterations;
