@@ -22,7 +22,7 @@ def test_points_are_reproducible_and_cover_both_controllers_and_the_last_step():
 def _signals(n=5):
     names = ["zmp_offset_x", "zmp_offset_y", "step_position_change_x", "step_position_change_y",
              "hip_accel_cmd_roll", "hip_accel_cmd_pitch", "hip_accel_roll", "hip_accel_pitch", "torso_roll",
-             "torso_pitch", "torso_rate_roll", "torso_rate_pitch", "step_time_change", "zmp_outside_support"]
+             "torso_pitch", "torso_rate_roll", "torso_rate_pitch", "step_time_change"]
     return {k: np.zeros(n) for k in names}
 
 
@@ -35,13 +35,10 @@ def test_violations_are_detected_per_command():
     s = _signals()
     assert not any(soak.violations(s, LIMITS, TORSO, True, False).values())
     s["zmp_offset_y"][2] = 0.0651
-    s["zmp_offset_x"][3] = 0.0901
-    s["zmp_outside_support"][3] = 1.0  # x: beyond the foot and outside the support: a violation
     s["step_time_change"][1] = 0.001
     s["hip_accel_cmd_pitch"][0] = 10.5
     v = soak.violations(s, LIMITS, TORSO, True, False)
-    assert v["zmp_offset_x"] == 1 and v["step_time_change"] == 1 and v["hip_accel_output_pitch"] == 1
-    assert v["zmp_offset_y"] == 0 and v["zmp_offset_y_kept_in_support"] == 1  # y: kept in the support region
+    assert v["zmp_offset_y"] == 1 and v["step_time_change"] == 1 and v["hip_accel_output_pitch"] == 1
     # the NMPC's output is the command minus the return PD: a tilted torso explains the excess
     s["torso_pitch"][0] = -0.1  # PD = +0.6
     assert soak.violations(s, LIMITS, TORSO, True, False)["hip_accel_output_pitch"] == 0

@@ -8,7 +8,7 @@ uniform in [0.01, 0.2] s (force = impulse / duration), direction uniform on the 
 [0, number_of_steps] (the last step included), start time in [0, step_duration).
 
 Per walk it checks: no exception; every logged signal finite; every command within its limit
-(|p_c| <= zmp_offset_max unless that box misses the support region, see :func:`violations`, |delta u| <= step_position_change_max, delta T in [min, max],
+(|p_c| <= zmp_offset_max, |delta u| <= step_position_change_max, delta T in [min, max],
 |hip output| <= hip_accel_max (1e-6 rad/s^2: the output is recovered from the log as command minus
 the return PD), applied hip within the torso limit; tolerance 1e-9 m, s or rad/s^2); heap allocations during the
 whole ``run()`` of the loop (counted when ``libdcmpc_alloc_counter.so`` is preloaded: ``dcmpc soak``
@@ -69,15 +69,8 @@ def violations(signals: Mapping[str, np.ndarray], limits: Mapping[str, Any], tor
     docs/baseline.md); that is checked against ``hip_accel_max``, and the applied hip acceleration
     against the torso's ``accel_max``."""
     out = {}
-    # p_c stays inside the foot box intersected with the support region; where the two do not
-    # intersect (the pattern's ZMP beside a point foot's double-support segment), the controllers keep
-    # the ZMP inside the support region (physically realisable) instead: a violation is p_c outside
-    # the foot box while the ZMP is outside the support region too.
-    outside = signals["zmp_outside_support"] > 0
     for axis, i in (("x", 0), ("y", 1)):
-        beyond = np.abs(signals[f"zmp_offset_{axis}"]) > limits["zmp_offset_max"][i] + TOLERANCE
-        out[f"zmp_offset_{axis}"] = int(np.sum(beyond & outside))
-        out[f"zmp_offset_{axis}_kept_in_support"] = int(np.sum(beyond & ~outside))
+        out[f"zmp_offset_{axis}"] = int(np.sum(np.abs(signals[f"zmp_offset_{axis}"]) > limits["zmp_offset_max"][i] + TOLERANCE))
         out[f"step_position_change_{axis}"] = int(np.sum(
             np.abs(signals[f"step_position_change_{axis}"]) > limits["step_position_change_max"][i] + TOLERANCE))
     for name, i in (("roll", 0), ("pitch", 1)):
@@ -137,16 +130,13 @@ def report(records: Sequence[Mapping[str, Any]]) -> Dict[str, Any]:
         group = p["controller"] + ("-reference" if p.get("variant") == "reference" else "")
         c = out["by_controller"].setdefault(group, {"worst_solve_time_us": 0.0,
             "runs": 0, "recovered": 0, "fell": 0, "runs_with_non_finite": 0, "runs_with_limit_violation": 0,
-            "runs_with_zmp_kept_in_support": 0,
             "runs_with_allocations": 0, "allocations_measured": 0, "status_counts": {}, "ticks": 0})
         c["runs"] += 1
         c["recovered"] += r["recovered"]
         c["fell"] += r["fell"]
         c["ticks"] += r["ticks"]
         c["runs_with_non_finite"] += r["non_finite_values"] > 0
-        c["runs_with_limit_violation"] += _violates(r["limit_violations"])
-        c["runs_with_zmp_kept_in_support"] += any(v > 0 for k, v in r["limit_violations"].items()
-                                                  if k.endswith("_kept_in_support"))
+        c["runs_with_limit_violation"] += any(v > 0 for v in r["limit_violations"].values())
         if r["allocations"] is not None:
             c["allocations_measured"] += 1
             c["runs_with_allocations"] += r["allocations"] > 0
@@ -159,10 +149,6 @@ def report(records: Sequence[Mapping[str, Any]]) -> Dict[str, Any]:
     out["worst_solve_time_us"] = worst[0]
     out["worst_solve_time_run"] = worst[1]
     return out
-
-
-def _violates(violations: Mapping[str, int]) -> bool:
-    return any(v > 0 for k, v in violations.items() if not k.endswith("_kept_in_support"))
 
 
 def promises_hold(rep: Mapping[str, Any], failed: int) -> bool:
