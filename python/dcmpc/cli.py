@@ -1,7 +1,8 @@
 """Command line: ``dcmpc <command> ...`` (argparse front end only; every command calls the API).
 
 Commands are registered in :data:`COMMANDS` as ``name -> (help, add_arguments, run)``
-(``simulate``, ``presets``, ``max-push``); adding ``bench`` or ``reproduce`` is adding one entry.
+(``simulate``, ``presets``, ``max-push``, ``bench``, ``reproduce``, ``soak``, ``fullbody``); adding
+a command is adding one entry.
 A command whose flags override scenario keys declares them with
 ``parser.set_defaults(overrides={dest: (scenario key, flag)})`` so that errors name the flag too.
 Exit codes: 0 success (also when the simulated robot falls), 2 bad input (one line on stderr
@@ -322,18 +323,32 @@ def _add_soak(p: argparse.ArgumentParser) -> None:
                               "runs": ("soak.runs", "--runs"), "seed": ("soak.seed", "--seed")})
 
 
+def _check_int(key: str, value, lo: int, hi: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ScenarioError(key, f"must be an integer in [{lo}, {hi}], got {value!r}")
+
+
+def _every_nth_line(n: int) -> Callable[[str], None]:
+    """A progress callback printing every n-th line to stderr."""
+    count = [0]
+
+    def say(line: str) -> None:
+        count[0] += 1
+        if count[0] % n == 0:
+            print(line, file=sys.stderr, flush=True)
+
+    return say
+
+
 def _run_soak(args: argparse.Namespace) -> int:
     from .atomic import write_json
     from .experiments import soak
     from .sweep import run_sweep
 
-    for name, value, hi in (("soak.runs", args.runs, 10**7), ("soak.seed", args.seed, 2**63 - 1)):
-        if isinstance(value, bool) or not isinstance(value, int) or not (1 if name == "soak.runs" else 0) <= value <= hi:
-            raise ScenarioError(name, f"must be an integer in [{1 if name == 'soak.runs' else 0}, {hi}], got {value!r}")
+    _check_int("soak.runs", args.runs, 1, 10**7)
+    _check_int("soak.seed", args.seed, 0, 2**63 - 1)
     measured = soak.preload_counter()  # the workers started below count heap allocations
-    every = max(1, args.runs // 100)
-    progress = None if args.quiet else (lambda line, n=[0]: (n.__setitem__(0, n[0] + 1), n[0] % every == 0
-                                                               and print(line, file=sys.stderr, flush=True)))
+    progress = None if args.quiet else _every_nth_line(max(1, args.runs // 100))
     res = run_sweep(soak.soak_points(args.runs, args.seed), os.path.join(args.out, "soak.jsonl"),
                     workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=progress)
     rep = soak.report([res.records[i] for i in res.order if i in res.records])

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import os
 import random
+import sys
 from typing import Any, Dict, List, Mapping, Sequence
 
 import numpy as np
@@ -162,7 +163,7 @@ def preload_counter() -> bool:
     from .bench import counter_library
 
     lib = counter_library()
-    if lib is None or not os.sys.platform.startswith("linux"):
+    if lib is None or not sys.platform.startswith("linux"):
         return False
     current = os.environ.get("LD_PRELOAD", "")
     if lib not in current.split(":"):
