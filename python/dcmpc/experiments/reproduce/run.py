@@ -19,12 +19,13 @@ from typing import Any, Callable, Dict, List, Optional, Tuple
 
 from ... import __version__
 from ...atomic import atomic_open, write_json
-from ...errors import ScenarioError
+from ...presets.profiles import fig8_profile_path
 from ...simulation import simulate
 from ...sweep import run_sweep
 from ...sweep.engine import SweepResult
+from ..attribution import attribute
 from . import runs
-from .plan import DIRECTIONS, Plan, make_plan
+from .plan import DIRECTIONS, PUSH_STEP, Plan, make_plan
 from .report import comparisons, markdown
 
 SWEEP_FILE = "sweep.jsonl"
@@ -115,7 +116,6 @@ def reproduce(out_dir: str, *, quick: bool = False, workers: Optional[int] = Non
                                 "attribution": r["attribution"]})
 
     say("reproduce: single walks (Figs. 3, 5, 6, 8)")
-    from ...presets.profiles import fig8_profile_path
     walks: Dict[str, Any] = {}
     for name, ov in {**runs.fig3_runs(), **runs.fig5_runs(), "fig6": runs.fig6_run(),
                      "fig8": runs.fig8_run(fig8_profile_path())}.items():
@@ -127,7 +127,7 @@ def reproduce(out_dir: str, *, quick: bool = False, workers: Optional[int] = Non
         "dcmpc_version": __version__,
         "quick": quick,
         "plan": {"times_s": list(plan.times), "controllers": list(plan.map_controllers),
-                 "resolution_N": plan.resolution, "duration_s": plan.duration, "push_step": 2,
+                 "resolution_N": plan.resolution, "duration_s": plan.duration, "push_step": PUSH_STEP,
                  "attribution_fraction": plan.attribution_fraction},
         "fig4": {"controllers": ctrl_records, "ceiling": ceil_records},
         "point_foot": [dict(time_s=p.params["time_s"], **{k: sweep.result(p)[k] for k in ("max_force_N", "impulse_Ns")})
@@ -139,8 +139,7 @@ def reproduce(out_dir: str, *, quick: bool = False, workers: Optional[int] = Non
         "sweep": {"points": len(sweep.order) + len(sweep2.order), "computed": sweep.computed + sweep2.computed,
                   "resumed": sweep.skipped + sweep2.skipped, "file": SWEEP_FILE},
     }
-    for name in ("fig5-ankle", "fig5-hip", "fig5-step-position", "fig5-step-timing", "fig3a", "fig3b", "fig6"):
-        from ..attribution import attribute
+    for name in (*runs.FIG5_PRESETS, "fig3a", "fig3b", "fig6"):
         results["walks"][name]["attribution"] = attribute(walks[name])
     results["comparisons"] = comparisons(results)
     if figures:
