@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import time
 
@@ -36,30 +35,9 @@ import casadi as ca
 
 from dcmpc import NMPC, _core
 from dcmpc.experiments import bench
+from dcmpc.nmpc.casadi_nlp import COMMAND, STEP, levers, nlp, parameters
 
-STEP = 11
-COMMAND = [2, 3, 4, 5, 8, 9, 10]  # p_c, du, dT, hip (roll, pitch) of stage 0
 GROUPS = {"pc_du_m": [2, 3, 4, 5], "dT_s": [8], "hip_rad_s2": [9, 10]}  # stage-0 command, by unit
-
-
-def nlp(H, omega, w):
-    v = ca.SX.sym("v", STEP * H)
-    xi0, r, E = ca.SX.sym("xi0", 2), ca.SX.sym("r", H, 2), ca.SX.sym("E", H)
-    alpha, beta, k = ca.SX.sym("alpha"), ca.SX.sym("beta"), ca.SX.sym("k", 2)
-    cost, g, xi_prev = 0, [], xi0
-    for i in range(H):
-        s = v[STEP * i: STEP * (i + 1)]
-        xi, pc, du, db, dT, roll, pitch = s[0:2], s[2:4], s[4:6], s[6:8], s[8], s[9], s[10]
-        c = ca.vertcat(pc[0] + k[1] * pitch, pc[1] + k[0] * roll)
-        g.append(xi - (alpha * xi_prev - beta * c))
-        e = ca.exp(omega * dT)
-        for a in range(2):
-            g.append(du[a] + db[a] - (r[i, a] * E[i] * (e - 1) + (xi_prev[a] - c[a]) * E[i] * e + c[a]))
-        for weight, x in zip((w["dcm_error"], w["zmp_offset"], w["step_position"], w["dcm_offset"]), (xi, pc, du, db)):
-            cost += weight[0] * x[0] ** 2 + weight[1] * x[1] ** 2
-        cost += w["step_time"] * dT ** 2 + w["hip"][0] * roll ** 2 + w["hip"][1] * pitch ** 2
-        xi_prev = xi
-    return {"x": v, "p": ca.vertcat(xi0, ca.vec(r), E, alpha, beta, k), "f": cost, "g": ca.vertcat(*g)}
 
 
 def solvers(problem):
@@ -76,14 +54,6 @@ def solvers(problem):
         "sqp+qpoases": ca.nlpsol("sqp_qpoases", "sqpmethod", problem, {
             **quiet_sqp, "qpsol": "qpoases", "qpsol_options": {"printLevel": "none", "error_on_fail": False}}),
     }
-
-
-def levers(problem, omega, delta):
-    """(E, r, alpha, beta) of the consistent variant (formulation.hpp)."""
-    T, tau = problem["horizon_step_duration"], problem["horizon_time_in_phase"]
-    alpha = math.exp(omega * delta)
-    return np.exp(omega * np.maximum(T - tau, 0.0)), problem["horizon_dcm"] - problem["horizon_foothold"], alpha, \
-        alpha - 1.0
 
 
 def stats(t):
@@ -125,8 +95,7 @@ def main():
         wall, internal, vs, failures, iters = [], [], [], 0, []
         x0 = lam_x = lam_g = None
         for q, (lb, ub) in zip(problems, bounds):
-            E, r, alpha, beta = levers(q, omega, delta)
-            par = np.concatenate([q["dcm_error"], r.T.reshape(-1), E, [alpha, beta], p["cmp_per_hip_accel"]])
+            par = parameters(q, levers(q, "consistent", omega, delta), p["cmp_per_hip_accel"])
             kw = {"x0": np.zeros(STEP * H) if x0 is None else x0, "p": par, "lbx": lb, "ubx": ub, "lbg": 0, "ubg": 0}
             if name != "ipopt" and lam_x is not None:
                 kw.update(lam_x0=lam_x, lam_g0=lam_g)

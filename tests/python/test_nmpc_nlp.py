@@ -1,18 +1,9 @@
 """Agreement of the NMPC with an independent NLP solve (CasADi + IPOPT) on recorded problems.
 
-The NLP is written here from the equations documented in
-``include/dcmpc/controllers/nmpc/formulation.hpp`` (stage i = 0..H-1, 11 variables each,
-``[xi_{i+1} (2) | p_c (2) | du (2) | db (2) | dT | hip_roll | hip_pitch]``):
-
-* cost  sum_i xi_{i+1}' Q xi_{i+1} + v_i' R v_i  (Table I weights, no factor 1/2);
-* dynamics  xi_{i+1} = alpha xi_i - beta c_i,  c_i = p_c,i + (k_pitch hip_pitch, k_roll hip_roll);
-* end of step  du + db = r_i E_i (e^{omega dT} - 1) + (xi_i - c_i) E_i e^{omega dT} + c_i;
-* consistent: alpha = e^{omega Delta}, beta = alpha - 1, r_i = xi_ref,i - u_i,
-  E_i = e^{omega max(T_i - tau_i, 0)}; reference: alpha = 1 + omega Delta, beta = omega Delta,
-  r_i = xi_ref,i, E_i = e^{omega (T_i - t_s)};
-
-with E_i, r_i, alpha and beta computed here from the problem dict (and checked against the
-controller's), and the bounds the controller reports (a few of them also checked by hand).
+The NLP is written in Python from the equations documented in
+``include/dcmpc/controllers/nmpc/formulation.hpp`` (``dcmpc.nmpc.casadi_nlp``), with E_i, r_i,
+alpha and beta computed from the problem dict (and checked against the controller's), and the
+bounds the controller reports (a few of them also checked by hand).
 """
 import math
 
@@ -21,12 +12,11 @@ import pytest
 
 import dcmpc
 from dcmpc import NMPC, record_problems
+from dcmpc.nmpc.casadi_nlp import COMMAND, STEP, levers, nlp, parameters
 
 ca = pytest.importorskip("casadi", reason="casadi is not installed (pip install 'dcmpc[test]'); the independent "
                          "NLP check needs CasADi + IPOPT")
 
-STEP = 11
-COMMAND = [2, 3, 4, 5, 8, 9, 10]  # p_c, du, dT, hip (roll, pitch) of a stage
 GAIT = {"number_of_steps": 3}
 #: (variant, push force [N], push time in step 1 [s], keep every n-th controller call)
 WALKS = [
@@ -40,38 +30,9 @@ WALKS = [
 
 def build_nlp(H, omega, w):
     """IPOPT solver over v (11H) with parameters (xi_0, r (H x 2), E (H), alpha, beta, k_roll, k_pitch)."""
-    v = ca.SX.sym("v", STEP * H)
-    xi0, r, E = ca.SX.sym("xi0", 2), ca.SX.sym("r", H, 2), ca.SX.sym("E", H)
-    alpha, beta, k = ca.SX.sym("alpha"), ca.SX.sym("beta"), ca.SX.sym("k", 2)
-    cost, g, xi_prev = 0, [], xi0
-    for i in range(H):
-        s = v[STEP * i: STEP * (i + 1)]
-        xi, pc, du, db, dT, roll, pitch = s[0:2], s[2:4], s[4:6], s[6:8], s[8], s[9], s[10]
-        c = ca.vertcat(pc[0] + k[1] * pitch, pc[1] + k[0] * roll)
-        g.append(xi - (alpha * xi_prev - beta * c))
-        e = ca.exp(omega * dT)
-        for a in range(2):
-            g.append(du[a] + db[a] - (r[i, a] * E[i] * (e - 1) + (xi_prev[a] - c[a]) * E[i] * e + c[a]))
-        q = [w["dcm_error"], w["zmp_offset"], w["step_position"], w["dcm_offset"]]
-        for weight, x in zip(q, (xi, pc, du, db)):
-            cost += weight[0] * x[0] ** 2 + weight[1] * x[1] ** 2
-        cost += w["step_time"] * dT ** 2 + w["hip"][0] * roll ** 2 + w["hip"][1] * pitch ** 2
-        xi_prev = xi
-    nlp = {"x": v, "p": ca.vertcat(xi0, ca.vec(r), E, alpha, beta, k), "f": cost, "g": ca.vertcat(*g)}
     opts = {"ipopt.tol": 1e-12, "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
             "ipopt.bound_relax_factor": 0.0}  # exact bounds (IPOPT relaxes them by 1e-8 by default)
-    return ca.nlpsol("nmpc_nlp", "ipopt", nlp, opts)
-
-
-def levers(problem, variant, omega, delta):
-    """(E (H,), r (H, 2), alpha, beta) from the problem dict (formulation.hpp)."""
-    T, tau = problem["horizon_step_duration"], problem["horizon_time_in_phase"]
-    if variant == "consistent":
-        alpha = math.exp(omega * delta)
-        return (np.exp(omega * np.maximum(T - tau, 0.0)), problem["horizon_dcm"] - problem["horizon_foothold"],
-                alpha, alpha - 1.0)
-    return (np.exp(omega * (T - problem["time_in_step"])), np.array(problem["horizon_dcm"]), 1.0 + omega * delta,
-            omega * delta)
+    return ca.nlpsol("nmpc_nlp", "ipopt", nlp(H, omega, w), opts)
 
 
 def check_bounds_by_hand(problem, sol, variant, p):
@@ -128,12 +89,13 @@ def test_stage0_command_matches_ipopt(recorded):
         for problem in problems:
             mpc.reset()  # cold start
             sol = mpc.solve(problem)
-            E, r, alpha, beta = levers(problem, variant, omega, delta)
+            lev = levers(problem, variant, omega, delta)
+            E, r, alpha, beta = lev
             np.testing.assert_allclose(sol.time_lever, E, rtol=1e-13, atol=0)
             np.testing.assert_allclose(sol.dcm_ref_lever, r, rtol=0, atol=1e-14)
             assert sol.alpha == pytest.approx(alpha, abs=1e-15) and sol.beta == pytest.approx(beta, abs=1e-15)
             check_bounds_by_hand(problem, sol, variant, p)
-            params = np.concatenate([problem["dcm_error"], r.T.reshape(-1), E, [alpha, beta], p["cmp_per_hip_accel"]])
+            params = parameters(problem, lev, p["cmp_per_hip_accel"])
             ref = solver(x0=np.zeros(STEP * H), p=params, lbx=sol.lower_vector, ubx=sol.upper_vector, lbg=0, ubg=0)
             assert solver.stats()["return_status"] == "Solve_Succeeded", (variant, problem["time"])
             v = np.asarray(ref["x"]).ravel()
