@@ -162,6 +162,24 @@ def build(values: Mapping[str, Any], context: BuildContext):
         raise ScenarioError.from_message(str(exc)) from exc
 
 
+#: controller types whose parameters carry NMPC-style limits (``.limits``)
+LIMITED_TYPES = ("nmpc", "baseline")
+
+
+def limited_parameters(scenario: Any) -> Any:
+    """The ``_core`` parameters (``NmpcParameters`` / ``BaselineParameters``, with ``.limits``) of a
+    scenario whose controller is nmpc or baseline, exactly as the controller is built with them."""
+    from .baseline import config as baseline_config
+    from .nmpc import config as nmpc_config
+
+    kind = scenario.controller["type"]
+    if kind not in LIMITED_TYPES:
+        raise ScenarioError("controller.type", f"must be one of {', '.join(LIMITED_TYPES)} here, got {kind!r}")
+    core = scenario.core_parameters()
+    module = nmpc_config if kind == "nmpc" else baseline_config
+    return module.parameters(scenario.controller, core.robot, core.settings)
+
+
 # ---------------------------------------------------------------------------------------------
 # Built-in controllers
 

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from dcmpc import NMPC, ScenarioError, _core, load_scenario, record_problems, simulate
-from dcmpc.baseline import config as baseline_config
-from dcmpc.nmpc import config as nmpc_config
+from dcmpc.controllers import limited_parameters
 from dcmpc.simulation import run_walk
 
 from conftest import run_cli
@@ -20,9 +19,7 @@ WINDOW_CALLS = 50  # controller calls in the window at 1 kHz
 
 
 def _limits(sc):
-    core = sc.core_parameters()
-    module = nmpc_config if sc.controller["type"] == "nmpc" else baseline_config
-    return module.parameters(sc.controller, core.robot, core.settings).limits
+    return limited_parameters(sc).limits
 
 
 def _check_commands(result):

@@ -29,6 +29,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..controllers import LIMITED_TYPES, limited_parameters
 from ..errors import ScenarioError
 from ..fields import Float, Int, fmt_number
 from ..scenario import Source, load_scenario
@@ -50,7 +51,6 @@ OPTIONS = {
                          lo=0.0, hi=100.0, lo_open=True),
     "terminal_margin": Float(0.0, "slack on the final capture region (per axis, each side)", "m", lo=0.0, hi=100.0),
 }
-CONTROLLERS_WITH_LIMITS = ("nmpc", "baseline")
 
 
 def _option(options: Mapping[str, Any], name: str):
@@ -105,13 +105,7 @@ class Problem:
 
 def _limits(sc) -> Tuple[Any, str]:
     """The controller parameters whose limits the ceiling uses, and where they came from."""
-    from ..baseline import config as baseline_config
-    from ..nmpc import config as nmpc_config
-
-    core = sc.core_parameters()
-    kind = sc.controller["type"]
-    builder = {"nmpc": nmpc_config.parameters, "baseline": baseline_config.parameters}[kind]
-    return builder(sc.controller, core.robot, core.settings), f"{kind} preset {sc.controller.get('preset')}"
+    return limited_parameters(sc), f"{sc.controller['type']} preset {sc.controller.get('preset')}"
 
 
 def _build_problem(base, unit: Tuple[float, float], duration: float, terminal_margin: float,
@@ -455,7 +449,7 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
                             "profile")
     if duration is None:
         duration = base.push.get("duration") or DURATION.default
-    if base.controller["type"] not in CONTROLLERS_WITH_LIMITS:
+    if base.controller["type"] not in LIMITED_TYPES:
         base = base.replace({"controller.type": "nmpc"})
     base = base.replace({"push.duration": duration, "push.force": [unit[0], unit[1]]})
 

@@ -24,6 +24,7 @@ from typing import Any, Dict, List, Mapping, Sequence
 
 import numpy as np
 
+from ..controllers import limited_parameters
 from ..sweep import Point
 
 NMPC_PRESETS = ("flat-foot", "point-foot", "fig5-ankle", "fig5-hip", "fig5-step-position", "fig5-step-timing",
@@ -54,10 +55,11 @@ def soak_points(runs: int, seed: int = 0) -> List[Point]:
 
 
 def _limits(sc) -> Dict[str, Any]:
-    lim = dict(sc.controller.get("limits", {}))
-    robot = sc.robot
-    lim.setdefault("zmp_offset_max", (robot["foot_length"] / 2.0, robot["foot_width"] / 2.0))
-    return lim
+    """The limits the controller was built with (``dcmpc.controllers.limited_parameters``)."""
+    L = limited_parameters(sc).limits
+    return {"zmp_offset_max": tuple(L.zmp_offset_max), "step_position_change_max": tuple(L.step_position_change_max),
+            "hip_accel_max": tuple(L.hip_accel_max), "step_time_change_min": L.step_time_change_min,
+            "step_time_change_max": L.step_time_change_max}
 
 
 def violations(signals: Mapping[str, np.ndarray], limits: Mapping[str, Any], torso: Mapping[str, Any],
@@ -91,14 +93,9 @@ def soak_point(params: Mapping[str, Any]) -> Dict[str, Any]:
     """One soak walk (a sweep task): the checks of the module docstring."""
     from .. import _core
     from ..scenario import load_scenario
+    from ..sweep.tasks import push_overrides
 
-    ov: Dict[str, Any] = {"controller.type": params["controller"], "push.force": list(params["force"]),
-                          "push.step": params["step"], "push.time": params["time_s"],
-                          "push.duration": params["duration"]}
-    for key, name in (("controller.preset", "preset"), ("controller.variant", "variant")):
-        if name in params:
-            ov[key] = params[name]
-    sc = load_scenario(None, ov)
+    sc = load_scenario(None, push_overrides(params))
     core = sc.core_parameters()
     ctrl = sc.build_controller(core)
     sim = _core.WalkingSimulation(core.robot, core.gait, core.pushes, core.settings, ctrl)

@@ -67,14 +67,18 @@ def ceiling_point(params: Mapping[str, Any]) -> Dict[str, Any]:
     return ceiling_max_push(None, params.get("overrides"), **kwargs)
 
 
-def _push_overrides(params: Mapping[str, Any]) -> Dict[str, Any]:
+def push_overrides(params: Mapping[str, Any]) -> Dict[str, Any]:
+    """Dotted scenario overrides of a point's params: ``overrides`` plus controller, preset, variant,
+    disable, step, time_s, duration, and ``force`` ([fx, fy] N, or a magnitude along ``direction``)."""
     ov: Dict[str, Any] = dict(params.get("overrides") or {})
     for key, name in (("controller.type", "controller"), ("controller.preset", "preset"),
                       ("controller.variant", "variant"), ("controller.disable", "disable"),
                       ("push.step", "step"), ("push.time", "time_s"), ("push.duration", "duration")):
         if name in params:
             ov[key] = params[name]
-    if "force" in params:
+    if "force" in params and isinstance(params["force"], (list, tuple)):
+        ov["push.force"] = list(params["force"])
+    elif "force" in params:
         dx, dy = params.get("direction", (1.0, 0.0))
         norm = (dx * dx + dy * dy) ** 0.5
         ov["push.force"] = [params["force"] * dx / norm, params["force"] * dy / norm]
@@ -84,7 +88,7 @@ def _push_overrides(params: Mapping[str, Any]) -> Dict[str, Any]:
 def attribution_point(params: Mapping[str, Any]) -> Dict[str, Any]:
     from ..experiments.attribution import attribute
     from ..simulation import simulate
-    result = simulate(None, _push_overrides(params))
+    result = simulate(None, push_overrides(params))
     kwargs = {"window_s": params["window_s"]} if "window_s" in params else {}
     return {"recovered": result.recovered, "attribution": attribute(result, **kwargs)}
 
@@ -94,6 +98,6 @@ _MEASURED = ("wall_time_s", "real_time_factor", "solve_time_us", "max_solve_time
 
 def walk_point(params: Mapping[str, Any]) -> Dict[str, Any]:
     from ..simulation import simulate
-    summary = simulate(None, _push_overrides(params)).summary()
+    summary = simulate(None, push_overrides(params)).summary()
     measured = {k: summary.pop(k) for k in _MEASURED if k in summary}
     return {"recovered": summary["recovered"], "summary": summary, "_timing": measured}
