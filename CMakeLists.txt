@@ -44,6 +44,7 @@ add_library(dcmpc_core
   src/pattern/dcm_reference.cpp
   src/pattern/swing_foot.cpp
   src/controllers/controller.cpp
+  src/controllers/zmp_range.cpp
   src/controllers/no_reaction.cpp
   src/controllers/ankle.cpp
   src/controllers/baseline.cpp

@@ -35,7 +35,7 @@ import casadi as ca
 
 from dcmpc import NMPC, _core
 from dcmpc.experiments import bench
-from dcmpc.nmpc.casadi_nlp import COMMAND, STEP, levers, nlp, parameters
+from dcmpc.nmpc.casadi_nlp import COMMAND, STEP, known_cmp_shift, levers, nlp, parameters
 
 GROUPS = {"pc_du_m": [2, 3, 4, 5], "dT_s": [8], "hip_rad_s2": [9, 10]}  # stage-0 command, by unit
 
@@ -95,7 +95,8 @@ def main():
         wall, internal, vs, failures, iters = [], [], [], 0, []
         x0 = lam_x = lam_g = None
         for q, (lb, ub) in zip(problems, bounds):
-            par = parameters(q, levers(q, "consistent", omega, delta), p["cmp_per_hip_accel"])
+            shift = known_cmp_shift(q, H, delta, p["return_kp"], p["return_kd"], p["cmp_per_hip_accel"])
+            par = parameters(q, levers(q, "consistent", omega, delta), p["cmp_per_hip_accel"], shift)
             kw = {"x0": np.zeros(STEP * H) if x0 is None else x0, "p": par, "lbx": lb, "ubx": ub, "lbg": 0, "ubg": 0}
             if name != "ipopt" and lam_x is not None:
                 kw.update(lam_x0=lam_x, lam_g0=lam_g)

@@ -1,5 +1,7 @@
 #include "dcmpc/controllers/baseline.hpp"
 
+#include "dcmpc/controllers/zmp_range.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -82,9 +84,9 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   ControllerInput ain = in;
   if (p_.ankle_law == BaselineAnkleLaw::kDeadbeatPrev) ain.step_duration_ref = std::log(tau_prev_) / w;
   const Vec2 raw = ankle_zmp_offset(ap, ain);
-  // foot limit and support region; a region that misses the foot: the foot's nearest edge
-  const Vec2 zlo = (-L.zmp_offset_max).cwiseMax(in.zmp_offset_min).cwiseMin(L.zmp_offset_max);
-  const Vec2 zhi = L.zmp_offset_max.cwiseMin(in.zmp_offset_max).cwiseMax(zlo);
+  // the range of this tick: double support the support region, single support foot and region
+  Vec2 zlo, zhi;
+  control_zmp_range(in, L.zmp_offset_max, false, zlo, zhi);
   const Vec2 pc = raw.cwiseMax(zlo).cwiseMin(zhi);
 
   // ---- stage 2: the single-step QP ----

@@ -474,7 +474,9 @@ TEST(NmpcController, ReferenceVariantDependsOnTheWorldFrame) {
 // ------------------------------------------------------------------------------------------------
 // (f) Point foot (paper Fig. 6): foot 0 x 0, zmp_offset_max = 0, Table I point-foot weights;
 // stride 0.1 m, 290 N for 0.05 s at 0.4 s of the 2nd step. The control ZMP is always zero.
-TEST(NmpcController, PointFootNeverCommandsAControlZmp) {
+// A point foot has no ankle: in single support the control ZMP is always 0 (paper Fig. 6). In double
+// support the centre of pressure can still move between the two feet (control_zmp_range).
+TEST(NmpcController, PointFootCommandsAControlZmpOnlyBetweenTheFeetInDoubleSupport) {
   RobotParameters robot;
   robot.foot_length = 0.0;
   robot.foot_width = 0.0;
@@ -491,21 +493,33 @@ TEST(NmpcController, PointFootNeverCommandsAControlZmp) {
   RecordedWalk walk(robot, gait, {test::push(290.0, 0.0, 2, 0.4, 0.05)}, p);
   const SimulationSummary& s = walk.run();
   const auto zx = test::channel(walk.sim.log(), "zmp_offset_x"), zy = test::channel(walk.sim.log(), "zmp_offset_y");
-  long nonzero = 0;
-  for (size_t k = 0; k < zx.size(); ++k) nonzero += (zx[k] != 0.0 || zy[k] != 0.0);
+  const auto support = test::channel(walk.sim.log(), "support");
+  long nonzero = 0, double_support_used = 0, outside = 0;
+  for (size_t k = 0; k < zx.size(); ++k)
+    if (support[k] != 0.0) nonzero += (zx[k] != 0.0 || zy[k] != 0.0);
   double max_du = 0.0, min_dT = 0.0, max_hip = 0.0;
   for (const RecordedProblem& r : walk.recorder.records()) {
-    nonzero += (r.output.zmp_offset.x() != 0.0 || r.output.zmp_offset.y() != 0.0);
+    const Vec2 pc = r.output.zmp_offset;
+    if (r.input.double_support) {
+      double_support_used += (pc.x() != 0.0 || pc.y() != 0.0);
+      outside += ((pc.array() < r.input.zmp_offset_min.array() - 1e-12).any() ||
+                  (pc.array() > r.input.zmp_offset_max.array() + 1e-12).any());
+    } else {
+      nonzero += (pc.x() != 0.0 || pc.y() != 0.0);
+    }
     max_du = std::max(max_du, r.output.step_position_change.cwiseAbs().maxCoeff());
     min_dT = std::min(min_dT, r.output.step_time_change);
     max_hip = std::max(max_hip, r.output.hip_acceleration.cwiseAbs().maxCoeff());
   }
   std::cout << "[ point foot ] 290 N at step 2, 0.4 s (push from " << s.push_start_time << " s): recovered "
             << s.recovered() << ", max |xi_err| "
-            << s.max_dcm_error << " m, nonzero control ZMP " << nonzero << " times; other strategies: max |du| " << max_du
+            << s.max_dcm_error << " m, nonzero control ZMP in single support " << nonzero << " times, in double support "
+            << double_support_used << " times; other strategies: max |du| " << max_du
             << " m, min dT " << min_dT << " s, max |hip| " << max_hip << " rad/s^2\n";
   RecordProperty("point_foot_recovered", s.recovered() ? 1 : 0);
   EXPECT_EQ(nonzero, 0);
+  EXPECT_GT(double_support_used, 0);  // the initial double support shifts the weight to the first stance foot
+  EXPECT_EQ(outside, 0);
   EXPECT_EQ(s.status_counts[2] + s.status_counts[3], 0);
   EXPECT_GT(s.applied_impulse.x(), 14.0);
   // nominally 2.2 s (3 phases of 0.6 s + 0.4 s); earlier if the controller shortened steps before
@@ -518,9 +532,9 @@ TEST(NmpcController, PointFootNeverCommandsAControlZmp) {
   const SimulationSummary& s7 = slow.run();
   long nonzero7 = 0;
   for (const RecordedProblem& r : slow.recorder.records())
-    nonzero7 += (r.output.zmp_offset.x() != 0.0 || r.output.zmp_offset.y() != 0.0);
+    if (!r.input.double_support) nonzero7 += (r.output.zmp_offset.x() != 0.0 || r.output.zmp_offset.y() != 0.0);
   std::cout << "[ point foot ] same with 0.7 s steps: recovered " << s7.recovered() << ", max |xi_err| " << s7.max_dcm_error
-            << " m, fall time " << s7.fall_time << " s, nonzero control ZMP " << nonzero7 << " times\n";
+            << " m, fall time " << s7.fall_time << " s, nonzero control ZMP in single support " << nonzero7 << " times\n";
   EXPECT_EQ(nonzero7, 0);
 }
 

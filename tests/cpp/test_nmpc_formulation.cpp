@@ -231,9 +231,14 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
   std::mt19937 rng(34);
   double worst_condensed = 0.0, worst_stagewise = 0.0, worst_full_violation = 0.0;
   int problems = 0, active_bounds = 0, prox_capped = 0;
-  for (const bool consistent : {true, false}) {
+  for (const int variant : {0, 1, 2}) {  // consistent, reference, consistent predicting the return PD
+    const bool consistent = variant != 1;
     for (const int H : {15, 20, 6}) {
-      const NmpcParameters p = consistent ? consistent_params(H) : reference_params(H);
+      NmpcParameters p = consistent ? consistent_params(H) : reference_params(H);
+      if (variant == 2) {
+        p.return_kp = 6.0;
+        p.return_kd = 4.0;
+      }
       NmpcFormulation f(p);
       DenseQp full(f.variables(), f.equalities(), 0), reduced(f.reduced_variables(), 0, 0);
       NmpcStageQp stage;
@@ -244,6 +249,10 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
       for (int rep = 0; rep < 5; ++rep) {
         RandomProblem pb = rep == 0 ? test::walk_problem(3, 0.55, H, p.stage_time) : test::random_problem(rng, H, p.stage_time);
         if (rep == 1) pb.in.dcm_error = Vec2(0.25, -0.15);  // a large push: many bounds active
+        if (variant == 2) {  // a leaning torso: the return PD's CMP shift is part of the prediction
+          pb.in.torso_angle = Vec2(0.3, -0.2);
+          pb.in.torso_velocity = Vec2(0.5, 0.1);
+        }
         f.set_input(pb.in);
         const Eigen::VectorXd v = rep == 0 ? Eigen::VectorXd::Zero(f.variables()) : test::random_point(rng, H);
         f.fill_cost(full);
@@ -290,6 +299,58 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
             << worst_full_violation << ", ProxQP at its iteration cap " << prox_capped << "\n";
   RecordProperty("condensed_vs_full_max_abs_diff_e12", static_cast<int>(std::lround(worst_condensed * 1e12)));
   EXPECT_GT(active_bounds, 20);
+}
+
+// ------------------------------------------------------------------------------------------------
+// (d') The loop adds the return PD -kp theta - kd theta' to the hip command. The consistent variant
+// predicts its CMP shift k (-kp theta_i - kd theta'_i) along the torso's free motion under that PD
+// (theta'' = -kp theta - kd theta'), sampled at the stage starts; the reference variant does not.
+TEST(NmpcFormulation, ReturnPdCmpShiftFollowsTheTorsosFreeMotion) {
+  NmpcParameters p = consistent_params(15);
+  p.return_kp = 6.0;
+  p.return_kd = 4.0;
+  NmpcFormulation f(p);
+  RandomProblem pb = test::walk_problem(3, 0.2, 15, p.stage_time);
+  pb.in.torso_angle = Vec2(0.3, -0.2);       // (roll, pitch)
+  pb.in.torso_velocity = Vec2(0.5, 0.1);
+  f.set_input(pb.in);
+  Vec2 q = pb.in.torso_angle, v = pb.in.torso_velocity;
+  const int sub = 2000;  // RK4 steps per stage: the free motion to ~1e-14
+  const double h = p.stage_time / sub;
+  auto accel = [&](const Vec2& qq, const Vec2& vv) { return Vec2(-p.return_kp * qq - p.return_kd * vv); };
+  double worst = 0.0;
+  for (int i = 0; i < 15; ++i) {
+    const Vec2 pd = accel(q, v);  // (roll, pitch)
+    const Vec2 expected(p.cmp_per_hip_accel[1] * pd[1], p.cmp_per_hip_accel[0] * pd[0]);  // x <- pitch, y <- roll
+    worst = std::max(worst, (f.known_cmp_shift(i) - expected).cwiseAbs().maxCoeff());
+    for (int s = 0; s < sub; ++s) {
+      const Vec2 k1q = v, k1v = accel(q, v);
+      const Vec2 k2q = v + 0.5 * h * k1v, k2v = accel(q + 0.5 * h * k1q, v + 0.5 * h * k1v);
+      const Vec2 k3q = v + 0.5 * h * k2v, k3v = accel(q + 0.5 * h * k2q, v + 0.5 * h * k2v);
+      const Vec2 k4q = v + h * k3v, k4v = accel(q + h * k3q, v + h * k3v);
+      q += h / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
+      v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+    }
+  }
+  EXPECT_LT(worst, 1e-12);
+  EXPECT_GT(f.known_cmp_shift(0).cwiseAbs().maxCoeff(), 1e-3);  // a real shift (8 mm in y here)
+  // zero inputs: the predicted states follow xi_{i+1} = alpha xi_i - beta d_i (the residual is zero)
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(f.variables());
+  Vec2 xi = pb.in.dcm_error;
+  for (int i = 0; i < 15; ++i) {
+    xi = f.alpha() * xi - f.beta() * f.known_cmp_shift(i);
+    w.segment<2>(NmpcFormulation::index(i, kStateX)) = xi;
+  }
+  Eigen::VectorXd r(f.equalities());
+  f.residual(w, r);
+  for (int i = 0; i < 15; ++i) EXPECT_LT(r.segment<2>(4 * i).cwiseAbs().maxCoeff(), 1e-12) << "stage " << i;
+  // the reference variant (the released code) does not know the PD
+  NmpcParameters ref = reference_params(15);
+  ref.return_kp = 6.0;
+  ref.return_kd = 4.0;
+  NmpcFormulation g(ref);
+  g.set_input(pb.in);
+  EXPECT_EQ(g.known_cmp_shift(0), Vec2::Zero());
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -422,6 +483,35 @@ TEST(NmpcFormulation, BoundsConsistentVariant) {
     EXPECT_EQ(bound(f, i, kTime).hi, 0.0) << "stage " << i;
     EXPECT_EQ(bound(f, i, kStepX).lo, 0.0);
     EXPECT_EQ(bound(f, i, kStepY).hi, 0.0);
+  }
+}
+
+// Double support: the centre of pressure can be anywhere between the feet, so the current stage's
+// control ZMP spans the support region, also for a point foot; single support keeps foot and region.
+TEST(NmpcFormulation, DoubleSupportControlZmpSpansTheSupportRegion) {
+  for (const double half_foot : {0.09, 0.0}) {
+    NmpcParameters p = consistent_params(10);
+    p.limits.zmp_offset_max = Vec2(half_foot, half_foot);
+    NmpcFormulation f(p);
+    RandomProblem pb = test::walk_problem(0, 0.3, 10, p.stage_time);  // initial double support
+    pb.in.double_support = true;
+    pb.in.zmp_offset_min = Vec2(-0.09 - half_foot, -0.11 - half_foot);
+    pb.in.zmp_offset_max = Vec2(0.02 + half_foot, 0.11 + half_foot);
+    f.set_input(pb.in);
+    for (int a = 0; a < 2; ++a) {
+      const Box b = bound(f, 0, kZmpX + a);
+      EXPECT_EQ(b.lo, pb.in.zmp_offset_min[a]) << "foot " << half_foot << " axis " << a;
+      EXPECT_EQ(b.hi, pb.in.zmp_offset_max[a]) << "foot " << half_foot << " axis " << a;
+    }
+    pb.in.double_support = false;  // the same region in single support: the foot limits it
+    f.set_input(pb.in);
+    EXPECT_EQ(bound(f, 0, kZmpY).hi, std::min(half_foot, pb.in.zmp_offset_max.y()));
+    p.disable_ankle = true;  // the ablation keeps p_c = 0 in double support too
+    NmpcFormulation off(p);
+    pb.in.double_support = true;
+    off.set_input(pb.in);
+    EXPECT_EQ(bound(off, 0, kZmpX).lo, 0.0);
+    EXPECT_EQ(bound(off, 0, kZmpX).hi, 0.0);
   }
 }
 

@@ -12,7 +12,7 @@ import pytest
 
 import dcmpc
 from dcmpc import NMPC, record_problems
-from dcmpc.nmpc.casadi_nlp import COMMAND, STEP, levers, nlp, parameters
+from dcmpc.nmpc.casadi_nlp import COMMAND, STEP, known_cmp_shift, levers, nlp, parameters
 
 ca = pytest.importorskip("casadi", reason="casadi is not installed (pip install 'dcmpc[test]'); the independent "
                          "NLP check needs CasADi + IPOPT")
@@ -29,7 +29,7 @@ WALKS = [
 
 
 def build_nlp(H, omega, w):
-    """IPOPT solver over v (11H) with parameters (xi_0, r (H x 2), E (H), alpha, beta, k_roll, k_pitch)."""
+    """IPOPT solver over v (11H) with parameters (xi_0, r (H x 2), E (H), alpha, beta, k_roll, k_pitch, d (H x 2))."""
     opts = {"ipopt.tol": 1e-12, "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
             "ipopt.bound_relax_factor": 0.0}  # exact bounds (IPOPT relaxes them by 1e-8 by default)
     return ca.nlpsol("nmpc_nlp", "ipopt", nlp(H, omega, w), opts)
@@ -40,7 +40,12 @@ def check_bounds_by_hand(problem, sol, variant, p):
     half = np.array(lim["zmp_offset_max"])
     np.testing.assert_allclose(half, [0.09, 0.065])  # half of the 0.18 x 0.13 m foot
     lo, hi = sol.lower, sol.upper
-    assert np.all(lo.zmp_offset >= -half - 1e-15) and np.all(hi.zmp_offset <= half + 1e-15)
+    # consistent, double support: the stages in the current phase span the support region between the feet
+    region = (problem["horizon_phase"] == problem["phase"]) if variant == "consistent" and problem["double_support"] \
+        else np.zeros(len(lo.zmp_offset), dtype=bool)
+    assert np.all(lo.zmp_offset[~region] >= -half - 1e-15) and np.all(hi.zmp_offset[~region] <= half + 1e-15)
+    for bound, edge in ((lo, "zmp_offset_min"), (hi, "zmp_offset_max")):
+        np.testing.assert_array_equal(bound.zmp_offset[region], np.tile(problem[edge], (int(region.sum()), 1)))
     assert np.all(lo.step_time_change >= -0.2) and np.all(hi.step_time_change <= 0.0)
     assert np.all(lo.step_time_change <= hi.step_time_change)
     for bound in (lo, hi):
@@ -95,7 +100,9 @@ def test_stage0_command_matches_ipopt(recorded):
             np.testing.assert_allclose(sol.dcm_ref_lever, r, rtol=0, atol=1e-14)
             assert sol.alpha == pytest.approx(alpha, abs=1e-15) and sol.beta == pytest.approx(beta, abs=1e-15)
             check_bounds_by_hand(problem, sol, variant, p)
-            params = parameters(problem, lev, p["cmp_per_hip_accel"])
+            shift = known_cmp_shift(problem, H, delta, p["return_kp"], p["return_kd"], p["cmp_per_hip_accel"]) \
+                if variant == "consistent" else None
+            params = parameters(problem, lev, p["cmp_per_hip_accel"], shift)
             ref = solver(x0=np.zeros(STEP * H), p=params, lbx=sol.lower_vector, ubx=sol.upper_vector, lbg=0, ubg=0)
             assert solver.stats()["return_status"] == "Solve_Succeeded", (variant, problem["time"])
             v = np.asarray(ref["x"]).ravel()

@@ -83,10 +83,7 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     p = _core.BaselineParameters()
     p.ankle_law = ANKLE_LAWS[params.get("ankle_law", "deadbeat-ref")]
     p.ankle_gain = params.get("ankle_gain", 3.0)
-    if settings.torso_return_pd:
-        p.return_kp, p.return_kd = robot.torso.return_kp, robot.torso.return_kd
-    else:
-        p.return_kp = p.return_kd = 0.0
+    nmpc_config.apply_return_pd(p, robot, settings)
     nmpc_config.apply_robot_and_tables(p, robot, params)
     return p
 
@@ -135,7 +132,6 @@ ENTRY = register(ControllerType(
     keys=KEYS,
     subtables=SUBTABLES,
     build=_build,
-    check=nmpc_config._check,
     underlay=underlay,
     summary=_summary,
 ))

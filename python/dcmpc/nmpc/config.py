@@ -39,8 +39,7 @@ import numpy as np
 
 from .. import _core, presets
 from ..controllers import BuildContext, ControllerType, register
-from ..errors import ScenarioError
-from ..fields import Choice, ChoiceSet, Float, Int, Table, Vec2, fmt_number
+from ..fields import Choice, ChoiceSet, Float, Int, Table, Vec2
 from ..schema import ROBOT, SIMULATION
 
 DEFAULT_PRESET = "flat-foot"
@@ -58,7 +57,8 @@ REFERENCE_LOOP_SETTINGS = {"carry_step_change_over_touchdown": True, "integrator
 #: Preset keys the reference variant does not take (it keeps the released code's solver settings).
 PRESET_SOLVER_KEYS = ("horizon", "max_sqp_iterations", "sqp_tolerance")
 
-_W = dict(lo=(0.0, 0.0), hi=(1e8, 1e8), lo_open=True)
+# weights: positive, within 16 orders of magnitude of each other (a double's precision)
+_W = dict(lo=(1e-8, 1e-8), hi=(1e8, 1e8))
 WEIGHTS = Table(
     "controller.weights",
     {
@@ -66,7 +66,7 @@ WEIGHTS = Table(
         "zmp_offset": Vec2(None, "w_pc: control ZMP (x, y)", "1/m^2", **_W),
         "step_position": Vec2(None, "w_du: step-position change (x, y)", "1/m^2", **_W),
         "dcm_offset": Vec2(None, "w_db: DCM-offset change (x, y)", "1/m^2", **_W),
-        "step_time": Float(None, "w_dT: step-time change", "1/s^2", lo=0.0, hi=1e8, lo_open=True),
+        "step_time": Float(None, "w_dT: step-time change", "1/s^2", lo=1e-8, hi=1e8),
         "hip": Vec2(None, "w_theta'': hip acceleration (roll, pitch)", "s^4/rad^2", names=("roll", "pitch"), **_W),
     },
     doc="NMPC cost weights (eq. (4)); unset: the preset's, else the C++ defaults (Table I flat foot)",
@@ -75,15 +75,18 @@ WEIGHTS = Table(
 LIMITS = Table(
     "controller.limits",
     {
+        # a limit is 0 (strategy off) or at least a physical resolution (the solver scales by the ranges)
         "zmp_offset_max": Vec2(None, "half support size for p_c (default: half the robot's foot)", "m",
-                               lo=(0.0, 0.0), hi=(1.0, 1.0)),
-        "step_position_change_max": Vec2(None, "delta u range (x, y)", "m", lo=(0.0, 0.0), hi=(2.0, 2.0)),
+                               lo=(0.0, 0.0), hi=(1.0, 1.0), tiny=1e-6),
+        "step_position_change_max": Vec2(None, "delta u range (x, y)", "m", lo=(0.0, 0.0), hi=(2.0, 2.0), tiny=1e-6),
         "hip_accel_max": Vec2(None, "hip acceleration bound (roll, pitch)", "rad/s^2", lo=(0.0, 0.0),
-                              hi=(1000.0, 1000.0), names=("roll", "pitch")),
-        "step_time_change_min": Float(None, "lowest delta T", "s", lo=-5.0, hi=0.0),
-        "step_time_change_max": Float(None, "highest delta T", "s", lo=0.0, hi=5.0),
+                              hi=(1000.0, 1000.0), names=("roll", "pitch"), tiny=1e-6),
+        "step_time_change_min": Float(None, "lowest delta T", "s", lo=-5.0, hi=-1e-4, special=(0.0,),
+                                      special_doc="no shorter steps"),
+        "step_time_change_max": Float(None, "highest delta T", "s", lo=1e-4, hi=5.0, special=(0.0,),
+                                      special_doc="no longer steps"),
         "foot_speed_max": Vec2(None, "swing-foot speed limit of delta u (x, y)", "m/s", lo=(0.0, 0.0),
-                               hi=(100.0, 100.0)),
+                               hi=(100.0, 100.0), tiny=1e-6),
     },
     doc="NMPC bounds (eqs. (8)-(12)); unset: the preset's, else the C++ defaults (Table I simulation)",
 )
@@ -96,8 +99,7 @@ KEYS = {
     "qp_backend": Choice("riccati", "sub-QP solver", choices=tuple(BACKENDS)),
     "horizon": Int(None, "horizon length H (default: the preset's; reference variant: 20)", "", lo=1, hi=64),
     "max_sqp_iterations": Int(None, "SQP iteration cap (default 3; reference variant: 101)", "", lo=1, hi=200),
-    "sqp_tolerance": Float(None, "SQP stop tolerance (default 1e-5 scaled; reference: 1 raw)", "", lo=0.0, hi=10.0,
-                           lo_open=True),
+    "sqp_tolerance": Float(None, "SQP stop tolerance (default 1e-5 scaled; reference: 1 raw)", "", lo=1e-12, hi=10.0),
 }
 SUBTABLES = {"weights": WEIGHTS, "limits": LIMITS}
 
@@ -152,6 +154,14 @@ def apply_robot_and_tables(p: Any, robot: Any, params: Mapping[str, Any]) -> Non
     p.limits = limits
 
 
+def apply_return_pd(p: Any, robot: Any, settings: Any) -> None:
+    """The loop's return-to-upright PD gains (``robot.torso.return_kp/kd``; 0 when
+    ``simulation.torso_return_pd`` is off): the controller predicts the CMP shift the loop adds."""
+    on = settings.torso_return_pd
+    p.return_kp = robot.torso.return_kp if on else 0.0
+    p.return_kd = robot.torso.return_kd if on else 0.0
+
+
 def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     """``_core.NmpcParameters`` from validated ``[controller]`` values, a ``_core.RobotParameters``
     and a ``_core.LoopSettings`` (see the module docstring for the order of precedence)."""
@@ -163,6 +173,7 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
         if params.get(k) is not None:
             setattr(p, k, params[k])
     apply_robot_and_tables(p, robot, params)
+    apply_return_pd(p, robot, settings)
     for name in params.get("disable", ()):
         setattr(p, DISABLE_FLAGS[name], True)
     return p
@@ -179,6 +190,7 @@ def describe(p: Any) -> Dict[str, Any]:
         "max_sqp_iterations": p.max_sqp_iterations, "sqp_tolerance": p.sqp_tolerance,
         "max_qp_iterations": p.max_qp_iterations, "qp_tolerance": p.qp_tolerance, "warm_start": p.warm_start,
         "omega_per_s": p.omega, "cmp_per_hip_accel": vec(p.cmp_per_hip_accel),
+        "return_kp": p.return_kp, "return_kd": p.return_kd,
         "weights": {"dcm_error": vec(w.dcm_error), "zmp_offset": vec(w.zmp_offset),
                     "step_position": vec(w.step_position), "dcm_offset": vec(w.dcm_offset),
                     "step_time": w.step_time, "hip": vec(w.hip)},
@@ -194,15 +206,6 @@ def _build(params: Dict[str, Any], context: BuildContext):
     return _core.NmpcController(parameters(params, context.robot, context.settings), BACKENDS[params["qp_backend"]])
 
 
-def _check(params: Dict[str, Any], tables: Mapping[str, dict]) -> None:
-    robot = tables["robot"]
-    for axis in ("roll", "pitch"):
-        k = robot[f"inertia_{axis}"] / (robot["mass"] * robot["gravity"])
-        if k > 1.0:
-            raise ScenarioError(f"robot.inertia_{axis}", f"with controller nmpc, inertia_{axis} / (mass gravity) "
-                                f"(the CMP shift per rad/s^2) must be in [0, 1] m s^2/rad, got {fmt_number(k)}")
-
-
 def _summary(params: Dict[str, Any], scenario: Any) -> Dict[str, Any]:
     core = scenario.core_parameters()
     return {"preset": params["preset"], "variant": params["variant"], "disabled": list(params["disable"]),
@@ -216,7 +219,6 @@ ENTRY = register(ControllerType(
     keys=KEYS,
     subtables=SUBTABLES,
     build=_build,
-    check=_check,
     underlay=underlay,
     summary=_summary,
 ))

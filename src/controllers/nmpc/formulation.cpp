@@ -1,11 +1,35 @@
 #include "dcmpc/controllers/nmpc/formulation.hpp"
 
+#include "dcmpc/controllers/zmp_range.hpp"
+
 #include <algorithm>
 #include <cmath>
 
 namespace dcmpc {
 
 using namespace nmpc;
+
+namespace {
+
+// exp(M) of a 2x2 matrix: scaling and squaring with a 16-term Taylor series (set-up only).
+Eigen::Matrix2d expm2(const Eigen::Matrix2d& M) {
+  int squarings = 0;
+  double norm = M.cwiseAbs().rowwise().sum().maxCoeff();
+  while (norm > 0.5 && squarings < 60) {
+    norm *= 0.5;
+    ++squarings;
+  }
+  const Eigen::Matrix2d A = M / std::ldexp(1.0, squarings);
+  Eigen::Matrix2d term = Eigen::Matrix2d::Identity(), sum = Eigen::Matrix2d::Identity();
+  for (int n = 1; n <= 16; ++n) {
+    term = term * A / static_cast<double>(n);
+    sum += term;
+  }
+  for (int k = 0; k < squarings; ++k) sum = sum * sum;
+  return sum;
+}
+
+}  // namespace
 
 NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
     : p_(p), H_(std::clamp(p.horizon, 1, kMaxHorizon)),
@@ -30,6 +54,12 @@ NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
   for (int k = 1; k <= H_; ++k) alpha_pow_[k] = alpha_pow_[k - 1] * alpha_;
   for (int k = 1; k <= H_; ++k)
     for (int j = 0; j < k; ++j) gamma_(k, j) = -beta_ * alpha_pow_[k - 1 - j];
+  // The loop adds the return PD theta'' = -kp theta - kd theta' to the hip command; its CMP shift is
+  // predicted along the torso's free motion under that PD: (theta, theta')' = [0 1; -kp -kd] (theta, theta').
+  predict_return_pd_ = p.variant == NmpcVariant::kConsistent && (p.return_kp > 0.0 || p.return_kd > 0.0);
+  Eigen::Matrix2d free_motion;
+  free_motion << 0.0, 1.0, -p.return_kp, -p.return_kd;
+  torso_free_ = expm2(free_motion * p.stage_time);
   const NmpcLimits& L = p.limits;
   auto positive_or = [](double v, double fallback) { return v > 0.0 ? v : fallback; };
   for (int i = 0; i < H_; ++i) {
@@ -47,7 +77,8 @@ NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
 
 Vec2 NmpcFormulation::stage_cmp(const Eigen::VectorXd& v, int i) const {
   return Vec2(v[index(i, kZmpX)] + p_.cmp_per_hip_accel[1] * v[index(i, kHipPitch)],
-              v[index(i, kZmpY)] + p_.cmp_per_hip_accel[0] * v[index(i, kHipRoll)]);
+              v[index(i, kZmpY)] + p_.cmp_per_hip_accel[0] * v[index(i, kHipRoll)]) +
+         d_[static_cast<size_t>(i)];
 }
 
 double NmpcFormulation::stage_growth(const Eigen::VectorXd& v, int i) const {
@@ -63,7 +94,8 @@ LinearisedRelation NmpcFormulation::linearise_relation(const Eigen::VectorXd& v,
   const double k = a == 0 ? p_.cmp_per_hip_accel[1] : p_.cmp_per_hip_accel[0];  // x: pitch, y: roll
   LinearisedRelation L;
   L.dT_bar = v[o + kTime];
-  L.c_bar = v[o + kZmpX + a] + k * v[o + (a == 0 ? kHipPitch : kHipRoll)];
+  L.c_known = d_[static_cast<size_t>(i)][a];
+  L.c_bar = v[o + kZmpX + a] + k * v[o + (a == 0 ? kHipPitch : kHipRoll)] + L.c_known;
   L.xi_bar = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
   const double r = r_[static_cast<size_t>(i)][a];
   L.rhs = r * (EeT - E_[static_cast<size_t>(i)]) + (L.xi_bar - L.c_bar) * EeT + L.c_bar;
@@ -81,6 +113,18 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
   const HorizonReference* ref = in.horizon;
   const int last_phase = in.phase_count - 1;
   const double rate0 = in.tick;  // eq. (11): one control period
+  // known CMP shift of the return PD per stage: columns (roll, pitch) of (theta, theta')
+  Eigen::Matrix2d torso;
+  torso << in.torso_angle[0], in.torso_angle[1], in.torso_velocity[0], in.torso_velocity[1];
+  for (int i = 0; i < H_; ++i) {
+    if (!predict_return_pd_) {
+      d_[static_cast<size_t>(i)].setZero();
+      continue;
+    }
+    const Eigen::RowVector2d pd = -p_.return_kp * torso.row(0) - p_.return_kd * torso.row(1);  // (roll, pitch)
+    d_[static_cast<size_t>(i)] = Vec2(p_.cmp_per_hip_accel[1] * pd[1], p_.cmp_per_hip_accel[0] * pd[0]);
+    torso = torso_free_ * torso;
+  }
   for (int i = 0; i < H_; ++i) {
     const bool have = ref && i < ref->length;
     const int phase = have ? ref->phase[static_cast<size_t>(i)] : in.phase;
@@ -101,18 +145,11 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     const int o = kStageSize * i;
     lb_.segment<2>(o + kStateX).setConstant(-kFree);
     ub_.segment<2>(o + kStateX).setConstant(kFree);
-    // eq. (8): control ZMP inside the foot (and, in the current phase, inside the support region)
+    // eq. (8): control ZMP inside the foot; consistent, current phase: the range of this tick
+    // (double support: the support region between the feet; single support: foot and region)
     Vec2 zlo = p_.disable_ankle ? Vec2::Zero() : Vec2(-L.zmp_offset_max);
     Vec2 zhi = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
-    if (consistent && current) {
-      zlo = zlo.cwiseMax(in.zmp_offset_min);
-      zhi = zhi.cwiseMin(in.zmp_offset_max);
-      zhi = zhi.cwiseMax(zlo);
-      // a region that misses the foot: the foot's nearest edge (the limit always holds)
-      const Vec2 zmax = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
-      zlo = zlo.cwiseMin(zmax);
-      zhi = zhi.cwiseMin(zmax);
-    }
+    if (consistent && current) control_zmp_range(in, L.zmp_offset_max, p_.disable_ankle, zlo, zhi);
     lb_.segment<2>(o + kZmpX) = zlo;
     ub_.segment<2>(o + kZmpX) = zhi;
     // eqs. (9), (11), (12): step range and foot speed around delta_u_prev
@@ -198,7 +235,7 @@ void NmpcFormulation::fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) con
       if (i > 0) qp.A(rd, kStageSize * (i - 1) + kStateX + a) = -alpha_;
       qp.A(rd, o + zmp) = beta_;
       qp.A(rd, o + hip) = beta_ * k[a];
-      qp.b[rd] = (i == 0) ? alpha_ * xi0_[a] : 0.0;
+      qp.b[rd] = ((i == 0) ? alpha_ * xi0_[a] : 0.0) - beta_ * d_[static_cast<size_t>(i)][a];
       // end of step: F = du + db - rhs(dT, c, xi_i) = 0 (the relation), linearised at v
       const int rr = 4 * i + 2 + a;
       const LinearisedRelation L = linearise_relation(v, i, a);
@@ -208,7 +245,7 @@ void NmpcFormulation::fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) con
       qp.A(rr, o + kTime) = -L.gT;
       qp.A(rr, o + zmp) = -L.gc;
       qp.A(rr, o + hip) = -L.gc * k[a];
-      double lin = v[o + kStepX + a] + v[o + kOffsetX + a] - L.gT * L.dT_bar - L.gc * L.c_bar;
+      double lin = v[o + kStepX + a] + v[o + kOffsetX + a] - L.gT * L.dT_bar - L.gc * (L.c_bar - L.c_known);
       if (i > 0) {
         qp.A(rr, kStageSize * (i - 1) + kStateX + a) = -L.gx;
         lin -= L.gx * L.xi_bar;
@@ -276,10 +313,13 @@ void NmpcFormulation::fill_condensed(const Eigen::VectorXd& v, DenseQp& qp) {
     CT.setZero();
     lc.setZero();
     const double Q = W.dcm_error[a], Wb = W.dcm_offset[a];
-    const double x0 = xi0_[a];
+    // free response s_k of the state (no inputs): s_0 = xi_0, s_{k+1} = alpha s_k - beta d_k
+    double free[kMaxHorizon + 1];
+    free[0] = xi0_[a];
+    for (int kk = 0; kk < H; ++kk) free[kk + 1] = alpha_ * free[kk] - beta_ * d_[static_cast<size_t>(kk)][a];
     // state rows k = 1..H
     for (int kk = 1; kk <= H; ++kk) {
-      const double s0 = alpha_pow_[kk] * x0;
+      const double s0 = free[kk];
       for (int i = 0; i < kk; ++i) {
         const double gi = gamma_(kk, i);
         lc[i] += Q * gi * s0;
@@ -290,8 +330,8 @@ void NmpcFormulation::fill_condensed(const Eigen::VectorXd& v, DenseQp& qp) {
     for (int i = 0; i < H; ++i) {
       const LinearisedRelation L = linearise_relation(v, i, a);
       const double gT = L.gT, gc = L.gc, gx = L.gx;
-      // constant part: rhs - gT dT - gc cbar - gx xbar + gx s_i
-      const double c0 = L.rhs - gT * L.dT_bar - gc * L.c_bar - gx * L.xi_bar + gx * alpha_pow_[i] * x0;
+      // constant part: rhs - gT dT - gc cbar - gx xbar + gx s_i (cbar without its known part d_i)
+      const double c0 = L.rhs - gT * L.dT_bar - gc * (L.c_bar - L.c_known) - gx * L.xi_bar + gx * free[i];
       // c coefficients of the row
       for (int j = 0; j < H; ++j) row_[j] = 0.0;
       for (int j = 0; j < i; ++j) row_[j] = gx * gamma_(i, j);
@@ -366,7 +406,8 @@ void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v,
   for (int i = 0; i < H_; ++i) {
     const int o = kStageSize * i, ou = kReducedStageSize * i;
     for (int q = 0; q < kReducedStageSize; ++q) out[o + kReducedToFull[q]] = z[ou + q];
-    const Vec2 c(z[ou + kRZmpX] + k[0] * z[ou + kRHipPitch], z[ou + kRZmpY] + k[1] * z[ou + kRHipRoll]);
+    const Vec2 c = Vec2(z[ou + kRZmpX] + k[0] * z[ou + kRHipPitch], z[ou + kRZmpY] + k[1] * z[ou + kRHipRoll]) +
+                   d_[static_cast<size_t>(i)];
     for (int a = 0; a < 2; ++a) {
       const LinearisedRelation L = linearise_relation(v, i, a);
       out[o + kOffsetX + a] = L.rhs + L.gT * (z[ou + kRTime] - L.dT_bar) + L.gc * (c[a] - L.c_bar) +
@@ -400,7 +441,7 @@ void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) 
     const int o = kStageSize * i;
     st.A = alpha_ * Eigen::Matrix2d::Identity();
     st.B.setZero();
-    st.c.setZero();
+    st.c = -beta_ * d_[static_cast<size_t>(i)];
     for (int a = 0; a < 2; ++a) {
       st.B(a, zmp_of_axis[a]) = -beta_;
       st.B(a, hip_of_axis[a]) = -beta_ * k[a];
@@ -423,7 +464,7 @@ void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) 
       // nonzeros (dT, p_c, hip, du of axis a): the rank-one terms touch only those entries
       const LinearisedRelation L = linearise_relation(v, i, a, EeT);
       const double gT = L.gT, gc = L.gc, gx = L.gx;
-      const double e0 = L.rhs - gT * L.dT_bar - gc * L.c_bar - gx * L.xi_bar;
+      const double e0 = L.rhs - gT * L.dT_bar - gc * (L.c_bar - L.c_known) - gx * L.xi_bar;
       const int idx[4] = {kRTime, zmp_of_axis[a], hip_of_axis[a], step_of_axis[a]};
       const double ru[4] = {gT, gc, gc * k[a], -1.0};
       const double Wb2 = 2.0 * W.dcm_offset[a];

@@ -1,5 +1,7 @@
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 
+#include "dcmpc/controllers/zmp_range.hpp"
+
 #include "dcmpc/solvers/box_qp.hpp"
 #include "dcmpc/solvers/proxqp_backend.hpp"
 
@@ -105,18 +107,10 @@ void NmpcController::fallback(const ControllerInput& in, ControllerOutput& out, 
   const bool finite_in = std::isfinite(in.dcm_error.x()) && std::isfinite(in.dcm_error.y()) &&
                          std::isfinite(in.time_in_step) && std::isfinite(in.step_duration_ref) &&
                          in.step_duration_ref > 0.0;
-  Vec2 zmax = p_.disable_ankle ? Vec2::Zero() : p_.limits.zmp_offset_max;
   if (finite_in) {
     const Vec2 raw = ankle_zmp_offset(ankle_, in);
-    Vec2 lo = -zmax, hi = zmax;
-    // the input's support region only when it is a valid region (finite, min <= max)
-    if (in.zmp_offset_min.allFinite() && in.zmp_offset_max.allFinite() &&
-        (in.zmp_offset_min.array() <= in.zmp_offset_max.array()).all()) {
-      lo = lo.cwiseMax(in.zmp_offset_min);
-      hi = hi.cwiseMin(in.zmp_offset_max).cwiseMax(lo);
-      lo = lo.cwiseMin(zmax);  // a region that misses the foot: the foot's nearest edge
-      hi = hi.cwiseMin(zmax);
-    }
+    Vec2 lo, hi;  // the range of this tick (the support region only when it is a valid one)
+    control_zmp_range(in, p_.limits.zmp_offset_max, p_.disable_ankle, lo, hi);
     out.zmp_offset = raw.cwiseMax(lo).cwiseMin(hi);
     if (!std::isfinite(out.zmp_offset.x()) || !std::isfinite(out.zmp_offset.y())) out.zmp_offset.setZero();
   }

@@ -5,7 +5,10 @@
 // Stage i = 0..H-1 owns 11 variables (stage-wise layout):
 //   [ xi_{i+1} (2) | p_c (2) | delta_u (2) | delta_b (2) | delta_T | theta''_roll | theta''_pitch ]
 // xi_0 is the measured DCM error (a parameter). CMP offset c_i = p_c,i + k .* (theta''_pitch,
-// theta''_roll) with k = J/(m g) (x gets pitch, y gets roll).
+// theta''_roll) + d_i with k = J/(m g) (x gets pitch, y gets roll) and d_i the known CMP shift of
+// the loop's return-to-upright PD (consistent variant with return_kp/kd > 0, else 0): k .* pd_i,
+// pd_i = -kp theta - kd theta' along the torso's free motion under that PD from the measured
+// torso state (docs/formulation.md §4).
 //
 // Equalities per stage and axis:
 //   dynamics:  xi_{i+1} = alpha xi_i - beta c_i
@@ -51,7 +54,8 @@ constexpr int kReducedToFull[kReducedStageSize] = {kZmpX, kZmpY, kStepX, kStepY,
 /// (rhs = r E (e^{omega dT_bar} - 1) + (xi_bar - c_bar) E e^{omega dT_bar} + c_bar).
 struct LinearisedRelation {
   double rhs, gT, gc, gx;  ///< value and derivatives wrt delta_T, the CMP offset and xi_i
-  double dT_bar, c_bar, xi_bar;
+  double dT_bar, c_bar, xi_bar;  ///< c_bar: the whole CMP offset, known part included
+  double c_known;                ///< the known part d_i of c_bar (the return PD's CMP shift)
 };
 
 /// The NMPC's sub-QP in stage-wise form: state = DCM error (2), input = the 7 reduced variables.
@@ -108,6 +112,8 @@ class NmpcFormulation {
   double time_lever(int i) const { return E_[static_cast<size_t>(i)]; }
   double alpha() const { return alpha_; }
   double beta() const { return beta_; }
+  /// Known CMP shift d_i of stage i (x, y) [m]: the loop's return PD along the torso's free motion.
+  const Vec2& known_cmp_shift(int i) const { return d_[static_cast<size_t>(i)]; }
   const Eigen::VectorXd& lower() const { return lb_; }
   const Eigen::VectorXd& upper() const { return ub_; }
   const NmpcParameters& parameters() const { return p_; }
@@ -120,6 +126,9 @@ class NmpcFormulation {
   Vec2 xi0_ = Vec2::Zero();
   std::array<Vec2, kMaxHorizon> r_{};
   std::array<double, kMaxHorizon> E_{};
+  std::array<Vec2, kMaxHorizon> d_{};  // known CMP shift per stage (return PD), zero without it
+  Eigen::Matrix2d torso_free_;         // (theta, theta') over one stage under the return PD alone
+  bool predict_return_pd_ = false;
   Eigen::VectorXd lb_, ub_, scale_;
   // condensing workspace (sized at construction)
   Eigen::MatrixXd gamma_;           // gamma_(k, j): d xi_k / d c_j (k = 0..H, j < k)

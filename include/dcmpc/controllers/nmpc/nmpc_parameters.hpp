@@ -35,6 +35,8 @@
 // | warm_start           | -    | true        | bool          | shift the previous solution (reference: cold start) |
 // | omega                | 1/s  | 3.641       | (0, 100]      | sqrt(g / z_c)                           |
 // | cmp_per_hip_accel    | m s^2/rad | (J_x, J_y)/(m g) = 4.629e-3 | [0, 1] | CMP shift per (roll, pitch) accel |
+// | return_kp            | 1/s^2| 0           | [0, 1e4]      | the loop's return-to-upright PD on the torso, which it adds |
+// | return_kd            | 1/s  | 0           | [0, 1e3]      | to the hip command (0, 0: none); consistent variant: its CMP shift is predicted (docs/formulation.md §4) |
 // | disable_*            | -    | false       | bool          | ablation: bounds of that strategy set to 0 |
 #include <Eigen/Core>
 #include <string>
@@ -76,6 +78,8 @@ struct NmpcParameters {
   bool warm_start = true;
   double omega = 3.6410;
   Vec2 cmp_per_hip_accel{2.0 / (44.04 * 9.81), 2.0 / (44.04 * 9.81)};  ///< (roll -> y, pitch -> x)
+  double return_kp = 0.0;  ///< [1/s^2] the loop's return PD stiffness (adds -kp theta - kd theta' to the hip)
+  double return_kd = 0.0;  ///< [1/s] its damping
   bool disable_ankle = false;
   bool disable_hip = false;
   bool disable_step_position = false;
