@@ -46,6 +46,11 @@ nb::dict summary_dict(const SimulationSummary& s) {
   d["finished"] = s.finished;
   d["fell"] = s.fell;
   d["recovered"] = s.recovered();
+  d["push_complete"] = s.push_complete;
+  d["came_to_rest"] = s.came_to_rest;
+  d["standing_time_s"] = s.standing_time;
+  d["final_dcm_error_m"] = std::vector<double>{s.final_dcm_error.x(), s.final_dcm_error.y()};
+  d["planned_impulse_Ns"] = std::vector<double>{s.planned_impulse.x(), s.planned_impulse.y()};
   d["fall_time_s"] = s.fall_time < 0.0 ? nb::none() : nb::cast(s.fall_time);
   d["end_time_s"] = s.end_time;
   d["max_dcm_error_m"] = s.max_dcm_error;
@@ -271,6 +276,8 @@ NB_MODULE(_core, m) {
       .def_rw("carry_step_change_over_touchdown", &LoopSettings::carry_step_change_over_touchdown)
       .def_rw("torso_return_pd", &LoopSettings::torso_return_pd)
       .def_rw("fall_dcm_error", &LoopSettings::fall_dcm_error)
+      .def_rw("standing_time_max", &LoopSettings::standing_time_max)
+      .def_rw("rest_dcm_error", &LoopSettings::rest_dcm_error)
       .def("validate", [](const LoopSettings& s) { return validate(s); });
 
   nb::class_<PreviewGains>(m, "PreviewGains")
@@ -337,6 +344,8 @@ NB_MODULE(_core, m) {
       .def_rw("warm_start", &NmpcParameters::warm_start)
       .def_rw("omega", &NmpcParameters::omega)
       .def_rw("cmp_per_hip_accel", &NmpcParameters::cmp_per_hip_accel)
+      .def_rw("return_kp", &NmpcParameters::return_kp)
+      .def_rw("return_kd", &NmpcParameters::return_kd)
       .def_rw("disable_ankle", &NmpcParameters::disable_ankle)
       .def_rw("disable_hip", &NmpcParameters::disable_hip)
       .def_rw("disable_step_position", &NmpcParameters::disable_step_position)
@@ -537,12 +546,17 @@ NB_MODULE(_core, m) {
       .def_prop_ro("step_duration", &Walker::step_duration)
       .def_prop_ro("max_ticks", &Walker::max_ticks)
       .def_prop_ro("finished", [](const Walker& w) { return w.stats().finished; })
+      .def("hold_standing", &Walker::hold_standing, "acting"_a,
+           "A push is still acting: the final double support does not end yet (up to standing_time_max).")
       .def_prop_ro("phase_count", [](const Walker& w) { return w.plan().phase_count(); })
       .def("support", [](const Walker& w, int phase) { return static_cast<int>(w.plan().support(phase)); }, "phase"_a)
       .def("stats", [](const Walker& w) {
         const WalkerStats& s = w.stats();
         nb::dict d;
         d["finished"] = s.finished;
+        d["came_to_rest"] = s.came_to_rest;
+        d["standing_time_s"] = s.standing_time;
+        d["final_dcm_error_m"] = std::vector<double>{s.final_dcm_error.x(), s.final_dcm_error.y()};
         d["controller_calls"] = s.controller_calls;
         nb::dict st;
         for (int i = 0; i < 4; ++i) st[to_string(static_cast<Status>(i))] = s.status_counts[i];
@@ -566,6 +580,9 @@ NB_MODULE(_core, m) {
         return Eigen::Vector2d(d.force(phase, time_in_step));
       }, "t"_a, "phase"_a, "time_in_step"_a)
       .def("applied_impulse", [](const Disturbance& d) { return Eigen::Vector2d(d.applied_impulse()); })
+      .def("planned_impulse", [](const Disturbance& d) { return Eigen::Vector2d(d.planned_impulse()); })
+      .def("complete", &Disturbance::complete, "Every push applied in full.")
+      .def("acting", &Disturbance::acting, "A push has started and is not complete.")
       .def("first_start_time", [](const Disturbance& d) {
         return std::isnan(d.first_start_time()) ? nb::none() : nb::cast(d.first_start_time());
       })

@@ -37,9 +37,53 @@ std::string validate(const PushParameters& p, int number_of_steps, double step_d
   return s.str();
 }
 
+namespace {
+long rectangular_ticks(const PushParameters& p, double tick) {
+  return static_cast<long>(std::floor(p.duration / tick + 1e-9)) + 1;
+}
+double interpolate(const std::vector<double>& t, const std::vector<double>& f, double x);
+}  // namespace
+
 Disturbance::Disturbance(std::vector<PushParameters> pushes, double tick)
     : pushes_(std::move(pushes)), state_(pushes_.size()), tick_(tick),
-      first_start_(std::numeric_limits<double>::quiet_NaN()) {}
+      first_start_(std::numeric_limits<double>::quiet_NaN()) {
+  for (const PushParameters& p : pushes_) {  // what force() will apply, tick by tick
+    if (!is_push(p)) continue;
+    if (!p.is_profile()) {
+      planned_ += p.force * (static_cast<double>(rectangular_ticks(p, tick_)) * tick_);
+      continue;
+    }
+    for (long k = 0; static_cast<double>(k) * tick_ <= p.profile_time.back() + 1e-12; ++k) {
+      const double e = static_cast<double>(k) * tick_;
+      planned_ += Vec2(interpolate(p.profile_time, p.profile_fx, e), interpolate(p.profile_time, p.profile_fy, e)) * tick_;
+    }
+  }
+}
+
+bool Disturbance::is_push(const PushParameters& p) const {
+  return p.is_profile() || (p.duration > 0.0 && (p.force.x() != 0.0 || p.force.y() != 0.0));
+}
+
+bool Disturbance::push_done(size_t k) const {
+  const PushParameters& p = pushes_[k];
+  const Active& a = state_[k];
+  if (!is_push(p) || a.finished) return true;
+  if (!a.started) return false;
+  if (p.is_profile()) return static_cast<double>(a.ticks) * tick_ > p.profile_time.back() + 1e-12;
+  return a.ticks >= rectangular_ticks(p, tick_);
+}
+
+bool Disturbance::complete() const {
+  for (size_t k = 0; k < pushes_.size(); ++k)
+    if (!push_done(k)) return false;
+  return true;
+}
+
+bool Disturbance::acting() const {
+  for (size_t k = 0; k < pushes_.size(); ++k)
+    if (state_[k].started && !push_done(k)) return true;
+  return false;
+}
 
 void Disturbance::reset() {
   for (auto& a : state_) a = Active{};
@@ -65,7 +109,7 @@ Vec2 Disturbance::force(int phase, double time_in_step) {
     const PushParameters& p = pushes_[k];
     Active& a = state_[k];
     if (a.finished) continue;
-    if (!p.is_profile() && (p.duration <= 0.0 || (p.force.x() == 0.0 && p.force.y() == 0.0))) {
+    if (!is_push(p)) {
       a.finished = true;  // no push
       continue;
     }
@@ -86,7 +130,7 @@ Vec2 Disturbance::force(int phase, double time_in_step) {
       }
       f = Vec2(interpolate(p.profile_time, p.profile_fx, elapsed), interpolate(p.profile_time, p.profile_fy, elapsed));
     } else {
-      const long n_ticks = static_cast<long>(std::floor(p.duration / tick_ + 1e-9)) + 1;
+      const long n_ticks = rectangular_ticks(p, tick_);
       if (a.ticks >= n_ticks) {
         a.finished = true;
         continue;

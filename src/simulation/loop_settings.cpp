@@ -27,6 +27,10 @@ std::string validate(const LoopSettings& s) {
     m << "simulation.integrator_scale: must be -1 (automatic) or in [0, 1], got " << s.integrator_scale;
   else if (!(s.fall_dcm_error > 0.0 && s.fall_dcm_error <= 100.0))
     m << "simulation.fall_dcm_error: must be in (0, 100] m, got " << s.fall_dcm_error;
+  else if (!(s.standing_time_max >= 0.0 && s.standing_time_max <= 10.0))
+    m << "simulation.standing_time_max: must be in [0, 10] s, got " << s.standing_time_max;
+  else if (!(s.rest_dcm_error >= 1e-4 && s.rest_dcm_error <= 0.1))
+    m << "simulation.rest_dcm_error: must be in [0.0001, 0.1] m, got " << s.rest_dcm_error;
   return m.str();
 }
 

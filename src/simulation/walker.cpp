@@ -51,7 +51,8 @@ Walker::Walker(const RobotParameters& robot, const GaitParameters& gait, const L
       zmp_window_(gains_tick_.preview_length() + 1, 2) {
   require(controller.horizon_length() >= 0 && controller.horizon_length() <= kMaxHorizon,
           "controller.horizon: must be in [0, 64] (0: no horizon needed)");
-  const double max_time = initial_plan_.nominal_total_time() + 1.0 * initial_plan_.phase_count() + 1.0;
+  const double max_time =
+      initial_plan_.nominal_total_time() + 1.0 * initial_plan_.phase_count() + 1.0 + settings.standing_time_max;
   max_ticks_ = static_cast<long>(std::ceil(max_time / settings.tick)) + 2;
   control_every_ = std::max(1, static_cast<int>(std::lround(settings.control_period / settings.tick)));
   stats_.phase_start_times.reserve(static_cast<size_t>(initial_plan_.phase_count()) + 1);
@@ -75,6 +76,8 @@ void Walker::reset() {
   right_foot_ = Eigen::Vector3d(r.x(), r.y(), 0.0);
   swing_start_ = left_foot_;
   swing_target_ = l;
+  hold_ = false;
+  at_rest_ = false;
   auto starts = std::move(stats_.phase_start_times);  // keep the reserved capacity
   stats_ = WalkerStats{};
   stats_.phase_start_times = std::move(starts);
@@ -104,7 +107,12 @@ void Walker::support_region(Vec2& lo, Vec2& hi) const {
 bool Walker::begin_tick() {
   if (stats_.finished) return false;
   const double tick = settings_.tick;
-  if (time_in_step_ + 0.5 * tick > step_duration_) {
+  const bool last = phase_ == plan_.phase_count() - 1;
+  const double over = time_in_step_ + 0.5 * tick - step_duration_;  // > 0: past the phase's end
+  if (last && over > 0.0 && (!at_rest_ || hold_) && over <= settings_.standing_time_max) {
+    stats_.standing_time = time_in_step_ + tick - step_duration_;  // standing on: one more tick
+  } else if (over > 0.0) {
+    if (last) stats_.came_to_rest = at_rest_ && !hold_;
     const Vec2 delta = applied_step_change_;
     const Support s = plan_.support(phase_);
     if (s != Support::kDouble) {  // the swing foot lands on the adapted foothold
@@ -150,6 +158,14 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   preview_step(gains_tick_, zmp_window_, reference_);
   const Vec2 xi_err = xi - xi_ref;
   const bool adjustable = phase_ >= 1 && phase_ < last_phase;
+  if (phase_ == last_phase) {  // at rest: settled, and capturable (the ZMP can be put on the DCM)
+    Vec2 lo, hi;
+    support_region(lo, hi);
+    const Vec2 rel = xi - plan_.foothold(phase_);
+    const double r = settings_.rest_dcm_error;
+    at_rest_ = xi_err.norm() <= r && (rel.array() >= lo.array() - r).all() && (rel.array() <= hi.array() + r).all();
+  }
+  stats_.final_dcm_error = xi_err;
 
   // 5. controller
   double solve_us = 0.0;

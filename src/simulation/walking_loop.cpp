@@ -78,7 +78,8 @@ const SimulationSummary& WalkingSimulation::run() {
   const long max_ticks = walker_.max_ticks();
   Vec2 xi_err_prev = Vec2::Zero();
   for (long k = 0; k < max_ticks; ++k) {
-    // 1. phase end
+    // 1. phase end (a push still acting keeps the final double support going)
+    walker_.hold_standing(disturbance_.acting());
     if (!walker_.begin_tick()) break;
     const double t = walker_.time();
     // 2. termination on the previous tick's error
@@ -113,6 +114,11 @@ const SimulationSummary& WalkingSimulation::run() {
   }
   const WalkerStats& st = walker_.stats();
   summary_.finished = st.finished;
+  summary_.came_to_rest = st.came_to_rest;
+  summary_.standing_time = st.standing_time;
+  summary_.final_dcm_error = st.final_dcm_error;
+  summary_.push_complete = disturbance_.complete();
+  summary_.planned_impulse = disturbance_.planned_impulse();
   summary_.controller_calls = st.controller_calls;
   for (int i = 0; i < 4; ++i) summary_.status_counts[i] = st.status_counts[i];
   summary_.max_solve_time_us = st.max_solve_time_us;

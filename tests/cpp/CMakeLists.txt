@@ -7,6 +7,7 @@ set(DCMPC_TESTS
   test_dcm_reference
   test_controllers
   test_walking_loop
+  test_verdict
   test_walker
   test_allocations
   test_baseline

@@ -55,7 +55,7 @@ def test_point_foot_one_step_capture():
     from dcmpc.experiments.ceiling import Axis, Problem, evaluate_timing
 
     def axis(xi0, refs, direction, du_max, speed):
-        return Axis(xi0=xi0, zb=0.0, du_max=du_max, foot_speed=speed, du_prev=0.0, hip_lever=LEVER, accel_max=0.0,
+        return Axis(xi0=xi0, zb=0.0, z_final=0.0, du_max=du_max, foot_speed=speed, du_prev=0.0, hip_lever=LEVER, accel_max=0.0,
                     velocity_max=1.0, angle_min=-1.0, angle_max=1.0, q0=0.0, v0=0.0, refs=np.array(refs),
                     direction=direction)
 

@@ -31,8 +31,15 @@ def _check_commands(result):
     for name in names:
         assert np.all(np.isfinite(result[name])), name
     tol = 1e-9
-    assert np.all(np.abs(result["zmp_offset_x"]) <= L.zmp_offset_max[0] + tol)
-    assert np.all(np.abs(result["zmp_offset_y"]) <= L.zmp_offset_max[1] + tol)
+    single, double = result["support"] != 0, result["support"] == 0
+    assert np.all(np.abs(result["zmp_offset_x"][single]) <= L.zmp_offset_max[0] + tol)
+    assert np.all(np.abs(result["zmp_offset_y"][single]) <= L.zmp_offset_max[1] + tol)
+    half = (sc.robot["foot_length"] / 2, sc.robot["foot_width"] / 2)
+    for i, axis in enumerate("xy"):  # double support: anywhere between the feet
+        left, right, ref = result[f"left_foot_{axis}"], result[f"right_foot_{axis}"], result[f"zmp_ref_{axis}"]
+        pc = result[f"zmp_offset_{axis}"]
+        assert np.all(pc[double] >= (np.minimum(left, right) - half[i] - ref)[double] - tol)
+        assert np.all(pc[double] <= (np.maximum(left, right) + half[i] - ref)[double] + tol)
     assert np.all(np.abs(result["step_position_change_x"]) <= L.step_position_change_max[0] + tol)
     assert np.all(np.abs(result["step_position_change_y"]) <= L.step_position_change_max[1] + tol)
     assert np.all(result["step_time_change"] >= L.step_time_change_min - tol)
@@ -42,7 +49,9 @@ def _check_commands(result):
     assert np.all(np.abs(result["hip_accel_pitch"]) <= accel[1] + tol)
     assert set(np.unique(result["status"])) <= {0.0, 1.0, 2.0, 3.0}
     s = result.summary()
-    assert s["recovered"] or (s["fell"] and s["fall_time_s"] > 0) or not s["finished"]
+    # the verdict (dcmpc.verdict): recovered, or one of its reasons
+    assert s["recovered"] or (s["fell"] and s["fall_time_s"] > 0) or not s["finished"] or not s["push_complete"] \
+        or not s["came_to_rest"]
     if "faults" in s:
         assert s["faults"]["unsafe_commands"] == 0
     return s
@@ -219,7 +228,7 @@ def test_nmpc_solve_with_bad_input_returns_invalid_input_and_a_bounded_command(p
 
 def test_solve_rejects_unknown_keys_and_wrong_shapes(problem):
     mpc = NMPC()
-    with pytest.raises(ValueError, match="unknown key 'dcm_eror'"):
+    with pytest.raises(ValueError, match="problem.dcm_eror: unknown key"):
         mpc.solve({**problem, "dcm_eror": [0.0, 0.0]})
     with pytest.raises((ValueError, TypeError)):
         mpc.solve({**problem, "dcm_error": np.zeros(3)})

@@ -43,6 +43,12 @@ class Disturbance {
   Vec2 force(int phase, double time_in_step);
   /// Impulse applied so far [N s].
   Vec2 applied_impulse() const { return impulse_; }
+  /// Impulse of every push applied in full, as the loop samples it [N s] (fixed at construction).
+  Vec2 planned_impulse() const { return planned_; }
+  /// Every push has been applied in full (a push that never started, or is still going, is not).
+  bool complete() const;
+  /// A push has started and is not complete yet.
+  bool acting() const;
   /// Time of the first tick of the first push that started (NaN if none) [s since the walk began].
   double first_start_time() const { return first_start_; }
   void set_time(double t) { now_ = t; }
@@ -60,6 +66,9 @@ class Disturbance {
   double now_ = 0.0;
   double first_start_;
   Vec2 impulse_ = Vec2::Zero();
+  Vec2 planned_ = Vec2::Zero();
+  bool is_push(const PushParameters& p) const;
+  bool push_done(size_t k) const;
 };
 
 }  // namespace dcmpc

@@ -13,6 +13,12 @@
 // | carry_step_change_over_touchdown | -    | false   | bool           | true: delta u_prev not reset at touchdown (released code) |
 // | torso_return_pd                  | -    | true    | bool           | add -kp theta - kd theta' to the hip command |
 // | fall_dcm_error                   | m    | 1.0     | (0, 100]       | fall when |xi_err| exceeds it (WalkingSimulation) |
+// | standing_time_max                | s    | 2.0     | [0, 10]        | the final double support is extended by up to this until the walk is at rest |
+// | rest_dcm_error                   | m    | 0.005   | [1e-4, 0.1]    | at rest: |xi_err| <= it and xi within it of the final support region |
+//
+// The walk ends at the end of its final double support once it is at rest (the DCM settled and
+// capturable: the ZMP can be put on it), else when the standing time is used up; a push still
+// acting extends it too (walker.hpp).
 #include <string>
 
 namespace dcmpc {
@@ -28,6 +34,8 @@ struct LoopSettings {
   bool carry_step_change_over_touchdown = false;
   bool torso_return_pd = true;
   double fall_dcm_error = 1.0;
+  double standing_time_max = 2.0;
+  double rest_dcm_error = 0.005;
 };
 
 /// Empty if valid, else a message naming the field and its allowed range.

@@ -3,7 +3,11 @@
 // of WalkingSimulation or a multibody robot). Per tick the caller:
 //  1. begin_tick(): phase end (if t_s + tick/2 > T_step: the footholds of all later phases and
 //     the COM reference shift by the delta u applied on the previous tick, the swing foot lands,
-//     the next phase starts); returns false after the last phase (walk finished);
+//     the next phase starts); returns false after the last phase (walk finished). The last phase
+//     (final double support) is a standing phase: it ends at its nominal end only when the walk
+//     is at rest (|xi_err| <= rest_dcm_error and xi within rest_dcm_error of the support region
+//     spanned by both feet, i.e. capturable) and no push is acting (hold_standing), else it is
+//     extended until then, by at most standing_time_max;
 //  2. applies its disturbance for (phase(), time_in_step()) and measures the DCM and the torso
 //     (flywheel) angle and rate;
 //  3. update(dcm, torso_angle, torso_velocity): COM/DCM reference from the 1 kHz preview
@@ -57,6 +61,9 @@ struct WalkerTargets {
 /// Counters of the walk so far.
 struct WalkerStats {
   bool finished = false;
+  bool came_to_rest = false;   ///< the walk ended at rest (not because the standing time ran out)
+  double standing_time = 0.0;  ///< how long the final double support was extended [s]
+  Vec2 final_dcm_error = Vec2::Zero();  ///< xi_err on the last tick [m]
   long controller_calls = 0;
   long status_counts[4] = {0, 0, 0, 0};
   double max_solve_time_us = 0.0;
@@ -73,6 +80,10 @@ class Walker {
   void reset();
   /// Step 1 of a tick (phase end). False when the walk is finished (nothing else to do).
   bool begin_tick();
+  /// The caller's disturbance is still acting: the standing phase does not end yet (up to its limit).
+  void hold_standing(bool acting) { hold_ = acting; }
+  /// The walk is at rest on the last updated tick (final double support, see the header comment).
+  bool at_rest() const { return at_rest_; }
   /// Steps 4-8 of a tick; then the tick clock advances. Call after begin_tick().
   const WalkerTargets& update(const Vec2& dcm, const Vec2& torso_angle, const Vec2& torso_velocity);
 
@@ -81,7 +92,8 @@ class Walker {
   int phase() const { return phase_; }
   double time_in_step() const { return time_in_step_; }
   double step_duration() const { return step_duration_; }
-  /// Tick budget of a walk: every phase may be lengthened by at most 1 s, plus 1 s.
+  /// Tick budget of a walk: every phase may be lengthened by at most 1 s, plus 1 s and the
+  /// standing time.
   long max_ticks() const { return max_ticks_; }
   const WalkerTargets& targets() const { return targets_; }
   const WalkerStats& stats() const { return stats_; }
@@ -125,6 +137,8 @@ class Walker {
   Eigen::Vector3d swing_start_;
   Vec2 swing_target_ = Vec2::Zero();
   ControllerOutput last_output_;
+  bool hold_ = false;
+  bool at_rest_ = false;
 };
 
 }  // namespace dcmpc

@@ -5,7 +5,7 @@
 //     the COM reference shift by the delta u applied on the previous tick (so xi_err drops by
 //     delta u), the swing foot lands, the next phase starts (t_s = 0, T_step = nominal);
 //  2. termination: fall if |xi_err| of the previous tick > fall_dcm_error, finish after the
-//     last phase;
+//     last phase (a standing phase: extended until the walk is at rest, walker.hpp);
 //  3. disturbance, applied before the measurement;
 //  4. references: COM/DCM reference from the 1 kHz preview controller, DCM reference over the
 //     horizon, xi_err = xi - xi_ref;
@@ -31,10 +31,21 @@
 
 namespace dcmpc {
 
+// Verdict (the one definition of "recovered", used by every tool of the project):
+//   recovered = finished && !fell && push_complete && came_to_rest
+// i.e. the whole push was applied, the DCM error never exceeded fall_dcm_error, and the walk came
+// to rest in its final double support (settled and capturable, within standing_time_max of
+// standing; walker.hpp). Where the walk ended (it may have stepped elsewhere to recover) is not
+// part of it.
 struct SimulationSummary {
   bool finished = false;            ///< the last phase was completed
   bool fell = false;                ///< |xi_err| exceeded fall_dcm_error
-  bool recovered() const { return finished && !fell; }
+  bool push_complete = true;        ///< every push was applied in full before the walk ended
+  bool came_to_rest = false;        ///< the walk ended at rest (see walker.hpp)
+  bool recovered() const { return finished && !fell && push_complete && came_to_rest; }
+  double standing_time = 0.0;       ///< extension of the final double support [s]
+  Vec2 final_dcm_error = Vec2::Zero();  ///< xi_err on the last tick [m]
+  Vec2 planned_impulse = Vec2::Zero();  ///< impulse of the whole push as the loop applies it [N s]
   double fall_time = -1.0;          ///< [s], -1 if no fall
   double end_time = 0.0;            ///< time of the last simulated tick [s]
   double max_dcm_error = 0.0;       ///< max |xi_err| [m]

@@ -49,14 +49,15 @@ OPTIONS = {
                              lo=0.0, hi=100.0),
     "hip_horizon": Float(2.5, "hip LP horizon; later torso motion enters through a bound (docs)", "s",
                          lo=0.0, hi=100.0, lo_open=True),
-    "terminal_margin": Float(0.0, "slack on the final capture region (per axis, each side)", "m", lo=0.0, hi=100.0),
+    # default: simulation.rest_dcm_error, the tolerance of the walks' "at rest" (dcmpc.verdict)
+    "terminal_margin": Float(None, "slack on the final capture region (per axis, each side)", "m", lo=0.0, hi=100.0),
 }
 
 
 def _option(options: Mapping[str, Any], name: str):
     field = OPTIONS[name]
     value = options.get(name, field.default)
-    return field.parse(value, f"ceiling.{name}")
+    return None if value is None else field.parse(value, f"ceiling.{name}")
 
 
 def unit_direction(direction: Sequence[float]) -> Tuple[float, float]:
@@ -73,6 +74,7 @@ class Axis:
 
     xi0: float            # DCM at the push tick [m]
     zb: float             # |CMP offset from the phase's reference ZMP| bound (ankle) [m]
+    z_final: float        # the same in the final double support: the support region between the feet [m]
     du_max: float         # |step change| bound [m]
     foot_speed: float     # swing-foot speed bound of the step change [m/s]
     du_prev: float        # step change applied on the tick before the push [m]
@@ -122,8 +124,8 @@ def _build_problem(base, unit: Tuple[float, float], duration: float, terminal_ma
 
     walk = simulate(base.replace({"push.force": [0.0, 0.0]}))
     if not walk.recovered:
-        raise ScenarioError("scenario", "the walk falls even without a push; the ceiling starts from the unpushed "
-                            "walk's state at the push start")
+        raise ScenarioError("scenario", f"the walk is not recovered even without a push ({walk.outcome()}); the "
+                            "ceiling starts from the unpushed walk's state at the push start")
     p0 = base.push["step"] + 1
     phase = walk["phase"]
     tis = walk["time_in_step"]
@@ -143,6 +145,12 @@ def _build_problem(base, unit: Tuple[float, float], duration: float, terminal_ma
 
     lims = params.limits
     half = (lim["foot_length"] / 2.0, lim["foot_width"] / 2.0)
+    # final double support: the controllers put the ZMP anywhere between the feet
+    # (dcmpc::control_zmp_range); around the final centre the feet are +-pelvis_width/2 apart in y and,
+    # after the last step's change, up to step_position_change_max apart: a relaxation that covers it
+    final_region = [half[i] + (0.5 * lim["pelvis_width"] if i == 1 else 0.0) +
+                    (0.0 if getattr(params, "disable_step_position", False) else float(lims.step_position_change_max[i]))
+                    for i in range(2)]
     pd_bound = [0.0, 0.0]
     if settings["torso_return_pd"]:
         for a in range(2):
@@ -157,6 +165,7 @@ def _build_problem(base, unit: Tuple[float, float], duration: float, terminal_ma
         axes.append(Axis(
             xi0=float(walk["dcm_" + name][i0]),
             zb=0.0 if disable("disable_ankle") else min(float(lims.zmp_offset_max[i]), half[i]),
+            z_final=0.0 if disable("disable_ankle") else final_region[i],
             du_max=0.0 if disable("disable_step_position") else float(lims.step_position_change_max[i]),
             foot_speed=float(lims.foot_speed_max[i]), du_prev=prev,
             hip_lever=float(params.cmp_per_hip_accel[hip]), accel_max=accel,
@@ -339,9 +348,10 @@ def evaluate_timing(prob: Problem, phase_ticks: Sequence[int], hip: Any) -> Dict
             steps_lo += e * lb
             steps_hi += e * ub
             du.append((lb, ub))
-        ankle = ax.zb * (1.0 - math.exp(-w * T))
+        t_final = float(starts[-1])  # the final double support begins
+        ankle = ax.zb * (1.0 - math.exp(-w * t_final)) + ax.z_final * (math.exp(-w * t_final) - math.exp(-w * T))
         hip_lo, hip_hi = hip(a, total)
-        region = (ax.zb + prob.terminal_margin) * math.exp(-w * T)
+        region = (ax.z_final + prob.terminal_margin) * math.exp(-w * T)
         upper = steps_hi + ankle + hip_hi + region  # base + gain F <= upper
         lower = steps_lo - ankle + hip_lo - region  # base + gain F >= lower
         if gain > 0.0:
@@ -417,7 +427,8 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
             ticks per hip-LP sample (1: the exact per-tick torso model); ``hip_fine_window`` (s, 1.0,
             [0, 100]): time after the push sampled that finely (later: 5x coarser); ``hip_horizon``
             (s, 2.5, (0, 100]): hip-LP length, later torso motion enters through a bound;
-            ``terminal_margin`` (m, 0, [0, 100]): slack on the final capture region.
+            ``terminal_margin`` (m, default ``simulation.rest_dcm_error``, [0, 100]): slack on the final
+            capture region.
 
     Returns:
         JSON-ready dict: ``max_force_N``, ``impulse_Ns``, ``direction``, ``step``, ``time_s``,
@@ -453,7 +464,8 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
         base = base.replace({"controller.type": "nmpc"})
     base = base.replace({"push.duration": duration, "push.force": [unit[0], unit[1]]})
 
-    prob, info = _build_problem(base, unit, duration, opts["terminal_margin"], opts["sample_ticks"])
+    margin = opts["terminal_margin"] if opts["terminal_margin"] is not None else base.simulation["rest_dcm_error"]
+    prob, info = _build_problem(base, unit, duration, margin, opts["sample_ticks"])
     timing = tuple(info["timing_range_s"])
     ranges = _timing_candidates(prob, timing, opts["timing_steps"])
     nominal = [prob.nominal_ticks[j] for j in range(prob.p0, prob.last + 1)]

@@ -24,7 +24,7 @@ from typing import Any, Callable, List, Mapping, Optional
 import mujoco
 import numpy as np
 
-from .. import _core
+from .. import _core, verdict
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
@@ -153,6 +153,7 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
         # phase-end step inside tick(), as in the LIPFM walk) and acts during the following
         # physics step, so the measured DCM sees it one tick (1 ms) later than the LIPFM's does.
         theta, rate = wb.theta.copy(), wb.theta_rate.copy()
+        walker.hold_standing(dist.acting())  # a push still acting keeps the final double support going
         if not walker.tick(dcm, theta, rate, out):
             break
         t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_step"]]
@@ -199,9 +200,11 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     wall = time.perf_counter() - start
     stats = walker.stats()
     finished = bool(stats["finished"]) and not fell
-    impulse = dist.applied_impulse()
+    impulse, planned = dist.applied_impulse(), dist.planned_impulse()
     summary = {
-        "finished": finished, "fell": fell, "recovered": finished and not fell,
+        "finished": finished, "fell": fell, "push_complete": bool(dist.complete()),
+        "came_to_rest": bool(stats["came_to_rest"]) and not fell, "standing_time_s": stats["standing_time_s"],
+        "final_dcm_error_m": stats["final_dcm_error_m"], "planned_impulse_Ns": [float(planned[0]), float(planned[1])],
         "fall_time_s": fall_time, "fall_reason": fall_reason,
         "end_time_s": float(log[rows - 1, 0]) if rows else 0.0, "max_dcm_error_m": max_err, "ticks": rows,
         "controller_calls": stats["controller_calls"], "zmp_outside_support_ticks": zmp_out,
@@ -211,6 +214,7 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
         "phase_start_times_s": stats["phase_start_times_s"], "plant": "mujoco full body",
         "model": "gazelle_like.xml", "debris_count": settings.debris_count, "debris_seed": settings.debris_seed,
     }
+    summary["recovered"] = verdict.recovered(summary)  # the same definition as the LIPFM walk
     return Result(sc, controller.name, log[:rows].copy(), channels, walker.footholds(), walker.nominal_footholds(),
                   walker.nominal_phase_start_times(), summary, wall)
 
