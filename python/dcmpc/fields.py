@@ -34,17 +34,46 @@ def type_name(value: Any) -> str:
 
 
 def show(value: Any) -> str:
-    """Short rendering of a user value in an error message."""
+    """Short rendering of a user value in an error message (never more than about 60 characters)."""
     if isinstance(value, str):
         return repr(value) if len(value) <= 40 else repr(value[:37] + "...")
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, numbers.Integral):
-        return str(int(value))
+        digits = str(abs(int(value))) if abs(int(value)) < 10**4000 else None
+        if digits is not None and len(digits) <= 20:
+            return str(int(value))
+        sign = "-" if value < 0 else ""
+        return f"{sign}{digits[0]}.{digits[1:4]}e{len(digits) - 1}" if digits else f"{sign}an integer of over 4000 digits"
     if isinstance(value, numbers.Real):
-        return repr(float(value))
+        return repr(real(value))
+    if isinstance(value, (list, tuple)):
+        text = "[" + ", ".join(show(v) for v in value[:8]) + (", ...]" if len(value) > 8 else "]")
+        return text if len(text) <= 60 else text[:57] + "..."
     text = str(value)
     return text if len(text) <= 40 else text[:37] + "..."
+
+
+def real(value: Any) -> float:
+    """``float(value)`` for a real number, without OverflowError: an integer too large for a float
+    becomes +-inf (which every range check then rejects with the field's range)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
+def unit_vector(value: Tuple[float, float], key: str) -> Tuple[float, float]:
+    """``value / |value|``, scaled first so that neither the norm nor the quotient over- or underflows
+    (``[1.7e308, 1.7e308]`` and ``[5e-324, 5e-324]`` both give ``[0.7071, 0.7071]``); a zero or
+    non-finite vector raises ScenarioError naming ``key``."""
+    dx, dy = value
+    scale = max(abs(dx), abs(dy))
+    if not (math.isfinite(scale) and scale > 0.0):
+        raise ScenarioError(key, f"must be a nonzero, finite vector [dx, dy] (it is normalised), got {show(list(value))}")
+    dx, dy = dx / scale, dy / scale  # the larger component is now +-1: no overflow, no underflow
+    norm = math.hypot(dx, dy)
+    return dx / norm, dy / norm
 
 
 def got(value: Any) -> str:
@@ -123,12 +152,13 @@ class Float(Field):
         hi = self.hi if hi is None else hi
         if not _is_number(value):
             raise ScenarioError(key, f"must be a number in {self.describe(lo, hi)}, got {got(value)}")
-        v = float(value)
+        v = real(value)
         if v in self.special:
             return v
         ok = math.isfinite(v) and (v > lo if self.lo_open else v >= lo) and (v < hi if self.hi_open else v <= hi)
         if not ok:
-            raise ScenarioError(key, f"must be {'' if self.special else 'in '}{self.describe(lo, hi)}, got {show(v)}")
+            shown = show(value) if isinstance(value, numbers.Integral) and not math.isfinite(v) else show(v)
+            raise ScenarioError(key, f"must be {'' if self.special else 'in '}{self.describe(lo, hi)}, got {shown}")
         return v
 
 
@@ -151,7 +181,7 @@ class Int(Field):
             raise ScenarioError(key, f"must be an integer in {self.describe(lo, hi)}, got {got(value)}")
         v = int(value)
         if not lo <= v <= hi:
-            raise ScenarioError(key, f"must be in {self.describe(lo, hi)}, got {v}")
+            raise ScenarioError(key, f"must be in {self.describe(lo, hi)}, got {show(v)}")
         return v
 
 
@@ -221,11 +251,15 @@ class Vec2(Field):
     norm_max: float = math.inf
     names: Tuple[str, str] = ("x", "y")
     lo_open: bool = False
+    #: smallest nonzero magnitude of a component (a physical resolution: 1e-300 m is 0 or a mistake)
+    tiny: float = 0.0
 
     def _interval(self, i: int) -> str:
         return f"{'(' if self.lo_open else '['}{fmt_number(self.lo[i])}, {fmt_number(self.hi[i])}]"
 
     def _inside(self, v: float, i: int) -> bool:
+        if 0.0 < abs(v) < self.tiny:
+            return False
         return (v > self.lo[i] if self.lo_open else v >= self.lo[i]) and v <= self.hi[i]
 
     def describe(self) -> str:
@@ -236,6 +270,8 @@ class Vec2(Field):
             limits = f"each in {self._interval(0)}" if bounded else "each finite"
         else:
             limits = f"{a} in {self._interval(0)}, {b} in {self._interval(1)}"
+        if self.tiny > 0.0:
+            limits += f", each 0 or of magnitude >= {fmt_number(self.tiny)}"
         if math.isfinite(self.norm_max):
             limits += f", magnitude <= {fmt_number(self.norm_max)}{' ' + self.unit if self.unit else ''}"
         return f"[{a}, {b}]{unit}, {limits}"
@@ -247,9 +283,9 @@ class Vec2(Field):
             raise ScenarioError(key, f"must be an array of 2 numbers {self.describe()}, got {got(value)}")
         out = []
         for i, item in enumerate(value):
-            if not _is_number(item) or not math.isfinite(float(item)) or not self._inside(float(item), i):
+            if not _is_number(item) or not math.isfinite(real(item)) or not self._inside(real(item), i):
                 raise ScenarioError(key, f"must be {self.describe()}, got {show(list(value))}")
-            out.append(float(item))
+            out.append(real(item))
         if math.hypot(*out) > self.norm_max:
             raise ScenarioError(key, f"must be {self.describe()}, got magnitude {fmt_number(math.hypot(*out))}")
         return (out[0], out[1])

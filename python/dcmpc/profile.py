@@ -10,13 +10,16 @@ numbering: the header is row 1).
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
+import re
 from dataclasses import dataclass
 from typing import Tuple
 
 from .errors import ScenarioError
 from .fields import fmt_number
+from .input_limits import MAX_CSV_BYTES, MAX_CSV_ROWS, read_regular_file, shorten
 from .schema import PUSH_FORCE_MAX
 
 HEADER = ("time", "fx", "fy")
@@ -53,43 +56,47 @@ class ForceProfile:
         return max(math.hypot(x, y) for x, y in zip(self.fx, self.fy))
 
 
+#: a decimal number as a CSV cell may hold it (Python's float() also takes "1_000", which is not a
+#: number in a CSV file); nan/inf are matched so that the message can say "must be finite"
+_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.IGNORECASE)
+
+
 def _number(text: str, what: str, where: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise ScenarioError(KEY, f"{where}: {what} must be a number, got {text.strip()!r}") from None
+    cell = text.strip()
+    if not _NUMBER.fullmatch(cell):
+        raise ScenarioError(KEY, f"{where}: {what} must be a number, got {shorten(cell)!r}")
+    value = float(cell)
     if not math.isfinite(value):
-        raise ScenarioError(KEY, f"{where}: {what} must be finite, got {text.strip()!r}")
+        raise ScenarioError(KEY, f"{where}: {what} must be finite, got {shorten(cell)!r}")
     return value
 
 
 def read_profile(path: str) -> ForceProfile:
     """Read and validate a force profile CSV; raises ScenarioError (key ``push.profile``)."""
     path = os.path.abspath(os.path.expanduser(path))
+    data = read_regular_file(path, KEY, MAX_CSV_BYTES, "CSV file")
+    shown = shorten(path)  # the path as messages show it
     try:
-        with open(path, newline="", encoding="utf-8-sig") as f:
-            rows = list(csv.reader(f))
-    except FileNotFoundError:
-        raise ScenarioError(KEY, f"file not found: {path}") from None
-    except IsADirectoryError:
-        raise ScenarioError(KEY, f"is a directory, not a CSV file: {path}") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise ScenarioError(KEY, f"cannot read {path}: {exc}") from None
+        rows = list(csv.reader(io.StringIO(data.decode("utf-8-sig"), newline="")))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise ScenarioError(KEY, f"cannot read {shown}: {exc}") from None
+    if len(rows) > MAX_CSV_ROWS + 1:
+        raise ScenarioError(KEY, f"{shown}: {len(rows)} rows; a force profile may have at most {MAX_CSV_ROWS} rows")
 
     numbered = [(i + 1, r) for i, r in enumerate(rows)
                 if any(c.strip() for c in r) and not ",".join(r).lstrip().startswith("#")]
     if not numbered:
-        raise ScenarioError(KEY, f"{path}: empty file; expected the header time,fx,fy and at least 2 rows")
+        raise ScenarioError(KEY, f"{shown}: empty file; expected the header time,fx,fy and at least 2 rows")
     row_no, header = numbered[0]
     if tuple(c.strip().lower() for c in header) != HEADER:
-        raise ScenarioError(KEY, f"{path} row {row_no}: header must be time,fx,fy (s, N, N), got {','.join(header)!r}")
+        raise ScenarioError(KEY, f"{shown} row {row_no}: header must be time,fx,fy (s, N, N), got {shorten(','.join(header))!r}")
     data = numbered[1:]
     if len(data) < 2:
-        raise ScenarioError(KEY, f"{path}: needs at least 2 data rows after the header, got {len(data)}")
+        raise ScenarioError(KEY, f"{shown}: needs at least 2 data rows after the header, got {len(data)}")
 
     t, fx, fy = [], [], []
     for row_no, row in data:
-        where = f"{path} row {row_no}"
+        where = f"{shown} row {row_no}"
         if len(row) != 3:
             raise ScenarioError(KEY, f"{where}: expected 3 values time,fx,fy, got {len(row)}")
         ti = _number(row[0], "time", where)

@@ -11,6 +11,7 @@ from typing import Any, Dict, List, Mapping, NamedTuple, Optional
 
 from . import _core
 from .errors import ScenarioError
+from .fields import show
 from .result import Result
 from .scenario import Source
 from .simulation import resolve, run_walk
@@ -42,7 +43,7 @@ def record_problems(scenario: Source = None, every: int = 10, capacity: Optional
             reserved up front, about 3.5 kB per record.
     """
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
-        raise ScenarioError("every", f"must be an integer >= 1, got {every!r}")
+        raise ScenarioError("every", f"must be an integer >= 1, got {show(every)}")
     sc = resolve(scenario, overrides)
     if capacity is None:
         sim = sc.simulation
@@ -50,7 +51,7 @@ def record_problems(scenario: Source = None, every: int = 10, capacity: Optional
         calls = math.ceil((phases * sc.gait["step_duration"] + phases + 1.0) / sim["control_period"]) + 2
         capacity = calls // every + 1
     if isinstance(capacity, bool) or not isinstance(capacity, int) or not 0 <= capacity <= 10**6:
-        raise ScenarioError("capacity", f"must be an integer in [0, 1000000], got {capacity!r}")
+        raise ScenarioError("capacity", f"must be an integer in [0, 1000000], got {show(capacity)}")
     core = sc.core_parameters()
     inner = sc.build_controller(core)
     recorder = _core.RecordingController(inner, capacity, every)

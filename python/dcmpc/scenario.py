@@ -42,6 +42,7 @@ from . import _core
 from . import controllers
 from .errors import ScenarioError
 from .fields import fmt_number, type_name, unknown_key_error
+from .input_limits import MAX_NESTING, MAX_TOML_BYTES, check_nesting, read_regular_file, shorten
 from .profile import ForceProfile, read_profile
 from .schema import (DEFAULT_CONTROLLER, FAULTS, GAIT, LOG_CHANNELS_ESTIMATE, MAX_LOG_BYTES,
                      MAX_TICK_PREVIEW_PRODUCT, PUSH, ROBOT, SIMULATION, SOLVER_FAULT_CONTROLLERS, TABLE_ORDER, TABLES)
@@ -175,19 +176,25 @@ class Scenario:
 
 
 def read_toml(path: Union[str, "os.PathLike[str]"]) -> dict:
-    """Parse a TOML file; missing/unreadable/malformed files raise ScenarioError naming the file."""
+    """Parse a TOML file; a missing, unreadable, oversized, non-regular, too deeply nested or
+    malformed file raises ScenarioError naming the file (limits: :mod:`dcmpc.input_limits`)."""
     path = os.fspath(path)
+    data = read_regular_file(path, "scenario", MAX_TOML_BYTES, "TOML file")
+    shown = shorten(path)
     try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except FileNotFoundError:
-        raise ScenarioError("scenario", f"file not found: {path}") from None
-    except IsADirectoryError:
-        raise ScenarioError("scenario", f"is a directory, not a TOML file: {path}") from None
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError("scenario", f"cannot read {shown}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    try:
+        raw = tomllib.loads(text[1:] if text.startswith("\ufeff") else text)  # a UTF-8 byte-order mark is allowed
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(path, f"invalid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError("scenario", f"cannot read {path}: {exc}") from None
+        raise ScenarioError(shown, f"invalid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(shown, f"invalid TOML: nested more than {MAX_NESTING} tables/arrays deep") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits (int() refuses to parse it)
+        raise ScenarioError(shown, f"invalid TOML: {shorten(exc, 120)}") from None
+    check_nesting(raw, shown)
+    return raw
 
 
 def load_scenario(source: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
@@ -215,6 +222,7 @@ def load_scenario(source: Source = None, overrides: Optional[Mapping[str, Any]] 
     elif source is None:
         raw = {}
     elif isinstance(source, Mapping):
+        check_nesting(source, "scenario")
         raw = copy.deepcopy(dict(source))
     elif isinstance(source, (str, os.PathLike)):
         path = os.path.abspath(os.fspath(source))
@@ -223,6 +231,7 @@ def load_scenario(source: Source = None, overrides: Optional[Mapping[str, Any]] 
     else:
         raise ScenarioError("scenario", f"must be a TOML file path, a dict of tables or a Scenario, "
                             f"got {type(source).__name__}")
+    check_nesting(dict(overrides or {}), "overrides")
     raw = apply_overrides(raw, overrides or {})
     return _validate(raw, base_dir or os.getcwd(), path)
 
@@ -266,6 +275,7 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     given = copy.deepcopy(dict(raw))
     raw = merge_tables(controllers.underlay(raw, DEFAULT_CONTROLLER), raw)
     robot = ROBOT.parse(raw.get("robot"))
+    _check_hip_lever(robot)
     gait = GAIT.parse(raw.get("gait"))
     push, profile = _parse_push(raw.get("push"), gait, base_dir)
     controller = controllers.parse_table(raw.get("controller"), DEFAULT_CONTROLLER)
@@ -279,6 +289,16 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     if profile is not None and isinstance(given.get("push"), dict):
         given["push"]["profile"] = profile.path  # absolute: replace() must not depend on base_dir
     return Scenario(robot, gait, push, controller, simulation, path, profile, given, faults)
+
+
+def _check_hip_lever(robot: dict) -> None:
+    """The CMP shift per hip acceleration, J / (m g), is at most 1 m per rad/s^2 (a physical robot is
+    near 0.005; larger values make every hip command a metre-scale CMP jump)."""
+    for axis in ("roll", "pitch"):
+        lever = robot[f"inertia_{axis}"] / (robot["mass"] * robot["gravity"])
+        if lever > 1.0:
+            raise ScenarioError(f"robot.inertia_{axis}", f"inertia_{axis} / (mass gravity) (the CMP shift per "
+                                f"rad/s^2 of hip acceleration) must be in [0, 1] m s^2/rad, got {fmt_number(lever)}")
 
 
 def merge_tables(below: Mapping[str, Any], above: Mapping[str, Any]) -> dict:

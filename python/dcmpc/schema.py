@@ -35,14 +35,20 @@ TORSO = Table(
 ROBOT = Table(
     "robot",
     {
-        "mass": Float(44.04, "total mass m", "kg", lo=0.0, hi=1000.0, lo_open=True),
+        # physical floors: below 0.1 kg or 0.1 m/s^2 the push acceleration F/m and the hip lever J/(m g)
+        # overflow into meaningless (non-finite) walks
+        "mass": Float(44.04, "total mass m", "kg", lo=0.1, hi=1000.0),
         "com_height": Float(0.74, "constant COM height z_c", "m", lo=0.05, hi=5.0, lo_open=True),
-        "gravity": Float(9.81, "gravitational acceleration g", "m/s^2", lo=0.0, hi=100.0, lo_open=True),
+        "gravity": Float(9.81, "gravitational acceleration g", "m/s^2", lo=0.1, hi=100.0),
         "inertia_roll": Float(2.0, "body inertia about x (moves the CMP in y)", "kg m^2", lo=0.0, hi=1000.0),
         "inertia_pitch": Float(2.0, "body inertia about y (moves the CMP in x)", "kg m^2", lo=0.0, hi=1000.0),
-        "foot_length": Float(0.18, "foot length l_F,x (0 = point foot)", "m", lo=0.0, hi=1.0),
-        "foot_width": Float(0.13, "foot width l_F,y (0 = point foot)", "m", lo=0.0, hi=1.0),
-        "pelvis_width": Float(0.22, "lateral distance between the feet at rest", "m", lo=0.0, hi=2.0, lo_open=True),
+        # a foot is 0 (point foot) or at least 1 mm: a 1e-300 m foot is a typo, and the controllers' scaling
+        # divides by half the foot
+        "foot_length": Float(0.18, "foot length l_F,x (0 = point foot)", "m", lo=1e-3, hi=1.0, special=(0.0,),
+                             special_doc="point foot"),
+        "foot_width": Float(0.13, "foot width l_F,y (0 = point foot)", "m", lo=1e-3, hi=1.0, special=(0.0,),
+                            special_doc="point foot"),
+        "pelvis_width": Float(0.22, "lateral distance between the feet at rest", "m", lo=0.01, hi=2.0),
     },
     subtables={"torso": TORSO},
     doc="LIPFM robot model",
@@ -53,7 +59,7 @@ GAIT = Table(
     {
         "number_of_steps": Int(8, "steps after the initial half step (N)", "", lo=2, hi=200),
         "step_length": Float(0.15, "forward stride L of a full step", "m", lo=-1.0, hi=1.0),
-        "step_width": Float(0.22, "lateral distance between footholds W", "m", lo=0.0, hi=1.0, lo_open=True),
+        "step_width": Float(0.22, "lateral distance between footholds W", "m", lo=0.01, hi=1.0),
         "step_duration": Float(0.7, "nominal duration T of every phase", "s", lo=0.2, hi=5.0),
         "first_swing": Choice("left", "foot that swings first", choices=("left", "right")),
         "origin": Vec2((0.0, 0.0), "world position of the walk's starting centre", "m", lo=(-1e6, -1e6), hi=(1e6, 1e6)),
@@ -89,13 +95,18 @@ SIMULATION = Table(
         # lower bound = max(tick, horizon_stage_time), checked in scenario.py
         "preview_time": Float(1.6, "preview length of both preview controllers", "s", lo=0.0, hi=10.0, lo_open=True),
         "preview_error_weight": Float(10.0, "preview control weight Q_e on the integrated ZMP error", "",
-                                      lo=0.0, hi=1e6, lo_open=True),
-        "preview_jerk_weight": Float(0.01, "preview control weight R on the jerk", "", lo=0.0, hi=1e6, lo_open=True),
+                                      lo=1e-8, hi=1e6),
+        "preview_jerk_weight": Float(0.01, "preview control weight R on the jerk", "", lo=1e-8, hi=1e6),
         "integrator_scale": Float(-1.0, "factor on the 1 kHz integrator in the horizon predictor", "",
                                   lo=0.0, hi=1.0, special=(-1.0,), special_doc="automatic: tick/horizon_stage_time"),
         "carry_step_change_over_touchdown": Bool(False, "keep delta u of the last step after touchdown (released code)"),
         "torso_return_pd": Bool(True, "add the return-to-upright PD to the hip command"),
         "fall_dcm_error": Float(1.0, "fall when |DCM error| exceeds this", "m", lo=0.0, hi=100.0, lo_open=True),
+        # the verdict (dcmpc.verdict): the final double support is extended until the walk is at rest
+        "standing_time_max": Float(2.0, "longest extension of the final double support until the walk is at rest",
+                                   "s", lo=0.0, hi=10.0),
+        "rest_dcm_error": Float(0.005, "at rest: |DCM error| at most this, and the DCM this close to the final "
+                                "support region", "m", lo=1e-4, hi=0.1),
     },
     doc="loop settings",
 )

@@ -27,9 +27,9 @@ std::string validate(const RobotParameters& p) {
     const char* unit;
   };
   const Check checks[] = {
-      {"robot.mass", p.mass, 0, 1000, true, "kg"},
+      {"robot.mass", p.mass, 0.1, 1000, false, "kg"},
       {"robot.com_height", p.com_height, 0.05, 5, true, "m"},
-      {"robot.gravity", p.gravity, 0, 100, true, "m/s^2"},
+      {"robot.gravity", p.gravity, 0.1, 100, false, "m/s^2"},
       {"robot.inertia_roll", p.inertia_roll, 0, 1000, false, "kg m^2"},
       {"robot.inertia_pitch", p.inertia_pitch, 0, 1000, false, "kg m^2"},
       {"robot.foot_length", p.foot_length, 0, 1, false, "m"},

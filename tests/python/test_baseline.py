@@ -70,7 +70,7 @@ def test_builder_reads_robot_and_loop_settings():
     ({"type": "baseline", "ankle_gian": 1.0}, "did you mean 'ankle_gain'"),
     ({"type": "baseline", "weights": {"step_tme": 1.0}}, "did you mean 'step_time'"),
     ({"type": "baseline", "weights": {"zmp_offset": [1.0, 1.0]}}, "controller.weights.zmp_offset"),
-    ({"type": "baseline", "limits": {"step_time_change_min": 0.5}}, "must be in [-5, 0] s"),
+    ({"type": "baseline", "limits": {"step_time_change_min": 0.5}}, "must be 0 (no shorter steps) or in [-5, -0.0001] s"),
     ({"type": "baseline", "variant": "reference"}, "belongs to type 'nmpc'"),
 ])
 def test_bad_keys_are_rejected(controller, message):

@@ -60,7 +60,7 @@ def test_parallel_walks_give_the_same_maximum(ankle_forward):
 
 def test_direction_is_normalised_and_must_be_nonzero():
     assert unit_direction([3.0, -4.0]) == pytest.approx((0.6, -0.8))
-    with pytest.raises(ScenarioError, match=r"max_push.direction: must be a nonzero vector"):
+    with pytest.raises(ScenarioError, match=r"max_push.direction: must be a nonzero, finite vector"):
         unit_direction([0.0, 0.0])
     with pytest.raises(ScenarioError, match="max_push.direction"):
         unit_direction([float("nan"), 1.0])
@@ -126,9 +126,9 @@ BAD = [
     (["--controller", "nmpc", "--variant", "paper"], "controller.variant: must be one of \"consistent\", "
                                                      "\"reference\""),
     (["--controller", "nmpc", "--disable", "ankel"], "controller.disable[0]: must be one of"),
-    (["--direction", "0", "0"], "max_push.direction: must be a nonzero vector [dx, dy] (it is normalised), got [0, 0] "
+    (["--direction", "0", "0"], "max_push.direction: must be a nonzero, finite vector [dx, dy] (it is normalised), got [0.0, 0.0] "
                                 "(from --direction)"),
-    (["--resolution", "-10"], "max_push.resolution: must be in (0, 1000] N, got -10.0 (from --resolution)"),
+    (["--resolution", "-10"], "max_push.resolution: must be in [0.01, 1000] N, got -10.0 (from --resolution)"),
     (["--resolution", "abc"], "max_push.resolution: must be a number"),
     (["--step", "99"], "push.step: must be in [0, 8]"),
     (["--duration", "0"], "push.duration: must be in (0, 10] s, got 0.0 (from --duration)"),

@@ -49,12 +49,12 @@ def test_explicit_overrides_and_sub_tables():
     ({"disable": "hip"}, "controller.disable: must be an array"),
     ({"qp_backend": "qpswift"}, "controller.qp_backend: must be one of \"active-set\", \"riccati\", \"proxqp\""),
     ({"horizon": 0}, "controller.horizon: must be in [1, 64], got 0"),
-    ({"weights": {"zmp_offset": [0.0, 1.0]}}, "controller.weights.zmp_offset: must be [x, y] in 1/m^2, each in (0, "
+    ({"weights": {"zmp_offset": [0.0, 1.0]}}, "controller.weights.zmp_offset: must be [x, y] in 1/m^2, each in [1e-08, "
                                               "1e8], got [0.0, 1.0]"),
     ({"weights": {"zmp_ofset": [1.0, 1.0]}}, "controller.weights.zmp_ofset: unknown key; did you mean 'zmp_offset'?"),
     ({"limits": {"hip_accel_max": [1.0, 2000.0]}}, "controller.limits.hip_accel_max: must be [roll, pitch] in "
                                                    "rad/s^2, each in [0, 1000]"),
-    ({"sqp_tolerance": 0.0}, "controller.sqp_tolerance: must be in (0, 10], got 0.0"),
+    ({"sqp_tolerance": 0.0}, "controller.sqp_tolerance: must be in [1e-12, 10], got 0.0"),
 ])
 def test_bad_controller_values_name_the_key(raw, message):
     with pytest.raises(ScenarioError) as info:

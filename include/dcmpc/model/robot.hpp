@@ -5,9 +5,9 @@
 //
 // | parameter             | unit     | default | allowed range   | meaning                                  |
 // |-----------------------|----------|---------|-----------------|------------------------------------------|
-// | mass                  | kg       | 44.04   | (0, 1000]       | total mass m                             |
+// | mass                  | kg       | 44.04   | [0.1, 1000]     | total mass m                             |
 // | com_height            | m        | 0.74    | (0.05, 5]       | constant COM height z_c                  |
-// | gravity               | m/s^2    | 9.81    | (0, 100]        | g                                        |
+// | gravity               | m/s^2    | 9.81    | [0.1, 100]      | g                                        |
 // | inertia_roll          | kg m^2   | 2.0     | [0, 1000]       | J_x, body inertia about x (moves CMP in y)|
 // | inertia_pitch         | kg m^2   | 2.0     | [0, 1000]       | J_y, body inertia about y (moves CMP in x)|
 // | foot_length           | m        | 0.18    | [0, 1]          | l_F,x (0 = point foot)                   |

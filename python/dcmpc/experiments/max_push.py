@@ -1,4 +1,5 @@
-"""``max_push``: the largest push force that is still recovered (the paper's Fig. 4 quantity).
+"""``max_push``: the largest push force that is still recovered (the paper's Fig. 4 quantity;
+"recovered" as :mod:`dcmpc.verdict` defines it: the whole push applied, no fall, at rest at the end).
 
 The push is rectangular, ``F d`` for ``duration`` seconds (d: the unit ``direction``), starting at
 ``time`` s into step ``step``. Forces are searched on the grid of multiples of ``resolution`` (N):
@@ -30,12 +31,12 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from ..errors import ScenarioError
-from ..fields import Float, Vec2, fmt_number
+from ..fields import Float, Vec2, fmt_number, show, unit_vector
 from ..scenario import Source, load_scenario
 from ..schema import PUSH_FORCE_MAX
 from ..simulation import simulate
 
-RESOLUTION = Float(10.0, "force grid step", "N", lo=0.0, hi=1000.0, lo_open=True)
+RESOLUTION = Float(10.0, "force grid step", "N", lo=0.01, hi=1000.0)
 START = Float(80.0, "first force of the bracket search", "N", lo=0.0, hi=PUSH_FORCE_MAX, lo_open=True)
 CAP = Float(5000.0, "largest force tried", "N", lo=0.0, hi=PUSH_FORCE_MAX, lo_open=True)
 DURATION = Float(0.05, "push duration", "s", lo=0.0, hi=10.0, lo_open=True)
@@ -104,13 +105,9 @@ def search_grid(recovers: Callable[[int], bool], start: int, cap: int, width: in
 
 
 def unit_direction(direction: Sequence[float], key: str = "max_push.direction") -> Tuple[float, float]:
-    """The normalised direction; a zero (or non-finite) vector raises ScenarioError naming ``key``."""
-    dx, dy = DIRECTION.parse(direction, key)
-    norm = math.hypot(dx, dy)
-    if norm == 0.0:
-        raise ScenarioError(key, f"must be a nonzero vector [dx, dy] (it is normalised), "
-                            f"got [{fmt_number(dx)}, {fmt_number(dy)}]")
-    return dx / norm, dy / norm
+    """The normalised direction (scaled before the norm: no overflow or underflow); a zero (or
+    non-finite) vector raises ScenarioError naming ``key``."""
+    return unit_vector(DIRECTION.parse(direction, key), key)
 
 
 def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
@@ -153,7 +150,7 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
     start = START.parse(start, "max_push.start")
     cap = CAP.parse(cap, "max_push.cap")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= 64:
-        raise ScenarioError("max_push.jobs", f"must be an integer in [1, 64], got {jobs!r}")
+        raise ScenarioError("max_push.jobs", f"must be an integer in [1, 64], got {show(jobs)}")
     start_units = max(1, math.ceil(start / res - 1e-9))
     cap_units = math.floor(cap / res + 1e-9)
     if cap_units < start_units:
@@ -187,7 +184,8 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
         result = (simulate_fn or simulate)(base.replace({"push.force": [force * unit[0], force * unit[1]]}))
         ix, iy = result.core_summary["applied_impulse_Ns"]
         with lock:
-            walks[k] = {"recovered": result.recovered, "applied_impulse_Ns": math.hypot(ix, iy)}
+            walks[k] = {"recovered": result.recovered, "applied_impulse_Ns": math.hypot(ix, iy),
+                        "outcome": result.outcome()}
             if progress:
                 progress(f"max-push: walk {len(walks)}: {fmt_number(force)} N -> {result.outcome()} "
                          f"({time.perf_counter() - t:.1f} s)")
@@ -197,8 +195,8 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
         search = search_grid(walk, start_units, cap_units, width=jobs,
                              evaluate=lambda points: list(pool.map(walk, points)))
     if search.largest_recovered == 0 and not walk(0):
-        raise ScenarioError("scenario", "the walk falls even without a push; max-push needs a walk that recovers "
-                            "at 0 N")
+        raise ScenarioError("scenario", f"the walk is not recovered even without a push ({walks[0]['outcome']}); "
+                            "max-push needs a walk that recovers at 0 N")
     check = None
     if check_monotone and not search.capped:
         extra = search.first_failing + 1

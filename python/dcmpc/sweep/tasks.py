@@ -20,6 +20,8 @@ import socket
 import time
 from typing import Any, Callable, Dict, Mapping, Tuple
 
+from ..fields import unit_vector
+
 TASKS: Dict[str, str] = {
     "max_push": "dcmpc.sweep.tasks:max_push_point",
     "ceiling": "dcmpc.sweep.tasks:ceiling_point",
@@ -79,9 +81,8 @@ def push_overrides(params: Mapping[str, Any]) -> Dict[str, Any]:
     if "force" in params and isinstance(params["force"], (list, tuple)):
         ov["push.force"] = list(params["force"])
     elif "force" in params:
-        dx, dy = params.get("direction", (1.0, 0.0))
-        norm = (dx * dx + dy * dy) ** 0.5
-        ov["push.force"] = [params["force"] * dx / norm, params["force"] * dy / norm]
+        dx, dy = unit_vector(tuple(params.get("direction", (1.0, 0.0))), "direction")
+        ov["push.force"] = [params["force"] * dx, params["force"] * dy]
     return ov
 
 
