@@ -23,10 +23,9 @@ from .. import _core
 from ..errors import ScenarioError
 from ..schema import ROBOT
 from . import config
+from .problem import core_problem
 
 STAGE_SIZE = 11
-_INT_KEYS = ("phase", "phase_count")
-_BOOL_KEYS = ("double_support", "step_adjustable")
 
 
 @dataclass(frozen=True)
@@ -111,24 +110,6 @@ class Solution:
                    float(d["alpha"]), float(d["beta"]))
 
 
-def core_problem(ctx: Mapping[str, Any]) -> Dict[str, Any]:
-    """A problem dict with the value types the bindings take (floats/ints/bools, float64 arrays,
-    int32 ``horizon_phase``); lists and numpy scalars are accepted."""
-    out: Dict[str, Any] = {}
-    for k, v in ctx.items():
-        if k == "horizon_phase":
-            out[k] = np.ascontiguousarray(v, dtype=np.int32)
-        elif k in _INT_KEYS:
-            out[k] = int(v)
-        elif k in _BOOL_KEYS:
-            out[k] = bool(v)
-        elif np.ndim(v) > 0:
-            out[k] = np.ascontiguousarray(v, dtype=float)
-        else:
-            out[k] = float(v)
-    return out
-
-
 def _robot_table(robot: Any) -> Optional[dict]:
     if robot is None or isinstance(robot, Mapping):
         return dict(robot) if robot else None
@@ -206,7 +187,12 @@ class NMPC:
         self.controller.reset()
 
     def solve(self, ctx: Mapping[str, Any]) -> Solution:
-        """Solve one problem (a dict as ``record_problems`` returns; unknown keys raise ValueError)."""
+        """Solve one problem (a dict as ``record_problems`` returns).
+
+        Raises:
+            ScenarioError: a missing or unknown key, or a value of the wrong type or shape, naming
+                the key (:mod:`dcmpc.nmpc.problem`); out-of-range numbers give ``status == "invalid_input"``.
+        """
         return Solution.from_core(self.controller.solve(core_problem(ctx)))
 
     def describe(self) -> Dict[str, Any]:
