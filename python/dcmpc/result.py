@@ -6,8 +6,9 @@ from typing import Any, Dict, List, Mapping, Optional
 
 import numpy as np
 
-from . import __version__, controllers
-from .atomic import atomic_open, write_json
+from . import __version__, controllers, verdict
+from .atomic import write_json
+from .outdir import write_set
 from .scenario import Scenario
 
 
@@ -74,26 +75,36 @@ class Result:
     # -- summary --------------------------------------------------------------------------------
     @property
     def recovered(self) -> bool:
-        return bool(self.core_summary["recovered"])
+        """The verdict of :mod:`dcmpc.verdict`: push complete, no fall, came to rest."""
+        return verdict.recovered(self.core_summary)
 
     def outcome(self) -> str:
-        """``"recovered"``, ``"FELL at 3.031 s"`` or ``"did not finish"`` (walk cut at the log capacity)."""
-        s = self.core_summary
-        if s["recovered"]:
-            return "recovered"
-        if s["fell"]:
-            return f"FELL at {s['fall_time_s']:.3f} s"
-        return "did not finish"
+        """``"recovered"`` or why not (:func:`dcmpc.verdict.outcome`): ``"FELL at 3.031 s"``,
+        ``"NOT RECOVERED: the push outlasted the walk (...)"``, ``"NOT RECOVERED: not at rest ..."``."""
+        return verdict.outcome(self.core_summary, self.scenario.simulation["rest_dcm_error"])
+
+    def end_offset_from_plan(self) -> np.ndarray:
+        """Where the final stance's centre ended minus where it was planned [m] (x, y): step changes
+        move every later foothold, so a recovered walk may end elsewhere."""
+        return self.footholds[-1] - self.nominal_footholds[-1]
 
     def summary(self) -> Dict[str, Any]:
-        """JSON-ready summary: the C++ summary fields plus ``controller``, ``scenario`` (as resolved),
+        """JSON-ready summary: the C++ summary fields (``recovered`` = push complete, no fall, came to
+        rest: :mod:`dcmpc.verdict`; ``push_complete``, ``came_to_rest``, ``standing_time_s``,
+        ``final_dcm_error_m``, ``planned_impulse_Ns``, ...) plus ``outcome`` (the verdict in words),
+        ``end_offset_from_plan_m`` and ``end_distance_from_plan_m`` (final stance minus the planned
+        one; not part of the verdict), ``controller``, ``scenario`` (as resolved),
         ``scenario_file``, ``wall_time_s``, ``real_time_factor``, ``dcmpc_version``, the controller
         call statistics (``solve_time_us`` median/p99/max over the controller calls,
         ``max_sqp_iterations``, ``max_qp_iterations``) and the controller type's own fields (nmpc:
         ``preset``, ``variant``, ``disabled``, ``qp_backend``, ``nmpc_parameters``)."""
         out: Dict[str, Any] = {"controller": self.controller}
         out.update(_plain(self.core_summary))
-        out["recovered"] = bool(out["recovered"])
+        out["recovered"] = self.recovered
+        out["outcome"] = self.outcome()
+        offset = self.end_offset_from_plan()
+        out["end_offset_from_plan_m"] = [float(offset[0]), float(offset[1])]
+        out["end_distance_from_plan_m"] = float(np.hypot(*offset))
         out.update(self.call_statistics())
         out.update(_plain(controllers.summary_fields(self.scenario.controller, self.scenario)))
         sim_time = float(self.t[-1] + self.scenario.simulation["tick"]) if len(self.t) else 0.0
@@ -128,24 +139,38 @@ class Result:
 
         return response_figure(self)
 
+    #: the files :meth:`save` writes (and removes when a later save does not write them)
+    FILES = {"log": "log.npz", "summary": "summary.json", "figure": "figure.png"}
+
     def save(self, out_dir: str, figure: bool = True) -> Dict[str, str]:
         """Write ``log.npz`` (every signal + footholds), ``summary.json`` and ``figure.png``.
 
-        Each file is written to a temporary name in ``out_dir`` and renamed, so it appears
-        complete or not at all. Returns name -> path.
+        The files are written into a temporary folder inside ``out_dir`` and moved in together
+        (:func:`dcmpc.outdir.write_set`): a failed save (e.g. a full disk) leaves ``out_dir`` as it
+        was, and a save without the figure removes an older ``figure.png``. Returns name -> path.
+
+        Raises:
+            OSError: a file could not be written (nothing of this save is left behind).
         """
-        os.makedirs(out_dir, exist_ok=True)
-        paths = {"log": os.path.join(out_dir, "log.npz"), "summary": os.path.join(out_dir, "summary.json")}
-        with atomic_open(paths["log"]) as f:
-            np.savez_compressed(f, **self.signals, footholds=self.footholds, nominal_footholds=self.nominal_footholds,
-                                nominal_phase_start_times=self.nominal_phase_start_times)
-        write_json(paths["summary"], self.summary())
+        def write_log(path: str) -> None:
+            with open(path, "wb") as f:
+                np.savez_compressed(f, **self.signals, footholds=self.footholds,
+                                    nominal_footholds=self.nominal_footholds,
+                                    nominal_phase_start_times=self.nominal_phase_start_times)
+                f.flush()
+                os.fsync(f.fileno())
+
+        def write_figure(path: str) -> None:
+            with open(path, "wb") as f:
+                self.figure().savefig(f, format="png", dpi=110)
+                f.flush()
+                os.fsync(f.fileno())
+
+        writers = {self.FILES["log"]: write_log, self.FILES["summary"]: lambda path: write_json(path, self.summary())}
         if figure:
-            paths["figure"] = os.path.join(out_dir, "figure.png")
-            fig = self.figure()
-            with atomic_open(paths["figure"]) as f:
-                fig.savefig(f, format="png", dpi=110)
-        return paths
+            writers[self.FILES["figure"]] = write_figure
+        paths = write_set(out_dir, writers, self.FILES.values())
+        return {key: paths[name] for key, name in self.FILES.items() if name in paths}
 
 
 def _plain(value: Any) -> Any:

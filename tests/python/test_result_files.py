@@ -66,3 +66,52 @@ def test_a_failed_write_leaves_the_old_file(tmp_path, monkeypatch):
             raise RuntimeError("boom")
     assert target.read_text() == "old"
     assert os.listdir(tmp_path) == ["summary.json"]
+
+
+# ------------------------------------------------------------------ output folders (issue 16)
+def test_a_rerun_without_the_figure_removes_the_old_one_and_keeps_other_files(tmp_path):
+    out = tmp_path / "run"
+    first = simulate({"push": {"force": [100.0, 0.0]}})
+    first.save(str(out))
+    (out / "notes.txt").write_text("the user's own file")
+    second = simulate({"push": {"force": [150.0, 0.0]}})
+    paths = second.save(str(out), figure=False)
+    assert sorted(os.listdir(out)) == ["log.npz", "notes.txt", "summary.json"]
+    assert set(paths) == {"log", "summary"}
+    with open(out / "summary.json") as f:
+        assert json.load(f)["scenario"]["push"]["force"] == [150.0, 0.0]
+
+
+def test_a_failed_save_leaves_the_previous_run_whole(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    simulate({"push": {"force": [100.0, 0.0]}}).save(str(out))
+    before = {name: (out / name).read_bytes() for name in os.listdir(out)}
+    result = simulate({"push": {"force": [150.0, 0.0]}})
+
+    def disk_full(self, *args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    import matplotlib.figure
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", disk_full)  # the last file of the set fails
+    with pytest.raises(OSError, match="No space left"):
+        result.save(str(out))
+    assert {name: (out / name).read_bytes() for name in os.listdir(out)} == before  # no new log/summary beside old
+
+
+def test_a_failed_save_at_the_cli_is_exit_2_and_keeps_the_previous_run(tmp_path, monkeypatch, capsys):
+    from dcmpc import cli
+
+    out = tmp_path / "run"
+    assert cli.main(["simulate", "--out", str(out)]) == 0
+    before = {name: (out / name).read_bytes() for name in os.listdir(out)}
+    capsys.readouterr()
+
+    def disk_full(self, *args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    import matplotlib.figure
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", disk_full)
+    assert cli.main(["simulate", "--push-force", "150", "0", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--out: cannot write results to" in err and "No space left on device" in err and "\n" not in err
+    assert {name: (out / name).read_bytes() for name in os.listdir(out)} == before

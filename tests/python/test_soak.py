@@ -22,8 +22,12 @@ def test_points_are_reproducible_and_cover_both_controllers_and_the_last_step():
 def _signals(n=5):
     names = ["zmp_offset_x", "zmp_offset_y", "step_position_change_x", "step_position_change_y",
              "hip_accel_cmd_roll", "hip_accel_cmd_pitch", "hip_accel_roll", "hip_accel_pitch", "torso_roll",
-             "torso_pitch", "torso_rate_roll", "torso_rate_pitch", "step_time_change"]
-    return {k: np.zeros(n) for k in names}
+             "torso_pitch", "torso_rate_roll", "torso_rate_pitch", "step_time_change", "zmp_ref_x", "zmp_ref_y",
+             "left_foot_x", "right_foot_x"]
+    s = {k: np.zeros(n) for k in names}
+    s["support"] = np.ones(n)  # single support
+    s["left_foot_y"], s["right_foot_y"] = np.full(n, 0.11), np.full(n, -0.11)
+    return s
 
 
 LIMITS = {"zmp_offset_max": (0.09, 0.065), "step_position_change_max": (0.3, 0.2), "hip_accel_max": (10.0, 10.0),
@@ -43,6 +47,12 @@ def test_violations_are_detected_per_command():
     s["torso_pitch"][0] = -0.1  # PD = +0.6
     assert soak.violations(s, LIMITS, TORSO, True, False)["hip_accel_output_pitch"] == 0
     assert soak.violations(s, LIMITS, TORSO, True, True)["hip_accel_output_pitch"] == 1  # baseline: the total
+    # double support: the control ZMP may go anywhere between the feet (0.11 + 0.065 m to the side here)
+    s = _signals()
+    s["support"][:] = 0.0
+    s["zmp_offset_y"][1], s["zmp_offset_y"][2] = 0.17, 0.18
+    v = soak.violations(s, LIMITS, TORSO, True, False, half_foot=(0.09, 0.065))
+    assert v["zmp_offset_y"] == 1  # 0.18 > 0.175
 
 
 def test_short_soak_keeps_every_promise(tmp_path):

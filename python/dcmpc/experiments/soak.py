@@ -8,11 +8,12 @@ uniform in [0.01, 0.2] s (force = impulse / duration), direction uniform on the 
 [0, number_of_steps] (the last step included), start time in [0, step_duration).
 
 Per walk it checks: no exception; every logged signal finite; every command within its limit
-(|p_c| <= zmp_offset_max, |delta u| <= step_position_change_max, delta T in [min, max],
+(|p_c| <= zmp_offset_max in single support, inside the support region in double support, |delta u| <= step_position_change_max, delta T in [min, max],
 |hip output| <= hip_accel_max (1e-6 rad/s^2: the output is recovered from the log as command minus
 the return PD), applied hip within the torso limit; tolerance 1e-9 m, s or rad/s^2); heap allocations during the
 whole ``run()`` of the loop (counted when ``libdcmpc_alloc_counter.so`` is preloaded: ``dcmpc soak``
-sets ``LD_PRELOAD`` for its workers); the status counts; recovered or fallen; the worst solve time.
+sets ``LD_PRELOAD`` for its workers); the status counts; recovered (:mod:`dcmpc.verdict`), fallen, push
+incomplete or not at rest; the worst solve time.
 """
 from __future__ import annotations
 
@@ -20,10 +21,11 @@ import math
 import os
 import random
 import sys
-from typing import Any, Dict, List, Mapping, Sequence
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
+from .. import verdict
 from ..controllers import limited_parameters
 from ..sweep import Point
 
@@ -63,17 +65,24 @@ def _limits(sc) -> Dict[str, Any]:
 
 
 def violations(signals: Mapping[str, np.ndarray], limits: Mapping[str, Any], torso: Mapping[str, Any],
-               return_pd: bool, hip_bound_on_total: bool) -> Dict[str, int]:
+               return_pd: bool, hip_bound_on_total: bool, half_foot: Sequence[float] = (0.0, 0.0)) -> Dict[str, int]:
     """Ticks on which a command exceeds its limit, per command (0 everywhere = the promise holds).
 
     The logged ``hip_accel_cmd`` is the controller's output plus the loop's return-to-upright PD
     (``-kp theta - kd theta'``). Each controller bounds what it optimises: the NMPC its output
     (the log minus the PD), the baseline the total torso acceleration (``hip_bound_on_total``;
     docs/baseline.md); that is checked against ``hip_accel_max``, and the applied hip acceleration
-    against the torso's ``accel_max``."""
+    against the torso's ``accel_max``. The control ZMP's bound is ``zmp_offset_max`` in single support
+    and the support region between the feet (``half_foot``: half the foot's length and width) in double
+    support (``dcmpc::control_zmp_range``)."""
     out = {}
+    double = signals["support"] == 0
     for axis, i in (("x", 0), ("y", 1)):
-        out[f"zmp_offset_{axis}"] = int(np.sum(np.abs(signals[f"zmp_offset_{axis}"]) > limits["zmp_offset_max"][i] + TOLERANCE))
+        pc = signals[f"zmp_offset_{axis}"]
+        left, right, ref = signals[f"left_foot_{axis}"], signals[f"right_foot_{axis}"], signals[f"zmp_ref_{axis}"]
+        lo = np.where(double, np.minimum(left, right) - half_foot[i] - ref, -limits["zmp_offset_max"][i])
+        hi = np.where(double, np.maximum(left, right) + half_foot[i] - ref, limits["zmp_offset_max"][i])
+        out[f"zmp_offset_{axis}"] = int(np.sum((pc < lo - TOLERANCE) | (pc > hi + TOLERANCE)))
         out[f"step_position_change_{axis}"] = int(np.sum(
             np.abs(signals[f"step_position_change_{axis}"]) > limits["step_position_change_max"][i] + TOLERANCE))
     for name, i in (("roll", 0), ("pitch", 1)):
@@ -107,12 +116,15 @@ def soak_point(params: Mapping[str, Any]) -> Dict[str, Any]:
     summary = sim.summary()
     calls = signals["solve_time_us"]
     return {
-        "recovered": bool(summary["recovered"]),
+        "recovered": verdict.recovered(summary),
         "fell": bool(summary["fell"]),
+        "push_complete": bool(summary["push_complete"]),
+        "came_to_rest": bool(summary["came_to_rest"]),
         "ticks": int(summary["ticks"]),
         "non_finite_values": int(np.size(log) - np.count_nonzero(np.isfinite(log))),
         "limit_violations": violations(signals, _limits(sc), sc.robot["torso"], sc.simulation["torso_return_pd"],
-                                       hip_bound_on_total=params["controller"] == "baseline"),
+                                       hip_bound_on_total=params["controller"] == "baseline",
+                                       half_foot=(sc.robot["foot_length"] / 2.0, sc.robot["foot_width"] / 2.0)),
         "status_counts": {k: int(v) for k, v in summary["status_counts"].items()},
         "allocations": None if before < 0 else int(after - before),
         "_timing": {"max_solve_time_us": float(np.max(calls)) if len(calls) else 0.0},
@@ -127,11 +139,14 @@ def report(records: Sequence[Mapping[str, Any]]) -> Dict[str, Any]:
         r, p = rec["result"], rec["params"]
         group = p["controller"] + ("-reference" if p.get("variant") == "reference" else "")
         c = out["by_controller"].setdefault(group, {"worst_solve_time_us": 0.0,
-            "runs": 0, "recovered": 0, "fell": 0, "runs_with_non_finite": 0, "runs_with_limit_violation": 0,
+            "runs": 0, "recovered": 0, "fell": 0, "push_incomplete": 0, "not_at_rest": 0, "runs_with_non_finite": 0,
+            "runs_with_limit_violation": 0,
             "runs_with_allocations": 0, "allocations_measured": 0, "status_counts": {}, "ticks": 0})
         c["runs"] += 1
         c["recovered"] += r["recovered"]
         c["fell"] += r["fell"]
+        c["push_incomplete"] += not r.get("push_complete", True)
+        c["not_at_rest"] += not r["fell"] and r.get("push_complete", True) and not r.get("came_to_rest", True)
         c["ticks"] += r["ticks"]
         c["runs_with_non_finite"] += r["non_finite_values"] > 0
         c["runs_with_limit_violation"] += any(v > 0 for v in r["limit_violations"].values())
@@ -166,3 +181,32 @@ def preload_counter() -> bool:
     if lib not in current.split(":"):
         os.environ["LD_PRELOAD"] = lib + (":" + current if current else "")
     return True
+
+
+RESULTS_FILE = "soak.jsonl"
+
+
+def run_soak(out_dir: str, runs: int, seed: int = 0, *, workers: Optional[int] = None,
+             scheduler: Optional[str] = None, resume: bool = False,
+             progress: Optional[Callable[[str], None]] = None) -> Dict[str, Any]:
+    """``dcmpc soak``: the sweep of :func:`soak_points` into ``out_dir/soak.jsonl`` and its report
+    (``soak.json``); returns the report. ``allocations_counted`` is true only when every run's heap
+    allocations were counted (worker processes with the preloaded counter; not with ``workers=0``)."""
+    from ..atomic import write_json
+    from ..outdir import check_out_dir, make_out_dir
+    from ..sweep import Backend, folder_lock, run_sweep
+
+    out_dir = check_out_dir(out_dir)
+    preload_counter()  # the workers started below count heap allocations
+    with Backend(workers, scheduler) as backend:  # a scheduler is reached (or refused) before anything is written
+        make_out_dir(out_dir)
+        with folder_lock(out_dir):
+            res = run_sweep(soak_points(runs, seed), os.path.join(out_dir, RESULTS_FILE), backend=backend,
+                            resume=resume, progress=progress)
+            rep = report([res.records[i] for i in res.order if i in res.records])
+            counted = sum(c["allocations_measured"] for c in rep["by_controller"].values())
+            rep.update(failed_runs=len(res.failed), wall_time_s=res.wall_time_s, seed=seed,
+                       allocations_counted=rep["runs"] > 0 and counted == rep["runs"])
+            rep["promises_hold"] = promises_hold(rep, len(res.failed))
+            write_json(os.path.join(out_dir, "soak.json"), rep)
+    return rep
