@@ -12,6 +12,7 @@ tracebacks.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import re
@@ -20,8 +21,14 @@ from typing import Callable, Dict, Optional, Sequence, Tuple
 
 from . import __version__
 from .errors import ScenarioError
+from .fields import show
+from .input_limits import shorten
+from .outdir import check_out_dir
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+#: OSError numbers that describe the user's file system, not a bug (exit 2, one line)
+ENVIRONMENT_ERRORS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOENT,
+                      errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG, errno.EFBIG, errno.EIO, errno.EEXIST}
 
 
 class UsageError(Exception):
@@ -124,12 +131,13 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if args.push_profile is not None and (args.push_force is not None or args.push_duration is not None):
         raise UsageError("dcmpc simulate: error: --push-profile cannot be combined with --push-force or "
                          "--push-duration (a profile replaces the rectangular push)")
+    check_out_dir(args.out)
     result = simulate(args.scenario, _overrides(args, SIMULATE_OVERRIDES))
     try:
         paths = result.save(args.out, figure=not args.no_figure)
-    except OSError as exc:
-        reason = exc.strerror or exc
-        raise UsageError(f"dcmpc simulate: error: --out: cannot write results to {args.out}: {reason}") from exc
+    except OSError as exc:  # nothing of this run is left in --out (Result.save)
+        raise UsageError(f"dcmpc simulate: error: --out: cannot write results to {shorten(args.out)}: "
+                         f"{exc.strerror or exc}") from exc
     print(_summary_line(result))
     print(f"wrote {os.path.join(args.out, '')} ({', '.join(os.path.basename(v) for v in paths.values())})")
     return EXIT_OK
@@ -291,6 +299,8 @@ def _add_reproduce(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a running Dask scheduler, e.g. tcp://host:8786 (every worker needs dcmpc installed)")
     p.add_argument("--resume", action="store_true", help="continue the sweep in DIR/sweep.jsonl (skip finished points)")
+    p.add_argument("--repair", action="store_true", help="keep the valid records of a damaged DIR/sweep.jsonl (the "
+                   "rest goes to sweep.jsonl.dropped), say what was dropped, and stop; then --resume")
     p.add_argument("--no-figures", action="store_true", help="numbers only (results.json, results.md)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(overrides={"workers": ("workers", "--workers"), "scheduler": ("scheduler", "--scheduler"),
@@ -300,6 +310,8 @@ def _add_reproduce(p: argparse.ArgumentParser) -> None:
 def _run_reproduce(args: argparse.Namespace) -> int:
     from .experiments.reproduce import reproduce
 
+    if args.repair:
+        return _repair(args.out, "sweep.jsonl")
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     results = reproduce(args.out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
                         resume=args.resume, figures=not args.no_figures, progress=progress)
@@ -318,6 +330,8 @@ def _add_soak(p: argparse.ArgumentParser) -> None:
                    help="local Dask worker processes (default: the CPU count; 0: in this process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786)")
     p.add_argument("--resume", action="store_true", help="continue DIR/soak.jsonl (skip finished runs)")
+    p.add_argument("--repair", action="store_true", help="keep the valid records of a damaged DIR/soak.jsonl, say "
+                   "what was dropped, and stop; then --resume")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(overrides={"workers": ("workers", "--workers"), "scheduler": ("scheduler", "--scheduler"),
                               "runs": ("soak.runs", "--runs"), "seed": ("soak.seed", "--seed")})
@@ -325,7 +339,7 @@ def _add_soak(p: argparse.ArgumentParser) -> None:
 
 def _check_int(key: str, value, lo: int, hi: int) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise ScenarioError(key, f"must be an integer in [{lo}, {hi}], got {value!r}")
+        raise ScenarioError(key, f"must be an integer in [{lo}, {hi}], got {show(value)}")
 
 
 def _every_nth_line(n: int) -> Callable[[str], None]:
@@ -341,22 +355,25 @@ def _every_nth_line(n: int) -> Callable[[str], None]:
 
 
 def _run_soak(args: argparse.Namespace) -> int:
-    from .atomic import write_json
     from .experiments import soak
-    from .sweep import run_sweep
 
+    if args.repair:
+        return _repair(args.out, soak.RESULTS_FILE)
     _check_int("soak.runs", args.runs, 1, 10**7)
     _check_int("soak.seed", args.seed, 0, 2**63 - 1)
-    measured = soak.preload_counter()  # the workers started below count heap allocations
     progress = None if args.quiet else _every_nth_line(max(1, args.runs // 100))
-    res = run_sweep(soak.soak_points(args.runs, args.seed), os.path.join(args.out, "soak.jsonl"),
-                    workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=progress)
-    rep = soak.report([res.records[i] for i in res.order if i in res.records])
-    rep.update(failed_runs=len(res.failed), wall_time_s=res.wall_time_s, seed=args.seed,
-               allocations_counted=measured, promises_hold=soak.promises_hold(rep, len(res.failed)))
-    write_json(os.path.join(args.out, "soak.json"), rep)
+    rep = soak.run_soak(args.out, args.runs, args.seed, workers=args.workers, scheduler=args.scheduler,
+                        resume=args.resume, progress=progress)
     print(_json_lines(rep))
     return EXIT_OK if rep["promises_hold"] else EXIT_INTERNAL
+
+
+def _repair(out: str, name: str) -> int:
+    """``--repair``: keep the valid records of OUT/NAME, print what was dropped."""
+    from .sweep import repair
+
+    print(repair(os.path.join(check_out_dir(out), name)).describe())
+    return EXIT_OK
 
 
 # ------------------------------------------------------------------------------------ fullbody
@@ -435,6 +452,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except BrokenPipeError:  # stdout closed early (dcmpc presets | head): not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as exc:
+        if debug or exc.errno not in ENVIRONMENT_ERRORS:
+            raise
+        # the file system refused (full disk, read-only, permissions): the user's environment, not a bug
+        where = f"{shorten(exc.filename)}: " if exc.filename else ""
+        prog = f"dcmpc {args.command}" if args is not None else "dcmpc"
+        _print_error(f"{prog}: error: cannot write or read {where}{exc.strerror or exc}")
+        return EXIT_USAGE
     except Exception as exc:  # a bug, not bad input
         if debug:
             raise

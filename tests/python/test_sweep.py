@@ -1,4 +1,5 @@
 """The sweep engine: append-only store, resume after a kill, same results for 1 and N workers."""
+import errno
 import json
 import os
 import signal
@@ -10,7 +11,9 @@ import time
 import pytest
 
 from dcmpc.errors import ScenarioError
-from dcmpc.sweep import Point, ResultStore, point_id, run_sweep
+from dcmpc.sweep import Point, ResultStore, folder_lock, point_id, repair, run_sweep, store
+
+from conftest import run_cli
 
 
 def ankle_points(forces=(0.0, 150.0, 300.0, 450.0)):
@@ -31,32 +34,38 @@ def test_point_id_is_stable_and_order_free():
     assert point_id("walk", {"a": 1}) != point_id("max_push", {"a": 1})
 
 
+def rec(n, result=None):
+    """A valid record of a (fake) walk point n."""
+    params = {"force": float(n)}
+    return {"id": point_id("walk", params), "task": "walk", "params": params, "result": result or {"x": n}}
+
+
 def test_store_drops_a_torn_last_line_and_resume_truncates_it(tmp_path):
     path = tmp_path / "s.jsonl"
     with ResultStore(str(path)) as s:
         s.open(resume=False)
-        s.append({"id": "a", "result": {"x": 1}})
-        s.append({"id": "b", "result": {"x": 2}})
+        s.append(rec(1))
+        s.append(rec(2))
     with open(path, "ab") as f:
         f.write(b'{"id": "c", "resu')  # a kill in the middle of a write
-    assert set(ResultStore(str(path)).load()) == {"a", "b"}
+    assert set(ResultStore(str(path)).load()) == {rec(1)["id"], rec(2)["id"]}
     with ResultStore(str(path)) as s:
-        assert set(s.open(resume=True)) == {"a", "b"}
-        s.append({"id": "c", "result": {"x": 3}})
+        assert set(s.open(resume=True)) == {rec(1)["id"], rec(2)["id"]}
+        s.append(rec(3))
     lines = path.read_text().splitlines()
-    assert [json.loads(line)["id"] for line in lines] == ["a", "b", "c"]  # the torn bytes are gone
+    assert [json.loads(line)["id"] for line in lines] == [rec(n)["id"] for n in (1, 2, 3)]  # the torn bytes are gone
 
 
 def test_store_refuses_to_overwrite_without_resume_and_rejects_foreign_files(tmp_path):
     path = tmp_path / "s.jsonl"
     with ResultStore(str(path)) as s:
         s.open(resume=False)
-        s.append({"id": "a", "result": {}})
+        s.append(rec(1))
     with pytest.raises(ScenarioError, match="--resume"):
         ResultStore(str(path)).open(resume=False)
     foreign = tmp_path / "f.jsonl"
     foreign.write_text("hello\n{\"id\": \"a\"}\n")
-    with pytest.raises(ScenarioError, match="not a sweep record"):
+    with pytest.raises(ScenarioError, match="line 1 is not JSON .*--repair"):
         ResultStore(str(foreign)).load()
 
 
@@ -127,3 +136,209 @@ def test_killed_sweep_resumed_gives_the_uninterrupted_results(tmp_path):
     subprocess.run([sys.executable, str(script), str(killed), "2", "resume"], check=True, timeout=300)
     assert canonical(killed) == canonical(full)
     assert len(killed.read_bytes().splitlines()) == 16  # every point exactly once
+
+
+# ---------------------------------------------------------------------------- damaged files (issue 16)
+def write_lines(path, lines):
+    path.write_bytes(b"".join(line if isinstance(line, bytes) else (json.dumps(line) + "\n").encode()
+                              for line in lines))
+
+
+@pytest.mark.parametrize("bad, why", [
+    (b'{"hello": 1}\n', "JSON without 'id', 'task', 'params', 'result'"),
+    (b"[1, 2]\n", "JSON list, not a sweep record"),
+    (b"garbage{\n", "not JSON"),
+    (json.dumps({**rec(9), "id": "0123456789abcdef"}).encode() + b"\n", "id does not match"),
+])
+@pytest.mark.parametrize("where", ["last", "middle"])
+def test_a_damaged_line_refuses_resume_and_repair_keeps_the_valid_records(tmp_path, bad, why, where):
+    path = tmp_path / "s.jsonl"
+    lines = [rec(1), rec(2), bad] if where == "last" else [rec(1), bad, rec(2)]
+    write_lines(path, lines)
+    before = path.read_bytes()
+    for _ in range(2):  # refused, and the file left as it was (nothing appended after the bad line)
+        with pytest.raises(ScenarioError, match=f"line {3 if where == 'last' else 2} is .*{why}.*holds 2 valid "
+                                                 "records: rerun with --repair"):
+            run_sweep(ankle_points()[:1], str(path), workers=0, resume=True)
+        assert path.read_bytes() == before
+    report = repair(str(path))
+    assert report.kept == 2 and [n for n, _ in report.dropped] == [3 if where == "last" else 2]
+    assert "kept 2 valid records, dropped 1 lines" in report.describe()
+    assert (tmp_path / "s.jsonl.dropped").read_bytes() == bad  # nothing is lost
+    assert [json.loads(x)["id"] for x in path.read_text().splitlines()] == [rec(1)["id"], rec(2)["id"]]
+    res = run_sweep(ankle_points()[:1], str(path), workers=0, resume=True)  # it resumes
+    assert res.computed == 1 and len(path.read_text().splitlines()) == 3
+
+
+def test_repair_drops_duplicates_and_a_torn_tail_and_says_so(tmp_path):
+    path = tmp_path / "s.jsonl"
+    write_lines(path, [rec(1), rec(2), rec(1, {"x": "later copy"}), b'{"id": "torn'])
+    report = repair(str(path))
+    assert report.kept == 2 and report.torn_bytes == len(b'{"id": "torn')
+    assert "line 3: a second record of point" in report.describe()
+    assert ResultStore(str(path)).load()[rec(1)["id"]]["result"] == {"x": 1}  # the first record of an id is kept
+    assert "nothing to repair (2 valid records)" in repair(str(path)).describe()
+
+
+def test_repair_and_resume_at_the_cli(tmp_path):
+    out = tmp_path / "soak"
+    assert run_cli("soak", "--runs", "2", "--workers", "0", "--out", out, "--quiet").returncode in (0, 1)
+    with open(out / "soak.jsonl", "ab") as f:
+        f.write(b'{"not": "a record"}\n')
+    proc = run_cli("soak", "--runs", "3", "--workers", "0", "--out", out, "--resume", "--quiet")
+    assert proc.returncode == 2 and "line 3 is JSON without" in proc.stderr and "--repair" in proc.stderr
+    proc = run_cli("soak", "--out", out, "--repair")
+    assert proc.returncode == 0 and "kept 2 valid records, dropped 1 lines" in proc.stdout, proc.stdout
+    proc = run_cli("soak", "--runs", "3", "--workers", "0", "--out", out, "--resume", "--quiet")
+    assert proc.returncode in (0, 1) and json.loads(proc.stdout)["runs"] == 3, proc.stderr
+    assert len((out / "soak.jsonl").read_text().splitlines()) == 3
+    assert run_cli("reproduce", "--out", tmp_path / "none", "--repair").returncode == 2  # nothing to repair
+
+
+# ---------------------------------------------------------------------------- the folder lock
+LOCK_HOLDER = textwrap.dedent("""
+    import sys, time
+    from dcmpc.sweep import folder_lock
+    with folder_lock(sys.argv[1]):
+        print("locked", flush=True)
+        time.sleep(120)
+""")
+
+
+def test_a_second_run_on_the_same_folder_is_refused_naming_the_holder_and_kill_9_releases_it(tmp_path):
+    script = tmp_path / "hold.py"
+    script.write_text(LOCK_HOLDER)
+    folder = tmp_path / "out"
+    folder.mkdir()
+    holder = subprocess.Popen([sys.executable, str(script), str(folder)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(ScenarioError, match=rf"is in use by dcmpc .*\(pid {holder.pid} on .*choose another --out"):
+            run_sweep(ankle_points()[:1], str(folder / "s.jsonl"), workers=0)
+        proc = run_cli("soak", "--runs", "1", "--workers", "0", "--out", folder, "--resume", "--quiet")
+        assert proc.returncode == 2 and f"pid {holder.pid}" in proc.stderr and "\n" not in proc.stderr.strip()
+    finally:
+        holder.kill()  # SIGKILL: the kernel releases the flock
+        holder.wait()
+    assert run_sweep(ankle_points()[:1], str(folder / "s.jsonl"), workers=0).computed == 1
+    with folder_lock(str(folder)), folder_lock(str(folder)):  # re-entrant within one process
+        pass
+
+
+CONCURRENT = textwrap.dedent("""
+    import sys
+    from dcmpc.errors import ScenarioError
+    from dcmpc.sweep import Point, run_sweep
+
+    if __name__ == "__main__":
+        points = [Point("walk", {"controller": "ankle", "force": float(f), "direction": [1.0, 0.0]}) for f in range(0, 300, 25)]
+        try:
+            run_sweep(points, sys.argv[1], workers=0, resume=True)
+            print("ran")
+        except ScenarioError as exc:
+            print("refused:", exc)
+""")
+
+
+def test_concurrent_resumes_compute_every_point_once(tmp_path):
+    script = tmp_path / "c.py"
+    script.write_text(CONCURRENT)
+    path = tmp_path / "out" / "s.jsonl"
+    procs = [subprocess.Popen([sys.executable, str(script), str(path)], stdout=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    outs = [p.communicate(timeout=300)[0] for p in procs]
+    assert sorted(o.split(":")[0].strip() for o in outs) == ["ran", "refused"], outs
+    assert "is in use by" in [o for o in outs if o.startswith("refused")][0]
+    lines = path.read_text().splitlines()
+    assert len(lines) == len({json.loads(x)["id"] for x in lines}) == 12  # 12 ids, each once
+
+
+# ---------------------------------------------------------------------------- fault injection: writes
+def test_enospc_and_short_writes_during_a_sweep_then_resume_gives_the_uninterrupted_results(tmp_path, monkeypatch):
+    points = ankle_points((0.0, 100.0, 200.0, 300.0, 400.0))
+    run_sweep(points, str(tmp_path / "full" / "s.jsonl"), workers=0)
+    written = {"lines": 0, "tail": 0}
+    real_write = store.write
+
+    def flaky(fd, data):  # every write returns short (at most 7 bytes); in the 3rd record the disk is full
+        if written["lines"] >= 2 and written["tail"] > 20:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        chunk = bytes(data[:7])
+        n = real_write(fd, chunk)
+        done = chunk[:n]
+        written["lines"] += done.count(b"\n")
+        written["tail"] = len(done) - done.rfind(b"\n") - 1 if b"\n" in done else written["tail"] + len(done)
+        return n
+
+    monkeypatch.setattr(store, "write", flaky)
+    path = tmp_path / "faulty" / "s.jsonl"
+    with pytest.raises(ScenarioError, match="out: cannot write .*No space left on device; the .* points finished "
+                                            "before are saved: free space and rerun with --resume"):
+        run_sweep(points, str(path), workers=0)
+    saved = ResultStore(str(path)).load()  # whole records only: the torn one was cut back
+    assert len(saved) == 2 and path.read_bytes().endswith(b"\n")  # 2 whole records, the 3rd cut back
+    monkeypatch.setattr(store, "write", real_write)
+    run_sweep(points, str(path), workers=0, resume=True)
+    assert canonical(path) == canonical(tmp_path / "full" / "s.jsonl")
+    assert len(path.read_text().splitlines()) == len(points)
+
+
+def test_a_write_that_fails_at_the_cli_is_a_clean_exit(tmp_path, monkeypatch, capsys):
+    from dcmpc import cli
+
+    real_write = store.write
+    count = {"n": 0}
+
+    def full_after_one_record(fd, data):
+        count["n"] += 1
+        if count["n"] > 1:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_write(fd, data)
+
+    monkeypatch.setattr(store, "write", full_after_one_record)
+    code = cli.main(["soak", "--runs", "4", "--workers", "0", "--out", str(tmp_path / "s"), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "No space left on device" in err and "\n" not in err and "Traceback" not in err, err
+    assert len((tmp_path / "s" / "soak.jsonl").read_text().splitlines()) == 1
+
+
+# ---------------------------------------------------------------------------- the distributed engine
+def test_a_scheduler_that_never_answers_fails_within_the_bound_and_leaves_nothing(tmp_path):
+    server = subprocess.Popen([sys.executable, "-m", "http.server", "0", "--bind", "127.0.0.1"],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        port = int(server.stdout.readline().split("port ")[1].split()[0])
+        for command in ("soak", "reproduce"):
+            out = tmp_path / command
+            start = time.monotonic()
+            proc = run_cli(command, "--scheduler", f"tcp://127.0.0.1:{port}", "--out", out, "--quiet", timeout=60)
+            took = time.monotonic() - start
+            assert proc.returncode == 2, proc.stderr
+            assert f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}" in proc.stderr
+            assert took < 30, took
+            assert not out.exists()  # nothing left behind
+    finally:
+        server.kill()
+        server.wait()
+
+
+@pytest.mark.parametrize("address, expected", [
+    ("not-a-url", "must be a Dask scheduler address tcp://host:port"),
+    ("tcp://host:99999", "must be a Dask scheduler address"),
+    ("tcp://127.0.0.1:1", "cannot reach the Dask scheduler at tcp://127.0.0.1:1"),
+])
+def test_bad_or_unreachable_scheduler_addresses_are_exit_2_and_leave_nothing(tmp_path, address, expected):
+    out = tmp_path / "o"
+    proc = run_cli("soak", "--runs", "2", "--scheduler", address, "--out", out, "--quiet", timeout=60)
+    assert proc.returncode == 2 and expected in proc.stderr and "internal error" not in proc.stderr, proc.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["soak", "reproduce"])
+@pytest.mark.parametrize("out, expected", [("", "--out: must be a folder path, got ''"),
+                                           ("FILE/x", "not a folder"), ("/proc/dcmpc-x", "cannot write results to /proc/dcmpc-x")])
+def test_unusable_out_folders_are_exit_2(tmp_path, command, out, expected):
+    (tmp_path / "FILE").write_text("a file")
+    proc = run_cli(command, "--workers", "0", "--out", out, "--quiet", cwd=tmp_path, timeout=60)
+    assert proc.returncode == 2 and expected in proc.stderr and "internal error" not in proc.stderr, proc.stderr
+    assert sorted(os.listdir(tmp_path)) == ["FILE"]  # soak --out '' wrote nothing into the working directory

@@ -16,12 +16,17 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence
 
 from ..errors import ScenarioError
+from ..fields import show
+from ..input_limits import shorten
+from .lock import folder_lock
 from .store import ResultStore, point_id
 from .tasks import TASKS, run_point
 
@@ -59,31 +64,131 @@ def _default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+#: hard bound on connecting to a ``--scheduler`` (also when it accepts and never answers) [s]
+CONNECT_TIMEOUT_S = 10.0
+_ADDRESS = re.compile(r"(?:(tcp|tls)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})")
+
+
+def check_scheduler_address(address: Any) -> str:
+    """A Dask scheduler address ``tcp://host:port`` (``tls://``, or ``host:port``); else ScenarioError."""
+    text = address if isinstance(address, str) else None
+    m = _ADDRESS.fullmatch(text.strip()) if text else None
+    if m is None or not 1 <= int(m.group(3)) <= 65535:
+        raise ScenarioError("scheduler", f"must be a Dask scheduler address tcp://host:port (port 1-65535), "
+                            f"got {show(address)}")
+    return text.strip() if m.group(1) else "tcp://" + text.strip()
+
+
+def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S):
+    """A ``dask.distributed.Client`` of the scheduler at ``address``, or ScenarioError within
+    ``timeout_s`` (+ 1 s) naming the address, whatever the listener does (refuses, accepts and never
+    answers, speaks another protocol)."""
+    from dask.distributed import Client
+
+    address = check_scheduler_address(address)
+    box: Dict[str, Any] = {}
+
+    def attempt() -> None:
+        try:
+            box["client"] = Client(address, timeout=f"{timeout_s}s")
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            box["error"] = exc
+
+    thread = threading.Thread(target=attempt, name="dcmpc-connect", daemon=True)
+    thread.start()
+    thread.join(timeout_s + 1.0)
+    if "client" in box:
+        return box["client"]
+    why = (f"{type(box['error']).__name__}: {box['error']}" if "error" in box else
+           f"no answer within {timeout_s:g} s (is it a Dask scheduler?)")
+    raise ScenarioError("scheduler", f"cannot reach the Dask scheduler at {address}: {shorten(why, 200)}")
+
+
+class Backend:
+    """Where points run: ``workers=0`` in this process, N local Dask worker processes (started on
+    first use), or a running Dask ``scheduler`` (connected at construction, so that a bad address
+    fails before anything is written). Close it (or use ``with``)."""
+
+    def __init__(self, workers: Optional[int] = None, scheduler: Optional[str] = None):
+        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                    or not 0 <= workers <= 256):
+            raise ScenarioError("workers", f"must be an integer in [0, 256] (0: in-process), got {show(workers)}")
+        self.workers = workers if workers is not None else _default_workers()
+        self.scheduler = scheduler
+        self._cluster = None
+        self._client = connect(scheduler) if scheduler is not None else None
+
+    @property
+    def in_process(self) -> bool:
+        return self.scheduler is None and self.workers == 0
+
+    def client(self):
+        if self._client is None:
+            from dask.distributed import Client, LocalCluster
+
+            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                         dashboard_address=":0", silence_logs=logging.CRITICAL)
+            self._client = Client(self._cluster)
+        return self._client
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def __enter__(self) -> "Backend":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
 def run_sweep(points: Sequence[Point], results_path: str, *, workers: Optional[int] = None,
               scheduler: Optional[str] = None, resume: bool = False,
               progress: Optional[Callable[[str], None]] = None,
-              describe: Optional[Callable[[Point, Dict[str, Any]], str]] = None) -> SweepResult:
+              describe: Optional[Callable[[Point, Dict[str, Any]], str]] = None,
+              backend: Optional[Backend] = None) -> SweepResult:
     """Run ``points`` (duplicates by id run once), appending each finished one to ``results_path``.
 
     Args:
         workers: local worker processes (default: the CPU count; 0: run in this process). Ignored
             with ``scheduler``.
-        scheduler: address of a Dask scheduler (``tcp://host:8786``).
+        scheduler: address of a Dask scheduler (``tcp://host:8786``); connecting fails within
+            :data:`CONNECT_TIMEOUT_S` (+ 1 s) before anything is written.
         resume: skip points already in ``results_path``; without it an existing non-empty file is
             an error (nothing computed is overwritten).
         progress: called with one line per finished point (e.g. print to stderr).
         describe: ``(point, result) -> str`` for the progress line (default: the point's label).
+        backend: an open :class:`Backend` to use instead of ``workers``/``scheduler`` (several
+            sweeps on one cluster).
+
+    The results file's folder is locked (:func:`dcmpc.sweep.lock.folder_lock`) while the sweep runs.
 
     Raises:
-        ScenarioError: bad ``workers``/``scheduler``, an existing results file without resume, or
-            a scheduler that cannot be reached. A point that raises is recorded as failed (not
-            stored, so a resume retries it) and reported in ``SweepResult.failed``.
+        ScenarioError: bad ``workers``/``scheduler``, a scheduler that cannot be reached, an existing
+            results file without resume, a damaged one, a folder in use by another run, or a write
+            that failed (full disk). A point that raises is recorded as failed (not stored, so a
+            resume retries it) and reported in ``SweepResult.failed``.
     """
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or not 0 <= workers <= 256):
-        raise ScenarioError("workers", f"must be an integer in [0, 256] (0: in-process), got {workers!r}")
     for p in points:
         if p.task not in TASKS:
             raise ScenarioError("task", f"unknown sweep task {p.task!r} (one of: {', '.join(TASKS)})")
+    own = backend is None
+    backend = backend or Backend(workers, scheduler)  # a scheduler is reached (or refused) first
+    try:
+        folder = os.path.dirname(os.path.abspath(results_path))
+        os.makedirs(folder, exist_ok=True)
+        with folder_lock(folder):
+            return _run(points, results_path, backend, resume, progress, describe)
+    finally:
+        if own:
+            backend.close()
+
+
+def _run(points, results_path, backend: Backend, resume, progress, describe) -> SweepResult:
     unique: Dict[str, Point] = {}
     for p in points:
         unique.setdefault(p.id, p)
@@ -113,7 +218,7 @@ def run_sweep(points: Sequence[Point], results_path: str, *, workers: Optional[i
         say(f"{head} {text} ({timing['wall_time_s']:.1f} s; elapsed {elapsed:.0f} s, eta {eta:.0f} s)")
 
     try:
-        if todo and scheduler is None and workers == 0:
+        if todo and backend.in_process:
             for p in todo:
                 try:
                     outcome = run_point(p.task, p.params)
@@ -122,32 +227,19 @@ def run_sweep(points: Sequence[Point], results_path: str, *, workers: Optional[i
                 else:
                     finished(p, outcome, None)
         elif todo:
-            _run_on_dask(todo, finished, workers if workers is not None else _default_workers(), scheduler)
+            _run_on_dask(todo, finished, backend.client())
     finally:
         store.close()
-    records = store.load()
+    records = dict(store.records)
     return SweepResult(records, order, computed=total - len(state["failed"]), skipped=len(order) - total,
                        failed=state["failed"], wall_time_s=time.perf_counter() - start)
 
 
-def _run_on_dask(todo: Sequence[Point], finished, workers: int, scheduler: Optional[str]) -> None:
-    from dask.distributed import Client, LocalCluster, as_completed
+def _run_on_dask(todo: Sequence[Point], finished, client) -> None:
+    from dask.distributed import as_completed
 
-    cluster = None
+    futures = {}
     try:
-        if scheduler:
-            try:
-                client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise ScenarioError("scheduler", f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
-        else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.CRITICAL)
-            client = Client(cluster)
-    except ScenarioError:
-        raise
-    try:
-        futures = {}
         for p in todo:
             fut = client.submit(run_point, p.task, p.params, key=f"{p.task}-{p.id}", pure=False)
             futures[fut.key] = (fut, p)
@@ -160,9 +252,8 @@ def _run_on_dask(todo: Sequence[Point], finished, workers: int, scheduler: Optio
             else:
                 finished(p, outcome, None)
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        for fut, _ in futures.values():  # a sweep stopped early (failed write, interrupt) leaves nothing running
+            fut.cancel()
 
 
 def progress_printer(stream=None) -> Callable[[str], None]:

@@ -21,7 +21,8 @@ from ... import __version__
 from ...atomic import atomic_open, write_json
 from ...presets.profiles import fig8_profile_path
 from ...simulation import simulate
-from ...sweep import run_sweep
+from ...outdir import check_out_dir, make_out_dir
+from ...sweep import Backend, folder_lock, run_sweep
 from ...sweep.engine import SweepResult
 from ..attribution import attribute
 from . import runs
@@ -86,25 +87,36 @@ def reproduce(out_dir: str, *, quick: bool = False, workers: Optional[int] = Non
     """Run everything and write ``results.json``, ``results.md``, the figures and ``sweep.jsonl``
     into ``out_dir``. Returns the results dict.
 
+    The folder is locked for the whole run (one run per folder, :func:`dcmpc.sweep.folder_lock`);
+    both sweep phases share one Dask cluster.
+
     Raises:
-        ScenarioError: bad arguments, or ``sweep.jsonl`` exists and ``resume`` is False.
+        ScenarioError: bad arguments, an unusable ``out_dir``, a scheduler that cannot be reached,
+            ``sweep.jsonl`` exists and ``resume`` is False (or it is damaged: ``dcmpc reproduce --repair``),
+            the folder is in use by another run, or a write failed (full disk).
     """
-    say = progress or (lambda line: None)
+    out_dir = check_out_dir(out_dir)
+    with Backend(workers, scheduler) as backend:  # a scheduler is reached (or refused) before anything is written
+        make_out_dir(out_dir)
+        with folder_lock(out_dir):
+            return _reproduce(out_dir, quick, backend, resume, figures, progress or (lambda line: None))
+
+
+def _reproduce(out_dir: str, quick: bool, backend: Backend, resume: bool, figures: bool,
+               say: Callable[[str], None]) -> Dict[str, Any]:
     t0 = time.perf_counter()
     load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    os.makedirs(out_dir, exist_ok=True)
     plan = make_plan(quick)
     sweep_path = os.path.join(out_dir, SWEEP_FILE)
 
     say(f"reproduce: phase 1 — Fig. 4 map, ceiling, ablations ({len(plan.phase_one())} points)")
-    sweep = run_sweep(plan.phase_one(), sweep_path, workers=workers, scheduler=scheduler, resume=resume,
-                      progress=say, describe=_describe)
+    sweep = run_sweep(plan.phase_one(), sweep_path, backend=backend, resume=resume, progress=say, describe=_describe)
     ctrl_records, ceil_records = _map_records(plan, sweep)
     best = {(r["controller"], r["direction"], r["time_s"]): r["max_force_N"] for r in ctrl_records}
     attribution_points = plan.attribution_points(best)
     say(f"reproduce: phase 2 — strategy attribution ({len(attribution_points)} runs)")
-    sweep2 = run_sweep(attribution_points, sweep_path, workers=workers, scheduler=scheduler, resume=True,
-                       progress=say, describe=_describe)
+    sweep2 = run_sweep(attribution_points, sweep_path, backend=backend, resume=True, progress=say,
+                       describe=_describe)
     attribution = []
     for p in attribution_points:
         r = sweep2.result(p)
