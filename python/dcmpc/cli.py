@@ -452,18 +452,18 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except BrokenPipeError:  # stdout closed early (dcmpc presets | head): not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
-    except OSError as exc:
-        if debug or exc.errno not in ENVIRONMENT_ERRORS:
-            raise
-        # the file system refused (full disk, read-only, permissions): the user's environment, not a bug
-        where = f"{shorten(exc.filename)}: " if exc.filename else ""
-        prog = f"dcmpc {args.command}" if args is not None else "dcmpc"
-        _print_error(f"{prog}: error: cannot write or read {where}{exc.strerror or exc}")
-        return EXIT_USAGE
-    except Exception as exc:  # a bug, not bad input
+    except Exception as exc:
         if debug:
             raise
-        _print_error(f"dcmpc: internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)")
+        if isinstance(exc, OSError) and exc.errno in ENVIRONMENT_ERRORS:
+            # the file system refused (full disk, read-only, permissions): the user's environment, not a bug
+            where = f"{shorten(exc.filename)}: " if exc.filename else ""
+            prog = f"dcmpc {args.command}" if args is not None else "dcmpc"
+            _print_error(f"{prog}: error: cannot write or read {where}{exc.strerror or exc}")
+            return EXIT_USAGE
+        # a bug, not bad input
+        _print_error(f"dcmpc: internal error: {type(exc).__name__}: {shorten(exc)} (rerun with --debug for the "
+                     "traceback)")
         return EXIT_INTERNAL
 
 

@@ -342,3 +342,18 @@ def test_unusable_out_folders_are_exit_2(tmp_path, command, out, expected):
     proc = run_cli(command, "--workers", "0", "--out", out, "--quiet", cwd=tmp_path, timeout=60)
     assert proc.returncode == 2 and expected in proc.stderr and "internal error" not in proc.stderr, proc.stderr
     assert sorted(os.listdir(tmp_path)) == ["FILE"]  # soak --out '' wrote nothing into the working directory
+
+
+@pytest.mark.parametrize("code, exit_code, text", [(errno.ENOSPC, 2, "error: cannot write or read"),
+                                                   (errno.EBADF, 1, "internal error: OSError")])
+def test_file_system_errors_are_exit_2_and_other_os_errors_internal(tmp_path, monkeypatch, capsys, code, exit_code,
+                                                                     text):
+    from dcmpc import atomic, cli
+
+    def refuse(path, data):
+        raise OSError(code, os.strerror(code), path)
+
+    monkeypatch.setattr(atomic, "write_json", refuse)  # soak.json, after the sweep
+    assert cli.main(["soak", "--runs", "2", "--workers", "0", "--out", str(tmp_path / "s"), "--quiet"]) == exit_code
+    err = capsys.readouterr().err.strip()
+    assert text in err and "\n" not in err and "Traceback" not in err, err
