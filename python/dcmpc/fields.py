@@ -44,7 +44,9 @@ def show(value: Any) -> str:
         if digits is not None and len(digits) <= 20:
             return str(int(value))
         sign = "-" if value < 0 else ""
-        return f"{sign}{digits[0]}.{digits[1:4]}e{len(digits) - 1}" if digits else f"{sign}an integer of over 4000 digits"
+        if digits is None:
+            return f"{sign}an integer of over 4000 digits"
+        return f"{sign}{digits[0]}.{digits[1:4]}e{len(digits) - 1}"
     if isinstance(value, numbers.Real):
         return repr(real(value))
     if isinstance(value, (list, tuple)):
@@ -70,7 +72,8 @@ def unit_vector(value: Tuple[float, float], key: str) -> Tuple[float, float]:
     dx, dy = value
     scale = max(abs(dx), abs(dy))
     if not (math.isfinite(scale) and scale > 0.0):
-        raise ScenarioError(key, f"must be a nonzero, finite vector [dx, dy] (it is normalised), got {show(list(value))}")
+        raise ScenarioError(key, "must be a nonzero, finite vector [dx, dy] (it is normalised), "
+                            f"got {show(list(value))}")
     dx, dy = dx / scale, dy / scale  # the larger component is now +-1: no overflow, no underflow
     norm = math.hypot(dx, dy)
     return dx / norm, dy / norm

@@ -89,7 +89,8 @@ def read_profile(path: str) -> ForceProfile:
         raise ScenarioError(KEY, f"{shown}: empty file; expected the header time,fx,fy and at least 2 rows")
     row_no, header = numbered[0]
     if tuple(c.strip().lower() for c in header) != HEADER:
-        raise ScenarioError(KEY, f"{shown} row {row_no}: header must be time,fx,fy (s, N, N), got {shorten(','.join(header))!r}")
+        raise ScenarioError(KEY, f"{shown} row {row_no}: header must be time,fx,fy (s, N, N), "
+                            f"got {shorten(','.join(header))!r}")
     data = numbered[1:]
     if len(data) < 2:
         raise ScenarioError(KEY, f"{shown}: needs at least 2 data rows after the header, got {len(data)}")

@@ -184,7 +184,8 @@ def read_toml(path: Union[str, "os.PathLike[str]"]) -> dict:
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ScenarioError("scenario", f"cannot read {shown}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+        raise ScenarioError("scenario", f"cannot read {shown}: not UTF-8 text ({exc.reason} at byte "
+                            f"{exc.start})") from None
     try:
         raw = tomllib.loads(text[1:] if text.startswith("\ufeff") else text)  # a UTF-8 byte-order mark is allowed
     except tomllib.TOMLDecodeError as exc:

@@ -148,9 +148,8 @@ def _build_problem(base, unit: Tuple[float, float], duration: float, terminal_ma
     # final double support: the controllers put the ZMP anywhere between the feet
     # (dcmpc::control_zmp_range); around the final centre the feet are +-pelvis_width/2 apart in y and,
     # after the last step's change, up to step_position_change_max apart: a relaxation that covers it
-    final_region = [half[i] + (0.5 * lim["pelvis_width"] if i == 1 else 0.0) +
-                    (0.0 if getattr(params, "disable_step_position", False) else float(lims.step_position_change_max[i]))
-                    for i in range(2)]
+    last_step = [0.0, 0.0] if getattr(params, "disable_step_position", False) else list(lims.step_position_change_max)
+    final_region = [half[i] + (0.5 * lim["pelvis_width"] if i == 1 else 0.0) + float(last_step[i]) for i in range(2)]
     pd_bound = [0.0, 0.0]
     if settings["torso_return_pd"]:
         for a in range(2):

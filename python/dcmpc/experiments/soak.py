@@ -8,9 +8,10 @@ uniform in [0.01, 0.2] s (force = impulse / duration), direction uniform on the 
 [0, number_of_steps] (the last step included), start time in [0, step_duration).
 
 Per walk it checks: no exception; every logged signal finite; every command within its limit
-(|p_c| <= zmp_offset_max in single support, inside the support region in double support, |delta u| <= step_position_change_max, delta T in [min, max],
-|hip output| <= hip_accel_max (1e-6 rad/s^2: the output is recovered from the log as command minus
-the return PD), applied hip within the torso limit; tolerance 1e-9 m, s or rad/s^2); heap allocations during the
+(|p_c| <= zmp_offset_max in single support and inside the support region in double support,
+|delta u| <= step_position_change_max, delta T in [min, max], |hip output| <= hip_accel_max (1e-6
+rad/s^2: the output is recovered from the log as command minus the return PD), applied hip within
+the torso limit; tolerance 1e-9 m, s or rad/s^2); heap allocations during the
 whole ``run()`` of the loop (counted when ``libdcmpc_alloc_counter.so`` is preloaded: ``dcmpc soak``
 sets ``LD_PRELOAD`` for its workers); the status counts; recovered (:mod:`dcmpc.verdict`), fallen, push
 incomplete or not at rest; the worst solve time.
