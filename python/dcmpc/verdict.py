@@ -31,15 +31,17 @@ def recovered(summary: Mapping[str, Any]) -> bool:
 
 
 def outcome(summary: Mapping[str, Any], rest_dcm_error: float) -> str:
-    """``"recovered"`` or the reason it is not, in one phrase: ``"FELL at 3.031 s"``,
+    """``"recovered"`` or the reason it is not, in one phrase: ``"FELL at 3.031 s"`` (``"... while pushed
+    (48.7 of 300.0 N·s applied)"`` when the push had not ended),
     ``"NOT RECOVERED: the push outlasted the walk (24.0 of 300.0 N·s applied)"``,
     ``"NOT RECOVERED: not at rest after 2.00 s of standing (|DCM error| 0.012 m; at rest: <= 0.005 m,
     inside the final support)"``, ``"did not finish (log capacity)"``."""
+    applied = math.hypot(*summary["applied_impulse_Ns"])
+    planned = math.hypot(*summary["planned_impulse_Ns"])
     if summary["fell"]:
-        return f"FELL at {summary['fall_time_s']:.3f} s"
+        acting = "" if summary["push_complete"] else f" while pushed ({applied:.1f} of {planned:.1f} N·s applied)"
+        return f"FELL at {summary['fall_time_s']:.3f} s{acting}"
     if not summary["push_complete"]:
-        applied = math.hypot(*summary["applied_impulse_Ns"])
-        planned = math.hypot(*summary["planned_impulse_Ns"])
         return f"NOT RECOVERED: the push outlasted the walk ({applied:.1f} of {planned:.1f} N·s applied)"
     if not summary["finished"]:
         return "did not finish (the walk reached its tick budget)"

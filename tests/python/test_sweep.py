@@ -213,7 +213,7 @@ def test_a_second_run_on_the_same_folder_is_refused_naming_the_holder_and_kill_9
     holder = subprocess.Popen([sys.executable, str(script), str(folder)], stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "locked"
-        with pytest.raises(ScenarioError, match=rf"is in use by dcmpc .*\(pid {holder.pid} on .*choose another --out"):
+        with pytest.raises(ScenarioError, match=rf"is in use by 'hold.py .*' \(pid {holder.pid} on .*choose another --out"):
             run_sweep(ankle_points()[:1], str(folder / "s.jsonl"), workers=0)
         proc = run_cli("soak", "--runs", "1", "--workers", "0", "--out", folder, "--resume", "--quiet")
         assert proc.returncode == 2 and f"pid {holder.pid}" in proc.stderr and "\n" not in proc.stderr.strip()

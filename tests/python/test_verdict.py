@@ -34,7 +34,9 @@ def test_a_push_that_outlasts_the_walk_is_not_recovered():
     assert not s["recovered"] and not s["push_complete"]
     assert s["applied_impulse_Ns"][0] < 0.25 * s["planned_impulse_Ns"][0]
     assert s["planned_impulse_Ns"][0] == pytest.approx(300.03)
-    assert s["outcome"].startswith(("FELL", "NOT RECOVERED: the push outlasted the walk"))
+    # the standing phase waits while the push acts (up to its limit): under 30 N the robot falls while pushed
+    assert "of 300.0 N·s applied" in s["outcome"]
+    assert s["outcome"].startswith(("FELL at", "NOT RECOVERED: the push outlasted the walk"))
 
 
 def test_a_late_push_is_judged_after_standing_and_a_cut_walk_is_not_recovered():

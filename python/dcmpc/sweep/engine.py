@@ -83,9 +83,9 @@ def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S):
     """A ``dask.distributed.Client`` of the scheduler at ``address``, or ScenarioError within
     ``timeout_s`` (+ 1 s) naming the address, whatever the listener does (refuses, accepts and never
     answers, speaks another protocol)."""
+    address = check_scheduler_address(address)  # before importing Dask (seconds): a typo fails at once
     from dask.distributed import Client
 
-    address = check_scheduler_address(address)
     box: Dict[str, Any] = {}
 
     def attempt() -> None:

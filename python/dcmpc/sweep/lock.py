@@ -27,8 +27,10 @@ _guard = threading.Lock()
 
 
 def _holder_line() -> str:
-    return (f"dcmpc {' '.join(sys.argv[1:3]) or '(python)'} (pid {os.getpid()} on {socket.gethostname()}, "
-            f"since {time.strftime('%Y-%m-%d %H:%M:%S')})")
+    program = sys.argv[0] if sys.argv and sys.argv[0] else "python"
+    dcmpc = program.endswith("dcmpc") or program.endswith(os.path.join("dcmpc", "__main__.py"))
+    command = shorten(" ".join(["dcmpc" if dcmpc else os.path.basename(program), *sys.argv[1:]]), 80)
+    return f"'{command}' (pid {os.getpid()} on {socket.gethostname()}, since {time.strftime('%Y-%m-%d %H:%M:%S')})"
 
 
 @contextlib.contextmanager
