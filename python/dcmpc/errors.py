@@ -14,6 +14,9 @@ class ScenarioError(ValueError):
     """
 
     def __init__(self, key: Optional[str], reason: str):
+        if key is not None:  # a user's key (an unknown one) may hold a newline or be huge: one short line
+            key = " ".join(str(key).split())
+            key = key if len(key) <= 200 else f"{key[:90]}...{key[-90:]} ({len(key)} characters)"
         self.key = key
         self.reason = " ".join(str(reason).split())  # always one line
         super().__init__(f"{key}: {self.reason}" if key else self.reason)

@@ -57,12 +57,13 @@ def mutated_problem(draw, problems):
             p.pop(key, None)
         elif op == 1:
             p[key] = draw(odd_values)
-        elif op == 2:
-            p[draw(st.sampled_from([key + "x", key[:-1], "horizon", "extra"]))] = 0.0
+        elif op == 2:  # an unknown key, also one with a newline in it (found by fuzz_problem.py)
+            p[draw(st.sampled_from([key + "x", key[:-1], "horizon", "extra", key + "\n~", "\u2028" * 3]))] = 0.0
         elif op == 3 and key in p:  # the right kind, an extreme value
             v = np.asarray(p[key])
-            p[key] = (v * draw(st.sampled_from([np.nan, np.inf, -1e12, 0.0, 1e300]))).astype(v.dtype) \
-                if v.dtype.kind == "f" else v
+            with np.errstate(all="ignore"):
+                p[key] = (v * draw(st.sampled_from([np.nan, np.inf, -1e12, 0.0, 1e300]))).astype(v.dtype) \
+                    if v.dtype.kind == "f" else v
         elif op == 4 and key in p and np.ndim(p[key]) > 0:  # wrong length
             p[key] = np.asarray(p[key])[: draw(st.integers(0, 1))]
     return p

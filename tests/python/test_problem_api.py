@@ -111,3 +111,11 @@ def test_lists_numpy_scalars_and_ints_for_floats_are_accepted(mpc, problem):
     mpc.reset()
     a = mpc.solve(listed)
     assert a.status in ("ok", "iteration_cap")
+
+
+def test_a_key_with_a_newline_still_gives_one_line(mpc, problem):
+    # found by fuzz/fuzz_problem.py: "problem.zmp_offset_min\n~: unknown key ..." was two lines
+    exc = error(mpc, problem, **{"zmp_offset_min\n~": 0.0})
+    assert "\n" not in str(exc) and "did you mean 'zmp_offset_min'?" in str(exc)
+    exc = error(mpc, problem, **{"x" * 10**6: 0.0})
+    assert len(str(exc)) < 400

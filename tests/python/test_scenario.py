@@ -185,3 +185,10 @@ def test_replace_keeps_a_relative_profile_of_a_dict_source(tmp_path, push_csv, m
     monkeypatch.chdir("/")
     moved = sc.replace({"push.step": 3})
     assert moved.push["profile"] == push_csv and moved.push["step"] == 3
+
+
+def test_unknown_keys_with_newlines_or_huge_names_give_one_short_line():
+    for key in ("step_length\nx", "a" * 10**6):
+        with pytest.raises(ScenarioError) as info:
+            load_scenario({"gait": {key: 1.0}})
+        assert "\n" not in str(info.value) and len(str(info.value)) < 600
