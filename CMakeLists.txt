@@ -33,7 +33,9 @@ find_package(Eigen3 3.4 REQUIRED CONFIG)
 find_package(proxsuite CONFIG REQUIRED)
 
 # ---------------------------------------------------------------------------
-# The core library, one folder per layer (model -> pattern -> controllers -> simulation).
+# The core library, one folder per layer (model -> pattern -> solvers -> controllers -> simulation;
+# a layer includes only the layers before it). Public headers: include/dcmpc/<layer>/; private
+# headers (the Riccati solver template, the NMPC's sub-QP backends) stay in src/.
 add_library(dcmpc_core
   src/model/lipfm.cpp
   src/model/robot.cpp
@@ -49,6 +51,11 @@ add_library(dcmpc_core
   src/controllers/baseline.cpp
   src/controllers/nmpc/nmpc_parameters.cpp
   src/controllers/nmpc/formulation.cpp
+  src/controllers/nmpc/stage_data.cpp
+  src/controllers/nmpc/full_qp.cpp
+  src/controllers/nmpc/condensed_qp.cpp
+  src/controllers/nmpc/stagewise_qp.cpp
+  src/controllers/nmpc/sub_qp.cpp
   src/controllers/nmpc/nmpc_controller.cpp
   src/solvers/qp.cpp
   src/solvers/box_qp.cpp

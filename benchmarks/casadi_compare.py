@@ -35,7 +35,7 @@ import casadi as ca
 
 from dcmpc import NMPC, _core
 from dcmpc.experiments import bench
-from dcmpc.nmpc.casadi_nlp import COMMAND, STEP, levers, nlp, parameters
+from dcmpc.controllers.nmpc.casadi_nlp import COMMAND, STEP, levers, nlp, parameters
 
 GROUPS = {"pc_du_m": [2, 3, 4, 5], "dT_s": [8], "hip_rad_s2": [9, 10]}  # stage-0 command, by unit
 

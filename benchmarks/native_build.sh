@@ -4,11 +4,11 @@
 # alternately, and the speed-up of the medians written to benchmarks/results/native_build.json.
 #
 #   benchmarks/native_build.sh [H=15] [ROUNDS=3] [WALKS=3]
-# Env: PYTHON (interpreter with cmeel-eigen / libproxsuite, default /work/venv2/bin/python or python3).
+# Env: PYTHON (an interpreter with cmeel-eigen and libproxsuite installed; default: python3).
 set -euo pipefail
 H=${1:-15}; ROUNDS=${2:-3}; WALKS=${3:-3}
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
-PY=${PYTHON:-$( [ -x /work/venv2/bin/python ] && echo /work/venv2/bin/python || command -v python3 )}
+PY=${PYTHON:-$(command -v python3)}
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 GEN=(); command -v ninja >/dev/null && GEN=(-G Ninja)

@@ -157,7 +157,7 @@ int main(int argc, char** argv) {
     PushParameters push;
     push.force = w.force;
     push.step = w.step;
-    push.time_in_step = w.time;
+    push.time_in_phase = w.time;
     WalkingSimulation sim(robot, gait, {push}, settings, rec);
     sim.run();
     problems.insert(problems.end(), rec.records().begin(), rec.records().end());

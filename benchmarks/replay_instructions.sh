@@ -7,12 +7,12 @@
 #
 #   benchmarks/replay_instructions.sh [H=15] [SOURCE_TREE=this repository]
 # Needs valgrind (callgrind) and its header valgrind/callgrind.h; about 1-2 min at H = 15.
-# Env: PYTHON (interpreter with cmeel-eigen / libproxsuite, default /work/venv2/bin/python or python3).
+# Env: PYTHON (an interpreter with cmeel-eigen and libproxsuite installed; default: python3).
 set -euo pipefail
 H=${1:-15}
 ROOT=$(cd "${2:-$(dirname "$0")/..}" && pwd)
 HERE=$(cd "$(dirname "$0")" && pwd)
-PY=${PYTHON:-$( [ -x /work/venv2/bin/python ] && echo /work/venv2/bin/python || command -v python3 )}
+PY=${PYTHON:-$(command -v python3)}
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 GEN=(); command -v ninja >/dev/null && GEN=(-G Ninja)

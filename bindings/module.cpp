@@ -8,6 +8,7 @@
 #include "dcmpc/controllers/ankle.hpp"
 #include "dcmpc/controllers/baseline.hpp"
 #include "dcmpc/controllers/no_reaction.hpp"
+#include "dcmpc/controllers/nmpc/formulation.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/simulation/fault_injection.hpp"
 #include "dcmpc/simulation/recording_controller.hpp"
@@ -55,7 +56,7 @@ nb::dict summary_dict(const SimulationSummary& s) {
   d["cmp_outside_support_ticks"] = s.cmp_outside_ticks;
   d["first_cmp_outside_support_time_s"] = s.first_cmp_outside_time < 0.0 ? nb::none() : nb::cast(s.first_cmp_outside_time);
   nb::dict st;
-  for (int i = 0; i < 4; ++i) st[to_string(static_cast<Status>(i))] = s.status_counts[i];
+  for (int i = 0; i < kStatusCount; ++i) st[to_string(static_cast<Status>(i))] = s.status_counts[i];
   d["status_counts"] = st;
   d["applied_impulse_Ns"] = std::vector<double>{s.applied_impulse.x(), s.applied_impulse.y()};
   d["push_start_time_s"] = s.push_start_time < 0.0 ? nb::none() : nb::cast(s.push_start_time);
@@ -73,7 +74,7 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
   d["phase_count"] = in.phase_count;
   d["double_support"] = in.double_support;
   d["step_adjustable"] = in.step_adjustable;
-  d["time_in_step"] = in.time_in_step;
+  d["time_in_phase"] = in.time_in_phase;
   d["step_duration_ref"] = in.step_duration_ref;
   d["dcm_error"] = Eigen::Vector2d(in.dcm_error);
   d["dcm"] = Eigen::Vector2d(in.dcm);
@@ -88,7 +89,7 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
   d["hip_accel_max"] = Eigen::Vector2d(in.hip_accel_max);
   d["previous_step_position_change"] = Eigen::Vector2d(in.previous_step_position_change);
   d["previous_step_time_change"] = in.previous_step_time_change;
-  d["tick"] = in.tick;
+  d["control_period"] = in.control_period;
   if (h) {
     const int n = h->length;
     Eigen::MatrixX2d dcm(n, 2), foot(n, 2);
@@ -140,10 +141,10 @@ T get(const nb::dict& d, const char* key, T fallback) {
 void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h) {
   for (auto item : d) {
     const std::string k = nb::cast<std::string>(item.first);
-    static const char* known[] = {"time", "phase", "phase_count", "double_support", "step_adjustable", "time_in_step",
+    static const char* known[] = {"time", "phase", "phase_count", "double_support", "step_adjustable", "time_in_phase",
                                   "step_duration_ref", "dcm_error", "dcm", "dcm_ref", "support_foot", "next_foothold",
                                   "zmp_offset_min", "zmp_offset_max", "torso_angle", "torso_velocity", "hip_accel_min",
-                                  "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "tick",
+                                  "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "control_period",
                                   "horizon_stage_time", "horizon_dcm", "horizon_foothold", "horizon_phase",
                                   "horizon_time_in_phase", "horizon_step_duration"};
     bool ok = false;
@@ -155,7 +156,7 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
   in.phase_count = get(d, "phase_count", in.phase_count);
   in.double_support = get(d, "double_support", in.double_support);
   in.step_adjustable = get(d, "step_adjustable", in.step_adjustable);
-  in.time_in_step = get(d, "time_in_step", in.time_in_step);
+  in.time_in_phase = get(d, "time_in_phase", in.time_in_phase);
   in.step_duration_ref = get(d, "step_duration_ref", in.step_duration_ref);
   in.dcm_error = get<Eigen::Vector2d>(d, "dcm_error", in.dcm_error);
   in.dcm = get<Eigen::Vector2d>(d, "dcm", in.dcm);
@@ -170,7 +171,7 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
   in.hip_accel_max = get<Eigen::Vector2d>(d, "hip_accel_max", in.hip_accel_max);
   in.previous_step_position_change = get<Eigen::Vector2d>(d, "previous_step_position_change", in.previous_step_position_change);
   in.previous_step_time_change = get(d, "previous_step_time_change", in.previous_step_time_change);
-  in.tick = get(d, "tick", in.tick);
+  in.control_period = get(d, "control_period", in.control_period);
   in.horizon = nullptr;
   if (d.contains("horizon_dcm")) {
     const Eigen::MatrixX2d dcm = cast_field<Eigen::MatrixX2d>(d, "horizon_dcm");
@@ -252,7 +253,7 @@ NB_MODULE(_core, m) {
       .def(nb::init<>())
       .def_rw("force", &PushParameters::force)
       .def_rw("step", &PushParameters::step)
-      .def_rw("time_in_step", &PushParameters::time_in_step)
+      .def_rw("time_in_phase", &PushParameters::time_in_phase)
       .def_rw("duration", &PushParameters::duration)
       .def_rw("profile_time", &PushParameters::profile_time)
       .def_rw("profile_fx", &PushParameters::profile_fx)
@@ -399,7 +400,7 @@ NB_MODULE(_core, m) {
         ControllerOutput out;
         c.compute(in, out);
         nb::dict d = output_dict(out);
-        d["stage1_zmp_offset"] = Eigen::Vector2d(out.aux0);
+        d["stage1_zmp_offset"] = Eigen::Vector2d(out.unsaturated_zmp_offset);
         d["relation_residual"] = Eigen::Vector2d(c.last_relation_residual());
         return d;
       }, "problem"_a);
@@ -481,7 +482,7 @@ NB_MODULE(_core, m) {
 
   // ---- per-tick walker (any plant): numpy in, one preallocated numpy row out -----------------
   static const std::vector<std::string> target_names = {
-      "t", "phase", "support", "time_in_step", "step_duration",
+      "t", "phase", "support", "time_in_phase", "step_duration",
       "dcm_x", "dcm_y", "dcm_error_x", "dcm_error_y", "dcm_ref_x", "dcm_ref_y",
       "com_ref_x", "com_ref_y", "com_ref_velocity_x", "com_ref_velocity_y",
       "com_ref_acceleration_x", "com_ref_acceleration_y",
@@ -516,7 +517,7 @@ NB_MODULE(_core, m) {
             auto put = [&](double v) { r[i++] = v; };
             auto put2 = [&](const Vec2& v) { r[i++] = v.x(); r[i++] = v.y(); };
             const ControllerOutput& c = t.command;
-            put(t.time); put(t.phase); put(static_cast<double>(t.support)); put(t.time_in_step); put(t.step_duration);
+            put(t.time); put(t.phase); put(static_cast<double>(t.support)); put(t.time_in_phase); put(t.step_duration);
             put2(t.dcm); put2(t.dcm_error); put2(t.dcm_ref);
             put2(t.com_ref); put2(t.com_ref_velocity); put2(t.com_ref_acceleration);
             put2(t.support_foothold); put2(t.zmp); put2(t.cmp); put2(c.zmp_offset);
@@ -533,7 +534,7 @@ NB_MODULE(_core, m) {
           "dcm"_a, "torso_angle"_a, "torso_velocity"_a, "out"_a.noconvert())
       .def_prop_ro("time", &Walker::time)
       .def_prop_ro("phase", &Walker::phase)
-      .def_prop_ro("time_in_step", &Walker::time_in_step)
+      .def_prop_ro("time_in_phase", &Walker::time_in_phase)
       .def_prop_ro("step_duration", &Walker::step_duration)
       .def_prop_ro("max_ticks", &Walker::max_ticks)
       .def_prop_ro("finished", [](const Walker& w) { return w.stats().finished; })
@@ -545,7 +546,7 @@ NB_MODULE(_core, m) {
         d["finished"] = s.finished;
         d["controller_calls"] = s.controller_calls;
         nb::dict st;
-        for (int i = 0; i < 4; ++i) st[to_string(static_cast<Status>(i))] = s.status_counts[i];
+        for (int i = 0; i < kStatusCount; ++i) st[to_string(static_cast<Status>(i))] = s.status_counts[i];
         d["status_counts"] = st;
         d["max_solve_time_us"] = s.max_solve_time_us;
         d["phase_start_times_s"] = s.phase_start_times;
@@ -561,10 +562,10 @@ NB_MODULE(_core, m) {
 
   nb::class_<Disturbance>(m, "Disturbance", "The pushes of a walk (force per tick by phase and time in step).")
       .def(nb::init<std::vector<PushParameters>, double>(), "pushes"_a, "tick"_a)
-      .def("force", [](Disturbance& d, double t, int phase, double time_in_step) {
+      .def("force", [](Disturbance& d, double t, int phase, double time_in_phase) {
         d.set_time(t);
-        return Eigen::Vector2d(d.force(phase, time_in_step));
-      }, "t"_a, "phase"_a, "time_in_step"_a)
+        return Eigen::Vector2d(d.force(phase, time_in_phase));
+      }, "t"_a, "phase"_a, "time_in_phase"_a)
       .def("applied_impulse", [](const Disturbance& d) { return Eigen::Vector2d(d.applied_impulse()); })
       .def("first_start_time", [](const Disturbance& d) {
         return std::isnan(d.first_start_time()) ? nb::none() : nb::cast(d.first_start_time());

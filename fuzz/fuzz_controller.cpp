@@ -82,7 +82,7 @@ void base_input(ControllerInput& in, HorizonReference& h, double ts) {
   in.phase_count = 11;
   in.double_support = false;
   in.step_adjustable = true;
-  in.time_in_step = ts;
+  in.time_in_phase = ts;
   in.step_duration_ref = 0.7;
   in.dcm_ref = Vec2(0.6 + 0.2 * ts, 0.05);
   in.dcm = in.dcm_ref + Vec2(0.08, -0.01);
@@ -95,7 +95,7 @@ void base_input(ControllerInput& in, HorizonReference& h, double ts) {
   in.torso_velocity = Vec2(0.1, -0.2);
   in.hip_accel_min = Vec2(-17.4, -17.4);
   in.hip_accel_max = Vec2(17.4, 17.4);
-  in.tick = 0.001;
+  in.control_period = 0.001;
   h = HorizonReference{};
   h.length = kH;
   h.stage_time = kStage;
@@ -123,7 +123,7 @@ void mutate_input(Bytes& b, ControllerInput& in, HorizonReference& h) {
     in.double_support = flags & 1;
     in.step_adjustable = flags & 2;
   }
-  in.time_in_step = mutate(b, in.time_in_step);
+  in.time_in_phase = mutate(b, in.time_in_phase);
   in.step_duration_ref = mutate(b, in.step_duration_ref);
   mutate2(b, in.dcm_error);
   mutate2(b, in.dcm);
@@ -138,7 +138,7 @@ void mutate_input(Bytes& b, ControllerInput& in, HorizonReference& h) {
   mutate2(b, in.hip_accel_max);
   mutate2(b, in.previous_step_position_change);
   in.previous_step_time_change = mutate(b, in.previous_step_time_change);
-  in.tick = mutate(b, in.tick);
+  in.control_period = mutate(b, in.control_period);
   const uint8_t hsel = b.byte();
   if (hsel % 16 == 15) in.horizon = nullptr;
   else if (hsel % 16 == 14) h.length = mutate_int(b, h.length, 80);

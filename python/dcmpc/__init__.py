@@ -12,15 +12,14 @@ Public API::
     dcmpc.NMPC("flat-foot").solve(problems[0]).zmp_offset
     dcmpc.max_push(controller="nmpc", direction=(1, 0), step=2, time=0.0)["max_force_N"]
 """
-__version__ = "0.1.0"
-
-from . import _core  # noqa: E402,F401
+from .version import __version__
+from . import _core  # noqa: F401
 from .errors import ScenarioError  # noqa: E402
 from .scenario import Scenario, load_scenario  # noqa: E402
 from .result import Result  # noqa: E402
 from .simulation import simulate  # noqa: E402
 from .recording import Recording, record_problems  # noqa: E402
-from .nmpc.solver import NMPC, Solution, Stages  # noqa: E402
+from .controllers.nmpc.solver import NMPC, Solution, Stages  # noqa: E402
 from .experiments.max_push import max_push  # noqa: E402
 
 __all__ = ["simulate", "Result", "Scenario", "load_scenario", "ScenarioError", "record_problems", "Recording",

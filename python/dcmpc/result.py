@@ -6,7 +6,8 @@ from typing import Any, Dict, List, Mapping, Optional
 
 import numpy as np
 
-from . import __version__, controllers
+from . import controllers
+from .version import __version__
 from .atomic import atomic_open, write_json
 from .scenario import Scenario
 

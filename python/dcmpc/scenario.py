@@ -135,7 +135,7 @@ class Scenario:
         if self.has_push():
             p = _core.PushParameters()
             p.step = self.push["step"]
-            p.time_in_step = self.push["time"]
+            p.time_in_phase = self.push["time"]
             if self.profile is not None:
                 p.profile_time = list(self.profile.time)
                 p.profile_fx = list(self.profile.fx)

@@ -1,6 +1,7 @@
 """The scenario tables, their fields, ranges, units and defaults: the one place scenario defaults live.
 
-Defaults are those of the released MATLAB code (``PARA.m``, ``main.m``; reference notes §2, §3, §8.5)
+Defaults are those of the released MATLAB code (github.com/DrcdKAIST/Gazelle_NMPC_controller: ``PARA.m``,
+``main.m``, ``zmpTotal.m``, ``stepTimeTotal.m``)
 and equal the C++ struct defaults (a test checks that they do). Ranges are those documented in the
 C++ headers, except where the C++ layer is narrower in practice (``simulation.horizon_stage_time``,
 see below). Cross-field rules (push step/time against the walk, control period against the tick, ...)

@@ -8,7 +8,7 @@ namespace dcmpc {
 
 Vec2 ankle_zmp_offset(const AnkleParameters& p, const ControllerInput& in) noexcept {
   if (p.law == AnkleLaw::kProportional) return p.gain * in.dcm_error;
-  const double remaining = std::max(in.step_duration_ref - in.time_in_step, p.min_remaining_time);
+  const double remaining = std::max(in.step_duration_ref - in.time_in_phase, p.min_remaining_time);
   const double e = std::exp(p.omega * remaining);
   return in.dcm_error * (e / (e - 1.0));
 }
@@ -28,7 +28,7 @@ Status AnkleController::compute(const ControllerInput& in, ControllerOutput& out
   }
   const Vec2 raw = ankle_zmp_offset(p_, in);
   out.zmp_offset = raw.cwiseMax(in.zmp_offset_min).cwiseMin(in.zmp_offset_max);
-  out.aux0 = raw;
+  out.unsaturated_zmp_offset = raw;
   out.status = Status::kOk;
   return out.status;
 }

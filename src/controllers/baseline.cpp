@@ -88,7 +88,7 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   const Vec2 pc = raw.cwiseMax(zlo).cwiseMin(zhi);
 
   // ---- stage 2: the single-step QP ----
-  const double a = std::exp(-w * in.time_in_step);
+  const double a = std::exp(-w * in.time_in_phase);
   const Vec2 r = in.dcm_ref - in.support_foot;
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
   // hip_ret and the total-acceleration interval (the loop adds the return PD to our command)
@@ -127,7 +127,7 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
     }
   }
   // bounds (same limits as the NMPC preset in use)
-  const double tick = in.tick;
+  const double tick = in.control_period;
   for (int ax = 0; ax < 2; ++ax) {
     const int u = ax == 0 ? kUx : kUy;
     double lo = -L.step_position_change_max[ax], hi = L.step_position_change_max[ax];
@@ -140,7 +140,7 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
     qp_.ub[u] = hi;
   }
   const bool last = in.phase_count > 0 && in.phase >= in.phase_count - 1;
-  double tlo = std::exp(w * std::max(T_ref + L.step_time_change_min, in.time_in_step));
+  double tlo = std::exp(w * std::max(T_ref + L.step_time_change_min, in.time_in_phase));
   double thi = std::exp(w * (T_ref + L.step_time_change_max));
   if (last) tlo = thi = tau_ref;
   tlo = std::min(tlo, thi);
@@ -155,7 +155,7 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   QpStatus qs = solver_.solve(qp_, solution_, settings_);
   if (fault_ == SolverFault::kQpFailure) qs = QpStatus::kFailed;
   out.zmp_offset = pc;
-  out.aux0 = raw;  // stage-1 control ZMP before saturation (logged; saturated value = zmp_offset)
+  out.unsaturated_zmp_offset = raw;  // stage-1 control ZMP before saturation (saturated: zmp_offset)
   out.qp_iterations = solution_.iterations;
   out.sqp_iterations = 1;
   if (qs != QpStatus::kSolved && qs != QpStatus::kIterationCap) {
@@ -180,7 +180,8 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
                     (r[ax] * a * (y[kTau] - tau_ref) + (in.dcm_error[ax] - pc[ax]) * a * y[kTau] + pc[ax] +
                      k[ax] * y[h] * (1.0 - a * tau_prev_));
   }
-  out.aux1 = Vec2(T, y[kTau]);
+  out.planned_step_duration = T;
+  out.step_time_factor = y[kTau];
   out.status = qs == QpStatus::kSolved ? Status::kOk : Status::kIterationCap;
   return out.status;
 }

@@ -19,9 +19,9 @@ bool input_is_valid(const ControllerInput& in) noexcept {
   // every comparison is written so that NaN fails it
   auto in2 = [](const Vec2& v, double m) { return std::abs(v.x()) <= m && std::abs(v.y()) <= m; };
   auto within = [](double v, double lo, double hi) { return v >= lo && v <= hi; };
-  if (!within(in.time, -r::kMaxTime, r::kMaxTime) || !within(in.time_in_step, 0.0, r::kMaxTimeInStep)) return false;
+  if (!within(in.time, -r::kMaxTime, r::kMaxTime) || !within(in.time_in_phase, 0.0, r::kMaxTimeInStep)) return false;
   if (!(in.step_duration_ref > 0.0 && in.step_duration_ref <= r::kMaxStepDuration)) return false;
-  if (!(in.tick > 0.0 && in.tick <= r::kMaxTick)) return false;
+  if (!(in.control_period > 0.0 && in.control_period <= r::kMaxPeriod)) return false;
   if (!in2(in.dcm, r::kMaxPosition) || !in2(in.dcm_ref, r::kMaxPosition) || !in2(in.support_foot, r::kMaxPosition) ||
       !in2(in.next_foothold, r::kMaxPosition) || !in2(in.dcm_error, r::kMaxDcmError) ||
       !in2(in.zmp_offset_min, r::kMaxRegion) || !in2(in.zmp_offset_max, r::kMaxRegion) ||
@@ -36,7 +36,7 @@ bool input_is_valid(const ControllerInput& in) noexcept {
   if (in.horizon) {
     const HorizonReference& h = *in.horizon;
     if (h.length < 0 || h.length > kMaxHorizon) return false;
-    if (h.length > 0 && !(h.stage_time > 0.0 && h.stage_time <= r::kMaxTick)) return false;
+    if (h.length > 0 && !(h.stage_time > 0.0 && h.stage_time <= r::kMaxPeriod)) return false;
     for (int j = 0; j < h.length; ++j) {
       const size_t i = static_cast<size_t>(j);
       if (!in2(h.dcm[i], r::kMaxPosition) || !in2(h.foothold[i], r::kMaxPosition) ||

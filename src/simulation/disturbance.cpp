@@ -12,8 +12,8 @@ std::string validate(const PushParameters& p, int number_of_steps, double step_d
     s << "push.force: must be finite with magnitude <= 1e5 N";
   } else if (p.step < 0 || p.step > number_of_steps) {
     s << "push.step: must be in [0, " << number_of_steps << "] (steps of the walk), got " << p.step;
-  } else if (!std::isfinite(p.time_in_step) || p.time_in_step < 0.0 || p.time_in_step >= step_duration) {
-    s << "push.time: must be in [0, " << step_duration << ") s (time since the step began), got " << p.time_in_step;
+  } else if (!std::isfinite(p.time_in_phase) || p.time_in_phase < 0.0 || p.time_in_phase >= step_duration) {
+    s << "push.time: must be in [0, " << step_duration << ") s (time since the step began), got " << p.time_in_phase;
   } else if (!p.is_profile() && (!std::isfinite(p.duration) || p.duration < 0.0 || p.duration > 10.0)) {
     s << "push.duration: must be in [0, 10] s, got " << p.duration;
   } else if (p.is_profile()) {
@@ -59,7 +59,7 @@ double interpolate(const std::vector<double>& t, const std::vector<double>& f, d
 }
 }  // namespace
 
-Vec2 Disturbance::force(int phase, double time_in_step) {
+Vec2 Disturbance::force(int phase, double time_in_phase) {
   Vec2 total = Vec2::Zero();
   for (size_t k = 0; k < pushes_.size(); ++k) {
     const PushParameters& p = pushes_[k];
@@ -70,7 +70,7 @@ Vec2 Disturbance::force(int phase, double time_in_step) {
       continue;
     }
     if (!a.started) {
-      if (phase == p.step + 1 && time_in_step >= p.time_in_step - 1e-9) {
+      if (phase == p.step + 1 && time_in_phase >= p.time_in_phase - 1e-9) {
         a.started = true;
         if (std::isnan(first_start_)) first_start_ = now_;
       } else {

@@ -77,11 +77,10 @@ std::string validate(const FaultSettings& f) {
 }
 
 namespace {
-const FaultSettings& checked(const FaultSettings& f, const Controller& inner) {
+const FaultSettings& checked(const FaultSettings& f, const Controller& inner, const SolverFaultTarget* solver) {
   const std::string msg = validate(f);
   if (!msg.empty()) throw std::invalid_argument(msg);
-  if ((f.solver == InjectedSolverFault::kQpFailure || f.solver == InjectedSolverFault::kIterationCap) &&
-      !inner.supports_solver_faults())
+  if ((f.solver == InjectedSolverFault::kQpFailure || f.solver == InjectedSolverFault::kIterationCap) && !solver)
     throw std::invalid_argument(std::string("faults.solver: controller '") + inner.name() +
                                 "' solves no QP; qp_failure and iteration_cap need nmpc or baseline");
   return f;
@@ -89,13 +88,13 @@ const FaultSettings& checked(const FaultSettings& f, const Controller& inner) {
 }  // namespace
 
 FaultInjectingController::FaultInjectingController(Controller& inner, const FaultSettings& settings)
-    : inner_(inner), s_(checked(settings, inner)) {
+    : inner_(inner), solver_(dynamic_cast<SolverFaultTarget*>(&inner)), s_(checked(settings, inner, solver_)) {
   reset();
 }
 
 void FaultInjectingController::reset() noexcept {
   inner_.reset();
-  inner_.set_solver_fault(SolverFault::kNone);
+  if (solver_) solver_->set_solver_fault(SolverFault::kNone);
   stats_ = FaultStats{};
   rng_ = s_.seed;
   have_spare_ = false;
@@ -159,10 +158,10 @@ Status FaultInjectingController::compute(const ControllerInput& in, ControllerOu
   // 3. solver faults
   const bool solver_window = s_.solver != InjectedSolverFault::kNone && in_window(t, s_.solver_start, s_.solver_duration);
   const bool forward = solver_window && s_.solver != InjectedSolverFault::kOverrun;
-  if (forward != solver_fault_on_) {
-    inner_.set_solver_fault(!forward ? SolverFault::kNone
-                            : s_.solver == InjectedSolverFault::kQpFailure ? SolverFault::kQpFailure
-                                                                           : SolverFault::kIterationCap);
+  if (forward != solver_fault_on_ && solver_) {
+    solver_->set_solver_fault(!forward ? SolverFault::kNone
+                              : s_.solver == InjectedSolverFault::kQpFailure ? SolverFault::kQpFailure
+                                                                             : SolverFault::kIterationCap);
     solver_fault_on_ = forward;
   }
   if (forward) ++stats_.solver_faults;

@@ -63,7 +63,7 @@ void Walker::reset() {
   reference_ = CartTableState{};
   k_ = 0;
   phase_ = 0;
-  time_in_step_ = 0.0;
+  time_in_phase_ = 0.0;
   step_duration_ = plan_.duration(0);
   command_ = ControllerOutput{};
   last_output_ = ControllerOutput{};
@@ -82,7 +82,7 @@ void Walker::reset() {
   stats_.phase_start_times.push_back(0.0);
   targets_ = WalkerTargets{};
   in_ = ControllerInput{};
-  in_.tick = static_cast<double>(control_every_) * settings_.tick;
+  in_.control_period = static_cast<double>(control_every_) * settings_.tick;
   in_.phase_count = plan_.phase_count();
   in_.horizon = controller_.horizon_length() > 0 ? &horizon_ : nullptr;
   controller_.reset();
@@ -104,7 +104,7 @@ void Walker::support_region(Vec2& lo, Vec2& hi) const {
 bool Walker::begin_tick() {
   if (stats_.finished) return false;
   const double tick = settings_.tick;
-  if (time_in_step_ + 0.5 * tick > step_duration_) {
+  if (time_in_phase_ + 0.5 * tick > step_duration_) {
     const Vec2 delta = applied_step_change_;
     const Support s = plan_.support(phase_);
     if (s != Support::kDouble) {  // the swing foot lands on the adapted foothold
@@ -114,7 +114,7 @@ bool Walker::begin_tick() {
     plan_.shift_from(phase_ + 1, delta);
     reference_.s.row(0) += delta.transpose();
     ++phase_;
-    time_in_step_ = 0.0;
+    time_in_phase_ = 0.0;
     if (phase_ > plan_.phase_count() - 1) {
       stats_.finished = true;
       return false;
@@ -146,7 +146,7 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   const CartTableState ref_now = reference_;
   const Vec2 com_ref = origin + ref_now.s.row(0).transpose();
   const Vec2 xi_ref = com_ref + ref_now.s.row(1).transpose() / omega;
-  fill_zmp_window(plan_, phase_, time_in_step_, tick, tick, origin, zmp_window_);
+  fill_zmp_window(plan_, phase_, time_in_phase_, tick, tick, origin, zmp_window_);
   preview_step(gains_tick_, zmp_window_, reference_);
   const Vec2 xi_err = xi - xi_ref;
   const bool adjustable = phase_ >= 1 && phase_ < last_phase;
@@ -155,13 +155,13 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   double solve_us = 0.0;
   out.controller_called = false;
   if (k_ % control_every_ == 0) {
-    if (horizon > 0) reference_window_.compute(plan_, phase_, time_in_step_, ref_now, origin, horizon, horizon_);
+    if (horizon > 0) reference_window_.compute(plan_, phase_, time_in_phase_, ref_now, origin, horizon, horizon_);
     ControllerInput& in = in_;
     in.time = t;
     in.phase = phase_;
     in.double_support = plan_.support(phase_) == Support::kDouble;
     in.step_adjustable = adjustable;
-    in.time_in_step = time_in_step_;
+    in.time_in_phase = time_in_phase_;
     in.step_duration_ref = plan_.duration(phase_);
     in.dcm_error = xi_err;
     in.dcm = xi;
@@ -199,7 +199,7 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
     if (!adjustable) c.step_position_change.setZero();
     command_ = c;
     const int st = static_cast<int>(c.status);
-    if (st >= 0 && st < 4) ++stats_.status_counts[st];
+    if (st >= 0 && st < kStatusCount) ++stats_.status_counts[st];
     stats_.max_solve_time_us = std::max(stats_.max_solve_time_us, solve_us);
     out.controller_called = true;
   }
@@ -236,14 +236,14 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
 
   // Swing foot (kinematics only)
   if (support != Support::kDouble) {
-    const Eigen::Vector3d p = swing_foot_position(swing_start_.head<2>(), swing_target_, time_in_step_, step_duration_, tick);
+    const Eigen::Vector3d p = swing_foot_position(swing_start_.head<2>(), swing_target_, time_in_phase_, step_duration_, tick);
     (support == Support::kLeft ? right_foot_ : left_foot_) = p;
   }
 
   out.time = t;
   out.phase = phase_;
   out.support = support;
-  out.time_in_step = time_in_step_;
+  out.time_in_phase = time_in_phase_;
   out.step_duration = step_duration_;
   out.dcm = xi;
   out.dcm_error = xi_err;
@@ -267,7 +267,7 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   // end of the tick
   previous_step_change_ = applied_step_change_;
   previous_step_time_change_ = command_.step_time_change;
-  time_in_step_ += tick;
+  time_in_phase_ += tick;
   ++k_;
   return out;
 }

@@ -10,7 +10,7 @@ namespace {
 
 const std::vector<std::string>& channel_names() {
   static const std::vector<std::string> names = {
-      "t", "phase", "step", "time_in_step", "step_duration",
+      "t", "phase", "step", "time_in_phase", "step_duration",
       "push_force_x", "push_force_y",
       "dcm_error_x", "dcm_error_y", "dcm_x", "dcm_y", "dcm_ref_x", "dcm_ref_y",
       "com_x", "com_y", "com_velocity_x", "com_velocity_y", "com_ref_x", "com_ref_y",
@@ -28,7 +28,7 @@ const std::vector<std::string>& channel_names() {
       "support",
       "status", "sqp_iterations", "qp_iterations", "solve_time_us",
       "zmp_outside_support", "cmp_outside_support",
-      "aux0_x", "aux0_y", "aux1_x", "aux1_y"};
+      "unsaturated_zmp_offset_x", "unsaturated_zmp_offset_y", "planned_step_duration", "step_time_factor"};
   return names;
 }
 
@@ -89,7 +89,7 @@ const SimulationSummary& WalkingSimulation::run() {
     }
     // 3. disturbance (before the measurement)
     disturbance_.set_time(t);
-    const Vec2 push = disturbance_.force(walker_.phase(), walker_.time_in_step());
+    const Vec2 push = disturbance_.force(walker_.phase(), walker_.time_in_phase());
     if (push.x() != 0.0 || push.y() != 0.0) plant_.apply_push_increment(push, tick);
 
     // 4.-8. references, controller, stepping, torso, CMP, swing foot
@@ -114,7 +114,7 @@ const SimulationSummary& WalkingSimulation::run() {
   const WalkerStats& st = walker_.stats();
   summary_.finished = st.finished;
   summary_.controller_calls = st.controller_calls;
-  for (int i = 0; i < 4; ++i) summary_.status_counts[i] = st.status_counts[i];
+  for (int i = 0; i < kStatusCount; ++i) summary_.status_counts[i] = st.status_counts[i];
   summary_.max_solve_time_us = st.max_solve_time_us;
   summary_.phase_start_times.assign(st.phase_start_times.begin(), st.phase_start_times.end());
   summary_.ticks = log_.rows();
@@ -130,7 +130,7 @@ void WalkingSimulation::write_log_row(const WalkerTargets& w, const Vec2& push) 
   int i = 0;
   auto put = [&](double v) { r[i++] = v; };
   auto put2 = [&](const Vec2& v) { r[i++] = v.x(); r[i++] = v.y(); };
-  put(w.time); put(w.phase); put(w.phase - 1); put(w.time_in_step); put(w.step_duration);
+  put(w.time); put(w.phase); put(w.phase - 1); put(w.time_in_phase); put(w.step_duration);
   put2(push);
   put2(w.dcm_error); put2(w.dcm); put2(w.dcm_ref);
   put2(s.com); put2(s.com_velocity); put2(w.com_ref);
@@ -149,7 +149,7 @@ void WalkingSimulation::write_log_row(const WalkerTargets& w, const Vec2& push) 
   put(static_cast<double>(w.support));
   put(static_cast<double>(c.status)); put(c.sqp_iterations); put(c.qp_iterations); put(w.solve_time_us);
   put(w.zmp_outside ? 1.0 : 0.0); put(w.cmp_outside ? 1.0 : 0.0);
-  put2(c.aux0); put2(c.aux1);
+  put2(c.unsaturated_zmp_offset); put(c.planned_step_duration); put(c.step_time_factor);
 }
 
 }  // namespace dcmpc

@@ -45,7 +45,7 @@ bool BoxQpSolver::solve_free_subproblem(const DenseQp& qp) noexcept {
   return true;
 }
 
-QpStatus BoxQpSolver::solve(DenseQp& qp, QpSolution& s, const QpSettings& settings) noexcept {
+QpStatus BoxQpSolver::solve(const DenseQp& qp, QpSolution& s, const QpSettings& settings) noexcept {
   s.iterations = 0;
   if (qp.n != n_ || qp.n_eq != 0 || qp.n_in != 0) {
     s.status = QpStatus::kFailed;

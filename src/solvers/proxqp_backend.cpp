@@ -27,7 +27,7 @@ ProxQpBackend::~ProxQpBackend() = default;
 
 void ProxQpBackend::reset() noexcept { impl_->initialised = false; }
 
-QpStatus ProxQpBackend::solve(DenseQp& d, QpSolution& s, const QpSettings& settings) noexcept {
+QpStatus ProxQpBackend::solve(const DenseQp& d, QpSolution& s, const QpSettings& settings) noexcept {
   // Reject non-finite data up front (NaN bounds would otherwise be "solved").
   if (!d.H.allFinite() || !d.g.allFinite() || !d.A.allFinite() || !d.b.allFinite() || !d.C.allFinite() ||
       d.lb.hasNaN() || d.ub.hasNaN() || d.l.hasNaN() || d.u.hasNaN()) {
@@ -57,7 +57,6 @@ QpStatus ProxQpBackend::solve(DenseQp& d, QpSolution& s, const QpSettings& setti
     } else {
       qp.update(proxsuite::nullopt, d.g, d.A, d.b, d.C, d.l, d.u, d.lb, d.ub, true);
     }
-    d.hessian_changed = false;
     qp.solve();
     const auto& r = qp.results;
     s.iterations = static_cast<int>(r.info.iter);

@@ -175,7 +175,7 @@ dcmpc::ControllerInput typical_input(int k) {
   in.phase_count = 11;
   in.double_support = false;
   in.step_adjustable = true;
-  in.time_in_step = std::fmod(k * kTick, 0.7);
+  in.time_in_phase = std::fmod(k * kTick, 0.7);
   in.step_duration_ref = 0.7;
   in.dcm_error = Vec2(0.01 * std::sin(0.01 * k), -0.005);
   in.dcm_ref = Vec2(0.3, -0.05);

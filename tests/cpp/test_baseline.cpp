@@ -1,4 +1,4 @@
-// The sequential baseline (Jeong et al. 2019 as reconstructed in baselines.md section 1.3).
+// The sequential baseline (Jeong et al. 2019 as reconstructed in docs/baseline.md).
 #define DCMPC_DEFINE_ALLOCATION_COUNTER
 #include "allocation_counter.hpp"
 #include "dcmpc/controllers/baseline.hpp"
@@ -26,7 +26,7 @@ BaselineParameters params() {
 
 // Sequential activation: within the pushed step, hip, delta u and delta T stay exactly zero until
 // the stage-1 control ZMP saturates for the first time. Exact when the torso return term is zero
-// (baselines.md 1.3: unsaturated ankle and hip_ret = 0 make y = y_ref feasible at zero cost), so
+// (docs/baseline.md: unsaturated ankle and hip_ret = 0 make y = y_ref feasible at zero cost), so
 // the loop's return PD and the baseline's copy of it are switched off here.
 TEST(Baseline, OtherStrategiesWaitForTheAnkleToSaturate) {
   BaselineParameters p = params();
@@ -36,9 +36,9 @@ TEST(Baseline, OtherStrategiesWaitForTheAnkleToSaturate) {
   loop.torso_return_pd = false;
   WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push(280.0, 0.0)}, loop, ctl);
   ASSERT_TRUE(sim.run().recovered());
-  const auto t = channel(sim.log(), "t"), phase = channel(sim.log(), "phase"), raw = channel(sim.log(), "aux0_x");
+  const auto t = channel(sim.log(), "t"), phase = channel(sim.log(), "phase"), raw = channel(sim.log(), "unsaturated_zmp_offset_x");
   const auto du = channel(sim.log(), "step_position_change_x"), dT = channel(sim.log(), "step_time_change");
-  const auto hip = channel(sim.log(), "hip_accel_cmd_pitch"), ts = channel(sim.log(), "time_in_step");
+  const auto hip = channel(sim.log(), "hip_accel_cmd_pitch"), ts = channel(sim.log(), "time_in_phase");
   const double limit = 0.09;
   int checked = 0;
   bool saturated = false;
@@ -129,7 +129,7 @@ TEST(Baseline, SupportRegionOutsideTheFootKeepsTheZmpInsideTheLimit) {
   in.phase = 3;
   in.double_support = false;
   in.step_adjustable = true;
-  in.time_in_step = 0.3;
+  in.time_in_phase = 0.3;
   in.zmp_offset_min = Vec2(-0.09, 0.15);
   in.zmp_offset_max = Vec2(0.09, 0.20);
   in.dcm_error = Vec2(0.02, 0.05);

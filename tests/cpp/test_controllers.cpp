@@ -35,7 +35,7 @@ ControllerInput single_support(const Vec2& err) {
   in.phase_count = 11;
   in.double_support = false;
   in.step_adjustable = true;
-  in.time_in_step = 0.2;
+  in.time_in_phase = 0.2;
   in.step_duration_ref = 0.7;
   in.dcm_error = err;
   in.dcm = Vec2(0.25, -0.08) + err;
@@ -44,7 +44,7 @@ ControllerInput single_support(const Vec2& err) {
   in.next_foothold = Vec2(0.375, 0.11);
   in.zmp_offset_min = Vec2(-0.09, -0.065);
   in.zmp_offset_max = Vec2(0.09, 0.065);
-  in.tick = 0.001;
+  in.control_period = 0.001;
   return in;
 }
 
@@ -57,7 +57,7 @@ AnkleParameters deadbeat() {
 bool all_finite(const ControllerOutput& o) {
   auto f = [](const Vec2& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); };
   return f(o.zmp_offset) && f(o.hip_acceleration) && f(o.step_position_change) && std::isfinite(o.step_time_change) &&
-         f(o.dcm_offset_change) && f(o.aux0) && f(o.aux1);
+         f(o.dcm_offset_change) && f(o.unsaturated_zmp_offset) && std::isfinite(o.planned_step_duration) && std::isfinite(o.step_time_factor);
 }
 
 bool all_zero_command(const ControllerOutput& o) {
@@ -102,7 +102,7 @@ TEST(AnkleController, DeadbeatLawUnsaturated) {
   ControllerOutput out = garbage_output();
   ASSERT_EQ(ankle.compute(in, out), Status::kOk);
   EXPECT_EQ(out.status, Status::kOk);
-  const double dt = in.step_duration_ref - in.time_in_step;  // 0.5 s left
+  const double dt = in.step_duration_ref - in.time_in_phase;  // 0.5 s left
   const double e = std::exp(kOmega * dt);
   EXPECT_NEAR(out.zmp_offset.x(), err.x() * e / (e - 1.0), 1e-15);
   EXPECT_NEAR(out.zmp_offset.y(), err.y() * e / (e - 1.0), 1e-15);
@@ -128,12 +128,12 @@ TEST(AnkleController, DeadbeatRemainingTimeFloor) {
   AnkleController ankle(deadbeat());
   ControllerInput in = single_support(Vec2(0.001, 0.0005));
   ControllerOutput out;
-  in.time_in_step = 0.69;  // 10 ms left < min_remaining_time (25 ms)
+  in.time_in_phase = 0.69;  // 10 ms left < min_remaining_time (25 ms)
   ankle.compute(in, out);
   const double e = std::exp(kOmega * 0.025);
   EXPECT_NEAR(out.zmp_offset.x(), 0.001 * e / (e - 1.0), 1e-12);
   // Past the planned end (a lengthened step) the floor still applies.
-  in.time_in_step = 0.9;
+  in.time_in_phase = 0.9;
   ControllerOutput late;
   ankle.compute(in, late);
   EXPECT_NEAR(late.zmp_offset.x(), out.zmp_offset.x(), 1e-15);
@@ -156,10 +156,10 @@ TEST(AnkleController, SaturatesToTheSupportRegion) {
   ASSERT_EQ(ankle.compute(in, out), Status::kOk);
   EXPECT_DOUBLE_EQ(out.zmp_offset.x(), 0.07);
   EXPECT_DOUBLE_EQ(out.zmp_offset.y(), -0.04);
-  // The unsaturated value is reported in aux0.
+  // The unsaturated value is reported in unsaturated_zmp_offset.
   const double e = std::exp(kOmega * 0.5);
-  EXPECT_NEAR(out.aux0.x(), 0.2 * e / (e - 1.0), 1e-12);
-  EXPECT_NEAR(out.aux0.y(), -0.3 * e / (e - 1.0), 1e-12);
+  EXPECT_NEAR(out.unsaturated_zmp_offset.x(), 0.2 * e / (e - 1.0), 1e-12);
+  EXPECT_NEAR(out.unsaturated_zmp_offset.y(), -0.3 * e / (e - 1.0), 1e-12);
   // Opposite signs saturate at the other corner.
   in.dcm_error = Vec2(-0.2, 0.3);
   ankle.compute(in, out);
@@ -184,7 +184,7 @@ TEST(AnkleController, ProportionalLaw) {
   EXPECT_NEAR(out.zmp_offset.x(), 0.025, 1e-15);
   EXPECT_NEAR(out.zmp_offset.y(), -0.05, 1e-15);
   // Independent of the time in the step.
-  in.time_in_step = 0.6;
+  in.time_in_phase = 0.6;
   ControllerOutput later;
   ankle.compute(in, later);
   EXPECT_EQ(later.zmp_offset, out.zmp_offset);
@@ -210,7 +210,7 @@ TEST(AnkleController, InvalidInputGivesFiniteZeroCommand) {
   }
   // Infinite time, inverted support region: same.
   ControllerInput inf = single_support(Vec2(0.01, 0.0));
-  inf.time_in_step = kInf;
+  inf.time_in_phase = kInf;
   ControllerOutput out = garbage_output();
   EXPECT_EQ(ankle.compute(inf, out), Status::kInvalidInput);
   EXPECT_TRUE(all_zero_command(out));
@@ -274,9 +274,9 @@ dcmpc::HorizonReference zero_horizon(int length) {
 TEST(InputIsValid, AcceptsValidInputs) {
   EXPECT_TRUE(dcmpc::input_is_valid(single_support(Vec2(0.01, 0.0))));
   ControllerInput in = single_support(Vec2::Zero());
-  in.time_in_step = 0.0;
+  in.time_in_phase = 0.0;
   EXPECT_TRUE(dcmpc::input_is_valid(in));
-  in.time_in_step = 1.5;  // a lengthened step is fine
+  in.time_in_phase = 1.5;  // a lengthened step is fine
   EXPECT_TRUE(dcmpc::input_is_valid(in));
   dcmpc::HorizonReference h = zero_horizon(20);
   in.horizon = &h;
@@ -293,9 +293,9 @@ TEST(InputIsValid, RejectsNonFiniteFields) {
   };
   const Field fields[] = {
       {"time", [](ControllerInput& i, double v) { i.time = v; }},
-      {"time_in_step", [](ControllerInput& i, double v) { i.time_in_step = v; }},
+      {"time_in_phase", [](ControllerInput& i, double v) { i.time_in_phase = v; }},
       {"step_duration_ref", [](ControllerInput& i, double v) { i.step_duration_ref = v; }},
-      {"tick", [](ControllerInput& i, double v) { i.tick = v; }},
+      {"control_period", [](ControllerInput& i, double v) { i.control_period = v; }},
       {"dcm_error.x", [](ControllerInput& i, double v) { i.dcm_error.x() = v; }},
       {"dcm_error.y", [](ControllerInput& i, double v) { i.dcm_error.y() = v; }},
       {"dcm", [](ControllerInput& i, double v) { i.dcm.y() = v; }},
@@ -321,13 +321,13 @@ TEST(InputIsValid, RejectsNonFiniteFields) {
 
 TEST(InputIsValid, RejectsInconsistentValues) {
   ControllerInput in = single_support(Vec2::Zero());
-  in.time_in_step = -0.001;
+  in.time_in_phase = -0.001;
   EXPECT_FALSE(dcmpc::input_is_valid(in));
   in = single_support(Vec2::Zero());
   in.step_duration_ref = 0.0;
   EXPECT_FALSE(dcmpc::input_is_valid(in));
   in = single_support(Vec2::Zero());
-  in.tick = 0.0;
+  in.control_period = 0.0;
   EXPECT_FALSE(dcmpc::input_is_valid(in));
   in = single_support(Vec2::Zero());
   in.zmp_offset_min.y() = in.zmp_offset_max.y() + 1e-6;
@@ -342,9 +342,9 @@ TEST(InputIsValid, RejectsFiniteValuesOutsideTheirRange) {
   };
   const Case cases[] = {
       {"time", [](ControllerInput& i) { i.time = 2 * r::kMaxTime; }},
-      {"time_in_step", [](ControllerInput& i) { i.time_in_step = r::kMaxTimeInStep + 1.0; }},
+      {"time_in_phase", [](ControllerInput& i) { i.time_in_phase = r::kMaxTimeInStep + 1.0; }},
       {"step_duration_ref", [](ControllerInput& i) { i.step_duration_ref = r::kMaxStepDuration + 1.0; }},
-      {"tick", [](ControllerInput& i) { i.tick = r::kMaxTick * 2.0; }},
+      {"control_period", [](ControllerInput& i) { i.control_period = r::kMaxPeriod * 2.0; }},
       {"dcm", [](ControllerInput& i) { i.dcm.x() = 1e9; }},
       {"dcm_ref", [](ControllerInput& i) { i.dcm_ref.y() = -1e9; }},
       {"support_foot", [](ControllerInput& i) { i.support_foot.x() = 2 * r::kMaxPosition; }},

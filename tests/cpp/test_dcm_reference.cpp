@@ -1,5 +1,5 @@
 // Reference-ZMP window (zmp_window.hpp) and DCM reference over the horizon (dcm_reference.hpp),
-// released code zmpTrajWindow.m / dcmRefWindow.m (reference notes 4.2 and 5.1).
+// released code zmpTrajWindow.m / dcmRefWindow.m.
 #include "dcmpc/controllers/ankle.hpp"
 #include "dcmpc/model/robot.hpp"
 #include "dcmpc/pattern/dcm_reference.hpp"

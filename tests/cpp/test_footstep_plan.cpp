@@ -1,5 +1,5 @@
 // Footstep plan (include/dcmpc/pattern/footstep_plan.hpp): the footstep table and phases of the
-// released code (reference notes section 3), 0-based phases.
+// released code (zmpTotal.m, stepTimeTotal.m), 0-based phases.
 #include "dcmpc/model/robot.hpp"
 #include "dcmpc/pattern/footstep_plan.hpp"
 

@@ -93,7 +93,7 @@ TEST(NmpcController, ComputeDoesNotAllocateOnRecordedPushedWalk) {
     const std::int64_t allocations = guard.allocations();
     const char* name = backend == QpBackend::kRiccati ? "riccati" : "active-set";
     double diff = 0.0;
-    long statuses[4] = {0, 0, 0, 0};
+    long statuses[kStatusCount] = {};
     for (size_t k = 0; k < n; ++k) {
       const ControllerOutput& a = outputs[k];
       const ControllerOutput& b = records[k].output;
@@ -119,8 +119,9 @@ TEST(NmpcController, ComputeDoesNotAllocateOnRecordedPushedWalk) {
   }
 }
 
-// ProxQP (proxsuite) may allocate inside its solve; the count is measured and printed, not asserted.
-TEST(NmpcController, ProxQpAllocationsPerComputeAreMeasured) {
+// The ProxQP backend's commands stay within the limits through a push; the allocations it makes
+// inside proxsuite (the header says "tens per call") are counted and printed.
+TEST(NmpcController, ProxQpBackendStaysWithinLimitsAndItsAllocationsAreCounted) {
   const NmpcParameters p = consistent();
   RecordedWalk walk(kRobot, short_walk(), {test::push(470.0, 0.0, 1)}, p);
   ASSERT_TRUE(walk.run().recovered());
@@ -135,7 +136,7 @@ TEST(NmpcController, ProxQpAllocationsPerComputeAreMeasured) {
   for (size_t k = 1; k < count; ++k) c.compute(inputs[first + k], outputs[k]);
   const std::int64_t allocations = guard.allocations();
   const std::int64_t bytes = guard.bytes();
-  long statuses[4] = {0, 0, 0, 0};
+  long statuses[kStatusCount] = {};
   for (const auto& o : outputs) {
     ++statuses[static_cast<int>(o.status)];
     EXPECT_TRUE(within_limits(o, p));
@@ -145,6 +146,11 @@ TEST(NmpcController, ProxQpAllocationsPerComputeAreMeasured) {
             << " per call; statuses ok " << statuses[0] << ", iteration_cap " << statuses[1] << ", qp_failure "
             << statuses[2] << "\n";
   RecordProperty("proxqp_allocations", static_cast<int>(allocations));
+  // the counter sees proxsuite's allocations (nmpc_controller.hpp documents them; if proxsuite
+  // stops allocating, the documentation changes with this line)
+  if (test::malloc_counted()) {
+    EXPECT_GE(allocations, static_cast<std::int64_t>(count - 1)) << "at least one per call";
+  }
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -159,9 +165,9 @@ std::vector<Mutation> numeric_fields() {
   using Hz = HorizonReference;
   return {
       {"time", [](In& in, Hz&, double v) { in.time = v; }},
-      {"time_in_step", [](In& in, Hz&, double v) { in.time_in_step = v; }},
+      {"time_in_phase", [](In& in, Hz&, double v) { in.time_in_phase = v; }},
       {"step_duration_ref", [](In& in, Hz&, double v) { in.step_duration_ref = v; }},
-      {"tick", [](In& in, Hz&, double v) { in.tick = v; }},
+      {"control_period", [](In& in, Hz&, double v) { in.control_period = v; }},
       {"dcm_error.x", [](In& in, Hz&, double v) { in.dcm_error.x() = v; }},
       {"dcm_error.y", [](In& in, Hz&, double v) { in.dcm_error.y() = v; }},
       {"dcm.x", [](In& in, Hz&, double v) { in.dcm.x() = v; }},
@@ -188,16 +194,15 @@ std::vector<Mutation> out_of_range() {
   using In = ControllerInput;
   using Hz = HorizonReference;
   return {
-      {"negative time_in_step", [](In& in, Hz&, double) { in.time_in_step = -0.01; }},
+      {"negative time_in_phase", [](In& in, Hz&, double) { in.time_in_phase = -0.01; }},
       {"zmp_offset_min.x > zmp_offset_max.x", [](In& in, Hz&, double) { in.zmp_offset_min.x() = 0.05; in.zmp_offset_max.x() = 0.01; }},
-      // CORE BUG (reported, not fixed here; within_limits fails for this case): the ankle-only
-      // fallback clamps p_c into [max(-l, zmp_offset_min), max(min(l, zmp_offset_max), lo)] with
-      // the invalid region, i.e. p_c,y = 0.2 m with a foot half-width l_y = 0.065 m.
+      // an invalid region must not reach the ankle-only fallback's clamp: it once gave
+      // p_c,y = 0.2 m with a foot half-width l_y = 0.065 m (within_limits checks the foot bound)
       {"zmp_offset_min.y > zmp_offset_max.y", [](In& in, Hz&, double) { in.zmp_offset_min.y() = 0.2; }},
       {"phase = phase_count", [](In& in, Hz&, double) { in.phase = in.phase_count; }},
       {"phase = -1", [](In& in, Hz&, double) { in.phase = -1; }},
       {"hip_accel_min > hip_accel_max", [](In& in, Hz&, double) { in.hip_accel_min[1] = 5.0; in.hip_accel_max[1] = 4.0; }},
-      {"tick = 0", [](In& in, Hz&, double) { in.tick = 0.0; }},
+      {"control_period = 0", [](In& in, Hz&, double) { in.control_period = 0.0; }},
       {"step_duration_ref = 0", [](In& in, Hz&, double) { in.step_duration_ref = 0.0; }},
       {"horizon shorter than H", [](In&, Hz& h, double) { h.length = 5; }},
       {"horizon length > kMaxHorizon", [](In&, Hz& h, double) { h.length = kMaxHorizon + 1; }},
@@ -326,7 +331,7 @@ WalkCheck check_pushed_walk(const std::string& label, const PushParameters& push
   const auto dT = test::channel(log, "step_time_change");
   const auto bx = test::channel(log, "dcm_offset_change_x"), by = test::channel(log, "dcm_offset_change_y");
   const auto st = test::channel(log, "status");
-  const auto ts = test::channel(log, "time_in_step"), Tstep = test::channel(log, "step_duration");
+  const auto ts = test::channel(log, "time_in_phase"), Tstep = test::channel(log, "step_duration");
   long bad = 0;
   for (long k = 0; k < log.rows(); ++k) {
     const size_t i = static_cast<size_t>(k);
@@ -361,9 +366,9 @@ WalkCheck check_pushed_walk(const std::string& label, const PushParameters& push
       if (lo <= hi) ok = ok && o.hip_acceleration[a] >= lo - 1e-12 && o.hip_acceleration[a] <= hi + 1e-12;
       if (in.step_adjustable)
         ok = ok && std::abs(o.step_position_change[a] - in.previous_step_position_change[a]) <=
-                       L.foot_speed_max[a] * in.tick + 1e-12;
+                       L.foot_speed_max[a] * in.control_period + 1e-12;
     }
-    ok = ok && in.step_duration_ref + o.step_time_change >= in.time_in_step - 1e-12;
+    ok = ok && in.step_duration_ref + o.step_time_change >= in.time_in_phase - 1e-12;
     if (!ok && bad_out++ < 5)
       ADD_FAILURE() << label << " t " << in.time << ": " << lim.message() << " p_c " << o.zmp_offset.transpose() << " hip "
                     << o.hip_acceleration.transpose() << " du " << o.step_position_change.transpose() << " (prev "
@@ -636,19 +641,11 @@ TEST(NmpcController, BackendsAgreeInClosedLoop) {
   EXPECT_EQ(prox.recovered, riccati.recovered);
   EXPECT_LT(d_dense, 1e-8);
   EXPECT_EQ(sp.status_counts[3], 0);
-  // KNOWN BUG: ProxQpBackend solves every problem after the first with the first problem's
-  // Ruiz equilibration (proxsuite update() with update_preconditioner = false; reproduced in
-  // test_qp_backends, ProxQpRepeatedSolvesMatchFreshSolves), which in this loop yields
-  // qp_failure statuses (false "primal infeasible") and commands that differ by up to ~0.2 s in
-  // delta T. While ProxQP reports QP failures here the agreement assertion is skipped. (On a
-  // patched copy with update_preconditioner = true: identical statuses, max difference 4.3e-9.)
-  const bool proxqp_update_bug = sp.status_counts[2] > 0;
-  if (proxqp_update_bug) {
-    std::cout << "[ backends, closed loop ] KNOWN BUG: ProxQP reported " << sp.status_counts[2]
-              << " QP failures; agreement with ProxQP not asserted\n";
-  } else {
-    EXPECT_LT(d_prox, 1e-6);
-  }
+  // ProxQP must not report QP failures here: with the first problem's Ruiz equilibration kept
+  // across updates it did (false "primal infeasible"; test_qp_backends,
+  // ProxQpRepeatedSolvesMatchFreshSolves) and its commands differed by up to 0.2 s in delta T.
+  EXPECT_EQ(sp.status_counts[2], 0);
+  EXPECT_LT(d_prox, 1e-6);
 }
 
 }  // namespace

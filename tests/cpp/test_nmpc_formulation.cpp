@@ -2,11 +2,12 @@
 // the exact LIPFM closed form, Jacobians against finite differences, the stage dynamics, the
 // condensed (and stage-wise) sub-QP against the full multiple-shooting sub-QP, the bounds of
 // eqs. (8)-(12) and the frame (in)dependence of the stage data.
+#include "dcmpc/controllers/nmpc/condensed_qp.hpp"
 #include "dcmpc/controllers/nmpc/formulation.hpp"
 #include "dcmpc/model/lipfm.hpp"
 #include "dcmpc/solvers/box_qp.hpp"
 #include "dcmpc/solvers/proxqp_backend.hpp"
-#include "dcmpc/solvers/riccati_box_qp.hpp"
+#include "solvers/riccati_box_qp.hpp"  // private to the core (src/)
 #include "test_utils.hpp"
 
 #include <gtest/gtest.h>
@@ -82,7 +83,7 @@ TEST(NmpcFormulation, EndOfStepRelationIsTheExactClosedForm) {
     pb.in.phase = 3;
     pb.in.phase_count = 11;
     pb.in.step_adjustable = true;
-    pb.in.time_in_step = ts;
+    pb.in.time_in_phase = ts;
     pb.in.step_duration_ref = T;
     pb.in.dcm_error = xi_err;
     pb.in.dcm_ref = xi_ref;
@@ -259,7 +260,7 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
         if (ps == QpStatus::kIterationCap) ++prox_capped;
         worst_full_violation = std::max(worst_full_violation, qp_constraint_violation(full, sp.x));
 
-        f.fill_condensed(v, reduced);
+        CondensedQpBuilder(f).fill(f, v, reduced);
         box.reset();
         ASSERT_EQ(box.solve(reduced, sb, QpSettings{}), QpStatus::kSolved);
         f.expand(sb.x, v, w_condensed);
@@ -310,7 +311,7 @@ TEST(NmpcFormulation, BoundsConsistentVariant) {
   // phase 3, 0.6 s into a 0.7 s step: stages 0..3 in phase 3, stages 4..14 in phase 4
   RandomProblem pb = test::walk_problem(3, 0.6, H, D);
   ControllerInput& in = pb.in;
-  in.tick = 0.002;
+  in.control_period = 0.002;
   in.zmp_offset_min = Vec2(-0.02, -0.1);  // narrower than the foot in x (lower), wider in y
   in.zmp_offset_max = Vec2(0.05, 0.03);
   in.hip_accel_min = Vec2(-3.0, -30.0);
@@ -344,7 +345,7 @@ TEST(NmpcFormulation, BoundsConsistentVariant) {
       const Box u = bound(f, i, kStepX + a);
       double lo = -L.step_position_change_max[a], hi = L.step_position_change_max[a];
       if (cur) {
-        const double reach = L.foot_speed_max[a] * (i == 0 ? in.tick : i * D);
+        const double reach = L.foot_speed_max[a] * (i == 0 ? in.control_period : i * D);
         const double prev = in.previous_step_position_change[a];
         lo = std::max(lo, prev - reach);
         hi = std::min(hi, prev + reach);
@@ -433,7 +434,7 @@ TEST(NmpcFormulation, BoundsReferenceVariant) {
   const double D = p.stage_time;
   RandomProblem pb = test::walk_problem(3, 0.6, H, D);
   ControllerInput& in = pb.in;
-  in.tick = 0.001;
+  in.control_period = 0.001;
   in.zmp_offset_min = Vec2(-0.02, -0.1);
   in.zmp_offset_max = Vec2(0.05, 0.03);
   in.hip_accel_min = Vec2(-3.0, -30.0);
@@ -448,7 +449,7 @@ TEST(NmpcFormulation, BoundsReferenceVariant) {
       EXPECT_DOUBLE_EQ(bound(f, i, kZmpX + a).hi, L.zmp_offset_max[a]);
       // (11)/(12) as the released code: stage i gets (i+1) Delta, stage 0 one control period
       // (min(tick, Delta)), on every stage of the horizon
-      const double reach = L.foot_speed_max[a] * (i == 0 ? std::min(in.tick, D) : (i + 1) * D);
+      const double reach = L.foot_speed_max[a] * (i == 0 ? std::min(in.control_period, D) : (i + 1) * D);
       const double prev = in.previous_step_position_change[a];
       EXPECT_NEAR(bound(f, i, kStepX + a).lo, std::max(-L.step_position_change_max[a], prev - reach), 1e-15) << i;
       EXPECT_NEAR(bound(f, i, kStepX + a).hi, std::min(L.step_position_change_max[a], prev + reach), 1e-15) << i;
@@ -529,8 +530,8 @@ TEST(NmpcFormulation, ConsistentStageDataAreTranslationInvariantReferenceIsNot) 
     DenseQp q0(f0.reduced_variables(), 0, 0), q1(f1.reduced_variables(), 0, 0);
     std::mt19937 rng(36);
     const Eigen::VectorXd v = test::random_point(rng, f0.horizon());
-    f0.fill_condensed(v, q0);
-    f1.fill_condensed(v, q1);
+    CondensedQpBuilder(f0).fill(f0, v, q0);
+    CondensedQpBuilder(f1).fill(f1, v, q1);
     const double dH = (q1.H - q0.H).cwiseAbs().maxCoeff() / q0.H.cwiseAbs().maxCoeff();
     const double dg = (q1.g - q0.g).cwiseAbs().maxCoeff() / (1.0 + q0.g.cwiseAbs().maxCoeff());
     std::cout << "[ translation ] " << (consistent ? "consistent" : "reference") << ": max |delta r_i| " << dr

@@ -1,5 +1,5 @@
 // Preview control (include/dcmpc/pattern/preview_control.hpp) against the released code's gains
-// (reference notes section 4.1, values computed with Octave's dare).
+// (the released code's findPreviewGain.m; values computed with Octave's dare).
 #include "dcmpc/model/robot.hpp"
 #include "dcmpc/pattern/footstep_plan.hpp"
 #include "dcmpc/pattern/preview_control.hpp"

@@ -2,12 +2,14 @@
 // (both variants): the stage-wise Riccati active set (default backend) and the dense condensed
 // active set against ProxQP on the full multiple-shooting sub-QP. The count of recorded QPs per
 // walk is reduced in CI (every 100th tick); DCMPC_AGREEMENT_EVERY=7 compares >= 10^4 QPs.
+#include "dcmpc/controllers/nmpc/condensed_qp.hpp"
 #include "dcmpc/controllers/nmpc/formulation.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/simulation/recording_controller.hpp"
 #include "dcmpc/simulation/walking_loop.hpp"
 #include "dcmpc/solvers/box_qp.hpp"
 #include "dcmpc/solvers/proxqp_backend.hpp"
+#include "solvers/riccati_box_qp.hpp"  // private to the core (src/)
 
 #include <gtest/gtest.h>
 
@@ -49,6 +51,7 @@ void compare_walk(NmpcParameters p, const Vec2& force, LoopSettings loop, int ev
   QpSolution full_sol(n, f.equalities(), 0), dense_sol(nr, 0, 0);
   ProxQpBackend proxqp(n, f.equalities(), 0);
   BoxQpSolver box(nr);
+  CondensedQpBuilder condenser(f);
   RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> riccati;
   auto stage_qp = std::make_unique<NmpcStageQp>();
   QpSettings tight;
@@ -75,7 +78,7 @@ void compare_walk(NmpcParameters p, const Vec2& force, LoopSettings loop, int ev
     f.fill_stagewise(v, *stage_qp);
     ASSERT_EQ(riccati.solve(*stage_qp, 1000, true), StagewiseStatus::kSolved);
     // dense condensed active set
-    f.fill_condensed(v, dense);
+    condenser.fill(f, v, dense);
     QpSettings cold;
     cold.max_iterations = 5000;
     ASSERT_EQ(box.solve(dense, dense_sol, cold), QpStatus::kSolved);

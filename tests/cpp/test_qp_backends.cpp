@@ -2,6 +2,7 @@
 // BoxQpSolver agree on box-only QPs; ProxQP solves equality + box problems (KKT check);
 // non-finite data yield kFailed without throwing; and one ProxQpBackend solving a sequence of
 // changing problems (its update path, as inside the NMPC) gives the same answers as fresh solves.
+#include "dcmpc/controllers/nmpc/condensed_qp.hpp"
 #include "dcmpc/controllers/nmpc/formulation.hpp"
 #include "dcmpc/solvers/box_qp.hpp"
 #include "dcmpc/solvers/proxqp_backend.hpp"
@@ -178,9 +179,9 @@ TEST(QpBackends, ProxQpNanBoundsAreRejectedInfiniteBoundsAccepted) {
     QpSolution s(qp.n, qp.n_eq, 0);
     QpStatus st = QpStatus::kSolved;
     EXPECT_NO_THROW(st = prox.solve(qp, s, settings));
-    // CORE BUG (reported, not fixed here; this assertion fails): ProxQpBackend::solve passes the
-    // bounds to proxsuite unchecked; a NaN bound is silently dropped and the status is kSolved
-    // (measured: "solved" in 13-14 iterations with a finite x). Correct: kFailed, as for NaN data.
+    // proxsuite itself drops a NaN bound silently and reports "solved" (measured before the
+    // backend checked its bounds: 13-14 iterations, a finite x); the backend must report kFailed,
+    // as for NaN data.
     EXPECT_EQ(st, QpStatus::kFailed) << (side == 0 ? "lb" : "ub") << " = NaN: got " << dcmpc::to_string(st);
   }
   // infinite bounds: the same solution as with the bound removed by a huge finite value
@@ -216,6 +217,7 @@ TEST(QpBackends, ProxQpRepeatedSolvesMatchFreshSolves) {
   f.fill_cost(full);
   ProxQpBackend persistent(full.n, full.n_eq, 0);
   BoxQpSolver box(reduced.n);
+  CondensedQpBuilder condenser(f);
   QpSolution sp(full.n, full.n_eq, 0), sf(full.n, full.n_eq, 0), sb(reduced.n, 0, 0);
   const QpSettings settings;  // the controller's: 200 iterations, tolerance 1e-10
   const Eigen::VectorXd v0 = Eigen::VectorXd::Zero(f.variables());
@@ -227,7 +229,7 @@ TEST(QpBackends, ProxQpRepeatedSolvesMatchFreshSolves) {
     f.set_input(inputs[k]);
     f.fill_bounds(full);
     f.fill_equalities(v0, full);
-    f.fill_condensed(v0, reduced);
+    condenser.fill(f, v0, reduced);
     ASSERT_EQ(box.solve(reduced, sb, QpSettings{}), QpStatus::kSolved);
     f.expand(sb.x, v0, exact);
     const QpStatus a = persistent.solve(full, sp, settings);
@@ -251,13 +253,11 @@ TEST(QpBackends, ProxQpRepeatedSolvesMatchFreshSolves) {
   RecordProperty("fresh_unsolved", fresh_unsolved);
   EXPECT_EQ(fresh_unsolved, 0);
   EXPECT_LT(fresh_max, 1e-6);
-  // CORE BUG (reported, not fixed here; these assertions fail): after the first solve
-  // ProxQpBackend::solve calls proxsuite's update() with update_preconditioner = false
-  // (proxsuite's default), so every later problem is solved with the Ruiz equilibration of the
-  // FIRST problem. On these sub-QPs (whose end-of-step rows scale with e^{omega (T - t)},
-  // 1 .. 12.8) that gives false "primal infeasible" reports, iteration caps and wrong iterates
-  // (measured: 57 of 250 not solved, max |x - exact| 0.08). With update_preconditioner = true
-  // (checked on a patched copy) every solve matches the fresh one (2.5e-8).
+  // proxsuite's update() keeps the Ruiz equilibration of the FIRST problem unless it is told to
+  // update the preconditioner; on these sub-QPs (whose end-of-step rows scale with
+  // e^{omega (T - t)}, 1 .. 12.8) that gave false "primal infeasible" reports, iteration caps and
+  // wrong iterates (measured without update_preconditioner: 57 of 250 not solved, max
+  // |x - exact| 0.08). The backend updates it: every solve matches a fresh backend's.
   EXPECT_EQ(persistent_unsolved, 0);
   EXPECT_LT(persistent_max, 1e-6);
 }

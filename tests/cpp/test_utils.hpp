@@ -41,11 +41,11 @@ inline NmpcParameters reference_for(const RobotParameters& robot) {
   return nmpc_for(robot, NmpcParameters::reference_defaults());
 }
 
-inline PushParameters push(double fx, double fy, int step = 2, double time_in_step = 0.0, double duration = 0.05) {
+inline PushParameters push(double fx, double fy, int step = 2, double time_in_phase = 0.0, double duration = 0.05) {
   PushParameters p;
   p.force = Vec2(fx, fy);
   p.step = step;
-  p.time_in_step = time_in_step;
+  p.time_in_phase = time_in_phase;
   p.duration = duration;
   return p;
 }
@@ -144,9 +144,9 @@ inline RandomProblem random_problem(std::mt19937& rng, int H, double stage_time,
   in.double_support = false;
   in.step_adjustable = true;
   in.step_duration_ref = 0.5 + 0.4 * P(rng);
-  in.time_in_step = 0.95 * in.step_duration_ref * P(rng);
-  in.time = 0.7 * in.phase + in.time_in_step;
-  in.tick = 0.001;
+  in.time_in_phase = 0.95 * in.step_duration_ref * P(rng);
+  in.time = 0.7 * in.phase + in.time_in_phase;
+  in.control_period = 0.001;
   const double side = (in.phase % 2 == 0) ? 1.0 : -1.0;
   in.support_foot = Vec2(0.15 * (in.phase - 1) + 0.5 * U(rng), side * 0.11 + 0.3 * U(rng));
   in.next_foothold = in.support_foot + Vec2(0.15, -side * 0.22);
@@ -162,7 +162,7 @@ inline RandomProblem random_problem(std::mt19937& rng, int H, double stage_time,
   h.length = H;
   h.stage_time = stage_time;
   int phase = in.phase;
-  double tau = in.time_in_step, T = in.step_duration_ref;
+  double tau = in.time_in_phase, T = in.step_duration_ref;
   Vec2 foot = in.support_foot, dcm = in.dcm_ref;
   for (int i = 0; i < H; ++i) {
     if (i > 0) {
@@ -205,10 +205,10 @@ inline RandomProblem walk_problem(int phase, double t_s, int H, double stage_tim
   in.phase = phase;
   in.double_support = phase == 0 || phase == phase_count - 1;
   in.step_adjustable = phase >= 1 && phase < phase_count - 1;
-  in.time_in_step = t_s;
+  in.time_in_phase = t_s;
   in.step_duration_ref = T;
   in.time = T * phase + t_s;
-  in.tick = 0.001;
+  in.control_period = 0.001;
   in.support_foot = foot(phase);
   in.next_foothold = foot(phase + 1);
   in.dcm_ref = dcm_ref(phase, t_s);

@@ -39,7 +39,7 @@ ExternalRun run_external(Controller& ctl, const std::vector<PushParameters>& pus
     if (!walker.begin_tick()) break;
     if (err_prev.norm() > settings.fall_dcm_error) break;
     dist.set_time(walker.time());
-    const Vec2 f = dist.force(walker.phase(), walker.time_in_step());
+    const Vec2 f = dist.force(walker.phase(), walker.time_in_phase());
     if (f.x() != 0.0 || f.y() != 0.0) plant.apply_push_increment(f, settings.tick);
     const WalkerTargets& w = walker.update(plant.dcm(), plant.state().torso_angle, plant.state().torso_velocity);
     out.dcm_x.push_back(w.dcm.x());

@@ -52,7 +52,7 @@ TEST(WalkingLoop, NominalWalkWithAnkleFinishesRecovered) {
   EXPECT_FALSE(s.fell);
   EXPECT_TRUE(s.recovered());
   EXPECT_EQ(s.fall_time, -1.0);
-  // The released code reports a nominal error "up to 1.4 cm" (reference notes 10.17).
+  // The released code's nominal walk has a DCM error of up to 1.4 cm (its main.m, no double support).
   EXPECT_GE(s.max_dcm_error, 0.005);
   EXPECT_LE(s.max_dcm_error, 0.03);
   // 11 phases of 0.7 s: 7700 ticks, the last at 7.699 s.
@@ -70,7 +70,7 @@ TEST(WalkingLoop, NominalWalkWithAnkleFinishesRecovered) {
 // Without any reaction the walk cannot even be completed undisturbed: the plant's ZMP is the
 // piecewise-constant foothold while the reference ZMP of the preview controller is smooth, so
 // the DCM error of the nominal walk (about 1 cm by the end of phase 0) diverges as e^{omega t}
-// (reference notes 10.17: the ankle term absorbs it). Measured: "none" falls at 1.35 s.
+// (in the released code the ankle term absorbs it). Measured: "none" falls at 1.35 s.
 TEST(WalkingLoop, NoReactionFallsEvenUndisturbed) {
   dcmpc::NoReactionController none;
   WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {}, LoopSettings{}, none);
@@ -133,7 +133,7 @@ TEST(WalkingLoop, RectangularPushTiming) {
       EXPECT_EQ(fy[k], -40.0);
     }
   }
-  EXPECT_EQ(pushed, 51);                 // counter 0..50 (reference notes 8.5)
+  EXPECT_EQ(pushed, 51);                 // counter 0..50 (the released code's push counter, main.m)
   EXPECT_EQ(last - first + 1, 51);       // contiguous
   ASSERT_GE(first, 0);
   EXPECT_NEAR(t[static_cast<size_t>(first)], 2.1, 1e-9);
@@ -174,7 +174,7 @@ TEST(WalkingLoop, ProfilePushAppliesTheInterpolatedForce) {
   dcmpc::AnkleController ankle(ankle_params());
   PushParameters p;
   p.step = 2;
-  p.time_in_step = 0.1;
+  p.time_in_phase = 0.1;
   p.profile_time = {0.0, 0.02, 0.04};
   p.profile_fx = {0.0, 100.0, 0.0};
   p.profile_fy = {10.0, -50.0, 10.0};

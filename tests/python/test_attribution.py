@@ -23,15 +23,12 @@ def forward_nominal(forward):
 
 
 def _check_closure(a):
+    # The terms are sums over the logged commands (control ZMP, CMP, footholds, pattern) and the
+    # residual error; the disturbance is the error before the push plus the push's DCM kicks
+    # (push-force channel). The two sides come from different signals and agree only if the
+    # decomposition is right (docs/attribution.md).
     for report in [a] + list(a["per_axis"].values()):
-        parts = sum(report["contributions_m"].values())
-        assert math.isclose(parts, report["total_m"], rel_tol=0, abs_tol=1e-12)
-        assert abs(report["closure_error_m"]) < 1e-9
-        if report["shares"]["ankle"] is not None:
-            assert sum(report["shares"].values()) == pytest.approx(1.0, abs=1e-9)
-        if report["abs_shares"]["ankle"] is not None:
-            assert sum(report["abs_shares"].values()) == pytest.approx(1.0, abs=1e-12)
-            assert all(s >= 0 for s in report["abs_shares"].values())
+        assert abs(sum(report["contributions_m"].values()) - report["disturbance_m"]) < 1e-9
 
 
 def test_terms_sum_to_the_disturbance_on_a_forward_push(forward, forward_nominal):

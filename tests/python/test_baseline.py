@@ -9,7 +9,7 @@ import pytest
 
 import dcmpc
 from dcmpc import _core, presets
-from dcmpc.baseline import config as bconfig
+from dcmpc.controllers.baseline import config as bconfig
 from dcmpc.errors import ScenarioError
 from dcmpc.recording import record_problems
 from dcmpc.scenario import load_scenario
@@ -88,8 +88,8 @@ def test_other_strategies_wait_for_the_ankle_to_saturate():
     # unsaturated) and while more than the dead-beat law's 25 ms floor remains of the step
     r = dcmpc.simulate(_pushed((280.0, 0.0), torso_return_pd=False))
     assert r.outcome() == "recovered"
-    phase, ts = r["phase"], r["time_in_step"]
-    sat = (np.abs(r["aux0_x"]) >= 0.09 - 1e-12) | (np.abs(r["aux0_y"]) >= 0.065 - 1e-12)
+    phase, ts = r["phase"], r["time_in_phase"]
+    sat = (np.abs(r["unsaturated_zmp_offset_x"]) >= 0.09 - 1e-12) | (np.abs(r["unsaturated_zmp_offset_y"]) >= 0.065 - 1e-12)
     rows = np.flatnonzero((phase == 3) & (ts <= 0.7 - 0.025 - 1e-9))
     first = rows[np.argmax(sat[rows])] if sat[rows].any() else rows[-1] + 1
     before = rows[rows < first]
@@ -121,7 +121,7 @@ def recorded():
 
 
 def _params():
-    return dcmpc.baseline.config.parameters(
+    return dcmpc.controllers.baseline.config.parameters(
         {"ankle_law": "deadbeat-ref", "ankle_gain": 3.0, "weights": {}, "limits": {}},
         _core.RobotParameters(), _core.LoopSettings())
 
@@ -141,10 +141,10 @@ def test_relation_residual_is_round_off_for_a_large_push(recorded):
 
 
 def _independent_qp(prob, p, tau_prev):
-    """Stage 1 and the stage-2 QP of baselines.md 1.2/1.3 in the variables
+    """Stage 1 and the stage-2 QP of docs/baseline.md in the variables
     y = (du_x, du_y, db_x, db_y, tau, hip_roll, hip_pitch), solved with CasADi (qpOASES)."""
     w = p.omega
-    T_ref, t = prob["step_duration_ref"], prob["time_in_step"]
+    T_ref, t = prob["step_duration_ref"], prob["time_in_phase"]
     tau_ref = math.exp(w * T_ref)
     a = math.exp(-w * t)
     # stage 1: dead-beat to the planned touchdown, remaining time floored at 25 ms, saturated
@@ -175,8 +175,8 @@ def _independent_qp(prob, p, tau_prev):
     lo, hi = np.full(7, -np.inf), np.full(7, np.inf)
     prev = prob["previous_step_position_change"]
     for ax in range(2):
-        l_ = max(-lim.step_position_change_max[ax], prev[ax] - lim.foot_speed_max[ax] * prob["tick"])
-        h_ = min(lim.step_position_change_max[ax], prev[ax] + lim.foot_speed_max[ax] * prob["tick"])
+        l_ = max(-lim.step_position_change_max[ax], prev[ax] - lim.foot_speed_max[ax] * prob["control_period"])
+        h_ = min(lim.step_position_change_max[ax], prev[ax] + lim.foot_speed_max[ax] * prob["control_period"])
         if l_ > h_:
             l_ = h_ = float(np.clip(prev[ax], -lim.step_position_change_max[ax], lim.step_position_change_max[ax]))
         if not prob["step_adjustable"]:

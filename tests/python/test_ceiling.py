@@ -28,7 +28,7 @@ def push_gain():
 def state_at_push(overrides, step, time_s):
     """DCM and support foot (x, y) of the unpushed walk at the push tick; the remaining time of the step."""
     walk = simulate(NMPC, {**overrides, "push.force": [0.0, 0.0]})
-    phase, tis = walk["phase"], walk["time_in_step"]
+    phase, tis = walk["phase"], walk["time_in_phase"]
     i0 = int(np.flatnonzero((phase == step + 1) & (tis >= time_s - 1e-9))[0])
     start = int(np.flatnonzero(phase == step + 1)[0])
     return walk, i0, start, np.array([walk["dcm_x"][i0], walk["dcm_y"][i0]]), walk.footholds[step + 1]

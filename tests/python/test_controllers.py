@@ -16,7 +16,7 @@ def extra_type():
         build=lambda params, ctx: _core.NoReactionController(),
     ))
     yield entry
-    del controllers._REGISTRY["test_dummy"]
+    controllers.unregister("test_dummy")
 
 
 def test_builtin_types():
@@ -50,4 +50,4 @@ def test_cpp_constructor_errors_become_scenario_errors():
             load_scenario({"controller": {"type": "test_bad"}}).build_controller()
         assert info.value.key == "controller.gain"
     finally:
-        del controllers._REGISTRY["test_bad"]
+        controllers.unregister("test_bad")

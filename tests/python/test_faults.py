@@ -120,7 +120,7 @@ def _pushed_walk(controller, pushes):
     core = sc.core_parameters()
     for step, time, force in pushes:
         p = _core.PushParameters()
-        p.step, p.time_in_step, p.duration = step, time, 0.05
+        p.step, p.time_in_phase, p.duration = step, time, 0.05
         p.force = np.array(force, dtype=float)
         core.pushes.append(p)
     return run_walk(sc, core, sc.build_controller(core))
@@ -199,7 +199,7 @@ def problem():
 
 @pytest.mark.parametrize("key, value", [
     ("dcm_error", [math.nan, 0.0]), ("dcm", [math.inf, 0.0]), ("dcm", [1e9, 0.0]), ("dcm_error", [0.0, 200.0]),
-    ("time_in_step", -1.0), ("step_duration_ref", math.nan), ("tick", 0.0), ("torso_angle", [4.0, 0.0]),
+    ("time_in_phase", -1.0), ("step_duration_ref", math.nan), ("control_period", 0.0), ("torso_angle", [4.0, 0.0]),
     ("zmp_offset_min", [0.05, 0.0]),
 ])
 def test_nmpc_solve_with_bad_input_returns_invalid_input_and_a_bounded_command(problem, key, value):

@@ -170,3 +170,11 @@ def test_animation_bad_input(tmp_path, pushed):
     with pytest.raises(ValueError, match="time_window"):
         frame_indices(pushed, 25, time_window=(2.0, 1.0))
     assert not os.listdir(tmp_path)
+
+
+def test_attribution_figure_terms_are_the_analysis_terms():
+    # the figure names its terms itself (plots stay below the experiments); they must be the same
+    from dcmpc.experiments.attribution import TERMS
+    from dcmpc.plots.attribution import TERMS as FIGURE_TERMS
+
+    assert FIGURE_TERMS == TERMS

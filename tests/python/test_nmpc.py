@@ -7,7 +7,7 @@ import pytest
 
 import dcmpc
 from dcmpc import NMPC, ScenarioError, _core, load_scenario, record_problems, simulate
-from dcmpc.nmpc import config
+from dcmpc.controllers.nmpc import config
 
 from conftest import run_cli
 
@@ -177,7 +177,7 @@ def test_record_problems_returns_solvable_problems(recording):
     assert result.recovered and len(problems) == len(outputs) == math.ceil(result.summary()["controller_calls"] / 50)
     p = problems[0]
     assert p["horizon_dcm"].shape == (15, 2) and p["horizon_phase"].shape == (15,)
-    assert {"dcm_error", "time_in_step", "previous_step_position_change"} <= set(p)
+    assert {"dcm_error", "time_in_phase", "previous_step_position_change"} <= set(p)
 
 
 def test_nmpc_solve_reproduces_the_walk_from_a_cold_start(recording):

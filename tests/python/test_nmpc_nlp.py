@@ -1,9 +1,10 @@
 """Agreement of the NMPC with an independent NLP solve (CasADi + IPOPT) on recorded problems.
 
 The NLP is written in Python from the equations documented in
-``include/dcmpc/controllers/nmpc/formulation.hpp`` (``dcmpc.nmpc.casadi_nlp``), with E_i, r_i,
-alpha and beta computed from the problem dict (and checked against the controller's), and the
-bounds the controller reports (a few of them also checked by hand).
+``include/dcmpc/controllers/nmpc/formulation.hpp`` (``dcmpc.controllers.nmpc.casadi_nlp``), with E_i, r_i,
+alpha and beta computed from the problem dict, and the bounds of eqs. (8)-(12) computed from the
+problem dict by the documented rules (``casadi_nlp.bounds``); each is checked against the
+controller's, and IPOPT solves the NLP with the independent ones.
 """
 import math
 
@@ -12,7 +13,7 @@ import pytest
 
 import dcmpc
 from dcmpc import NMPC, record_problems
-from dcmpc.nmpc.casadi_nlp import COMMAND, STEP, levers, nlp, parameters
+from dcmpc.controllers.nmpc.casadi_nlp import COMMAND, STEP, bounds, levers, nlp, parameters
 
 ca = pytest.importorskip("casadi", reason="casadi is not installed (pip install 'dcmpc[test]'); the independent "
                          "NLP check needs CasADi + IPOPT")
@@ -47,7 +48,7 @@ def check_bounds_by_hand(problem, sol, variant, p):
         assert np.all(np.abs(bound.step_position_change) <= [0.3, 0.2])
     assert np.all(np.abs(lo.hip_acceleration) <= math.radians(1000) + 1e-9)
     assert np.all(np.abs(hi.hip_acceleration) <= math.radians(1000) + 1e-9)
-    prev, reach = problem["previous_step_position_change"], np.array(lim["foot_speed_max"]) * problem["tick"]
+    prev, reach = problem["previous_step_position_change"], np.array(lim["foot_speed_max"]) * problem["control_period"]
     if problem["step_adjustable"]:  # eq. (11): one control period of foot speed around the previous delta u
         assert np.all(lo.step_position_change[0] >= prev - reach - 1e-12)
         assert np.all(hi.step_position_change[0] <= prev + reach + 1e-12)
@@ -95,8 +96,11 @@ def test_stage0_command_matches_ipopt(recorded):
             np.testing.assert_allclose(sol.dcm_ref_lever, r, rtol=0, atol=1e-14)
             assert sol.alpha == pytest.approx(alpha, abs=1e-15) and sol.beta == pytest.approx(beta, abs=1e-15)
             check_bounds_by_hand(problem, sol, variant, p)
+            lower, upper = bounds(problem, variant, p["limits"], H, delta)
+            np.testing.assert_array_equal(sol.lower_vector, lower)
+            np.testing.assert_array_equal(sol.upper_vector, upper)
             params = parameters(problem, lev, p["cmp_per_hip_accel"])
-            ref = solver(x0=np.zeros(STEP * H), p=params, lbx=sol.lower_vector, ubx=sol.upper_vector, lbg=0, ubg=0)
+            ref = solver(x0=np.zeros(STEP * H), p=params, lbx=lower, ubx=upper, lbg=0, ubg=0)
             assert solver.stats()["return_status"] == "Solve_Succeeded", (variant, problem["time"])
             v = np.asarray(ref["x"]).ravel()
             diff = np.abs(v[COMMAND] - sol.vector[COMMAND]).max()

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from dcmpc import ScenarioError, _core, load_scenario, presets, simulate
-from dcmpc.nmpc import config
+from dcmpc.controllers.nmpc import config
 
 TABLE_I = ["flat-foot", "point-foot", "fig5-ankle", "fig5-hip", "fig5-step-position", "fig5-step-timing", "experiment"]
 #: a shortened gait (6 phases, 4.2 s) pushed at step 1, to keep the walks at about 1 s each

@@ -40,8 +40,32 @@ def test_results_md_puts_every_paper_number_beside_ours(quick):
         rows = [r for r in res["comparisons"] if r["paper"] == paper]
         assert rows and all(r["ours"] is not None for r in rows), key
         assert f"| {paper:.1f} " in md
-    for r in res["comparisons"]:
-        assert r["difference"] == pytest.approx(r["ours"] - r["paper"])
+
+
+def test_the_table_shows_the_sweep_results_it_is_built_from(quick):
+    # the forward/side rows come from the raw max-push records in sweep.jsonl (force x 0.05 s), and
+    # results.md prints those values: a wiring error between the store, the report and the table fails
+    _, out, res = quick
+    records = [json.loads(line) for line in (out / "sweep.jsonl").read_text().splitlines()]
+
+    def max_force(variant, direction):
+        found = [r["result"]["max_force_N"] for r in records
+                 if r["task"] == "max_push" and r["params"].get("controller") == "nmpc"
+                 and r["params"].get("variant") == variant and r["params"].get("direction") == direction
+                 and r["params"].get("time_s") == 0.0 and not r["params"].get("disable")]
+        assert len(found) == 1, (variant, direction)
+        return found[0]
+
+    md = (out / "results.md").read_text()
+    rows = {r["quantity"]: r for r in res["comparisons"]}
+    for variant, label in (("consistent", "consistent"), ("reference", "reference")):
+        for direction, quantity in (([1.0, 0.0], f"max forward push, 2nd step start ({label})"),
+                                    ([0.0, 1.0], f"max side push +y, 2nd step start ({label})"),
+                                    ([0.0, -1.0], f"max side push -y, 2nd step start ({label})")):
+            impulse = max_force(variant, direction) * 0.05
+            assert rows[quantity]["ours"] == pytest.approx(impulse, abs=1e-9), quantity
+            line = next(l for l in md.splitlines() if l.startswith(f"| {quantity} |"))
+            assert f"| {impulse:.1f} N s |" in line and f"| {impulse - rows[quantity]['paper']:+.1f} |" in line
 
 
 def test_no_controller_exceeds_the_ceiling_on_the_map(quick):
@@ -59,9 +83,8 @@ def test_no_controller_exceeds_the_ceiling_on_the_map(quick):
 def test_attribution_shares_close_and_the_fig5_presets_pick_their_strategy(quick):
     _, _, res = quick
     for r in res["attribution"]:
-        a = r["attribution"]
-        assert sum(a["shares"].values()) == pytest.approx(1.0, abs=1e-6)
-        assert abs(a["closure_error_m"]) < 1e-8
+        a = r["attribution"]  # the terms (command channels) add up to the disturbance (error, push channels)
+        assert abs(sum(a["contributions_m"].values()) - a["disturbance_m"]) < 1e-8
     walks = res["walks"]
     assert all(walks[p]["recovered"] for p in ("fig5-ankle", "fig5-hip", "fig5-step-position", "fig5-step-timing"))
     shares = {p: walks[p]["attribution"]["shares"] for p in ("fig5-ankle", "fig5-step-position")}

@@ -24,7 +24,7 @@ def test_defaults_match_the_cpp_structs():
     np.testing.assert_array_equal(core.gait.origin, ref_gait.origin)
     (push,) = core.pushes
     np.testing.assert_array_equal(push.force, ref_push.force)
-    assert (push.step, push.time_in_step, push.duration) == (ref_push.step, ref_push.time_in_step, ref_push.duration)
+    assert (push.step, push.time_in_phase, push.duration) == (ref_push.step, ref_push.time_in_phase, ref_push.duration)
     for k in ("tick", "control_period", "horizon_stage_time", "preview_time", "preview_error_weight",
               "preview_jerk_weight", "integrator_scale", "carry_step_change_over_touchdown", "torso_return_pd",
               "fall_dcm_error"):

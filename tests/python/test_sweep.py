@@ -100,30 +100,69 @@ SCRIPT = textwrap.dedent("""
 
     def main():
         forces = [float(f) for f in range(0, 400, 25)]
-        points = [Point("walk", {"controller": "ankle", "force": f, "direction": [1.0, 0.0]}) for f in forces]
+        points = [Point("gated_task:gated_walk", {"controller": "ankle", "force": f, "direction": [1.0, 0.0]})
+                  for f in forces]
         run_sweep(points, sys.argv[1], workers=int(sys.argv[2]), resume=sys.argv[3] == "resume")
 
     if __name__ == "__main__":
         main()
 """)
 
+# The sweep's point function (imported by the Dask workers through PYTHONPATH): the "walk" task,
+# except that, while the gate file does not exist, a point that starts when the results file
+# already holds KILL_AFTER records waits for the gate. So the killed run stops making progress
+# after its first KILL_AFTER (at most KILL_AFTER + workers) records, whatever the machine's speed:
+# the kill below comes after the n-th record is on disk and before the sweep could finish.
+GATED_TASK = textwrap.dedent("""
+    import os
+    import time
+
+    from dcmpc.sweep.tasks import walk_point
+
+    def _records():
+        try:
+            with open(os.environ["SWEEP_RESULTS"], "rb") as f:
+                return sum(1 for line in f if line.endswith(b"\\n"))
+        except FileNotFoundError:
+            return 0
+
+    def gated_walk(params):
+        gate = os.environ["SWEEP_GATE"]
+        while not os.path.exists(gate) and _records() >= int(os.environ["KILL_AFTER"]):
+            time.sleep(0.05)
+        return walk_point(params)
+""")
+
 
 def test_killed_sweep_resumed_gives_the_uninterrupted_results(tmp_path):
-    script = tmp_path / "sweep_script.py"
+    script, task = tmp_path / "sweep_script.py", tmp_path / "gated_task.py"
     script.write_text(SCRIPT)
-    full, killed = tmp_path / "full.jsonl", tmp_path / "killed.jsonl"
-    subprocess.run([sys.executable, str(script), str(full), "0", "new"], check=True, timeout=300)
-    proc = subprocess.Popen([sys.executable, str(script), str(killed), "2", "new"], start_new_session=True)
+    task.write_text(GATED_TASK)
+    full, killed, gate = tmp_path / "full.jsonl", tmp_path / "killed.jsonl", tmp_path / "gate"
+    kill_after, workers = 3, 2
+
+    def env(results):
+        pythonpath = os.pathsep.join(filter(None, [str(tmp_path), os.environ.get("PYTHONPATH")]))
+        return dict(os.environ, PYTHONPATH=pythonpath, SWEEP_RESULTS=str(results), SWEEP_GATE=str(gate),
+                    KILL_AFTER=str(kill_after))
+
+    gate.touch()  # the uninterrupted reference run never waits
+    subprocess.run([sys.executable, str(script), str(full), "0", "new"], check=True, timeout=300, env=env(full))
+    gate.unlink()
+    proc = subprocess.Popen([sys.executable, str(script), str(killed), str(workers), "new"], start_new_session=True,
+                            env=env(killed))
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline and proc.poll() is None:
-        if killed.exists() and len(killed.read_bytes().splitlines()) >= 3:
+        if killed.exists() and len(killed.read_bytes().splitlines()) >= kill_after:
             break
         time.sleep(0.05)
-    assert proc.poll() is None, "the sweep finished before it could be killed"
+    assert proc.poll() is None, "the gated sweep ended on its own"
     os.killpg(proc.pid, signal.SIGKILL)  # the driver and its Dask workers, at once
     proc.wait()
     done_before = len(ResultStore(str(killed)).load())
-    assert 3 <= done_before < 16
-    subprocess.run([sys.executable, str(script), str(killed), "2", "resume"], check=True, timeout=300)
+    assert kill_after <= done_before <= kill_after + workers
+    gate.touch()
+    subprocess.run([sys.executable, str(script), str(killed), str(workers), "resume"], check=True, timeout=300,
+                   env=env(killed))
     assert canonical(killed) == canonical(full)
     assert len(killed.read_bytes().splitlines()) == 16  # every point exactly once

@@ -33,8 +33,8 @@ def _python_loop(sc):
         if walker.finished:
             break
         # the push needs this tick's phase: peek by ticking with the pushed state (the LIPFM
-        # applies the push before the measurement; phase and time_in_step do not depend on it)
-        phase_before, tis_before = walker.phase, walker.time_in_step
+        # applies the push before the measurement; phase and time_in_phase do not depend on it)
+        phase_before, tis_before = walker.phase, walker.time_in_phase
         if err_prev > core.settings.fall_dcm_error:
             break
         # phase end happens inside tick(); a push starting exactly at a phase start is found by
@@ -48,7 +48,7 @@ def _python_loop(sc):
         com = com + 1.5 * a * h * h
         if not walker.tick(com + vel / omega, theta, rate, out):
             break
-        assert int(out[ix["phase"]]) == phase and out[ix["time_in_step"]] == tis
+        assert int(out[ix["phase"]]) == phase and out[ix["time_in_phase"]] == tis
         cmp = out[[ix["cmp_x"], ix["cmp_y"]]]
         for k in range(2):
             com[k], vel[k] = _lipm_step(com[k], vel[k], cmp[k], omega, h)

@@ -5,7 +5,7 @@
 //  - kDeadbeat (default): p_c = sat( xi_err e^{omega dt} / (e^{omega dt} - 1) ), dt = T_ref - t_s
 //    (floored at min_remaining_time): the constant control ZMP that brings the DCM error to zero
 //    exactly at the planned end of the step, from xi_err(T) = (xi_err - p_c) e^{omega dt} + p_c = 0
-//    (Englsberger 2011 capture-point control; baselines.md section 1.3 stage 1).
+//    (Englsberger 2011 capture-point control; the baseline's stage 1, docs/baseline.md).
 //  - kProportional: p_c = sat( gain * xi_err ).
 //
 // | parameter           | unit | default   | allowed range | meaning                              |

@@ -1,6 +1,6 @@
 #pragma once
 // "baseline": the sequential controller of Jeong et al. 2019 (the paper's ref. [9], Fig. 4
-// comparison), reconstructed in ../shared/reference/baselines.md section 1.3:
+// comparison), reconstructed in docs/baseline.md:
 //
 //  stage 1, ankle first: p*_c = sat(ankle law), the control ZMP is fixed before anything else;
 //  stage 2, one single-step QP in y = (du_x, du_y, db_x, db_y, tau, hip_roll, hip_pitch), with
@@ -12,7 +12,8 @@
 //  hip_ret = -kp theta - kd theta' (the optimised hip is the total torso acceleration; the command
 //  sent to the loop, which adds the return PD itself, is hip - hip_ret). delta_b is free and only
 //  penalised, so it is eliminated exactly and the QP is a 5-variable box QP (solvers/box_qp.hpp).
-//  Logged internals: aux0 = the stage-1 control ZMP before saturation, aux1 = (T, tau) of the QP.
+//  Logged internals: unsaturated_zmp_offset = the stage-1 control ZMP before saturation,
+//  planned_step_duration = T and step_time_factor = tau of the QP.
 //  The dead-beat gain e/(e-1) grows without bound as the step ends (floored at 25 ms remaining),
 //  so the stage-1 control ZMP saturates near every touchdown even in nominal walking, and the QP
 //  then makes small nominal corrections (|du| ~ 2 mm, |dT| ~ 3 ms in the default walk).
@@ -32,6 +33,7 @@
 #include "dcmpc/controllers/ankle.hpp"
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
+#include "dcmpc/controllers/solver_fault.hpp"
 #include "dcmpc/solvers/box_qp.hpp"
 
 namespace dcmpc {
@@ -52,13 +54,12 @@ struct BaselineParameters {
 
 std::string validate(const BaselineParameters& p);
 
-class BaselineController final : public Controller {
+class BaselineController final : public Controller, public SolverFaultTarget {
  public:
   explicit BaselineController(const BaselineParameters& p);
   const char* name() const noexcept override { return "baseline"; }
   void reset() noexcept override;
   Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override;
-  bool supports_solver_faults() const noexcept override { return true; }
   void set_solver_fault(SolverFault fault) noexcept override;
   /// Residual of the (linearised) step relation of the last solve, per axis [m].
   const Vec2& last_relation_residual() const { return residual_; }

@@ -5,13 +5,10 @@
 //
 // Axis conventions: x forward, y left. Hip (body angular) accelerations are ordered
 // (roll, pitch): roll moves the CMP in y, pitch moves it in x.
+#include "dcmpc/model/vec2.hpp"
 #include "dcmpc/pattern/dcm_reference.hpp"
 
-#include <Eigen/Core>
-
 namespace dcmpc {
-
-using Vec2 = Eigen::Vector2d;
 
 /// Status of one controller call.
 enum class Status : int {
@@ -20,6 +17,8 @@ enum class Status : int {
   kQpFailure = 2,      ///< the QP failed; a safe fallback command was returned
   kInvalidInput = 3,   ///< NaN/inf or out-of-range input; a safe fallback command was returned
 };
+/// Number of Status values (they are 0 .. kStatusCount - 1; size of per-status counters).
+constexpr int kStatusCount = 4;
 const char* to_string(Status s);
 
 /// Everything a controller may read in one tick.
@@ -30,7 +29,7 @@ struct ControllerInput {
   bool double_support = true;        ///< the current phase is a double-support phase
   bool step_adjustable = false;      ///< the next foothold may still be moved (single support,
                                      ///< not the final phase); the loop ignores delta u otherwise
-  double time_in_step = 0.0;         ///< t_s, time since the current phase began [s]
+  double time_in_phase = 0.0;        ///< t_s, time since the current phase began [s]
   double step_duration_ref = 0.7;    ///< nominal duration of the current phase T_ref [s]
   Vec2 dcm_error = Vec2::Zero();     ///< xi_err = xi - xi_ref [m]
   Vec2 dcm = Vec2::Zero();           ///< measured DCM xi [m, world]
@@ -45,7 +44,7 @@ struct ControllerInput {
   Vec2 hip_accel_max = Vec2::Constant(1e3);   ///< execute this tick (limits minus return PD) [rad/s^2]
   Vec2 previous_step_position_change = Vec2::Zero();  ///< delta u applied on the previous tick [m]
   double previous_step_time_change = 0.0;             ///< delta T applied on the previous tick [s]
-  double tick = 0.001;               ///< control period (time until the next controller call) [s]
+  double control_period = 0.001;     ///< time until the next controller call [s]
   const HorizonReference* horizon = nullptr;  ///< reference over the horizon (may be null)
 };
 
@@ -59,16 +58,12 @@ struct ControllerOutput {
   Status status = Status::kOk;
   int sqp_iterations = 0;
   int qp_iterations = 0;
-  // Optional internal signals (logged as-is): e.g. stage-1 control ZMP of a sequential controller.
-  Vec2 aux0 = Vec2::Zero();
-  Vec2 aux1 = Vec2::Zero();
-};
-
-/// A solver fault a controller can be told to simulate (fault injection, simulation/fault_injection.hpp).
-enum class SolverFault : int {
-  kNone = 0,
-  kQpFailure = 1,     ///< every QP reports failure (the controller's QP-failure fallback runs)
-  kIterationCap = 2,  ///< QP and SQP iteration caps of 1 (the cap bites whenever 1 iteration is not enough)
+  // Internal signals a controller may report (logged as-is; zero where a controller has none):
+  Vec2 unsaturated_zmp_offset = Vec2::Zero();  ///< the ankle law's p_c before saturation (ankle;
+                                               ///< baseline stage 1) [m]
+  double planned_step_duration = 0.0;  ///< T, the current step's total duration the controller
+                                       ///< planned with (baseline) [s]
+  double step_time_factor = 0.0;       ///< tau = e^{omega T} of that plan (baseline) [-]
 };
 
 class Controller {
@@ -82,10 +77,6 @@ class Controller {
   virtual int horizon_length() const noexcept { return 0; }
   /// One control tick. Never allocates, never throws, always writes a finite, bounded command.
   virtual Status compute(const ControllerInput& in, ControllerOutput& out) noexcept = 0;
-  /// True when set_solver_fault() has an effect (controllers that solve a QP).
-  virtual bool supports_solver_faults() const noexcept { return false; }
-  /// Simulate a solver fault from the next compute() on (kNone: normal operation). Testing only.
-  virtual void set_solver_fault(SolverFault fault) noexcept { (void)fault; }
 };
 
 /// The ranges input_is_valid() accepts (docs/input-contract.md). They are wide: their purpose is
@@ -94,8 +85,8 @@ class Controller {
 namespace input_range {
 constexpr double kMaxTime = 1e6;          ///< time [s]
 constexpr double kMaxStepDuration = 10.0; ///< step_duration_ref, horizon step_duration: (0, 10] s
-constexpr double kMaxTimeInStep = 20.0;   ///< time_in_step, horizon time_in_phase: [0, 20] s
-constexpr double kMaxTick = 1.0;          ///< tick: (0, 1] s; horizon stage_time: (0, 1] s
+constexpr double kMaxTimeInStep = 20.0;   ///< time_in_phase, horizon time_in_phase: [0, 20] s
+constexpr double kMaxPeriod = 1.0;        ///< control_period: (0, 1] s; horizon stage_time: (0, 1] s
 constexpr double kMaxPosition = 1e7;      ///< |component| of a world position [m]
 constexpr double kMaxDcmError = 100.0;    ///< |component| of dcm_error [m]
 constexpr double kMaxRegion = 10.0;       ///< |component| of zmp_offset_min/max [m]

@@ -12,11 +12,11 @@
 // | accel_max        | rad/s^2   | 1000 deg/s^2 (both)| [0, 1000]      |
 // | return_kp        | 1/s^2     | 6                  | [0, 1e4]       |
 // | return_kd        | 1/s       | 4                  | [0, 1e3]       |
+#include "dcmpc/model/vec2.hpp"
+
 #include <Eigen/Core>
 
 namespace dcmpc {
-
-using Vec2 = Eigen::Vector2d;
 
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 

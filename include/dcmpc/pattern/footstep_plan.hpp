@@ -18,13 +18,13 @@
 // | first_swing_left   | -    | true    | bool          | the first swing foot is the left foot    |
 // | origin             | m    | (0, 0)  | finite        | world position of the walk's start centre|
 // | pelvis_width       | m    | robot   | (0, 2]        | foot spacing at rest (from the robot)    |
+#include "dcmpc/model/vec2.hpp"
+
 #include <Eigen/Core>
 #include <string>
 #include <vector>
 
 namespace dcmpc {
-
-using Vec2 = Eigen::Vector2d;
 
 struct GaitParameters {
   int number_of_steps = 8;

@@ -11,7 +11,7 @@
 namespace dcmpc {
 
 Eigen::Vector3d swing_foot_position(const Eigen::Vector2d& start, const Eigen::Vector2d& target,
-                                    double time_in_step, double step_duration, double tick,
+                                    double time_in_phase, double step_duration, double tick,
                                     double lift_height = 0.12);
 
 }  // namespace dcmpc

@@ -1,7 +1,7 @@
 #pragma once
 // Pushes: rectangular (force, step, time since that step began, duration) or a force profile
 // (samples of time since the push began, fx, fy; linear interpolation, zero after the last
-// sample). A push starts on the first tick of phase step+1 with t_s >= time_in_step (released code
+// sample). A push starts on the first tick of phase step+1 with t_s >= time_in_phase (released code
 // section 8.5) and, once started, continues across phase changes. A rectangular push lasts
 // floor(duration/tick) + 1 ticks as in the released code (0.05 s -> 51 ticks at 1 ms, i.e. 2 %
 // more impulse than F * duration; the applied impulse is reported). A rectangular push with
@@ -11,21 +11,21 @@
 // |---------------|------|-------------|-----------------------------|
 // | force         | N    | (200, 0)    | finite, |F| <= 1e5           |
 // | step          | -    | 2           | [0, number_of_steps]        |
-// | time_in_step  | s    | 0.0         | [0, step_duration)          |
+// | time_in_phase  | s    | 0.0         | [0, step_duration)          |
 // | duration      | s    | 0.05        | [0, 10] (rectangular)       |
 // | profile_*     | s, N | empty       | times increasing, >= 0      |
+#include "dcmpc/model/vec2.hpp"
+
 #include <Eigen/Core>
 #include <string>
 #include <vector>
 
 namespace dcmpc {
 
-using Vec2 = Eigen::Vector2d;
-
 struct PushParameters {
   Vec2 force{200.0, 0.0};
   int step = 2;
-  double time_in_step = 0.0;
+  double time_in_phase = 0.0;
   double duration = 0.05;
   std::vector<double> profile_time;  ///< non-empty: a profile push (force ignored)
   std::vector<double> profile_fx;
@@ -40,7 +40,7 @@ class Disturbance {
  public:
   explicit Disturbance(std::vector<PushParameters> pushes, double tick);
   /// Force to apply on this tick [N] (advances the internal push counters).
-  Vec2 force(int phase, double time_in_step);
+  Vec2 force(int phase, double time_in_phase);
   /// Impulse applied so far [N s].
   Vec2 applied_impulse() const { return impulse_; }
   /// Time of the first tick of the first push that started (NaN if none) [s since the walk began].

@@ -11,7 +11,7 @@
 //     (the last measurement before the window, repeated), out_of_range (x = out_of_range_value);
 //     dcm_error is recomputed from the corrupted measurement (dcm_error = dcm - dcm_ref);
 //  3. solver fault while its window is active: qp_failure / iteration_cap are forwarded to the
-//     wrapped controller (Controller::set_solver_fault; only controllers that solve a QP);
+//     wrapped controller (SolverFaultTarget, controllers/solver_fault.hpp: nmpc and baseline);
 //     overrun: the solve runs but its result is too late, so the previous command is held,
 //     projected onto this tick's intervals (support region, hip interval; delta u = the applied
 //     one, delta T = the applied one), and reported as Status::kIterationCap (the real-time
@@ -37,6 +37,7 @@
 // | solver_duration      | s    | 0       | [0, 1e4]      | its length                                |
 // | seed                 | -    | 1       | [0, 2^63)     | noise RNG seed                            |
 #include "dcmpc/controllers/controller.hpp"
+#include "dcmpc/controllers/solver_fault.hpp"
 
 #include <cstdint>
 #include <string>
@@ -91,6 +92,7 @@ class FaultInjectingController final : public Controller {
   double gaussian() noexcept;
 
   Controller& inner_;
+  SolverFaultTarget* solver_ = nullptr;  ///< inner_'s solver-fault face (null: it solves no QP)
   FaultSettings s_;
   FaultStats stats_;
   std::uint64_t rng_ = 0;

@@ -4,7 +4,7 @@
 //  1. begin_tick(): phase end (if t_s + tick/2 > T_step: the footholds of all later phases and
 //     the COM reference shift by the delta u applied on the previous tick, the swing foot lands,
 //     the next phase starts); returns false after the last phase (walk finished);
-//  2. applies its disturbance for (phase(), time_in_step()) and measures the DCM and the torso
+//  2. applies its disturbance for (phase(), time_in_phase()) and measures the DCM and the torso
 //     (flywheel) angle and rate;
 //  3. update(dcm, torso_angle, torso_velocity): COM/DCM reference from the 1 kHz preview
 //     controller, DCM reference over the horizon, the controller (every control_period),
@@ -29,7 +29,7 @@ struct WalkerTargets {
   double time = 0.0;           ///< t [s]
   int phase = 0;               ///< phase index (0: initial double support)
   Support support = Support::kDouble;
-  double time_in_step = 0.0;   ///< t_s [s]
+  double time_in_phase = 0.0;   ///< t_s [s]
   double step_duration = 0.0;  ///< T_step of this phase incl. delta T [s]
   Vec2 dcm = Vec2::Zero();            ///< measured DCM (the input) [m]
   Vec2 dcm_error = Vec2::Zero();      ///< xi - xi_ref [m]
@@ -58,7 +58,7 @@ struct WalkerTargets {
 struct WalkerStats {
   bool finished = false;
   long controller_calls = 0;
-  long status_counts[4] = {0, 0, 0, 0};
+  long status_counts[kStatusCount] = {};
   double max_solve_time_us = 0.0;
   std::vector<double> phase_start_times;  ///< actual start of every phase reached [s]
 };
@@ -79,7 +79,7 @@ class Walker {
   double time() const { return static_cast<double>(k_) * settings_.tick; }
   long tick_index() const { return k_; }
   int phase() const { return phase_; }
-  double time_in_step() const { return time_in_step_; }
+  double time_in_phase() const { return time_in_phase_; }
   double step_duration() const { return step_duration_; }
   /// Tick budget of a walk: every phase may be lengthened by at most 1 s, plus 1 s.
   long max_ticks() const { return max_ticks_; }
@@ -115,7 +115,7 @@ class Walker {
   long k_ = 0;
   CartTableState reference_;
   int phase_ = 0;
-  double time_in_step_ = 0.0;
+  double time_in_phase_ = 0.0;
   double step_duration_ = 0.0;
   ControllerOutput command_;
   Vec2 applied_step_change_ = Vec2::Zero();

@@ -1,6 +1,6 @@
 #pragma once
-// The control loop of a pattern-based walker on the LIPFM plant (released code main.m,
-// section 8.3 of the reference notes). One tick:
+// The control loop of a pattern-based walker on the LIPFM plant (the order of operations of the
+// released code's main.m). One tick:
 //  1. phase end: if t_s + tick/2 > T_step, the step ends: the footholds of all later phases and
 //     the COM reference shift by the delta u applied on the previous tick (so xi_err drops by
 //     delta u), the swing foot lands, the next phase starts (t_s = 0, T_step = nominal);
@@ -43,7 +43,7 @@ struct SimulationSummary {
   long zmp_outside_ticks = 0;       ///< ticks with the ZMP outside the support region
   long cmp_outside_ticks = 0;       ///< ticks with the CMP outside the support region
   double first_cmp_outside_time = -1.0;
-  long status_counts[4] = {0, 0, 0, 0};  ///< per Status value
+  long status_counts[kStatusCount] = {};  ///< per Status value
   Vec2 applied_impulse = Vec2::Zero();   ///< [N s]
   double push_start_time = -1.0;    ///< [s], -1 if no push started
   double max_solve_time_us = 0.0;

@@ -22,7 +22,7 @@ class BoxQpSolver final : public QpSolver {
  public:
   explicit BoxQpSolver(int n);
   const char* name() const noexcept override { return "box-active-set"; }
-  QpStatus solve(DenseQp& qp, QpSolution& solution, const QpSettings& settings) noexcept override;
+  QpStatus solve(const DenseQp& qp, QpSolution& solution, const QpSettings& settings) noexcept override;
   void reset() noexcept override;
   /// Working set of the last solve: 0 free, -1 at lower bound, +1 at upper bound.
   const std::vector<signed char>& working_set() const { return state_; }

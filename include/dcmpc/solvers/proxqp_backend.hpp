@@ -13,7 +13,7 @@ class ProxQpBackend final : public QpSolver {
   ProxQpBackend(int n, int n_eq, int n_in);
   ~ProxQpBackend() override;
   const char* name() const noexcept override { return "proxqp"; }
-  QpStatus solve(DenseQp& qp, QpSolution& solution, const QpSettings& settings) noexcept override;
+  QpStatus solve(const DenseQp& qp, QpSolution& solution, const QpSettings& settings) noexcept override;
   void reset() noexcept override;
 
  private:

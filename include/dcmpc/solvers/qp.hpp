@@ -4,7 +4,7 @@
 // lives in one block sized at construction (n variables, n_eq equalities, n_in general
 // inequality rows); a backend solves it into a QpSolution that is also sized at construction
 // and doubles as the warm start (primal x, multipliers y for A, z for C, z_box for the bounds).
-// solve() is noexcept and must not allocate after the first call.
+// solve() is noexcept, leaves the problem unchanged and must not allocate after the first call.
 #include <Eigen/Core>
 
 namespace dcmpc {
@@ -38,7 +38,9 @@ struct DenseQp {
   Eigen::MatrixXd C;
   Eigen::VectorXd l, u;
   Eigen::VectorXd lb, ub;
-  bool hessian_changed = true;  ///< set by the caller when H differs from the previous solve
+  /// True when H differs from the H of the previous solve by the same backend (the caller sets
+  /// and clears it; backends only read it; true is always safe: H is then re-read).
+  bool hessian_changed = true;
 };
 
 struct QpSolution {
@@ -53,7 +55,8 @@ class QpSolver {
  public:
   virtual ~QpSolver() = default;
   virtual const char* name() const noexcept = 0;
-  virtual QpStatus solve(DenseQp& qp, QpSolution& solution, const QpSettings& settings) noexcept = 0;
+  /// Solves `qp` into `solution` (which is also the warm start). Never changes the problem.
+  virtual QpStatus solve(const DenseQp& qp, QpSolution& solution, const QpSettings& settings) noexcept = 0;
   /// Forget factorizations / warm-start data (e.g. after a structural change).
   virtual void reset() noexcept {}
 };

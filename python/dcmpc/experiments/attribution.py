@@ -93,9 +93,9 @@ def _lookup_nominal(result: "Result", nominal: "Result",
     """The unpushed walk's u − z at each tick's (phase, time in phase); 0 past the nominal phase end."""
     h = result.scenario.simulation["tick"]
     n_phase = nominal["phase"].astype(int)
-    n_tau = np.rint(nominal["time_in_step"] / h).astype(np.int64)
+    n_tau = np.rint(nominal["time_in_phase"] / h).astype(np.int64)
     r_phase = result["phase"].astype(int)
-    r_tau = np.rint(result["time_in_step"] / h).astype(np.int64)
+    r_tau = np.rint(result["time_in_phase"] / h).astype(np.int64)
     out = {ax: np.zeros(len(result.t)) for ax in AXES}
     for j in np.unique(r_phase):
         rows = np.flatnonzero(n_phase == j)

@@ -127,7 +127,7 @@ def bench_walk(horizon: int, variant: str, backend: str, repeats: int) -> Dict[s
 
 def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: int = 20) -> Dict[str, Any]:
     """(b) replay of the recorded set through _core.bench_controller."""
-    from ..nmpc.solver import NMPC
+    from ..controllers.nmpc.solver import NMPC
 
     problems = record_set(horizon, variant, backend, every)
     controller = NMPC(variant=variant, qp_backend=backend, horizon=horizon).controller

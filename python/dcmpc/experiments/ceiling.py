@@ -29,7 +29,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..controllers import LIMITED_TYPES, limited_parameters
+from ..controllers import limited_parameters, limited_types
 from ..errors import ScenarioError
 from ..fields import Float, Int, fmt_number
 from ..scenario import Source, load_scenario
@@ -126,7 +126,7 @@ def _build_problem(base, unit: Tuple[float, float], duration: float, terminal_ma
                             "walk's state at the push start")
     p0 = base.push["step"] + 1
     phase = walk["phase"]
-    tis = walk["time_in_step"]
+    tis = walk["time_in_phase"]
     rows = np.flatnonzero((phase == p0) & (tis >= base.push["time"] - 1e-9))
     in_phase = np.flatnonzero(phase == p0)
     if rows.size == 0:
@@ -449,7 +449,7 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
                             "profile")
     if duration is None:
         duration = base.push.get("duration") or DURATION.default
-    if base.controller["type"] not in LIMITED_TYPES:
+    if base.controller["type"] not in limited_types():
         base = base.replace({"controller.type": "nmpc"})
     base = base.replace({"push.duration": duration, "push.force": [unit[0], unit[1]]})
 

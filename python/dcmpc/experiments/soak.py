@@ -1,5 +1,5 @@
 """``dcmpc soak``: many random pushes through the NMPC and the baseline, checking the controller's
-promises on every tick of every walk (issue 7).
+promises on every tick of every walk (docs/sweeps.md, "The soak").
 
 Each run draws, from a seeded generator (so a run is reproducible from its params alone):
 controller (nmpc with a random preset of ``NMPC_PRESETS`` and variant, or baseline), push

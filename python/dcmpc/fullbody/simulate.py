@@ -149,13 +149,13 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
         com = biped.com().copy()
         vel = biped.com_velocity().copy()
         dcm[:] = com[:2] + vel[:2] / omega
-        # The push is looked up with this tick's phase/time_in_step (known after the walker's
+        # The push is looked up with this tick's phase/time_in_phase (known after the walker's
         # phase-end step inside tick(), as in the LIPFM walk) and acts during the following
         # physics step, so the measured DCM sees it one tick (1 ms) later than the LIPFM's does.
         theta, rate = wb.theta.copy(), wb.theta_rate.copy()
         if not walker.tick(dcm, theta, rate, out):
             break
-        t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_step"]]
+        t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_phase"]]
         push = dist.force(t, phase, tis)
         d.xfrc_applied[biped.pelvis, :2] = push
         left[:] = (out[ix["left_foot_x"]], out[ix["left_foot_y"]], out[ix["left_foot_z"]])
@@ -221,7 +221,7 @@ def _initial_feet(core):
     return np.array([ox, oy + half, 0.0]), np.array([ox, oy - half, 0.0])
 
 
-_COPY = ["t", "phase", "time_in_step", "step_duration", "dcm_error_x", "dcm_error_y", "dcm_x", "dcm_y",
+_COPY = ["t", "phase", "time_in_phase", "step_duration", "dcm_error_x", "dcm_error_y", "dcm_x", "dcm_y",
          "dcm_ref_x", "dcm_ref_y", "com_ref_x", "com_ref_y", "zmp_offset_x", "zmp_offset_y",
          "step_position_change_x", "step_position_change_y", "dcm_offset_change_x", "dcm_offset_change_y",
          "step_time_change", "hip_accel_cmd_roll", "hip_accel_cmd_pitch", "hip_accel_roll", "hip_accel_pitch",

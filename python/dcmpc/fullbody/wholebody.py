@@ -155,7 +155,7 @@ class WholeBody:
         self.zmp_int[:] = 0.0
         self._swing_phase = None
 
-    def swing(self, support: int, time_in_step: float, step_duration: float, target: np.ndarray,
+    def swing(self, support: int, time_in_phase: float, step_duration: float, target: np.ndarray,
               left: np.ndarray, right: np.ndarray) -> None:
         """soft_landing: replace the walker's swing curve (a cubic Bezier that lands with a vertical
         speed of 3 x 0.75 lift_height / T and a horizontal one) by a minimum-jerk path from the
@@ -171,7 +171,7 @@ class WholeBody:
             self._swing_phase = support
             self._swing_start[:] = foot[:2]
         span = max(step_duration - self.tick, self.tick)
-        u = min(1.0, max(0.0, time_in_step / span))
+        u = min(1.0, max(0.0, time_in_phase / span))
         mj = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
         foot[0] = self._swing_start[0] + (target[0] - self._swing_start[0]) * mj
         foot[1] = self._swing_start[1] + (target[1] - self._swing_start[1]) * mj

@@ -19,9 +19,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from ..experiments.attribution import TERMS
 from . import style
 from .robustness_map import DIRECTIONS
+
+#: the attribution terms in report order (those of dcmpc.experiments.attribution; test_figures checks)
+TERMS = tuple(style.STRATEGY_LABELS)
 
 
 def _shares(record: Mapping[str, Any]) -> Optional[Dict[str, float]]:

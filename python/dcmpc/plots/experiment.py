@@ -19,7 +19,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from . import style
-from .response import _shade_support
+from .response import shade_support
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..result import Result
@@ -62,7 +62,7 @@ def experiment_figure(result: "Result", *, title: Optional[str] = None,
     else:
         lo, hi = 0.0, float(t[-1]) if len(t) else 1.0
     for ax in rows:
-        _shade_support(ax, t, result["support"], h)
+        shade_support(ax, t, result["support"], h)
         ax.axhline(0.0, color=style.MUTED, lw=0.6, zorder=1)
         ax.grid(True, axis="y", color="0.9", lw=0.6, zorder=0)
         ax.tick_params(labelsize=8.5)

@@ -17,7 +17,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from . import style
-from .response import ROWS, _shade_support
+from .response import ROWS, shade_support
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..result import Result
@@ -65,7 +65,7 @@ def overlay_figure(runs: Runs, *, time_window: Optional[Tuple[float, float]] = N
     for i, row in enumerate(OVERLAY_ROWS):
         for j in range(2):
             ax = axes[i, j]
-            _shade_support(ax, first.t, first["support"], first.scenario.simulation["tick"])
+            shade_support(ax, first.t, first["support"], first.scenario.simulation["tick"])
             if push:
                 ax.axvspan(*push, color=style.PUSH, alpha=0.18, lw=0, zorder=1)
             ax.axhline(0.0, color=style.MUTED, lw=0.6, zorder=1)

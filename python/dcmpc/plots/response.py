@@ -95,7 +95,8 @@ def _title(result: "Result") -> str:
 # --------------------------------------------------------------------------------------------- time series
 
 
-def _shade_support(ax, t: np.ndarray, support: np.ndarray, tick: float) -> None:
+def shade_support(ax, t: np.ndarray, support: np.ndarray, tick: float) -> None:
+    """Shade the single-support intervals of a walk in the colour of the support foot."""
     for a, b, value in style.runs(support):
         color = style.foot_color(value)
         if color is not None:
@@ -128,7 +129,7 @@ def _time_series(result: "Result", axes: np.ndarray) -> None:
 def _panel(ax, result: "Result", row: Row, j: int, push_start: Optional[float]) -> None:
     """One time-series panel: support shading, the signal, limits, labels."""
     t = result.t
-    _shade_support(ax, t, result["support"], result.scenario.simulation["tick"])
+    shade_support(ax, t, result["support"], result.scenario.simulation["tick"])
     y = result[row.channels[j]] * row.scale
     is_force = row.channels[j].startswith("push_force")
     ax.axhline(0.0, color=style.MUTED, lw=0.6, zorder=1)
@@ -157,8 +158,8 @@ def _panel(ax, result: "Result", row: Row, j: int, push_start: Optional[float]) 
 
 
 def _stage1_overlay(ax, result: "Result", j: int, lim: float) -> None:
-    """baseline: the stage-1 control ZMP before saturation (channel aux0), clipped to the panel."""
-    channel = ("aux0_x", "aux0_y")[j]
+    """baseline: the stage-1 control ZMP before saturation (channel unsaturated_zmp_offset), clipped to the panel."""
+    channel = ("unsaturated_zmp_offset_x", "unsaturated_zmp_offset_y")[j]
     if channel not in result.channels:
         return
     raw = np.clip(result[channel], -lim, lim)

@@ -4,7 +4,7 @@ A preset file holds a one-line ``description`` and any of the scenario tables ``
 ``[controller]`` (NMPC keys except ``type``, ``preset`` and ``variant``, with the sub-tables
 ``[controller.weights]`` / ``[controller.limits]``) and ``[simulation]``. Its values sit between the
 built-in defaults and the scenario file: defaults < preset < scenario file < CLI flags. This module
-only finds and reads the files; :func:`dcmpc.nmpc.config.load_preset` validates them with the
+only finds and reads the files; :func:`dcmpc.controllers.nmpc.config.load_preset` validates them with the
 scenario schema.
 
 Files (one per Table I row): ``flat-foot`` (the default), ``point-foot``, ``fig5-ankle``,

@@ -1,3 +1,5 @@
+// NmpcFormulation: the problem's constants, the end-of-step relation (paper eq. (7)) linearised
+// at an iterate, the residual and cost of an iterate, and the reduced -> full layout.
 #include "dcmpc/controllers/nmpc/formulation.hpp"
 
 #include <algorithm>
@@ -10,14 +12,7 @@ using namespace nmpc;
 NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
     : p_(p), H_(std::clamp(p.horizon, 1, kMaxHorizon)),
       lb_(Eigen::VectorXd::Zero(kStageSize * H_)), ub_(Eigen::VectorXd::Zero(kStageSize * H_)),
-      scale_(Eigen::VectorXd::Ones(kStageSize * H_)),
-      gamma_(Eigen::MatrixXd::Zero(H_ + 1, H_)), alpha_pow_(H_ + 1), row_(H_) {
-  for (int a = 0; a < 2; ++a) {
-    gram_[a] = Eigen::MatrixXd::Zero(H_, H_);
-    cross_u_[a] = Eigen::MatrixXd::Zero(H_, H_);
-    cross_t_[a] = Eigen::MatrixXd::Zero(H_, H_);
-    lin_c_[a] = Eigen::VectorXd::Zero(H_);
-  }
+      scale_(Eigen::VectorXd::Ones(kStageSize * H_)) {
   if (p.variant == NmpcVariant::kConsistent) {
     alpha_ = std::exp(p.omega * p.stage_time);
     beta_ = alpha_ - 1.0;
@@ -25,11 +20,6 @@ NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
     alpha_ = 1.0 + p.omega * p.stage_time;
     beta_ = p.omega * p.stage_time;
   }
-  // xi_k = alpha^k xi_0 + sum_{j<k} gamma(k, j) c_j with gamma(k, j) = -beta alpha^{k-1-j}
-  alpha_pow_[0] = 1.0;
-  for (int k = 1; k <= H_; ++k) alpha_pow_[k] = alpha_pow_[k - 1] * alpha_;
-  for (int k = 1; k <= H_; ++k)
-    for (int j = 0; j < k; ++j) gamma_(k, j) = -beta_ * alpha_pow_[k - 1 - j];
   const NmpcLimits& L = p.limits;
   auto positive_or = [](double v, double fallback) { return v > 0.0 ? v : fallback; };
   for (int i = 0; i < H_; ++i) {
@@ -73,151 +63,6 @@ LinearisedRelation NmpcFormulation::linearise_relation(const Eigen::VectorXd& v,
   return L;
 }
 
-void NmpcFormulation::set_input(const ControllerInput& in) {
-  const bool consistent = p_.variant == NmpcVariant::kConsistent;
-  const NmpcLimits& L = p_.limits;
-  const double w = p_.omega;
-  xi0_ = in.dcm_error;
-  const HorizonReference* ref = in.horizon;
-  const int last_phase = in.phase_count - 1;
-  const double rate0 = in.tick;  // eq. (11): one control period
-  for (int i = 0; i < H_; ++i) {
-    const bool have = ref && i < ref->length;
-    const int phase = have ? ref->phase[static_cast<size_t>(i)] : in.phase;
-    const bool current = phase == in.phase;
-    const double tau = have ? ref->time_in_phase[static_cast<size_t>(i)] : in.time_in_step + i * p_.stage_time;
-    const double T = have ? ref->step_duration[static_cast<size_t>(i)] : in.step_duration_ref;
-    const Vec2 xi_ref = have ? ref->dcm[static_cast<size_t>(i)] : in.dcm_ref;
-    const Vec2 foot = have ? ref->foothold[static_cast<size_t>(i)] : in.support_foot;
-    if (consistent) {
-      r_[static_cast<size_t>(i)] = xi_ref - foot;
-      E_[static_cast<size_t>(i)] = std::exp(w * std::max(T - tau, 0.0));
-    } else {
-      r_[static_cast<size_t>(i)] = xi_ref;
-      E_[static_cast<size_t>(i)] = std::exp(w * (T - in.time_in_step));
-    }
-
-    // --- bounds of stage i ---
-    const int o = kStageSize * i;
-    lb_.segment<2>(o + kStateX).setConstant(-kFree);
-    ub_.segment<2>(o + kStateX).setConstant(kFree);
-    // eq. (8): control ZMP inside the foot (and, in the current phase, inside the support region)
-    Vec2 zlo = p_.disable_ankle ? Vec2::Zero() : Vec2(-L.zmp_offset_max);
-    Vec2 zhi = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
-    if (consistent && current) {
-      zlo = zlo.cwiseMax(in.zmp_offset_min);
-      zhi = zhi.cwiseMin(in.zmp_offset_max);
-      zhi = zhi.cwiseMax(zlo);
-      // a region that misses the foot: the foot's nearest edge (the limit always holds)
-      const Vec2 zmax = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
-      zlo = zlo.cwiseMin(zmax);
-      zhi = zhi.cwiseMin(zmax);
-    }
-    lb_.segment<2>(o + kZmpX) = zlo;
-    ub_.segment<2>(o + kZmpX) = zhi;
-    // eqs. (9), (11), (12): step range and foot speed around delta_u_prev
-    Vec2 ulo = -L.step_position_change_max, uhi = L.step_position_change_max;
-    bool adjustable = !p_.disable_step_position;
-    if (consistent) adjustable = adjustable && (current ? in.step_adjustable : (phase >= 1 && phase < last_phase));
-    if (!adjustable) {
-      ulo.setZero();
-      uhi.setZero();
-    } else if (!consistent || current) {
-      // consistent: stage 0 one control period, stage i >= 1 i Delta (paper);
-      // reference (released code): stage i gets (i+1) Delta, and stage 0 also one control period.
-      const double horizon_time = consistent ? (i == 0 ? rate0 : i * p_.stage_time)
-                                             : (i == 0 ? std::min(rate0, p_.stage_time) : (i + 1) * p_.stage_time);
-      const Vec2 reach = L.foot_speed_max * horizon_time;
-      const Vec2 prev = in.previous_step_position_change;
-      ulo = ulo.cwiseMax(prev - reach);
-      uhi = uhi.cwiseMin(prev + reach);
-      for (int a = 0; a < 2; ++a)
-        if (ulo[a] > uhi[a]) ulo[a] = uhi[a] = std::clamp(prev[a], -L.step_position_change_max[a], L.step_position_change_max[a]);
-    }
-    lb_.segment<2>(o + kStepX) = ulo;
-    ub_.segment<2>(o + kStepX) = uhi;
-    // delta_b: free (penalised only)
-    lb_.segment<2>(o + kOffsetX).setConstant(-kFree);
-    ub_.segment<2>(o + kOffsetX).setConstant(kFree);
-    // eq. (10): step time range; consistent: the step cannot end before the stage's own time,
-    // and the final phase (after which the walk ends) has no step time to change.
-    double tlo = p_.disable_step_timing ? 0.0 : L.step_time_change_min;
-    double thi = p_.disable_step_timing ? 0.0 : L.step_time_change_max;
-    if (consistent) {
-      if (phase >= last_phase) tlo = thi = 0.0;
-      tlo = std::min(std::max(tlo, tau - T), thi);
-    }
-    lb_[o + kTime] = tlo;
-    ub_[o + kTime] = thi;
-    // eq. (9): hip acceleration; consistent stage 0 also within the torso's current interval
-    Vec2 hlo = p_.disable_hip ? Vec2::Zero() : Vec2(-L.hip_accel_max);
-    Vec2 hhi = p_.disable_hip ? Vec2::Zero() : Vec2(L.hip_accel_max);
-    if (consistent && i == 0) {
-      hlo = hlo.cwiseMax(in.hip_accel_min);
-      hhi = hhi.cwiseMin(in.hip_accel_max);
-      for (int a = 0; a < 2; ++a)  // empty intersection: the executable value nearest to the range
-        if (hlo[a] > hhi[a])
-          hlo[a] = hhi[a] = std::clamp(0.5 * (in.hip_accel_min[a] + in.hip_accel_max[a]),
-                                       p_.disable_hip ? 0.0 : -L.hip_accel_max[a], p_.disable_hip ? 0.0 : L.hip_accel_max[a]);
-    }
-    lb_.segment<2>(o + kHipRoll) = hlo;
-    ub_.segment<2>(o + kHipRoll) = hhi;
-  }
-}
-
-void NmpcFormulation::fill_cost(DenseQp& qp) const {
-  qp.H.setZero();
-  qp.g.setZero();
-  const NmpcWeights& W = p_.weights;
-  for (int i = 0; i < H_; ++i) {
-    const int o = kStageSize * i;
-    const double w[kStageSize] = {W.dcm_error.x(), W.dcm_error.y(), W.zmp_offset.x(), W.zmp_offset.y(),
-                                  W.step_position.x(), W.step_position.y(), W.dcm_offset.x(), W.dcm_offset.y(),
-                                  W.step_time, W.hip[0], W.hip[1]};
-    for (int k = 0; k < kStageSize; ++k) qp.H(o + k, o + k) = 2.0 * w[k];
-  }
-  qp.hessian_changed = true;
-}
-
-void NmpcFormulation::fill_bounds(DenseQp& qp) const {
-  qp.lb = lb_;
-  qp.ub = ub_;
-}
-
-void NmpcFormulation::fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) const {
-  qp.A.setZero();
-  const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
-  for (int i = 0; i < H_; ++i) {
-    const int o = kStageSize * i;
-    for (int a = 0; a < 2; ++a) {
-      const int hip = (a == 0) ? kHipPitch : kHipRoll;
-      const int zmp = kZmpX + a;
-      // dynamics: xi_{i+1} - alpha xi_i + beta c_i = 0  (xi_0 is the parameter)
-      const int rd = 4 * i + a;
-      qp.A(rd, o + kStateX + a) = 1.0;
-      if (i > 0) qp.A(rd, kStageSize * (i - 1) + kStateX + a) = -alpha_;
-      qp.A(rd, o + zmp) = beta_;
-      qp.A(rd, o + hip) = beta_ * k[a];
-      qp.b[rd] = (i == 0) ? alpha_ * xi0_[a] : 0.0;
-      // end of step: F = du + db - rhs(dT, c, xi_i) = 0 (the relation), linearised at v
-      const int rr = 4 * i + 2 + a;
-      const LinearisedRelation L = linearise_relation(v, i, a);
-      const double F = v[o + kStepX + a] + v[o + kOffsetX + a] - L.rhs;
-      qp.A(rr, o + kStepX + a) = 1.0;
-      qp.A(rr, o + kOffsetX + a) = 1.0;
-      qp.A(rr, o + kTime) = -L.gT;
-      qp.A(rr, o + zmp) = -L.gc;
-      qp.A(rr, o + hip) = -L.gc * k[a];
-      double lin = v[o + kStepX + a] + v[o + kOffsetX + a] - L.gT * L.dT_bar - L.gc * L.c_bar;
-      if (i > 0) {
-        qp.A(rr, kStageSize * (i - 1) + kStateX + a) = -L.gx;
-        lin -= L.gx * L.xi_bar;
-      }
-      qp.b[rr] = lin - F;
-    }
-  }
-}
-
 void NmpcFormulation::residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::VectorXd> out) const {
   for (int i = 0; i < H_; ++i) {
     const int o = kStageSize * i;
@@ -243,123 +88,6 @@ double NmpcFormulation::cost(const Eigen::VectorXd& v) const {
   return J;
 }
 
-}  // namespace dcmpc
-
-namespace dcmpc {
-
-using namespace nmpc;
-
-// Condensing. For axis a, with c_j the CMP offset of stage j and s_k = alpha^k xi_0:
-//   state rows   xi_k = s_k + sum_{j<k} gamma(k,j) c_j                       weight Q_a
-//   offset rows  delta_b_i = F0_i + gT_i dT_i + gc_i c_i + gx_i xi_i - du_i   weight Wb_a
-// (delta_b from the end-of-step relation linearised at v: F0 = the relation's right-hand side
-// at v minus its linear part, gT, gc, gx its derivatives), plus the diagonal input weights.
-// The Hessian is 2 sum w rho rho' over these affine rows; CMP coefficients expand to the
-// control ZMP (factor 1) and the hip acceleration (factor k_a).
-void NmpcFormulation::fill_condensed(const Eigen::VectorXd& v, DenseQp& qp) {
-  const int H = H_;
-  const NmpcWeights& W = p_.weights;
-  const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
-  const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
-  qp.H.setZero();
-  qp.g.setZero();
-  double tt_diag[kMaxHorizon];   // delta_T_i - delta_T_i (both axes)
-  double t_lin[kMaxHorizon];     // gradient wrt delta_T_i
-  for (int i = 0; i < H; ++i) tt_diag[i] = t_lin[i] = 0.0;
-  for (int a = 0; a < 2; ++a) {
-    Eigen::MatrixXd& G = gram_[a];
-    Eigen::MatrixXd& CU = cross_u_[a];  // CU(j, i): c_j - du_i
-    Eigen::MatrixXd& CT = cross_t_[a];  // CT(j, i): c_j - dT_i
-    Eigen::VectorXd& lc = lin_c_[a];
-    G.setZero();
-    CU.setZero();
-    CT.setZero();
-    lc.setZero();
-    const double Q = W.dcm_error[a], Wb = W.dcm_offset[a];
-    const double x0 = xi0_[a];
-    // state rows k = 1..H
-    for (int kk = 1; kk <= H; ++kk) {
-      const double s0 = alpha_pow_[kk] * x0;
-      for (int i = 0; i < kk; ++i) {
-        const double gi = gamma_(kk, i);
-        lc[i] += Q * gi * s0;
-        for (int j = 0; j <= i; ++j) G(i, j) += Q * gi * gamma_(kk, j);
-      }
-    }
-    // offset rows i = 0..H-1
-    for (int i = 0; i < H; ++i) {
-      const LinearisedRelation L = linearise_relation(v, i, a);
-      const double gT = L.gT, gc = L.gc, gx = L.gx;
-      // constant part: rhs - gT dT - gc cbar - gx xbar + gx s_i
-      const double c0 = L.rhs - gT * L.dT_bar - gc * L.c_bar - gx * L.xi_bar + gx * alpha_pow_[i] * x0;
-      // c coefficients of the row
-      for (int j = 0; j < H; ++j) row_[j] = 0.0;
-      for (int j = 0; j < i; ++j) row_[j] = gx * gamma_(i, j);
-      row_[i] = gc;
-      for (int j = 0; j <= i; ++j) {
-        lc[j] += Wb * row_[j] * c0;
-        for (int l = 0; l <= j; ++l) G(j, l) += Wb * row_[j] * row_[l];
-        CU(j, i) += -Wb * row_[j];
-        CT(j, i) += Wb * row_[j] * gT;
-      }
-      // du_i and dT_i terms
-      const int ou = kReducedStageSize * i;
-      qp.H(ou + kRStepX + a, ou + kRStepX + a) += 2.0 * Wb;
-      qp.H(ou + kRStepX + a, ou + kRTime) += -2.0 * Wb * gT;
-      qp.H(ou + kRTime, ou + kRStepX + a) += -2.0 * Wb * gT;
-      qp.g[ou + kRStepX + a] += -2.0 * Wb * c0;
-      tt_diag[i] += Wb * gT * gT;
-      t_lin[i] += Wb * gT * c0;
-    }
-    // scatter the c blocks into the z Hessian (c_j = pc_j + k hip_j)
-    const int pc = kRZmpX + a, hp = hip_of_axis[a];
-    const double kc[2] = {1.0, k[a]};
-    const int idx[2] = {pc, hp};
-    for (int j = 0; j < H; ++j) {
-      for (int l = 0; l <= j; ++l) {
-        const double gjl = G(j, l);
-        for (int p1 = 0; p1 < 2; ++p1)
-          for (int p2 = 0; p2 < 2; ++p2) {
-            const double val = 2.0 * gjl * kc[p1] * kc[p2];
-            const int r1 = kReducedStageSize * j + idx[p1], c1 = kReducedStageSize * l + idx[p2];
-            qp.H(r1, c1) += val;
-            if (j != l) qp.H(c1, r1) += val;
-          }
-      }
-      for (int p1 = 0; p1 < 2; ++p1) {
-        const int r1 = kReducedStageSize * j + idx[p1];
-        qp.g[r1] += 2.0 * kc[p1] * lc[j];
-        for (int i = 0; i < H; ++i) {
-          if (CU(j, i) != 0.0) {
-            const int c1 = kReducedStageSize * i + kRStepX + a;
-            qp.H(r1, c1) += 2.0 * kc[p1] * CU(j, i);
-            qp.H(c1, r1) += 2.0 * kc[p1] * CU(j, i);
-          }
-          if (CT(j, i) != 0.0) {
-            const int c1 = kReducedStageSize * i + kRTime;
-            qp.H(r1, c1) += 2.0 * kc[p1] * CT(j, i);
-            qp.H(c1, r1) += 2.0 * kc[p1] * CT(j, i);
-          }
-        }
-      }
-    }
-  }
-  for (int i = 0; i < H; ++i) {
-    const int ou = kReducedStageSize * i;
-    qp.H(ou + kRTime, ou + kRTime) += 2.0 * tt_diag[i];
-    qp.g[ou + kRTime] += 2.0 * t_lin[i];
-    // diagonal input weights
-    const double wz[kReducedStageSize] = {W.zmp_offset.x(), W.zmp_offset.y(), W.step_position.x(), W.step_position.y(),
-                                          W.step_time, W.hip[0], W.hip[1]};
-    for (int q = 0; q < kReducedStageSize; ++q) {
-      qp.H(ou + q, ou + q) += 2.0 * wz[q];
-      qp.lb[ou + q] = lb_[kStageSize * i + kReducedToFull[q]];
-      qp.ub[ou + q] = ub_[kStageSize * i + kReducedToFull[q]];
-    }
-  }
-  qp.hessian_changed = true;
-}
-
 void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out) const {
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);
   Vec2 xi = xi0_;
@@ -376,70 +104,6 @@ void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v,
     out[o + kStateX] = xi.x();
     out[o + kStateY] = xi.y();
   }
-}
-
-}  // namespace dcmpc
-
-namespace dcmpc {
-
-using namespace nmpc;
-
-void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) const {
-  const int H = H_;
-  const NmpcWeights& W = p_.weights;
-  const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
-  const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
-  const int zmp_of_axis[2] = {kRZmpX, kRZmpY};
-  const int step_of_axis[2] = {kRStepX, kRStepY};
-  qp.horizon = H;
-  qp.x0 = xi0_;
-  const double wz[kReducedStageSize] = {W.zmp_offset.x(), W.zmp_offset.y(), W.step_position.x(), W.step_position.y(),
-                                        W.step_time, W.hip[0], W.hip[1]};
-  for (int i = 0; i < H; ++i) {
-    auto& st = qp.stage[static_cast<size_t>(i)];
-    const int o = kStageSize * i;
-    st.A = alpha_ * Eigen::Matrix2d::Identity();
-    st.B.setZero();
-    st.c.setZero();
-    for (int a = 0; a < 2; ++a) {
-      st.B(a, zmp_of_axis[a]) = -beta_;
-      st.B(a, hip_of_axis[a]) = -beta_ * k[a];
-    }
-    // state cost of x_i (i >= 1; x_0 is given), 1/2 x'(2Q)x
-    st.Q.setZero();
-    if (i > 0) st.Q.diagonal() = 2.0 * W.dcm_error;
-    st.S.setZero();
-    st.R.setZero();
-    st.q.setZero();
-    st.r.setZero();
-    for (int q = 0; q < kReducedStageSize; ++q) {
-      st.R(q, q) = 2.0 * wz[q];
-      st.lb[q] = lb_[o + kReducedToFull[q]];
-      st.ub[q] = ub_[o + kReducedToFull[q]];
-    }
-    const double EeT = stage_growth(v, i);  // shared by both axes
-    for (int a = 0; a < 2; ++a) {
-      // delta_b_{i,a} = e0 + gx x_{i,a} + rho_u . u_i   (the linearised relation); rho_u has four
-      // nonzeros (dT, p_c, hip, du of axis a): the rank-one terms touch only those entries
-      const LinearisedRelation L = linearise_relation(v, i, a, EeT);
-      const double gT = L.gT, gc = L.gc, gx = L.gx;
-      const double e0 = L.rhs - gT * L.dT_bar - gc * L.c_bar - gx * L.xi_bar;
-      const int idx[4] = {kRTime, zmp_of_axis[a], hip_of_axis[a], step_of_axis[a]};
-      const double ru[4] = {gT, gc, gc * k[a], -1.0};
-      const double Wb2 = 2.0 * W.dcm_offset[a];
-      for (int b = 0; b < 4; ++b) {
-        const double wr = Wb2 * ru[b];
-        for (int c = 0; c < 4; ++c) st.R(idx[b], idx[c]) += wr * ru[c];
-        st.r[idx[b]] += wr * e0;
-        st.S(idx[b], a) += wr * gx;
-      }
-      st.Q(a, a) += Wb2 * gx * gx;
-      st.q[a] += Wb2 * e0 * gx;
-    }
-  }
-  qp.QN.setZero();
-  qp.QN.diagonal() = 2.0 * W.dcm_error;
-  qp.qN.setZero();
 }
 
 }  // namespace dcmpc

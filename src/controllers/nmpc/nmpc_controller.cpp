@@ -1,9 +1,11 @@
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 
-#include "dcmpc/solvers/box_qp.hpp"
-#include "dcmpc/solvers/proxqp_backend.hpp"
+#include "dcmpc/controllers/ankle.hpp"
+#include "dcmpc/controllers/nmpc/formulation.hpp"
+#include "sub_qp.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <stdexcept>
 
@@ -17,97 +19,110 @@ const NmpcParameters& checked(const NmpcParameters& p) {
   if (!msg.empty()) throw std::invalid_argument(msg);
   return p;
 }
-}  // namespace
 
-NmpcController::NmpcController(const NmpcParameters& p, QpBackend backend)
-    : p_(checked(p)), backend_(backend), formulation_(p_),
-      qp_(backend == QpBackend::kProxQp ? formulation_.variables() : formulation_.reduced_variables(),
-          backend == QpBackend::kProxQp ? formulation_.equalities() : 0, 0),
-      qp_solution_(qp_.n, qp_.n_eq, 0),
-      v_(Eigen::VectorXd::Zero(formulation_.variables())),
-      v_next_(Eigen::VectorXd::Zero(formulation_.variables())),
-      z_(Eigen::VectorXd::Zero(formulation_.reduced_variables())),
-      residual_(Eigen::VectorXd::Zero(formulation_.equalities())) {
-  switch (backend) {
-    case QpBackend::kProxQp:
-      solver_ = std::make_unique<ProxQpBackend>(qp_.n, qp_.n_eq, qp_.n_in);
-      formulation_.fill_cost(qp_);
-      break;
-    case QpBackend::kActiveSet:
-      solver_ = std::make_unique<BoxQpSolver>(qp_.n);
-      break;
-    case QpBackend::kRiccati:
-      stage_qp_ = std::make_unique<NmpcStageQp>();
-      riccati_ = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();
-      break;
-    default:
-      throw std::invalid_argument("controller.qp_backend: unknown backend");
-  }
-  ankle_.omega = p_.omega;
-  qp_settings_.max_iterations = p_.max_qp_iterations;
-  qp_settings_.tolerance = p_.qp_tolerance;
+QpSettings qp_settings(const NmpcParameters& p) {
+  QpSettings s;
+  s.max_iterations = p.max_qp_iterations;
+  s.tolerance = p.qp_tolerance;
   // The QP solver may always reuse its previous working set: the sub-QP's solution is unique,
   // so this changes time, not results (the reference variant still cold-starts the SQP at 0).
-  qp_settings_.warm_start = true;
+  s.warm_start = true;
+  return s;
 }
+}  // namespace
+
+/// Everything the controller owns: the problem, the backend, the iterate and the plan memory.
+struct NmpcController::Workspace {
+  Workspace(const NmpcParameters& params, QpBackend qp_backend)
+      : p(checked(params)), backend(qp_backend), formulation(p),
+        sub_qp(make_sub_qp(qp_backend, formulation, qp_settings(p))),
+        v(Eigen::VectorXd::Zero(formulation.variables())),
+        v_next(Eigen::VectorXd::Zero(formulation.variables())),
+        residual(Eigen::VectorXd::Zero(formulation.equalities())) {
+    ankle.omega = p.omega;
+  }
+
+  void fallback(const ControllerInput& in, ControllerOutput& out, Status status) const noexcept;
+  void write_output(ControllerOutput& out) const noexcept;
+
+  NmpcParameters p;
+  QpBackend backend;
+  NmpcFormulation formulation;
+  std::unique_ptr<SubQp> sub_qp;
+  AnkleParameters ankle;
+  Eigen::VectorXd v, v_next, residual;
+  bool have_plan = false;
+  std::array<int, kMaxHorizon> stage_phase{};  ///< phase of every stage at the previous call
+  int plan_phase = -1;
+  ControllerOutput last_good{};
+  bool have_last_good = false;
+  double last_residual = 0.0;
+  double last_step = 0.0;
+  SolverFault fault = SolverFault::kNone;
+};
+
+NmpcController::NmpcController(const NmpcParameters& p, QpBackend backend)
+    : w_(std::make_unique<Workspace>(p, backend)) {}
 
 NmpcController::~NmpcController() = default;
 
+int NmpcController::horizon_length() const noexcept { return w_->formulation.horizon(); }
+const Eigen::VectorXd& NmpcController::solution() const { return w_->v; }
+const NmpcFormulation& NmpcController::formulation() const { return w_->formulation; }
+double NmpcController::last_residual() const { return w_->last_residual; }
+double NmpcController::last_step() const { return w_->last_step; }
+const NmpcParameters& NmpcController::parameters() const { return w_->p; }
+QpBackend NmpcController::backend() const { return w_->backend; }
+
 void NmpcController::reset() noexcept {
-  v_.setZero();
-  have_plan_ = false;
-  plan_phase_ = -1;
-  have_last_good_ = false;
-  qp_solution_.valid = false;
-  if (solver_) solver_->reset();
-  if (riccati_) riccati_->reset();
-  qp_.hessian_changed = true;
+  Workspace& w = *w_;
+  w.v.setZero();
+  w.have_plan = false;
+  w.plan_phase = -1;
+  w.have_last_good = false;
+  w.sub_qp->reset();
 }
 
-void NmpcController::set_solver_fault(SolverFault fault) noexcept {
-  fault_ = fault;
-  qp_settings_.max_iterations = fault == SolverFault::kIterationCap ? 1 : p_.max_qp_iterations;
-}
+void NmpcController::set_solver_fault(SolverFault fault) noexcept { w_->fault = fault; }
 
-void NmpcController::write_output(const ControllerInput& in, ControllerOutput& out) const noexcept {
-  (void)in;
-  const Eigen::VectorXd& lb = formulation_.lower();
-  const Eigen::VectorXd& ub = formulation_.upper();
-  auto proj = [&](int k) { return std::clamp(v_[k], lb[k], ub[k]); };
+void NmpcController::Workspace::write_output(ControllerOutput& out) const noexcept {
+  const Eigen::VectorXd& lb = formulation.lower();
+  const Eigen::VectorXd& ub = formulation.upper();
+  auto proj = [&](int k) { return std::clamp(v[k], lb[k], ub[k]); };
   out.zmp_offset = Vec2(proj(kZmpX), proj(kZmpY));
   out.step_position_change = Vec2(proj(kStepX), proj(kStepY));
-  out.dcm_offset_change = Vec2(v_[kOffsetX], v_[kOffsetY]);
+  out.dcm_offset_change = Vec2(v[kOffsetX], v[kOffsetY]);
   out.step_time_change = proj(kTime);
   out.hip_acceleration = Vec2(proj(kHipRoll), proj(kHipPitch));
 }
 
-void NmpcController::fallback(const ControllerInput& in, ControllerOutput& out, Status status) noexcept {
+void NmpcController::Workspace::fallback(const ControllerInput& in, ControllerOutput& out, Status status) const noexcept {
   const int sqp = out.sqp_iterations, qpi = out.qp_iterations;
   out = ControllerOutput{};
   out.sqp_iterations = sqp;
   out.qp_iterations = qpi;
   out.status = status;
-  const Eigen::VectorXd& lb = formulation_.lower();
-  const Eigen::VectorXd& ub = formulation_.upper();
+  const Eigen::VectorXd& lb = formulation.lower();
+  const Eigen::VectorXd& ub = formulation.upper();
   const bool bounds_ok = status != Status::kInvalidInput;
-  auto clamp_k = [&](double v, int k) { return bounds_ok ? std::clamp(v, lb[k], ub[k]) : v; };
-  if (have_last_good_ && bounds_ok) {
+  auto clamp_k = [&](double x, int k) { return bounds_ok ? std::clamp(x, lb[k], ub[k]) : x; };
+  if (have_last_good && bounds_ok) {
     // the previous feasible plan's first stage, projected onto the current bounds
-    out.zmp_offset = Vec2(clamp_k(last_good_.zmp_offset.x(), kZmpX), clamp_k(last_good_.zmp_offset.y(), kZmpY));
-    out.step_position_change = Vec2(clamp_k(last_good_.step_position_change.x(), kStepX),
-                                    clamp_k(last_good_.step_position_change.y(), kStepY));
-    out.step_time_change = clamp_k(last_good_.step_time_change, kTime);
-    out.hip_acceleration = Vec2(clamp_k(last_good_.hip_acceleration.x(), kHipRoll),
-                                clamp_k(last_good_.hip_acceleration.y(), kHipPitch));
+    out.zmp_offset = Vec2(clamp_k(last_good.zmp_offset.x(), kZmpX), clamp_k(last_good.zmp_offset.y(), kZmpY));
+    out.step_position_change = Vec2(clamp_k(last_good.step_position_change.x(), kStepX),
+                                    clamp_k(last_good.step_position_change.y(), kStepY));
+    out.step_time_change = clamp_k(last_good.step_time_change, kTime);
+    out.hip_acceleration = Vec2(clamp_k(last_good.hip_acceleration.x(), kHipRoll),
+                                clamp_k(last_good.hip_acceleration.y(), kHipPitch));
     return;
   }
   // ankle-only feedback; everything else holds still
   const bool finite_in = std::isfinite(in.dcm_error.x()) && std::isfinite(in.dcm_error.y()) &&
-                         std::isfinite(in.time_in_step) && std::isfinite(in.step_duration_ref) &&
+                         std::isfinite(in.time_in_phase) && std::isfinite(in.step_duration_ref) &&
                          in.step_duration_ref > 0.0;
-  Vec2 zmax = p_.disable_ankle ? Vec2::Zero() : p_.limits.zmp_offset_max;
+  Vec2 zmax = p.disable_ankle ? Vec2::Zero() : p.limits.zmp_offset_max;
   if (finite_in) {
-    const Vec2 raw = ankle_zmp_offset(ankle_, in);
+    const Vec2 raw = ankle_zmp_offset(ankle, in);
     Vec2 lo = -zmax, hi = zmax;
     // the input's support region only when it is a valid region (finite, min <= max)
     if (in.zmp_offset_min.allFinite() && in.zmp_offset_max.allFinite() &&
@@ -122,119 +137,86 @@ void NmpcController::fallback(const ControllerInput& in, ControllerOutput& out, 
   }
   const Vec2& prev = in.previous_step_position_change;
   if (std::isfinite(prev.x()) && std::isfinite(prev.y()))
-    out.step_position_change = prev.cwiseMax(-p_.limits.step_position_change_max).cwiseMin(p_.limits.step_position_change_max);
+    out.step_position_change = prev.cwiseMax(-p.limits.step_position_change_max).cwiseMin(p.limits.step_position_change_max);
   if (!in.step_adjustable) out.step_position_change.setZero();
 }
 
 Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out) noexcept {
+  Workspace& w = *w_;
+  NmpcFormulation& f = w.formulation;
   out = ControllerOutput{};
-  if (!input_is_valid(in) || (in.horizon && in.horizon->length < formulation_.horizon())) {
-    fallback(in, out, Status::kInvalidInput);
+  if (!input_is_valid(in) || (in.horizon && in.horizon->length < f.horizon())) {
+    w.fallback(in, out, Status::kInvalidInput);
     return out.status;
   }
-  formulation_.set_input(in);
-  const bool consistent = p_.variant == NmpcVariant::kConsistent;
+  f.set_input(in);
+  const bool consistent = w.p.variant == NmpcVariant::kConsistent;
+  const int H = f.horizon();
+  const bool continuing = w.have_plan && w.plan_phase == in.phase;
 
   // Warm start: shift the previous solution by one control period (or cold start).
-  if (p_.warm_start && have_plan_ && plan_phase_ == in.phase) {
-    const double f = std::clamp(in.tick / p_.stage_time, 0.0, 1.0);
-    const int H = formulation_.horizon();
+  if (w.p.warm_start && continuing) {
+    const double s = std::clamp(in.control_period / w.p.stage_time, 0.0, 1.0);
     for (int i = 0; i + 1 < H; ++i)
-      v_.segment<kStageSize>(kStageSize * i) =
-          (1.0 - f) * v_.segment<kStageSize>(kStageSize * i) + f * v_.segment<kStageSize>(kStageSize * (i + 1));
+      w.v.segment<kStageSize>(kStageSize * i) =
+          (1.0 - s) * w.v.segment<kStageSize>(kStageSize * i) + s * w.v.segment<kStageSize>(kStageSize * (i + 1));
   } else {
-    v_.setZero();
-    qp_solution_.valid = false;
+    w.v.setZero();
+    w.sub_qp->cold_start();
   }
-  v_ = v_.cwiseMax(formulation_.lower()).cwiseMin(formulation_.upper());
+  w.v = w.v.cwiseMax(f.lower()).cwiseMin(f.upper());
   // A stage that has just moved into the next phase gets its bounds from that phase: warm-start
   // its working set from the following stage, which was already there (fewer QP iterations).
-  if (riccati_ && in.horizon && have_plan_ && plan_phase_ == in.phase) {
-    const int H = formulation_.horizon();
+  if (in.horizon && continuing)
     for (int i = 0; i + 1 < H; ++i)
-      if (in.horizon->phase[static_cast<size_t>(i)] != stage_phase_[static_cast<size_t>(i)] &&
-          in.horizon->phase[static_cast<size_t>(i)] == stage_phase_[static_cast<size_t>(i + 1)])
-        riccati_->copy_stage_working_set(i, i + 1);
-  }
+      if (in.horizon->phase[static_cast<size_t>(i)] != w.stage_phase[static_cast<size_t>(i)] &&
+          in.horizon->phase[static_cast<size_t>(i)] == w.stage_phase[static_cast<size_t>(i + 1)])
+        w.sub_qp->stage_entered_next_phase(i);
   if (in.horizon)
-    for (int i = 0; i < formulation_.horizon() && i < in.horizon->length; ++i)
-      stage_phase_[static_cast<size_t>(i)] = in.horizon->phase[static_cast<size_t>(i)];
-  const bool condensed = backend_ == QpBackend::kActiveSet;
-  const bool stagewise = backend_ == QpBackend::kRiccati;
-  if (backend_ == QpBackend::kProxQp) formulation_.fill_bounds(qp_);
+    for (int i = 0; i < H && i < in.horizon->length; ++i)
+      w.stage_phase[static_cast<size_t>(i)] = in.horizon->phase[static_cast<size_t>(i)];
 
   Status status = Status::kIterationCap;
   int qp_iters = 0;
   bool solved_once = false;
-  last_step_ = 0.0;
-  const bool capped = fault_ == SolverFault::kIterationCap;
-  const int sqp_cap = capped ? 1 : p_.max_sqp_iterations;
+  w.last_step = 0.0;
+  const bool capped = w.fault == SolverFault::kIterationCap;
+  const int sqp_cap = capped ? 1 : w.p.max_sqp_iterations;
+  const int qp_cap = capped ? 1 : w.p.max_qp_iterations;
   for (int it = 0; it < sqp_cap; ++it) {
-    QpStatus qs;
-    if (stagewise) {
-      formulation_.fill_stagewise(v_, *stage_qp_);
-      const StagewiseStatus ss = riccati_->solve(*stage_qp_, capped ? 1 : p_.max_qp_iterations, true);
-      qs = ss == StagewiseStatus::kSolved ? QpStatus::kSolved
-           : ss == StagewiseStatus::kIterationCap ? QpStatus::kIterationCap
-           : ss == StagewiseStatus::kInfeasible ? QpStatus::kInfeasible : QpStatus::kFailed;
-      qp_solution_.iterations = riccati_->iterations();
-      for (int i = 0; i < formulation_.horizon(); ++i) z_.segment<kReducedStageSize>(kReducedStageSize * i) = riccati_->u(i);
-      if (!z_.allFinite()) qs = QpStatus::kFailed;
-    } else if (condensed) {
-      formulation_.fill_condensed(v_, qp_);
-      if (!qp_.H.allFinite() || !qp_.g.allFinite()) {
-        status = Status::kQpFailure;
-        break;
-      }
-      qs = solver_->solve(qp_, qp_solution_, qp_settings_);
-    } else {
-      formulation_.fill_equalities(v_, qp_);
-      if (!qp_.A.allFinite() || !qp_.b.allFinite()) {
-        status = Status::kQpFailure;
-        break;
-      }
-      qp_solution_.x = v_;
-      qs = solver_->solve(qp_, qp_solution_, qp_settings_);
-    }
-    if (fault_ == SolverFault::kQpFailure) qs = QpStatus::kFailed;
-    qp_iters += qp_solution_.iterations;
+    QpStatus qs = w.sub_qp->solve(f, w.v, w.v_next, qp_cap);
+    if (w.fault == SolverFault::kQpFailure) qs = QpStatus::kFailed;
+    qp_iters += w.sub_qp->iterations();
     out.sqp_iterations = it + 1;
     if (qs != QpStatus::kSolved && qs != QpStatus::kIterationCap) {
       status = Status::kQpFailure;
       break;
     }
     // step size (scaled inf-norm; reference: raw 2-norm as the released code)
-    if (stagewise) formulation_.expand(z_, v_, v_next_);
-    else if (condensed) formulation_.expand(qp_solution_.x, v_, v_next_);
-    else v_next_ = qp_solution_.x;
-    double step = 0.0;
-    if (consistent) {
-      step = ((v_next_ - v_).array() / formulation_.scale().array()).abs().maxCoeff();
-    } else {
-      step = (v_next_ - v_).norm();
-    }
-    v_.swap(v_next_);
+    const double step = consistent ? ((w.v_next - w.v).array() / f.scale().array()).abs().maxCoeff()
+                                   : (w.v_next - w.v).norm();
+    w.v.swap(w.v_next);
     solved_once = true;
-    last_step_ = step;
-    if (step < p_.sqp_tolerance) {
+    w.last_step = step;
+    if (step < w.p.sqp_tolerance) {
       status = Status::kOk;
       break;
     }
   }
   out.qp_iterations = qp_iters;
   if (!solved_once || status == Status::kQpFailure) {
-    have_plan_ = false;
-    fallback(in, out, Status::kQpFailure);
+    w.have_plan = false;
+    w.fallback(in, out, Status::kQpFailure);
     return out.status;
   }
-  formulation_.residual(v_, residual_);
-  last_residual_ = residual_.cwiseAbs().maxCoeff();
-  write_output(in, out);
+  f.residual(w.v, w.residual);
+  w.last_residual = w.residual.cwiseAbs().maxCoeff();
+  w.write_output(out);
   out.status = status;
-  have_plan_ = true;
-  plan_phase_ = in.phase;
-  last_good_ = out;
-  have_last_good_ = true;
+  w.have_plan = true;
+  w.plan_phase = in.phase;
+  w.last_good = out;
+  w.have_last_good = true;
   return out.status;
 }
 

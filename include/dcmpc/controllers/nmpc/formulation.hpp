@@ -22,28 +22,28 @@
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
 #include "dcmpc/solvers/qp.hpp"
-#include "dcmpc/solvers/riccati_box_qp.hpp"
+#include "dcmpc/solvers/stagewise_qp.hpp"
 
 #include <array>
 
 namespace dcmpc {
 
+/// The variable layout of one stage (offsets inside the stage's block).
 namespace nmpc {
-constexpr int kStageSize = 11;
-enum Index : int {
-  kStateX = 0, kStateY = 1,
-  kZmpX = 2, kZmpY = 3,
-  kStepX = 4, kStepY = 5,
-  kOffsetX = 6, kOffsetY = 7,
-  kTime = 8,
-  kHipRoll = 9, kHipPitch = 10,
-};
-constexpr double kFree = 1e3;  ///< magnitude used as "unbounded" for states and delta_b
-// Condensed layout (states and delta_b eliminated), 7 variables per stage:
-constexpr int kReducedStageSize = 7;
-enum ReducedIndex : int { kRZmpX = 0, kRZmpY = 1, kRStepX = 2, kRStepY = 3, kRTime = 4, kRHipRoll = 5, kRHipPitch = 6 };
+inline constexpr int kStageSize = 11;
+// full layout
+inline constexpr int kStateX = 0, kStateY = 1;    ///< xi_{i+1}
+inline constexpr int kZmpX = 2, kZmpY = 3;        ///< p_c
+inline constexpr int kStepX = 4, kStepY = 5;      ///< delta_u
+inline constexpr int kOffsetX = 6, kOffsetY = 7;  ///< delta_b
+inline constexpr int kTime = 8;                   ///< delta_T
+inline constexpr int kHipRoll = 9, kHipPitch = 10;
+inline constexpr double kFree = 1e3;  ///< magnitude used as "unbounded" for states and delta_b
+// reduced layout (states and delta_b eliminated), 7 variables per stage
+inline constexpr int kReducedStageSize = 7;
+inline constexpr int kRZmpX = 0, kRZmpY = 1, kRStepX = 2, kRStepY = 3, kRTime = 4, kRHipRoll = 5, kRHipPitch = 6;
 /// Full-layout index of each reduced variable.
-constexpr int kReducedToFull[kReducedStageSize] = {kZmpX, kZmpY, kStepX, kStepY, kTime, kHipRoll, kHipPitch};
+inline constexpr int kReducedToFull[kReducedStageSize] = {kZmpX, kZmpY, kStepX, kStepY, kTime, kHipRoll, kHipPitch};
 }  // namespace nmpc
 
 /// The end-of-step relation of stage i, axis a, linearised at an iterate v:
@@ -57,6 +57,10 @@ struct LinearisedRelation {
 /// The NMPC's sub-QP in stage-wise form: state = DCM error (2), input = the 7 reduced variables.
 using NmpcStageQp = StagewiseQp<2, nmpc::kReducedStageSize, kMaxHorizon>;
 
+/// The problem's constants (parameters, alpha, beta, scales) and the stage data of the current
+/// call (xi_0, r_i, E_i, the bounds), plus the three ways to write its sub-QP: full
+/// (fill_cost/fill_bounds/fill_equalities), condensed (CondensedQpBuilder, condensed_qp.hpp) and
+/// stage-wise (fill_stagewise). Sized at construction; no allocation afterwards.
 class NmpcFormulation {
  public:
   explicit NmpcFormulation(const NmpcParameters& p);
@@ -74,12 +78,7 @@ class NmpcFormulation {
   void fill_bounds(DenseQp& qp) const;
   /// Equalities linearised at v:  A(v) w = A(v) v - F(v)  (the QP is solved for the new iterate w).
   void fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) const;
-  /// Condensed sub-QP at the linearisation point v: the dynamics give the states and the
-  /// linearised end-of-step relation gives delta_b as affine functions of the 7H remaining
-  /// inputs, so the QP is  min 1/2 z'Hz + g'z  s.t. lb <= z <= ub  (no equalities). Its solution
-  /// equals the full sub-QP's (fill_equalities) exactly. qp must be sized (7H, 0, 0).
-  void fill_condensed(const Eigen::VectorXd& v, DenseQp& qp);
-  /// Full-layout iterate from the condensed solution z (states by the dynamics, delta_b by the
+  /// Full-layout iterate from a reduced solution z (states by the dynamics, delta_b by the
   /// relation linearised at v).
   void expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out) const;
   int reduced_variables() const { return nmpc::kReducedStageSize * H_; }
@@ -121,13 +120,6 @@ class NmpcFormulation {
   std::array<Vec2, kMaxHorizon> r_{};
   std::array<double, kMaxHorizon> E_{};
   Eigen::VectorXd lb_, ub_, scale_;
-  // condensing workspace (sized at construction)
-  Eigen::MatrixXd gamma_;           // gamma_(k, j): d xi_k / d c_j (k = 0..H, j < k)
-  Eigen::VectorXd alpha_pow_;       // alpha^k
-  Eigen::MatrixXd gram_[2];         // per axis: c-c block
-  Eigen::MatrixXd cross_u_[2], cross_t_[2];  // per axis: c - delta_u_i, c - delta_T_i
-  Eigen::VectorXd lin_c_[2];        // per axis: gradient wrt c
-  Eigen::VectorXd row_;             // scratch row (c coefficients)
 };
 
 }  // namespace dcmpc

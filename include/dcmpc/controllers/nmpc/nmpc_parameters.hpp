@@ -36,12 +36,12 @@
 // | omega                | 1/s  | 3.641       | (0, 100]      | sqrt(g / z_c)                           |
 // | cmp_per_hip_accel    | m s^2/rad | (J_x, J_y)/(m g) = 4.629e-3 | [0, 1] | CMP shift per (roll, pitch) accel |
 // | disable_*            | -    | false       | bool          | ablation: bounds of that strategy set to 0 |
+#include "dcmpc/model/vec2.hpp"
+
 #include <Eigen/Core>
 #include <string>
 
 namespace dcmpc {
-
-using Vec2 = Eigen::Vector2d;
 
 enum class NmpcVariant : int { kConsistent = 0, kReference = 1 };
 

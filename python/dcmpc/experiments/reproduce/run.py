@@ -17,7 +17,7 @@ import os
 import time
 from typing import Any, Callable, Dict, List, Optional, Tuple
 
-from ... import __version__
+from ...version import __version__
 from ...atomic import atomic_open, write_json
 from ...presets.profiles import fig8_profile_path
 from ...simulation import simulate

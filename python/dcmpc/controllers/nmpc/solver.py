@@ -19,9 +19,10 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
-from .. import _core
-from ..errors import ScenarioError
-from ..schema import ROBOT
+from ... import _core
+from ...errors import ScenarioError
+from ...scenario import load_scenario
+from ...schema import ROBOT
 from . import config
 
 STAGE_SIZE = 11
@@ -171,8 +172,6 @@ class NMPC:
                 setattr(p, config.DISABLE_FLAGS[name], True)
             self.scenario = None
         else:
-            from ..scenario import load_scenario
-
             table = {"type": "nmpc", "preset": preset_or_params, "disable": list(disable), "qp_backend": qp_backend,
                      **controller_keys}
             if variant is not None:

@@ -1,33 +1,31 @@
-"""Controller registry: ``[controller] type = "..."`` -> a compiled ``dcmpc._core`` controller.
+"""The controller registry: ``[controller] type = "..."`` -> a compiled ``dcmpc._core`` controller.
 
-Adding a controller type is adding one :class:`ControllerType` entry (with :func:`register`): its
-name, a one-line description, its allowed TOML keys (typed, ranged :mod:`dcmpc.fields`), optional
-sub-tables (``[controller.weights]``) and a builder. Everything else (TOML validation with
-suggestions, ``resolved`` dicts, CLI choices ``--controller``, summaries) follows from the entry.
-The NMPC (:mod:`dcmpc.nmpc.config`) is the full example::
+The registry knows no controller. Each controller type registers itself with :func:`register`
+from its own module in :mod:`dcmpc.controllers` (``none.py``, ``ankle.py``, ``nmpc/config.py``,
+``baseline/config.py``); importing :mod:`dcmpc.controllers` imports them all, so adding a
+controller type is adding one module there. An entry holds the type's name, a one-line
+description, its allowed TOML keys (typed, ranged :mod:`dcmpc.fields`), optional sub-tables
+(``[controller.weights]``) and hooks; everything else (TOML validation with suggestions,
+``resolved`` dicts, the CLI's ``--controller`` choices, summaries) follows from the entry.
+``dcmpc/controllers/ankle.py`` is the smallest full example::
 
     register(ControllerType(
-        name="nmpc",
-        description="seamless NMPC (ankle, hip, step position and timing)",
-        keys={
-            "preset": Choice("flat-foot", "Table I preset", choices=presets.names()),
-            "variant": Choice("consistent", "formulation variant", choices=("consistent", "reference")),
-            "disable": ChoiceSet((), "strategies to switch off", choices=("ankle", "hip", ...)),
-        },
-        subtables={"weights": WEIGHTS, "limits": LIMITS},
-        build=_build_nmpc,          # (params: dict, context: BuildContext) -> _core.Controller
-        underlay=_preset_tables,    # raw [controller] -> raw tables placed below the scenario's
-        summary=_summary_fields,    # (params, scenario) -> extra summary.json fields
+        name="ankle",
+        description="DCM feedback through the control ZMP only (ankle strategy), saturated to the foot",
+        keys={"law": Choice("deadbeat", "...", choices=("deadbeat", "proportional")), ...},
+        build=build,                 # (params: dict, context: BuildContext) -> _core.Controller
     ))
+
+``nmpc/config.py`` also uses ``check``, ``subtables``, ``underlay`` (its Table I presets),
+``summary`` and ``parameters``.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, Mapping, Optional
 
-from . import _core
-from .errors import ScenarioError
-from .fields import Choice, Field, Float, Table, got, unknown_key_error
+from ..errors import ScenarioError
+from ..fields import Choice, Field, Table, got, unknown_key_error
 
 
 @dataclass(frozen=True)
@@ -58,6 +56,10 @@ class ControllerType:
             (``robot``, ``controller``, ``simulation``, ...) merged *below* the scenario's own
             values before validation (presets: defaults < underlay < scenario < overrides).
         summary: optional ``summary(params, scenario) -> dict`` of extra ``summary.json`` fields.
+        order: place in listings (``--controller`` choices, error messages), lowest first.
+        parameters: optional ``parameters(params, robot, settings) -> _core parameters`` for types
+            whose compiled parameters carry NMPC-style limits (``.limits``): the object the
+            controller is built from (used by :func:`limited_parameters`).
     """
 
     name: str
@@ -68,6 +70,8 @@ class ControllerType:
     subtables: Mapping[str, Table] = field(default_factory=dict)
     underlay: Optional[Callable[[Mapping[str, Any]], Mapping[str, dict]]] = None
     summary: Optional[Callable[[Dict[str, Any], Any], Dict[str, Any]]] = None
+    parameters: Optional[Callable[[Mapping[str, Any], Any, Any], Any]] = None
+    order: int = 100
     table: Table = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -89,9 +93,14 @@ def register(entry: ControllerType) -> ControllerType:
     return entry
 
 
+def unregister(name: str) -> None:
+    """Remove a controller type (tests that register a temporary one)."""
+    _REGISTRY.pop(name, None)
+
+
 def controller_types() -> Dict[str, ControllerType]:
-    """The registered controller types, in registration order."""
-    return dict(_REGISTRY)
+    """The registered controller types, by ``order`` (then registration)."""
+    return dict(sorted(_REGISTRY.items(), key=lambda kv: kv[1].order))
 
 
 def get(name: str) -> ControllerType:
@@ -99,7 +108,7 @@ def get(name: str) -> ControllerType:
 
 
 def type_field(default: str) -> Choice:
-    return Choice(default, "controller type", choices=tuple(_REGISTRY))
+    return Choice(default, "controller type", choices=tuple(controller_types()))
 
 
 def parse_table(raw: Any, default_type: str) -> dict:
@@ -112,7 +121,7 @@ def parse_table(raw: Any, default_type: str) -> dict:
     entry = _REGISTRY[name]
     for k in raw:
         if k not in entry.names():
-            owners = [n for n, e in _REGISTRY.items() if k in e.names()]
+            owners = [n for n, e in controller_types().items() if k in e.names()]
             if owners:
                 raise ScenarioError(f"controller.{k}", f"not a key of controller type '{name}' "
                                     f"(it belongs to type '{owners[0]}'); keys of '{name}': "
@@ -162,61 +171,17 @@ def build(values: Mapping[str, Any], context: BuildContext):
         raise ScenarioError.from_message(str(exc)) from exc
 
 
-#: controller types whose parameters carry NMPC-style limits (``.limits``)
-LIMITED_TYPES = ("nmpc", "baseline")
+def limited_types() -> tuple:
+    """The registered types whose compiled parameters carry NMPC-style limits (``parameters`` hook)."""
+    return tuple(n for n, e in controller_types().items() if e.parameters is not None)
 
 
 def limited_parameters(scenario: Any) -> Any:
-    """The ``_core`` parameters (``NmpcParameters`` / ``BaselineParameters``, with ``.limits``) of a
-    scenario whose controller is nmpc or baseline, exactly as the controller is built with them."""
-    from .baseline import config as baseline_config
-    from .nmpc import config as nmpc_config
-
+    """The ``_core`` parameters (with ``.limits``) of a scenario whose controller type has a
+    ``parameters`` hook (nmpc, baseline), exactly as the controller is built with them."""
     kind = scenario.controller["type"]
-    if kind not in LIMITED_TYPES:
-        raise ScenarioError("controller.type", f"must be one of {', '.join(LIMITED_TYPES)} here, got {kind!r}")
+    entry = _REGISTRY[kind]
+    if entry.parameters is None:
+        raise ScenarioError("controller.type", f"must be one of {', '.join(limited_types())} here, got {kind!r}")
     core = scenario.core_parameters()
-    module = nmpc_config if kind == "nmpc" else baseline_config
-    return module.parameters(scenario.controller, core.robot, core.settings)
-
-
-# ---------------------------------------------------------------------------------------------
-# Built-in controllers
-
-
-def _build_none(params: Dict[str, Any], context: BuildContext):
-    return _core.NoReactionController()
-
-
-def _build_ankle(params: Dict[str, Any], context: BuildContext):
-    p = _core.AnkleParameters()
-    p.law = getattr(_core.AnkleLaw, params["law"])
-    p.gain = params["gain"]
-    p.min_remaining_time = params["min_remaining_time"]
-    p.omega = context.robot.omega()
-    return _core.AnkleController(p)
-
-
-register(ControllerType(
-    name="none",
-    description="no reaction: the CMP stays on the planned foothold",
-    keys={},
-    build=_build_none,
-))
-
-register(ControllerType(
-    name="ankle",
-    description="DCM feedback through the control ZMP only (ankle strategy), saturated to the foot",
-    keys={
-        "law": Choice("deadbeat", "deadbeat: zero DCM error at the planned step end; proportional: gain * error",
-                      choices=("deadbeat", "proportional")),
-        "gain": Float(3.0, "gain of the proportional law (unused by deadbeat)", "", lo=0.0, hi=100.0),
-        "min_remaining_time": Float(0.025, "floor of the remaining step time in the deadbeat law", "s",
-                                    lo=1e-3, hi=1.0),
-    },
-    build=_build_ankle,
-))
-
-
-from .nmpc import config as _nmpc_config  # noqa: E402,F401  (registers "nmpc")
-from .baseline import config as _baseline_config  # noqa: E402,F401  (registers "baseline")
+    return entry.parameters({k: v for k, v in scenario.controller.items() if k != "type"}, core.robot, core.settings)

@@ -18,6 +18,8 @@
 //   dJ/du_i = R_i u_i + S_i x_i + r_i + B_i' lambda_{i+1}.
 // The working set is warm-started from the previous solve. Fixed-size storage, no allocation.
 // docs/solver.md has the details and the cost.
+#include "dcmpc/solvers/stagewise_qp.hpp"
+
 #include <Eigen/Core>
 
 #include <algorithm>
@@ -26,26 +28,6 @@
 
 namespace dcmpc {
 
-template <int NX, int NU, int MaxStages = 64>
-struct StagewiseQp {
-  using VecX = Eigen::Matrix<double, NX, 1>;
-  using VecU = Eigen::Matrix<double, NU, 1>;
-  struct Stage {
-    Eigen::Matrix<double, NX, NX> Q, A;
-    Eigen::Matrix<double, NU, NX> S;
-    Eigen::Matrix<double, NU, NU> R;
-    Eigen::Matrix<double, NX, NU> B;
-    VecX q, c;
-    VecU r, lb, ub;
-  };
-  int horizon = 0;
-  VecX x0 = VecX::Zero();
-  std::array<Stage, MaxStages> stage{};
-  Eigen::Matrix<double, NX, NX> QN = Eigen::Matrix<double, NX, NX>::Zero();
-  VecX qN = VecX::Zero();
-};
-
-enum class StagewiseStatus : int { kSolved = 0, kIterationCap = 1, kInfeasible = 2, kFailed = 3 };
 
 template <int NX, int NU, int MaxStages = 64>
 class RiccatiBoxQpSolver {

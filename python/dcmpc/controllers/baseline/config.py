@@ -1,8 +1,7 @@
 """The ``baseline`` controller type: TOML keys, presets and the ``_core.BaselineParameters`` builder.
 
 The sequential push-recovery controller of Jeong et al. 2019 as reconstructed in
-``shared/reference/baselines.md`` sections 1.2/1.3 (C++: ``include/dcmpc/controllers/baseline.hpp``;
-overview: ``docs/baseline.md``). ``[controller]`` keys (besides ``type = "baseline"``)::
+``docs/baseline.md`` (C++: ``include/dcmpc/controllers/baseline.hpp``). ``[controller]`` keys (besides ``type = "baseline"``)::
 
     preset = "baseline-flat-foot"   # a baseline preset (controller_type = "baseline" in the file)
     ankle_law = "deadbeat-ref"      # stage 1: deadbeat-ref (default), deadbeat-prev, proportional
@@ -27,11 +26,11 @@ import math
 from typing import Any, Dict, Mapping
 
 
-from .. import _core, presets
-from ..controllers import ControllerType, register
-from ..fields import Choice, Float, Table
+from ... import _core, presets
+from ...fields import Choice, Float, Table
+from ...schema import ROBOT, SIMULATION
 from ..nmpc import config as nmpc_config
-from ..schema import ROBOT, SIMULATION
+from ..registry import ControllerType, register
 
 NAME = "baseline"
 DEFAULT_PRESET = "baseline-flat-foot"
@@ -135,7 +134,9 @@ ENTRY = register(ControllerType(
     keys=KEYS,
     subtables=SUBTABLES,
     build=_build,
-    check=nmpc_config._check,
+    check=nmpc_config.check_hip_lever,
     underlay=underlay,
     summary=_summary,
+    parameters=parameters,
+    order=30,
 ))

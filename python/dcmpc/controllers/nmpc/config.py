@@ -37,16 +37,16 @@ from typing import Any, Dict, Mapping
 
 import numpy as np
 
-from .. import _core, presets
-from ..controllers import BuildContext, ControllerType, register
-from ..errors import ScenarioError
-from ..fields import Choice, ChoiceSet, Float, Int, Table, Vec2, fmt_number
-from ..schema import ROBOT, SIMULATION
+from ... import _core, presets
+from ...errors import ScenarioError
+from ...fields import Choice, ChoiceSet, Float, Int, Table, Vec2, fmt_number
+from ...schema import ROBOT, SIMULATION
+from ..registry import BuildContext, ControllerType, register
 
 DEFAULT_PRESET = "flat-foot"
 VARIANTS = ("consistent", "reference")
 STRATEGIES = ("ankle", "hip", "step-position", "step-timing")
-#: sub-QP solvers: the condensed dense active set (default), the stage-wise Riccati active set,
+#: sub-QP solvers: the stage-wise Riccati active set (default), the condensed dense active set,
 #: ProxQP on the full sub-QP (all solve the same sub-QP; ProxQP is much slower in closed loop)
 BACKENDS = {"active-set": _core.QpBackend.active_set, "riccati": _core.QpBackend.riccati,
             "proxqp": _core.QpBackend.proxqp}
@@ -194,7 +194,8 @@ def _build(params: Dict[str, Any], context: BuildContext):
     return _core.NmpcController(parameters(params, context.robot, context.settings), BACKENDS[params["qp_backend"]])
 
 
-def _check(params: Dict[str, Any], tables: Mapping[str, dict]) -> None:
+def check_hip_lever(params: Dict[str, Any], tables: Mapping[str, dict]) -> None:
+    """Load-time check of nmpc and baseline: the hip's CMP lever J/(m g) of the robot in [0, 1]."""
     robot = tables["robot"]
     for axis in ("roll", "pitch"):
         k = robot[f"inertia_{axis}"] / (robot["mass"] * robot["gravity"])
@@ -216,7 +217,9 @@ ENTRY = register(ControllerType(
     keys=KEYS,
     subtables=SUBTABLES,
     build=_build,
-    check=_check,
+    check=check_hip_lever,
     underlay=underlay,
     summary=_summary,
+    parameters=parameters,
+    order=20,
 ))

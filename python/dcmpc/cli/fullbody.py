@@ -1,0 +1,107 @@
+"""``dcmpc fullbody simulate|max-push``: the full-body (MuJoCo) walk.
+
+The flags are those of ``dcmpc simulate`` / ``dcmpc max-push`` plus the full-body ones (--video,
+--debris, --debris-seed, --debris-height). Output of simulate: DIR/summary.json, DIR/log.npz,
+DIR/figure.png (unless --no-figure) and DIR/video.mp4 (with --video). The MuJoCo extra is
+optional: :mod:`dcmpc.fullbody` is imported only when a full-body command runs.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+
+from .arguments import (EXIT_OK, SIMULATE_OVERRIDES, Parser, UsageError, check_push_flags, json_lines, number,
+                        overrides, summary_line)
+from .max_push import add_arguments as add_max_push_arguments
+from .max_push import search
+from .presets import print_presets
+from .simulate import add_walk_arguments, save, wrote_line
+
+NAME = "fullbody"
+ORDER = 70
+HELP = ("full-body walk on a MuJoCo biped (extra [fullbody]): simulate one walk (summary, log, video) "
+        "or search the largest recovered push")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="fullbody_command", metavar="{simulate,max-push}", parser_class=Parser)
+    s = sub.add_parser("simulate", help="one full-body walk: summary.json, log.npz, figure.png, video (--video)",
+                       description="One walk of the MuJoCo biped with the chosen controller.")
+    add_walk_arguments(s, os.path.join("out", "fullbody"))
+    _add_fullbody_flags(s)
+    s.add_argument("--video", action="store_true", help="render DIR/video.mp4 offscreen (30 fps, real time)")
+    s.set_defaults(fullbody_run=_run_simulate)
+    m = sub.add_parser("max-push", help="largest recovered push of the full-body walk (as dcmpc max-push); "
+                       "prints JSON", description="As dcmpc max-push, on the MuJoCo biped (one walk ~5-15 s).")
+    add_max_push_arguments(m)
+    _add_fullbody_flags(m)
+    m.set_defaults(fullbody_run=_run_max_push)
+    for q in (s, m):
+        q.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+
+
+def _add_fullbody_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--debris", type=number, default=0, metavar="N",
+                   help="N random blocks on the floor along the walk (default 0: flat floor)")
+    p.add_argument("--debris-seed", type=number, default=0, metavar="S", help="seed of the block layout (default 0)")
+    p.add_argument("--debris-height", type=number, default=0.01, metavar="M", help="block height [m] (default 0.01)")
+
+
+def run(args: argparse.Namespace) -> int:
+    if getattr(args, "fullbody_command", None) is None:
+        raise UsageError("dcmpc fullbody: error: missing command (simulate or max-push); see dcmpc fullbody --help")
+    from ..fullbody import MISSING_HINT, available
+
+    if not available():
+        raise UsageError(f"dcmpc fullbody: error: {MISSING_HINT}")
+    return args.fullbody_run(args)
+
+
+def _settings(args):
+    from ..fullbody.simulate import FullBodySettings
+
+    s = FullBodySettings(debris_count=args.debris, debris_seed=args.debris_seed, debris_height=args.debris_height)
+    s.validate()
+    return s
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    from ..fullbody.simulate import simulate_fullbody
+
+    if args.list_presets:
+        return print_presets()
+    check_push_flags(args, "dcmpc fullbody simulate")
+    settings = _settings(args)
+    recorder = {}
+    callback = None
+    if args.video:
+        from ..fullbody.video import VideoRecorder
+
+        def callback(biped, t, push):
+            if "r" not in recorder:
+                recorder["r"] = VideoRecorder(os.path.join(args.out, "video.mp4"), biped)
+            recorder["r"](biped, t, push)
+
+        os.makedirs(args.out, exist_ok=True)
+    result = simulate_fullbody(args.scenario, overrides(args, SIMULATE_OVERRIDES), settings, frame_callback=callback)
+    paths = save(result, args.out, not args.no_figure, "dcmpc fullbody simulate")
+    if "r" in recorder:
+        paths["video"] = recorder["r"].close()
+    s = result.core_summary
+    why = f" ({s['fall_reason']})" if s.get("fall_reason") else ""
+    print(f"fullbody {summary_line(result)}{why}")
+    print(wrote_line(args.out, paths))
+    return EXIT_OK
+
+
+def _run_max_push(args: argparse.Namespace) -> int:
+    from ..fullbody.simulate import simulate_fullbody
+
+    settings = _settings(args)
+    if args.jobs != 1:
+        raise UsageError("dcmpc fullbody max-push: error: --jobs: must be 1 (the MuJoCo walk holds the GIL)")
+    out = search(args, jobs=1, simulate_fn=lambda sc: simulate_fullbody(sc, settings=settings))
+    out["plant"] = "mujoco full body"
+    out["debris_count"] = settings.debris_count
+    print(json_lines(out))
+    return EXIT_OK

@@ -1,0 +1,30 @@
+"""``dcmpc max-push``: the largest recovered push along a direction; prints JSON."""
+from __future__ import annotations
+
+import argparse
+
+from .arguments import EXIT_OK, MAX_PUSH_OVERRIDES, add_max_push_search, json_lines, overrides, progress_printer
+
+NAME = "max-push"
+ORDER = 30
+HELP = ("largest recovered push force along a direction: doubling, then bisection on a force grid "
+        "(assumes recovery is monotone in the force; checks max + 2 resolution); prints JSON")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_max_push_search(p)
+
+
+def search(args: argparse.Namespace, **kwargs) -> dict:
+    """max_push with the flags of :func:`add_max_push_search` (kwargs: jobs, simulate_fn)."""
+    from ..experiments.max_push import max_push
+
+    kwargs.setdefault("jobs", args.jobs)
+    return max_push(args.scenario, overrides(args, MAX_PUSH_OVERRIDES), direction=args.direction,
+                    resolution=args.resolution, start=args.start, cap=args.cap,
+                    check_monotone=not args.no_monotone_check, progress=progress_printer(args.quiet), **kwargs)
+
+
+def run(args: argparse.Namespace) -> int:
+    print(json_lines(search(args)))
+    return EXIT_OK

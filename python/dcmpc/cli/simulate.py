@@ -1,0 +1,54 @@
+"""``dcmpc simulate``: one walk; writes summary.json, log.npz and figure.png."""
+from __future__ import annotations
+
+import argparse
+import os
+
+from .arguments import (EXIT_OK, SIMULATE_OVERRIDES, UsageError, add_nmpc_flags, add_push_flags,
+                        add_scenario_and_controller, check_push_flags, overrides, summary_line)
+from .presets import print_presets
+
+NAME = "simulate"
+ORDER = 10
+HELP = "simulate one walk and write summary.json, log.npz and figure.png"
+
+
+def add_walk_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
+    """Scenario, controller, push, --out, --no-figure, nmpc flags (also ``fullbody simulate``)."""
+    add_scenario_and_controller(p)
+    add_push_flags(p)
+    p.add_argument("--out", default=default_out, metavar="DIR",
+                   help="output folder for summary.json, log.npz, figure.png (default: %(default)s)")
+    p.add_argument("--no-figure", action="store_true", help="do not draw figure.png (faster)")
+    add_nmpc_flags(p)
+    p.add_argument("--list-presets", action="store_true", help="list the nmpc presets and exit")
+    p.set_defaults(overrides=SIMULATE_OVERRIDES)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_walk_arguments(p, os.path.join("out", "simulate"))
+
+
+def save(result, out: str, figure: bool, prog: str) -> dict:
+    """result.save(out) with a write failure as a usage error naming --out."""
+    try:
+        return result.save(out, figure=figure)
+    except OSError as exc:
+        raise UsageError(f"{prog}: error: --out: cannot write results to {out}: {exc.strerror or exc}") from exc
+
+
+def wrote_line(out: str, paths: dict) -> str:
+    return f"wrote {os.path.join(out, '')} ({', '.join(os.path.basename(v) for v in paths.values())})"
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..simulation import simulate
+
+    if args.list_presets:
+        return print_presets()
+    check_push_flags(args, "dcmpc simulate")
+    result = simulate(args.scenario, overrides(args, SIMULATE_OVERRIDES))
+    paths = save(result, args.out, not args.no_figure, "dcmpc simulate")
+    print(summary_line(result))
+    print(wrote_line(args.out, paths))
+    return EXIT_OK

@@ -1,0 +1,44 @@
+"""``dcmpc soak``: random pushes through nmpc and baseline on a Dask sweep."""
+from __future__ import annotations
+
+import argparse
+import os
+
+from .arguments import EXIT_INTERNAL, EXIT_OK, check_int, every_nth_line, json_lines, number
+
+NAME = "soak"
+ORDER = 60
+HELP = ("random pushes through nmpc and baseline on a Dask sweep: crashes, non-finite values, commands "
+        "outside limits, heap allocations, worst solve time")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--runs", type=number, default=10000, metavar="N", help="random pushed walks (default: %(default)s)")
+    p.add_argument("--seed", type=number, default=0, metavar="S", help="random seed (default: %(default)s)")
+    p.add_argument("--out", default=os.path.join("out", "soak"), metavar="DIR", help="output folder (default: %(default)s)")
+    p.add_argument("--workers", type=number, default=None, metavar="N",
+                   help="local Dask worker processes (default: the CPU count; 0: in this process)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786)")
+    p.add_argument("--resume", action="store_true", help="continue DIR/soak.jsonl (skip finished runs)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(overrides={"workers": ("workers", "--workers"), "scheduler": ("scheduler", "--scheduler"),
+                              "runs": ("soak.runs", "--runs"), "seed": ("soak.seed", "--seed")})
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..atomic import write_json
+    from ..experiments import soak
+    from ..sweep import run_sweep
+
+    check_int("soak.runs", args.runs, 1, 10**7)
+    check_int("soak.seed", args.seed, 0, 2**63 - 1)
+    measured = soak.preload_counter()  # the workers started below count heap allocations
+    progress = None if args.quiet else every_nth_line(max(1, args.runs // 100))
+    res = run_sweep(soak.soak_points(args.runs, args.seed), os.path.join(args.out, "soak.jsonl"),
+                    workers=args.workers, scheduler=args.scheduler, resume=args.resume, progress=progress)
+    rep = soak.report([res.records[i] for i in res.order if i in res.records])
+    rep.update(failed_runs=len(res.failed), wall_time_s=res.wall_time_s, seed=args.seed,
+               allocations_counted=measured, promises_hold=soak.promises_hold(rep, len(res.failed)))
+    write_json(os.path.join(args.out, "soak.json"), rep)
+    print(json_lines(rep))
+    return EXIT_OK if rep["promises_hold"] else EXIT_INTERNAL

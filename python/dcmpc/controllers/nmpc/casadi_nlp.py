@@ -1,0 +1,145 @@
+"""The NMPC's NLP written independently in CasADi, for checks and benchmarks (needs ``casadi``,
+an extra of the ``test`` set; not used by the controller).
+
+Written from the equations documented in ``include/dcmpc/controllers/nmpc/formulation.hpp``
+(stage i = 0..H-1, 11 variables each, ``[xi_{i+1} (2) | p_c (2) | du (2) | db (2) | dT | hip_roll | hip_pitch]``):
+
+* cost  sum_i xi_{i+1}' Q xi_{i+1} + v_i' R v_i  (Table I weights, no factor 1/2);
+* dynamics  xi_{i+1} = alpha xi_i - beta c_i,  c_i = p_c,i + (k_pitch hip_pitch, k_roll hip_roll);
+* end of step  du + db = r_i E_i (e^{omega dT} - 1) + (xi_i - c_i) E_i e^{omega dT} + c_i;
+* consistent: alpha = e^{omega Delta}, beta = alpha - 1, r_i = xi_ref,i - u_i,
+  E_i = e^{omega max(T_i - tau_i, 0)}; reference: alpha = 1 + omega Delta, beta = omega Delta,
+  r_i = xi_ref,i, E_i = e^{omega (T_i - t_s)}.
+
+and the bounds of eqs. (8)-(12) as documented there and in docs/formulation.md §5 (:func:`bounds`).
+Used by ``tests/python/test_nmpc_nlp.py`` (IPOPT agreement) and ``benchmarks/casadi_compare.py``.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Dict, Mapping, Tuple
+
+import numpy as np
+
+STEP = 11                          #: variables per stage
+COMMAND = [2, 3, 4, 5, 8, 9, 10]   #: p_c, du, dT, hip (roll, pitch) within a stage
+
+
+def nlp(H: int, omega: float, w: Mapping[str, Any]) -> Dict[str, Any]:
+    """CasADi NLP dict over v (11 H) with parameters (xi_0, r (H x 2), E (H), alpha, beta, k_roll, k_pitch)."""
+    import casadi as ca
+
+    v = ca.SX.sym("v", STEP * H)
+    xi0, r, E = ca.SX.sym("xi0", 2), ca.SX.sym("r", H, 2), ca.SX.sym("E", H)
+    alpha, beta, k = ca.SX.sym("alpha"), ca.SX.sym("beta"), ca.SX.sym("k", 2)
+    cost, g, xi_prev = 0, [], xi0
+    for i in range(H):
+        s = v[STEP * i: STEP * (i + 1)]
+        xi, pc, du, db, dT, roll, pitch = s[0:2], s[2:4], s[4:6], s[6:8], s[8], s[9], s[10]
+        c = ca.vertcat(pc[0] + k[1] * pitch, pc[1] + k[0] * roll)
+        g.append(xi - (alpha * xi_prev - beta * c))
+        e = ca.exp(omega * dT)
+        for a in range(2):
+            g.append(du[a] + db[a] - (r[i, a] * E[i] * (e - 1) + (xi_prev[a] - c[a]) * E[i] * e + c[a]))
+        q = [w["dcm_error"], w["zmp_offset"], w["step_position"], w["dcm_offset"]]
+        for weight, x in zip(q, (xi, pc, du, db)):
+            cost += weight[0] * x[0] ** 2 + weight[1] * x[1] ** 2
+        cost += w["step_time"] * dT ** 2 + w["hip"][0] * roll ** 2 + w["hip"][1] * pitch ** 2
+        xi_prev = xi
+    return {"x": v, "p": ca.vertcat(xi0, ca.vec(r), E, alpha, beta, k), "f": cost, "g": ca.vertcat(*g)}
+
+
+def levers(problem: Mapping[str, Any], variant: str, omega: float, delta: float
+           ) -> Tuple[np.ndarray, np.ndarray, float, float]:
+    """(E (H,), r (H, 2), alpha, beta) from a problem dict (formulation.hpp)."""
+    T, tau = problem["horizon_step_duration"], problem["horizon_time_in_phase"]
+    if variant == "consistent":
+        alpha = math.exp(omega * delta)
+        return (np.exp(omega * np.maximum(T - tau, 0.0)), problem["horizon_dcm"] - problem["horizon_foothold"],
+                alpha, alpha - 1.0)
+    return (np.exp(omega * (T - problem["time_in_phase"])), np.array(problem["horizon_dcm"]), 1.0 + omega * delta,
+            omega * delta)
+
+
+def parameters(problem: Mapping[str, Any], levers_: Tuple[np.ndarray, np.ndarray, float, float],
+               cmp_per_hip_accel) -> np.ndarray:
+    """The NLP's parameter vector for one problem."""
+    E, r, alpha, beta = levers_
+    return np.concatenate([problem["dcm_error"], r.T.reshape(-1), E, [alpha, beta], cmp_per_hip_accel])
+
+
+#: magnitude used as "unbounded" for the states and delta_b (formulation.hpp, nmpc::kFree)
+FREE = 1e3
+
+
+def bounds(problem: Mapping[str, Any], variant: str, limits: Mapping[str, Any], H: int, delta: float,
+           disabled: Tuple[str, ...] = ()) -> Tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) of v (11 H) for one problem dict, written from the documented rules:
+
+    * control ZMP within the foot (eq. (8)); consistent: in the current phase also within the
+      support region, a region that misses the foot giving the foot's nearest edge;
+    * delta u within +-step_position_change_max (eq. (9)); consistent: only where the next
+      foothold can still move (the current phase if ``step_adjustable``, later phases 1 ..
+      last-1), else 0; foot speed (eqs. (11)-(12)) around the previous delta u over the stage's
+      look-ahead time (consistent: one control period at stage 0, i Delta after; reference:
+      min(control period, Delta) at stage 0, (i + 1) Delta after), only in the current phase for
+      the consistent variant; an empty interval collapses to the previous value, clamped;
+    * delta T within [step_time_change_min, max] (eq. (10)); consistent: 0 in the final phase
+      and never below tau - T (the step cannot end before the stage's own time);
+    * hip within +-hip_accel_max (eq. (9)); consistent stage 0 also within the torso's interval
+      (hip_accel_min/max), an empty intersection giving the interval's midpoint, clamped;
+    * states and delta_b: +-FREE.
+    """
+    consistent = variant == "consistent"
+    zmax = np.zeros(2) if "ankle" in disabled else np.array(limits["zmp_offset_max"], float)
+    du_max = np.array(limits["step_position_change_max"], float)
+    speed = np.array(limits["foot_speed_max"], float)
+    hip_max = np.zeros(2) if "hip" in disabled else np.array(limits["hip_accel_max"], float)
+    t_lo0 = 0.0 if "step-timing" in disabled else limits["step_time_change_min"]
+    t_hi0 = 0.0 if "step-timing" in disabled else limits["step_time_change_max"]
+    last = problem["phase_count"] - 1
+    prev = np.array(problem["previous_step_position_change"], float)
+    lo, hi = np.empty(STEP * H), np.empty(STEP * H)
+    for i in range(H):
+        phase = int(problem["horizon_phase"][i])
+        tau, T = problem["horizon_time_in_phase"][i], problem["horizon_step_duration"][i]
+        current = phase == problem["phase"]
+        o = STEP * i
+        lo[o:o + 2], hi[o:o + 2] = -FREE, FREE      # xi_{i+1}
+        lo[o + 6:o + 8], hi[o + 6:o + 8] = -FREE, FREE  # delta b
+        zl, zh = -zmax, zmax.copy()
+        if consistent and current:
+            zl = np.maximum(zl, problem["zmp_offset_min"])
+            zh = np.maximum(np.minimum(zh, problem["zmp_offset_max"]), zl)
+            zl, zh = np.minimum(zl, zmax), np.minimum(zh, zmax)
+        lo[o + 2:o + 4], hi[o + 2:o + 4] = zl, zh
+        ul, uh = -du_max, du_max.copy()
+        adjustable = "step-position" not in disabled
+        if consistent:
+            adjustable = adjustable and (problem["step_adjustable"] if current else 1 <= phase < last)
+        if not adjustable:
+            ul, uh = np.zeros(2), np.zeros(2)
+        elif not consistent or current:
+            if consistent:
+                look = problem["control_period"] if i == 0 else i * delta
+            else:
+                look = min(problem["control_period"], delta) if i == 0 else (i + 1) * delta
+            ul, uh = np.maximum(ul, prev - speed * look), np.minimum(uh, prev + speed * look)
+            empty = ul > uh
+            ul[empty] = uh[empty] = np.clip(prev, -du_max, du_max)[empty]
+        lo[o + 4:o + 6], hi[o + 4:o + 6] = ul, uh
+        tl, th = t_lo0, t_hi0
+        if consistent:
+            if phase >= last:
+                tl = th = 0.0
+            tl = min(max(tl, tau - T), th)
+        lo[o + 8], hi[o + 8] = tl, th
+        hl, hh = -hip_max, hip_max.copy()
+        if consistent and i == 0:
+            hl = np.maximum(hl, problem["hip_accel_min"])
+            hh = np.minimum(hh, problem["hip_accel_max"])
+            empty = hl > hh
+            mid = np.clip(0.5 * (np.asarray(problem["hip_accel_min"]) + problem["hip_accel_max"]), -hip_max, hip_max)
+            hl[empty] = hh[empty] = mid[empty]
+        lo[o + 9:o + 11], hi[o + 9:o + 11] = hl, hh
+    return lo, hi

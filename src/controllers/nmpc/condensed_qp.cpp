@@ -1,0 +1,141 @@
+// CondensedQpBuilder: the NMPC's sub-QP condensed onto the 7H inputs (condensed_qp.hpp).
+#include "dcmpc/controllers/nmpc/condensed_qp.hpp"
+
+#include <cmath>
+
+namespace dcmpc {
+
+using namespace nmpc;
+
+CondensedQpBuilder::CondensedQpBuilder(const NmpcFormulation& formulation)
+    : H_(formulation.horizon()), alpha_(formulation.alpha()),
+      gamma_(Eigen::MatrixXd::Zero(H_ + 1, H_)), alpha_pow_(H_ + 1), row_(H_) {
+  for (int a = 0; a < 2; ++a) {
+    gram_[a] = Eigen::MatrixXd::Zero(H_, H_);
+    cross_u_[a] = Eigen::MatrixXd::Zero(H_, H_);
+    cross_t_[a] = Eigen::MatrixXd::Zero(H_, H_);
+    lin_c_[a] = Eigen::VectorXd::Zero(H_);
+  }
+  // xi_k = alpha^k xi_0 + sum_{j<k} gamma(k, j) c_j with gamma(k, j) = -beta alpha^{k-1-j}
+  const double beta = formulation.beta();
+  alpha_pow_[0] = 1.0;
+  for (int k = 1; k <= H_; ++k) alpha_pow_[k] = alpha_pow_[k - 1] * alpha_;
+  for (int k = 1; k <= H_; ++k)
+    for (int j = 0; j < k; ++j) gamma_(k, j) = -beta * alpha_pow_[k - 1 - j];
+}
+
+// Condensing. For axis a, with c_j the CMP offset of stage j and s_k = alpha^k xi_0:
+//   state rows   xi_k = s_k + sum_{j<k} gamma(k,j) c_j                       weight Q_a
+//   offset rows  delta_b_i = F0_i + gT_i dT_i + gc_i c_i + gx_i xi_i - du_i   weight Wb_a
+// (delta_b from the end-of-step relation linearised at v: F0 = the relation's right-hand side
+// at v minus its linear part, gT, gc, gx its derivatives), plus the diagonal input weights.
+// The Hessian is 2 sum w rho rho' over these affine rows; CMP coefficients expand to the
+// control ZMP (factor 1) and the hip acceleration (factor k_a).
+void CondensedQpBuilder::fill(const NmpcFormulation& f, const Eigen::VectorXd& v, DenseQp& qp) {
+  const int H = H_;
+  const NmpcParameters& p = f.parameters();
+  const NmpcWeights& W = p.weights;
+  const Vec2 k(p.cmp_per_hip_accel[1], p.cmp_per_hip_accel[0]);  // x: pitch, y: roll
+  const Eigen::VectorXd& lb = f.lower();
+  const Eigen::VectorXd& ub = f.upper();
+  const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
+  qp.H.setZero();
+  qp.g.setZero();
+  double tt_diag[kMaxHorizon];   // delta_T_i - delta_T_i (both axes)
+  double t_lin[kMaxHorizon];     // gradient wrt delta_T_i
+  for (int i = 0; i < H; ++i) tt_diag[i] = t_lin[i] = 0.0;
+  for (int a = 0; a < 2; ++a) {
+    Eigen::MatrixXd& G = gram_[a];
+    Eigen::MatrixXd& CU = cross_u_[a];  // CU(j, i): c_j - du_i
+    Eigen::MatrixXd& CT = cross_t_[a];  // CT(j, i): c_j - dT_i
+    Eigen::VectorXd& lc = lin_c_[a];
+    G.setZero();
+    CU.setZero();
+    CT.setZero();
+    lc.setZero();
+    const double Q = W.dcm_error[a], Wb = W.dcm_offset[a];
+    const double x0 = f.initial_error()[a];
+    // state rows k = 1..H
+    for (int kk = 1; kk <= H; ++kk) {
+      const double s0 = alpha_pow_[kk] * x0;
+      for (int i = 0; i < kk; ++i) {
+        const double gi = gamma_(kk, i);
+        lc[i] += Q * gi * s0;
+        for (int j = 0; j <= i; ++j) G(i, j) += Q * gi * gamma_(kk, j);
+      }
+    }
+    // offset rows i = 0..H-1
+    for (int i = 0; i < H; ++i) {
+      const LinearisedRelation L = f.linearise_relation(v, i, a);
+      const double gT = L.gT, gc = L.gc, gx = L.gx;
+      // constant part: rhs - gT dT - gc cbar - gx xbar + gx s_i
+      const double c0 = L.rhs - gT * L.dT_bar - gc * L.c_bar - gx * L.xi_bar + gx * alpha_pow_[i] * x0;
+      // c coefficients of the row
+      for (int j = 0; j < H; ++j) row_[j] = 0.0;
+      for (int j = 0; j < i; ++j) row_[j] = gx * gamma_(i, j);
+      row_[i] = gc;
+      for (int j = 0; j <= i; ++j) {
+        lc[j] += Wb * row_[j] * c0;
+        for (int l = 0; l <= j; ++l) G(j, l) += Wb * row_[j] * row_[l];
+        CU(j, i) += -Wb * row_[j];
+        CT(j, i) += Wb * row_[j] * gT;
+      }
+      // du_i and dT_i terms
+      const int ou = kReducedStageSize * i;
+      qp.H(ou + kRStepX + a, ou + kRStepX + a) += 2.0 * Wb;
+      qp.H(ou + kRStepX + a, ou + kRTime) += -2.0 * Wb * gT;
+      qp.H(ou + kRTime, ou + kRStepX + a) += -2.0 * Wb * gT;
+      qp.g[ou + kRStepX + a] += -2.0 * Wb * c0;
+      tt_diag[i] += Wb * gT * gT;
+      t_lin[i] += Wb * gT * c0;
+    }
+    // scatter the c blocks into the z Hessian (c_j = pc_j + k hip_j)
+    const int pc = kRZmpX + a, hp = hip_of_axis[a];
+    const double kc[2] = {1.0, k[a]};
+    const int idx[2] = {pc, hp};
+    for (int j = 0; j < H; ++j) {
+      for (int l = 0; l <= j; ++l) {
+        const double gjl = G(j, l);
+        for (int p1 = 0; p1 < 2; ++p1)
+          for (int p2 = 0; p2 < 2; ++p2) {
+            const double val = 2.0 * gjl * kc[p1] * kc[p2];
+            const int r1 = kReducedStageSize * j + idx[p1], c1 = kReducedStageSize * l + idx[p2];
+            qp.H(r1, c1) += val;
+            if (j != l) qp.H(c1, r1) += val;
+          }
+      }
+      for (int p1 = 0; p1 < 2; ++p1) {
+        const int r1 = kReducedStageSize * j + idx[p1];
+        qp.g[r1] += 2.0 * kc[p1] * lc[j];
+        for (int i = 0; i < H; ++i) {
+          if (CU(j, i) != 0.0) {
+            const int c1 = kReducedStageSize * i + kRStepX + a;
+            qp.H(r1, c1) += 2.0 * kc[p1] * CU(j, i);
+            qp.H(c1, r1) += 2.0 * kc[p1] * CU(j, i);
+          }
+          if (CT(j, i) != 0.0) {
+            const int c1 = kReducedStageSize * i + kRTime;
+            qp.H(r1, c1) += 2.0 * kc[p1] * CT(j, i);
+            qp.H(c1, r1) += 2.0 * kc[p1] * CT(j, i);
+          }
+        }
+      }
+    }
+  }
+  for (int i = 0; i < H; ++i) {
+    const int ou = kReducedStageSize * i;
+    qp.H(ou + kRTime, ou + kRTime) += 2.0 * tt_diag[i];
+    qp.g[ou + kRTime] += 2.0 * t_lin[i];
+    // diagonal input weights
+    const double wz[kReducedStageSize] = {W.zmp_offset.x(), W.zmp_offset.y(), W.step_position.x(), W.step_position.y(),
+                                          W.step_time, W.hip[0], W.hip[1]};
+    for (int q = 0; q < kReducedStageSize; ++q) {
+      qp.H(ou + q, ou + q) += 2.0 * wz[q];
+      qp.lb[ou + q] = lb[kStageSize * i + kReducedToFull[q]];
+      qp.ub[ou + q] = ub[kStageSize * i + kReducedToFull[q]];
+    }
+  }
+  qp.hessian_changed = true;
+}
+
+}  // namespace dcmpc

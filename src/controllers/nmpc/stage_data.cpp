@@ -1,0 +1,104 @@
+// NmpcFormulation::set_input: the stage data of one call (xi_0, r_i, E_i) and the bounds of
+// every stage (paper eqs. (8)-(12)).
+#include "dcmpc/controllers/nmpc/formulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace dcmpc {
+
+using namespace nmpc;
+
+void NmpcFormulation::set_input(const ControllerInput& in) {
+  const bool consistent = p_.variant == NmpcVariant::kConsistent;
+  const NmpcLimits& L = p_.limits;
+  const double w = p_.omega;
+  xi0_ = in.dcm_error;
+  const HorizonReference* ref = in.horizon;
+  const int last_phase = in.phase_count - 1;
+  const double rate0 = in.control_period;  // eq. (11): one control period
+  for (int i = 0; i < H_; ++i) {
+    const bool have = ref && i < ref->length;
+    const int phase = have ? ref->phase[static_cast<size_t>(i)] : in.phase;
+    const bool current = phase == in.phase;
+    const double tau = have ? ref->time_in_phase[static_cast<size_t>(i)] : in.time_in_phase + i * p_.stage_time;
+    const double T = have ? ref->step_duration[static_cast<size_t>(i)] : in.step_duration_ref;
+    const Vec2 xi_ref = have ? ref->dcm[static_cast<size_t>(i)] : in.dcm_ref;
+    const Vec2 foot = have ? ref->foothold[static_cast<size_t>(i)] : in.support_foot;
+    if (consistent) {
+      r_[static_cast<size_t>(i)] = xi_ref - foot;
+      E_[static_cast<size_t>(i)] = std::exp(w * std::max(T - tau, 0.0));
+    } else {
+      r_[static_cast<size_t>(i)] = xi_ref;
+      E_[static_cast<size_t>(i)] = std::exp(w * (T - in.time_in_phase));
+    }
+
+    // --- bounds of stage i ---
+    const int o = kStageSize * i;
+    lb_.segment<2>(o + kStateX).setConstant(-kFree);
+    ub_.segment<2>(o + kStateX).setConstant(kFree);
+    // eq. (8): control ZMP inside the foot (and, in the current phase, inside the support region)
+    Vec2 zlo = p_.disable_ankle ? Vec2::Zero() : Vec2(-L.zmp_offset_max);
+    Vec2 zhi = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
+    if (consistent && current) {
+      zlo = zlo.cwiseMax(in.zmp_offset_min);
+      zhi = zhi.cwiseMin(in.zmp_offset_max);
+      zhi = zhi.cwiseMax(zlo);
+      // a region that misses the foot: the foot's nearest edge (the limit always holds)
+      const Vec2 zmax = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
+      zlo = zlo.cwiseMin(zmax);
+      zhi = zhi.cwiseMin(zmax);
+    }
+    lb_.segment<2>(o + kZmpX) = zlo;
+    ub_.segment<2>(o + kZmpX) = zhi;
+    // eqs. (9), (11), (12): step range and foot speed around delta_u_prev
+    Vec2 ulo = -L.step_position_change_max, uhi = L.step_position_change_max;
+    bool adjustable = !p_.disable_step_position;
+    if (consistent) adjustable = adjustable && (current ? in.step_adjustable : (phase >= 1 && phase < last_phase));
+    if (!adjustable) {
+      ulo.setZero();
+      uhi.setZero();
+    } else if (!consistent || current) {
+      // consistent: stage 0 one control period, stage i >= 1 i Delta (paper);
+      // reference (released code): stage i gets (i+1) Delta, and stage 0 also one control period.
+      const double horizon_time = consistent ? (i == 0 ? rate0 : i * p_.stage_time)
+                                             : (i == 0 ? std::min(rate0, p_.stage_time) : (i + 1) * p_.stage_time);
+      const Vec2 reach = L.foot_speed_max * horizon_time;
+      const Vec2 prev = in.previous_step_position_change;
+      ulo = ulo.cwiseMax(prev - reach);
+      uhi = uhi.cwiseMin(prev + reach);
+      for (int a = 0; a < 2; ++a)
+        if (ulo[a] > uhi[a]) ulo[a] = uhi[a] = std::clamp(prev[a], -L.step_position_change_max[a], L.step_position_change_max[a]);
+    }
+    lb_.segment<2>(o + kStepX) = ulo;
+    ub_.segment<2>(o + kStepX) = uhi;
+    // delta_b: free (penalised only)
+    lb_.segment<2>(o + kOffsetX).setConstant(-kFree);
+    ub_.segment<2>(o + kOffsetX).setConstant(kFree);
+    // eq. (10): step time range; consistent: the step cannot end before the stage's own time,
+    // and the final phase (after which the walk ends) has no step time to change.
+    double tlo = p_.disable_step_timing ? 0.0 : L.step_time_change_min;
+    double thi = p_.disable_step_timing ? 0.0 : L.step_time_change_max;
+    if (consistent) {
+      if (phase >= last_phase) tlo = thi = 0.0;
+      tlo = std::min(std::max(tlo, tau - T), thi);
+    }
+    lb_[o + kTime] = tlo;
+    ub_[o + kTime] = thi;
+    // eq. (9): hip acceleration; consistent stage 0 also within the torso's current interval
+    Vec2 hlo = p_.disable_hip ? Vec2::Zero() : Vec2(-L.hip_accel_max);
+    Vec2 hhi = p_.disable_hip ? Vec2::Zero() : Vec2(L.hip_accel_max);
+    if (consistent && i == 0) {
+      hlo = hlo.cwiseMax(in.hip_accel_min);
+      hhi = hhi.cwiseMin(in.hip_accel_max);
+      for (int a = 0; a < 2; ++a)  // empty intersection: the executable value nearest to the range
+        if (hlo[a] > hhi[a])
+          hlo[a] = hhi[a] = std::clamp(0.5 * (in.hip_accel_min[a] + in.hip_accel_max[a]),
+                                       p_.disable_hip ? 0.0 : -L.hip_accel_max[a], p_.disable_hip ? 0.0 : L.hip_accel_max[a]);
+    }
+    lb_.segment<2>(o + kHipRoll) = hlo;
+    ub_.segment<2>(o + kHipRoll) = hhi;
+  }
+}
+
+}  // namespace dcmpc

@@ -1,0 +1,71 @@
+// NmpcFormulation::fill_stagewise: the condensed sub-QP in stage-wise (optimal-control) form for
+// the Riccati backend: x_{i+1} = alpha x_i - beta c_i, stage cost from the state rows, the delta_b
+// rows (which couple x_i and u_i) and the input weights.
+#include "dcmpc/controllers/nmpc/formulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace dcmpc {
+
+using namespace nmpc;
+
+void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) const {
+  const int H = H_;
+  const NmpcWeights& W = p_.weights;
+  const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
+  const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
+  const int zmp_of_axis[2] = {kRZmpX, kRZmpY};
+  const int step_of_axis[2] = {kRStepX, kRStepY};
+  qp.horizon = H;
+  qp.x0 = xi0_;
+  const double wz[kReducedStageSize] = {W.zmp_offset.x(), W.zmp_offset.y(), W.step_position.x(), W.step_position.y(),
+                                        W.step_time, W.hip[0], W.hip[1]};
+  for (int i = 0; i < H; ++i) {
+    auto& st = qp.stage[static_cast<size_t>(i)];
+    const int o = kStageSize * i;
+    st.A = alpha_ * Eigen::Matrix2d::Identity();
+    st.B.setZero();
+    st.c.setZero();
+    for (int a = 0; a < 2; ++a) {
+      st.B(a, zmp_of_axis[a]) = -beta_;
+      st.B(a, hip_of_axis[a]) = -beta_ * k[a];
+    }
+    // state cost of x_i (i >= 1; x_0 is given), 1/2 x'(2Q)x
+    st.Q.setZero();
+    if (i > 0) st.Q.diagonal() = 2.0 * W.dcm_error;
+    st.S.setZero();
+    st.R.setZero();
+    st.q.setZero();
+    st.r.setZero();
+    for (int q = 0; q < kReducedStageSize; ++q) {
+      st.R(q, q) = 2.0 * wz[q];
+      st.lb[q] = lb_[o + kReducedToFull[q]];
+      st.ub[q] = ub_[o + kReducedToFull[q]];
+    }
+    const double EeT = stage_growth(v, i);  // shared by both axes
+    for (int a = 0; a < 2; ++a) {
+      // delta_b_{i,a} = e0 + gx x_{i,a} + rho_u . u_i   (the linearised relation); rho_u has four
+      // nonzeros (dT, p_c, hip, du of axis a): the rank-one terms touch only those entries
+      const LinearisedRelation L = linearise_relation(v, i, a, EeT);
+      const double gT = L.gT, gc = L.gc, gx = L.gx;
+      const double e0 = L.rhs - gT * L.dT_bar - gc * L.c_bar - gx * L.xi_bar;
+      const int idx[4] = {kRTime, zmp_of_axis[a], hip_of_axis[a], step_of_axis[a]};
+      const double ru[4] = {gT, gc, gc * k[a], -1.0};
+      const double Wb2 = 2.0 * W.dcm_offset[a];
+      for (int b = 0; b < 4; ++b) {
+        const double wr = Wb2 * ru[b];
+        for (int c = 0; c < 4; ++c) st.R(idx[b], idx[c]) += wr * ru[c];
+        st.r[idx[b]] += wr * e0;
+        st.S(idx[b], a) += wr * gx;
+      }
+      st.Q(a, a) += Wb2 * gx * gx;
+      st.q[a] += Wb2 * e0 * gx;
+    }
+  }
+  qp.QN.setZero();
+  qp.QN.diagonal() = 2.0 * W.dcm_error;
+  qp.qN.setZero();
+}
+
+}  // namespace dcmpc

@@ -1,0 +1,134 @@
+// The three sub-QP backends of the NMPC (sub_qp.hpp): the stage-wise QP and the Riccati active
+// set (default), the condensed QP and the dense active set, the full QP and ProxQP.
+#include "sub_qp.hpp"
+
+#include "dcmpc/controllers/nmpc/condensed_qp.hpp"
+#include "dcmpc/solvers/box_qp.hpp"
+#include "dcmpc/solvers/proxqp_backend.hpp"
+#include "../../solvers/riccati_box_qp.hpp"
+
+#include <stdexcept>
+
+namespace dcmpc {
+
+using namespace nmpc;
+
+namespace {
+
+QpStatus to_qp_status(StagewiseStatus s) {
+  switch (s) {
+    case StagewiseStatus::kSolved: return QpStatus::kSolved;
+    case StagewiseStatus::kIterationCap: return QpStatus::kIterationCap;
+    case StagewiseStatus::kInfeasible: return QpStatus::kInfeasible;
+    case StagewiseStatus::kFailed: break;
+  }
+  return QpStatus::kFailed;
+}
+
+/// Stage-wise sub-QP (fill_stagewise) solved by the Riccati active set, warm-started from the
+/// previous working set.
+class RiccatiSubQp final : public SubQp {
+ public:
+  explicit RiccatiSubQp(const NmpcFormulation& f) : z_(Eigen::VectorXd::Zero(f.reduced_variables())) {}
+  QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
+                 int max_iterations) noexcept override {
+    f.fill_stagewise(v, qp_);
+    QpStatus qs = to_qp_status(solver_.solve(qp_, max_iterations, true));
+    for (int i = 0; i < f.horizon(); ++i) z_.segment<kReducedStageSize>(kReducedStageSize * i) = solver_.u(i);
+    if (!z_.allFinite()) qs = QpStatus::kFailed;
+    if (qs == QpStatus::kSolved || qs == QpStatus::kIterationCap) f.expand(z_, v, v_next);
+    return qs;
+  }
+  int iterations() const noexcept override { return solver_.iterations(); }
+  void stage_entered_next_phase(int stage) noexcept override { solver_.copy_stage_working_set(stage, stage + 1); }
+  void reset() noexcept override { solver_.reset(); }
+
+ private:
+  NmpcStageQp qp_;
+  RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> solver_;
+  Eigen::VectorXd z_;
+};
+
+/// Condensed sub-QP (CondensedQpBuilder) solved by the dense active set.
+class CondensedSubQp final : public SubQp {
+ public:
+  CondensedSubQp(const NmpcFormulation& f, const QpSettings& settings)
+      : builder_(f), qp_(f.reduced_variables(), 0, 0), solution_(qp_.n, 0, 0), solver_(qp_.n), settings_(settings) {}
+  QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
+                 int max_iterations) noexcept override {
+    builder_.fill(f, v, qp_);
+    if (!qp_.H.allFinite() || !qp_.g.allFinite()) {
+      solution_.iterations = 0;
+      return QpStatus::kFailed;
+    }
+    settings_.max_iterations = max_iterations;
+    const QpStatus qs = solver_.solve(qp_, solution_, settings_);
+    if (qs == QpStatus::kSolved || qs == QpStatus::kIterationCap) f.expand(solution_.x, v, v_next);
+    return qs;
+  }
+  int iterations() const noexcept override { return solution_.iterations; }
+  void cold_start() noexcept override { solution_.valid = false; }
+  void reset() noexcept override {
+    solution_.valid = false;
+    solver_.reset();
+  }
+
+ private:
+  CondensedQpBuilder builder_;
+  DenseQp qp_;
+  QpSolution solution_;
+  BoxQpSolver solver_;
+  QpSettings settings_;
+};
+
+/// Full (multiple-shooting) sub-QP solved by ProxQP. The cost Hessian is constant: it is written
+/// once and ProxQP re-reads it only after a reset.
+class FullSubQp final : public SubQp {
+ public:
+  FullSubQp(const NmpcFormulation& f, const QpSettings& settings)
+      : qp_(f.variables(), f.equalities(), 0), solution_(qp_.n, qp_.n_eq, 0), solver_(qp_.n, qp_.n_eq, 0),
+        settings_(settings) {
+    f.fill_cost(qp_);
+  }
+  QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
+                 int max_iterations) noexcept override {
+    f.fill_bounds(qp_);
+    f.fill_equalities(v, qp_);
+    if (!qp_.A.allFinite() || !qp_.b.allFinite()) {
+      solution_.iterations = 0;
+      return QpStatus::kFailed;
+    }
+    solution_.x = v;
+    settings_.max_iterations = max_iterations;
+    const QpStatus qs = solver_.solve(qp_, solution_, settings_);
+    qp_.hessian_changed = false;
+    if (qs == QpStatus::kSolved || qs == QpStatus::kIterationCap) v_next = solution_.x;
+    return qs;
+  }
+  int iterations() const noexcept override { return solution_.iterations; }
+  void cold_start() noexcept override { solution_.valid = false; }
+  void reset() noexcept override {
+    solution_.valid = false;
+    solver_.reset();
+    qp_.hessian_changed = true;
+  }
+
+ private:
+  DenseQp qp_;
+  QpSolution solution_;
+  ProxQpBackend solver_;
+  QpSettings settings_;
+};
+
+}  // namespace
+
+std::unique_ptr<SubQp> make_sub_qp(QpBackend backend, const NmpcFormulation& f, const QpSettings& settings) {
+  switch (backend) {
+    case QpBackend::kRiccati: return std::make_unique<RiccatiSubQp>(f);
+    case QpBackend::kActiveSet: return std::make_unique<CondensedSubQp>(f, settings);
+    case QpBackend::kProxQp: return std::make_unique<FullSubQp>(f, settings);
+  }
+  throw std::invalid_argument("controller.qp_backend: unknown backend");
+}
+
+}  // namespace dcmpc

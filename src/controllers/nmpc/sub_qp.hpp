@@ -1,0 +1,36 @@
+#pragma once
+// One SQP iteration's sub-QP, behind one face for the three QP backends of the NMPC
+// (nmpc_controller.hpp, QpBackend). Each backend owns exactly the memory it needs (its QP, its
+// workspace, its warm start), allocated at construction. Private to the controller.
+#include "dcmpc/controllers/nmpc/formulation.hpp"
+#include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
+#include "dcmpc/solvers/qp.hpp"
+
+#include <Eigen/Core>
+#include <memory>
+
+namespace dcmpc {
+
+class SubQp {
+ public:
+  virtual ~SubQp() = default;
+  /// Builds the sub-QP of `f` linearised at the iterate v and solves it (at most max_iterations
+  /// QP iterations); the new iterate, in the full layout, goes to v_next. Never allocates (except
+  /// inside proxsuite).
+  virtual QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
+                         int max_iterations) noexcept = 0;
+  /// QP iterations of the last solve.
+  virtual int iterations() const noexcept = 0;
+  /// The SQP starts from scratch (cold start): the QP's warm-start point is no longer valid.
+  virtual void cold_start() noexcept {}
+  /// Stage `stage` has just moved into the phase stage `stage + 1` was in at the previous call:
+  /// a backend with a per-stage working set may copy it from there.
+  virtual void stage_entered_next_phase(int stage) noexcept { (void)stage; }
+  /// Forget all warm-start data.
+  virtual void reset() noexcept = 0;
+};
+
+/// The backend's sub-QP for `f`. Throws std::invalid_argument on an unknown backend.
+std::unique_ptr<SubQp> make_sub_qp(QpBackend backend, const NmpcFormulation& f, const QpSettings& settings);
+
+}  // namespace dcmpc
