@@ -82,8 +82,9 @@ def run_sweep(points: Sequence[Point], results_path: str, *, workers: Optional[i
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or not 0 <= workers <= 256):
         raise ScenarioError("workers", f"must be an integer in [0, 256] (0: in-process), got {workers!r}")
     for p in points:
-        if p.task not in TASKS:
-            raise ScenarioError("task", f"unknown sweep task {p.task!r} (one of: {', '.join(TASKS)})")
+        if p.task not in TASKS and ":" not in p.task:
+            raise ScenarioError("task", f"unknown sweep task {p.task!r} (one of: {', '.join(TASKS)}, or "
+                                "'module:function')")
     unique: Dict[str, Point] = {}
     for p in points:
         unique.setdefault(p.id, p)
