@@ -18,7 +18,7 @@ with atheris.instrument_imports(include=["dcmpc"]):
     import numpy as np
 
     from dcmpc import NMPC, ScenarioError, record_problems
-    from dcmpc.nmpc.problem import HORIZON_KEYS, INPUT_KEYS
+    from dcmpc.controllers.nmpc.problem import HORIZON_KEYS, INPUT_KEYS
 
 KEYS = list(INPUT_KEYS) + list(HORIZON_KEYS)
 PROBLEMS = record_problems({"controller": {"type": "nmpc"}, "push": {"force": [400.0, 100.0], "step": 2}},

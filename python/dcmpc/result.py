@@ -6,10 +6,11 @@ from typing import Any, Dict, List, Mapping, Optional
 
 import numpy as np
 
-from . import __version__, controllers, verdict
+from . import controllers, verdict
 from .atomic import write_json
 from .outdir import write_set
 from .scenario import Scenario
+from .version import __version__
 
 
 class Result:

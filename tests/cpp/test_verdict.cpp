@@ -76,7 +76,9 @@ TEST(Verdict, APushThatOutlastsTheWalkIsNotComplete) {
   EXPECT_FALSE(s.recovered());
   EXPECT_NEAR(s.planned_impulse.x(), 30.0 * 10.001, 1e-6);  // floor(10 / 0.001) + 1 ticks
   EXPECT_LT(s.applied_impulse.x(), 0.5 * s.planned_impulse.x());
-  if (!s.fell) EXPECT_NEAR(s.standing_time, settings.standing_time_max, 2e-3);
+  if (!s.fell) {
+    EXPECT_NEAR(s.standing_time, settings.standing_time_max, 2e-3);
+  }
 }
 
 TEST(Verdict, DisturbanceReportsPlannedImpulseAndCompletion) {
@@ -92,7 +94,9 @@ TEST(Verdict, DisturbanceReportsPlannedImpulseAndCompletion) {
   for (int k = 0; k < 20; ++k) {
     d.set_time(k * tick);
     d.force(2, k * tick);  // phase 2 = step 1
-    if (k == 0) EXPECT_TRUE(d.acting());
+    if (k == 0) {
+      EXPECT_TRUE(d.acting());
+    }
   }
   EXPECT_TRUE(d.complete());
   EXPECT_FALSE(d.acting());

@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from dcmpc import NMPC, ScenarioError, record_problems  # noqa: E402
-from dcmpc.nmpc.problem import HORIZON_KEYS, INPUT_KEYS  # noqa: E402
+from dcmpc.controllers.nmpc.problem import HORIZON_KEYS, INPUT_KEYS  # noqa: E402
 
 CAMPAIGN = float(os.environ.get("DCMPC_FUZZ_SECONDS", "0"))
 SETTINGS = settings(max_examples=40, deadline=None, database=None, suppress_health_check=list(HealthCheck))

@@ -1,4 +1,4 @@
-"""Input at the edges of floating point and of the file system (issue 16): every case ends in a
+"""Input at the edges of floating point and of the file system: every case ends in a
 one-line error naming the field and its range (exit 2 at the CLI) or in a correct result.
 
 Classes: vectors normalised without over/underflow; integers too large for a float; values

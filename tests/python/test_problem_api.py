@@ -1,4 +1,4 @@
-"""The Python problem API, ``dcmpc.NMPC(...).solve(dict)`` (dcmpc.nmpc.problem): required keys are
+"""The Python problem API, ``dcmpc.NMPC(...).solve(dict)`` (dcmpc.controllers.nmpc.problem): required keys are
 required, types and shapes are checked, every failure is a ScenarioError naming the key; numbers of
 the right type outside the contract's ranges give ``status == "invalid_input"``."""
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from dcmpc import NMPC, ScenarioError, record_problems
-from dcmpc.nmpc.problem import HORIZON_KEYS, INPUT_KEYS, core_problem
+from dcmpc.controllers.nmpc.problem import HORIZON_KEYS, INPUT_KEYS, core_problem
 
 
 @pytest.fixture(scope="module")
@@ -92,8 +92,8 @@ def test_unknown_keys_get_a_suggestion(mpc, problem):
 
 
 @pytest.mark.parametrize("key, value", [
-    ("dcm_error", [math.nan, 0.0]), ("time", math.inf), ("dcm", [10**400, 0.0]), ("time_in_step", -1.0),
-    ("tick", 0.0), ("phase", -3), ("horizon_step_duration", np.full(15, -1.0)),
+    ("dcm_error", [math.nan, 0.0]), ("time", math.inf), ("dcm", [10**400, 0.0]), ("time_in_phase", -1.0),
+    ("control_period", 0.0), ("phase", -3), ("horizon_step_duration", np.full(15, -1.0)),
 ])
 def test_numbers_outside_the_contract_are_invalid_input_not_errors(mpc, problem, key, value):
     bad = dict(problem, **{key: np.asarray(value) if isinstance(value, list) and key != "dcm" else value})
@@ -117,5 +117,5 @@ def test_a_key_with_a_newline_still_gives_one_line(mpc, problem):
     # found by fuzz/fuzz_problem.py: "problem.zmp_offset_min\n~: unknown key ..." was two lines
     exc = error(mpc, problem, **{"zmp_offset_min\n~": 0.0})
     assert "\n" not in str(exc) and "did you mean 'zmp_offset_min'?" in str(exc)
-    exc = error(mpc, problem, **{"x" * 10**6: 0.0})
-    assert len(str(exc)) < 400
+    exc = error(mpc, problem, **{"x" * 10**6: 0.0})  # the key is shortened (the valid keys are listed after it)
+    assert exc.key.endswith(" characters)") and len(exc.key) < 250 and len(str(exc)) < 1000

@@ -68,7 +68,7 @@ def test_a_failed_write_leaves_the_old_file(tmp_path, monkeypatch):
     assert os.listdir(tmp_path) == ["summary.json"]
 
 
-# ------------------------------------------------------------------ output folders (issue 16)
+# ------------------------------------------------------------------ output folders
 def test_a_rerun_without_the_figure_removes_the_old_one_and_keeps_other_files(tmp_path):
     out = tmp_path / "run"
     first = simulate({"push": {"force": [100.0, 0.0]}})

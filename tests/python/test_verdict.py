@@ -69,7 +69,7 @@ def test_a_walk_that_stepped_elsewhere_is_recovered_and_says_how_far():
 
 
 def test_the_point_foot_walk_follows_its_plan():
-    # before: COM ended at y = 1.04 m, max |DCM error| 0.21 m (issue 16)
+    # before: COM ended at y = 1.04 m, max |DCM error| 0.21 m (before the return-PD prediction)
     r = simulate(None, {"controller.type": "nmpc", "controller.preset": "point-foot", "push.force": [0.0, 0.0]})
     s = r.summary()
     assert s["recovered"]

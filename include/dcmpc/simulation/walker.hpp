@@ -8,7 +8,7 @@
 //     is at rest (|xi_err| <= rest_dcm_error and xi within rest_dcm_error of the support region
 //     spanned by both feet, i.e. capturable) and no push is acting (hold_standing), else it is
 //     extended until then, by at most standing_time_max;
-//  2. applies its disturbance for (phase(), time_in_step()) and measures the DCM and the torso
+//  2. applies its disturbance for (phase(), time_in_phase()) and measures the DCM and the torso
 //     (flywheel) angle and rate;
 //  3. update(dcm, torso_angle, torso_velocity): COM/DCM reference from the 1 kHz preview
 //     controller, DCM reference over the horizon, the controller (every control_period),
@@ -33,7 +33,7 @@ struct WalkerTargets {
   double time = 0.0;           ///< t [s]
   int phase = 0;               ///< phase index (0: initial double support)
   Support support = Support::kDouble;
-  double time_in_step = 0.0;   ///< t_s [s]
+  double time_in_phase = 0.0;   ///< t_s [s]
   double step_duration = 0.0;  ///< T_step of this phase incl. delta T [s]
   Vec2 dcm = Vec2::Zero();            ///< measured DCM (the input) [m]
   Vec2 dcm_error = Vec2::Zero();      ///< xi - xi_ref [m]
@@ -65,7 +65,7 @@ struct WalkerStats {
   double standing_time = 0.0;  ///< how long the final double support was extended [s]
   Vec2 final_dcm_error = Vec2::Zero();  ///< xi_err on the last tick [m]
   long controller_calls = 0;
-  long status_counts[4] = {0, 0, 0, 0};
+  long status_counts[kStatusCount] = {};
   double max_solve_time_us = 0.0;
   std::vector<double> phase_start_times;  ///< actual start of every phase reached [s]
 };
@@ -90,7 +90,7 @@ class Walker {
   double time() const { return static_cast<double>(k_) * settings_.tick; }
   long tick_index() const { return k_; }
   int phase() const { return phase_; }
-  double time_in_step() const { return time_in_step_; }
+  double time_in_phase() const { return time_in_phase_; }
   double step_duration() const { return step_duration_; }
   /// Tick budget of a walk: every phase may be lengthened by at most 1 s, plus 1 s and the
   /// standing time.
@@ -127,7 +127,7 @@ class Walker {
   long k_ = 0;
   CartTableState reference_;
   int phase_ = 0;
-  double time_in_step_ = 0.0;
+  double time_in_phase_ = 0.0;
   double step_duration_ = 0.0;
   ControllerOutput command_;
   Vec2 applied_step_change_ = Vec2::Zero();

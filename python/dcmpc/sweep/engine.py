@@ -174,8 +174,9 @@ def run_sweep(points: Sequence[Point], results_path: str, *, workers: Optional[i
             resume retries it) and reported in ``SweepResult.failed``.
     """
     for p in points:
-        if p.task not in TASKS:
-            raise ScenarioError("task", f"unknown sweep task {p.task!r} (one of: {', '.join(TASKS)})")
+        if p.task not in TASKS and ":" not in p.task:
+            raise ScenarioError("task", f"unknown sweep task {p.task!r} (one of: {', '.join(TASKS)}, or "
+                                "'module:function')")
     own = backend is None
     backend = backend or Backend(workers, scheduler)  # a scheduler is reached (or refused) first
     try:

@@ -38,12 +38,12 @@
 // | return_kp            | 1/s^2| 0           | [0, 1e4]      | the loop's return-to-upright PD on the torso, which it adds |
 // | return_kd            | 1/s  | 0           | [0, 1e3]      | to the hip command (0, 0: none); consistent variant: its CMP shift is predicted (docs/formulation.md §4) |
 // | disable_*            | -    | false       | bool          | ablation: bounds of that strategy set to 0 |
+#include "dcmpc/model/vec2.hpp"
+
 #include <Eigen/Core>
 #include <string>
 
 namespace dcmpc {
-
-using Vec2 = Eigen::Vector2d;
 
 enum class NmpcVariant : int { kConsistent = 0, kReference = 1 };
 

@@ -19,9 +19,10 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
-from .. import _core
-from ..errors import ScenarioError
-from ..schema import ROBOT
+from ... import _core
+from ...errors import ScenarioError
+from ...scenario import load_scenario
+from ...schema import ROBOT
 from . import config
 from .problem import core_problem
 
@@ -152,8 +153,6 @@ class NMPC:
                 setattr(p, config.DISABLE_FLAGS[name], True)
             self.scenario = None
         else:
-            from ..scenario import load_scenario
-
             table = {"type": "nmpc", "preset": preset_or_params, "disable": list(disable), "qp_backend": qp_backend,
                      **controller_keys}
             if variant is not None:
@@ -191,7 +190,7 @@ class NMPC:
 
         Raises:
             ScenarioError: a missing or unknown key, or a value of the wrong type or shape, naming
-                the key (:mod:`dcmpc.nmpc.problem`); out-of-range numbers give ``status == "invalid_input"``.
+                the key (:mod:`dcmpc.controllers.nmpc.problem`); out-of-range numbers give ``status == "invalid_input"``.
         """
         return Solution.from_core(self.controller.solve(core_problem(ctx)))
 

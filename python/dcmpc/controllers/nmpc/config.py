@@ -37,15 +37,15 @@ from typing import Any, Dict, Mapping
 
 import numpy as np
 
-from .. import _core, presets
-from ..controllers import BuildContext, ControllerType, register
-from ..fields import Choice, ChoiceSet, Float, Int, Table, Vec2
-from ..schema import ROBOT, SIMULATION
+from ... import _core, presets
+from ...fields import Choice, ChoiceSet, Float, Int, Table, Vec2
+from ...schema import ROBOT, SIMULATION
+from ..registry import BuildContext, ControllerType, register
 
 DEFAULT_PRESET = "flat-foot"
 VARIANTS = ("consistent", "reference")
 STRATEGIES = ("ankle", "hip", "step-position", "step-timing")
-#: sub-QP solvers: the condensed dense active set (default), the stage-wise Riccati active set,
+#: sub-QP solvers: the stage-wise Riccati active set (default), the condensed dense active set,
 #: ProxQP on the full sub-QP (all solve the same sub-QP; ProxQP is much slower in closed loop)
 BACKENDS = {"active-set": _core.QpBackend.active_set, "riccati": _core.QpBackend.riccati,
             "proxqp": _core.QpBackend.proxqp}
@@ -221,4 +221,6 @@ ENTRY = register(ControllerType(
     build=_build,
     underlay=underlay,
     summary=_summary,
+    parameters=parameters,
+    order=20,
 ))

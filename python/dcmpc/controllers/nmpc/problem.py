@@ -16,18 +16,18 @@ from typing import Any, Dict, Mapping
 
 import numpy as np
 
-from ..errors import ScenarioError
-from ..fields import got, real, unknown_key_error
-from ..input_limits import check_nesting
+from ...errors import ScenarioError
+from ...fields import got, real, unknown_key_error
+from ...input_limits import check_nesting
 
 NUMBER, INTEGER, BOOLEAN, VEC2 = "a number", "an integer", "true or false", "an array of 2 numbers"
 INPUT_KEYS: Dict[str, str] = {
     "time": NUMBER, "phase": INTEGER, "phase_count": INTEGER, "double_support": BOOLEAN,
-    "step_adjustable": BOOLEAN, "time_in_step": NUMBER, "step_duration_ref": NUMBER, "dcm_error": VEC2,
+    "step_adjustable": BOOLEAN, "time_in_phase": NUMBER, "step_duration_ref": NUMBER, "dcm_error": VEC2,
     "dcm": VEC2, "dcm_ref": VEC2, "support_foot": VEC2, "next_foothold": VEC2, "zmp_offset_min": VEC2,
     "zmp_offset_max": VEC2, "torso_angle": VEC2, "torso_velocity": VEC2, "hip_accel_min": VEC2,
     "hip_accel_max": VEC2, "previous_step_position_change": VEC2, "previous_step_time_change": NUMBER,
-    "tick": NUMBER,
+    "control_period": NUMBER,
 }
 #: horizon arrays (n rows, 1 <= n <= 64) and their element kind; horizon_stage_time is a number
 HORIZON_ARRAYS: Dict[str, str] = {"horizon_dcm": "rows", "horizon_foothold": "rows", "horizon_phase": INTEGER,
