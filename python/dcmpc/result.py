@@ -87,7 +87,9 @@ class Result:
         return "did not finish"
 
     def summary(self) -> Dict[str, Any]:
-        """JSON-ready summary: the C++ summary fields plus ``controller``, ``scenario`` (as resolved),
+        """JSON-ready summary: the C++ summary fields (``applied_impulse_Ns``: what the plant received)
+        plus ``nominal_impulse_Ns`` (force x duration, :meth:`Scenario.nominal_impulse`),
+        ``controller``, ``scenario`` (as resolved),
         ``scenario_file``, ``wall_time_s``, ``real_time_factor``, ``dcmpc_version``, the controller
         call statistics (``solve_time_us`` median/p99/max over the controller calls,
         ``max_sqp_iterations``, ``max_qp_iterations``) and the controller type's own fields (nmpc:
@@ -95,6 +97,7 @@ class Result:
         out: Dict[str, Any] = {"controller": self.controller}
         out.update(_plain(self.core_summary))
         out["recovered"] = bool(out["recovered"])
+        out["nominal_impulse_Ns"] = list(self.scenario.nominal_impulse())
         out.update(self.call_statistics())
         out.update(_plain(controllers.summary_fields(self.scenario.controller, self.scenario)))
         sim_time = float(self.t[-1] + self.scenario.simulation["tick"]) if len(self.t) else 0.0

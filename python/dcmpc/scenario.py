@@ -107,6 +107,18 @@ class Scenario:
         (from :attr:`raw`, so a changed ``controller.preset`` brings its own values)."""
         return load_scenario(self, overrides)
 
+    def nominal_impulse(self) -> tuple:
+        """The push's nominal impulse [N s] (x, y): force x duration for a rectangular push (what
+        the paper quotes: 470 N x 0.05 s = 23.5 N s), the profile's trapezoidal integral for a
+        profile; (0, 0) without a push. The plant receives ``applied_impulse_Ns`` (the summary):
+        a rectangular push acts for floor(duration / tick) + 1 ticks, as in the released code."""
+        if self.profile is not None:
+            return tuple(float(v) for v in self.profile.impulse())
+        if not self.has_push():
+            return (0.0, 0.0)
+        fx, fy = self.push["force"]
+        return (float(fx) * self.push["duration"], float(fy) * self.push["duration"])
+
     def has_push(self) -> bool:
         """False when the push cannot apply any force (zero force or zero duration)."""
         if self.profile is not None:
@@ -241,7 +253,7 @@ def apply_overrides(raw: Mapping[str, Any], overrides: Mapping[str, Any]) -> dic
         target = raw.setdefault(table, {})
         if not isinstance(target, dict):
             raise ScenarioError(table, f"must be a table, got {type_name(target)}")
-        if dotted == "controller.type" and target.get("type", DEFAULT_CONTROLLER) != value:
+        if dotted == "controller.type" and controllers.type_name_of(target, DEFAULT_CONTROLLER) != value:
             target.clear()
         elif dotted in ("push.force", "push.duration"):
             target.pop("profile", None)

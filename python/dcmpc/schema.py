@@ -133,8 +133,9 @@ SOLVER_FAULT_CONTROLLERS = ("nmpc", "baseline")
 TABLES = {"robot": ROBOT, "gait": GAIT, "push": PUSH, "simulation": SIMULATION, "faults": FAULTS}
 TABLE_ORDER = ("robot", "gait", "push", "controller", "simulation", "faults")
 
-#: Controller type when a scenario does not name one.
-DEFAULT_CONTROLLER = "ankle"
+#: Controller type when a scenario does not name one (and its keys imply none; see
+#: dcmpc.controllers.type_name_of): the product, the seamless NMPC.
+DEFAULT_CONTROLLER = "nmpc"
 
 #: Guards against walks that would run for many minutes or exhaust memory (not physical limits):
 #: ticks x preview samples (about 3.6 ns each on a 2020s laptop core) and bytes of the signal log.

@@ -43,7 +43,7 @@ def test_standing_on_a_flat_foot_the_dcm_may_just_reach_the_toe():
     expected = (foot[0] + 0.09 - xi0[0]) / push_gain()
     assert out["optimal"]["feasible"] and out["optimal"]["binding_axis"] == "x"
     assert out["max_force_N"] == pytest.approx(expected, rel=1e-9)
-    assert out["impulse_Ns"] == pytest.approx(out["max_force_N"] * 0.05)
+    assert out["nominal_impulse_Ns"] == pytest.approx(out["max_force_N"] * 0.05)
     assert 100.0 < expected < 400.0  # a real push, not a degenerate case
 
 

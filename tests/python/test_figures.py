@@ -53,10 +53,10 @@ def _map_records(frac):
         for t in (0.0, 0.1, 0.2, 0.3):
             c = base + 10 * t
             ceil.append({"controller": "ceiling", "direction": d, "time_s": t, "max_force_N": c / 0.05,
-                         "impulse_Ns": c, "capped": False})
+                         "nominal_impulse_Ns": c, "capped": False})
             for name, f in frac.items():
                 recs.append({"controller": name, "direction": d, "time_s": t, "max_force_N": f * c / 0.05,
-                             "impulse_Ns": f * c, "capped": name == "nmpc" and t == 0.3})
+                             "nominal_impulse_Ns": f * c, "capped": name == "nmpc" and t == 0.3})
     return recs, ceil
 
 
@@ -64,21 +64,27 @@ def test_robustness_map(tmp_path):
     recs, ceil = _map_records({"nmpc": 0.8, "baseline": 0.5})
     fr = ceiling_fractions(recs, ceil)
     assert fr["nmpc"]["+x"] == pytest.approx(0.8) and fr["baseline"]["-y"] == pytest.approx(0.5)
-    fig = robustness_map_figure(recs, ceil, paper=[{"direction": "+x", "time_s": 0.0, "impulse_Ns": 23.5,
+    fig = robustness_map_figure(recs, ceil, paper=[{"direction": "+x", "time_s": 0.0, "nominal_impulse_Ns": 23.5,
                                                     "label": "paper 23.5 N·s"}])
     texts = _texts(fig)
-    assert "max. recoverable impulse [N·s]" in texts
+    assert "max. recoverable nominal impulse F·Δt [N·s]" in texts
     secondary = [c for ax in fig.axes for c in ax.child_axes]
     assert sum("force [N]" in c.get_ylabel() for c in secondary) == 3  # right-hand force axes
-    assert any("nmpc: 80 % of ceiling" in t for t in texts) and any("baseline: 50 % of ceiling" in t for t in texts)
-    assert {"nmpc", "baseline", "theoretical ceiling", "paper"} <= set(texts)
+    shares = [t for t in texts if t.startswith("share of the ceiling")]
+    assert len(shares) == 3 and all("nmpc: 80 %" in t and "baseline: 50 %" in t for t in shares)
+    assert {"nmpc", "baseline", "theoretical ceiling", "paper's stated push (paper 23.5 N·s)"} <= set(texts)
+    # the shares sit in their own row below the curves, never over them
+    plots = [ax for ax in fig.axes if ax.get_title()]
+    boxes = [ax for ax in fig.axes if not ax.get_title() and not ax.axison]
+    assert len(plots) == 3 and len(boxes) == 3
+    assert all(b.get_position().y1 <= min(p.get_position().y0 for p in plots) for b in boxes)
     assert not any("above the ceiling" in t for t in texts)
     _saved(fig, tmp_path / "map.png")
 
 
 def test_robustness_map_flags_a_point_above_the_ceiling():
     recs, ceil = _map_records({"nmpc": 0.8})
-    bad = [dict(r, impulse_Ns=1.2 * r["impulse_Ns"] / 0.8) if r["direction"] == "+y" and r["time_s"] == 0.1 else r
+    bad = [dict(r, nominal_impulse_Ns=1.2 * r["nominal_impulse_Ns"] / 0.8) if r["direction"] == "+y" and r["time_s"] == 0.1 else r
            for r in recs]
     texts = _texts(robustness_map_figure(bad, ceil))
     assert "above the ceiling at 0.1 s" in texts
@@ -88,11 +94,11 @@ def test_robustness_map_without_ceiling(tmp_path):
     recs, _ = _map_records({"nmpc": 0.8})
     fig = robustness_map_figure(recs, None)
     texts = _texts(fig)
-    assert "theoretical ceiling" not in texts and not any("of ceiling" in t for t in texts)
+    assert "theoretical ceiling" not in texts and not any("of the ceiling" in t for t in texts)
     _saved(fig, tmp_path / "map.png")
     with pytest.raises(ValueError, match="direction"):
         robustness_map_figure([dict(recs[0], direction="+z")])
-    with pytest.raises(ValueError, match="impulse_Ns"):
+    with pytest.raises(ValueError, match="nominal_impulse_Ns"):
         robustness_map_figure([{"controller": "a", "direction": "+x", "time_s": 0.0}])
 
 

@@ -77,7 +77,7 @@ def test_api_result_is_the_edge_of_recovery(ankle_forward):
     best = out["max_force_N"]
     assert best > 0 and best % 10 == 0 and out["first_failing_force_N"] == best + 10
     assert out["direction"] == [1.0, 0.0] and out["duration_s"] == 0.05 and out["resolution_N"] == 10.0
-    assert out["impulse_Ns"] == pytest.approx(best * 0.05)
+    assert out["nominal_impulse_Ns"] == pytest.approx(best * 0.05)
     assert out["applied_impulse_Ns"] == pytest.approx(best * 0.051)  # 51 ticks
     assert out["monotone_check"] == {"forces_N": [best + 10, best + 20], "fail": [True, True], "passed": True}
     assert out["evaluations"] == len(out["trace"]) == len(lines) and out["evaluations"] <= 12
@@ -104,7 +104,7 @@ def test_cli_json_fields_for_nmpc(tmp_path, write):
                    "--resolution", "40", "--start", "160", "--disable", "step-timing")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    for key in ("max_force_N", "impulse_Ns", "applied_impulse_Ns", "controller", "preset", "variant", "disabled",
+    for key in ("max_force_N", "nominal_impulse_Ns", "applied_impulse_Ns", "controller", "preset", "variant", "disabled",
                 "resolution_N", "direction", "step", "time_s", "duration_s", "evaluations", "wall_time_s",
                 "first_failing_force_N", "monotone_check"):
         assert key in out, key
@@ -112,7 +112,7 @@ def test_cli_json_fields_for_nmpc(tmp_path, write):
                                                                                    ["step-timing"])
     assert (out["step"], out["time_s"], out["duration_s"], out["resolution_N"]) == (1, 0.2, 0.04, 40.0)
     assert out["direction"] == [0.0, -1.0] and out["max_force_N"] % 40 == 0 and out["max_force_N"] > 0
-    assert out["impulse_Ns"] == pytest.approx(out["max_force_N"] * 0.04)
+    assert out["nominal_impulse_Ns"] == pytest.approx(out["max_force_N"] * 0.04)
     assert out["applied_impulse_Ns"] == pytest.approx(out["max_force_N"] * 0.041)  # 41 ticks for 0.04 s
     assert out["scenario_file"] == path
     progress = proc.stderr.strip().splitlines()

@@ -70,12 +70,12 @@ def test_the_table_shows_the_sweep_results_it_is_built_from(quick):
 
 def test_no_controller_exceeds_the_ceiling_on_the_map(quick):
     _, _, res = quick
-    ceiling = {(c["direction"], c["time_s"]): c["impulse_Ns"] for c in res["fig4"]["ceiling"]}
+    ceiling = {(c["direction"], c["time_s"]): c["nominal_impulse_Ns"] for c in res["fig4"]["ceiling"]}
     assert len(ceiling) == 3 * len(res["plan"]["times_s"])
     checked = 0
     for r in res["fig4"]["controllers"]:
         if (r["direction"], r["time_s"]) in ceiling:
-            assert r["impulse_Ns"] <= ceiling[(r["direction"], r["time_s"])] + 1e-9, r
+            assert r["nominal_impulse_Ns"] <= ceiling[(r["direction"], r["time_s"])] + 1e-9, r
             checked += 1
     assert checked >= 18
 
@@ -92,11 +92,39 @@ def test_attribution_shares_close_and_the_fig5_presets_pick_their_strategy(quick
     assert shares["fig5-step-position"]["step_position"] > shares["fig5-ankle"]["step_position"]
 
 
-def test_existing_sweep_needs_resume_and_bad_workers_name_the_flag(quick, capsys):
+def test_the_main_job_run_twice_reuses_its_results(quick, capsys):
+    _, out, first = quick
+    capsys.readouterr()
+    assert main(["reproduce", "--quick", "--out", str(out), "--workers", "0", "--no-figures"]) == 0
+    captured = capsys.readouterr()
+    assert "continuing the run in" in captured.err and captured.out.strip() == str(out / "results.md")
+    again = json.loads((out / "results.json").read_text())
+    assert again["sweep"]["computed"] == 0 and again["sweep"]["resumed"] == first["sweep"]["points"]
+    assert again["fig4"] == first["fig4"]
+
+
+def test_another_runs_folder_is_not_mixed_in(tmp_path):
+    from dcmpc.experiments.reproduce import manifest
+
+    run = manifest.make({"quick": True, "plan": {"times": [0.0, 0.2]}})
+    assert manifest.choose_folder(str(tmp_path / "new"), run, resume=False) == (str(tmp_path / "new"), False, "")
+    old = tmp_path / "old"
+    old.mkdir()
+    manifest.write(str(old), dict(run, dcmpc_version="0.0.1"))
+    (old / "sweep.jsonl").write_text("")
+    folder, cont, why = manifest.choose_folder(str(old), run, resume=False)
+    assert folder == str(old) + "-2" and not cont and "dcmpc 0.0.1 there" in why
+    with pytest.raises(ValueError, match="another run's results"):
+        manifest.choose_folder(str(old), run, resume=True)
+    manifest.write(str(old), dict(run, settings={"quick": False, "plan": {"times": [0.0, 0.2]}}))
+    assert "quick: false there, true now" in manifest.choose_folder(str(old), run, resume=False)[2].lower()
+    manifest.write(str(old), run)
+    assert manifest.choose_folder(str(old), run, resume=False)[:2] == (str(old), True)
+
+
+def test_bad_workers_name_the_flag(quick, capsys):
     _, out, _ = quick
     capsys.readouterr()
-    assert main(["reproduce", "--quick", "--out", str(out), "--quiet"]) == 2
-    assert "pass --resume" in capsys.readouterr().err
     assert main(["reproduce", "--quick", "--out", str(out / "x"), "--workers", "-3", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "workers: must be an integer in [0, 256]" in err and "--workers" in err and "Traceback" not in err

@@ -8,6 +8,7 @@ also names the flag (:func:`flag_for`).
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import re
 import sys
@@ -31,6 +32,13 @@ class Parser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
 
     def error(self, message: str):
+        # a misspelt subcommand: "invalid choice: 'simulat' (choose from ...)" -> the closest one
+        m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)  # noqa: W605
+        if m:
+            choices = re.findall(r"'([^']*)'", m.group(2)) or [c.strip() for c in m.group(2).split(",")]
+            close = difflib.get_close_matches(m.group(1), choices, n=1, cutoff=0.5)
+            if close:
+                message += f"; did you mean {close[0]!r}?"
         raise UsageError(f"{self.prog}: error: {message}")
 
 
@@ -68,14 +76,14 @@ SIMULATE_OVERRIDES: Dict[str, Tuple[str, str]] = {
 
 MAX_PUSH_OVERRIDES: Dict[str, Tuple[str, str]] = {
     "controller": ("controller.type", "--controller"),
-    "step": ("push.step", "--step"),
-    "time": ("push.time", "--time"),
-    "duration": ("push.duration", "--duration"),
+    "push_step": ("push.step", "--push-step"),
+    "push_time": ("push.time", "--push-time"),
+    "push_duration": ("push.duration", "--push-duration"),
     **NMPC_OVERRIDES,
 }
 #: search settings (not scenario keys), for naming the flag in errors
 MAX_PUSH_SETTINGS: Dict[str, Tuple[str, str]] = {
-    "direction": ("max_push.direction", "--direction"),
+    "push_direction": ("max_push.direction", "--push-direction"),
     "resolution": ("max_push.resolution", "--resolution"),
     "start": ("max_push.start", "--start"),
     "cap": ("max_push.cap", "--cap"),
@@ -106,8 +114,8 @@ def add_scenario_and_controller(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", nargs="?", metavar="SCENARIO.toml",
                    help="scenario file (TOML); omitted: the released code's default walk and push")
     p.add_argument("--controller", metavar="{" + ",".join(names) + "}",
-                   help="controller type (default: the scenario's, else 'ankle'); a different type than the "
-                        "scenario's drops the scenario's controller keys")
+                   help="controller type (default: the scenario's, else the one its --preset names, else 'nmpc'); "
+                        "a different type than the scenario's drops the scenario's controller keys")
 
 
 def add_nmpc_flags(p: argparse.ArgumentParser) -> None:
@@ -121,13 +129,36 @@ def add_nmpc_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--qp-backend", metavar="B", help="nmpc: sub-QP solver: riccati (default), active-set or proxqp")
 
 
+def alias(p: argparse.ArgumentParser, old: str, new: str, **kwargs) -> None:
+    """An old spelling of a flag, accepted but not shown in --help (same destination)."""
+    p.add_argument(old, dest=new.lstrip("-").replace("-", "_"), help=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                   **kwargs)
+
+
+def _push_default(key: str) -> str:
+    from ..schema import PUSH
+
+    value = PUSH.fields[key].default
+    return " ".join(f"{v:g}" for v in value) if isinstance(value, tuple) else f"{value:g}"
+
+
+def add_push_timing(p: argparse.ArgumentParser) -> None:
+    """--push-step, --push-time, --push-duration (``simulate``, ``max-push`` and their twins)."""
+    p.add_argument("--push-step", type=number, metavar="K",
+                   help="step in which the push starts: 0 = the half step, 2 = 'the 2nd step', about 2.1 s into the "
+                        f"default walk (default: the scenario's, else {_push_default('step')})")
+    p.add_argument("--push-time", type=number, metavar="SECONDS",
+                   help="push start [s] after that step began (default: the scenario's, else "
+                        f"{_push_default('time')})")
+    p.add_argument("--push-duration", type=number, metavar="SECONDS",
+                   help=f"push duration [s] (default: the scenario's, else {_push_default('duration')})")
+
+
 def add_push_flags(p: argparse.ArgumentParser) -> None:
     """The walk's push: --push-force/-duration/-step/-time/-profile (``simulate`` and its twins)."""
-    p.add_argument("--push-force", nargs=2, type=number, metavar=("FX", "FY"), help="push force [N]")
-    p.add_argument("--push-duration", type=number, metavar="S", help="push duration [s]")
-    p.add_argument("--push-step", type=number, metavar="K",
-                   help="step in which the push starts (0 = the half step, 2 = 'the 2nd step' at 2.1 s)")
-    p.add_argument("--push-time", type=number, metavar="S", help="push start, seconds after that step began")
+    p.add_argument("--push-force", nargs=2, type=number, metavar=("FX", "FY"),
+                   help=f"push force [N] (default: the scenario's, else {_push_default('force')})")
+    add_push_timing(p)
     p.add_argument("--push-profile", metavar="CSV",
                    help="force profile time,fx,fy (s since push start, N) instead of --push-force/--push-duration")
 
@@ -141,24 +172,40 @@ def check_push_flags(args: argparse.Namespace, prog: str) -> None:
 def add_max_push_search(p: argparse.ArgumentParser) -> None:
     """The push-search flags of ``max-push`` and its twins (direction, timing, grid)."""
     add_scenario_and_controller(p)
-    p.add_argument("--direction", nargs=2, type=number, metavar=("DX", "DY"), default=[1.0, 0.0],
-                   help="push direction, normalised (default: 1 0, forward)")
-    p.add_argument("--step", type=number, metavar="K", help="step in which the push starts (default: the scenario's)")
-    p.add_argument("--time", type=number, metavar="S", help="push start [s] after that step began (default: the "
-                   "scenario's)")
-    p.add_argument("--duration", type=number, metavar="S", help="push duration [s] (default: the scenario's, 0.05)")
+    p.add_argument("--push-direction", nargs=2, type=number, metavar=("DX", "DY"), default=[1.0, 0.0],
+                   help="push direction, normalised (default: 1 0, forward; 0 1 pushes toward +y, left)")
+    add_push_timing(p)
+    alias(p, "--direction", "--push-direction", nargs=2, type=number, metavar=("DX", "DY"))
+    alias(p, "--step", "--push-step", type=number)
+    alias(p, "--time", "--push-time", type=number)
+    alias(p, "--duration", "--push-duration", type=number)
     add_nmpc_flags(p)
-    p.add_argument("--resolution", type=number, default=10.0, metavar="N",
-                   help="force grid step [N] (default: %(default)s)")
-    p.add_argument("--start", type=number, default=80.0, metavar="N",
-                   help="first force of the doubling bracket [N] (default: %(default)s)")
-    p.add_argument("--cap", type=number, default=5000.0, metavar="N",
-                   help="largest force tried [N] (default: %(default)s)")
+    p.add_argument("--resolution", type=number, default=10.0, metavar="NEWTONS",
+                   help="force grid step [N] (default: %(default)s N)")
+    p.add_argument("--start", type=number, default=80.0, metavar="NEWTONS",
+                   help="first force of the doubling bracket [N] (default: %(default)s N)")
+    p.add_argument("--cap", type=number, default=5000.0, metavar="NEWTONS",
+                   help="largest force tried [N] (default: %(default)s N)")
     p.add_argument("--no-monotone-check", action="store_true", help="skip the extra walk at max + 2 resolution")
     p.add_argument("--jobs", type=number, default=1, metavar="N",
                    help="walks at the same time (threads): fewer rounds, more walks (default: %(default)s)")
+    p.add_argument("--out", metavar="FILE.json", help="also write the JSON result to this file")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(overrides={**MAX_PUSH_OVERRIDES, **MAX_PUSH_SETTINGS})
+
+
+def write_json_out(path: Optional[str], data: dict, prog: str) -> None:
+    """--out FILE.json: the printed JSON also to a file (atomically), or a usage error naming --out."""
+    if path is None:
+        return
+    from ..atomic import write_json
+
+    if not str(path).strip():
+        raise UsageError(f"{prog}: error: --out: must be a file path, got ''")
+    try:
+        write_json(path, data)
+    except OSError as exc:
+        raise UsageError(f"{prog}: error: --out: cannot write {path}: {exc.strerror or exc}") from exc
 
 
 def check_int(key: str, value, lo: int, hi: int) -> None:
@@ -195,8 +242,9 @@ def summary_line(result) -> str:
     """One line about a walk: controller, outcome, max DCM error, the push, time walked."""
     s = result.summary()
     ix, iy = s["applied_impulse_Ns"]
-    push = (f"push ({ix:.2f}, {iy:.2f}) N·s from {s['push_start_time_s']:.3f} s" if s["push_start_time_s"] is not None
-            else "no push applied")
+    nx, ny = s.get("nominal_impulse_Ns", (ix, iy))
+    push = (f"push from {s['push_start_time_s']:.3f} s, nominal impulse ({nx:.2f}, {ny:.2f}) N·s, applied "
+            f"({ix:.2f}, {iy:.2f}) N·s" if s["push_start_time_s"] is not None else "no push applied")
     nmpc = ""
     if "preset" in s:
         off = f", disabled {'/'.join(s['disabled'])}" if s["disabled"] else ""

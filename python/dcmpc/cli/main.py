@@ -7,6 +7,7 @@ tracebacks.
 from __future__ import annotations
 
 import argparse
+import difflib
 import importlib
 import os
 import pkgutil
@@ -43,13 +44,60 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _subparser(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.ArgumentParser:
+    """The (sub-)parser that parsed the command's arguments (also ``fullbody simulate``)."""
+    p = parser
+    for dest in ("command", "fullbody_command"):
+        sub = next((a for a in p._actions if isinstance(a, argparse._SubParsersAction)), None)
+        name = getattr(args, dest, None)
+        if sub is None or name is None or name not in sub.choices:
+            break
+        p = sub.choices[name]
+    return p
+
+
+def _unrecognized(parser: argparse.ArgumentParser, args: argparse.Namespace, extras: List[str]) -> str:
+    """The error for arguments no option took, with the closest flag for a misspelt one."""
+    p = _subparser(parser, args)
+    flags = [s for a in p._actions for s in a.option_strings if a.help is not argparse.SUPPRESS]
+    hints = []
+    for e in extras:
+        if e.startswith("-"):
+            close = difflib.get_close_matches(e.split("=", 1)[0], flags, n=1, cutoff=0.6)
+            if close:
+                hints.append(f"did you mean {close[0]}?")
+    return (f"{p.prog}: error: unrecognized arguments: {' '.join(extras)}" + (f" ({'; '.join(hints)})" if hints else ""))
+
+
+def _looks_like_number(text) -> bool:
+    try:
+        float(text)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
+def parse(argv: Sequence[str]) -> argparse.Namespace:
+    """Parse the command line: unknown flags get the closest known one suggested, and a number is
+    never taken for the scenario file (``--push-forse 300 0`` names the misspelt flag)."""
+    parser = build_parser()
+    args, extras = parser.parse_known_args(argv)
+    if extras:
+        raise UsageError(_unrecognized(parser, args, extras))
+    scenario = getattr(args, "scenario", None)
+    if scenario is not None and _looks_like_number(scenario):
+        raise UsageError(f"{_subparser(parser, args).prog}: error: SCENARIO.toml: got the number {scenario!r}, not a "
+                         "scenario file (is a flag before it misspelt or missing a value?)")
+    return args
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the command line; returns the exit code (the console script exits with it)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     args = None
     try:
-        args = build_parser().parse_args(argv)
+        args = parse(argv)
         if args.command is None:
             names = ", ".join(c.NAME for c in commands())
             raise UsageError(f"dcmpc: error: missing command (one of: {names}); see dcmpc --help")

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import argparse
 
-from .arguments import EXIT_OK, MAX_PUSH_OVERRIDES, add_max_push_search, json_lines, overrides, progress_printer
+from .arguments import (EXIT_OK, MAX_PUSH_OVERRIDES, add_max_push_search, json_lines, overrides, progress_printer,
+                        write_json_out)
 
 NAME = "max-push"
 ORDER = 30
@@ -20,11 +21,13 @@ def search(args: argparse.Namespace, **kwargs) -> dict:
     from ..experiments.max_push import max_push
 
     kwargs.setdefault("jobs", args.jobs)
-    return max_push(args.scenario, overrides(args, MAX_PUSH_OVERRIDES), direction=args.direction,
+    return max_push(args.scenario, overrides(args, MAX_PUSH_OVERRIDES), direction=args.push_direction,
                     resolution=args.resolution, start=args.start, cap=args.cap,
                     check_monotone=not args.no_monotone_check, progress=progress_printer(args.quiet), **kwargs)
 
 
 def run(args: argparse.Namespace) -> int:
-    print(json_lines(search(args)))
+    out = search(args)
+    write_json_out(args.out, out, "dcmpc max-push")
+    print(json_lines(out))
     return EXIT_OK

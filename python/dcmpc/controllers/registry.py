@@ -132,8 +132,25 @@ def parse_table(raw: Any, default_type: str) -> dict:
 
 
 def type_name_of(raw: Mapping[str, Any], default_type: str) -> str:
-    """The validated ``controller.type`` of a raw ``[controller]`` table."""
-    return type_field(default_type).parse(raw.get("type", default_type), "controller.type")
+    """The validated ``controller.type`` of a raw ``[controller]`` table. Without a ``type``, the
+    table's keys imply it: the default type when it has every key given (and the preset, if one is
+    given, is one of its presets), else the one type that has (``preset = "baseline-flat-foot"``
+    means baseline); with no such type, the default (its validation then names the key)."""
+    if "type" in raw:
+        return type_field(default_type).parse(raw["type"], "controller.type")
+    types = controller_types()
+
+    def fits(entry: ControllerType) -> bool:
+        if not all(k in entry.names() for k in raw):
+            return False
+        if "preset" not in raw:
+            return True
+        return raw["preset"] in getattr(entry.keys.get("preset"), "choices", ())
+
+    if default_type in types and fits(types[default_type]):
+        return default_type
+    fitting = [name for name, entry in types.items() if fits(entry)]
+    return fitting[0] if len(fitting) == 1 else default_type
 
 
 def underlay(raw_tables: Mapping[str, Any], default_type: str) -> Dict[str, dict]:

@@ -23,11 +23,20 @@ recursion into a telescoping sum: over a window [t_0, t_1]
 
     A = Σ (1 − e^{−ωh}) e^{−ω(t_k − t_0)} p_c,k                  ankle (control ZMP)
     H = Σ (1 − e^{−ωh}) e^{−ω(t_k − t_0)} (p_k − zmp_k)          hip (CMP shift J θ''/(m g), as applied)
-    S = Σ_touchdowns e^{−ω(t_td − t_0)} δu                        step position
+    F = Σ_touchdowns e^{−ω(t_td − t_0)} δu  (the footholds), split as
+        S = Σ_touchdowns e^{−ω(t_td^nom − t_0)} δu                step position: δu as if it
+                                                                   landed on the nominal schedule
+        L = F − S                                                 the step time's leverage on δu
     M = Σ (1 − e^{−ωh}) e^{−ω(t_k − t_0)} (u_k − z_k),  split as
         P = the same sum with (u − z) of the unpushed walk at the same (phase, time in phase)
-        T = M − P                                                 step timing (δT)
+        T = M − P + L                                             step timing (δT)
     R = e^{−ω(t_1 − t_0)} e(t_1)                                  residual: error left at t_1 (≈ δb)
+
+(t_td^nom: when the same step starts in the unpushed walk). A touchdown that comes earlier than
+planned makes its δu act sooner, i.e. with a larger discount factor: that gain is the step time's
+doing, so it is credited to step timing. Walking in place the footholds do not move with the step
+time at all, and this is the only way an earlier step helps; with δT ≡ 0 every touchdown is on the
+nominal schedule and L = 0 exactly.
 
 Every term is in metres of DCM error referred to the push start (what an instantaneous DCM shift
 at t_0 would have to be to have the same effect); the left side is the disturbance to correct.
@@ -167,7 +176,7 @@ def _window(result: "Result", window_s: Optional[float]) -> Dict[str, Any]:
 
 
 def _terms(result: "Result", k0: int, k1: int, omega: float, nominal_mismatch: Dict[str, np.ndarray],
-           mismatch: Dict[str, np.ndarray]) -> Dict[str, Dict[str, float]]:
+           mismatch: Dict[str, np.ndarray], nominal_starts: np.ndarray) -> Dict[str, Dict[str, float]]:
     h = result.scenario.simulation["tick"]
     m = result.scenario.robot["mass"]
     t = result.t
@@ -177,6 +186,11 @@ def _terms(result: "Result", k0: int, k1: int, omega: float, nominal_mismatch: D
     lever = (1.0 - math.exp(-omega * h)) * disc[ks]
     td = np.flatnonzero(np.diff(phase) != 0) + 1
     td = td[(td > k0) & (td <= k1)]
+    # the discount each touchdown would have had on the unpushed walk's schedule (same phase)
+    td_phase = phase[td].astype(int)
+    t_nom = np.where(td_phase < len(nominal_starts), nominal_starts[np.minimum(td_phase, len(nominal_starts) - 1)],
+                     t[td])
+    disc_nom = np.exp(-omega * (t_nom - t[k0]))
     out = {}
     for ax in AXES:
         pc = result["zmp_offset_" + ax]
@@ -185,12 +199,13 @@ def _terms(result: "Result", k0: int, k1: int, omega: float, nominal_mismatch: D
         err = result["dcm_error_" + ax]
         kick = result["push_force_" + ax] / m * (1.5 * h * h + h / omega)
         mis = float(np.sum(lever * mismatch[ax][ks]))
+        du = result["step_position_change_" + ax][td - 1]
         pattern = float(np.sum(lever * nominal_mismatch[ax][ks]))
         d = {
             "ankle": float(np.sum(lever * pc[ks])),
             "hip": float(np.sum(lever * (cmp[ks] - zmp[ks]))),
-            "step_position": float(np.sum(disc[td] * result["step_position_change_" + ax][td - 1])),
-            "step_timing": mis - pattern,
+            "step_position": float(np.sum(disc_nom * du)),
+            "step_timing": mis - pattern + float(np.sum((disc[td] - disc_nom) * du)),
             "residual": float(disc[k1] * err[k1]),
             "pattern": pattern,
         }
@@ -239,7 +254,8 @@ def attribute(result: "Result", *, window_s: Optional[float] = None, axis: Optio
         _check_nominal(result, nominal)
     mismatch = _pattern_mismatch(result, omega, h)
     nominal_mismatch = _lookup_nominal(result, nominal, _pattern_mismatch(nominal, omega, h))
-    per_axis = _terms(result, win["k0"], win["k1"], omega, nominal_mismatch, mismatch)
+    nominal_starts = np.asarray(nominal.core_summary["phase_start_times_s"], dtype=float)
+    per_axis = _terms(result, win["k0"], win["k1"], omega, nominal_mismatch, mismatch, nominal_starts)
 
     if axis is None:
         ix, iy = result.core_summary.get("applied_impulse_Ns", (0.0, 0.0))

@@ -17,7 +17,7 @@ acceleration, every later foothold and every later step duration.
 * Step durations enter nonlinearly: a grid of ``time_grid`` s over the pushed and the next step, then
   coordinate sweeps over every step's duration at ``time_tolerance`` s (1 tick by default).
 
-``impulse_Ns`` = ``max_force_N`` x ``duration`` (the paper's convention, as max_push).
+``nominal_impulse_Ns`` = ``max_force_N`` x ``duration`` (the paper's convention, as max_push).
 """
 from __future__ import annotations
 
@@ -420,7 +420,7 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
             ``terminal_margin`` (m, 0, [0, 100]): slack on the final capture region.
 
     Returns:
-        JSON-ready dict: ``max_force_N``, ``impulse_Ns``, ``direction``, ``step``, ``time_s``,
+        JSON-ready dict: ``max_force_N``, ``nominal_impulse_Ns``, ``direction``, ``step``, ``time_s``,
         ``duration_s``, ``method``, ``wall_time_s``, ``optimal`` (``feasible``, ``step_durations_s``,
         ``step_time_changes_s``, ``binding_axis``, ``capacity_m`` per axis, ``step_position_change_range_m``,
         ``horizon_s``), ``timings_evaluated``, ``coordinate_sweeps``, ``hip_lp_pairs``, ``limits_from``,
@@ -529,7 +529,7 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
                "horizon_s": r["horizon_s"], "hip_lp_variables": hip_vars[0]}
     return {
         "max_force_N": float(force),
-        "impulse_Ns": float(force * duration),
+        "nominal_impulse_Ns": float(force * duration),
         "direction": [unit[0], unit[1]],
         "step": base.push["step"],
         "time_s": base.push["time"],

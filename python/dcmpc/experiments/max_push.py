@@ -17,7 +17,7 @@ more walk at max + 2 resolution must fail too (``monotone_check``). Typical cost
 (a failing walk stops at the fall, so it is shorter); ``jobs`` > 1 runs that many walks per round
 in threads (fewer rounds, somewhat more walks).
 
-``impulse_Ns`` = ``max_force_N`` x ``duration`` (the paper's convention: 470 N x 0.05 s = 23.5 N s);
+``nominal_impulse_Ns`` = ``max_force_N`` x ``duration`` (the paper's convention: 470 N x 0.05 s = 23.5 N s);
 ``applied_impulse_Ns`` is what the loop applied at that force (the push lasts 51 ticks for 0.05 s).
 """
 from __future__ import annotations
@@ -138,7 +138,7 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
             the full-body search passes its MuJoCo walk).
 
     Returns:
-        JSON-ready dict: ``max_force_N``, ``impulse_Ns``, ``applied_impulse_Ns``,
+        JSON-ready dict: ``max_force_N``, ``nominal_impulse_Ns``, ``applied_impulse_Ns``,
         ``first_failing_force_N``, ``capped``, ``controller``, ``preset``, ``variant``,
         ``disabled``, ``resolution_N``, ``direction``, ``step``, ``time_s``, ``duration_s``,
         ``evaluations``, ``wall_time_s``, ``monotone_check``, ``trace`` ([force N, recovered] in
@@ -210,7 +210,7 @@ def max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = N
     nmpc = ctrl["type"] == "nmpc"
     return {
         "max_force_N": best * res,
-        "impulse_Ns": best * res * duration,
+        "nominal_impulse_Ns": best * res * duration,
         "applied_impulse_Ns": walks[best]["applied_impulse_Ns"] if best in walks else 0.0,
         "first_failing_force_N": None if search.capped else search.first_failing * res,
         "capped": search.capped,

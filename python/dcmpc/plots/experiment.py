@@ -76,7 +76,8 @@ def experiment_figure(result: "Result", *, title: Optional[str] = None,
     if len(on):
         k = on[np.argmax(f[on])]
         ix, iy = result.core_summary["applied_impulse_Ns"]
-        rows[0].annotate(f"peak {f[k]:.1f} N, {h * (on[-1] - on[0] + 1):.3f} s with F > 0, {np.hypot(ix, iy):.1f} N·s",
+        rows[0].annotate(f"peak {f[k]:.1f} N, {h * (on[-1] - on[0] + 1):.3f} s with F > 0, applied impulse "
+                         f"{np.hypot(ix, iy):.1f} N·s",
                          (t[k], f[k]), xytext=(12, -4), textcoords="offset points", fontsize=8.5, va="top")
     rows[0].set_ylabel("push force [N]", fontsize=9.5)
     for ax, (cx, cy, label) in zip(rows[1:4], [("dcm_error_x", "dcm_error_y", "DCM error ξ_err [m]"),

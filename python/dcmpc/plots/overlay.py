@@ -89,8 +89,8 @@ def overlay_figure(runs: Runs, *, time_window: Optional[Tuple[float, float]] = N
     handles = [Line2D([], [], color=RUN_COLOURS[k % len(RUN_COLOURS)], lw=1.8,
                       label=f"{label} ({r.outcome()}, max |ξ_err| {100 * r.core_summary['max_dcm_error_m']:.1f} cm)")
                for k, (label, r) in enumerate(items)]
-    handles += [Patch(color=style.LEFT_FOOT, alpha=0.5, label=f"left support ({items[0][0]})"),
-                Patch(color=style.RIGHT_FOOT, alpha=0.5, label=f"right support ({items[0][0]})")]
+    handles += [Patch(color=style.LEFT_FOOT, alpha=0.5, label=f"left-foot support (phases of the '{items[0][0]}' run)"),
+                Patch(color=style.RIGHT_FOOT, alpha=0.5, label=f"right-foot support (phases of the '{items[0][0]}' run)")]
     if push:
         handles.append(Patch(color=style.PUSH, alpha=0.3, label="push"))
     fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8.5, frameon=False)

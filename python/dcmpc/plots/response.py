@@ -81,14 +81,24 @@ def _push_text(result: "Result") -> str:
     if not sc.has_push():
         return "no push"
     if sc.profile is not None:
-        ix, iy = sc.profile.impulse()
-        return f"profile push (peak {sc.profile.peak():.0f} N, {math.hypot(ix, iy):.1f} N·s) at {when}"
+        ix, iy = sc.nominal_impulse()
+        return f"profile push (peak {sc.profile.peak():.0f} N, nominal impulse {math.hypot(ix, iy):.1f} N·s) at {when}"
     fx, fy = p["force"]
-    return f"push ({fx:g}, {fy:g}) N for {p['duration']:g} s at {when}"
+    ix, iy = sc.nominal_impulse()
+    return f"push ({fx:g}, {fy:g}) N for {p['duration']:g} s (nominal impulse {math.hypot(ix, iy):.1f} N·s) at {when}"
+
+
+def _plant_text(result: "Result") -> str:
+    """The simulated plant: the LIPFM, or what a full-body run says it was (MuJoCo and its model)."""
+    plant = result.core_summary.get("plant")
+    if not plant:
+        return "LIPFM"
+    model = result.core_summary.get("model") or result.core_summary.get("robot")
+    return "MuJoCo full body" + (f" ({model})" if model else "") if "mujoco" in str(plant).lower() else str(plant)
 
 
 def _title(result: "Result") -> str:
-    return (f"controller '{result.controller}' · {_push_text(result)} · {result.outcome()} "
+    return (f"{_plant_text(result)} · controller '{result.controller}' · {_push_text(result)} · {result.outcome()} "
             f"(max |ξ_err| = {100 * result.core_summary['max_dcm_error_m']:.1f} cm)")
 
 
@@ -236,13 +246,15 @@ def _top_view(result: "Result", ax) -> None:
             tail = tip - 0.16 * direction
             ax.add_patch(FancyArrowPatch(tuple(tail), tuple(tip), arrowstyle="-|>", mutation_scale=18,
                                          color=style.PUSH, lw=2.2, zorder=7))
+            nx, ny = result.scenario.nominal_impulse()
             ix, iy = result.core_summary["applied_impulse_Ns"]
             ax.update_datalim([tuple(tail)])
             # label beside the middle of the arrow (perpendicular to it), so it never covers the arrow
             normal = np.array([-direction[1], direction[0]])
             if normal[1] < 0 or (normal[1] == 0 and normal[0] < 0):
                 normal = -normal
-            ax.annotate(f"push at {push_start:.2f} s\n{math.hypot(ix, iy):.1f} N·s", xy=tuple(0.5 * (tail + tip)),
+            ax.annotate(f"push at {push_start:.2f} s\nnominal {math.hypot(nx, ny):.1f} N·s\n"
+                        f"applied {math.hypot(ix, iy):.2f} N·s", xy=tuple(0.5 * (tail + tip)),
                         xytext=tuple(10 * normal), textcoords="offset points",
                         ha="center" if abs(normal[0]) < 0.4 else ("left" if normal[0] > 0 else "right"),
                         va="bottom" if normal[1] > 0.4 else "center", color=style.PUSH, fontsize=9, zorder=8,

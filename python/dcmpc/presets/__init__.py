@@ -40,7 +40,7 @@ TABLE_I_ORDER = ("flat-foot", "point-foot", "fig5-ankle", "fig5-hip", "fig5-step
 DEFAULT_CONTROLLER_TYPE = "nmpc"
 
 #: Tables a preset may contain.
-PRESET_TABLES = ("robot", "controller", "simulation")
+PRESET_TABLES = ("robot", "gait", "controller", "simulation")
 
 
 @dataclass(frozen=True)
@@ -120,7 +120,7 @@ def read(name: str) -> PresetFile:
     for key, value in raw.items():
         if key not in PRESET_TABLES:
             raise ScenarioError(f"{p}: {key}", "a preset may only contain description, controller_type, " + ", ".join(
-                f"[{t}]" for t in PRESET_TABLES) + " (gait and push belong to the scenario)")
+                f"[{t}]" for t in PRESET_TABLES) + " (the push belongs to the scenario)")
         if not isinstance(value, dict):
             raise ScenarioError(f"{p}: {key}", f"must be a table, got {got(value)}")
     return PresetFile(name, description, p, raw, controller_type)

@@ -28,7 +28,7 @@ from typing import Any, Dict, Mapping
 
 from ... import _core, presets
 from ...fields import Choice, Float, Table
-from ...schema import ROBOT, SIMULATION
+from ...schema import GAIT, ROBOT, SIMULATION
 from ..nmpc import config as nmpc_config
 from ..registry import ControllerType, register
 
@@ -67,7 +67,7 @@ _PRESET_CONTROLLER = Table("controller", {k: f for k, f in KEYS.items() if k != 
 def load_preset(name: str) -> presets.PresetFile:
     """Read and validate one packaged baseline preset (errors name the file)."""
     return presets.load_for(name, NAME, ("type", "preset"),
-                            {"robot": ROBOT, "simulation": SIMULATION, "controller": _PRESET_CONTROLLER})
+                            {"robot": ROBOT, "gait": GAIT, "simulation": SIMULATION, "controller": _PRESET_CONTROLLER})
 
 
 def underlay(raw: Mapping[str, Any]) -> Dict[str, dict]:

@@ -40,7 +40,7 @@ import numpy as np
 from ... import _core, presets
 from ...errors import ScenarioError
 from ...fields import Choice, ChoiceSet, Float, Int, Table, Vec2, fmt_number
-from ...schema import ROBOT, SIMULATION
+from ...schema import GAIT, ROBOT, SIMULATION
 from ..registry import BuildContext, ControllerType, register
 
 DEFAULT_PRESET = "flat-foot"
@@ -112,7 +112,7 @@ _PRESET_CONTROLLER = Table("controller", {k: f for k, f in KEYS.items() if k not
 def load_preset(name: str) -> presets.PresetFile:
     """Read and validate one packaged preset (same schema as scenarios; errors name the file)."""
     return presets.load_for(name, "nmpc", ("type", "preset", "variant"),
-                            {"robot": ROBOT, "simulation": SIMULATION, "controller": _PRESET_CONTROLLER})
+                            {"robot": ROBOT, "gait": GAIT, "simulation": SIMULATION, "controller": _PRESET_CONTROLLER})
 
 
 def underlay(raw: Mapping[str, Any]) -> Dict[str, dict]:

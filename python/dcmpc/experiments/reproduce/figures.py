@@ -27,9 +27,9 @@ def make_figures(out_dir: str, results: Mapping[str, Any], walks: Mapping[str, A
                                        time_window=(1.6, 4.6)).items():
         files[f"Fig. 3(a) animation ({kind})"] = os.path.basename(path)
     # the paper's Fig. 4 curves exist only as a plot: its stated pushes are marked instead
-    paper = [{"direction": "+x", "time_s": 0.0, "impulse_Ns": value("forward_push_Ns"), "label": "paper Fig. 3(a)"},
-             {"direction": "+y", "time_s": 0.0, "impulse_Ns": value("side_push_Ns"), "label": "paper Fig. 3(b)"},
-             {"direction": "-y", "time_s": 0.0, "impulse_Ns": value("side_push_Ns"), "label": "paper Fig. 3(b)"}]
+    paper = [{"direction": "+x", "time_s": 0.0, "nominal_impulse_Ns": value("forward_push_Ns"), "label": "Fig. 3(a)"},
+             {"direction": "+y", "time_s": 0.0, "nominal_impulse_Ns": value("side_push_Ns"), "label": "Fig. 3(b)"},
+             {"direction": "-y", "time_s": 0.0, "nominal_impulse_Ns": value("side_push_Ns"), "label": "Fig. 3(b)"}]
     fig4 = results["fig4"]
     put("Fig. 4 max push vs timing, with the ceiling",
         robustness_map_figure(fig4["controllers"], fig4["ceiling"], duration_s=results["plan"]["duration_s"],

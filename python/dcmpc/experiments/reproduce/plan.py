@@ -7,7 +7,7 @@ point foot (Fig. 6: the push at 0.4 s of the 2nd step is t = 2.199 s, i.e. 0.6 s
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from ...sweep import Point
@@ -42,6 +42,10 @@ class Plan:
     resolution: float = 10.0
     duration: float = PUSH_DURATION_S
     attribution_fraction: float = 0.9        # attribution runs push at this fraction of the max push
+
+    def settings(self) -> Dict[str, Any]:
+        """The grid as JSON data (for the run's manifest)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     # -- points ---------------------------------------------------------------------------------
     def map_points(self) -> List[Point]:
@@ -101,9 +105,10 @@ class Plan:
 
 
 def make_plan(quick: bool) -> Plan:
-    if quick:
-        return Plan(quick=True, times=(0.0, 0.3), map_controllers=("nmpc", "baseline", "ankle", "nmpc-reference"),
-                    reference_times=(0.0,), ablation_times=(0.0,), point_foot_times=(0.4,),
+    if quick:  # four timings (a curve, not a line), every map controller on the same ones
+        times = (0.0, 0.2, 0.4, 0.6)
+        return Plan(quick=True, times=times, map_controllers=("nmpc", "baseline", "ankle", "nmpc-reference"),
+                    reference_times=times, ablation_times=(0.0,), point_foot_times=(0.4,),
                     attribution_controllers=("nmpc",))
     times = tuple(round(0.1 * k, 1) for k in range(7))
     return Plan(quick=False, times=times, map_controllers=tuple(CONTROLLERS), reference_times=times,

@@ -18,7 +18,10 @@ def _row(quantity: str, paper_key: Optional[str], ours: Optional[float], unit: s
          paper: Optional[float] = None) -> Dict[str, Any]:
     ref = value(paper_key) if paper_key else paper
     diff = None if ours is None or ref is None else ours - ref
-    pct = None if diff is None or not ref else 100.0 * diff / abs(ref)
+    # a quantity that is itself a percentage differs in percentage points, not in percent of it
+    pct = None if diff is None or not ref or unit == "%" else 100.0 * diff / abs(ref)
+    if unit == "%" and diff is not None:
+        note = "; ".join(filter(None, [note, "ours − paper in percentage points"]))
     return {"quantity": quantity, "paper": ref, "ours": ours, "difference": diff, "difference_pct": pct,
             "unit": unit, "paper_source": PAPER[paper_key][2] if paper_key else "", "note": note}
 
@@ -29,20 +32,20 @@ def comparisons(results: Dict[str, Any]) -> List[Dict[str, Any]]:
     for variant, label in (("nmpc", "consistent"), ("nmpc-reference", "reference")):
         fwd = _max(results, variant, "+x", 0.0)
         rows.append(_row(f"max forward push, 2nd step start ({label})", "forward_push_Ns",
-                         fwd and fwd["impulse_Ns"], "N s", "paper: the Fig. 3(a) push, used as the maximum in Sec. IV-B"))
+                         fwd and fwd["nominal_impulse_Ns"], "N s", "paper: the Fig. 3(a) push, used as the maximum in Sec. IV-B"))
         for d in ("+y", "-y"):
             side = _max(results, variant, d, 0.0)
             rows.append(_row(f"max side push {d}, 2nd step start ({label})", "side_push_Ns",
-                             side and side["impulse_Ns"], "N s", "paper: the Fig. 3(b) push (direction not stated)"))
+                             side and side["nominal_impulse_Ns"], "N s", "paper: the Fig. 3(b) push (direction not stated)"))
         no_dt = _max(results, f"{variant} no step-timing", "+x", 0.0)
         rows.append(_row(f"max forward push without step timing ({label})", "no_step_timing_Ns",
-                         no_dt and no_dt["impulse_Ns"], "N s"))
-        change = (100.0 * (no_dt["impulse_Ns"] - fwd["impulse_Ns"]) / fwd["impulse_Ns"]
-                  if fwd and no_dt and fwd["impulse_Ns"] else None)
+                         no_dt and no_dt["nominal_impulse_Ns"], "N s"))
+        change = (100.0 * (no_dt["nominal_impulse_Ns"] - fwd["nominal_impulse_Ns"]) / fwd["nominal_impulse_Ns"]
+                  if fwd and no_dt and fwd["nominal_impulse_Ns"] else None)
         rows.append(_row(f"loss without step timing ({label})", "no_step_timing_change_pct", change, "%"))
     pf = [r for r in results.get("point_foot", []) if abs(r["time_s"] - 0.4) < 1e-9]
     rows.append(_row("point foot: max push at 0.4 s of the 2nd step", "point_foot_Ns",
-                     pf[0]["impulse_Ns"] if pf else None, "N s", "paper: the Fig. 6 push (stated as recovered)"))
+                     pf[0]["nominal_impulse_Ns"] if pf else None, "N s", "paper: the Fig. 6 push (stated as recovered)"))
     walks = results.get("walks", {})
     for name, note in (("fig8", "experiment preset, H = 10, this machine, LIPFM simulation"),
                        ("fig3a", "flat-foot preset, H = 15, this machine, LIPFM simulation")):
@@ -63,7 +66,17 @@ def _fmt(x: Any, digits: int = 1) -> str:
 
 
 def _signed(x: Optional[float], digits: int = 1) -> str:
-    return "—" if x is None else f"{x:+.{digits}f}"
+    if x is None:
+        return "—"
+    return f"{x:+.{digits}f}" if round(x, digits) != 0 else f"{0:.{digits}f}"
+
+
+def _percent(share: Optional[float]) -> str:
+    """A share as a whole percent; a value that rounds to zero is "0 %" (never "−0 %")."""
+    if share is None:
+        return ""
+    value = round(100.0 * share)
+    return f"{value + 0:.0f} %"
 
 
 def markdown(results: Dict[str, Any]) -> str:
@@ -104,9 +117,11 @@ def markdown(results: Dict[str, Any]) -> str:
 
 def _map_tables(results: Dict[str, Any]) -> str:
     out: List[str] = ["\n## Fig. 4: maximum recoverable push (N s) vs push timing, and the ceiling\n",
-                      "Each cell: impulse N s (force N). The ceiling is the largest push any controller could "
+                      "Each cell: nominal impulse F × duration in N s (force N). The ceiling is the largest push any controller could "
                       "recover in the same LIPFM with the same limits (docs/ceiling.md); 'share' is the "
-                      "controller's mean fraction of it over the timings.\n"]
+                      "controller's mean fraction of it over the timings. '+' after a value: the search reached "
+                      "its force cap (the true maximum is higher); '—': no result at that point (not in this grid, "
+                      "or the point failed: see the failed points above).\n"]
     times = results["plan"]["times_s"]
     ctrls = results["fig4"]["controllers"]
     ceil = {(r["direction"], r["time_s"]): r for r in results["fig4"]["ceiling"]}
@@ -125,19 +140,19 @@ def _map_tables(results: Dict[str, Any]) -> str:
                     (r for r in ctrls if r["controller"] == label and r["direction"] == d and abs(r["time_s"] - t) < 1e-9),
                     None)
                 if rec is None:
-                    cells.append("")
+                    cells.append("—")
                     continue
                 cap = "+" if rec.get("capped") else ""
-                cells.append(f"{rec['impulse_Ns']:.1f}{cap} ({rec['max_force_N']:.0f})")
+                cells.append(f"{rec['nominal_impulse_Ns']:.1f}{cap} ({rec['max_force_N']:.0f})")
                 c = ceil.get((d, t))
-                if label != "ceiling" and c and c["impulse_Ns"] > 0:
-                    shares.append(rec["impulse_Ns"] / c["impulse_Ns"])
-            if all(not c for c in cells):
+                if label != "ceiling" and c and c["nominal_impulse_Ns"] > 0:
+                    shares.append(rec["nominal_impulse_Ns"] / c["nominal_impulse_Ns"])
+            if all(c == "—" for c in cells):
                 continue
             share = f"{100 * sum(shares) / len(shares):.0f} %" if shares else ""
             out.append(f"| {label} | " + " | ".join(cells) + f" | {share} |")
         above = [(r["controller"], r["time_s"]) for r in ctrls if r["direction"] == d
-                 and (d, r["time_s"]) in ceil and r["impulse_Ns"] > ceil[(d, r["time_s"])]["impulse_Ns"] + 1e-9]
+                 and (d, r["time_s"]) in ceil and r["nominal_impulse_Ns"] > ceil[(d, r["time_s"])]["nominal_impulse_Ns"] + 1e-9]
         if above:
             out.append(f"\n**Above the ceiling** (the ceiling's assumptions are violated there): {above}")
     return "\n".join(out)
@@ -156,7 +171,7 @@ def _attribution_tables(results: Dict[str, Any]) -> str:
     for r in rows:
         sh = {k: (v or 0.0) for k, v in r["attribution"]["shares"].items()}
         out.append(f"| {r['controller']} | {r['direction']} | {r['time_s']:.1f} | {r['force_N']:.0f} | "
-                   f"{_fmt(r['recovered'])} | " + " | ".join(f"{100 * sh.get(s, 0.0):.0f} %" for s in strategies) + " |")
+                   f"{_fmt(r['recovered'])} | " + " | ".join(_percent(sh.get(s, 0.0)) for s in strategies) + " |")
     return "\n".join(out)
 
 
@@ -165,9 +180,12 @@ def _walk_tables(results: Dict[str, Any]) -> str:
 
     walks = results.get("walks") or {}
     out = ["\n## Single walks (Figs. 3, 5, 6, 8)\n",
-           "Attribution shares over the push start to the 2nd touchdown after it (docs/attribution.md; walking in "
-           "place the footholds do not move with the step time, so an earlier step's effect is credited to step "
-           "position).\n",
+           "Attribution shares over the push start to the 2nd touchdown after it (docs/attribution.md: a foothold "
+           "change counts as step position at the nominal touchdown time; what landing earlier or later adds to it "
+           "is credited to step timing, which is how an earlier step helps when walking in place). Solve times "
+           "are wall-clock in this run: the median is the controller's cost, the max on a shared machine is "
+           "mostly preemption (the process descheduled mid-solve); pinned on a quiet core the worst solve is "
+           "0.17 ms at H = 15 (docs/benchmarks.md).\n",
            "| walk | recovered | max DCM error (m) | solve time median / p99 / max (us) | "
            + " | ".join(TERMS) + " |",
            "|---|---|---:|---|" + "---:|" * len(TERMS)]
@@ -175,6 +193,6 @@ def _walk_tables(results: Dict[str, Any]) -> str:
         st = r.get("solve_time_us") or {}
         shares = (r.get("attribution") or {}).get("shares") or {}
         times = f"{st['median']:.0f} / {st['p99']:.0f} / {st['max']:.0f}" if st else ""
-        cells = " | ".join(f"{100 * shares[k]:.0f} %" if shares.get(k) is not None else "" for k in TERMS)
+        cells = " | ".join(_percent(shares.get(k)) for k in TERMS)
         out.append(f"| {name} | {_fmt(r['recovered'])} | {r['max_dcm_error_m']:.3f} | {times} | {cells} |")
     return "\n".join(out)

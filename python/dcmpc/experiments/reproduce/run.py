@@ -23,8 +23,9 @@ from ...presets.profiles import fig8_profile_path
 from ...simulation import simulate
 from ...sweep import run_sweep
 from ...sweep.engine import SweepResult
+from ...errors import ScenarioError
 from ..attribution import attribute
-from . import runs
+from . import manifest, runs
 from .plan import DIRECTIONS, PUSH_STEP, Plan, make_plan
 from .report import comparisons, markdown
 
@@ -49,15 +50,15 @@ def _map_records(plan: Plan, sweep: SweepResult) -> Tuple[List[Dict[str, Any]], 
             continue
         label = p.label.rsplit(" ", 2)[0]  # "nmpc no step-timing +x t=0.0" -> "nmpc no step-timing"
         ctrl.append({"controller": label, "direction": _direction_label(p.params["direction"]),
-                     "time_s": p.params["time_s"], "max_force_N": r["max_force_N"], "impulse_Ns": r["impulse_Ns"],
+                     "time_s": p.params["time_s"], "max_force_N": r["max_force_N"], "nominal_impulse_Ns": r["nominal_impulse_Ns"],
                      "capped": r["capped"], "evaluations": r["evaluations"]})
     for p in plan.ceiling_points():
         r = sweep.result(p)
         if r is not None:
             ceil.append({"controller": "ceiling", "direction": _direction_label(p.params["direction"]),
                          "time_s": p.params["time_s"], "max_force_N": r["max_force_N"],
-                         "impulse_Ns": r["impulse_Ns"], "capped": bool(r.get("capped", False)),
-                         "details": {k: v for k, v in r.items() if k not in ("max_force_N", "impulse_Ns")}})
+                         "nominal_impulse_Ns": r["nominal_impulse_Ns"], "capped": bool(r.get("capped", False)),
+                         "details": {k: v for k, v in r.items() if k not in ("max_force_N", "nominal_impulse_Ns")}})
     return ctrl, ceil
 
 
@@ -92,8 +93,16 @@ def reproduce(out_dir: str, *, quick: bool = False, workers: Optional[int] = Non
     say = progress or (lambda line: None)
     t0 = time.perf_counter()
     load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    os.makedirs(out_dir, exist_ok=True)
     plan = make_plan(quick)
+    run_manifest = manifest.make({"quick": quick, "plan": plan.settings()})
+    try:
+        out_dir, resume, decision = manifest.choose_folder(os.fspath(out_dir), run_manifest, resume)
+    except ValueError as exc:
+        raise ScenarioError("resume", str(exc)) from exc
+    if decision:
+        say(f"reproduce: {decision}")
+    os.makedirs(out_dir, exist_ok=True)
+    manifest.write(out_dir, run_manifest)
     sweep_path = os.path.join(out_dir, SWEEP_FILE)
 
     say(f"reproduce: phase 1 — Fig. 4 map, ceiling, ablations ({len(plan.phase_one())} points)")
@@ -125,12 +134,13 @@ def reproduce(out_dir: str, *, quick: bool = False, workers: Optional[int] = Non
     failed = sorted(set(sweep.failed) | set(sweep2.failed))
     results: Dict[str, Any] = {
         "dcmpc_version": __version__,
+        "out_dir": out_dir,
         "quick": quick,
         "plan": {"times_s": list(plan.times), "controllers": list(plan.map_controllers),
                  "resolution_N": plan.resolution, "duration_s": plan.duration, "push_step": PUSH_STEP,
                  "attribution_fraction": plan.attribution_fraction},
         "fig4": {"controllers": ctrl_records, "ceiling": ceil_records},
-        "point_foot": [dict(time_s=p.params["time_s"], **{k: sweep.result(p)[k] for k in ("max_force_N", "impulse_Ns")})
+        "point_foot": [dict(time_s=p.params["time_s"], **{k: sweep.result(p)[k] for k in ("max_force_N", "nominal_impulse_Ns")})
                        for p in plan.point_foot_points() if sweep.result(p) is not None],
         "attribution": attribution,
         "walks": {name: _walk_record(name, r) for name, r in walks.items()},

@@ -22,10 +22,9 @@ FIG5_PRESETS: Tuple[str, ...] = ("fig5-ankle", "fig5-hip", "fig5-step-position",
 
 
 def fig5_runs() -> Dict[str, Dict[str, Any]]:
-    """Fig. 5: the four strategy presets, walking in place, 200 N forward at the start of the 2nd
-    step; the x foot speed limit raised to 2 m/s as in the paper (Sec. IV-B)."""
-    return {preset: {"controller.type": "nmpc", "controller.preset": preset,
-                     "controller.limits.foot_speed_max": [2.0, 0.6], **IN_PLACE_GAIT, **_push(200.0, 0.0)}
+    """Fig. 5: the four strategy presets, 200 N forward at the start of the 2nd step (the presets
+    carry the Fig. 5 set-up: walking in place, x foot speed limit 2 m/s, Sec. IV-A)."""
+    return {preset: {"controller.type": "nmpc", "controller.preset": preset, **_push(200.0, 0.0)}
             for preset in FIG5_PRESETS}
 
 
