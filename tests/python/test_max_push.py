@@ -82,8 +82,9 @@ def test_api_result_is_the_edge_of_recovery(ankle_forward):
     assert out["monotone_check"] == {"forces_N": [best + 10, best + 20], "fail": [True, True], "passed": True}
     assert out["evaluations"] == len(out["trace"]) == len(lines) and out["evaluations"] <= 12
     push = {"step": 2, "time": 0.1, "duration": 0.05}
-    assert simulate({"push": {**push, "force": [best, 0.0]}}).recovered
-    assert not simulate({"push": {**push, "force": [best + 10, 0.0]}}).recovered
+    ankle = {"controller": {"type": "ankle"}}
+    assert simulate({**ankle, "push": {**push, "force": [best, 0.0]}}).recovered
+    assert not simulate({**ankle, "push": {**push, "force": [best + 10, 0.0]}}).recovered
     assert lines[0].startswith("max-push: walk 1: 80 N -> ")
 
 
@@ -126,12 +127,13 @@ BAD = [
     (["--controller", "nmpc", "--variant", "paper"], "controller.variant: must be one of \"consistent\", "
                                                      "\"reference\""),
     (["--controller", "nmpc", "--disable", "ankel"], "controller.disable[0]: must be one of"),
-    (["--direction", "0", "0"], "max_push.direction: must be a nonzero vector [dx, dy] (it is normalised), got [0, 0] "
-                                "(from --direction)"),
+    (["--push-direction", "0", "0"], "max_push.direction: must be a nonzero vector [dx, dy] (it is normalised), "
+                                     "got [0, 0] (from --push-direction)"),
+    (["--direction", "0", "0"], "(from --push-direction)"),  # the old spelling, a hidden alias
     (["--resolution", "-10"], "max_push.resolution: must be in (0, 1000] N, got -10.0 (from --resolution)"),
     (["--resolution", "abc"], "max_push.resolution: must be a number"),
     (["--step", "99"], "push.step: must be in [0, 8]"),
-    (["--duration", "0"], "push.duration: must be in (0, 10] s, got 0.0 (from --duration)"),
+    (["--push-duration", "0"], "push.duration: must be in (0, 10] s, got 0.0 (from --push-duration)"),
     (["--start", "100", "--cap", "50"], "max_push.cap: must be at least max_push.start"),
     (["--direction", "1"], "--direction: expected 2 arguments"),
     (["--jobs", "0"], "max_push.jobs: must be an integer in [1, 64], got 0 (from --jobs)"),

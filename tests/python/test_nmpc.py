@@ -146,7 +146,8 @@ def test_cli_nmpc_flags_and_their_errors(tmp_path):
         (["--controller", "nmpc", "--qp-backend", "qpswift"], "controller.qp_backend: must be one of \"active-set\", "
                                                               "\"riccati\", \"proxqp\", got 'qpswift' (from "
                                                               "--qp-backend)"),
-        (["--preset", "flat-foot"], "not a key of controller type 'ankle' (it belongs to type 'nmpc')"),
+        (["--controller", "ankle", "--preset", "flat-foot"],
+         "not a key of controller type 'ankle' (it belongs to type 'nmpc')"),
     ]:
         proc = run_cli("simulate", *args, "--out", tmp_path / "bad", "--no-figure")
         lines = proc.stderr.strip().splitlines()

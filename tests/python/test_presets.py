@@ -112,8 +112,11 @@ def test_a_bad_preset_file_is_rejected_with_the_schema_messages(tmp_path, monkey
         (tmp_path / "range.toml").write_text("[controller.limits]\nstep_time_change_max = -1.0\n")
         with pytest.raises(ScenarioError, match=r"controller.limits.step_time_change_max: must be in \[0, 5\] s"):
             config.load_preset("range")
-        (tmp_path / "gait.toml").write_text("[gait]\nstep_length = 0.1\n")
-        with pytest.raises(ScenarioError, match="a preset may only contain"):
+        (tmp_path / "push.toml").write_text("[push]\nforce = [100.0, 0.0]\n")
+        with pytest.raises(ScenarioError, match=r"a preset may only contain .*\(the push belongs to the scenario\)"):
+            config.load_preset("push")
+        (tmp_path / "gait.toml").write_text("[gait]\nstep_lenght = 0.1\n")  # [gait] is allowed, checked by its schema
+        with pytest.raises(ScenarioError, match=r"gait.step_lenght: unknown key; did you mean 'step_length'\?"):
             config.load_preset("gait")
         (tmp_path / "type.toml").write_text('[controller]\ntype = "ankle"\n')
         with pytest.raises(ScenarioError, match="controller.type: cannot be set by a preset"):

@@ -65,7 +65,9 @@ def test_the_table_shows_the_sweep_results_it_is_built_from(quick):
             impulse = max_force(variant, direction) * 0.05
             assert rows[quantity]["ours"] == pytest.approx(impulse, abs=1e-9), quantity
             line = next(l for l in md.splitlines() if l.startswith(f"| {quantity} |"))
-            assert f"| {impulse:.1f} N s |" in line and f"| {impulse - rows[quantity]['paper']:+.1f} |" in line
+            difference = f"{impulse - rows[quantity]['paper']:+.1f}"
+            difference = "0.0" if difference in ("+0.0", "-0.0") else difference  # no signed zero
+            assert f"| {impulse:.1f} N s |" in line and f"| {difference} |" in line
 
 
 def test_no_controller_exceeds_the_ceiling_on_the_map(quick):

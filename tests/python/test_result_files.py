@@ -45,11 +45,11 @@ def test_summary_json_has_the_resolved_scenario(saved):
     result, paths, _ = saved
     with open(paths["summary"]) as f:
         summary = json.load(f)
-    assert summary["recovered"] is True and summary["controller"] == "ankle"
+    assert summary["recovered"] is True and summary["controller"] == "nmpc"  # the default
     assert summary["scenario"] == result.scenario.to_dict()
     assert summary["scenario"]["push"] == {"force": [0.0, 120.0], "step": 3, "time": 0.2, "duration": 0.05}
     assert summary["scenario"]["gait"]["number_of_steps"] == 8
-    assert summary["scenario"]["controller"]["law"] == "deadbeat"
+    assert summary["scenario"]["controller"]["preset"] == "flat-foot" and "weights" in summary["scenario"]["controller"]
     for key in ("max_dcm_error_m", "fall_time_s", "ticks", "status_counts", "phase_start_times_s",
                 "applied_impulse_Ns", "wall_time_s", "dcmpc_version"):
         assert key in summary

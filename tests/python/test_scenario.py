@@ -32,11 +32,15 @@ def test_defaults_match_the_cpp_structs():
     assert core.robot.validate() == "" and core.gait.validate() == "" and core.settings.validate() == ""
 
 
-def test_default_controller_is_ankle_with_cpp_defaults():
+def test_default_controller_is_the_nmpc_with_the_flat_foot_preset():
     sc = load_scenario()
-    ref = _core.AnkleParameters()
-    assert sc.controller == {"type": "ankle", "law": "deadbeat", "gain": ref.gain,
-                             "min_remaining_time": ref.min_remaining_time}
+    flat_foot = load_scenario({"controller": {"type": "nmpc", "preset": "flat-foot"}})
+    assert sc.controller == flat_foot.controller
+    assert (sc.controller["type"], sc.controller["preset"], sc.controller["variant"]) == ("nmpc", "flat-foot",
+                                                                                          "consistent")
+    ref = _core.AnkleParameters()  # the ankle controller still takes the C++ defaults
+    assert load_scenario({"controller": {"type": "ankle"}}).controller == {
+        "type": "ankle", "law": "deadbeat", "gain": ref.gain, "min_remaining_time": ref.min_remaining_time}
 
 
 def test_resolved_dict_round_trips_and_is_plain_data():
@@ -150,7 +154,9 @@ def test_bad_values_raise_one_line_scenario_errors(tables, key, expected):
     ({"gaiy": {}}, "gaiy", "did you mean 'gait'?"),
     ({"robot": {"torso": {"acel_max": [1, 1]}}}, "robot.torso.acel_max", "did you mean 'accel_max'?"),
     ({"simulation": {"tik": 0.001}}, "simulation.tik", "did you mean 'tick'?"),
-    ({"controller": {"min_remaining": 0.1}}, "controller.min_remaining", "did you mean 'min_remaining_time'?"),
+    ({"controller": {"type": "ankle", "min_remaining": 0.1}}, "controller.min_remaining",
+     "did you mean 'min_remaining_time'?"),
+    ({"controller": {"horizn": 20}}, "controller.horizn", "did you mean 'horizon'?"),
     ({"push": {"zzz": 1}}, "push.zzz", "valid: force, step, time, duration, profile"),
 ])
 def test_unknown_keys_suggest_the_closest_valid_key(tables, key, suggestion):

@@ -44,20 +44,22 @@ def test_signals_are_numpy_arrays_with_three_access_styles(ankle_100):
         r.no_such_signal
 
 
-def test_translated_walk_has_the_same_dcm_error_and_a_shifted_com(ankle_100):
-    moved = simulate({**PUSH_100N, "gait": {"origin": [1.0, 0.5]}})
-    assert moved.summary()["recovered"]
+@pytest.mark.parametrize("controller", ["ankle", "nmpc"])
+def test_translated_walk_has_the_same_dcm_error_and_a_shifted_com(controller):
+    here = simulate({**PUSH_100N, "controller": {"type": controller}})
+    moved = simulate({**PUSH_100N, "controller": {"type": controller}, "gait": {"origin": [1.0, 0.5]}})
+    assert moved.summary()["recovered"] and len(moved.t) == len(here.t)
     for axis in "xy":
-        np.testing.assert_allclose(moved[f"dcm_error_{axis}"], ankle_100[f"dcm_error_{axis}"], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(moved.com_x - ankle_100.com_x, 1.0, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(moved.com_y - ankle_100.com_y, 0.5, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(moved.footholds - ankle_100.footholds, [[1.0, 0.5]] * 11, atol=1e-12)
+        np.testing.assert_allclose(moved[f"dcm_error_{axis}"], here[f"dcm_error_{axis}"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(moved.com_x - here.com_x, 1.0, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(moved.com_y - here.com_y, 0.5, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(moved.footholds - here.footholds, [[1.0, 0.5]] * 11, atol=1e-12)
 
 
 def test_profile_push_from_csv(push_csv):
-    r = simulate({"push": {"profile": push_csv, "step": 2}})
+    r = simulate({"push": {"profile": push_csv, "step": 2}, "controller": {"type": "ankle"}})
     s = r.summary()
-    assert s["recovered"] and s["push_start_time_s"] == pytest.approx(2.1, abs=1e-9)
+    assert s["recovered"] and s["push_start_time_s"] == pytest.approx(2.1, abs=1e-9)  # no step-time change
     assert s["applied_impulse_Ns"][0] == pytest.approx(10.0, rel=0.02)
     assert r.push_force_x.max() == pytest.approx(400.0, rel=1e-3)
     assert s["scenario"]["push"] == {"step": 2, "time": 0.0, "profile": push_csv}
