@@ -95,7 +95,7 @@ def test_help_shows_defaults_and_units_but_not_the_old_spellings():
 
 @pytest.mark.parametrize("args, expected", [
     (["simulat"], "did you mean 'simulate'?"),
-    (["simulate", "--push-forse", "300", "0"], "unrecognized arguments: --push-forse 0 (did you mean --push-force?)"),
+    (["simulate", "--push-forse", "300", "0"], "unrecognized arguments: --push-forse 300 0 (did you mean --push-force?)"),
     (["max-push", "--resolutoin", "5"], "did you mean --resolution?"),
     (["simulate", "300"], "SCENARIO.toml: got the number '300', not a scenario file"),
 ])

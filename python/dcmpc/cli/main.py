@@ -82,9 +82,11 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     never taken for the scenario file (``--push-forse 300 0`` names the misspelt flag)."""
     parser = build_parser()
     args, extras = parser.parse_known_args(argv)
-    if extras:
-        raise UsageError(_unrecognized(parser, args, extras))
     scenario = getattr(args, "scenario", None)
+    if extras:
+        if scenario is not None and _looks_like_number(scenario):  # the misspelt flag's value, put it back
+            extras = [a for a in argv if a in extras or a == scenario]
+        raise UsageError(_unrecognized(parser, args, extras))
     if scenario is not None and _looks_like_number(scenario):
         raise UsageError(f"{_subparser(parser, args).prog}: error: SCENARIO.toml: got the number {scenario!r}, not a "
                          "scenario file (is a flag before it misspelt or missing a value?)")
