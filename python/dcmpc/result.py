@@ -92,7 +92,9 @@ class Result:
     def summary(self) -> Dict[str, Any]:
         """JSON-ready summary: the C++ summary fields (``recovered`` = push complete, no fall, came to
         rest: :mod:`dcmpc.verdict`; ``push_complete``, ``came_to_rest``, ``standing_time_s``,
-        ``final_dcm_error_m``, ``planned_impulse_Ns``, ...) plus ``outcome`` (the verdict in words),
+        ``final_dcm_error_m``, ``applied_impulse_Ns``: what the plant received, ``planned_impulse_Ns``:
+        what it receives when the whole push acts, ...) plus ``outcome`` (the verdict in words),
+        ``nominal_impulse_Ns`` (force x duration, :meth:`Scenario.nominal_impulse`),
         ``end_offset_from_plan_m`` and ``end_distance_from_plan_m`` (final stance minus the planned
         one; not part of the verdict), ``controller``, ``scenario`` (as resolved),
         ``scenario_file``, ``wall_time_s``, ``real_time_factor``, ``dcmpc_version``, the controller
@@ -106,6 +108,7 @@ class Result:
         offset = self.end_offset_from_plan()
         out["end_offset_from_plan_m"] = [float(offset[0]), float(offset[1])]
         out["end_distance_from_plan_m"] = float(np.hypot(*offset))
+        out["nominal_impulse_Ns"] = list(self.scenario.nominal_impulse())
         out.update(self.call_statistics())
         out.update(_plain(controllers.summary_fields(self.scenario.controller, self.scenario)))
         sim_time = float(self.t[-1] + self.scenario.simulation["tick"]) if len(self.t) else 0.0

@@ -48,7 +48,7 @@ def test_unit_vector_refuses_zero_and_non_finite(v):
 
 def test_max_push_direction_at_the_float_limits_is_normalised(tmp_path):
     for d in (["1.7e308", "1.7e308"], ["5e-324", "5e-324"]):
-        proc = run_cli("max-push", "--direction", *d, "--controller", "ankle", "--resolution", "100", "--cap", "300",
+        proc = run_cli("max-push", "--push-direction", *d, "--controller", "ankle", "--resolution", "100", "--cap", "300",
                        "--quiet", "--no-monotone-check")
         assert proc.returncode == 0, proc.stderr
         assert '"direction": [0.7071067811865475, 0.7071067811865475]' in proc.stdout

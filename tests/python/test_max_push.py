@@ -77,13 +77,14 @@ def test_api_result_is_the_edge_of_recovery(ankle_forward):
     best = out["max_force_N"]
     assert best > 0 and best % 10 == 0 and out["first_failing_force_N"] == best + 10
     assert out["direction"] == [1.0, 0.0] and out["duration_s"] == 0.05 and out["resolution_N"] == 10.0
-    assert out["impulse_Ns"] == pytest.approx(best * 0.05)
+    assert out["nominal_impulse_Ns"] == pytest.approx(best * 0.05)
     assert out["applied_impulse_Ns"] == pytest.approx(best * 0.051)  # 51 ticks
     assert out["monotone_check"] == {"forces_N": [best + 10, best + 20], "fail": [True, True], "passed": True}
     assert out["evaluations"] == len(out["trace"]) == len(lines) and out["evaluations"] <= 12
     push = {"step": 2, "time": 0.1, "duration": 0.05}
-    assert simulate({"push": {**push, "force": [best, 0.0]}}).recovered
-    assert not simulate({"push": {**push, "force": [best + 10, 0.0]}}).recovered
+    ankle = {"controller": {"type": "ankle"}}
+    assert simulate({**ankle, "push": {**push, "force": [best, 0.0]}}).recovered
+    assert not simulate({**ankle, "push": {**push, "force": [best + 10, 0.0]}}).recovered
     assert lines[0].startswith("max-push: walk 1: 80 N -> ")
 
 
@@ -104,7 +105,7 @@ def test_cli_json_fields_for_nmpc(tmp_path, write):
                    "--resolution", "40", "--start", "160", "--disable", "step-timing")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    for key in ("max_force_N", "impulse_Ns", "applied_impulse_Ns", "controller", "preset", "variant", "disabled",
+    for key in ("max_force_N", "nominal_impulse_Ns", "applied_impulse_Ns", "controller", "preset", "variant", "disabled",
                 "resolution_N", "direction", "step", "time_s", "duration_s", "evaluations", "wall_time_s",
                 "first_failing_force_N", "monotone_check"):
         assert key in out, key
@@ -112,7 +113,7 @@ def test_cli_json_fields_for_nmpc(tmp_path, write):
                                                                                    ["step-timing"])
     assert (out["step"], out["time_s"], out["duration_s"], out["resolution_N"]) == (1, 0.2, 0.04, 40.0)
     assert out["direction"] == [0.0, -1.0] and out["max_force_N"] % 40 == 0 and out["max_force_N"] > 0
-    assert out["impulse_Ns"] == pytest.approx(out["max_force_N"] * 0.04)
+    assert out["nominal_impulse_Ns"] == pytest.approx(out["max_force_N"] * 0.04)
     assert out["applied_impulse_Ns"] == pytest.approx(out["max_force_N"] * 0.041)  # 41 ticks for 0.04 s
     assert out["scenario_file"] == path
     progress = proc.stderr.strip().splitlines()
@@ -126,12 +127,13 @@ BAD = [
     (["--controller", "nmpc", "--variant", "paper"], "controller.variant: must be one of \"consistent\", "
                                                      "\"reference\""),
     (["--controller", "nmpc", "--disable", "ankel"], "controller.disable[0]: must be one of"),
-    (["--direction", "0", "0"], "max_push.direction: must be a nonzero, finite vector [dx, dy] (it is normalised), got [0.0, 0.0] "
-                                "(from --direction)"),
+    (["--push-direction", "0", "0"], "max_push.direction: must be a nonzero, finite vector [dx, dy] (it is normalised), "
+                                     "got [0.0, 0.0] (from --push-direction)"),
+    (["--direction", "0", "0"], "(from --push-direction)"),  # the old spelling, a hidden alias
     (["--resolution", "-10"], "max_push.resolution: must be in [0.01, 1000] N, got -10.0 (from --resolution)"),
     (["--resolution", "abc"], "max_push.resolution: must be a number"),
     (["--step", "99"], "push.step: must be in [0, 8]"),
-    (["--duration", "0"], "push.duration: must be in (0, 10] s, got 0.0 (from --duration)"),
+    (["--push-duration", "0"], "push.duration: must be in (0, 10] s, got 0.0 (from --push-duration)"),
     (["--start", "100", "--cap", "50"], "max_push.cap: must be at least max_push.start"),
     (["--direction", "1"], "--direction: expected 2 arguments"),
     (["--jobs", "0"], "max_push.jobs: must be an integer in [1, 64], got 0 (from --jobs)"),
