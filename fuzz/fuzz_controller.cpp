@@ -10,6 +10,7 @@
 #include "dcmpc/controllers/ankle.hpp"
 #include "dcmpc/controllers/baseline.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
+#include "dcmpc/controllers/zmp_range.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -174,7 +175,14 @@ void check(const char* who, const ControllerInput& in, const ControllerOutput& o
     fail(who, "non-finite command", o);
   if (!input_is_valid(in) && o.status != Status::kInvalidInput) fail(who, "invalid input not reported", o);
   if (L) {
-    if ((o.zmp_offset.cwiseAbs().array() > L->zmp_offset_max.array() + tol).any()) fail(who, "zmp_offset beyond limit", o);
+    // the foot limit, or in double support the support region between the feet when it is a
+    // valid one (control_zmp_range; also the fallback's range on an invalid input)
+    Vec2 lo, hi;
+    control_zmp_range(in, L->zmp_offset_max, false, lo, hi);
+    lo = lo.cwiseMin(-L->zmp_offset_max);
+    hi = hi.cwiseMax(L->zmp_offset_max);
+    if ((o.zmp_offset.array() < lo.array() - tol).any() || (o.zmp_offset.array() > hi.array() + tol).any())
+      fail(who, "zmp_offset beyond limit", o);
     if ((o.step_position_change.cwiseAbs().array() > L->step_position_change_max.array() + tol).any())
       fail(who, "step_position_change beyond limit", o);
     if (o.step_time_change < L->step_time_change_min - tol || o.step_time_change > L->step_time_change_max + tol)

@@ -309,6 +309,21 @@ TEST(NmpcController, SupportRegionOutsideTheFootKeepsTheZmpInsideTheLimit) {
       EXPECT_TRUE(within_limits(o, p)) << (invalid ? "invalid" : "valid") << " input, status " << to_string(s);
     }
   }
+  // Found by fuzz/fuzz_controller.cpp: an invalid input in double support whose support region is
+  // finite but far outside the contract (|component| > kMaxRegion) gave the fallback a control
+  // ZMP of -1.7e47 m: such a region is ignored like a non-finite one (the foot limit holds).
+  for (double edge : {-1.66e47, -11.0, 1e300}) {
+    test::RandomProblem pb = test::walk_problem(3, 0.3, p.horizon, p.stage_time);
+    pb.in.double_support = true;
+    pb.in.zmp_offset_min = Vec2(std::min(edge, -0.09), -0.065);
+    pb.in.zmp_offset_max = Vec2(std::max(edge, 0.09), 0.065);
+    pb.in.dcm_error = Vec2(-0.5, 0.0);
+    pb.in.time = kNaN;
+    NmpcController c(p);
+    ControllerOutput o;
+    EXPECT_EQ(c.compute(pb.in, o), Status::kInvalidInput);
+    EXPECT_TRUE(within_limits(o, p)) << "region edge " << edge << ": p_c " << o.zmp_offset.transpose();
+  }
 }
 
 // ------------------------------------------------------------------------------------------------

@@ -7,7 +7,8 @@
 //   single support: the foot limit +-foot_limit intersected with the support region; a region that
 //                   misses the foot gives the foot's nearest edge (the foot limit always holds).
 // foot_limit [m] >= 0 per axis; ankle_off: the range is {0} (the ankle-strategy ablation).
-// A support region that is not a valid interval (non-finite, min > max) is ignored.
+// A support region that is not a valid interval (non-finite, a component beyond
+// input_range::kMaxRegion, min > max) is ignored.
 #include "dcmpc/controllers/controller.hpp"
 
 namespace dcmpc {
