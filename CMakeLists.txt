@@ -47,6 +47,7 @@ add_library(dcmpc_core
   src/pattern/swing_foot.cpp
   src/controllers/controller.cpp
   src/controllers/zmp_range.cpp
+  src/controllers/stance_frame.cpp
   src/controllers/no_reaction.cpp
   src/controllers/ankle.cpp
   src/controllers/baseline.cpp

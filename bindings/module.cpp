@@ -254,6 +254,28 @@ NB_MODULE(_core, m) {
       .def_rw("origin", &GaitParameters::origin)
       .def("validate", [](const GaitParameters& g) { return validate(g); });
 
+  nb::enum_<Foot>(m, "Foot").value("left", Foot::kLeft).value("right", Foot::kRight);
+  nb::class_<Footstep>(m, "Footstep", "One footstep: the foot that lands, where [m], its heading [rad], the "
+                                      "single-support duration that places it [s] (footstep_plan.hpp).")
+      .def(nb::init<>())
+      .def_rw("foot", &Footstep::foot)
+      .def_rw("position", &Footstep::position)
+      .def_rw("yaw", &Footstep::yaw)
+      .def_rw("duration", &Footstep::duration);
+  nb::class_<FootstepPlanData>(m, "FootstepPlanData", "A footstep plan as data: initial stance and footsteps.")
+      .def(nb::init<>())
+      .def_rw("left_foot", &FootstepPlanData::left_foot)
+      .def_rw("right_foot", &FootstepPlanData::right_foot)
+      .def_rw("left_yaw", &FootstepPlanData::left_yaw)
+      .def_rw("right_yaw", &FootstepPlanData::right_yaw)
+      .def_rw("initial_double_support", &FootstepPlanData::initial_double_support)
+      .def_rw("final_double_support", &FootstepPlanData::final_double_support)
+      .def_rw("origin", &FootstepPlanData::origin)
+      .def_rw("steps", &FootstepPlanData::steps)
+      .def("validate", [](const FootstepPlanData& p) { return validate(p); });
+  m.def("straight_walk", &straight_walk, "gait"_a, "pelvis_width"_a,
+        "The straight walk of GaitParameters as a FootstepPlanData.");
+
   nb::class_<PushParameters>(m, "PushParameters")
       .def(nb::init<>())
       .def_rw("force", &PushParameters::force)
@@ -474,6 +496,9 @@ NB_MODULE(_core, m) {
       .def(nb::init<const RobotParameters&, const GaitParameters&, std::vector<PushParameters>, const LoopSettings&,
                     Controller&>(),
            "robot"_a, "gait"_a, "pushes"_a, "settings"_a, "controller"_a, nb::keep_alive<1, 6>())
+      .def(nb::init<const RobotParameters&, const FootstepPlanData&, std::vector<PushParameters>, const LoopSettings&,
+                    Controller&>(),
+           "robot"_a, "plan"_a, "pushes"_a, "settings"_a, "controller"_a, nb::keep_alive<1, 6>())
       .def("run", [](WalkingSimulation& s) {
         nb::gil_scoped_release release;
         s.run();
@@ -502,7 +527,7 @@ NB_MODULE(_core, m) {
       "left_foot_x", "left_foot_y", "left_foot_z", "right_foot_x", "right_foot_y", "right_foot_z",
       "step_position_change_x", "step_position_change_y", "step_time_change", "dcm_offset_change_x",
       "dcm_offset_change_y", "status", "sqp_iterations", "qp_iterations", "controller_called", "solve_time_us",
-      "zmp_outside_support", "cmp_outside_support"};
+      "zmp_outside_support", "cmp_outside_support", "frame_yaw", "left_foot_yaw", "right_foot_yaw"};
   using Vec2In = nb::ndarray<const double, nb::shape<2>, nb::device::cpu>;
   using RowOut = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
   nb::class_<Walker>(m, "Walker",
@@ -511,6 +536,24 @@ NB_MODULE(_core, m) {
                      "(float64, len(Walker.target_names)) and returns False when the walk is finished.")
       .def(nb::init<const RobotParameters&, const GaitParameters&, const LoopSettings&, Controller&>(), "robot"_a,
            "gait"_a, "settings"_a, "controller"_a, nb::keep_alive<1, 5>())
+      .def(nb::init<const RobotParameters&, const FootstepPlanData&, const LoopSettings&, Controller&, int>(),
+           "robot"_a, "plan"_a, "settings"_a, "controller"_a, "step_capacity"_a = 0, nb::keep_alive<1, 5>())
+      .def(
+          "replace_steps",
+          [](Walker& w, int first_step, const std::vector<Footstep>& steps) {
+            const std::string err = w.replace_steps(first_step, steps);
+            if (!err.empty()) throw nb::value_error(err.c_str());
+          },
+          "first_step"_a, "steps"_a, "Replace the steps first_step.. (not begun yet); ValueError naming the step.")
+      .def(
+          "append_steps",
+          [](Walker& w, const std::vector<Footstep>& steps) {
+            const std::string err = w.append_steps(steps);
+            if (!err.empty()) throw nb::value_error(err.c_str());
+          },
+          "steps"_a, "Append steps after the last one; ValueError naming the step.")
+      .def_prop_ro("step_count", [](const Walker& w) { return w.plan().step_count(); })
+      .def_prop_ro("step_capacity", [](const Walker& w) { return w.plan().step_capacity(); })
       .def_prop_ro_static("target_names", [](nb::handle) { return target_names; })
       .def("reset", &Walker::reset)
       .def(
@@ -538,6 +581,7 @@ NB_MODULE(_core, m) {
             put(static_cast<double>(c.status)); put(c.sqp_iterations); put(c.qp_iterations);
             put(t.controller_called ? 1.0 : 0.0); put(t.solve_time_us);
             put(t.zmp_outside ? 1.0 : 0.0); put(t.cmp_outside ? 1.0 : 0.0);
+            put(t.frame_yaw); put(t.left_foot_yaw); put(t.right_foot_yaw);
             return true;
           },
           "dcm"_a, "torso_angle"_a, "torso_velocity"_a, "out"_a.noconvert())

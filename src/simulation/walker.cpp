@@ -1,5 +1,6 @@
 #include "dcmpc/simulation/walker.hpp"
 
+#include "dcmpc/controllers/stance_frame.hpp"
 #include "dcmpc/model/torso.hpp"
 #include "dcmpc/pattern/swing_foot.hpp"
 #include "dcmpc/pattern/zmp_window.hpp"
@@ -34,16 +35,31 @@ const std::string& checked(const std::string& msg) {
   return msg;
 }
 
+FootstepPlanData checked_straight_walk(const RobotParameters& robot, const GaitParameters& gait) {
+  checked(validate(robot));
+  checked(validate(gait));
+  return straight_walk(gait, robot.pelvis_width);
+}
+
+/// Smoothstep 3 s^2 - 2 s^3 of the swing's phase s in [0, 1] (zero turning rate at both ends).
+double smoothstep(double s) {
+  s = std::clamp(s, 0.0, 1.0);
+  return s * s * (3.0 - 2.0 * s);
+}
+
 }  // namespace
 
 Walker::Walker(const RobotParameters& robot, const GaitParameters& gait, const LoopSettings& settings,
                Controller& controller)
+    : Walker(robot, checked_straight_walk(robot, gait), settings, controller, 0) {}
+
+Walker::Walker(const RobotParameters& robot, const FootstepPlanData& plan, const LoopSettings& settings,
+               Controller& controller, int step_capacity)
     : robot_((checked(validate(robot)), robot)),
-      gait_((checked(validate(gait)), gait)),
       settings_((checked(validate(settings)), settings)),
       controller_(controller),
-      initial_plan_(gait, robot.pelvis_width),
-      plan_(gait, robot.pelvis_width),
+      initial_plan_(plan, step_capacity),
+      plan_(initial_plan_),
       gains_tick_(gains_for(settings, settings.tick, robot.omega())),
       reference_window_(gains_for(settings, settings.horizon_stage_time, robot.omega()), robot.omega(), settings.tick,
                         settings.integrator_scale < 0.0 ? settings.tick / settings.horizon_stage_time
@@ -51,16 +67,30 @@ Walker::Walker(const RobotParameters& robot, const GaitParameters& gait, const L
       zmp_window_(gains_tick_.preview_length() + 1, 2) {
   require(controller.horizon_length() >= 0 && controller.horizon_length() <= kMaxHorizon,
           "controller.horizon: must be in [0, 64] (0: no horizon needed)");
-  const double max_time =
-      initial_plan_.nominal_total_time() + 1.0 * initial_plan_.phase_count() + 1.0 + settings.standing_time_max;
-  max_ticks_ = static_cast<long>(std::ceil(max_time / settings.tick)) + 2;
   control_every_ = std::max(1, static_cast<int>(std::lround(settings.control_period / settings.tick)));
-  stats_.phase_start_times.reserve(static_cast<size_t>(initial_plan_.phase_count()) + 1);
+  stats_.phase_start_times.reserve(static_cast<size_t>(initial_plan_.step_capacity()) + 3);
   reset();
+}
+
+void Walker::update_max_ticks() {
+  const double max_time = plan_.nominal_total_time() + 1.0 * plan_.phase_count() + 1.0 + settings_.standing_time_max;
+  max_ticks_ = static_cast<long>(std::ceil(max_time / settings_.tick)) + 2;
+}
+
+std::string Walker::replace_steps(int first_step, const Footstep* steps, int count) {
+  if (stats_.finished || phase_ >= plan_.phase_count() - 1)
+    return "plan: the walk is in its final double support (or finished); steps can no longer be changed";
+  if (first_step < phase_)
+    return "plan: step " + std::to_string(first_step) + " has begun; the first replaced step must be >= " +
+           std::to_string(phase_);
+  const std::string err = plan_.replace_steps(first_step, steps, count);
+  if (err.empty()) update_max_ticks();
+  return err;
 }
 
 void Walker::reset() {
   plan_ = initial_plan_;
+  update_max_ticks();
   reference_ = CartTableState{};
   k_ = 0;
   phase_ = 0;
@@ -76,6 +106,9 @@ void Walker::reset() {
   right_foot_ = Eigen::Vector3d(r.x(), r.y(), 0.0);
   swing_start_ = left_foot_;
   swing_target_ = l;
+  left_yaw_ = plan_.initial_left_yaw();
+  right_yaw_ = plan_.initial_right_yaw();
+  swing_start_yaw_ = left_yaw_;
   hold_ = false;
   at_rest_ = false;
   auto starts = std::move(stats_.phase_start_times);  // keep the reserved capacity
@@ -89,6 +122,29 @@ void Walker::reset() {
   in_.phase_count = plan_.phase_count();
   in_.horizon = controller_.horizon_length() > 0 ? &horizon_ : nullptr;
   controller_.reset();
+}
+
+void Walker::support_region(double yaw, Vec2& lo, Vec2& hi) const {
+  if (yaw == 0.0 && left_yaw_ == 0.0 && right_yaw_ == 0.0) return support_region(lo, hi);
+  const Vec2 half(0.5 * robot_.foot_length, 0.5 * robot_.foot_width);
+  if (plan_.support(phase_) != Support::kDouble) {  // the sole, in its own axes (yaw = its heading)
+    lo = -half;
+    hi = half;
+    return;
+  }
+  // double support: the box around both soles' corners in the axes rotated by yaw
+  const Vec2 ref = plan_.foothold(phase_);
+  lo = Vec2::Constant(1e300);
+  hi = Vec2::Constant(-1e300);
+  const Vec2 feet[2] = {left_foot_.head<2>(), right_foot_.head<2>()};
+  const double yaws[2] = {left_yaw_, right_yaw_};
+  for (int f = 0; f < 2; ++f)
+    for (int c = 0; c < 4; ++c) {
+      const Vec2 corner(c % 2 == 0 ? -half.x() : half.x(), c < 2 ? -half.y() : half.y());
+      const Vec2 p = to_yawed_axes(feet[f] + from_yawed_axes(corner, yaws[f]) - ref, yaw);
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
 }
 
 void Walker::support_region(Vec2& lo, Vec2& hi) const {
@@ -119,6 +175,7 @@ bool Walker::begin_tick() {
       Eigen::Vector3d land(swing_target_.x(), swing_target_.y(), 0.0);
       (s == Support::kLeft ? right_foot_ : left_foot_) = land;
     }
+    if (s != Support::kDouble) (s == Support::kLeft ? right_yaw_ : left_yaw_) = plan_.swing_target_yaw(phase_);
     plan_.shift_from(phase_ + 1, delta);
     reference_.s.row(0) += delta.transpose();
     ++phase_;
@@ -127,7 +184,8 @@ bool Walker::begin_tick() {
       stats_.finished = true;
       return false;
     }
-    stats_.phase_start_times.push_back(time());
+    if (stats_.phase_start_times.size() < stats_.phase_start_times.capacity())  // capacity: no allocation
+      stats_.phase_start_times.push_back(time());
     step_duration_ = plan_.duration(phase_);
     if (!settings_.carry_step_change_over_touchdown) previous_step_change_.setZero();
     applied_step_change_ = settings_.carry_step_change_over_touchdown ? previous_step_change_ : Vec2::Zero();
@@ -136,7 +194,10 @@ bool Walker::begin_tick() {
     command_.step_time_change = 0.0;
     // at the start of a single-support phase: remember where the swing foot lifts off
     const Support ns = plan_.support(phase_);
-    if (ns != Support::kDouble) swing_start_ = (ns == Support::kLeft) ? right_foot_ : left_foot_;
+    if (ns != Support::kDouble) {
+      swing_start_ = (ns == Support::kLeft) ? right_foot_ : left_foot_;
+      swing_start_yaw_ = (ns == Support::kLeft) ? right_yaw_ : left_yaw_;
+    }
   }
   return true;
 }
@@ -144,7 +205,8 @@ bool Walker::begin_tick() {
 const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, const Vec2& torso_velocity) {
   const double tick = settings_.tick;
   const double omega = robot_.omega();
-  const Vec2 origin = gait_.origin;
+  const Vec2 origin = plan_.origin();
+  const double yaw = plan_.yaw(phase_);  // heading of the controller's (stance foot's) axes
   const int horizon = controller_.horizon_length();
   const int last_phase = plan_.phase_count() - 1;
   const double t = time();
@@ -160,8 +222,8 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   const bool adjustable = phase_ >= 1 && phase_ < last_phase;
   if (phase_ == last_phase) {  // at rest: settled, and capturable (the ZMP can be put on the DCM)
     Vec2 lo, hi;
-    support_region(lo, hi);
-    const Vec2 rel = xi - plan_.foothold(phase_);
+    support_region(yaw, lo, hi);
+    const Vec2 rel = yaw == 0.0 ? Vec2(xi - plan_.foothold(phase_)) : to_yawed_axes(xi - plan_.foothold(phase_), yaw);
     const double r = settings_.rest_dcm_error;
     at_rest_ = xi_err.norm() <= r && (rel.array() >= lo.array() - r).all() && (rel.array() <= hi.array() + r).all();
   }
@@ -184,7 +246,7 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
     in.dcm_ref = xi_ref;
     in.support_foot = plan_.foothold(phase_);
     in.next_foothold = plan_.foothold(phase_ + 1);
-    support_region(in.zmp_offset_min, in.zmp_offset_max);
+    support_region(yaw, in.zmp_offset_min, in.zmp_offset_max);
     in.torso_angle = torso_angle;
     in.torso_velocity = torso_velocity;
     // hip command interval this tick: the torso clamp minus the return PD the loop adds
@@ -201,7 +263,13 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
     in.previous_step_position_change = previous_step_change_;
     in.previous_step_time_change = previous_step_time_change_;
     const auto t0 = std::chrono::steady_clock::now();
-    controller_.compute(in, last_output_);
+    if (yaw == 0.0) {
+      controller_.compute(in, last_output_);
+    } else {  // in the stance foot's axes, the commands rotated back
+      input_in_yawed_axes(in, yaw, in_local_, horizon_local_);
+      controller_.compute(in_local_, last_output_);
+      output_from_yawed_axes(yaw, last_output_);
+    }
     const auto t1 = std::chrono::steady_clock::now();
     solve_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
     ++stats_.controller_calls;
@@ -224,9 +292,7 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   applied_step_change_ = command_.step_position_change;
   step_duration_ = plan_.duration(phase_) + command_.step_time_change;
   const Support support = plan_.support(phase_);
-  if (support != Support::kDouble)
-    swing_target_ = (phase_ + 1 == last_phase ? plan_.final_swing_target() : plan_.foothold(phase_ + 1)) +
-                    applied_step_change_;
+  if (support != Support::kDouble) swing_target_ = plan_.swing_target(phase_) + applied_step_change_;
 
   // 7. torso
   Vec2 hip_cmd = command_.hip_acceleration;
@@ -242,18 +308,28 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
 
   // 8. CMP with the applied hip acceleration: x gets pitch (index 1), y gets roll (index 0)
   const Vec2 zmp = plan_.foothold(phase_) + command_.zmp_offset;
-  const Vec2 cmp = zmp + Vec2(robot_.cmp_per_pitch_accel() * hip_applied[1], robot_.cmp_per_roll_accel() * hip_applied[0]);
+  // (in the body's axes, which turn with the stance foot)
+  const Vec2 hip_shift(robot_.cmp_per_pitch_accel() * hip_applied[1], robot_.cmp_per_roll_accel() * hip_applied[0]);
+  const Vec2 cmp = zmp + (yaw == 0.0 ? hip_shift : from_yawed_axes(hip_shift, yaw));
   Vec2 lo, hi;
-  support_region(lo, hi);
+  support_region(yaw, lo, hi);
   const Vec2 ref = plan_.foothold(phase_);
   const double tol = 1e-9;
-  out.zmp_outside = ((zmp - ref).array() < lo.array() - tol).any() || ((zmp - ref).array() > hi.array() + tol).any();
-  out.cmp_outside = ((cmp - ref).array() < lo.array() - tol).any() || ((cmp - ref).array() > hi.array() + tol).any();
+  const Vec2 zmp_rel = yaw == 0.0 ? Vec2(zmp - ref) : to_yawed_axes(zmp - ref, yaw);
+  const Vec2 cmp_rel = yaw == 0.0 ? Vec2(cmp - ref) : to_yawed_axes(cmp - ref, yaw);
+  out.zmp_outside = (zmp_rel.array() < lo.array() - tol).any() || (zmp_rel.array() > hi.array() + tol).any();
+  out.cmp_outside = (cmp_rel.array() < lo.array() - tol).any() || (cmp_rel.array() > hi.array() + tol).any();
 
   // Swing foot (kinematics only)
   if (support != Support::kDouble) {
     const Eigen::Vector3d p = swing_foot_position(swing_start_.head<2>(), swing_target_, time_in_phase_, step_duration_, tick);
     (support == Support::kLeft ? right_foot_ : left_foot_) = p;
+    const double target_yaw = plan_.swing_target_yaw(phase_);
+    if (target_yaw != swing_start_yaw_) {
+      const double span = std::max(step_duration_ - tick, tick);
+      (support == Support::kLeft ? right_yaw_ : left_yaw_) =
+          swing_start_yaw_ + smoothstep(time_in_phase_ / span) * yaw_difference(target_yaw, swing_start_yaw_);
+    }
   }
 
   out.time = t;
@@ -277,6 +353,9 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   out.left_foot = left_foot_;
   out.right_foot = right_foot_;
   out.applied_step_change = applied_step_change_;
+  out.frame_yaw = yaw;
+  out.left_foot_yaw = left_yaw_;
+  out.right_foot_yaw = right_yaw_;
   out.solve_time_us = solve_us;
   out.command = command_;
 

@@ -28,7 +28,8 @@ const std::vector<std::string>& channel_names() {
       "support",
       "status", "sqp_iterations", "qp_iterations", "solve_time_us",
       "zmp_outside_support", "cmp_outside_support",
-      "unsaturated_zmp_offset_x", "unsaturated_zmp_offset_y", "planned_step_duration", "step_time_factor"};
+      "unsaturated_zmp_offset_x", "unsaturated_zmp_offset_y", "planned_step_duration", "step_time_factor",
+      "frame_yaw", "left_foot_yaw", "right_foot_yaw"};
   return names;
 }
 
@@ -46,6 +47,19 @@ bool validate_all(const RobotParameters& robot, const GaitParameters& gait, cons
   return true;
 }
 
+bool validate_all(const RobotParameters& robot, const FootstepPlanData& plan, const LoopSettings& settings,
+                  const std::vector<PushParameters>& pushes) {
+  checked(validate(robot));
+  checked(validate(plan));
+  checked(validate(settings));
+  const int last_step = static_cast<int>(plan.steps.size()) - 1;
+  for (const auto& p : pushes) {  // the time bound is the duration of the push's own step
+    const int k = std::clamp(p.step, 0, last_step);
+    checked(validate(p, last_step, plan.steps[static_cast<size_t>(k)].duration));
+  }
+  return true;
+}
+
 }  // namespace
 
 WalkingSimulation::WalkingSimulation(const RobotParameters& robot, const GaitParameters& gait,
@@ -60,11 +74,23 @@ WalkingSimulation::WalkingSimulation(const RobotParameters& robot, const GaitPar
   summary_.phase_start_times.reserve(static_cast<size_t>(walker_.initial_plan().phase_count()) + 1);
 }
 
+WalkingSimulation::WalkingSimulation(const RobotParameters& robot, const FootstepPlanData& plan,
+                                     std::vector<PushParameters> pushes, const LoopSettings& settings,
+                                     Controller& controller)
+    : validated_(validate_all(robot, plan, settings, pushes)),
+      walker_(robot, plan, settings, controller),
+      disturbance_(std::move(pushes), settings.tick),
+      plant_(robot),
+      log_(channel_names(), walker_.max_ticks()),
+      fall_dcm_error_(settings.fall_dcm_error) {
+  summary_.phase_start_times.reserve(static_cast<size_t>(walker_.initial_plan().phase_count()) + 1);
+}
+
 void WalkingSimulation::reset() {
   walker_.reset();
   disturbance_.reset();
   plant_.state() = PlantState{};
-  plant_.state().com = walker_.initial_plan().gait().origin;
+  plant_.state().com = walker_.initial_plan().origin();
   log_.clear();
   auto starts = std::move(summary_.phase_start_times);  // keep the reserved capacity
   summary_ = SimulationSummary{};
@@ -156,6 +182,7 @@ void WalkingSimulation::write_log_row(const WalkerTargets& w, const Vec2& push) 
   put(static_cast<double>(c.status)); put(c.sqp_iterations); put(c.qp_iterations); put(w.solve_time_us);
   put(w.zmp_outside ? 1.0 : 0.0); put(w.cmp_outside ? 1.0 : 0.0);
   put2(c.unsaturated_zmp_offset); put(c.planned_step_duration); put(c.step_time_factor);
+  put(w.frame_yaw); put(w.left_foot_yaw); put(w.right_foot_yaw);
 }
 
 }  // namespace dcmpc

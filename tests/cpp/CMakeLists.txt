@@ -9,6 +9,7 @@ set(DCMPC_TESTS
   test_walking_loop
   test_verdict
   test_walker
+  test_turning
   test_allocations
   test_baseline
   test_qp_agreement

@@ -15,6 +15,15 @@
 //     next foothold = nominal + delta u, T_step = T_ref + delta T, the hip acceleration
 //     (+ return PD, clamped to the torso limits), CMP = support foothold + p_c + J theta''/(m g),
 //     swing-foot position; returns the targets of this tick and advances the tick clock.
+// Plans: the walker follows a FootstepPlan (footstep_plan.hpp) given as data at construction
+// (GaitParameters: the straight walk) with a fixed step capacity; replace_steps()/append_steps()
+// change the steps not begun yet during the walk, without allocation.
+// Turning: the controller works in the stance foot's axes (controllers/stance_frame.hpp): the
+// input is rotated by the phase's heading psi (plan yaw), the support region is the rotated sole
+// (double support: the box around both rotated soles in the mean heading's axes) and the
+// commands are rotated back; the hip accelerations act in the body's (stance foot's) axes, so the
+// CMP shift J theta''/(m g) is rotated by psi too. The swing foot turns from its lift-off heading
+// to the landing heading (smoothstep in the swing's phase).
 // Settings: LoopSettings (walking_loop.hpp; the fall check is the caller's).
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/model/robot.hpp"
@@ -24,6 +33,7 @@
 #include "dcmpc/simulation/loop_settings.hpp"
 
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 namespace dcmpc {
@@ -51,6 +61,9 @@ struct WalkerTargets {
   Eigen::Vector3d left_foot = Eigen::Vector3d::Zero();   ///< [m]
   Eigen::Vector3d right_foot = Eigen::Vector3d::Zero();  ///< [m]
   Vec2 applied_step_change = Vec2::Zero();  ///< delta u applied this tick [m]
+  double frame_yaw = 0.0;       ///< heading psi of the controller's axes (stance foot) [rad]
+  double left_foot_yaw = 0.0;   ///< [rad]
+  double right_foot_yaw = 0.0;  ///< [rad]
   bool zmp_outside = false;  ///< ZMP outside the support region
   bool cmp_outside = false;  ///< CMP outside the support region
   bool controller_called = false;
@@ -75,6 +88,23 @@ class Walker {
   /// Throws std::invalid_argument naming the field on invalid parameters.
   Walker(const RobotParameters& robot, const GaitParameters& gait, const LoopSettings& settings,
          Controller& controller);
+  /// A plan given as data; step_capacity (>= its steps; 0: its steps) bounds replace/append.
+  Walker(const RobotParameters& robot, const FootstepPlanData& plan, const LoopSettings& settings,
+         Controller& controller, int step_capacity = 0);
+
+  /// Replaces the steps first_step.. of the current plan by `count` new ones (first_step >= the
+  /// next step to begin, i.e. >= phase(); the final double support must not have begun). Empty
+  /// when done, else the reason naming the step and field; the plan is then unchanged. No
+  /// allocation (within the capacity). reset() returns to the plan given at construction.
+  std::string replace_steps(int first_step, const Footstep* steps, int count);
+  std::string replace_steps(int first_step, const std::vector<Footstep>& steps) {
+    return replace_steps(first_step, steps.data(), static_cast<int>(steps.size()));
+  }
+  /// Appends steps after the last one (see replace_steps).
+  std::string append_steps(const Footstep* steps, int count) { return replace_steps(plan_.step_count(), steps, count); }
+  std::string append_steps(const std::vector<Footstep>& steps) {
+    return append_steps(steps.data(), static_cast<int>(steps.size()));
+  }
 
   /// Back to t = 0, phase 0, the nominal plan; resets the controller.
   void reset();
@@ -93,7 +123,7 @@ class Walker {
   double time_in_phase() const { return time_in_phase_; }
   double step_duration() const { return step_duration_; }
   /// Tick budget of a walk: every phase may be lengthened by at most 1 s, plus 1 s and the
-  /// standing time.
+  /// standing time (of the current plan: it grows with appended steps).
   long max_ticks() const { return max_ticks_; }
   const WalkerTargets& targets() const { return targets_; }
   const WalkerStats& stats() const { return stats_; }
@@ -106,9 +136,11 @@ class Walker {
 
  private:
   void support_region(Vec2& lo, Vec2& hi) const;
+  /// The support region relative to the reference ZMP, in axes rotated by yaw (yaw 0: world).
+  void support_region(double yaw, Vec2& lo, Vec2& hi) const;
+  void update_max_ticks();
 
   RobotParameters robot_;
-  GaitParameters gait_;
   LoopSettings settings_;
   Controller& controller_;
   FootstepPlan initial_plan_;
@@ -119,7 +151,9 @@ class Walker {
   int control_every_;
   Eigen::Matrix<double, Eigen::Dynamic, 2> zmp_window_;
   HorizonReference horizon_;
+  HorizonReference horizon_local_;  // the horizon in the stance foot's axes
   ControllerInput in_;
+  ControllerInput in_local_;
   WalkerTargets targets_;
   WalkerStats stats_;
 
@@ -135,6 +169,7 @@ class Walker {
   double previous_step_time_change_ = 0.0;
   Eigen::Vector3d left_foot_, right_foot_;
   Eigen::Vector3d swing_start_;
+  double left_yaw_ = 0.0, right_yaw_ = 0.0, swing_start_yaw_ = 0.0;
   Vec2 swing_target_ = Vec2::Zero();
   ControllerOutput last_output_;
   bool hold_ = false;

@@ -66,6 +66,9 @@ class WalkingSimulation {
   /// Throws std::invalid_argument with a message naming the field on invalid parameters.
   WalkingSimulation(const RobotParameters& robot, const GaitParameters& gait, std::vector<PushParameters> pushes,
                     const LoopSettings& settings, Controller& controller);
+  /// A footstep plan given as data (footstep_plan.hpp); push steps index its steps.
+  WalkingSimulation(const RobotParameters& robot, const FootstepPlanData& plan, std::vector<PushParameters> pushes,
+                    const LoopSettings& settings, Controller& controller);
 
   /// Runs the whole walk (resets first). Returns the summary.
   const SimulationSummary& run();
