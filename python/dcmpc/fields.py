@@ -362,3 +362,26 @@ class Table:
             sub = self.subtables.get(head)
             return sub.lookup(rest) if sub else None
         return self.fields.get(head)
+
+
+@dataclass(frozen=True)
+class TableList(Field):
+    """An array of tables (TOML ``[[name]]``), each parsed by ``table``; at most ``max_items``.
+    Errors name the item (``gait.steps[3].duration``)."""
+
+    table: Any = None  # Table
+    min_items: int = 1
+    max_items: int = 10000
+
+    def describe(self) -> str:
+        return f"an array of {self.min_items} to {self.max_items} tables"
+
+    def parse(self, value: Any, key: str) -> Tuple[dict, ...]:
+        if isinstance(value, (str, Mapping)) or not isinstance(value, (list, tuple)):
+            raise ScenarioError(key, f"must be {self.describe()}, got {got(value)}")
+        if not self.min_items <= len(value) <= self.max_items:
+            raise ScenarioError(key, f"must be {self.describe()}, got {len(value)} items")
+        return tuple(self.table.parse(item, f"{key}[{i}]") for i, item in enumerate(value))
+
+    def to_plain(self, value: Any) -> Any:
+        return [self.table.to_plain(v) for v in value]

@@ -40,11 +40,12 @@ import numpy as np
 
 from . import _core
 from . import controllers
+from . import footsteps
 from .errors import ScenarioError
 from .fields import fmt_number, type_name, unknown_key_error
 from .input_limits import MAX_NESTING, MAX_TOML_BYTES, check_nesting, read_regular_file, shorten
 from .profile import ForceProfile, read_profile
-from .schema import (DEFAULT_CONTROLLER, FAULTS, GAIT, LOG_CHANNELS_ESTIMATE, MAX_LOG_BYTES,
+from .schema import (DEFAULT_CONTROLLER, FAULTS, FOOTSTEP, GAIT, LOG_CHANNELS_ESTIMATE, MAX_LOG_BYTES,
                      MAX_TICK_PREVIEW_PRODUCT, PUSH, ROBOT, SIMULATION, SOLVER_FAULT_CONTROLLERS, TABLE_ORDER, TABLES)
 
 if sys.version_info >= (3, 11):
@@ -62,6 +63,7 @@ class CoreParameters(NamedTuple):
     gait: Any  # _core.GaitParameters
     pushes: List[Any]  # list of _core.PushParameters (empty: no push)
     settings: Any  # _core.LoopSettings
+    plan: Any = None  # _core.FootstepPlanData when the gait gives footsteps ([[gait.steps]], gait.steps_file)
 
 
 @dataclass(frozen=True)
@@ -94,7 +96,8 @@ class Scenario:
         """The scenario as resolved: plain TOML/JSON data; ``load_scenario(s.to_dict()) == s``."""
         out = {
             "robot": ROBOT.to_plain(self.robot),
-            "gait": GAIT.to_plain(self.gait),
+            "gait": {k: v for k, v in GAIT.to_plain(self.gait).items()
+                     if not (k == "steps" and "steps_file" in self.gait)},  # the file holds them
             "push": PUSH.to_plain(self.push),
             "controller": controllers.to_plain(self.controller),
             "simulation": SIMULATION.to_plain(self.simulation),
@@ -161,7 +164,8 @@ class Scenario:
         s = _core.LoopSettings()
         for k, v in self.simulation.items():
             setattr(s, k, v)
-        return CoreParameters(r, g, pushes, s)
+        plan = footsteps.plan_data(self.gait, self.robot["pelvis_width"]) if self.gait.get("steps") else None
+        return CoreParameters(r, g, pushes, s, plan)
 
     def fault_settings(self):
         """The ``_core.FaultSettings`` of ``[faults]``, or None when no fault is asked for."""
@@ -289,7 +293,7 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     raw = merge_tables(controllers.underlay(raw, DEFAULT_CONTROLLER), raw)
     robot = ROBOT.parse(raw.get("robot"))
     _check_hip_lever(robot)
-    gait = GAIT.parse(raw.get("gait"))
+    gait = _parse_gait(raw.get("gait"), robot, base_dir)
     push, profile = _parse_push(raw.get("push"), gait, base_dir)
     controller = controllers.parse_table(raw.get("controller"), DEFAULT_CONTROLLER)
     simulation = _parse_simulation(raw.get("simulation"))
@@ -299,9 +303,31 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     if entry.check:
         entry.check(controller, tables)
     _check_budget(gait, simulation)
+    if "steps_file" in gait and isinstance(given.get("gait"), dict):
+        given["gait"]["steps_file"] = gait["steps_file"]  # absolute, as for push.profile
     if profile is not None and isinstance(given.get("push"), dict):
         given["push"]["profile"] = profile.path  # absolute: replace() must not depend on base_dir
     return Scenario(robot, gait, push, controller, simulation, path, profile, given, faults)
+
+
+def _parse_gait(raw: Any, robot: dict, base_dir: str) -> dict:
+    """[gait]: the straight-walk parameters, or a footstep plan ([[gait.steps]] or gait.steps_file, see
+    dcmpc.footsteps) checked by the C++ plan validation (reachability, alternation, durations)."""
+    gait = GAIT.parse(raw)
+    if "steps" in gait and "steps_file" in gait:
+        raise ScenarioError("gait.steps_file", "cannot be combined with [[gait.steps]]; remove one of them")
+    if "steps_file" in gait:
+        path = os.path.abspath(os.path.join(base_dir, os.path.expanduser(gait["steps_file"])))
+        gait["steps"] = footsteps.read_steps_csv(path, gait["step_duration"])
+        gait["steps_file"] = path
+    for i, st in enumerate(gait.get("steps", ())):
+        for k in ("foot", "position"):
+            if k not in st:
+                raise ScenarioError(f"gait.steps[{i}].{k}", f"is required ({FOOTSTEP.fields[k].doc})")
+    if "steps" in gait:
+        gait["steps"] = tuple(dict(st, duration=st.get("duration") or gait["step_duration"]) for st in gait["steps"])
+        footsteps.check_plan(gait, robot["pelvis_width"])
+    return gait
 
 
 def _check_hip_lever(robot: dict) -> None:
@@ -338,12 +364,18 @@ def _parse_push(raw: Any, gait: dict, base_dir: str):
                 raise ScenarioError("push.profile", f"cannot be combined with push.{k} (a profile replaces the "
                                     "rectangular force/duration push); remove one of them")
     n, period = gait["number_of_steps"], gait["step_duration"]
+    steps = gait.get("steps")
+    if steps:  # a plan: its steps, each with its own duration
+        n, period = len(steps) - 1, max(st["duration"] for st in steps)
     try:
         push = PUSH.parse(raw, bounds={"step": {"hi": n}, "time": {"hi": period}})
     except ScenarioError as exc:
         if exc.key in _PUSH_NOTES:
             raise ScenarioError(exc.key, exc.reason + _PUSH_NOTES[exc.key]) from None
         raise
+    if steps and push["time"] >= steps[push["step"]]["duration"]:
+        raise ScenarioError("push.time", f"must be in [0, {fmt_number(steps[push['step']]['duration'])}) s (time since "
+                            f"step {push['step']} began, below its duration), got {push['time']!r}")
     profile = None
     if "profile" in push:
         profile = read_profile(os.path.join(base_dir, os.path.expanduser(push["profile"])))
@@ -386,6 +418,9 @@ def _check_budget(gait: dict, sim: dict) -> None:
     """Refuse walks that would take many minutes or gigabytes (see schema.MAX_*)."""
     phases = gait["number_of_steps"] + 3
     walk_time = phases * gait["step_duration"]
+    if gait.get("steps"):
+        phases = len(gait["steps"]) + 2
+        walk_time = sum(st["duration"] for st in gait["steps"]) + 2 * gait["step_duration"]
     ticks = math.ceil((walk_time + phases + 1.0) / sim["tick"]) + 2  # C++ log capacity
     samples = round(sim["preview_time"] / sim["tick"])
     log_bytes = ticks * LOG_CHANNELS_ESTIMATE * 8

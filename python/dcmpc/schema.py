@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from .fields import Bool, Choice, Float, Int, Table, Text, Vec2
+from .fields import Bool, Choice, Float, Int, Table, TableList, Text, Vec2
 
 _DEG = math.pi / 180.0
 
@@ -55,6 +55,22 @@ ROBOT = Table(
     doc="LIPFM robot model",
 )
 
+#: One footstep of a plan given as data (C++ footstep_plan.hpp, Footstep); reachability and
+#: alternation are checked against the previous feet in dcmpc.footsteps / C++ validate().
+MAX_PLAN_STEPS = 10000  # C++ kMaxPlanSteps
+FOOTSTEP = Table(
+    "gait.steps",
+    {
+        "foot": Choice(None, "the foot that lands (feet alternate)", choices=("left", "right")),
+        "position": Vec2(None, "where it lands [x, y]", "m", lo=(-1e6, -1e6), hi=(1e6, 1e6)),
+        "yaw": Float(0.0, "heading of the landed foot (from +x towards +y)", "rad", lo=-1e3, hi=1e3),
+        # default: gait.step_duration (filled in by dcmpc.footsteps)
+        "duration": Float(None, "single-support duration of this step (default gait.step_duration)", "s",
+                          lo=0.2, hi=5.0),
+    },
+    doc="one footstep",
+)
+
 GAIT = Table(
     "gait",
     {
@@ -64,6 +80,13 @@ GAIT = Table(
         "step_duration": Float(0.7, "nominal duration T of every phase", "s", lo=0.2, hi=5.0),
         "first_swing": Choice("left", "foot that swings first", choices=("left", "right")),
         "origin": Vec2((0.0, 0.0), "world position of the walk's starting centre", "m", lo=(-1e6, -1e6), hi=(1e6, 1e6)),
+        # a footstep plan as data (instead of the straight walk of the keys above); the initial feet stand
+        # at origin +- pelvis_width / 2 across the heading initial_yaw
+        "steps": TableList(None, "footsteps of the walk ([[gait.steps]] tables: foot, position, yaw, duration)",
+                           table=FOOTSTEP, max_items=MAX_PLAN_STEPS),
+        "steps_file": Text(None, "CSV footstep plan (foot,x,y,yaw,duration) instead of [[gait.steps]]; relative to "
+                           "the TOML file"),
+        "initial_yaw": Float(0.0, "heading of both feet before the walk starts", "rad", lo=-1e3, hi=1e3),
     },
     doc="walking pattern",
 )

@@ -43,7 +43,8 @@ def run_walk(sc: Scenario, core: CoreParameters, controller: Any) -> Result:
         settings = sc.fault_settings()
         if settings is not None:
             runner = _core.FaultInjectingController(controller, settings)
-        sim = _core.WalkingSimulation(core.robot, core.gait, core.pushes, core.settings, runner)
+        sim = _core.WalkingSimulation(core.robot, core.plan if core.plan is not None else core.gait, core.pushes,
+                                      core.settings, runner)
     except ValueError as exc:  # C++ validation (messages name the field); Python checks should catch these first
         raise ScenarioError.from_message(str(exc)) from exc
     start = time.perf_counter()
