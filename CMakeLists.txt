@@ -45,6 +45,7 @@ add_library(dcmpc_core
   src/pattern/zmp_window.cpp
   src/pattern/dcm_reference.cpp
   src/pattern/swing_foot.cpp
+  src/pattern/velocity_footsteps.cpp
   src/controllers/controller.cpp
   src/controllers/zmp_range.cpp
   src/controllers/stance_frame.cpp

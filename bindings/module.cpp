@@ -273,6 +273,20 @@ NB_MODULE(_core, m) {
       .def_rw("origin", &FootstepPlanData::origin)
       .def_rw("steps", &FootstepPlanData::steps)
       .def("validate", [](const FootstepPlanData& p) { return validate(p); });
+  nb::class_<VelocityCommand>(m, "VelocityCommand", "vx, vy [m/s], yaw_rate [rad/s] (velocity_footsteps.hpp).")
+      .def(nb::init<>())
+      .def_rw("vx", &VelocityCommand::vx)
+      .def_rw("vy", &VelocityCommand::vy)
+      .def_rw("yaw_rate", &VelocityCommand::yaw_rate);
+  nb::class_<ContinuousWalk>(m, "ContinuousWalk", "Continuous walking: a velocity command until stop_time [s].")
+      .def(nb::init<>())
+      .def_rw("command", &ContinuousWalk::command)
+      .def_rw("stop_time", &ContinuousWalk::stop_time);
+  nb::class_<VelocityFootstepGenerator>(m, "VelocityFootstepGenerator",
+                                        "Footsteps from a velocity command (velocity_footsteps.hpp).")
+      .def(nb::init<double, double>(), "step_duration"_a, "step_width"_a)
+      .def("next", &VelocityFootstepGenerator::next, "swing"_a, "support"_a, "support_yaw"_a, "command"_a)
+      .def("stop", &VelocityFootstepGenerator::stop, "swing"_a, "support"_a, "support_yaw"_a);
   m.def("straight_walk", &straight_walk, "gait"_a, "pelvis_width"_a,
         "The straight walk of GaitParameters as a FootstepPlanData.");
 
@@ -280,6 +294,7 @@ NB_MODULE(_core, m) {
       .def(nb::init<>())
       .def_rw("force", &PushParameters::force)
       .def_rw("step", &PushParameters::step)
+      .def_rw("start_time", &PushParameters::start_time)
       .def_rw("time_in_phase", &PushParameters::time_in_phase)
       .def_rw("duration", &PushParameters::duration)
       .def_rw("profile_time", &PushParameters::profile_time)
@@ -499,6 +514,11 @@ NB_MODULE(_core, m) {
       .def(nb::init<const RobotParameters&, const FootstepPlanData&, std::vector<PushParameters>, const LoopSettings&,
                     Controller&>(),
            "robot"_a, "plan"_a, "pushes"_a, "settings"_a, "controller"_a, nb::keep_alive<1, 6>())
+      .def(nb::init<const RobotParameters&, const GaitParameters&, const ContinuousWalk&, std::vector<PushParameters>,
+                    const LoopSettings&, Controller&>(),
+           "robot"_a, "gait"_a, "walk"_a, "pushes"_a, "settings"_a, "controller"_a, nb::keep_alive<1, 7>())
+      .def_prop_ro("min_plan_ahead", &WalkingSimulation::min_plan_ahead)
+      .def_prop_ro("lookahead", &WalkingSimulation::lookahead)
       .def("run", [](WalkingSimulation& s) {
         nb::gil_scoped_release release;
         s.run();

@@ -10,9 +10,12 @@ std::string validate(const PushParameters& p, int number_of_steps, double step_d
   std::ostringstream s;
   if (!std::isfinite(p.force.x()) || !std::isfinite(p.force.y()) || p.force.norm() > 1e5) {
     s << "push.force: must be finite with magnitude <= 1e5 N";
-  } else if (p.step < 0 || p.step > number_of_steps) {
+  } else if (p.start_time != -1.0 && !(p.start_time >= 0.0 && p.start_time <= 1e4)) {
+    s << "push.at: must be in [0, 10000] s (walk time), got " << p.start_time;
+  } else if (p.start_time < 0.0 && (p.step < 0 || p.step > number_of_steps)) {
     s << "push.step: must be in [0, " << number_of_steps << "] (steps of the walk), got " << p.step;
-  } else if (!std::isfinite(p.time_in_phase) || p.time_in_phase < 0.0 || p.time_in_phase >= step_duration) {
+  } else if (p.start_time < 0.0 &&
+             (!std::isfinite(p.time_in_phase) || p.time_in_phase < 0.0 || p.time_in_phase >= step_duration)) {
     s << "push.time: must be in [0, " << step_duration << ") s (time since the step began), got " << p.time_in_phase;
   } else if (!p.is_profile() && (!std::isfinite(p.duration) || p.duration < 0.0 || p.duration > 10.0)) {
     s << "push.duration: must be in [0, 10] s, got " << p.duration;
@@ -114,7 +117,9 @@ Vec2 Disturbance::force(int phase, double time_in_phase) {
       continue;
     }
     if (!a.started) {
-      if (phase == p.step + 1 && time_in_phase >= p.time_in_phase - 1e-9) {
+      const bool due = p.start_time >= 0.0 ? now_ >= p.start_time - 1e-9
+                                           : (phase == p.step + 1 && time_in_phase >= p.time_in_phase - 1e-9);
+      if (due) {
         a.started = true;
         if (std::isnan(first_start_)) first_start_ = now_;
       } else {

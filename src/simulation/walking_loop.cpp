@@ -60,7 +60,110 @@ bool validate_all(const RobotParameters& robot, const FootstepPlanData& plan, co
   return true;
 }
 
+double lookahead_for(const LoopSettings& s, const Controller& c, double step_duration) {
+  return s.preview_time + c.horizon_length() * s.horizon_stage_time + step_duration;
+}
+
+int continuous_capacity(const ContinuousWalk& w, double lookahead, double step_duration) {
+  return static_cast<int>(std::ceil((w.stop_time + lookahead) / step_duration)) + 4;
+}
+
+bool validate_continuous(const RobotParameters& robot, const GaitParameters& gait, const ContinuousWalk& walk,
+                         const LoopSettings& settings, const std::vector<PushParameters>& pushes, int capacity) {
+  checked(validate(robot));
+  checked(validate(gait));
+  checked(validate(settings));
+  checked(validate(walk.command, gait.step_duration));
+  if (!(walk.stop_time >= 0.0 && walk.stop_time <= 600.0))
+    throw std::invalid_argument("walk.duration: must be in [0, 600] s, got " + std::to_string(walk.stop_time));
+  for (const auto& p : pushes) checked(validate(p, capacity - 1, gait.step_duration));
+  return true;
+}
+
+/// The initial stance of the gait and the first steps of the command, enough for the lookahead.
+FootstepPlanData continuous_start(const RobotParameters& robot, const GaitParameters& g, const ContinuousWalk& w,
+                                  double lookahead) {
+  checked(validate(robot));
+  checked(validate(g));
+  FootstepPlanData d;
+  d.origin = g.origin;
+  d.left_foot = g.origin + Vec2(0.0, robot.pelvis_width / 2.0);
+  d.right_foot = g.origin - Vec2(0.0, robot.pelvis_width / 2.0);
+  d.initial_double_support = d.final_double_support = g.step_duration;
+  const int n = static_cast<int>(std::ceil(lookahead / g.step_duration)) + 1;
+  d.steps.resize(static_cast<size_t>(n));
+  const VelocityFootstepGenerator gen(g.step_duration, g.step_width);
+  gen.fill(g.first_swing_left ? Foot::kLeft : Foot::kRight, d.left_foot, d.right_foot, 0.0, w.command,
+           d.steps.data(), n);
+  return d;
+}
+
 }  // namespace
+
+WalkingSimulation::WalkingSimulation(const RobotParameters& robot, const GaitParameters& gait,
+                                     const ContinuousWalk& walk, std::vector<PushParameters> pushes,
+                                     const LoopSettings& settings, Controller& controller)
+    : validated_(validate_continuous(
+          robot, gait, walk, settings, pushes,
+          continuous_capacity(walk, lookahead_for(settings, controller, gait.step_duration), gait.step_duration))),
+      walker_(robot,
+              continuous_start(robot, gait, walk, lookahead_for(settings, controller, gait.step_duration)), settings,
+              controller,
+              continuous_capacity(walk, lookahead_for(settings, controller, gait.step_duration), gait.step_duration)),
+      disturbance_(std::move(pushes), settings.tick),
+      plant_(robot),
+      // the longest walk: every step of the capacity, both double supports, the standing time, 1 s margin
+      log_(channel_names(),
+           static_cast<long>(std::ceil((gait.step_duration * (walker_.plan().step_capacity() + 2) +
+                                        settings.standing_time_max + 1.0) /
+                                       settings.tick)) + 2),
+      fall_dcm_error_(settings.fall_dcm_error),
+      continuous_(true),
+      walk_(walk),
+      lookahead_(lookahead_for(settings, controller, gait.step_duration)),
+      generator_(std::make_unique<VelocityFootstepGenerator>(gait.step_duration, gait.step_width)) {
+  summary_.phase_start_times.reserve(static_cast<size_t>(walker_.plan().step_capacity()) + 3);
+}
+
+double WalkingSimulation::plan_ahead() const {
+  const FootstepPlan& plan = walker_.plan();
+  const int last = plan.phase_count() - 1;
+  if (walker_.phase() >= last) return 0.0;
+  double t = walker_.step_duration() - walker_.time_in_phase();
+  for (int j = walker_.phase() + 1; j < last; ++j) t += plan.duration(j);
+  return t;
+}
+
+void WalkingSimulation::extend_plan() {
+  if (stopped_) return;
+  const FootstepPlan& plan = walker_.plan();
+  Vec2 l, r;
+  double ly, ry;
+  if (walker_.time() >= walk_.stop_time - 1e-9) {  // stop: the swing foot of the next step lands beside
+    stopped_ = true;
+    const int first = walker_.phase();               // phase p runs step p - 1: step p is the next one
+    if (first > plan.step_count() - 1) return;       // the last step has begun already
+    plan.feet_after(first, l, ly, r, ry);
+    // the foot of step `first`: the one that supports phase `first` (feet alternate); step 0: the
+    // foot opposite the support of phase 1
+    const Support su = plan.support(first == 0 ? 1 : first);
+    const Foot swing = (first == 0) == (su == Support::kLeft) ? Foot::kRight : Foot::kLeft;
+    const bool left = swing == Foot::kLeft;
+    const Footstep s = generator_->stop(swing, left ? r : l, left ? ry : ly);
+    walker_.replace_steps(first, &s, 1);
+    return;
+  }
+  double ahead = plan_ahead();
+  while (ahead < lookahead_ && plan.step_count() < plan.step_capacity() - 1) {
+    plan.feet_after(plan.step_count(), l, ly, r, ry);
+    const Foot swing = plan.last_swing_foot() == Foot::kLeft ? Foot::kRight : Foot::kLeft;
+    const bool left = swing == Foot::kLeft;
+    const Footstep s = generator_->next(swing, left ? r : l, left ? ry : ly, walk_.command);
+    if (!walker_.replace_steps(plan.step_count(), &s, 1).empty()) break;
+    ahead += s.duration;
+  }
+  if (min_ahead_ < 0.0 || ahead < min_ahead_) min_ahead_ = ahead;
+}
 
 WalkingSimulation::WalkingSimulation(const RobotParameters& robot, const GaitParameters& gait,
                                      std::vector<PushParameters> pushes, const LoopSettings& settings,
@@ -88,6 +191,8 @@ WalkingSimulation::WalkingSimulation(const RobotParameters& robot, const Footste
 
 void WalkingSimulation::reset() {
   walker_.reset();
+  stopped_ = false;
+  min_ahead_ = -1.0;
   disturbance_.reset();
   plant_.state() = PlantState{};
   plant_.state().com = walker_.initial_plan().origin();
@@ -101,10 +206,11 @@ void WalkingSimulation::reset() {
 const SimulationSummary& WalkingSimulation::run() {
   reset();
   const double tick = walker_.settings().tick;
-  const long max_ticks = walker_.max_ticks();
+  const long max_ticks = continuous_ ? log_.capacity() : walker_.max_ticks();
   Vec2 xi_err_prev = Vec2::Zero();
   for (long k = 0; k < max_ticks; ++k) {
     // 1. phase end (a push still acting keeps the final double support going)
+    if (continuous_) extend_plan();
     walker_.hold_standing(disturbance_.acting());
     if (!walker_.begin_tick()) break;
     const double t = walker_.time();

@@ -155,6 +155,12 @@ class FootstepPlan {
   Vec2 final_swing_target() const { return swing_target(phase_count_ - 2); }
   /// The walk's frame origin (the initial reference ZMP) [m, world].
   const Vec2& origin() const { return origin_; }
+  /// Feet after the first `steps` steps (with the shifts so far): positions and headings.
+  void feet_after(int steps, Vec2& left, double& left_yaw, Vec2& right, double& right_yaw) const {
+    feet_before(steps, left, left_yaw, right, right_yaw);
+  }
+  /// The foot of the last step (the other foot supports the last single-support phase).
+  Foot last_swing_foot() const { return support(phase_count_ - 2) == Support::kLeft ? Foot::kRight : Foot::kLeft; }
 
  private:
   int clamp_phase(int phase) const;

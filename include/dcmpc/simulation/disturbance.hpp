@@ -11,6 +11,7 @@
 // |---------------|------|-------------|-----------------------------|
 // | force         | N    | (200, 0)    | finite, |F| <= 1e5           |
 // | step          | -    | 2           | [0, number_of_steps]        |
+// | start_time    | s    | -1 (unused) | -1 or [0, 1e4]: absolute walk time of the push's start |
 // | time_in_phase  | s    | 0.0         | [0, step_duration)          |
 // | duration      | s    | 0.05        | [0, 10] (rectangular)       |
 // | profile_*     | s, N | empty       | times increasing, >= 0      |
@@ -27,6 +28,7 @@ struct PushParameters {
   int step = 2;
   double time_in_phase = 0.0;
   double duration = 0.05;
+  double start_time = -1.0;  ///< >= 0: the push starts at this walk time [s] (step, time_in_phase unused)
   std::vector<double> profile_time;  ///< non-empty: a profile push (force ignored)
   std::vector<double> profile_fx;
   std::vector<double> profile_fy;

@@ -20,6 +20,7 @@
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/model/robot.hpp"
 #include "dcmpc/pattern/footstep_plan.hpp"
+#include "dcmpc/pattern/velocity_footsteps.hpp"
 #include "dcmpc/simulation/disturbance.hpp"
 #include "dcmpc/simulation/plant.hpp"
 #include "dcmpc/simulation/signal_log.hpp"
@@ -61,6 +62,22 @@ struct SimulationSummary {
   std::vector<double> phase_start_times;  ///< actual start of every phase reached [s]
 };
 
+/// Continuous walking from a velocity command (velocity_footsteps.hpp): the walk starts from the
+/// stance of GaitParameters (origin, robot pelvis width), steps of gait.step_duration and
+/// gait.step_width, and keeps the footstep plan at least `lookahead` ahead of the walk (the
+/// preview-control window, plus the controller's horizon, plus one step: the preview window never
+/// reaches the end of the plan while walking) by appending steps online. At stop_time the steps
+/// not begun are replaced by one step that puts the swing foot beside the support foot and the
+/// walk comes to rest in its final double support.
+// | field      | unit | default | allowed range | meaning                                      |
+// |------------|------|---------|---------------|----------------------------------------------|
+// | command    | -    | zero    | velocity_footsteps.hpp | vx [m/s], vy [m/s], yaw_rate [rad/s] |
+// | stop_time  | s    | 10      | [0, 600]      | walk time of the stop command                |
+struct ContinuousWalk {
+  VelocityCommand command;
+  double stop_time = 10.0;
+};
+
 class WalkingSimulation {
  public:
   /// Throws std::invalid_argument with a message naming the field on invalid parameters.
@@ -69,6 +86,10 @@ class WalkingSimulation {
   /// A footstep plan given as data (footstep_plan.hpp); push steps index its steps.
   WalkingSimulation(const RobotParameters& robot, const FootstepPlanData& plan, std::vector<PushParameters> pushes,
                     const LoopSettings& settings, Controller& controller);
+
+  /// Continuous walking (see ContinuousWalk); step-relative pushes index the generated steps.
+  WalkingSimulation(const RobotParameters& robot, const GaitParameters& gait, const ContinuousWalk& walk,
+                    std::vector<PushParameters> pushes, const LoopSettings& settings, Controller& controller);
 
   /// Runs the whole walk (resets first). Returns the summary.
   const SimulationSummary& run();
@@ -79,10 +100,18 @@ class WalkingSimulation {
   const FootstepPlan& initial_plan() const { return walker_.initial_plan(); }
   const PreviewGains& preview_gains() const { return walker_.preview_gains(); }
   const PreviewGains& horizon_preview_gains() const { return walker_.horizon_preview_gains(); }
+  /// Continuous walking: the smallest planned time ahead of the walk before the stop command [s]
+  /// (of the last run; >= lookahead() means the preview window never ran empty). Else -1.
+  double min_plan_ahead() const { return min_ahead_; }
+  double lookahead() const { return lookahead_; }
 
  private:
   void reset();
   void write_log_row(const WalkerTargets& w, const Vec2& push);
+  /// Continuous walking: the plan time ahead of the walk [s].
+  double plan_ahead() const;
+  /// Continuous walking: append steps to keep lookahead_, or stop at stop_time (once per tick).
+  void extend_plan();
 
   bool validated_;  // first member: robot, gait, settings and pushes are checked in this order
   Walker walker_;
@@ -91,6 +120,12 @@ class WalkingSimulation {
   SignalLog log_;
   SimulationSummary summary_;
   double fall_dcm_error_;
+  bool continuous_ = false;
+  ContinuousWalk walk_;
+  double lookahead_ = 0.0;
+  double min_ahead_ = -1.0;
+  bool stopped_ = false;
+  std::unique_ptr<VelocityFootstepGenerator> generator_;
 };
 
 }  // namespace dcmpc
