@@ -287,6 +287,8 @@ NB_MODULE(_core, m) {
       .def(nb::init<double, double>(), "step_duration"_a, "step_width"_a)
       .def("next", &VelocityFootstepGenerator::next, "swing"_a, "support"_a, "support_yaw"_a, "command"_a)
       .def("stop", &VelocityFootstepGenerator::stop, "swing"_a, "support"_a, "support_yaw"_a);
+  m.def("validate_velocity", [](const VelocityCommand& c, double T) { return validate(c, T); }, "command"_a,
+        "step_duration"_a, "Empty when the command is valid for steps of this duration, else why.");
   m.def("straight_walk", &straight_walk, "gait"_a, "pelvis_width"_a,
         "The straight walk of GaitParameters as a FootstepPlanData.");
 

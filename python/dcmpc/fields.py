@@ -365,6 +365,34 @@ class Table:
 
 
 @dataclass(frozen=True)
+class Vec3(Field):
+    """Three real numbers, component i in [lo[i], hi[i]]."""
+
+    lo: Tuple[float, float, float] = (-math.inf, -math.inf, -math.inf)
+    hi: Tuple[float, float, float] = (math.inf, math.inf, math.inf)
+    names: Tuple[str, str, str] = ("x", "y", "z")
+
+    def describe(self) -> str:
+        parts = ", ".join(f"{n} in [{fmt_number(a)}, {fmt_number(b)}]" for n, a, b in zip(self.names, self.lo, self.hi))
+        return f"[{', '.join(self.names)}]{' in ' + self.unit if self.unit else ''}, {parts}"
+
+    def parse(self, value: Any, key: str) -> Tuple[float, float, float]:
+        if hasattr(value, "tolist") and not isinstance(value, (list, tuple)):
+            value = value.tolist()
+        if isinstance(value, str) or not isinstance(value, (list, tuple)) or len(value) != 3:
+            raise ScenarioError(key, f"must be an array of 3 numbers {self.describe()}, got {got(value)}")
+        out = []
+        for i, item in enumerate(value):
+            if not _is_number(item) or not math.isfinite(real(item)) or not self.lo[i] <= real(item) <= self.hi[i]:
+                raise ScenarioError(key, f"must be {self.describe()}, got {show(list(value))}")
+            out.append(real(item))
+        return (out[0], out[1], out[2])
+
+    def to_plain(self, value: Any) -> Any:
+        return list(value)
+
+
+@dataclass(frozen=True)
 class TableList(Field):
     """An array of tables (TOML ``[[name]]``), each parsed by ``table``; at most ``max_items``.
     Errors name the item (``gait.steps[3].duration``)."""

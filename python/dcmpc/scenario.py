@@ -64,6 +64,7 @@ class CoreParameters(NamedTuple):
     pushes: List[Any]  # list of _core.PushParameters (empty: no push)
     settings: Any  # _core.LoopSettings
     plan: Any = None  # _core.FootstepPlanData when the gait gives footsteps ([[gait.steps]], gait.steps_file)
+    walk: Any = None  # _core.ContinuousWalk when the gait gives gait.walk_velocity
 
 
 @dataclass(frozen=True)
@@ -151,6 +152,8 @@ class Scenario:
         if self.has_push():
             p = _core.PushParameters()
             p.step = self.push["step"]
+            if self.push.get("at") is not None:
+                p.start_time = self.push["at"]
             p.time_in_phase = self.push["time"]
             if self.profile is not None:
                 p.profile_time = list(self.profile.time)
@@ -165,7 +168,14 @@ class Scenario:
         for k, v in self.simulation.items():
             setattr(s, k, v)
         plan = footsteps.plan_data(self.gait, self.robot["pelvis_width"]) if self.gait.get("steps") else None
-        return CoreParameters(r, g, pushes, s, plan)
+        walk = None
+        if self.gait.get("walk_velocity") is not None:
+            walk = _core.ContinuousWalk()
+            c = _core.VelocityCommand()
+            c.vx, c.vy, c.yaw_rate = self.gait["walk_velocity"]
+            walk.command = c
+            walk.stop_time = self.gait["walk_duration"]
+        return CoreParameters(r, g, pushes, s, plan, walk)
 
     def fault_settings(self):
         """The ``_core.FaultSettings`` of ``[faults]``, or None when no fault is asked for."""
@@ -314,6 +324,14 @@ def _parse_gait(raw: Any, robot: dict, base_dir: str) -> dict:
     """[gait]: the straight-walk parameters, or a footstep plan ([[gait.steps]] or gait.steps_file, see
     dcmpc.footsteps) checked by the C++ plan validation (reachability, alternation, durations)."""
     gait = GAIT.parse(raw)
+    if "walk_velocity" in gait and ("steps" in gait or "steps_file" in gait):
+        raise ScenarioError("gait.walk_velocity", "cannot be combined with a footstep plan ([[gait.steps]], "
+                            "gait.steps_file); remove one of them")
+    if "walk_velocity" in gait:
+        vx, vy, wz = gait["walk_velocity"]
+        msg = _core.validate_velocity(_velocity(vx, vy, wz), gait["step_duration"])
+        if msg:
+            raise ScenarioError("gait.walk_velocity", msg.split(": ", 1)[1] if ": " in msg else msg)
     if "steps" in gait and "steps_file" in gait:
         raise ScenarioError("gait.steps_file", "cannot be combined with [[gait.steps]]; remove one of them")
     if "steps_file" in gait:
@@ -328,6 +346,12 @@ def _parse_gait(raw: Any, robot: dict, base_dir: str) -> dict:
         gait["steps"] = tuple(dict(st, duration=st.get("duration") or gait["step_duration"]) for st in gait["steps"])
         footsteps.check_plan(gait, robot["pelvis_width"])
     return gait
+
+
+def _velocity(vx: float, vy: float, wz: float) -> Any:
+    c = _core.VelocityCommand()
+    c.vx, c.vy, c.yaw_rate = vx, vy, wz
+    return c
 
 
 def _check_hip_lever(robot: dict) -> None:
@@ -367,6 +391,8 @@ def _parse_push(raw: Any, gait: dict, base_dir: str):
     steps = gait.get("steps")
     if steps:  # a plan: its steps, each with its own duration
         n, period = len(steps) - 1, max(st["duration"] for st in steps)
+    if gait.get("walk_velocity") is not None:  # continuous walking: the steps until the stop
+        n = int(gait["walk_duration"] / period) + 1
     try:
         push = PUSH.parse(raw, bounds={"step": {"hi": n}, "time": {"hi": period}})
     except ScenarioError as exc:
@@ -418,6 +444,9 @@ def _check_budget(gait: dict, sim: dict) -> None:
     """Refuse walks that would take many minutes or gigabytes (see schema.MAX_*)."""
     phases = gait["number_of_steps"] + 3
     walk_time = phases * gait["step_duration"]
+    if gait.get("walk_velocity") is not None:  # the plan runs about 3 s (preview, horizon, a step) ahead
+        phases = int(gait["walk_duration"] / gait["step_duration"]) + 12
+        walk_time = gait["walk_duration"] + 10 * gait["step_duration"]
     if gait.get("steps"):
         phases = len(gait["steps"]) + 2
         walk_time = sum(st["duration"] for st in gait["steps"]) + 2 * gait["step_duration"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from .fields import Bool, Choice, Float, Int, Table, TableList, Text, Vec2
+from .fields import Bool, Choice, Float, Int, Table, TableList, Text, Vec2, Vec3
 
 _DEG = math.pi / 180.0
 
@@ -86,6 +86,12 @@ GAIT = Table(
                            table=FOOTSTEP, max_items=MAX_PLAN_STEPS),
         "steps_file": Text(None, "CSV footstep plan (foot,x,y,yaw,duration) instead of [[gait.steps]]; relative to "
                            "the TOML file"),
+        # continuous walking (C++ walking_loop.hpp ContinuousWalk, velocity_footsteps.hpp): steps of
+        # step_duration and step_width from a velocity command until walk_duration, then a stop
+        "walk_velocity": Vec3(None, "continuous walking: velocity command [vx, vy, yaw_rate] until gait.walk_duration",
+                              "m/s, m/s, rad/s", lo=(-1.0, -0.5, -1.0), hi=(1.0, 0.5, 1.0),
+                              names=("vx", "vy", "yaw_rate")),
+        "walk_duration": Float(10.0, "continuous walking: walk time of the stop command", "s", lo=0.0, hi=600.0),
         "initial_yaw": Float(0.0, "heading of both feet before the walk starts", "rad", lo=-1e3, hi=1e3),
     },
     doc="walking pattern",
@@ -102,6 +108,7 @@ PUSH = Table(
         # upper bound (open) narrowed to gait.step_duration in scenario.py
         "time": Float(0.0, "time since that step began", "s", lo=0.0, hi=5.0, hi_open=True),
         "duration": Float(0.05, "duration of the rectangular push", "s", lo=0.0, hi=10.0),
+        "at": Float(None, "absolute walk time of the push's start (instead of step and time)", "s", lo=0.0, hi=1e4),
         "profile": Text(None, "CSV force profile (time,fx,fy) instead of force/duration; relative to the TOML file"),
     },
     doc="the external push (rectangular: force + duration, or a CSV profile)",

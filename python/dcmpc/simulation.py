@@ -43,8 +43,11 @@ def run_walk(sc: Scenario, core: CoreParameters, controller: Any) -> Result:
         settings = sc.fault_settings()
         if settings is not None:
             runner = _core.FaultInjectingController(controller, settings)
-        sim = _core.WalkingSimulation(core.robot, core.plan if core.plan is not None else core.gait, core.pushes,
-                                      core.settings, runner)
+        if core.walk is not None:
+            sim = _core.WalkingSimulation(core.robot, core.gait, core.walk, core.pushes, core.settings, runner)
+        else:
+            sim = _core.WalkingSimulation(core.robot, core.plan if core.plan is not None else core.gait, core.pushes,
+                                          core.settings, runner)
     except ValueError as exc:  # C++ validation (messages name the field); Python checks should catch these first
         raise ScenarioError.from_message(str(exc)) from exc
     start = time.perf_counter()

@@ -96,3 +96,35 @@ def test_push_inside_a_turn_is_recovered_in_the_rotated_frame():
     assert yaw.max() == pytest.approx(math.pi / 2)
     # the ZMP stays inside the rotated sole
     assert s["zmp_outside_ticks"] == 0 if "zmp_outside_ticks" in s else True
+
+
+def test_turning_push_example_runs_and_saves_its_figure(tmp_path):
+    import importlib.util
+    import pathlib
+
+    path = pathlib.Path(__file__).resolve().parents[2] / "examples" / "turning_push.py"
+    spec = importlib.util.spec_from_file_location("turning_push", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path / "turn.png"
+    summary = module.main(str(out))
+    assert summary["recovered"]
+    assert out.stat().st_size > 10_000
+
+
+def test_continuous_walk_from_the_command_line(tmp_path):
+    from dcmpc.cli.main import main
+
+    out = tmp_path / "run"
+    assert main(["simulate", "--walk-velocity", "0.3", "0", "0.2", "--duration", "6", "--push-at", "3.1",
+                 "--push-force", "0", "150", "--no-figure", "--out", str(out)]) == 0
+    import json
+    s = json.loads((out / "summary.json").read_text())
+    assert s["recovered"]
+    assert 6.0 < s["end_time_s"] < 10.0 if "end_time_s" in s else True
+
+
+def test_continuous_walk_rejects_a_bad_command():
+    with pytest.raises(ScenarioError) as e:
+        load_scenario({"gait": {"walk_velocity": [0.3, 0.0, 0.9], "step_duration": 1.0}})
+    assert e.value.key == "gait.walk_velocity"

@@ -76,6 +76,13 @@ SIMULATE_OVERRIDES: Dict[str, Tuple[str, str]] = {
     **NMPC_OVERRIDES,
 }
 
+#: continuous walking and absolute push times (``simulate`` only)
+WALK_OVERRIDES: Dict[str, Tuple[str, str]] = {
+    "walk_velocity": ("gait.walk_velocity", "--walk-velocity"),
+    "walk_duration": ("gait.walk_duration", "--duration"),
+    "push_at": ("push.at", "--push-at"),
+}
+
 MAX_PUSH_OVERRIDES: Dict[str, Tuple[str, str]] = {
     "controller": ("controller.type", "--controller"),
     "push_step": ("push.step", "--push-step"),

@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from .arguments import (EXIT_OK, SIMULATE_OVERRIDES, UsageError, add_nmpc_flags, add_push_flags,
+from .arguments import (EXIT_OK, SIMULATE_OVERRIDES, WALK_OVERRIDES, UsageError, number, add_nmpc_flags, add_push_flags,
                         add_scenario_and_controller, check_push_flags, overrides, summary_line)
 from ..input_limits import shorten
 from ..outdir import check_out_dir
@@ -29,6 +29,13 @@ def add_walk_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_walk_arguments(p, os.path.join("out", "simulate"))
+    p.add_argument("--walk-velocity", nargs=3, type=number, metavar=("VX", "VY", "WZ"),
+                   help="walk continuously with this velocity command [m/s, m/s, rad/s] until --duration, then stop")
+    p.add_argument("--duration", type=number, metavar="SECONDS",
+                   help="continuous walking: walk time of the stop command [s] (default: 10 s)")
+    p.add_argument("--push-at", type=number, metavar="SECONDS",
+                   help="push start as an absolute walk time [s] (instead of --push-step/--push-time)")
+    p.set_defaults(overrides={**SIMULATE_OVERRIDES, **WALK_OVERRIDES})
 
 
 def save(result, out: str, figure: bool, prog: str) -> dict:
@@ -52,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         return print_presets()
     check_push_flags(args, "dcmpc simulate")
     check_out_dir(args.out)
-    result = simulate(args.scenario, overrides(args, SIMULATE_OVERRIDES))
+    result = simulate(args.scenario, {**overrides(args, SIMULATE_OVERRIDES), **overrides(args, WALK_OVERRIDES)})
     paths = save(result, args.out, not args.no_figure, "dcmpc simulate")
     print(summary_line(result))
     print(wrote_line(args.out, paths))

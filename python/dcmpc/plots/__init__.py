@@ -7,6 +7,7 @@ One module per figure family:
     overlay         -- Fig. 5: several walks overlaid.
     experiment      -- Fig. 8: experiment walk with the solve-time trace and histogram.
     animation       -- GIF / MP4 of one walk (top view + stick-figure side view).
+    walking         -- top view of a turning walk (rotated soles).
 
 Every ``*_figure`` function returns a :class:`matplotlib.figure.Figure`; :func:`save` writes it
 as PNG (or SVG, by the extension) atomically.
@@ -17,9 +18,10 @@ from .experiment import experiment_figure
 from .overlay import overlay_figure
 from .response import response_figure
 from .robustness_map import robustness_map_figure
+from .walking import turning_top_view_figure
 
 __all__ = ["attribution_figure", "experiment_figure", "overlay_figure", "response_figure", "robustness_map_figure",
-           "save"]
+           "save", "turning_top_view_figure"]
 
 
 def save(fig, path: str, dpi: int = 110) -> str:
