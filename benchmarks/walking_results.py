@@ -11,8 +11,9 @@
    0, 0.2, 0.4 s into the step in turn, the 8 directions in turn, in the walk's heading at that
    step), each at 70 % of the straight maximum for its direction and timing; one walk per push.
 
-Writes JSON (argv[1]) and the top-view figure (argv[2]). Progress on stderr.
-Usage: python benchmarks/walking_results.py OUT.json FIGURE.png
+Writes JSON (argv[1]), the top-view figure (argv[2]) and, with argv[3], a Markdown summary.
+Progress on stderr.
+Usage: python benchmarks/walking_results.py OUT.json FIGURE.png [OUT.md]
 """
 from __future__ import annotations
 
@@ -105,9 +106,50 @@ def main() -> None:
     r = dcmpc.simulate({"gait": {"steps": turn}, "push": {"force": force, "step": k_turn, "time": 0.2}})
     save(turning_top_view_figure(r, title=f"90° turn, r = 1 m: {f:.0f} N push to the left at 0.2 s of step {k_turn}"),
          out_png)
+    res["elapsed_s"] = round(time.time() - T0, 1)
     with open(out_json, "w") as fh:
         json.dump(res, fh, indent=1)
+    if len(sys.argv) > 3:
+        with open(sys.argv[3], "w") as fh:
+            fh.write(markdown(res))
     log("done")
+
+
+def _dir_name(d) -> str:
+    names = {(1.0, 0.0): "+x (forward)", (0.0, 1.0): "+y (left)", (-1.0, 0.0): "-x (backward)",
+             (0.0, -1.0): "-y (right)"}
+    key = (round(d[0], 3) + 0.0, round(d[1], 3) + 0.0)
+    return names.get(key, f"({d[0]:+.2f}, {d[1]:+.2f})")
+
+
+def markdown(res: dict) -> str:
+    lines = ["| direction (support foot's axes) | " + " | ".join(f"t = {t} s" for t in TIMES) + " |",
+             "|---|" + "---:|" * len(TIMES)]
+    for d in DIRECTIONS:
+        lines.append(f"| {_dir_name(d)} | " + " | ".join(
+            f"{res['straight_max_push_N'][f'{d[0]:+.3f},{d[1]:+.3f}@{t}']:.0f}" for t in TIMES) + " |")
+    out = ["### Straight walk, max push [N] (0.05 s, the 2nd step)", ""] + lines + [""]
+    for key, title in (("turn_90deg_r1m", "90° turn, radius 1 m"), ("circle_r1m", "circle, radius 1 m")):
+        r = res[key]
+        out += [f"### {title}: step {r['step']} (support heading {r['heading_rad']:.3f} rad), "
+                f"{r['recovered']} / {r['total']} recovered", "",
+                "| direction | " + " | ".join(f"t = {t} s" for t in TIMES) + " |", "|---|" + "---:|" * len(TIMES)]
+        for d in DIRECTIONS:
+            cells = []
+            for t in TIMES:
+                run = next(x for x in r["runs"] if tuple(x["direction"]) == tuple(d) and x["time_s"] == t)
+                cells.append(f"{run['force_N']:.0f} N {'yes' if run['recovered'] else '**no**'}")
+            out.append(f"| {_dir_name(d)} | " + " | ".join(cells) + " |")
+        out.append("")
+    v = res["velocity_walk_0.3_0_0.2_20s"]
+    out += [f"### Continuous walk 0.3 m/s, 0, 0.2 rad/s for 20 s: {v['recovered']} / {v['total']} recovered", "",
+            "| push at [s] | into the step [s] | direction | force [N] | recovered | max DCM error [m] |",
+            "|---:|---:|---|---:|---|---:|"]
+    for run in v["runs"]:
+        out.append(f"| {run['at_s']:.2f} | {run['time_in_step_s']} | {_dir_name(run['direction'])} | "
+                   f"{run['force_N']:.0f} | {'yes' if run['recovered'] else '**no**'} | {run['max_dcm_error_m']:.3f} |")
+    out.append("")
+    return "\n".join(out)
 
 
 if __name__ == "__main__":

@@ -20,13 +20,13 @@ import csv
 import io
 import math
 import os
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple
 
 from . import _core
 from .errors import ScenarioError
 from .fields import fmt_number
 from .input_limits import MAX_CSV_BYTES, MAX_CSV_ROWS, read_regular_file, shorten
-from .profile import _NUMBER
+from .profile import NUMBER
 from .schema import MAX_PLAN_STEPS
 
 CSV_HEADER = ("foot", "x", "y", "yaw", "duration")
@@ -37,7 +37,7 @@ Step = Dict[str, Any]  # {"foot": "left"|"right", "position": (x, y), "yaw": rad
 
 def _cell(text: str, what: str, where: str) -> float:
     cell = text.strip()
-    if not _NUMBER.fullmatch(cell) or not math.isfinite(float(cell)):
+    if not NUMBER.fullmatch(cell) or not math.isfinite(float(cell)):
         raise ScenarioError(KEY, f"{where}: {what} must be a finite number, got {shorten(cell)!r}")
     return float(cell)
 
@@ -169,3 +169,40 @@ def _piecewise(segments: Iterable[Tuple[int, float]], step_length: float, step_w
         steps.append(s)
         foot = "right" if foot == "left" else "left"
     return steps
+
+
+def velocity_steps(vx: float, vy: float = 0.0, yaw_rate: float = 0.0, *, step_duration: float = 0.7,
+                   step_width: float = 0.22, origin: Sequence[float] = (0.0, 0.0), yaw: float = 0.0,
+                   first: str = "left", pelvis_width: float = 0.22) -> Iterator[Step]:
+    """Footsteps of a velocity command (C++ VelocityFootstepGenerator, the steps continuous walking
+    appends), endlessly from the stance at ``origin`` with heading ``yaw``: take as many as needed
+    (``itertools.islice``) and end with :func:`stop_step`. vx, vy [m/s], yaw_rate [rad/s]."""
+    import numpy as np
+
+    gen = _core.VelocityFootstepGenerator(step_duration, step_width)
+    cmd = _core.VelocityCommand()
+    cmd.vx, cmd.vy, cmd.yaw_rate = vx, vy, yaw_rate
+    msg = _core.validate_velocity(cmd, step_duration)
+    if msg:
+        raise ScenarioError.from_message(msg)
+    left, right = initial_feet(origin, yaw, pelvis_width)
+    feet = {"left": (np.array(left), yaw), "right": (np.array(right), yaw)}
+    swing = first
+    while True:
+        support = "right" if swing == "left" else "left"
+        pos, heading = feet[support]
+        s = gen.next(_core.Foot.left if swing == "left" else _core.Foot.right, pos, heading, cmd)
+        feet[swing] = (np.array(s.position), s.yaw)
+        yield {"foot": swing, "position": (float(s.position[0]), float(s.position[1])), "yaw": float(s.yaw),
+               "duration": float(s.duration)}
+        swing = support
+
+
+def stop_step(last: Step, step_width: float = 0.22) -> Step:
+    """The step after ``last`` that stops: the other foot lands beside it (step_width apart)."""
+    side = 1.0 if last["foot"] == "right" else -1.0  # the foot that lands now is on this side of `last`
+    yaw = last["yaw"]
+    x, y = last["position"]
+    return {"foot": "left" if last["foot"] == "right" else "right",
+            "position": (x - side * step_width * math.sin(yaw), y + side * step_width * math.cos(yaw)), "yaw": yaw,
+            "duration": last.get("duration", 0.7)}

@@ -58,7 +58,7 @@ class ForceProfile:
 
 #: a decimal number as a CSV cell may hold it (Python's float() also takes "1_000", which is not a
 #: number in a CSV file); nan/inf are matched so that the message can say "must be finite"
-_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.IGNORECASE)
+NUMBER = _NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.IGNORECASE)
 
 
 def _number(text: str, what: str, where: str) -> float:

@@ -237,6 +237,7 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
     ControllerInput& in = in_;
     in.time = t;
     in.phase = phase_;
+    in.phase_count = plan_.phase_count();  // grows with appended steps
     in.double_support = plan_.support(phase_) == Support::kDouble;
     in.step_adjustable = adjustable;
     in.time_in_phase = time_in_phase_;

@@ -46,6 +46,8 @@ TEST(ContinuousWalk, PreviewWindowNeverRunsEmptyAndTheWalkStopsAtRest) {
   WalkingSimulation sim(kRobot, GaitParameters{}, walk(0.3, 0.0, 0.2, 20.0), {}, LoopSettings{}, c);
   const SimulationSummary& s = sim.run();
   EXPECT_TRUE(s.recovered());
+  EXPECT_EQ(s.status_counts[static_cast<int>(Status::kInvalidInput)], 0);  // the inputs follow the growing plan
+  EXPECT_EQ(s.status_counts[static_cast<int>(Status::kQpFailure)], 0);
   EXPECT_GE(sim.min_plan_ahead(), sim.lookahead());  // the window (preview + horizon) always inside the plan
   EXPECT_GT(s.end_time, 20.0);
   EXPECT_LT(s.end_time, 20.0 + 4.0);  // at most the step in progress, the stop step, the double support
@@ -62,6 +64,7 @@ TEST(ContinuousWalk, PushAtAnAbsoluteWalkTime) {
   WalkingSimulation sim(kRobot, GaitParameters{}, walk(0.3, 0.0, 0.0, 8.0), {p}, LoopSettings{}, c);
   const SimulationSummary& s = sim.run();
   EXPECT_TRUE(s.recovered());
+  EXPECT_EQ(s.status_counts[static_cast<int>(Status::kInvalidInput)], 0);
   EXPECT_NEAR(s.push_start_time, 5.55, 1e-9);
   p.start_time = -3.0;
   EXPECT_NE(validate(p, 10, 0.7).find("push.at"), std::string::npos);

@@ -92,6 +92,7 @@ WalkRun walk(Controller& c, const FootstepPlanData& plan, PushParameters push) {
     r.ch.push_back(test::channel(sim.log(), name));
   r.recovered = s.recovered();
   r.ticks = s.ticks;
+  EXPECT_EQ(s.status_counts[static_cast<int>(Status::kInvalidInput)], 0) << c.name();
   return r;
 }
 

@@ -92,6 +92,7 @@ def test_push_inside_a_turn_is_recovered_in_the_rotated_frame():
     r = dcmpc.simulate({"gait": {"steps": steps}, "push": {"force": force, "step": k, "time": 0.2}})
     s = r.summary()
     assert s["recovered"], s
+    assert s["status_counts"]["invalid_input"] == 0
     yaw = r.signals["frame_yaw"]
     assert yaw.max() == pytest.approx(math.pi / 2)
     # the ZMP stays inside the rotated sole
@@ -121,6 +122,7 @@ def test_continuous_walk_from_the_command_line(tmp_path):
     import json
     s = json.loads((out / "summary.json").read_text())
     assert s["recovered"]
+    assert s["status_counts"]["invalid_input"] == 0  # the controller inputs follow the growing plan
     assert 6.0 < s["end_time_s"] < 10.0 if "end_time_s" in s else True
 
 
@@ -128,3 +130,13 @@ def test_continuous_walk_rejects_a_bad_command():
     with pytest.raises(ScenarioError) as e:
         load_scenario({"gait": {"walk_velocity": [0.3, 0.0, 0.9], "step_duration": 1.0}})
     assert e.value.key == "gait.walk_velocity"
+
+
+def test_velocity_steps_generator_gives_a_valid_plan_that_stops():
+    import itertools
+
+    steps = list(itertools.islice(footsteps.velocity_steps(0.3, 0.05, 0.2), 12))
+    steps.append(footsteps.stop_step(steps[-1]))
+    assert steps[-1]["yaw"] == pytest.approx(12 * 0.2 * 0.7)
+    r = dcmpc.simulate({"gait": {"steps": steps}})
+    assert r.summary()["recovered"]

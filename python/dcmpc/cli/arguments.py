@@ -79,7 +79,7 @@ SIMULATE_OVERRIDES: Dict[str, Tuple[str, str]] = {
 #: continuous walking and absolute push times (``simulate`` only)
 WALK_OVERRIDES: Dict[str, Tuple[str, str]] = {
     "walk_velocity": ("gait.walk_velocity", "--walk-velocity"),
-    "walk_duration": ("gait.walk_duration", "--duration"),
+    "duration": ("gait.walk_duration", "--duration"),
     "push_at": ("push.at", "--push-at"),
 }
 

@@ -95,6 +95,10 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     settings.validate()
     sc = resolve(scenario, overrides)
     core = sc.core_parameters()
+    if core.plan is not None or core.walk is not None:
+        key = "gait.walk_velocity" if core.walk is not None else "gait.steps"
+        raise ScenarioError(key, "the full-body walk follows the straight walk of [gait] only (no footstep plans, "
+                            "turning or continuous walking yet)")
     controller = sc.build_controller(core)
     try:
         walker = _core.Walker(core.robot, core.gait, core.settings, controller)
