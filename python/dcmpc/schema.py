@@ -108,8 +108,8 @@ PUSH = Table(
         # upper bound (open) narrowed to gait.step_duration in scenario.py
         "time": Float(0.0, "time since that step began", "s", lo=0.0, hi=5.0, hi_open=True),
         "duration": Float(0.05, "duration of the rectangular push", "s", lo=0.0, hi=10.0),
-        "at": Float(None, "absolute walk time of the push's start (instead of step and time)", "s", lo=0.0, hi=1e4),
         "profile": Text(None, "CSV force profile (time,fx,fy) instead of force/duration; relative to the TOML file"),
+        "at": Float(None, "absolute walk time of the push's start (instead of step and time)", "s", lo=0.0, hi=1e4),
     },
     doc="the external push (rectangular: force + duration, or a CSV profile)",
 )
