@@ -405,41 +405,40 @@ def _grid(lo: int, hi: int, step: int) -> List[int]:
     return pts
 
 
-def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
-                     direction: Sequence[float] = (1.0, 0.0), step: Optional[int] = None,
-                     time_s: Optional[float] = None, duration: Optional[float] = None,
-                     **method_options: Any) -> Dict[str, Any]:
-    """Largest push force along ``direction`` that any controller with the scenario's limits could recover.
+@dataclass
+class Setup:
+    """A prepared ceiling problem (:func:`setup`): the problem data, the options, the timing ranges, and
+    ``evaluate(free ticks) -> F`` with its caches (shared by the search and the certified bound)."""
 
-    Args:
-        scenario, overrides: the walk, as for :func:`dcmpc.experiments.max_push.max_push` (``controller.*``,
-            ``push.step``, ... overrides; the push force is replaced). The limits are those of the
-            scenario's ``nmpc`` or ``baseline`` controller; any other controller type is replaced by
-            ``nmpc`` with its default preset (``flat-foot``).
-        direction: push direction [dx, dy] (normalised; zero is an error).
-        step, time_s: push start (step index, s since that step began); default: the scenario's.
-        duration: push duration [s] in (0, 10]; default: the scenario's rectangular push's, else 0.05 s.
-        method_options: ``time_grid`` (s, default 0.05, [0.001, 1]): coarse grid of the pushed and the
-            next step's durations; ``time_tolerance`` (s, 0.001, [0.001, 1]): resolution of the
-            coordinate sweeps that refine them; ``timing_steps`` (0..200, default 20): steps whose
-            duration is optimised (later ones: nominal); ``sample_ticks`` (1..100, default 10): plant
-            ticks per hip-LP sample (1: the exact per-tick torso model); ``hip_fine_window`` (s, 1.0,
-            [0, 100]): time after the push sampled that finely (later: 5x coarser); ``hip_horizon``
-            (s, 2.5, (0, 100]): hip-LP length, later torso motion enters through a bound;
-            ``terminal_margin`` (m, default ``simulation.rest_dcm_error``, [0, 100]): slack on the final
-            capture region.
+    prob: Problem
+    info: Dict[str, Any]
+    options: Dict[str, Any]
+    scenario: Any
+    unit: Tuple[float, float]
+    duration: float
+    ranges: List[Tuple[int, int]]   # tick range of the durations of the timed steps (from the pushed one)
+    nominal: List[int]              # nominal ticks of the phases p0..last
+    hip: Any                        # (axis index, total ticks) -> (lo, hi)
+    cache: Dict[Tuple[int, ...], Dict[str, Any]]
+    hips: Dict[Tuple[int, int], Tuple[float, float]]
+    hip_vars: List[int]
 
-    Returns:
-        JSON-ready dict: ``max_force_N``, ``nominal_impulse_Ns``, ``direction``, ``step``, ``time_s``,
-        ``duration_s``, ``method``, ``wall_time_s``, ``optimal`` (``feasible``, ``step_durations_s``,
-        ``step_time_changes_s``, ``binding_axis``, ``capacity_m`` per axis, ``step_position_change_range_m``,
-        ``horizon_s``), ``timings_evaluated``, ``coordinate_sweeps``, ``hip_lp_pairs``, ``limits_from``,
-        ``limits``, ``push_tick_time_s``, ``options``, ``scenario_file``.
+    def timing(self, free: Sequence[int]) -> Dict[str, Any]:
+        """:func:`evaluate_timing` for the timed steps' ticks ``free`` (later phases nominal), cached."""
+        key = tuple(int(v) for v in free)
+        if key not in self.cache:
+            self.cache[key] = evaluate_timing(self.prob, list(key) + self.nominal[len(key):], self.hip)
+        return self.cache[key]
 
-    Raises:
-        ScenarioError: invalid scenario, direction, push or method option (one line, naming the key).
-    """
-    t0 = time.perf_counter()
+    def evaluate(self, free: Sequence[int]) -> float:
+        f = self.timing(free)["F"]
+        return -math.inf if f is None else f
+
+
+def setup(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
+          direction: Sequence[float] = (1.0, 0.0), step: Optional[int] = None, time_s: Optional[float] = None,
+          duration: Optional[float] = None, **method_options: Any) -> Setup:
+    """The ceiling problem of :func:`ceiling_max_push` (same arguments), before any timing search."""
     unknown = sorted(set(method_options) - set(OPTIONS))
     if unknown:
         raise ScenarioError(f"ceiling.{unknown[0]}", f"unknown option; valid: {', '.join(OPTIONS)}")
@@ -490,11 +489,53 @@ def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, A
         tail = hip_tail_bound(prob.axes[a], prob.omega, prob.tick, ticks, total) if total > ticks else 0.0
         return lo_h - tail, hi_h + tail
 
+    return Setup(prob=prob, info=info, options=opts, scenario=base, unit=unit, duration=duration, ranges=ranges,
+                 nominal=nominal, hip=hip, cache=cache, hips=hips, hip_vars=hip_vars)
+
+
+def ceiling_max_push(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
+                     direction: Sequence[float] = (1.0, 0.0), step: Optional[int] = None,
+                     time_s: Optional[float] = None, duration: Optional[float] = None,
+                     **method_options: Any) -> Dict[str, Any]:
+    """Largest push force along ``direction`` that any controller with the scenario's limits could recover.
+
+    Args:
+        scenario, overrides: the walk, as for :func:`dcmpc.experiments.max_push.max_push` (``controller.*``,
+            ``push.step``, ... overrides; the push force is replaced). The limits are those of the
+            scenario's ``nmpc`` or ``baseline`` controller; any other controller type is replaced by
+            ``nmpc`` with its default preset (``flat-foot``).
+        direction: push direction [dx, dy] (normalised; zero is an error).
+        step, time_s: push start (step index, s since that step began); default: the scenario's.
+        duration: push duration [s] in (0, 10]; default: the scenario's rectangular push's, else 0.05 s.
+        method_options: ``time_grid`` (s, default 0.05, [0.001, 1]): coarse grid of the pushed and the
+            next step's durations; ``time_tolerance`` (s, 0.001, [0.001, 1]): resolution of the
+            coordinate sweeps that refine them; ``timing_steps`` (0..200, default 20): steps whose
+            duration is optimised (later ones: nominal); ``sample_ticks`` (1..100, default 10): plant
+            ticks per hip-LP sample (1: the exact per-tick torso model); ``hip_fine_window`` (s, 1.0,
+            [0, 100]): time after the push sampled that finely (later: 5x coarser); ``hip_horizon``
+            (s, 2.5, (0, 100]): hip-LP length, later torso motion enters through a bound;
+            ``terminal_margin`` (m, default ``simulation.rest_dcm_error``, [0, 100]): slack on the final
+            capture region.
+
+    Returns:
+        JSON-ready dict: ``max_force_N``, ``nominal_impulse_Ns``, ``direction``, ``step``, ``time_s``,
+        ``duration_s``, ``method``, ``wall_time_s``, ``optimal`` (``feasible``, ``step_durations_s``,
+        ``step_time_changes_s``, ``binding_axis``, ``capacity_m`` per axis, ``step_position_change_range_m``,
+        ``horizon_s``), ``timings_evaluated``, ``coordinate_sweeps``, ``hip_lp_pairs``, ``limits_from``,
+        ``limits``, ``push_tick_time_s``, ``options``, ``scenario_file``.
+
+    Raises:
+        ScenarioError: invalid scenario, direction, push or method option (one line, naming the key).
+    """
+    t0 = time.perf_counter()
+    st = setup(scenario, overrides, direction=direction, step=step, time_s=time_s, duration=duration,
+               **method_options)
+    prob, info, opts, base, duration = st.prob, st.info, st.options, st.scenario, st.duration
+    ranges, nominal, cache, hips, hip_vars = st.ranges, st.nominal, st.cache, st.hips, st.hip_vars
+    unit, hip = st.unit, st.hip
+
     def evaluate(free: Tuple[int, ...]) -> float:
-        if free not in cache:
-            cache[free] = evaluate_timing(prob, list(free) + nominal[len(free):], hip)
-        f = cache[free]["F"]
-        return -math.inf if f is None else f
+        return st.evaluate(free)
 
     grid = max(1, int(round(opts["time_grid"] / prob.tick)))
     tol = max(1, int(round(opts["time_tolerance"] / prob.tick)))
