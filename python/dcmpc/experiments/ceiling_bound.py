@@ -1,0 +1,187 @@
+"""``certified_ceiling``: the ceiling with a proven upper bound over every step timing (docs/ceiling.md, §4).
+
+The search of :func:`dcmpc.experiments.ceiling.ceiling_max_push` over step durations is local, so its value
+is only a lower value of the ceiling's problem. Here the maximum over **all** whole-tick durations in the
+box [T + dT_min, T + dT_max] of every timed step is computed exactly by dynamic programming, per axis:
+
+For fixed durations the largest force along an axis with gain g != 0 is, with s = sign(g), the touchdown
+times E_s (since the push tick) of the steps p0.., the final double support from t_f to T = t_f + D_final
+(docs/ceiling.md, §2, the reference-ZMP sum telescoped over the phases):
+
+    |g| F_a = -s (xi_0 - r_p0) + sum_steps e^{-w E_s} (s (r_{s+1} - r_s) + b_s(d_s))
+              + ankle(t_f, T) + hip_s(T) + region(T)
+
+b_s: the step change's bound on the pushing side (ub_s for s > 0, -lb_s for s < 0), a function of that
+step's duration d_s = E_s - E_{s-1} (the foot-speed reach); hip_s: the torso's range on that side, a
+function of the walk's length. The objective is a sum of terms that each depend on two consecutive
+touchdown times, so V_s(E) = max_d V_{s-1}(E - d) + e^{-w E}(s dr_s + b_s(d)) over the tick grid gives the
+exact maximum max_timing F_a (every duration of every timed step, not a sample). The ceiling's force is
+min over the axes with g != 0 of F_a, and also needs the other constraints (the other axes' capture
+regions, F >= 0) to hold; dropping them is a relaxation, so
+
+    upper_bound = min_a max_timing F_a      (a valid upper bound on the ceiling's problem)
+
+and the lower value is the force of one concrete timing: the argmax of the binding axis (evaluated with
+all constraints, :func:`evaluate_timing`), or the search's, whichever is larger. For the axis-aligned
+pushes of the map the other axis has g = 0 and its region constraint holds at the argmax, so the two
+meet (gap 0 up to rounding). ``feasible_plan_N`` is the force of the ceiling's per-tick plan at that timing
+with the exact (unrelaxed) torso model (:func:`dcmpc.experiments.ceiling_plan.plan`): a plan that attains it.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ..scenario import Source
+from .ceiling import Axis, Setup, ceiling_max_push, evaluate_timing, setup
+from .ceiling_plan import plan
+
+
+def _step_bound(ax: Axis, pushed: bool, ticks_in: np.ndarray, dt: float, carry: bool, sign: float) -> np.ndarray:
+    """The bound of the step change on the pushing side (ub for sign > 0, -lb for sign < 0) [m] for the
+    steps' durations ``ticks_in`` (ticks after the push tick for the pushed step), as evaluate_timing."""
+    reach = ax.foot_speed * dt * ticks_in
+    if pushed:
+        lb = np.maximum(-ax.du_max, ax.du_prev - reach)
+        ub = np.minimum(ax.du_max, ax.du_prev + reach)
+        stuck = lb > ub
+        held = min(max(ax.du_prev, -ax.du_max), ax.du_max)
+        lb, ub = np.where(stuck, held, lb), np.where(stuck, held, ub)
+    else:
+        lim = np.full(ticks_in.shape, ax.du_max) if carry else np.minimum(ax.du_max, reach)
+        lb, ub = -lim, lim
+    return ub if sign > 0 else -lb
+
+
+def axis_maximum(st: Setup, a: int) -> Tuple[float, List[int]]:
+    """Exact max over every whole-tick timing in the box of the force that axis ``a`` alone allows
+    (its gain must be nonzero), and the phase ticks (p0..last, the pushed one from its start) attaining it."""
+    prob = st.prob
+    ax = prob.axes[a]
+    dt, w = prob.tick, prob.omega
+    kk = np.arange(prob.push_ticks)
+    push_unit = float(np.sum(np.exp(-w * dt * kk))) * (1.5 * dt * dt + dt / w) / prob.mass
+    gain = push_unit * ax.direction
+    if gain == 0.0:
+        raise ValueError("axis_maximum needs an axis with a nonzero push component")
+    sg = 1.0 if gain > 0 else -1.0
+    p0, last = prob.p0, prob.last
+    refs = ax.refs
+    steps = last - p0
+    el = prob.elapsed_ticks
+    # allowed whole-phase ticks per step: the timed ones' ranges, later steps nominal
+    choices = []
+    for s in range(steps):
+        if s < len(st.ranges):
+            lo, hi = st.ranges[s]
+            choices.append(np.arange(lo, hi + 1))
+        else:
+            choices.append(np.array([st.nominal[s]]))
+    # ticks after the push tick of each step (the pushed step counts from the push tick)
+    ins = [c - (el if s == 0 else 0) for s, c in enumerate(choices)]
+    e_max = int(sum(int(np.max(c)) for c in ins))
+    disc = np.exp(-w * dt * np.arange(e_max + 1))
+    V = np.full(e_max + 1, -math.inf)
+    V[0] = 0.0
+    back: List[np.ndarray] = []
+    for s in range(steps):
+        j = p0 + s
+        bound = _step_bound(ax, s == 0, ins[s].astype(float), dt, prob.carry_step_change, sg)
+        dr = sg * (refs[j + 1] - refs[j])
+        new = np.full(e_max + 1, -math.inf)
+        arg = np.full(e_max + 1, -1, dtype=np.int64)
+        for d, b in zip(ins[s], bound):
+            d = int(d)
+            if d < 1 or d > e_max:
+                continue
+            cand = np.full(e_max + 1, -math.inf)
+            cand[d:] = V[:e_max + 1 - d] + disc[d:] * (dr + b)
+            better = cand > new
+            new[better] = cand[better]
+            arg[better] = d
+        V = new
+        back.append(arg)
+    d_final = st.nominal[-1]
+    best, best_e = -math.inf, -1
+    for e in np.flatnonzero(np.isfinite(V)):
+        e = int(e)
+        total = e + d_final
+        t_f, T = e * dt, total * dt
+        ankle = ax.zb * (1.0 - math.exp(-w * t_f)) + ax.z_final * (math.exp(-w * t_f) - math.exp(-w * T))
+        lo_h, hi_h = st.hip(a, total)
+        region = (ax.z_final + prob.terminal_margin) * math.exp(-w * T)
+        val = V[e] + ankle + (hi_h if sg > 0 else -lo_h) + region
+        if val > best:
+            best, best_e = val, e
+    const = -sg * (ax.xi0 - refs[p0])
+    ticks_in: List[int] = []
+    e = best_e
+    for s in range(steps - 1, -1, -1):
+        d = int(back[s][e])
+        ticks_in.append(d)
+        e -= d
+    ticks_in.reverse()
+    phase_ticks = [ticks_in[0] + el] + ticks_in[1:] + [d_final]
+    return (const + best) / abs(gain), phase_ticks
+
+
+def certified_ceiling(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
+                      direction: Sequence[float] = (1.0, 0.0), step: Optional[int] = None,
+                      time_s: Optional[float] = None, duration: Optional[float] = None,
+                      search: bool = True, feasible_plan: bool = True, **method_options: Any) -> Dict[str, Any]:
+    """The ceiling with a certificate: an upper bound over every step timing and a timing attaining a lower
+    value (module doc). Arguments as :func:`ceiling_max_push`; ``search``: also run its local search (the
+    cross-check, and a lower value when it is better); ``feasible_plan``: also build the per-tick plan with
+    the exact torso model at the best timing.
+
+    Returns:
+        JSON-ready dict: ``upper_bound_N``, ``lower_bound_N``, ``gap`` ((upper - lower)/upper),
+        ``step_durations_s`` of the lower value, ``per_axis_upper_bound_N``, ``search_ceiling_N`` (the local
+        search's value, None without ``search``), ``feasible_plan_N``, ``direction``, ``step``, ``time_s``,
+        ``duration_s``, ``wall_time_s``, ``search_wall_time_s``.
+    """
+    t0 = time.perf_counter()
+    kw = dict(direction=direction, step=step, time_s=time_s, duration=duration)
+    st = setup(scenario, overrides, **kw, **method_options)
+    prob = st.prob
+    uppers: Dict[str, float] = {}
+    candidates: List[List[int]] = []
+    for a, name in enumerate("xy"):
+        if prob.axes[a].direction != 0.0:
+            f, ticks = axis_maximum(st, a)
+            uppers[name] = f
+            candidates.append(ticks)
+    upper = min(uppers.values())
+    lower, best = -math.inf, None
+    for ticks in candidates:
+        r = evaluate_timing(prob, ticks, st.hip)
+        if r["F"] is not None and r["F"] > lower:
+            lower, best = r["F"], ticks
+    searched, t_search = None, 0.0
+    if search:
+        ts = time.perf_counter()
+        c = ceiling_max_push(scenario, overrides, **kw, **method_options)
+        t_search = time.perf_counter() - ts
+        searched = c["max_force_N"]
+        if c["optimal"].get("feasible") and searched > lower:
+            lower = searched
+            best = [int(round(d / prob.tick)) for d in c["optimal"]["step_durations_s"]] + [st.nominal[-1]]
+    upper = max(upper, 0.0)
+    lower = max(lower, 0.0)
+    feasible = None
+    if feasible_plan and best is not None and lower > 0.0:
+        feasible = plan(st, best, lower)["max_force_N"]
+    return {
+        "upper_bound_N": float(upper), "lower_bound_N": float(lower),
+        "gap": (upper - lower) / upper if upper > 0.0 else 0.0,
+        "step_durations_s": None if best is None else [t * prob.tick for t in best[:-1]],
+        "per_axis_upper_bound_N": uppers, "search_ceiling_N": searched,
+        "feasible_plan_N": None if feasible is None else float(feasible),
+        "direction": list(st.unit), "step": st.scenario.push["step"], "time_s": st.scenario.push["time"],
+        "duration_s": st.duration, "wall_time_s": time.perf_counter() - t0, "search_wall_time_s": t_search,
+        "method": "exact dynamic programme over every whole-tick step timing per axis (upper bound) + the "
+                  "attaining timing evaluated with every constraint (lower value)",
+    }
