@@ -25,9 +25,14 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--times", nargs="+", type=float, default=[0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
     p.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "certified_ceiling"))
+    p.add_argument("--table-only", action="store_true", help="rewrite OUT.md from OUT.json (no computation)")
     args = p.parse_args(argv)
     rows = []
     t0 = time.perf_counter()
+    if args.table_only:
+        with open(args.out + ".json") as f:
+            rows = json.load(f)
+        args.times = []
     n = len(DIRECTIONS) * len(args.times)
     for name, d in DIRECTIONS.items():
         for t in args.times:
@@ -38,8 +43,9 @@ def main(argv=None) -> int:
                   f"{r['lower_bound_N']:.3f} N, search {r['search_ceiling_N']:.3f} N, plan "
                   f"{r['feasible_plan_N']:.3f} N ({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    with open(args.out + ".json", "w") as f:
-        json.dump(rows, f, indent=1)
+    if not args.table_only:
+        with open(args.out + ".json", "w") as f:
+            json.dump(rows, f, indent=1)
     lines = ["# Certified ceiling on the Fig. 4 map (benchmarks/certified_ceiling.py)", "",
              "Upper bound: exact dynamic programme over every whole-tick step timing; lower: a timing attaining "
              "it, all constraints; search: the local search of ceiling_max_push; moved = upper - search; plan: "
@@ -49,9 +55,11 @@ def main(argv=None) -> int:
     for r in rows:
         durations = ", ".join(f"{x:.3f}" for x in (r["step_durations_s"] or []))
         lines.append(f"| {r['label']} | {r['time_s']:g} | {r['upper_bound_N']:.3f} | {r['lower_bound_N']:.3f} | "
-                     f"{100 * r['gap']:.4f} % | {r['search_ceiling_N']:.3f} | "
-                     f"{r['upper_bound_N'] - r['search_ceiling_N']:+.3f} | {r['feasible_plan_N']:.3f} | {durations} |")
-    lines += ["", f"{len(rows)} points in {time.perf_counter() - t0:.0f} s (shared 2-core machine)."]
+                     f"{abs(r['gap']):.1e} | {r['search_ceiling_N']:.3f} | "
+                     f"{r['upper_bound_N'] - r['search_ceiling_N']:+.1e} | {r['feasible_plan_N']:.3f} | {durations} |")
+    wall = sum(r["wall_time_s"] for r in rows)
+    lines += ["", f"{len(rows)} points, {wall:.0f} s of certified_ceiling calls (with the search; shared 2-core "
+              "machine)."]
     with open(args.out + ".md", "w") as f:
         f.write("\n".join(lines) + "\n")
     print(args.out + ".md")
