@@ -58,6 +58,10 @@ def test_gap_writes_the_series_and_the_figure(tmp_path):
     for who in ("controller", "ceiling_plan", "ceiling_at_max"):
         assert set(absorbed[who]) >= {"ankle", "hip", "step_position", "step_timing", "total", "by_window"}
         assert all(np.isfinite(absorbed[who][k]) for k in ("ankle", "hip", "step_position", "step_timing"))
+    # what the strategies took out adds up to what the push put in (a recovered walk ends at rest; the plan's
+    # end offset is inside the region, discounted by e^{-w T})
+    assert absorbed["controller"]["total"] == pytest.approx(s["push_m"], rel=0.02)
+    assert absorbed["ceiling_plan"]["total"] == pytest.approx(s["push_m"], rel=0.02)
     # the plan at the ceiling absorbs more than the plan at 400 N (the push is larger)
     assert absorbed["ceiling_at_max"]["total"] > absorbed["ceiling_plan"]["total"]
     paths = write(out, str(tmp_path / "gap"))
