@@ -4,7 +4,8 @@ Procedure (docs/gap.md, "Weights"):
 
 1. candidates: the Table I flat-foot weights and a few changes suggested by ``dcmpc gap`` (the NMPC leans
    on the DCM-offset slack and under-uses hip and ankle; a cheaper lateral step position was the one knob
-   that moved the map);
+   that moved the map), ``ROUND_1``; then a second round (the rest of ``CANDIDATES``) from what round 1
+   left worst;
 2. objective on the **held-in** push timings (off the map's grid: t = 0.05, 0.25, 0.45 s of the 2nd step,
    forward, +y and -y, 0.05 s pushes): the worst share max push / certified ceiling upper bound, ties by
    the mean share;
@@ -16,6 +17,8 @@ Points are independent and run in ``--workers`` processes.
 
     python benchmarks/tune_weights.py [--workers 2] [--times 0.05 0.25 0.45] [--candidates A B ...]
     python benchmarks/tune_weights.py --judge NAME --times 0 0.1 0.2 0.3 0.4 0.5 0.6 --out PREFIX
+
+Runs kept: benchmarks/results/tune_weights_round1, _round2 (held-in), _judge (the map grid).
 """
 from __future__ import annotations
 
@@ -37,7 +40,15 @@ CANDIDATES = {
     "du1-pc10": {W + "step_position": [1.0, 1.0], W + "zmp_offset": [10.0, 10.0]},
     "du1-db1e4-hip-pc10": {W + "step_position": [1.0, 1.0], W + "dcm_offset": [1e4, 1e4], W + "hip": [1e-2, 1e-3],
                            W + "zmp_offset": [10.0, 10.0]},
+    # round 2 (after round 1: the worst held-in point, +y at 0.45 s, did not move; docs/gap.md: at late +y
+    # pushes the NMPC does not end the pushed step at once) - a cheaper step-time change
+    "dT10": {W + "step_time": 10.0},
+    "du1-dT10": {W + "step_position": [1.0, 1.0], W + "step_time": 10.0},
+    "du1-dT1": {W + "step_position": [1.0, 1.0], W + "step_time": 1.0},
+    "du1-dT1-hip": {W + "step_position": [1.0, 1.0], W + "step_time": 1.0, W + "hip": [1e-2, 1e-3]},
+    "du1-dT1-db1e4": {W + "step_position": [1.0, 1.0], W + "step_time": 1.0, W + "dcm_offset": [1e4, 1e4]},
 }
+ROUND_1 = ["flat-foot", "du1", "du10", "du1-db1e4", "du1-hip", "du1-pc10", "du1-db1e4-hip-pc10"]
 
 
 def _point(name: str, label: str, t: float, resolution: float) -> dict:
@@ -62,7 +73,7 @@ def _point(name: str, label: str, t: float, resolution: float) -> dict:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--times", nargs="+", type=float, default=[0.05, 0.25, 0.45])
-    p.add_argument("--candidates", nargs="+", default=list(CANDIDATES))
+    p.add_argument("--candidates", nargs="+", default=ROUND_1)
     p.add_argument("--judge", nargs="+", help="evaluate these candidates/presets instead (e.g. on the map grid)")
     p.add_argument("--resolution", type=float, default=10.0)
     p.add_argument("--workers", type=int, default=2)

@@ -28,7 +28,8 @@ def _nmpc(preset, **extra):
 
 
 def test_every_table_i_row_is_a_packaged_file():
-    assert presets.names() == tuple(TABLE_I)
+    assert presets.names()[:len(TABLE_I)] == tuple(TABLE_I)
+    assert presets.names()[len(TABLE_I):] == ("flat-foot-tuned",)  # not a Table I row (docs/gap.md)
     for name in TABLE_I:  # the tests import the installed package, so this checks the wheel
         assert os.path.isfile(presets.path(name)), presets.path(name)
         assert config.load_preset(name).description
@@ -180,3 +181,12 @@ def test_fig5_presets_select_their_strategy(preset_walks):
     assert step["fig5-step-position"] > 0.2 > 0.05 > step["fig5-ankle"]
     assert timing["fig5-step-timing"] > 0.1 > 0.02 > timing["fig5-ankle"]
     assert hip["experiment"] == 0.0  # hip bounds 0 on the robot
+
+
+def test_the_tuned_preset_changes_only_two_weights_of_flat_foot():
+    flat, tuned = _nmpc("flat-foot").controller, _nmpc("flat-foot-tuned").controller
+    assert tuned["limits"] == flat["limits"] and tuned["horizon"] == flat["horizon"]
+    assert _nmpc("flat-foot-tuned").robot == _nmpc("flat-foot").robot  # same robot: the same ceiling
+    changed = {k for k in flat["weights"] if flat["weights"][k] != tuned["weights"][k]}
+    assert changed == {"step_position", "dcm_offset"}
+    assert tuned["weights"]["step_position"] == (1.0, 1.0) and tuned["weights"]["dcm_offset"] == (1e4, 1e4)
