@@ -19,6 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--qp-backend", default="riccati", choices=["riccati", "active-set", "proxqp"],
                    help="sub-QP solver (default: %(default)s)")
     alias(p, "--backend", "--qp-backend", choices=["riccati", "active-set", "proxqp"])
+    p.add_argument("--preset", metavar="P", help="nmpc preset (default: flat-foot; see dcmpc presets)")
     p.add_argument("--repeats", type=int, default=5, metavar="N", help="replays / walks per horizon (default: %(default)s)")
     p.add_argument("--every", type=int, default=20, metavar="K", help="record every K-th call (default: %(default)s)")
     p.add_argument("--no-walk", action="store_true", help="skip the closed-loop walk timing (replay only)")
@@ -33,11 +34,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("dcmpc bench: error: --horizon must be in [1, 64], --repeats and --every >= 1")
     argv = ["--horizon", *map(str, args.horizon), "--variant", args.variant, "--qp-backend", args.qp_backend,
             "--repeats", str(args.repeats), "--every", str(args.every)] + ["--no-walk"] * args.no_walk \
-        + ["--json"] * args.json + (["--out", args.out] if args.out is not None else [])
+        + ["--json"] * args.json + (["--out", args.out] if args.out is not None else []) \
+        + (["--preset", args.preset] if args.preset is not None else [])
     code = bench.reexec_with_counter(argv)  # once, with the LD_PRELOAD allocation counter (Linux)
     if code is not None:
         return code
-    rows = bench.bench(args.horizon, args.variant, args.qp_backend, args.repeats, args.every, walk=not args.no_walk)
+    rows = bench.bench(args.horizon, args.variant, args.qp_backend, args.repeats, args.every, walk=not args.no_walk,
+                       preset=args.preset)
     write_json_out(args.out, {"results": rows}, "dcmpc bench")
     if args.json:
         print(json.dumps(rows[0] if len(rows) == 1 else rows, indent=2))

@@ -88,29 +88,33 @@ def _stats(t: np.ndarray) -> Dict[str, Any]:
             "max_spread_us": [min(p[3] for p in per), max(p[3] for p in per)]}
 
 
-def _controller_table(horizon: int, variant: str, backend: str) -> Dict[str, Any]:
-    return {"type": "nmpc", "variant": variant, "qp_backend": backend, "horizon": horizon}
+def _controller_table(horizon: int, variant: str, backend: str, preset: Optional[str] = None) -> Dict[str, Any]:
+    table = {"type": "nmpc", "variant": variant, "qp_backend": backend, "horizon": horizon}
+    if preset is not None:
+        table["preset"] = preset
+    return table
 
 
-def record_set(horizon: int, variant: str = "consistent", backend: str = "riccati", every: int = 20) -> List[dict]:
+def record_set(horizon: int, variant: str = "consistent", backend: str = "riccati", every: int = 20,
+               preset: Optional[str] = None) -> List[dict]:
     """The recorded problems of RECORDED_WALKS (nominal + pushed), in walk order."""
     from ..recording import record_problems
 
     problems: List[dict] = []
     for force, step, time_s in RECORDED_WALKS:
-        scenario = {"controller": _controller_table(horizon, variant, backend),
+        scenario = {"controller": _controller_table(horizon, variant, backend, preset),
                     "push": {"force": list(force), "duration": 0.05, "step": step, "time": time_s}}
         problems.extend(record_problems(scenario, every=every).problems)
     return problems
 
 
-def bench_walk(horizon: int, variant: str, backend: str, repeats: int) -> Dict[str, Any]:
+def bench_walk(horizon: int, variant: str, backend: str, repeats: int, preset: Optional[str] = None) -> Dict[str, Any]:
     """(a) per-tick solve time logged by the loop over the default pushed walk."""
     from ..simulation import simulate
 
     times, sqp, qp, recovered = [], [], [], []
     for _ in range(repeats):
-        result = simulate({"controller": _controller_table(horizon, variant, backend), "push": dict(WALK_PUSH)})
+        result = simulate({"controller": _controller_table(horizon, variant, backend, preset), "push": dict(WALK_PUSH)})
         calls = result.controller_calls()
         times.append(np.asarray(result["solve_time_us"])[calls])
         sqp.append(np.asarray(result["sqp_iterations"])[calls])
@@ -125,12 +129,14 @@ def bench_walk(horizon: int, variant: str, backend: str, repeats: int) -> Dict[s
     return out
 
 
-def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: int = 20) -> Dict[str, Any]:
+def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: int = 20,
+                 preset: Optional[str] = None) -> Dict[str, Any]:
     """(b) replay of the recorded set through _core.bench_controller."""
     from ..controllers.nmpc.solver import NMPC
 
-    problems = record_set(horizon, variant, backend, every)
-    controller = NMPC(variant=variant, qp_backend=backend, horizon=horizon).controller
+    problems = record_set(horizon, variant, backend, every, preset)
+    args = () if preset is None else (preset,)
+    controller = NMPC(*args, variant=variant, qp_backend=backend, horizon=horizon).controller
     r = _core.bench_controller(controller, problems, repeats)
     out = _stats(np.asarray(r["time_us"]))
     s, q, st = np.asarray(r["sqp_iterations"]), np.asarray(r["qp_iterations"]), np.asarray(r["status"])
@@ -150,19 +156,21 @@ def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: 
 
 
 def bench(horizons: Sequence[int] = DEFAULT_HORIZONS, variant: str = "consistent", backend: str = "riccati",
-          repeats: int = 5, every: int = 20, walk: bool = True) -> List[Dict[str, Any]]:
-    """One row per horizon: the replay numbers at top level, the loop numbers under ``walk``."""
+          repeats: int = 5, every: int = 20, walk: bool = True, preset: Optional[str] = None) -> List[Dict[str, Any]]:
+    """One row per horizon: the replay numbers at top level, the loop numbers under ``walk``
+    (``preset``: the NMPC preset, default flat-foot)."""
     reason = allocation_status()
     rows = []
     for H in horizons:
-        rep = bench_replay(H, variant, backend, repeats, every)
+        rep = bench_replay(H, variant, backend, repeats, every, preset)
         row: Dict[str, Any] = {"horizon": H, "variant": variant, "backend": backend, "repeats": repeats,
+                               "preset": preset or "flat-foot",
                                "source": f"replay of {rep['problems']} recorded problems (every {every}th call of "
                                          "1 nominal + 3 pushed walks)", **rep}
         if reason is not None:
             row["allocations_reason"] = reason
         if walk:
-            row["walk"] = bench_walk(H, variant, backend, repeats)
+            row["walk"] = bench_walk(H, variant, backend, repeats, preset)
             row["sqp_iterations_max"] = max(row["sqp_iterations_max"], row["walk"]["sqp_iterations_max"])
         row["machine"] = machine()
         rows.append(row)
