@@ -56,8 +56,10 @@ def _point(name: str, label: str, t: float, resolution: float) -> dict:
     from dcmpc.experiments.max_push import max_push
 
     ov = {"controller.type": "nmpc", "controller.preset": "flat-foot", **CANDIDATES.get(name, {})}
-    if name not in CANDIDATES:  # a packaged preset
+    if name not in CANDIDATES:  # a packaged preset (baseline-flat-foot: the sequential baseline)
         ov["controller.preset"] = name
+        if name.startswith("baseline"):
+            ov["controller.type"] = "baseline"
     d = DIRECTIONS[label]
     t0 = time.perf_counter()
     mp = max_push(None, ov, direction=d, step=2, time_s=t, duration=0.05, resolution=resolution, start=320.0,
