@@ -18,6 +18,7 @@ from .max_push import search
 from .presets import print_presets
 from .simulate import add_walk_arguments, save, wrote_line
 
+ROBOT_CHOICES = ("g1", "talos")
 NAME = "fullbody"
 ORDER = 70
 HELP = ("full-body walk on a MuJoCo biped (extra [fullbody]): simulate one walk (summary, log, video) "
@@ -25,7 +26,7 @@ HELP = ("full-body walk on a MuJoCo biped (extra [fullbody]): simulate one walk 
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    sub = p.add_subparsers(dest="fullbody_command", metavar="{simulate,max-push}", parser_class=Parser)
+    sub = p.add_subparsers(dest="fullbody_command", metavar="{simulate,max-push,robot}", parser_class=Parser)
     s = sub.add_parser("simulate", help="one full-body walk: summary.json, log.npz, figure.png, video (--video)",
                        description="One walk of the MuJoCo biped with the chosen controller.")
     add_walk_arguments(s, os.path.join("out", "fullbody"))
@@ -37,7 +38,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_max_push_arguments(m)
     _add_fullbody_flags(m)
     m.set_defaults(fullbody_run=_run_max_push)
-    for q in (s, m):
+    r = sub.add_parser("robot", help="the LIPFM parameters and nominal gait derived from a humanoid model; prints JSON",
+                       description="Loads the humanoid from the example-robot-data package (MuJoCo + Pinocchio) "
+                       "and prints the derived LIPFM parameters (SI units) and the scenario overrides.")
+    r.add_argument("--robot", choices=ROBOT_CHOICES, default="g1", help="the humanoid (default g1)")
+    r.set_defaults(fullbody_run=_run_robot)
+    for q in (s, m, r):
         q.add_argument("--debug", action="store_true", help="show tracebacks on errors")
 
 
@@ -50,7 +56,7 @@ def _add_fullbody_flags(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if getattr(args, "fullbody_command", None) is None:
-        raise UsageError("dcmpc fullbody: error: missing command (simulate or max-push); see dcmpc fullbody --help")
+        raise UsageError("dcmpc fullbody: error: missing command (simulate, max-push or robot); see dcmpc fullbody --help")
     from ..fullbody import MISSING_HINT, available
 
     if not available():
@@ -106,4 +112,14 @@ def _run_max_push(args: argparse.Namespace) -> int:
     out["plant"] = "mujoco full body"
     out["debris_count"] = settings.debris_count
     print(json_lines(out))
+    return EXIT_OK
+
+
+def _run_robot(args: argparse.Namespace) -> int:
+    try:
+        from ..fullbody.robot_parameters import robot_parameters
+        p = robot_parameters(args.robot)
+    except ImportError as exc:
+        raise UsageError(f"dcmpc fullbody robot: error: {exc}") from exc
+    print(json_lines({"parameters": p.as_dict(), "overrides": p.overrides()}))
     return EXIT_OK
