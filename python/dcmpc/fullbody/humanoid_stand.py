@@ -119,3 +119,28 @@ def stand(h, push_force: Sequence[float] = (0.0, 0.0), push_start: float = 0.5, 
             "min_normal_force_N": min_fz_margin, "max_friction_ratio": max_friction_ratio,
             "max_dcm_error_m": max_dcm, "qp_time_per_tick_s": qp_time / max(1, k + 1),
             "final_com": c.tolist(), "com_ref": c_ref.tolist()}
+
+
+def standing_capture_limit_of(h, params, axis: int, push_duration: float = 0.05) -> float:
+    """The LIPFM capture limit [N] (ankle + hip, no step) of humanoid ``h`` standing in its walking
+    posture, for a push along +axis (0: x, 1: y), with the derived ``params`` (robot_parameters).
+    Support: the hull of both soles' contact points relative to the COM; along x also within
+    2 tau_max / (m g) of the ankles (each ankle carries half the weight)."""
+    import pinocchio as pin
+
+    from .capture import standing_capture_limit
+
+    q0 = h.standing_configuration()
+    pm, pd = h.pin_model, h.pin_data
+    c = pin.centerOfMass(pm, pd, q0)
+    pin.framesForwardKinematics(pm, pd, q0)
+    pts = np.array([pd.oMf[f].act(p) for f, ps in zip(h.foot_frames, h.sole_points) for p in ps])
+    lo, hi = pts[:, axis].min() - c[axis], pts[:, axis].max() - c[axis]
+    if axis == 0:
+        ankle = 0.5 * (pd.oMf[h.foot_frames[0]].translation[0] + pd.oMf[h.foot_frames[1]].translation[0]) - c[0]
+        lo, hi = max(lo, ankle - 2.0 * params.ankle_zmp_x), min(hi, ankle + 2.0 * params.ankle_zmp_x)
+    k = 1 - axis  # pitch (index 1) moves the CMP in x, roll (index 0) in y
+    inertia = params.inertia_pitch if axis == 0 else params.inertia_roll
+    return standing_capture_limit(params.mass, params.com_height, inertia, lo, hi, params.torso_accel_max[k],
+                                  params.torso_angle_min[k], params.torso_angle_max[k],
+                                  params.torso_velocity_max[k], push_duration)

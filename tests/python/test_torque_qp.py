@@ -1,0 +1,89 @@
+"""The whole-body torque QP (dcmpc.fullbody.torque_qp) on G1: its solution satisfies the
+floating-base dynamics and the contact constraints; a standing G1 holds a pelvis push of 80 % of
+the LIPFM capture limit (ankle + hip, no step). Skipped without mujoco, pin or example-robot-data."""
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco", reason="mujoco not installed (pip install '.[fullbody]')")
+pin = pytest.importorskip("pinocchio", reason="pin not installed (pip install '.[fullbody]')")
+pytest.importorskip("proxsuite", reason="proxsuite not installed (pip install '.[fullbody]')")
+try:
+    from dcmpc.fullbody.humanoids import robots_folder
+
+    robots_folder()
+except ImportError:
+    pytest.skip("example-robot-data not installed (pip install '.[fullbody]')", allow_module_level=True)
+
+from dcmpc.fullbody.capture import standing_capture_limit  # noqa: E402
+from dcmpc.fullbody.humanoid_model import Humanoid  # noqa: E402
+from dcmpc.fullbody.humanoid_stand import stand, standing_capture_limit_of  # noqa: E402
+from dcmpc.fullbody.robot_parameters import robot_parameters  # noqa: E402
+from dcmpc.fullbody.torque_qp import QpTargets, TorqueQp  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def g1():
+    return Humanoid("g1")
+
+
+@pytest.mark.parametrize("stance", [(True, True), (True, False)])
+def test_qp_solution_satisfies_dynamics_and_contacts(g1, stance):
+    h = g1
+    rng = np.random.default_rng(7)
+    q = h.standing_configuration()
+    q[7:] += rng.uniform(-0.05, 0.05, h.nv - 6)
+    v = rng.standard_normal(h.nv) * 0.2
+    qp = TorqueQp(h)
+    targets = QpTargets(com_accel=np.array([0.3, -0.2, 0.1]), angular_momentum_rate=np.array([1.0, -2.0, 0.0]),
+                        torso_angular_accel=np.zeros(3), posture_accel=-10.0 * v[6:],
+                        swing_accel=(None, np.r_[0.5, 0.0, 1.0, 0.0, 0.0, 0.0]))
+    tau, vdot, f, ok = qp.solve(q, v, stance, targets)
+    assert ok
+    # an independent check of the dynamics with Pinocchio's RNEA: M vdot + h = S^T tau + J_c^T f
+    rnea = pin.rnea(h.pin_model, h.pin_model.createData(), q, v, vdot)
+    residual = rnea - qp.Jc.T @ f
+    residual[6:] -= tau
+    assert np.max(np.abs(residual)) < 1e-8
+    assert qp.dynamics_residual(vdot, f, tau) < 1e-8
+    assert np.all(np.abs(tau) <= h.tau_max + 1e-9)
+    fx, fy, fz = f[0::3], f[1::3], f[2::3]
+    mu = qp.s.mu
+    assert np.all(fz >= -1e-8)
+    assert np.all(np.abs(fx) <= mu * fz + 1e-8) and np.all(np.abs(fy) <= mu * fz + 1e-8)
+    npts = len(h.sole_points[0])
+    for side in (0, 1):
+        fs = f[3 * npts * side: 3 * npts * (side + 1)]
+        if stance[side]:  # the stance sole does not accelerate (beyond the velocity damping)
+            a = qp.J_feet[side] @ vdot + qp.drift_feet[side] + qp.s.contact_kv * (qp.J_feet[side] @ v)
+            assert np.max(np.abs(a)) < 1e-6
+            pts = np.array([qp.h.pin_data.oMf[h.foot_frames[side]].act(p) for p in h.sole_points[side]])
+            fzs = fs[2::3]
+            assert fzs.sum() > 1.0
+            cop = fzs @ pts[:, :2] / fzs.sum()  # the sole's centre of pressure lies within its contact points
+            assert np.all(cop >= pts[:, :2].min(axis=0) - 1e-9) and np.all(cop <= pts[:, :2].max(axis=0) + 1e-9)
+        else:
+            assert np.max(np.abs(fs)) < 1e-8  # no force on a swing foot
+    # the total vertical force carries the robot's weight plus its COM acceleration
+    com_acc = (qp.Ag[:3] @ vdot + qp.dAg_v[:3]) / h.mass
+    assert fz.sum() == pytest.approx(h.mass * (9.81 + com_acc[2]), rel=1e-6)
+
+
+def test_capture_limit_lp_matches_the_ankle_only_closed_form():
+    m, z, hi, T = 33.0, 0.67, 0.08, 0.05
+    w = np.sqrt(9.81 / z)
+    E = np.exp(w * T)
+    closed = m * w * w * hi * E / (E - 1.0)  # ZMP at the bound from t = 0, DCM reaches it at the end
+    assert standing_capture_limit(m, z, 0.0, -0.1, hi, 0.0, 0.0, 0.0, 1.0, T) == pytest.approx(closed, rel=1e-6)
+    with_hip = standing_capture_limit(m, z, 1.0, -0.1, hi, 40.0, -0.5, 0.5, 30.0, T)
+    assert with_hip > 1.05 * closed
+
+
+def test_standing_g1_holds_80_percent_of_the_capture_limit(g1):
+    p = robot_parameters("g1")
+    limit = standing_capture_limit_of(g1, p, axis=0)
+    assert 150.0 < limit < 400.0
+    s = stand(g1, push_force=(0.8 * limit, 0.0), push_start=0.2, push_duration=0.05, t_end=1.5, check_every=20)
+    assert not s["fell"], s["fall_reason"]
+    assert s["qp_failures"] == 0 and s["max_dynamics_residual"] < 1e-8
+    assert s["max_dcm_error_m"] > 0.03  # the push did move it
+    assert np.hypot(*(np.array(s["final_com"][:2]) - s["com_ref"][:2])) < 0.03  # and it came back
