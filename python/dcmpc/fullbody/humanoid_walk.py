@@ -1,0 +1,291 @@
+"""One closed-loop walk of a real humanoid (G1, Talos) in MuJoCo: ``walk_humanoid("g1", scenario) -> Result``.
+
+Per 1 ms tick: perfect floating-base estimate + encoders -> Pinocchio -> COM, DCM -> ``_core.Walker.tick``
+(pattern, NMPC, delta u, delta T, hip acceleration, CMP, swing feet) -> torque QP (torque_qp.py) ->
+joint torques -> ``mj_step``. The walker runs with the robot's derived LIPFM parameters and nominal
+gait (robot_parameters.py) unless the scenario overrides them. Its footholds are the centres of the
+ZMP regions (sole ∩ ankle-torque bound); the ankle goes to foothold - zmp_centre. Contacts switch
+with the walker's phases (support 0: both, 1: left, 2: right). The push acts on the root link
+(pelvis) horizontally while the scenario's push lasts.
+
+Tasks built here: COM c'' = omega^2 (c - p_cmp) (the walker's CMP) with a DCM feedback k_dcm on the
+walker's DCM error left to the NMPC (0 by default), COM height PD; angular momentum rate from the
+hip strategy (L_x' = -J_roll theta''_roll, L_y' = J_pitch theta''_pitch) minus damping; torso to the
+flywheel angle (roll about -x, pitch about y); swing foot: PD to the walker's swing-foot point with
+its finite-difference velocity/acceleration as feed-forward, sole kept flat.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Dict, Mapping, Optional
+
+import numpy as np
+
+from .. import _core, verdict
+from ..errors import ScenarioError
+from ..result import Result
+from ..simulation import resolve
+from .torque_qp import QpTargets, TorqueQp, TorqueQpSettings
+
+SETTLE_TIME = 0.5  # [s] standing (QP, COM to the plan's start) before the walk (not logged)
+EXTRA_CHANNELS = ["com_z", "measured_zmp_x", "measured_zmp_y", "foot_force_left", "foot_force_right",
+                  "left_sole_x", "left_sole_y", "left_sole_z", "right_sole_x", "right_sole_y", "right_sole_z",
+                  "qp_time_us", "mj_step_time_us"]
+
+
+@dataclass
+class WalkGains:
+    kp_z: float = 400.0        # [1/s^2] COM height
+    kd_z: float = 40.0         # [1/s]
+    k_angular: float = 2.0     # [1/s] angular momentum damping
+    kp_torso: float = 400.0    # [1/s^2]
+    kd_torso: float = 40.0     # [1/s]
+    kp_foot: float = 2500.0    # [1/s^2] swing foot position
+    kd_foot: float = 100.0     # [1/s]
+    kp_posture: float = 100.0  # [1/s^2]
+    kd_posture: float = 20.0   # [1/s]
+    fall_height: float = 0.6   # [-] fall when the root link is below this share of its standing height
+
+
+def _rot_x(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rot_y(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def foot_forces(h, out: np.ndarray) -> np.ndarray:
+    """Per foot (the foot force sensors): vertical force [N] and its moments fz*x, fz*y; out (2, 3)."""
+    import mujoco
+
+    m, d = h.model, h.data
+    out[:] = 0.0
+    f6 = np.zeros(6)
+    for i in range(d.ncon):
+        c = d.contact[i]
+        b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+        body = b2 if b1 == 0 else (b1 if b2 == 0 else -1)
+        if body not in h.foot_bodies:
+            continue
+        k = h.foot_bodies.index(body)
+        mujoco.mj_contactForce(m, d, i, f6)
+        fr = c.frame
+        fz = abs(f6[0] * fr[2] + f6[1] * fr[5] + f6[2] * fr[8])
+        out[k] += (fz, fz * c.pos[0], fz * c.pos[1])
+    return out
+
+
+def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[str, Any]] = None,
+                  gains: Optional[WalkGains] = None, qp_settings: Optional[TorqueQpSettings] = None) -> Result:
+    import mujoco
+    import pinocchio as pin
+
+    from .humanoid_model import Humanoid
+    from .robot_parameters import robot_parameters
+
+    gk = gains or WalkGains()
+    params = robot_parameters(robot)
+    sc = resolve(scenario, {**params.overrides(), **(overrides or {})})
+    core = sc.core_parameters()
+    controller = sc.build_controller(core)
+    try:
+        walker = _core.Walker(core.robot, core.gait, core.settings, controller)
+        dist = _core.Disturbance(core.pushes, core.settings.tick)
+    except ValueError as exc:
+        raise ScenarioError.from_message(str(exc)) from exc
+    h = Humanoid(robot)
+    m, d = h.model, h.data
+    tick = core.settings.tick
+    m.opt.timestep = tick
+    omega = core.robot.omega()
+    J = (core.robot.inertia_roll, core.robot.inertia_pitch)
+    pm, pd = h.pin_model, h.pin_data
+    centre = np.array([params.zmp_centre[0], params.zmp_centre[1], 0.0])
+    centre_of = (centre, centre * (1, -1, 1))  # right foot mirrored in y
+    ankle_height = -float(np.mean(h.sole_points[0][:, 2]))
+
+    # initial pose: foothold centres at the plan's initial feet, feet flat, then settle under the QP
+    ox, oy = core.gait.origin[0], core.gait.origin[1]
+    q0 = h.standing_configuration(ox - centre[0], oy)
+    h.set_mujoco_state(q0)
+    mujoco.mj_forward(m, d)
+    qp = TorqueQp(h, qp_settings)
+    z_com = pin.centerOfMass(pm, pd, q0)[2]
+    c_start = np.array([ox, oy, z_com])
+    root = m.body(h.spec.root).id
+
+    def targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing):
+        pin.computeCentroidalMomentum(pm, pd, q, v)
+        L = pd.hg.angular
+        acc = np.r_[acc_xy, gk.kp_z * (z_com - c[2]) - gk.kd_z * cd[2]]
+        Ldot = np.array([-J[0] * hip[0], J[1] * hip[1], 0.0]) - gk.k_angular * L
+        R_des = _rot_x(-theta[0]) @ _rot_y(theta[1])
+        w_des = np.array([-rate[0], rate[1], 0.0])
+        a_ff = np.array([-hip[0], hip[1], 0.0])
+        Rt = pd.oMf[h.torso_frame].rotation
+        wt = pin.getFrameVelocity(pm, pd, h.torso_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
+        torso = a_ff + gk.kp_torso * pin.log3(R_des @ Rt.T) + gk.kd_torso * (w_des - wt)
+        post = gk.kp_posture * (h.q_posture - q[7:]) - gk.kd_posture * v[6:]
+        return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
+                         posture_accel=post, swing_accel=swing)
+
+    zero2 = np.zeros(2)
+    for _ in range(int(round(SETTLE_TIME / tick))):
+        q, v = h.pin_state()
+        c = pin.centerOfMass(pm, pd, q, v)
+        cd = pd.vcom[0].copy()
+        pin.framesForwardKinematics(pm, pd, q)
+        acc_xy = 100.0 * (c_start[:2] - c[:2]) - 20.0 * cd[:2]
+        tau, _, _, _ = qp.solve(q, v, (True, True), targets_for(q, v, c, cd, acc_xy, zero2, zero2, zero2,
+                                                                (None, None)))
+        h.apply_torques(tau)
+        mujoco.mj_step(m, d)
+
+    names = list(_core.Walker.target_names)
+    ix = {n: i for i, n in enumerate(names)}
+    out = np.zeros(len(names))
+    from .simulate import _COPY, lipfm_channels
+
+    channels = lipfm_channels() + EXTRA_CHANNELS
+    ch = {n: i for i, n in enumerate(channels)}
+    log = np.full((walker.max_ticks, len(channels)), np.nan)
+    theta, rate = np.zeros(2), np.zeros(2)
+    forces = np.zeros((2, 3))
+    foot_prev = [None, None]
+    foot_vel = [np.zeros(3), np.zeros(3)]
+    touchdown_err = []
+    prev_support = 0
+    prev_target = np.zeros(2)
+    zmp_err_ss = []
+    fell, fall_time, fall_reason = False, None, None
+    max_err, zmp_out, cmp_out, first_cmp_out = 0.0, 0, 0, None
+    rows, qp_fail = 0, 0
+    qp_time = mj_time = 0.0
+    z_root0 = d.qpos[2]
+    start = time.perf_counter()
+    for k in range(walker.max_ticks):
+        q, v = h.pin_state()
+        c = pin.centerOfMass(pm, pd, q, v)
+        cd = pd.vcom[0].copy()
+        dcm = c[:2] + cd[:2] / omega
+        walker.hold_standing(dist.acting())
+        if not walker.tick(dcm, theta, rate, out):
+            break
+        t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_phase"]]
+        push = dist.force(t, phase, tis)
+        support = int(out[ix["support"]])
+        stance = (support != 2, support != 1)
+        hip = np.array((out[ix["hip_accel_roll"]], out[ix["hip_accel_pitch"]]))
+        rate += hip * tick
+        theta += rate * tick
+        cmp = np.array((out[ix["cmp_x"]], out[ix["cmp_y"]]))
+        pin.framesForwardKinematics(pm, pd, q)
+        # touchdown: the landed sole centre against the walker's target of the last swing tick
+        sole_centres = [pd.oMf[f].act(cs) for f, cs in zip(h.foot_frames, centre_of)]
+        if prev_support != 0 and support != prev_support:
+            landed = sole_centres[0 if prev_support == 2 else 1]
+            touchdown_err.append(float(np.hypot(*(landed[:2] - prev_target))))
+        swing = [None, None]
+        for side, key in ((0, "left_foot"), (1, "right_foot")):
+            p = np.array((out[ix[key + "_x"]], out[ix[key + "_y"]], out[ix[key + "_z"]])) - centre_of[side]
+            p[2] = out[ix[key + "_z"]] + ankle_height
+            if foot_prev[side] is None:
+                foot_prev[side] = p.copy()
+            vel = (p - foot_prev[side]) / tick
+            accff = (vel - foot_vel[side]) / tick
+            foot_vel[side], foot_prev[side] = vel, p.copy()
+            if not stance[side]:
+                fid = h.foot_frames[side]
+                vf = pin.getFrameVelocity(pm, pd, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                lin = np.clip(accff, -50, 50) + gk.kp_foot * (p - pd.oMf[fid].translation) + gk.kd_foot * (vel - vf.linear)
+                ang = -gk.kp_torso * pin.log3(pd.oMf[fid].rotation) - gk.kd_torso * vf.angular  # sole flat
+                swing[side] = np.r_[lin, ang]
+        acc_xy = omega ** 2 * (c[:2] - cmp)
+        t0 = time.perf_counter()
+        tau, _, _, ok = qp.solve(q, v, stance, targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing))
+        t1 = time.perf_counter()
+        qp_fail += int(not ok)
+        h.apply_torques(tau)
+        d.xfrc_applied[root, :] = 0.0
+        d.xfrc_applied[root, :2] = push
+        foot_forces(h, forces)
+        fz = forces[:, 0].sum()
+        zmp_meas = (forces[:, 1].sum() / fz, forces[:, 2].sum() / fz) if fz > 1.0 else (np.nan, np.nan)
+        zmp_cmd = out[[ix["zmp_x"], ix["zmp_y"]]]
+        if support != 0 and fz > 1.0:
+            zmp_err_ss.append(float(np.hypot(zmp_meas[0] - zmp_cmd[0], zmp_meas[1] - zmp_cmd[1])))
+        r = log[rows]
+        for n in _COPY:
+            r[ch[n]] = out[ix[n]]
+        r[ch["step"]] = phase - 1
+        r[ch["push_force_x"]], r[ch["push_force_y"]] = push[0], push[1]
+        r[ch["com_x"]], r[ch["com_y"]], r[ch["com_z"]] = c
+        r[ch["com_velocity_x"]], r[ch["com_velocity_y"]] = cd[0], cd[1]
+        r[ch["zmp_ref_x"]], r[ch["zmp_ref_y"]] = out[ix["support_foothold_x"]], out[ix["support_foothold_y"]]
+        r[ch["torso_roll"]], r[ch["torso_pitch"]] = theta
+        r[ch["torso_rate_roll"]], r[ch["torso_rate_pitch"]] = rate
+        r[ch["measured_zmp_x"]], r[ch["measured_zmp_y"]] = zmp_meas
+        r[ch["foot_force_left"]], r[ch["foot_force_right"]] = forces[0, 0], forces[1, 0]
+        for side, name in ((0, "left"), (1, "right")):
+            sc_ = sole_centres[side]
+            r[ch[f"{name}_sole_x"]], r[ch[f"{name}_sole_y"]] = sc_[0], sc_[1]
+            r[ch[f"{name}_sole_z"]] = sc_[2]
+        r[ch["qp_time_us"]] = 1e6 * (t1 - t0)
+        rows += 1
+        max_err = max(max_err, float(np.hypot(out[ix["dcm_error_x"]], out[ix["dcm_error_y"]])))
+        zmp_out += int(out[ix["zmp_outside_support"]])
+        if out[ix["cmp_outside_support"]]:
+            cmp_out += 1
+            first_cmp_out = t if first_cmp_out is None else first_cmp_out
+        prev_support = support
+        prev_target = out[[ix["swing_target_x"], ix["swing_target_y"]]].copy()
+        t2 = time.perf_counter()
+        mujoco.mj_step(m, d)
+        t3 = time.perf_counter()
+        r[ch["mj_step_time_us"]] = 1e6 * (t3 - t2)
+        qp_time += t1 - t0
+        mj_time += t3 - t2
+        reason = None
+        if d.qpos[2] < gk.fall_height * z_root0:
+            reason = "root link below %.0f %% of its standing height" % (100 * gk.fall_height)
+        else:
+            body = h.non_foot_ground_contact()
+            if body is not None:
+                reason = f"{body} touched the ground"
+        if reason is None and not np.all(np.isfinite(d.qpos)):
+            reason = "non-finite state"
+        if reason is not None:
+            fell, fall_time, fall_reason = True, float(t + tick), reason
+            break
+    wall = time.perf_counter() - start
+    stats = walker.stats()
+    finished = bool(stats["finished"]) and not fell
+    impulse, planned = dist.applied_impulse(), dist.planned_impulse()
+    sim_time = rows * tick
+    summary = {
+        "finished": finished, "fell": fell, "push_complete": bool(dist.complete()),
+        "came_to_rest": bool(stats["came_to_rest"]) and not fell, "standing_time_s": stats["standing_time_s"],
+        "final_dcm_error_m": stats["final_dcm_error_m"], "planned_impulse_Ns": [float(planned[0]), float(planned[1])],
+        "fall_time_s": fall_time, "fall_reason": fall_reason,
+        "end_time_s": float(log[rows - 1, 0]) if rows else 0.0, "max_dcm_error_m": max_err, "ticks": rows,
+        "controller_calls": stats["controller_calls"], "zmp_outside_support_ticks": zmp_out,
+        "cmp_outside_support_ticks": cmp_out, "first_cmp_outside_support_time_s": first_cmp_out,
+        "status_counts": stats["status_counts"], "applied_impulse_Ns": [float(impulse[0]), float(impulse[1])],
+        "push_start_time_s": dist.first_start_time(), "max_solve_time_us": stats["max_solve_time_us"],
+        "phase_start_times_s": stats["phase_start_times_s"], "plant": "mujoco whole body (torque QP)",
+        "model": robot, "qp_failures": qp_fail,
+        "touchdowns": len(touchdown_err),
+        "foothold_error_rms_m": float(np.sqrt(np.mean(np.square(touchdown_err)))) if touchdown_err else None,
+        "foothold_error_max_m": float(np.max(touchdown_err)) if touchdown_err else None,
+        "zmp_error_single_support_rms_m": float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
+        "real_time_factor": sim_time / wall if wall > 0 else None,
+        "qp_to_mj_step_cost": qp_time / mj_time if mj_time > 0 else None,
+        "loop_to_mj_step_cost": wall / mj_time if mj_time > 0 else None,
+    }
+    summary["recovered"] = verdict.recovered(summary)
+    return Result(sc, controller.name, log[:rows].copy(), channels, walker.footholds(), walker.nominal_footholds(),
+                  walker.nominal_phase_start_times(), summary, wall)
