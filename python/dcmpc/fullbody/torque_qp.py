@@ -26,7 +26,7 @@ the actuated rows of the dynamics, tau = M_a vdot + h_a - J_a^T f, so that
 | mu              | -      | 0.7     | friction coefficient of the pyramid (floor 1.0)|
 | f_max           | N      | 2 m g   | upper bound of one point's normal force       |
 | contact_kv      | 1/s    | 10      | damping of the stance-foot velocity           |
-| eps_abs         | -      | 1e-10   | ProxQP absolute tolerance                     |
+| eps_abs         | -      | 1e-9    | ProxQP absolute tolerance                     |
 """
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ class TorqueQpSettings:
     mu: float = 0.7
     f_max: Optional[float] = None
     contact_kv: float = 10.0
-    eps_abs: float = 1e-10
+    eps_abs: float = 1e-9
 
 
 @dataclass
@@ -85,6 +85,8 @@ class TorqueQp:
         self.qp.settings.verbose = False
         self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         self._initialised = False
+        self._stance = (True, True)
+        self.cold_solves = 0
         n = self.n
         self.H = np.zeros((n, n))
         self.g = np.zeros(n)
@@ -188,19 +190,37 @@ class TorqueQp:
         C[r0:, nv:] = -JcT[6:]
         l[r0:] = -self.h.tau_max - self.nle[6:]
         u[r0:] = self.h.tau_max - self.nle[6:]
-        if not self._initialised:
-            self.qp.init(H, g, A, b, C, l, u)
-            self._initialised = True
+        # warm start from the last tick, cold after a contact switch; a warm start that fails (ProxQP
+        # then reports a spurious primal infeasibility) is repeated cold
+        stance = (bool(stance[0]), bool(stance[1]))
+        if not self._initialised or stance != self._stance:
+            self._cold()
         else:
             self.qp.update(H, g, A, b, C, l, u)
-        self.qp.solve()
+            self.qp.solve()
+            if not self._solved():
+                self._cold()
+        self._initialised, self._stance = True, stance
         x = self.qp.results.x
-        ok = bool(np.all(np.isfinite(x))) and str(self.qp.results.info.status).endswith("SOLVED")
+        ok = self._solved()
         vdot, f = x[:nv], x[nv:]
         tau = self.M[6:] @ vdot + self.nle[6:] - JcT[6:] @ f
         if ok:
             self.last_tau[:], self.last_f[:], self.last_vdot[:] = tau, f, vdot
         return np.clip(self.last_tau, -self.h.tau_max, self.h.tau_max), self.last_vdot, self.last_f, ok
+
+    def _cold(self) -> None:
+        import proxsuite
+
+        guess = proxsuite.proxqp.InitialGuess
+        self.qp.settings.initial_guess = guess.NO_INITIAL_GUESS
+        self.qp.init(self.H, self.g, self.A, self.b, self.C, self.l, self.u)
+        self.qp.solve()
+        self.qp.settings.initial_guess = guess.WARM_START_WITH_PREVIOUS_RESULT
+        self.cold_solves += 1
+
+    def _solved(self) -> bool:
+        return bool(np.all(np.isfinite(self.qp.results.x))) and str(self.qp.results.info.status).endswith("SOLVED")
 
     def dynamics_residual(self, vdot: np.ndarray, f: np.ndarray, tau: np.ndarray) -> float:
         """max |M vdot + h - S^T tau - J_c^T f| of the last tick's model."""
