@@ -48,6 +48,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _add_fullbody_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", choices=("gazelle-like",) + ROBOT_CHOICES, default="gazelle-like",
+                   help="the body: gazelle-like (the paper's robot, position servos + IK; default) or a humanoid "
+                   "from example-robot-data under the whole-body torque QP (g1, talos; their derived LIPFM "
+                   "parameters and nominal gait)")
     p.add_argument("--debris", type=number, default=0, metavar="N",
                    help="N random blocks on the floor along the walk (default 0: flat floor)")
     p.add_argument("--debris-seed", type=number, default=0, metavar="S", help="seed of the block layout (default 0)")
@@ -91,7 +95,14 @@ def _run_simulate(args: argparse.Namespace) -> int:
             recorder["r"](biped, t, push)
 
         os.makedirs(args.out, exist_ok=True)
-    result = simulate_fullbody(args.scenario, overrides(args, SIMULATE_OVERRIDES), settings, frame_callback=callback)
+    if args.robot != "gazelle-like":
+        if args.video or settings.debris_count:
+            raise UsageError(f"dcmpc fullbody simulate: error: --video and --debris are not available for --robot {args.robot}")
+        from ..fullbody.humanoid_walk import walk_humanoid
+
+        result = walk_humanoid(args.robot, args.scenario, overrides(args, SIMULATE_OVERRIDES))
+    else:
+        result = simulate_fullbody(args.scenario, overrides(args, SIMULATE_OVERRIDES), settings, frame_callback=callback)
     paths = save(result, args.out, not args.no_figure, "dcmpc fullbody simulate")
     if "r" in recorder:
         paths["video"] = recorder["r"].close()
@@ -108,6 +119,16 @@ def _run_max_push(args: argparse.Namespace) -> int:
     settings = _settings(args)
     if args.jobs != 1:
         raise UsageError("dcmpc fullbody max-push: error: --jobs: must be 1 (the MuJoCo walk holds the GIL)")
+    if args.robot != "gazelle-like":
+        if settings.debris_count:
+            raise UsageError(f"dcmpc fullbody max-push: error: --debris is not available for --robot {args.robot}")
+        from ..fullbody.humanoid_walk import walk_humanoid
+
+        out = search(args, jobs=1, simulate_fn=lambda sc: walk_humanoid(args.robot, sc))
+        out["plant"] = "mujoco whole body (torque QP)"
+        out["robot"] = args.robot
+        print(json_lines(out))
+        return EXIT_OK
     out = search(args, jobs=1, simulate_fn=lambda sc: simulate_fullbody(sc, settings=settings))
     out["plant"] = "mujoco full body"
     out["debris_count"] = settings.debris_count
