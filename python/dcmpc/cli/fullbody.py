@@ -48,10 +48,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _add_fullbody_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robot", choices=("gazelle-like",) + ROBOT_CHOICES, default="gazelle-like",
-                   help="the body: gazelle-like (the paper's robot, position servos + IK; default) or a humanoid "
-                   "from example-robot-data under the whole-body torque QP (g1, talos; their derived LIPFM "
-                   "parameters and nominal gait)")
+    if "--robot" not in p._option_string_actions:  # max-push has it already (dcmpc max-push --robot)
+        p.add_argument("--robot", choices=("gazelle-like",) + ROBOT_CHOICES, default="gazelle-like",
+                       help="the body: gazelle-like (the paper's robot, position servos + IK; default) or a "
+                       "humanoid from example-robot-data under the whole-body torque QP (g1, talos; their derived "
+                       "LIPFM parameters and nominal gait)")
     p.add_argument("--debris", type=number, default=0, metavar="N",
                    help="N random blocks on the floor along the walk (default 0: flat floor)")
     p.add_argument("--debris-seed", type=number, default=0, metavar="S", help="seed of the block layout (default 0)")
@@ -124,9 +125,10 @@ def _run_max_push(args: argparse.Namespace) -> int:
             raise UsageError(f"dcmpc fullbody max-push: error: --debris is not available for --robot {args.robot}")
         from ..fullbody.humanoid_walk import walk_humanoid
 
-        out = search(args, jobs=1, simulate_fn=lambda sc: walk_humanoid(args.robot, sc))
+        robot, args.robot = args.robot, "gazelle-like"  # walk_humanoid applies the derived parameters itself
+        out = search(args, jobs=1, simulate_fn=lambda sc: walk_humanoid(robot, sc))
         out["plant"] = "mujoco whole body (torque QP)"
-        out["robot"] = args.robot
+        out["robot"] = robot
         print(json_lines(out))
         return EXIT_OK
     out = search(args, jobs=1, simulate_fn=lambda sc: simulate_fullbody(sc, settings=settings))

@@ -12,8 +12,23 @@ HELP = ("largest recovered push force along a direction: doubling, then bisectio
         "(assumes recovery is monotone in the force; checks max + 2 resolution); prints JSON")
 
 
+ROBOTS = ("gazelle-like", "g1", "talos")
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_max_push_search(p)
+    p.add_argument("--robot", choices=ROBOTS, default="gazelle-like",
+                   help="robot parameters: gazelle-like (the scenario's [robot], default) or the LIPFM parameters "
+                   "and nominal gait derived from a humanoid model (g1, talos; extra [fullbody])")
+
+
+def robot_overrides(args: argparse.Namespace) -> dict:
+    """The derived LIPFM parameters of --robot as scenario overrides ({} for gazelle-like)."""
+    if getattr(args, "robot", "gazelle-like") == "gazelle-like":
+        return {}
+    from ..fullbody.robot_parameters import robot_parameters
+
+    return robot_parameters(args.robot).overrides()
 
 
 def search(args: argparse.Namespace, **kwargs) -> dict:
@@ -21,13 +36,14 @@ def search(args: argparse.Namespace, **kwargs) -> dict:
     from ..experiments.max_push import max_push
 
     kwargs.setdefault("jobs", args.jobs)
-    return max_push(args.scenario, overrides(args, MAX_PUSH_OVERRIDES), direction=args.push_direction,
+    return max_push(args.scenario, {**robot_overrides(args), **overrides(args, MAX_PUSH_OVERRIDES)}, direction=args.push_direction,
                     resolution=args.resolution, start=args.start, cap=args.cap,
                     check_monotone=not args.no_monotone_check, progress=progress_printer(args.quiet), **kwargs)
 
 
 def run(args: argparse.Namespace) -> int:
     out = search(args)
+    out["robot"] = args.robot
     write_json_out(args.out, out, "dcmpc max-push")
     print(json_lines(out))
     return EXIT_OK
