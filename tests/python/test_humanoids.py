@@ -47,7 +47,7 @@ def test_mujoco_and_pinocchio_are_the_same_robot(humanoid):
         mujoco.mj_fullM(h.model, Mmj, h.data.qM)
     perm = np.r_[0:6, h.mj_dadr]
     T = np.eye(h.nv)
-    T[:3, :3] = h._rot(h.data.qpos[3:7])  # MuJoCo's base linear velocity is in the world frame
+    T[:3, :3] = h.rotation_matrix(h.data.qpos[3:7])  # MuJoCo's base linear velocity is in the world frame
     np.testing.assert_allclose(T.T @ Mmj[np.ix_(perm, perm)] @ T, M, atol=1e-9)
     np.testing.assert_allclose(pin.centerOfMass(h.pin_model, h.pin_data, qq), h.data.subtree_com[1], atol=1e-9)
     assert abs(h.model.body_subtreemass[1] - h.mass) < 1e-9

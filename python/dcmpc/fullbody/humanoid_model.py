@@ -141,7 +141,7 @@ class Humanoid:
         w, x, y, z = d.qpos[3:7]
         q[3:7] = (x, y, z, w)
         q[7:] = d.qpos[self.mj_qadr]
-        R = self._rot(d.qpos[3:7])
+        R = self.rotation_matrix(d.qpos[3:7])
         v[:3] = R.T @ d.qvel[:3]
         v[3:6] = d.qvel[3:6]
         v[6:] = d.qvel[self.mj_dadr]
@@ -154,7 +154,7 @@ class Humanoid:
         d.qpos[self.mj_qadr] = q[7:]
         d.qvel[:] = 0.0
         if v is not None:
-            d.qvel[:3] = self._rot(d.qpos[3:7]) @ v[:3]
+            d.qvel[:3] = self.rotation_matrix(d.qpos[3:7]) @ v[:3]
             d.qvel[3:6] = v[3:6]
             d.qvel[self.mj_dadr] = v[6:]
 
@@ -163,7 +163,7 @@ class Humanoid:
         self.data.ctrl[self.mj_act] = tau_joints
 
     @staticmethod
-    def _rot(quat_wxyz) -> np.ndarray:
+    def rotation_matrix(quat_wxyz) -> np.ndarray:
         w, x, y, z = quat_wxyz
         return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                          [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],

@@ -148,7 +148,7 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
     names = list(_core.Walker.target_names)
     ix = {n: i for i, n in enumerate(names)}
     out = np.zeros(len(names))
-    from .simulate import _COPY, lipfm_channels
+    from .simulate import COPY_CHANNELS, lipfm_channels
 
     channels = lipfm_channels() + EXTRA_CHANNELS
     ch = {n: i for i, n in enumerate(channels)}
@@ -219,7 +219,7 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
         if support != 0 and fz > 1.0:
             zmp_err_ss.append(float(np.hypot(zmp_meas[0] - zmp_cmd[0], zmp_meas[1] - zmp_cmd[1])))
         r = log[rows]
-        for n in _COPY:
+        for n in COPY_CHANNELS:
             r[ch[n]] = out[ix[n]]
         r[ch["step"]] = phase - 1
         r[ch["push_force_x"]], r[ch["push_force_y"]] = push[0], push[1]

@@ -225,7 +225,7 @@ def _initial_feet(core):
     return np.array([ox, oy + half, 0.0]), np.array([ox, oy - half, 0.0])
 
 
-_COPY = ["t", "phase", "time_in_phase", "step_duration", "dcm_error_x", "dcm_error_y", "dcm_x", "dcm_y",
+COPY_CHANNELS = ["t", "phase", "time_in_phase", "step_duration", "dcm_error_x", "dcm_error_y", "dcm_x", "dcm_y",
          "dcm_ref_x", "dcm_ref_y", "com_ref_x", "com_ref_y", "zmp_offset_x", "zmp_offset_y",
          "step_position_change_x", "step_position_change_y", "dcm_offset_change_x", "dcm_offset_change_y",
          "step_time_change", "hip_accel_cmd_roll", "hip_accel_cmd_pitch", "hip_accel_roll", "hip_accel_pitch",
@@ -235,7 +235,7 @@ _COPY = ["t", "phase", "time_in_phase", "step_duration", "dcm_error_x", "dcm_err
 
 
 def _fill_row(r, ch, ix, out, push, com, vel, theta, rate, zmp_meas, forces, wb, biped, d):
-    for n in _COPY:
+    for n in COPY_CHANNELS:
         r[ch[n]] = out[ix[n]]
     r[ch["step"]] = out[ix["phase"]] - 1
     r[ch["push_force_x"]], r[ch["push_force_y"]] = push[0], push[1]
