@@ -26,6 +26,7 @@ from .. import _core, verdict
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
+from .simulate import COPY_CHANNELS, lipfm_channels
 from .torque_qp import QpTargets, TorqueQp, TorqueQpSettings
 
 SETTLE_TIME = 0.5  # [s] standing (QP, COM to the plan's start) before the walk (not logged)
@@ -148,8 +149,6 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
     names = list(_core.Walker.target_names)
     ix = {n: i for i, n in enumerate(names)}
     out = np.zeros(len(names))
-    from .simulate import COPY_CHANNELS, lipfm_channels
-
     channels = lipfm_channels() + EXTRA_CHANNELS
     ch = {n: i for i, n in enumerate(channels)}
     log = np.full((walker.max_ticks, len(channels)), np.nan)
