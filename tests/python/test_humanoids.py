@@ -93,3 +93,14 @@ def test_cli_robot_prints_the_parameters():
     assert d["parameters"]["robot"] == "g1" and d["overrides"]["robot.foot_width"] == pytest.approx(0.05)
     bad = run_cli("fullbody", "robot", "--robot", "asimo")
     assert bad.returncode == 2 and "--robot" in bad.stderr
+
+
+def test_lipfm_max_push_with_the_robot_parameters():
+    g1 = run_cli("max-push", "--robot", "g1", "--push-step", "2", "--resolution", "40", "--no-monotone-check",
+                 "--quiet", timeout=300)
+    assert g1.returncode == 0, g1.stderr
+    own = run_cli("max-push", "--push-step", "2", "--resolution", "40", "--no-monotone-check", "--quiet", timeout=300)
+    assert own.returncode == 0, own.stderr
+    d_g1, d_own = json.loads(g1.stdout), json.loads(own.stdout)
+    assert d_g1["robot"] == "g1" and d_own["robot"] == "gazelle-like"
+    assert 0 < d_g1["max_force_N"] != d_own["max_force_N"]  # a lighter robot with a shorter foot
