@@ -110,6 +110,9 @@ class TorqueQp:
             self.C[r + 4, c + 1], self.C[r + 4, c + 2] = 1.0, mu
             self.l[r + 1: r + 5] = (-np.inf, 0.0, -np.inf, 0.0)
             self.u[r + 1: r + 5] = (0.0, np.inf, 0.0, np.inf)
+        self._joint_diag = np.arange(6, nv)
+        self._force_diag = np.arange(nv, n)
+        self._diag = np.arange(n)
         self.last_tau = np.zeros(self.na)
         self.last_f = np.zeros(self.nf)
         self.last_vdot = np.zeros(nv)
@@ -158,14 +161,15 @@ class TorqueQp:
         task(self.Ag[:3] / m, t.com_accel - self.dAg_v[:3] / m, s.w_com)
         task(self.Ag[3:], t.angular_momentum_rate - self.dAg_v[3:], s.w_angular)
         task(self.J_torso, t.torso_angular_accel - self.drift_torso, s.w_torso)
-        Jp = np.zeros((na, nv))
-        Jp[:, 6:] = np.eye(na)
-        task(Jp, t.posture_accel, s.w_posture)
+        joints = self._joint_diag  # the posture task's Jacobian is the joint selection: add w on the diagonal
+        H[joints, joints] += s.w_posture
+        g[6:nv] -= s.w_posture * t.posture_accel
         for side in (0, 1):
             if not stance[side] and t.swing_accel[side] is not None:
                 task(self.J_feet[side], t.swing_accel[side] - self.drift_feet[side], s.w_foot)
-        H[nv:, nv:] += s.w_force * np.eye(self.nf)
-        H[np.diag_indices(self.n)] += 1e-9  # strictly convex
+        forces = self._force_diag
+        H[forces, forces] += s.w_force
+        H[self._diag, self._diag] += 1e-9  # strictly convex
         # equalities: base dynamics, stance feet
         JcT = self.Jc.T
         A[:] = 0.0
