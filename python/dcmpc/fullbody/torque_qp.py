@@ -27,6 +27,7 @@ the actuated rows of the dynamics, tau = M_a vdot + h_a - J_a^T f, so that
 | f_max           | N      | 2 m g   | upper bound of one point's normal force       |
 | contact_kv      | 1/s    | 10      | damping of the stance-foot velocity           |
 | eps_abs         | -      | 1e-9    | ProxQP absolute tolerance                     |
+| max_iter        | -      | 300     | ProxQP iteration cap per solve (bounds a tick's cost; a capped solve counts as failed) |
 """
 from __future__ import annotations
 
@@ -48,6 +49,7 @@ class TorqueQpSettings:
     f_max: Optional[float] = None
     contact_kv: float = 10.0
     eps_abs: float = 1e-9
+    max_iter: int = 300
 
 
 @dataclass
@@ -82,6 +84,7 @@ class TorqueQp:
         self.qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
         self.qp.settings.eps_abs = self.s.eps_abs
         self.qp.settings.eps_rel = 0.0
+        self.qp.settings.max_iter = self.s.max_iter
         self.qp.settings.verbose = False
         self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         self._initialised = False
