@@ -47,6 +47,7 @@ class WalkGains:
     kp_posture: float = 100.0  # [1/s^2]
     kd_posture: float = 20.0   # [1/s]
     fall_height: float = 0.6   # [-] fall when the root link is below this share of its standing height
+    fall_tilt: float = 1.0     # [rad] ... or its z axis tilts more than this from the vertical
 
 
 def _rot_x(a):
@@ -251,6 +252,8 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
         reason = None
         if d.qpos[2] < gk.fall_height * z_root0:
             reason = "root link below %.0f %% of its standing height" % (100 * gk.fall_height)
+        elif d.xmat[root][8] < np.cos(gk.fall_tilt):  # R_zz = cos(tilt of the body z axis)
+            reason = "root link tilted more than %.2f rad" % gk.fall_tilt
         else:
             body = h.non_foot_ground_contact()
             if body is not None:
