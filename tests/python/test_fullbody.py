@@ -82,7 +82,7 @@ def test_cli_rejects_bad_fullbody_input():
     p = run_cli("fullbody", "simulate", "--debris", "-1")
     assert p.returncode == 2 and "fullbody.debris_count" in p.stderr and "Traceback" not in p.stderr
     p = run_cli("fullbody")
-    assert p.returncode == 2 and "simulate or max-push" in p.stderr
+    assert p.returncode == 2 and "simulate, max-push or robot" in p.stderr
 
 
 def test_cli_fullbody_simulate_writes_the_lipfm_summary_fields(write, tmp_path):
