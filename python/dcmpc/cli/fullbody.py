@@ -18,6 +18,7 @@ from .max_push import search
 from .presets import print_presets
 from .simulate import add_walk_arguments, save, wrote_line
 
+ROBOT_CHOICES = ("g1", "talos")
 NAME = "fullbody"
 ORDER = 70
 HELP = ("full-body walk on a MuJoCo biped (extra [fullbody]): simulate one walk (summary, log, video) "
@@ -25,7 +26,7 @@ HELP = ("full-body walk on a MuJoCo biped (extra [fullbody]): simulate one walk 
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    sub = p.add_subparsers(dest="fullbody_command", metavar="{simulate,max-push}", parser_class=Parser)
+    sub = p.add_subparsers(dest="fullbody_command", metavar="{simulate,max-push,robot}", parser_class=Parser)
     s = sub.add_parser("simulate", help="one full-body walk: summary.json, log.npz, figure.png, video (--video)",
                        description="One walk of the MuJoCo biped with the chosen controller.")
     add_walk_arguments(s, os.path.join("out", "fullbody"))
@@ -37,11 +38,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_max_push_arguments(m)
     _add_fullbody_flags(m)
     m.set_defaults(fullbody_run=_run_max_push)
-    for q in (s, m):
+    r = sub.add_parser("robot", help="the LIPFM parameters and nominal gait derived from a humanoid model; prints JSON",
+                       description="Loads the humanoid from the example-robot-data package (MuJoCo + Pinocchio) "
+                       "and prints the derived LIPFM parameters (SI units) and the scenario overrides.")
+    r.add_argument("--robot", choices=ROBOT_CHOICES, default="g1", help="the humanoid (default g1)")
+    r.set_defaults(fullbody_run=_run_robot)
+    for q in (s, m, r):
         q.add_argument("--debug", action="store_true", help="show tracebacks on errors")
 
 
 def _add_fullbody_flags(p: argparse.ArgumentParser) -> None:
+    if "--robot" not in p._option_string_actions:  # max-push has it already (dcmpc max-push --robot)
+        p.add_argument("--robot", choices=("gazelle-like",) + ROBOT_CHOICES, default="gazelle-like",
+                       help="the body: gazelle-like (the paper's robot, position servos + IK; default) or a "
+                       "humanoid from example-robot-data under the whole-body torque QP (g1, talos; their derived "
+                       "LIPFM parameters and nominal gait)")
     p.add_argument("--debris", type=number, default=0, metavar="N",
                    help="N random blocks on the floor along the walk (default 0: flat floor)")
     p.add_argument("--debris-seed", type=number, default=0, metavar="S", help="seed of the block layout (default 0)")
@@ -50,7 +61,7 @@ def _add_fullbody_flags(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if getattr(args, "fullbody_command", None) is None:
-        raise UsageError("dcmpc fullbody: error: missing command (simulate or max-push); see dcmpc fullbody --help")
+        raise UsageError("dcmpc fullbody: error: missing command (simulate, max-push or robot); see dcmpc fullbody --help")
     from ..fullbody import MISSING_HINT, available
 
     if not available():
@@ -85,7 +96,14 @@ def _run_simulate(args: argparse.Namespace) -> int:
             recorder["r"](biped, t, push)
 
         os.makedirs(args.out, exist_ok=True)
-    result = simulate_fullbody(args.scenario, overrides(args, SIMULATE_OVERRIDES), settings, frame_callback=callback)
+    if args.robot != "gazelle-like":
+        if args.video or settings.debris_count:
+            raise UsageError(f"dcmpc fullbody simulate: error: --video and --debris are not available for --robot {args.robot}")
+        from ..fullbody.humanoid_walk import walk_humanoid
+
+        result = walk_humanoid(args.robot, args.scenario, overrides(args, SIMULATE_OVERRIDES))
+    else:
+        result = simulate_fullbody(args.scenario, overrides(args, SIMULATE_OVERRIDES), settings, frame_callback=callback)
     paths = save(result, args.out, not args.no_figure, "dcmpc fullbody simulate")
     if "r" in recorder:
         paths["video"] = recorder["r"].close()
@@ -102,8 +120,29 @@ def _run_max_push(args: argparse.Namespace) -> int:
     settings = _settings(args)
     if args.jobs != 1:
         raise UsageError("dcmpc fullbody max-push: error: --jobs: must be 1 (the MuJoCo walk holds the GIL)")
+    if args.robot != "gazelle-like":
+        if settings.debris_count:
+            raise UsageError(f"dcmpc fullbody max-push: error: --debris is not available for --robot {args.robot}")
+        from ..fullbody.humanoid_walk import walk_humanoid
+
+        robot, args.robot = args.robot, "gazelle-like"  # walk_humanoid applies the derived parameters itself
+        out = search(args, jobs=1, simulate_fn=lambda sc: walk_humanoid(robot, sc))
+        out["plant"] = "mujoco whole body (torque QP)"
+        out["robot"] = robot
+        print(json_lines(out))
+        return EXIT_OK
     out = search(args, jobs=1, simulate_fn=lambda sc: simulate_fullbody(sc, settings=settings))
     out["plant"] = "mujoco full body"
     out["debris_count"] = settings.debris_count
     print(json_lines(out))
+    return EXIT_OK
+
+
+def _run_robot(args: argparse.Namespace) -> int:
+    try:
+        from ..fullbody.robot_parameters import robot_parameters
+        p = robot_parameters(args.robot)
+    except ImportError as exc:
+        raise UsageError(f"dcmpc fullbody robot: error: {exc}") from exc
+    print(json_lines({"parameters": p.as_dict(), "overrides": p.overrides()}))
     return EXIT_OK
