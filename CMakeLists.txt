@@ -3,7 +3,8 @@ project(dcmpc VERSION 0.1.0 LANGUAGES CXX)
 
 # ---------------------------------------------------------------------------
 # Options
-option(DCMPC_BUILD_TESTS "Build the GoogleTest unit tests (needs GTest)" ON)
+option(DCMPC_BUILD_TESTS "Build the GoogleTest unit tests and the fuzz replays (needs GTest; scripts/test turns it on)" OFF)
+option(DCMPC_BUILD_EXAMPLES "Build examples/cpp_loop against this build tree" OFF)
 option(DCMPC_BUILD_PYTHON "Build the nanobind Python extension" OFF)
 option(DCMPC_NATIVE "Compile with -march=native (opt-in; not portable)" OFF)
 option(DCMPC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer (scripts/sanitize)" OFF)
@@ -29,6 +30,7 @@ if(Python_Interpreter_FOUND)
   endif()
 endif()
 find_package(Eigen3 3.4 REQUIRED CONFIG)
+message(STATUS "dcmpc: Eigen3 ${Eigen3_VERSION} from ${Eigen3_DIR}")
 # ProxQP (header-only, PyPI: libproxsuite + cmeel-cereal + cmeel-simde) for the dense QP backend.
 find_package(proxsuite CONFIG REQUIRED)
 
@@ -121,6 +123,10 @@ if(DCMPC_BUILD_TESTS AND NOT SKBUILD)
   else()
     message(STATUS "GTest not found: C++ unit tests are not built")
   endif()
+endif()
+
+if(DCMPC_BUILD_EXAMPLES AND NOT SKBUILD)
+  add_subdirectory(examples/cpp_loop)
 endif()
 
 # Fuzz harnesses: the replay of the regression inputs runs with the tests; libFuzzer with DCMPC_FUZZ.

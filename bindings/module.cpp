@@ -296,7 +296,18 @@ NB_MODULE(_core, m) {
 
   nb::class_<Controller>(m, "Controller")
       .def_prop_ro("name", [](const Controller& c) { return std::string(c.name()); })
-      .def("horizon_length", &Controller::horizon_length);
+      .def("horizon_length", &Controller::horizon_length)
+      .def(
+          "validate_input",
+          [](const Controller& c, const nb::dict& problem) {
+            ControllerInput in;
+            HorizonReference h;
+            input_from_dict(problem, in, h);
+            return c.validate_input(in).message();
+          },
+          "problem"_a,
+          "What is wrong with a problem dict for this controller: one line naming the field, the rule, the value "
+          "and the allowed range (the C++ Controller::validate_input); '' when compute() accepts it.");
   nb::class_<NoReactionController, Controller>(m, "NoReactionController").def(nb::init<>());
 
   nb::enum_<AnkleLaw>(m, "AnkleLaw").value("deadbeat", AnkleLaw::kDeadbeat).value("proportional", AnkleLaw::kProportional);
@@ -369,6 +380,7 @@ NB_MODULE(_core, m) {
             d["upper"] = Eigen::VectorXd(c.formulation().upper());
             d["residual"] = c.last_residual();
             d["last_step"] = c.last_step();
+            d["input_error"] = c.validate_input(in).message();
             Eigen::VectorXd E(c.formulation().horizon());
             Eigen::MatrixX2d r(c.formulation().horizon(), 2);
             for (int i = 0; i < c.formulation().horizon(); ++i) {

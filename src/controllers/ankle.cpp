@@ -22,7 +22,7 @@ AnkleController::AnkleController(const AnkleParameters& p) : p_(p) {
 
 Status AnkleController::compute(const ControllerInput& in, ControllerOutput& out) noexcept {
   out = ControllerOutput{};
-  if (!input_is_valid(in)) {
+  if (!validate_input(in).ok()) {
     out.status = Status::kInvalidInput;  // zero command: the plant CMP stays on the foothold
     return out.status;
   }

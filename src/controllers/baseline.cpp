@@ -60,7 +60,7 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   out = ControllerOutput{};
   const NmpcLimits& L = p_.limits;
   const double w = p_.omega;
-  if (!input_is_valid(in)) {  // zero command, next step held
+  if (!validate_input(in).ok()) {  // zero command, next step held
     out.status = Status::kInvalidInput;
     const Vec2& prev = in.previous_step_position_change;
     if (std::isfinite(prev.x()) && std::isfinite(prev.y()) && in.step_adjustable)

@@ -1,6 +1,8 @@
 #include "dcmpc/controllers/controller.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 namespace dcmpc {
 
@@ -14,38 +16,163 @@ const char* to_string(Status s) {
   return "unknown";
 }
 
-bool input_is_valid(const ControllerInput& in) noexcept {
-  namespace r = input_range;
-  // every comparison is written so that NaN fails it
-  auto in2 = [](const Vec2& v, double m) { return std::abs(v.x()) <= m && std::abs(v.y()) <= m; };
-  auto within = [](double v, double lo, double hi) { return v >= lo && v <= hi; };
-  if (!within(in.time, -r::kMaxTime, r::kMaxTime) || !within(in.time_in_phase, 0.0, r::kMaxTimeInStep)) return false;
-  if (!(in.step_duration_ref > 0.0 && in.step_duration_ref <= r::kMaxStepDuration)) return false;
-  if (!(in.control_period > 0.0 && in.control_period <= r::kMaxPeriod)) return false;
-  if (!in2(in.dcm, r::kMaxPosition) || !in2(in.dcm_ref, r::kMaxPosition) || !in2(in.support_foot, r::kMaxPosition) ||
-      !in2(in.next_foothold, r::kMaxPosition) || !in2(in.dcm_error, r::kMaxDcmError) ||
-      !in2(in.zmp_offset_min, r::kMaxRegion) || !in2(in.zmp_offset_max, r::kMaxRegion) ||
-      !in2(in.torso_angle, r::kMaxAngle) || !in2(in.torso_velocity, r::kMaxRate) ||
-      !in2(in.hip_accel_min, r::kMaxAccel) || !in2(in.hip_accel_max, r::kMaxAccel) ||
-      !in2(in.previous_step_position_change, r::kMaxStepChange) ||
-      !within(in.previous_step_time_change, -r::kMaxTimeChange, r::kMaxTimeChange))
-    return false;
-  if ((in.zmp_offset_min.array() > in.zmp_offset_max.array()).any()) return false;
-  if ((in.hip_accel_min.array() > in.hip_accel_max.array()).any()) return false;
-  if (in.phase < 0 || in.phase_count < 0 || (in.phase_count > 0 && in.phase >= in.phase_count)) return false;
-  if (in.horizon) {
-    const HorizonReference& h = *in.horizon;
-    if (h.length < 0 || h.length > kMaxHorizon) return false;
-    if (h.length > 0 && !(h.stage_time > 0.0 && h.stage_time <= r::kMaxPeriod)) return false;
-    for (int j = 0; j < h.length; ++j) {
-      const size_t i = static_cast<size_t>(j);
-      if (!in2(h.dcm[i], r::kMaxPosition) || !in2(h.foothold[i], r::kMaxPosition) ||
-          !within(h.time_in_phase[i], 0.0, r::kMaxTimeInStep) ||
-          !(h.step_duration[i] > 0.0 && h.step_duration[i] <= r::kMaxStepDuration) || h.phase[i] < 0)
-        return false;
-    }
+namespace {
+
+// Every comparison is written so that NaN fails it.
+InputCheck range(const char* field, const char* unit, double v, double lo, double hi, int stage = -1) noexcept {
+  InputCheck c;
+  if (v >= lo && v <= hi) return c;
+  c.rule = InputRule::kRange;
+  c.field = field;
+  c.unit = unit;
+  c.value = v;
+  c.lo = lo;
+  c.hi = hi;
+  c.stage = stage;
+  return c;
+}
+
+InputCheck open_range(const char* field, const char* unit, double v, double lo, double hi, int stage = -1) noexcept {
+  InputCheck c = range(field, unit, v, lo, hi, stage);
+  if (c.ok() && v > lo) return c;
+  c.rule = InputRule::kOpenRange;
+  c.field = field;
+  c.unit = unit;
+  c.value = v;
+  c.lo = lo;
+  c.hi = hi;
+  c.stage = stage;
+  return c;
+}
+
+// Both components of a vector within [-m, m]; names[0], names[1] are the components' fields.
+InputCheck range2(const char* const names[2], const char* unit, const Vec2& v, double m, int stage = -1) noexcept {
+  for (int a = 0; a < 2; ++a) {
+    const InputCheck c = range(names[a], unit, v[a], -m, m, stage);
+    if (!c.ok()) return c;
   }
-  return true;
+  return {};
+}
+
+InputCheck ordered(const char* const lo_names[2], const char* const hi_names[2], const char* unit, const Vec2& lo,
+                   const Vec2& hi) noexcept {
+  for (int a = 0; a < 2; ++a)
+    if (lo[a] > hi[a]) {
+      InputCheck c;
+      c.rule = InputRule::kOrder;
+      c.field = lo_names[a];
+      c.other = hi_names[a];
+      c.unit = unit;
+      c.value = lo[a];
+      c.hi = hi[a];
+      return c;
+    }
+  return {};
+}
+
+#define DCMPC_XY(name) {name ".x", name ".y"}
+#define DCMPC_RP(name) {name ".roll", name ".pitch"}
+constexpr const char* kDcmError[2] = DCMPC_XY("dcm_error");
+constexpr const char* kDcm[2] = DCMPC_XY("dcm");
+constexpr const char* kDcmRef[2] = DCMPC_XY("dcm_ref");
+constexpr const char* kSupportFoot[2] = DCMPC_XY("support_foot");
+constexpr const char* kNextFoothold[2] = DCMPC_XY("next_foothold");
+constexpr const char* kZmpMin[2] = DCMPC_XY("zmp_offset_min");
+constexpr const char* kZmpMax[2] = DCMPC_XY("zmp_offset_max");
+constexpr const char* kTorsoAngle[2] = DCMPC_RP("torso_angle");
+constexpr const char* kTorsoVelocity[2] = DCMPC_RP("torso_velocity");
+constexpr const char* kHipMin[2] = DCMPC_RP("hip_accel_min");
+constexpr const char* kHipMax[2] = DCMPC_RP("hip_accel_max");
+constexpr const char* kPrevStep[2] = DCMPC_XY("previous_step_position_change");
+constexpr const char* kHorizonDcm[2] = DCMPC_XY("horizon.dcm");
+constexpr const char* kHorizonFoothold[2] = DCMPC_XY("horizon.foothold");
+#undef DCMPC_XY
+#undef DCMPC_RP
+
+// The field's name with the stage index inserted after the array name: "horizon.dcm[3].x".
+int field_name(const InputCheck& c, char* buf, std::size_t size) noexcept {
+  if (c.stage < 0) return std::snprintf(buf, size, "%s", c.field);
+  const char* dot = nullptr;  // the component suffix after "horizon.<array>"
+  int dots = 0;
+  for (const char* q = c.field; *q; ++q)
+    if (*q == '.' && ++dots == 2) dot = q;
+  if (!dot) return std::snprintf(buf, size, "%s[%d]", c.field, c.stage);
+  return std::snprintf(buf, size, "%.*s[%d]%s", static_cast<int>(dot - c.field), c.field, c.stage, dot);
+}
+
+}  // namespace
+
+InputCheck validate(const ControllerInput& in) noexcept {
+  namespace r = input_range;
+  InputCheck c;
+  auto fail = [&c](const InputCheck& k) { return !(c = k).ok(); };
+  if (fail(range("time", "s", in.time, -r::kMaxTime, r::kMaxTime))) return c;
+  if (in.phase_count < 0) return range("phase_count", "", in.phase_count, 0.0, 2147483647.0);
+  if (in.phase < 0 || (in.phase_count > 0 && in.phase >= in.phase_count))
+    return range("phase", "", in.phase, 0.0, in.phase_count > 0 ? in.phase_count - 1.0 : 2147483647.0);
+  if (fail(range("time_in_phase", "s", in.time_in_phase, 0.0, r::kMaxTimeInStep))) return c;
+  if (fail(open_range("step_duration_ref", "s", in.step_duration_ref, 0.0, r::kMaxStepDuration))) return c;
+  if (fail(range2(kDcmError, "m", in.dcm_error, r::kMaxDcmError))) return c;
+  if (fail(range2(kDcm, "m", in.dcm, r::kMaxPosition))) return c;
+  if (fail(range2(kDcmRef, "m", in.dcm_ref, r::kMaxPosition))) return c;
+  if (fail(range2(kSupportFoot, "m", in.support_foot, r::kMaxPosition))) return c;
+  if (fail(range2(kNextFoothold, "m", in.next_foothold, r::kMaxPosition))) return c;
+  if (fail(range2(kZmpMin, "m", in.zmp_offset_min, r::kMaxRegion))) return c;
+  if (fail(range2(kZmpMax, "m", in.zmp_offset_max, r::kMaxRegion))) return c;
+  if (fail(ordered(kZmpMin, kZmpMax, "m", in.zmp_offset_min, in.zmp_offset_max))) return c;
+  if (fail(range2(kTorsoAngle, "rad", in.torso_angle, r::kMaxAngle))) return c;
+  if (fail(range2(kTorsoVelocity, "rad/s", in.torso_velocity, r::kMaxRate))) return c;
+  if (fail(range2(kHipMin, "rad/s^2", in.hip_accel_min, r::kMaxAccel))) return c;
+  if (fail(range2(kHipMax, "rad/s^2", in.hip_accel_max, r::kMaxAccel))) return c;
+  if (fail(ordered(kHipMin, kHipMax, "rad/s^2", in.hip_accel_min, in.hip_accel_max))) return c;
+  if (fail(range2(kPrevStep, "m", in.previous_step_position_change, r::kMaxStepChange))) return c;
+  if (fail(range("previous_step_time_change", "s", in.previous_step_time_change, -r::kMaxTimeChange, r::kMaxTimeChange)))
+    return c;
+  if (fail(open_range("control_period", "s", in.control_period, 0.0, r::kMaxPeriod))) return c;
+  if (!in.horizon) return c;
+  const HorizonReference& h = *in.horizon;
+  if (fail(range("horizon.length", "", h.length, 0.0, kMaxHorizon))) return c;
+  if (h.length > 0 && fail(open_range("horizon.stage_time", "s", h.stage_time, 0.0, r::kMaxPeriod))) return c;
+  for (int j = 0; j < h.length; ++j) {
+    const size_t i = static_cast<size_t>(j);
+    if (fail(range2(kHorizonDcm, "m", h.dcm[i], r::kMaxPosition, j))) return c;
+    if (fail(range2(kHorizonFoothold, "m", h.foothold[i], r::kMaxPosition, j))) return c;
+    if (h.phase[i] < 0) return range("horizon.phase", "", h.phase[i], 0.0, 2147483647.0, j);
+    if (fail(range("horizon.time_in_phase", "s", h.time_in_phase[i], 0.0, r::kMaxTimeInStep, j))) return c;
+    if (fail(open_range("horizon.step_duration", "s", h.step_duration[i], 0.0, r::kMaxStepDuration, j))) return c;
+  }
+  return c;
+}
+
+bool input_is_valid(const ControllerInput& in) noexcept { return validate(in).ok(); }
+
+InputCheck Controller::validate_input(const ControllerInput& in) const noexcept { return dcmpc::validate(in); }
+
+int InputCheck::format(char* buf, std::size_t size) const noexcept {
+  char name[96];
+  field_name(*this, name, sizeof name);
+  const char* sp = *unit ? " " : "";
+  switch (rule) {
+    case InputRule::kNone:
+      return std::snprintf(buf, size, "%s", "");
+    case InputRule::kRange:
+      return std::snprintf(buf, size, "%s: must be in [%.12g, %.12g]%s%s, got %.12g", name, lo, hi, sp, unit, value);
+    case InputRule::kOpenRange:
+      return std::snprintf(buf, size, "%s: must be in (%.12g, %.12g]%s%s, got %.12g", name, lo, hi, sp, unit, value);
+    case InputRule::kOrder:
+      return std::snprintf(buf, size, "%s: must be <= %s = %.12g%s%s, got %.12g", name, other, hi, sp, unit, value);
+    case InputRule::kMissing:
+      return std::snprintf(buf, size, "%s: required (%.12g stages), got null", name, lo);
+    case InputRule::kMismatch:
+      return std::snprintf(buf, size, "%s: must equal %s = %.12g%s%s, got %.12g", name, other, lo, sp, unit, value);
+  }
+  return std::snprintf(buf, size, "%s: invalid", name);
+}
+
+std::string InputCheck::message() const {
+  char buf[256];
+  const int n = format(buf, sizeof buf);
+  return std::string(buf, n > 0 ? std::min<std::size_t>(static_cast<std::size_t>(n), sizeof buf - 1) : 0);
 }
 
 }  // namespace dcmpc

@@ -4,7 +4,7 @@ namespace dcmpc {
 
 Status NoReactionController::compute(const ControllerInput& in, ControllerOutput& out) noexcept {
   out = ControllerOutput{};
-  out.status = input_is_valid(in) ? Status::kOk : Status::kInvalidInput;
+  out.status = validate_input(in).ok() ? Status::kOk : Status::kInvalidInput;
   return out.status;
 }
 

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -419,6 +420,108 @@ TEST(InputIsValid, RejectsPhaseOutsideTheWalk) {
   EXPECT_FALSE(dcmpc::input_is_valid(in)) << "phase = -1";
   in.phase = in.phase_count;  // one past the last phase
   EXPECT_FALSE(dcmpc::input_is_valid(in)) << "phase = phase_count";
+}
+
+// ------------------------------------------------------------------------------------------------
+// validate(input): which field, which rule, the value and the allowed range, one line.
+
+TEST(ValidateInput, ValidInputIsOkWithEmptyMessage) {
+  const dcmpc::InputCheck c = dcmpc::validate(single_support(Vec2(0.01, 0.0)));
+  EXPECT_TRUE(c.ok());
+  EXPECT_TRUE(static_cast<bool>(c));
+  EXPECT_EQ(c.message(), "");
+}
+
+TEST(ValidateInput, EachRuleNamesFieldValueAndRange) {
+  struct Case {
+    const char* name;
+    void (*spoil)(ControllerInput&);
+    dcmpc::InputRule rule;
+    const char* field;
+    const char* message;
+  };
+  using R = dcmpc::InputRule;
+  const Case cases[] = {
+      {"dcm_error.x NaN", [](ControllerInput& i) { i.dcm_error.x() = kNaN; }, R::kRange, "dcm_error.x",
+       "dcm_error.x: must be in [-100, 100] m, got nan"},
+      {"dcm_error.y too large", [](ControllerInput& i) { i.dcm_error.y() = 150.0; }, R::kRange, "dcm_error.y",
+       "dcm_error.y: must be in [-100, 100] m, got 150"},
+      {"time_in_phase negative", [](ControllerInput& i) { i.time_in_phase = -0.001; }, R::kRange, "time_in_phase",
+       "time_in_phase: must be in [0, 20] s, got -0.001"},
+      {"step_duration_ref zero", [](ControllerInput& i) { i.step_duration_ref = 0.0; }, R::kOpenRange,
+       "step_duration_ref", "step_duration_ref: must be in (0, 10] s, got 0"},
+      {"control_period inf", [](ControllerInput& i) { i.control_period = kInf; }, R::kOpenRange, "control_period",
+       "control_period: must be in (0, 1] s, got inf"},
+      {"phase beyond the walk", [](ControllerInput& i) { i.phase = 11; }, R::kRange, "phase",
+       "phase: must be in [0, 10], got 11"},
+      {"phase_count negative", [](ControllerInput& i) { i.phase_count = -1; }, R::kRange, "phase_count",
+       "phase_count: must be in [0, 2147483647], got -1"},
+      {"support region inverted", [](ControllerInput& i) { i.zmp_offset_min.y() = 0.07; }, R::kOrder,
+       "zmp_offset_min.y", "zmp_offset_min.y: must be <= zmp_offset_max.y = 0.065 m, got 0.07"},
+      {"hip interval inverted",
+       [](ControllerInput& i) {
+         i.hip_accel_min[1] = 5.0;
+         i.hip_accel_max[1] = 4.0;
+       },
+       R::kOrder, "hip_accel_min.pitch", "hip_accel_min.pitch: must be <= hip_accel_max.pitch = 4 rad/s^2, got 5"},
+      {"torso roll beyond pi", [](ControllerInput& i) { i.torso_angle[0] = 4.0; }, R::kRange, "torso_angle.roll",
+       "torso_angle.roll: must be in [-3.14159265359, 3.14159265359] rad, got 4"},
+  };
+  for (const Case& k : cases) {
+    ControllerInput in = single_support(Vec2(0.01, 0.0));
+    k.spoil(in);
+    const dcmpc::InputCheck c = dcmpc::validate(in);
+    EXPECT_EQ(c.rule, k.rule) << k.name;
+    EXPECT_STREQ(c.field, k.field) << k.name;
+    EXPECT_EQ(c.message(), k.message) << k.name;
+    EXPECT_FALSE(dcmpc::input_is_valid(in)) << k.name;
+  }
+}
+
+TEST(ValidateInput, HorizonStagesAreNamedWithTheirIndex) {
+  ControllerInput in = single_support(Vec2::Zero());
+  dcmpc::HorizonReference h = zero_horizon(10);
+  in.horizon = &h;
+  h.dcm[3].y() = kNaN;
+  dcmpc::InputCheck c = dcmpc::validate(in);
+  EXPECT_EQ(c.stage, 3);
+  EXPECT_EQ(c.message(), "horizon.dcm[3].y: must be in [-10000000, 10000000] m, got nan");
+  h = zero_horizon(10);
+  h.step_duration[7] = 0.0;
+  EXPECT_EQ(dcmpc::validate(in).message(), "horizon.step_duration[7]: must be in (0, 10] s, got 0");
+  h = zero_horizon(10);
+  h.phase[2] = -1;
+  EXPECT_EQ(dcmpc::validate(in).message(), "horizon.phase[2]: must be in [0, 2147483647], got -1");
+  h = zero_horizon(10);
+  h.length = dcmpc::kMaxHorizon + 1;
+  EXPECT_EQ(dcmpc::validate(in).message(), "horizon.length: must be in [0, 64], got 65");
+}
+
+TEST(ValidateInput, FormatTruncatesWithoutOverrunning) {
+  ControllerInput in = single_support(Vec2::Zero());
+  in.dcm_error.x() = kNaN;
+  const dcmpc::InputCheck c = dcmpc::validate(in);
+  char buf[12];
+  std::fill(buf, buf + sizeof buf, 'z');
+  const int n = c.format(buf, 8);
+  EXPECT_EQ(n, static_cast<int>(c.message().size()));
+  EXPECT_STREQ(buf, "dcm_err");
+  EXPECT_EQ(buf[8], 'z');
+}
+
+// Every controller's compute() applies its validate_input(): invalid exactly when it is not ok().
+TEST(ValidateInput, ComputeReportsInvalidInputExactlyWhenValidateInputFails) {
+  dcmpc::AnkleController ankle(deadbeat());
+  dcmpc::NoReactionController none;
+  for (dcmpc::Controller* c : {static_cast<dcmpc::Controller*>(&ankle), static_cast<dcmpc::Controller*>(&none)}) {
+    ControllerInput in = single_support(Vec2(0.01, 0.0));
+    ControllerOutput out;
+    EXPECT_TRUE(c->validate_input(in).ok());
+    EXPECT_EQ(c->compute(in, out), Status::kOk) << c->name();
+    in.torso_velocity[1] = kNaN;
+    EXPECT_EQ(c->validate_input(in).message(), "torso_velocity.pitch: must be in [-1000, 1000] rad/s, got nan");
+    EXPECT_EQ(c->compute(in, out), Status::kInvalidInput) << c->name();
+  }
 }
 
 }  // namespace

@@ -206,6 +206,8 @@ std::vector<Mutation> out_of_range() {
       {"step_duration_ref = 0", [](In& in, Hz&, double) { in.step_duration_ref = 0.0; }},
       {"horizon shorter than H", [](In&, Hz& h, double) { h.length = 5; }},
       {"horizon length > kMaxHorizon", [](In&, Hz& h, double) { h.length = kMaxHorizon + 1; }},
+      {"horizon missing", [](In& in, Hz&, double) { in.horizon = nullptr; }},
+      {"horizon.stage_time != NmpcParameters::stage_time", [](In&, Hz& h, double) { h.stage_time = 0.02; }},
       // finite but outside input_range (a corrupted or mis-scaled measurement)
       {"dcm.x = 1e9 m", [](In& in, Hz&, double) { in.dcm.x() = 1e9; in.dcm_error.x() = 1e9; }},
       {"dcm_error.y = 200 m", [](In& in, Hz&, double) { in.dcm_error.y() = 200.0; }},

@@ -8,6 +8,9 @@
 #include "dcmpc/model/vec2.hpp"
 #include "dcmpc/pattern/dcm_reference.hpp"
 
+#include <cstddef>
+#include <string>
+
 namespace dcmpc {
 
 /// Status of one controller call.
@@ -66,6 +69,38 @@ struct ControllerOutput {
   double step_time_factor = 0.0;       ///< tau = e^{omega T} of that plan (baseline) [-]
 };
 
+/// Which rule of the input contract (docs/input-contract.md) an input broke.
+enum class InputRule : int {
+  kNone = 0,   ///< the input is valid
+  kRange,      ///< value outside the closed interval [lo, hi]
+  kOpenRange,  ///< value outside the half-open interval (lo, hi]
+  kOrder,      ///< an interval's lower end above its upper end: value = the lower end, hi = `other`
+  kMissing,    ///< a required reference is null (the NMPC's horizon); lo = the stages needed
+  kMismatch,   ///< value must equal lo, the controller's own setting named by `other`
+};
+
+/// What validate() found: the first rule an input breaks, or ok(). Plain data (static strings),
+/// so that the real-time path can fill it without allocating; message()/format() explain it.
+struct InputCheck {
+  InputRule rule = InputRule::kNone;
+  const char* field = "";  ///< the field, e.g. "dcm_error.x", "torso_angle.pitch", "horizon.dcm.y"
+  int stage = -1;          ///< the horizon stage for the horizon's per-stage arrays, else -1
+  const char* unit = "";   ///< the field's unit ("m", "s", "rad/s^2", "" for counts)
+  double value = 0.0;      ///< the value given
+  double lo = 0.0;         ///< the allowed range (kRange, kOpenRange), the required value (kMismatch)
+  double hi = 0.0;
+  const char* other = "";  ///< kOrder: the upper end's field; kMismatch: the setting compared with
+
+  bool ok() const noexcept { return rule == InputRule::kNone; }
+  explicit operator bool() const noexcept { return ok(); }
+  /// Writes the one-line explanation ("dcm_error.x: must be in [-100, 100] m, got nan";
+  /// "" when ok) into buf, truncated to size - 1 characters; no allocation. Returns the length
+  /// of the full message (as snprintf).
+  int format(char* buf, std::size_t size) const noexcept;
+  /// The same line as a string (allocates: for set-up code, logs and the Python binding).
+  std::string message() const;
+};
+
 class Controller {
  public:
   virtual ~Controller() = default;
@@ -76,7 +111,11 @@ class Controller {
   /// Horizon length the controller wants in ControllerInput::horizon (0 = none needed).
   virtual int horizon_length() const noexcept { return 0; }
   /// One control tick. Never allocates, never throws, always writes a finite, bounded command.
+  /// An input for which validate_input() is not ok() gives Status::kInvalidInput.
   virtual Status compute(const ControllerInput& in, ControllerOutput& out) noexcept = 0;
+  /// The input contract of this controller: dcmpc::validate(in) plus what the controller itself
+  /// needs (the NMPC: a horizon of at least H stages sampled at its stage_time). Never allocates.
+  virtual InputCheck validate_input(const ControllerInput& in) const noexcept;
 };
 
 /// The ranges input_is_valid() accepts (docs/input-contract.md). They are wide: their purpose is
@@ -97,8 +136,12 @@ constexpr double kMaxStepChange = 10.0;   ///< |previous_step_position_change| [
 constexpr double kMaxTimeChange = 10.0;   ///< |previous_step_time_change| [s]
 }  // namespace input_range
 
-/// True when every numeric field of the input is finite and inside input_range, the intervals
-/// are ordered (min <= max) and the phase/horizon fields are consistent.
+/// The controller-independent input contract: the first field (in declaration order, then the
+/// horizon) that is not finite and inside input_range, an interval whose min > max, or a phase
+/// outside [0, phase_count). ok() when none. Never allocates (the real-time path calls it).
+InputCheck validate(const ControllerInput& in) noexcept;
+
+/// validate(in).ok().
 bool input_is_valid(const ControllerInput& in) noexcept;
 
 }  // namespace dcmpc

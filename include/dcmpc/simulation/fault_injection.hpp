@@ -83,6 +83,7 @@ class FaultInjectingController final : public Controller {
   const char* name() const noexcept override { return inner_.name(); }
   void reset() noexcept override;
   int horizon_length() const noexcept override { return inner_.horizon_length(); }
+  InputCheck validate_input(const ControllerInput& in) const noexcept override { return inner_.validate_input(in); }
   Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override;
 
   const FaultStats& stats() const noexcept { return stats_; }

@@ -20,6 +20,7 @@ class RecordingController final : public Controller {
   const char* name() const noexcept override { return inner_.name(); }
   void reset() noexcept override { inner_.reset(); calls_ = 0; }  // records are kept
   int horizon_length() const noexcept override { return inner_.horizon_length(); }
+  InputCheck validate_input(const ControllerInput& in) const noexcept override { return inner_.validate_input(in); }
   Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override;
   const std::vector<RecordedProblem>& records() const { return records_; }
   void clear() { records_.clear(); }

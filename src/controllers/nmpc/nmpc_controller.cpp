@@ -134,11 +134,44 @@ void NmpcController::Workspace::fallback(const ControllerInput& in, ControllerOu
   if (!in.step_adjustable) out.step_position_change.setZero();
 }
 
+InputCheck NmpcController::validate_input(const ControllerInput& in) const noexcept {
+  InputCheck c = dcmpc::validate(in);
+  if (!c.ok()) return c;
+  const int H = w_->formulation.horizon();
+  if (!in.horizon) {
+    c.rule = InputRule::kMissing;
+    c.field = "horizon";
+    c.lo = H;
+    return c;
+  }
+  if (in.horizon->length < H) {
+    c.rule = InputRule::kRange;
+    c.field = "horizon.length";
+    c.value = in.horizon->length;
+    c.lo = H;
+    c.hi = kMaxHorizon;
+    return c;
+  }
+  // The stage data (eq. (7): E_i, the references r_i) and the foot-speed reach i Delta assume
+  // stage i is i Delta ahead: a window sampled otherwise is a different problem.
+  const double delta = w_->p.stage_time;
+  if (!(std::abs(in.horizon->stage_time - delta) <= kStageTimeTolerance * delta)) {
+    c.rule = InputRule::kMismatch;
+    c.field = "horizon.stage_time";
+    c.unit = "s";
+    c.value = in.horizon->stage_time;
+    c.lo = delta;
+    c.other = "NmpcParameters::stage_time";
+    return c;
+  }
+  return c;
+}
+
 Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out) noexcept {
   Workspace& w = *w_;
   NmpcFormulation& f = w.formulation;
   out = ControllerOutput{};
-  if (!input_is_valid(in) || (in.horizon && in.horizon->length < f.horizon())) {
+  if (!validate_input(in).ok()) {
     w.fallback(in, out, Status::kInvalidInput);
     return out.status;
   }

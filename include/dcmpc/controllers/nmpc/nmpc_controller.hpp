@@ -6,7 +6,8 @@
 // does not allocate (tested with a counting allocator); the ProxQP backend allocates inside
 // proxsuite (tens of allocations per call). compute() never throws.
 //
-// Per call: (1) validate the input (invalid -> ankle-only fallback, Status::kInvalidInput);
+// Per call: (1) validate the input (validate_input(); invalid -> ankle-only fallback,
+//     Status::kInvalidInput);
 // (2) warm start: the previous solution shifted by one control period along the horizon
 //     (linear interpolation between stages), reset at a phase change; the reference variant
 //     cold-starts at zero as the released code; (3) up to max_sqp_iterations QPs, each
@@ -45,6 +46,12 @@ class NmpcController final : public Controller, public SolverFaultTarget {
   void reset() noexcept override;
   int horizon_length() const noexcept override;
   Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override;
+  /// dcmpc::validate(in), then: in.horizon not null, horizon->length >= H (NmpcParameters::
+  /// horizon), horizon->stage_time equal to NmpcParameters::stage_time (relative tolerance
+  /// kStageTimeTolerance). compute() returns Status::kInvalidInput (ankle-only fallback) otherwise.
+  InputCheck validate_input(const ControllerInput& in) const noexcept override;
+  /// Relative tolerance of the horizon's stage_time against NmpcParameters::stage_time [-].
+  static constexpr double kStageTimeTolerance = 1e-9;
   void set_solver_fault(SolverFault fault) noexcept override;
 
   /// The last iterate, all stages in the formulation's full layout (formulation.hpp).

@@ -71,6 +71,8 @@ class Solution:
             the stage-0 command, (2,) arrays [m, rad/s^2, m, m]; projected onto stage 0's bounds.
         step_time_change: stage-0 delta T [s].
         status: "ok", "iteration_cap", "qp_failure" or "invalid_input".
+        input_error: with "invalid_input", the broken rule in one line (field, rule, value, allowed
+            range; :meth:`NMPC.validate`); "" otherwise.
         sqp_iterations, qp_iterations: iterations of this call.
         residual: max |equality residual| at the solution; last_step: size of the last SQP step.
         stages: every stage's values (:class:`Stages`); lower, upper: their bounds.
@@ -99,6 +101,7 @@ class Solution:
     dcm_ref_lever: np.ndarray
     alpha: float
     beta: float
+    input_error: str = ""
 
     @classmethod
     def from_core(cls, d: Mapping[str, Any]) -> "Solution":
@@ -108,7 +111,7 @@ class Solution:
                    int(d["qp_iterations"]), float(d["residual"]), float(d["last_step"]),
                    Stages.from_vector(d["solution"]), Stages.from_vector(d["lower"]), Stages.from_vector(d["upper"]),
                    vec("solution"), vec("lower"), vec("upper"), vec("time_lever"), vec("dcm_ref_lever"),
-                   float(d["alpha"]), float(d["beta"]))
+                   float(d["alpha"]), float(d["beta"]), str(d.get("input_error", "")))
 
 
 def _robot_table(robot: Any) -> Optional[dict]:
@@ -193,6 +196,16 @@ class NMPC:
                 the key (:mod:`dcmpc.controllers.nmpc.problem`); out-of-range numbers give ``status == "invalid_input"``.
         """
         return Solution.from_core(self.controller.solve(core_problem(ctx)))
+
+    def validate(self, ctx: Mapping[str, Any]) -> str:
+        """What is wrong with a problem for this controller, in one line naming the field, the rule,
+        the value and the allowed range (``"horizon.stage_time: must equal NmpcParameters::stage_time
+        = 0.025 s, got 0.02"``); "" when :meth:`solve` accepts it. The C++ ``validate_input``.
+
+        Raises:
+            ScenarioError: as :meth:`solve` for missing/unknown keys and wrong types.
+        """
+        return str(self.controller.validate_input(core_problem(ctx)))
 
     def describe(self) -> Dict[str, Any]:
         """The effective parameters as plain data."""
