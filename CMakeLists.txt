@@ -35,6 +35,20 @@ message(STATUS "dcmpc: Eigen3 ${Eigen3_VERSION} from ${Eigen3_DIR}")
 find_package(proxsuite CONFIG REQUIRED)
 
 # ---------------------------------------------------------------------------
+# The Table I presets for C++, generated from the Python package's TOML files (one source).
+if(NOT Python_Interpreter_FOUND)
+  message(FATAL_ERROR "dcmpc: the C++ presets are generated from python/dcmpc/presets/*.toml with a Python "
+                      "interpreter (>= 3.11, or with tomli); none found (-DPython_EXECUTABLE=...)")
+endif()
+file(GLOB DCMPC_PRESET_TOMLS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/python/dcmpc/presets/*.toml")
+set(DCMPC_PRESETS_CPP "${CMAKE_CURRENT_BINARY_DIR}/generated/presets_generated.cpp")
+add_custom_command(OUTPUT "${DCMPC_PRESETS_CPP}"
+  COMMAND "${Python_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/cmake/generate_presets.py" "${DCMPC_PRESETS_CPP}"
+          ${DCMPC_PRESET_TOMLS}
+  DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cmake/generate_presets.py" ${DCMPC_PRESET_TOMLS}
+  COMMENT "Generating the C++ Table I presets from python/dcmpc/presets/*.toml" VERBATIM)
+
+# ---------------------------------------------------------------------------
 # The core library, one folder per layer (model -> pattern -> solvers -> controllers -> simulation;
 # a layer includes only the layers before it). Public headers: include/dcmpc/<layer>/; private
 # headers (the Riccati solver template, the NMPC's sub-QP backends) stay in src/.
@@ -71,6 +85,8 @@ add_library(dcmpc_core
   src/simulation/walking_loop.cpp
   src/simulation/recording_controller.cpp
   src/simulation/fault_injection.cpp
+  src/simulation/presets.cpp
+  ${DCMPC_PRESETS_CPP}
 )
 add_library(dcmpc::core ALIAS dcmpc_core)
 set_target_properties(dcmpc_core PROPERTIES OUTPUT_NAME dcmpc EXPORT_NAME core)

@@ -11,6 +11,7 @@
 #include "dcmpc/controllers/nmpc/formulation.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/simulation/fault_injection.hpp"
+#include "dcmpc/simulation/presets.hpp"
 #include "dcmpc/simulation/recording_controller.hpp"
 #include "dcmpc/pattern/footstep_plan.hpp"
 #include "dcmpc/pattern/preview_control.hpp"
@@ -585,6 +586,26 @@ NB_MODULE(_core, m) {
         for (int j = 0; j <= w.initial_plan().phase_count(); ++j) t.push_back(w.initial_plan().nominal_start_time(j));
         return t;
       });
+
+  m.def("preset_names", &preset_names, "The C++ Table I presets (generated from the TOML files), Table I order.");
+  m.def(
+      "preset",
+      [](const std::string& name) {
+        try {
+          const Preset p = preset(name);
+          nb::dict d;
+          d["name"] = p.name;
+          d["description"] = p.description;
+          d["robot"] = p.robot;
+          d["gait"] = p.gait;
+          d["loop"] = p.loop;
+          d["nmpc"] = p.nmpc;
+          return d;
+        } catch (const std::invalid_argument& e) {
+          throw nb::value_error(e.what());
+        }
+      },
+      "name"_a, "The C++ preset (dcmpc::preset): dict of name, description, robot, gait, loop, nmpc (bound structs).");
 
   nb::class_<Disturbance>(m, "Disturbance", "The pushes of a walk (force per tick by phase and time in step).")
       .def(nb::init<std::vector<PushParameters>, double>(), "pushes"_a, "tick"_a)

@@ -11,8 +11,7 @@
 // A 470 N forward push for 50 ms at the start of the 2nd step (as in the paper's Fig. 3a).
 // Exit code 0 iff the walk finished at rest and every controller call had a valid input.
 #include <dcmpc/controllers/nmpc/nmpc_controller.hpp>
-#include <dcmpc/model/robot.hpp>
-#include <dcmpc/pattern/footstep_plan.hpp>
+#include <dcmpc/simulation/presets.hpp>
 #include <dcmpc/simulation/walker.hpp>
 
 #include <cmath>
@@ -44,21 +43,15 @@ struct MyPendulum {
 
 int main() {
   try {
-    const dcmpc::RobotParameters robot;  // 44 kg, z_c = 0.74 m (the paper's robot)
-    dcmpc::GaitParameters gait;          // 8 straight steps of 0.15 m, 0.7 s each
-    dcmpc::LoopSettings loop;            // 1 kHz, horizon sampled at 25 ms
-
-    // Table I "flat foot" weights and limits (the NmpcParameters defaults), made consistent with
-    // this robot and loop: omega, the CMP shift per hip acceleration J/(m g), the foot size, the
-    // stage time of the Walker's DCM-reference window and the loop's torso return PD.
-    dcmpc::NmpcParameters nmpc;
-    nmpc.omega = robot.omega();
-    nmpc.cmp_per_hip_accel = dcmpc::Vec2(robot.cmp_per_roll_accel(), robot.cmp_per_pitch_accel());
-    nmpc.limits.zmp_offset_max = dcmpc::Vec2(0.5 * robot.foot_length, 0.5 * robot.foot_width);
-    nmpc.stage_time = loop.horizon_stage_time;
-    nmpc.return_kp = robot.torso.return_kp;
-    nmpc.return_kd = robot.torso.return_kd;
-    dcmpc::NmpcController controller(nmpc);  // all memory allocated here
+    // Table I "flat foot" (the same preset as `dcmpc presets flat-foot`): robot, gait (8 straight
+    // steps of 0.15 m, 0.7 s each), loop settings (1 kHz, horizon sampled at 25 ms) and the NMPC
+    // parameters made consistent with them (omega, J/(m g), half the foot, the stage time, the
+    // loop's torso return PD).
+    const dcmpc::Preset preset = dcmpc::preset("flat-foot");
+    const dcmpc::RobotParameters& robot = preset.robot;
+    const dcmpc::GaitParameters& gait = preset.gait;
+    const dcmpc::LoopSettings& loop = preset.loop;
+    dcmpc::NmpcController controller(preset.nmpc);  // all memory allocated here
 
     dcmpc::Walker walker(robot, gait, loop, controller);
     MyPendulum plant{robot.omega(), robot.mass};
