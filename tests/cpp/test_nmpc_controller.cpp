@@ -680,3 +680,121 @@ TEST(NmpcController, BackendsAgreeInClosedLoop) {
 }
 
 }  // namespace
+
+namespace {
+
+// What an integrator writes by hand: single support of step 2, the reference DCM and the foothold
+// held over the horizon, the time in the step advancing by Delta per stage.
+struct HandFilled {
+  ControllerInput in;
+  HorizonReference h;
+  explicit HandFilled(const NmpcParameters& p, const Vec2& dcm_error) {
+    in.time = 2.3;
+    in.phase = 3;
+    in.phase_count = 11;
+    in.double_support = false;
+    in.step_adjustable = true;
+    in.time_in_phase = 0.2;
+    in.step_duration_ref = 0.7;
+    in.dcm_ref = Vec2(0.25, -0.08);
+    in.support_foot = Vec2(0.225, -0.11);
+    in.next_foothold = Vec2(0.375, 0.11);
+    in.dcm_error = dcm_error;
+    in.dcm = in.dcm_ref + dcm_error;
+    in.zmp_offset_min = -p.limits.zmp_offset_max;
+    in.zmp_offset_max = p.limits.zmp_offset_max;
+    h.length = p.horizon;
+    h.stage_time = p.stage_time;
+    for (int i = 0; i < p.horizon; ++i) {
+      const size_t k = static_cast<size_t>(i);
+      h.dcm[k] = in.dcm_ref;
+      h.foothold[k] = in.support_foot;
+      h.phase[k] = in.phase;
+      h.time_in_phase[k] = in.time_in_phase + i * p.stage_time;
+      h.step_duration[k] = in.step_duration_ref;
+    }
+    in.horizon = &h;
+  }
+  HandFilled(const HandFilled&) = delete;
+};
+
+// Each NMPC-specific rule of the input contract gives invalid_input with its explanation, and the
+// ankle-only fallback of docs/input-contract.md.
+TEST(NmpcValidateInput, MissingHorizonShortHorizonAndStageTimeMismatchAreExplained) {
+  const NmpcParameters p = consistent();
+  NmpcController c(p);
+  HandFilled pb(p, Vec2(0.02, 0.0));
+  EXPECT_TRUE(c.validate_input(pb.in).ok()) << c.validate_input(pb.in).message();
+  struct Case {
+    const char* name;
+    void (*spoil)(HandFilled&);
+    InputRule rule;
+    const char* message;
+  };
+  const Case cases[] = {
+      {"null horizon", [](HandFilled& x) { x.in.horizon = nullptr; }, InputRule::kMissing,
+       "horizon: required (15 stages), got null"},
+      {"horizon shorter than H", [](HandFilled& x) { x.h.length = 5; }, InputRule::kRange,
+       "horizon.length: must be in [15, 64], got 5"},
+      {"20 ms stages", [](HandFilled& x) { x.h.stage_time = 0.02; }, InputRule::kMismatch,
+       "horizon.stage_time: must equal NmpcParameters::stage_time = 0.025 s, got 0.02"},
+      {"a generic rule first", [](HandFilled& x) { x.h.step_duration[4] = 0.0; }, InputRule::kOpenRange,
+       "horizon.step_duration[4]: must be in (0, 10] s, got 0"},
+  };
+  for (const Case& k : cases) {
+    HandFilled bad(p, Vec2(0.02, 0.0));
+    k.spoil(bad);
+    const InputCheck check = c.validate_input(bad.in);
+    EXPECT_EQ(check.rule, k.rule) << k.name;
+    EXPECT_EQ(check.message(), k.message) << k.name;
+    ControllerOutput o;
+    EXPECT_EQ(c.compute(bad.in, o), Status::kInvalidInput) << k.name;
+    // the fallback: dead-beat ankle feedback inside the foot, nothing else
+    EXPECT_GT(o.zmp_offset.x(), 0.0) << k.name;
+    EXPECT_LE(o.zmp_offset.x(), p.limits.zmp_offset_max.x()) << k.name;
+    EXPECT_EQ(o.hip_acceleration, Vec2::Zero()) << k.name;
+    EXPECT_EQ(o.step_time_change, 0.0) << k.name;
+  }
+  // a stage time equal up to rounding is the same problem
+  pb.h.stage_time = p.stage_time * (1.0 + 1e-12);
+  EXPECT_TRUE(c.validate_input(pb.in).ok());
+  // the generic contract alone does not know the controller's H or Delta
+  pb.in.horizon = nullptr;
+  EXPECT_TRUE(dcmpc::validate(pb.in).ok());
+}
+
+// Why a hand-filled horizon gave iteration_cap on the first call: not the input (it is valid)
+// but the cold start. From the zero iterate, the Gauss-Newton SQP needs more than the default 3
+// iterations when the DCM error is not zero (the step-time lever e^{omega dT} is nonlinear); the
+// command is the last iterate, inside its bounds and close to the converged one, and the next
+// call, warm-started from it, converges. With no DCM error the zero plan is optimal at once.
+TEST(NmpcValidateInput, HandFilledHorizonFirstCallIterationCapIsTheColdStart) {
+  const NmpcParameters p = consistent();
+  ASSERT_EQ(p.max_sqp_iterations, 3);
+  {
+    HandFilled still(p, Vec2::Zero());
+    NmpcController c(p);
+    ControllerOutput o;
+    EXPECT_EQ(c.compute(still.in, o), Status::kOk);
+  }
+  HandFilled pb(p, Vec2(0.05, 0.0));
+  NmpcController c(p);
+  ASSERT_TRUE(c.validate_input(pb.in).ok());
+  ControllerOutput first, second;
+  EXPECT_EQ(c.compute(pb.in, first), Status::kIterationCap);
+  EXPECT_EQ(first.sqp_iterations, p.max_sqp_iterations);
+  EXPECT_GT(c.last_step(), p.sqp_tolerance);  // NmpcController::last_step() says how far
+  EXPECT_TRUE(within_stage0_bounds(first, c.formulation()));
+  EXPECT_EQ(c.compute(pb.in, second), Status::kOk);  // warm start
+  NmpcParameters many = p;
+  many.max_sqp_iterations = 50;
+  NmpcController converged(many);
+  ControllerOutput ref;
+  EXPECT_EQ(converged.compute(pb.in, ref), Status::kOk);
+  EXPECT_LT(ref.sqp_iterations, 50);
+  EXPECT_NEAR(first.zmp_offset.x(), ref.zmp_offset.x(), 1e-3);
+  EXPECT_NEAR(first.hip_acceleration[1], ref.hip_acceleration[1], 1e-2);
+  EXPECT_NEAR(second.zmp_offset.x(), ref.zmp_offset.x(), 1e-6);
+}
+
+}  // namespace

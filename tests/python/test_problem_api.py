@@ -119,3 +119,27 @@ def test_a_key_with_a_newline_still_gives_one_line(mpc, problem):
     assert "\n" not in str(exc) and "did you mean 'zmp_offset_min'?" in str(exc)
     exc = error(mpc, problem, **{"x" * 10**6: 0.0})  # the key is shortened (the valid keys are listed after it)
     assert exc.key.endswith(" characters)") and len(exc.key) < 250 and len(str(exc)) < 1000
+
+
+def test_validate_explains_what_compute_would_refuse(mpc, problem):
+    assert mpc.validate(problem) == ""
+    assert mpc.solve(problem).input_error == ""
+    bad = dict(problem, horizon_stage_time=0.02)
+    message = "horizon.stage_time: must equal NmpcParameters::stage_time = 0.025 s, got 0.02"
+    assert mpc.validate(bad) == message
+    solution = mpc.solve(bad)
+    assert solution.status == "invalid_input" and solution.input_error == message
+    short = dict(problem, **{k: np.asarray(problem[k])[:5] for k in HORIZON_KEYS if k != "horizon_stage_time"})
+    assert mpc.validate(short) == f"horizon.length: must be in [{mpc.horizon}, 64], got 5"
+    spoilt = dict(problem, dcm_error=[float("nan"), 0.0])
+    assert mpc.validate(spoilt) == "dcm_error.x: must be in [-100, 100] m, got nan"
+
+
+def test_every_controller_binds_validate_input(problem):
+    from dcmpc import _core
+    ankle = _core.AnkleController(_core.AnkleParameters())
+    assert ankle.validate_input(core_problem(problem)) == ""
+    # the ankle controller needs no horizon, so its sampling is not its business
+    assert ankle.validate_input(core_problem(dict(problem, horizon_stage_time=0.02))) == ""
+    assert "time_in_phase: must be in [0, 20] s, got -1" == ankle.validate_input(
+        core_problem(dict(problem, time_in_phase=-1.0)))

@@ -17,6 +17,9 @@ namespace dcmpc {
 enum class Status : int {
   kOk = 0,             ///< converged / solved
   kIterationCap = 1,   ///< SQP or QP iteration cap reached; the command is the last feasible iterate
+                       ///< (NMPC: expected on a cold start -- first call, reset(), phase change --
+                       ///< with a DCM error, where the SQP needs more than max_sqp_iterations from
+                       ///< the zero plan; NmpcController::last_step() tells how far from converged)
   kQpFailure = 2,      ///< the QP failed; a safe fallback command was returned
   kInvalidInput = 3,   ///< NaN/inf or out-of-range input; a safe fallback command was returned
 };
