@@ -38,6 +38,14 @@ class RiccatiBoxQpSolver {
 
   /// Solves `qp`; u/x hold the solution afterwards. warm_start reuses the previous working set.
   StagewiseStatus solve(const Problem& qp, int max_iterations, bool warm_start) noexcept;
+  /// The two halves of solve() (real-time iteration split; solve() = prepare + solve_prepared,
+  /// the same operations in the same order): prepare() starts the working set and runs the first
+  /// iteration's backward Riccati recursion over stages H-1 .. 1, which depend neither on qp.x0
+  /// nor on stage 0's data; solve_prepared() then runs stage 0's recursion, the forward pass and
+  /// the rest of the active-set iterations. Between the two only qp.x0 and qp.stage[0]'s costs
+  /// (Q, S, R, q, r; not its bounds or dynamics) may change. Never allocate.
+  StagewiseStatus prepare(const Problem& qp, bool warm_start) noexcept;
+  StagewiseStatus solve_prepared(const Problem& qp, int max_iterations) noexcept;
   void reset() noexcept { have_state_ = false; }
   /// Warm start of one stage's working set from another stage's (e.g. when stage `to` has just
   /// moved into the phase that stage `from` already belonged to).
@@ -55,7 +63,11 @@ class RiccatiBoxQpSolver {
   // Fills us_/xs_ (subproblem optimum), P_, p_, factor_. The backward recursion runs over stages
   // `from`..0 only: stages after `from` kept their working set since the last call within this
   // solve (same problem data), so their P_, p_, factor_ are still valid.
-  bool subproblem(const Problem& qp, int from) noexcept;
+  bool subproblem(const Problem& qp, int from) noexcept { return backward(qp, from, 0) && (forward(qp), true); }
+  // The backward recursion over stages from .. to (descending); false when a factor fails.
+  bool backward(const Problem& qp, int from, int to) noexcept;
+  void forward(const Problem& qp) noexcept;
+  StagewiseStatus prepared_ = StagewiseStatus::kFailed;  // prepare()'s outcome (kSolved: ready)
   std::array<std::array<signed char, NU>, MaxStages> state_{};
   bool have_state_ = false;
   int iterations_ = 0;
@@ -80,14 +92,14 @@ class RiccatiBoxQpSolver {
 // ------------------------------------------------------------------------------------------------
 
 template <int NX, int NU, int MaxStages>
-bool RiccatiBoxQpSolver<NX, NU, MaxStages>::subproblem(const Problem& qp, int from) noexcept {
+bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward(const Problem& qp, int from, int to) noexcept {
   const int H = qp.horizon;
   if (from >= H - 1) {
     from = H - 1;
     P_[static_cast<size_t>(H)] = qp.QN;
     p_[static_cast<size_t>(H)] = qp.qN;
   }
-  for (int i = from; i >= 0; --i) {
+  for (int i = from; i >= to; --i) {
     const auto& st = qp.stage[static_cast<size_t>(i)];
     const auto& s = state_[static_cast<size_t>(i)];
     const auto& P = P_[static_cast<size_t>(i + 1)];
@@ -165,6 +177,12 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::subproblem(const Problem& qp, int fr
     P_[static_cast<size_t>(i)] = Pi;
     p_[static_cast<size_t>(i)] = pi;
   }
+  return true;
+}
+
+template <int NX, int NU, int MaxStages>
+void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept {
+  const int H = qp.horizon;
   xs_[0] = qp.x0;
   for (int i = 0; i < H; ++i) {
     const auto& st = qp.stage[static_cast<size_t>(i)];
@@ -188,19 +206,25 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::subproblem(const Problem& qp, int fr
     }
     xs_[static_cast<size_t>(i + 1)] = st.A * x + st.B * u + st.c;
   }
-  return true;
 }
 
 template <int NX, int NU, int MaxStages>
 StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, int max_iterations,
                                                               bool warm_start) noexcept {
+  const StagewiseStatus s = prepare(qp, warm_start);
+  return s == StagewiseStatus::kSolved ? solve_prepared(qp, max_iterations) : s;
+}
+
+template <int NX, int NU, int MaxStages>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::prepare(const Problem& qp, bool warm_start) noexcept {
   const int H = qp.horizon;
   iterations_ = 0;
-  if (H < 1 || H > MaxStages) return StagewiseStatus::kFailed;
+  prepared_ = StagewiseStatus::kFailed;
+  if (H < 1 || H > MaxStages) return prepared_;
   for (int i = 0; i < H; ++i)
     for (int j = 0; j < NU; ++j)
       if (!(qp.stage[static_cast<size_t>(i)].lb[j] <= qp.stage[static_cast<size_t>(i)].ub[j]))
-        return StagewiseStatus::kInfeasible;
+        return prepared_ = StagewiseStatus::kInfeasible;
   const bool warm = warm_start && have_state_;
   // Initial feasible point: the working set's bound values, free inputs at the clamped
   // previous solution.
@@ -214,9 +238,24 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, 
       u_[static_cast<size_t>(i)][j] = s < 0 ? st.lb[j] : (s > 0 ? st.ub[j] : std::min(std::max(v, st.lb[j]), st.ub[j]));
     }
   }
+  // the first iteration's backward recursion down to stage 1 (stage 0 in solve_prepared)
+  if (!backward(qp, H - 1, 1)) {
+    have_state_ = false;
+    return prepared_;
+  }
+  return prepared_ = StagewiseStatus::kSolved;
+}
+
+template <int NX, int NU, int MaxStages>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Problem& qp, int max_iterations) noexcept {
+  const int H = qp.horizon;
+  iterations_ = 0;
+  const StagewiseStatus ready = prepared_;
+  prepared_ = StagewiseStatus::kFailed;  // one solve per prepare
+  if (ready != StagewiseStatus::kSolved) return ready;
   const double tol = 1e-12;
   StagewiseStatus status = StagewiseStatus::kIterationCap;
-  int dirty = H - 1;  // last stage whose working set changed since the last subproblem
+  int dirty = 0;  // last stage whose data or working set changed since the last backward recursion
   for (int it = 0; it < max_iterations; ++it) {
     iterations_ = it + 1;
     if (!subproblem(qp, dirty)) {

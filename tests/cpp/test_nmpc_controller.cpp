@@ -798,3 +798,77 @@ TEST(NmpcValidateInput, HandFilledHorizonFirstCallIterationCapIsTheColdStart) {
 }
 
 }  // namespace
+
+namespace {
+
+// The real-time-iteration split: prepare() with the previous tick's DCM error (the new one is
+// not measured yet), then feedback() with the measured one, gives compute()'s commands over a
+// recorded pushed walk, for every backend; neither half allocates (riccati, active-set).
+TEST(NmpcPrepareFeedback, EqualsComputeOnRecordedPushedWalkWithoutAllocating) {
+  const NmpcParameters p = consistent();
+  RecordedWalk walk(kRobot, GaitParameters{}, {test::push(470.0, 0.0, 2)}, p);
+  ASSERT_TRUE(walk.run().recovered());
+  const std::vector<ControllerInput> inputs = test::replay_inputs(walk.recorder.records());
+  const size_t n = inputs.size();
+  ASSERT_GT(n, 1000u);
+  for (const QpBackend backend : {QpBackend::kRiccati, QpBackend::kActiveSet, QpBackend::kProxQp}) {
+    // ProxQP is slow: the 200 calls around the push (step 2 starts at call ~2100), from a cold start
+    const size_t first = backend == QpBackend::kProxQp ? 2050 : 0, last = backend == QpBackend::kProxQp ? 2250 : n;
+    NmpcController whole(p, backend), split(p, backend);
+    std::vector<ControllerOutput> a(n), b(n);
+    for (size_t k = first; k < last; ++k) whole.compute(inputs[k], a[k]);
+    ControllerInput stale = inputs[first];
+    split.compute(inputs[first], b[first]);  // not counted
+    test::AllocationGuard guard;
+    for (size_t k = first + 1; k < last; ++k) {
+      stale = inputs[k];
+      stale.dcm_error = inputs[k - 1].dcm_error;  // what is known before the measurement
+      stale.dcm = inputs[k - 1].dcm;
+      EXPECT_EQ(split.prepare(stale), Status::kOk);
+      split.feedback(inputs[k].dcm_error, b[k]);
+    }
+    const std::int64_t allocations = guard.allocations();
+    double diff = 0.0;
+    long differing_status = 0, moved = 0;
+    for (size_t k = first; k < last; ++k) {
+      diff = std::max({diff, (a[k].zmp_offset - b[k].zmp_offset).cwiseAbs().maxCoeff(),
+                       (a[k].hip_acceleration - b[k].hip_acceleration).cwiseAbs().maxCoeff(),
+                       (a[k].step_position_change - b[k].step_position_change).cwiseAbs().maxCoeff(),
+                       (a[k].dcm_offset_change - b[k].dcm_offset_change).cwiseAbs().maxCoeff(),
+                       std::abs(a[k].step_time_change - b[k].step_time_change)});
+      differing_status += a[k].status != b[k].status || a[k].sqp_iterations != b[k].sqp_iterations;
+      moved += k > first && inputs[k].dcm_error != inputs[k - 1].dcm_error;
+    }
+    const char* name = backend == QpBackend::kRiccati ? "riccati" : backend == QpBackend::kActiveSet ? "active-set" : "proxqp";
+    std::cout << "[ prepare/feedback ] " << name << ": max |diff| vs compute() " << diff << " over " << last - first
+              << " calls (" << moved << " with a new DCM error), " << allocations << " allocations\n";
+    EXPECT_GT(moved, static_cast<long>((last - first) / 2)) << "the stale error must differ from the measured one";
+    EXPECT_LE(diff, 1e-12) << name;
+    EXPECT_EQ(differing_status, 0) << name;
+    if (backend != QpBackend::kProxQp) EXPECT_EQ(allocations, 0) << name;
+  }
+}
+
+TEST(NmpcPrepareFeedback, FeedbackWithoutPrepareOrWithABadMeasurementIsInvalidInput) {
+  const NmpcParameters p = consistent();
+  HandFilled pb(p, Vec2(0.03, 0.01));
+  NmpcController c(p);
+  ControllerOutput o;
+  EXPECT_EQ(c.feedback(Vec2(0.03, 0.01), o), Status::kInvalidInput);  // nothing prepared
+  EXPECT_TRUE(test::finite(o));
+  ASSERT_EQ(c.prepare(pb.in), Status::kOk);
+  EXPECT_NE(c.feedback(Vec2(0.03, 0.01), o), Status::kInvalidInput);
+  EXPECT_EQ(c.feedback(Vec2(0.03, 0.01), o), Status::kInvalidInput);  // one feedback per prepare
+  ASSERT_EQ(c.prepare(pb.in), Status::kOk);
+  EXPECT_EQ(c.feedback(Vec2(kNaN, 0.0), o), Status::kInvalidInput);
+  EXPECT_TRUE(within_limits(o, p));
+  ASSERT_EQ(c.prepare(pb.in), Status::kOk);
+  EXPECT_EQ(c.feedback(Vec2(0.0, 150.0), o), Status::kInvalidInput);
+  EXPECT_TRUE(within_limits(o, p));
+  // an invalid prepared input stays invalid whatever the measurement
+  pb.h.stage_time = 0.02;
+  EXPECT_EQ(c.prepare(pb.in), Status::kInvalidInput);
+  EXPECT_EQ(c.feedback(Vec2(0.03, 0.01), o), Status::kInvalidInput);
+}
+
+}  // namespace

@@ -60,6 +60,10 @@ struct NmpcController::Workspace {
   double last_residual = 0.0;
   double last_step = 0.0;
   SolverFault fault = SolverFault::kNone;
+  // real-time iteration split (prepare / feedback)
+  ControllerInput in{};              ///< the prepared input (its horizon is not kept)
+  ControllerOutput prepared_output{};///< prepare()'s fallback on an invalid input
+  bool prepared = false;             ///< prepare() succeeded and feedback() has not run since
 };
 
 NmpcController::NmpcController(const NmpcParameters& p, QpBackend backend)
@@ -168,18 +172,28 @@ InputCheck NmpcController::validate_input(const ControllerInput& in) const noexc
 }
 
 Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out) noexcept {
-  Workspace& w = *w_;
-  NmpcFormulation& f = w.formulation;
-  out = ControllerOutput{};
-  if (!validate_input(in).ok()) {
-    w.fallback(in, out, Status::kInvalidInput);
+  const Status prepared = prepare(in);
+  if (prepared != Status::kOk) {
+    out = w_->prepared_output;
     return out.status;
   }
+  return feedback(in.dcm_error, out);
+}
+
+Status NmpcController::prepare(const ControllerInput& in) noexcept {
+  Workspace& w = *w_;
+  NmpcFormulation& f = w.formulation;
+  w.prepared = false;
+  w.in = in;
+  w.in.horizon = nullptr;  // read here only (the fallback does not need it)
+  if (!validate_input(in).ok()) {
+    w.prepared_output = ControllerOutput{};
+    w.fallback(in, w.prepared_output, Status::kInvalidInput);
+    return Status::kInvalidInput;
+  }
   f.set_input(in);
-  const bool consistent = w.p.variant == NmpcVariant::kConsistent;
   const int H = f.horizon();
   const bool continuing = w.have_plan && w.plan_phase == in.phase;
-
   // Warm start: shift the previous solution by one control period (or cold start).
   if (w.p.warm_start && continuing) {
     const double s = std::clamp(in.control_period / w.p.stage_time, 0.0, 1.0);
@@ -202,6 +216,28 @@ Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out)
     for (int i = 0; i < H && i < in.horizon->length; ++i)
       w.stage_phase[static_cast<size_t>(i)] = in.horizon->phase[static_cast<size_t>(i)];
 
+  // the first sub-QP, as far as it does not need the measured DCM error (riccati: every stage
+  // but stage 0 and their backward Riccati recursion); its outcome is solve_prepared()'s
+  (void)w.sub_qp->prepare(f, w.v);
+  w.prepared = true;
+  return Status::kOk;
+}
+
+Status NmpcController::feedback(const Vec2& dcm_error, ControllerOutput& out) noexcept {
+  Workspace& w = *w_;
+  NmpcFormulation& f = w.formulation;
+  out = ControllerOutput{};
+  w.in.dcm_error = dcm_error;
+  const double e = input_range::kMaxDcmError;
+  if (!w.prepared || !(std::abs(dcm_error.x()) <= e && std::abs(dcm_error.y()) <= e)) {
+    w.prepared = false;
+    w.fallback(w.in, out, Status::kInvalidInput);
+    return out.status;
+  }
+  w.prepared = false;  // one feedback per prepare
+  const ControllerInput& in = w.in;
+  f.set_initial_error(dcm_error);
+  const bool consistent = w.p.variant == NmpcVariant::kConsistent;
   Status status = Status::kIterationCap;
   int qp_iters = 0;
   bool solved_once = false;
@@ -210,7 +246,7 @@ Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out)
   const int sqp_cap = capped ? 1 : w.p.max_sqp_iterations;
   const int qp_cap = capped ? 1 : w.p.max_qp_iterations;
   for (int it = 0; it < sqp_cap; ++it) {
-    QpStatus qs = w.sub_qp->solve(f, w.v, w.v_next, qp_cap);
+    QpStatus qs = it == 0 ? w.sub_qp->solve_prepared(f, w.v, w.v_next, qp_cap) : w.sub_qp->solve(f, w.v, w.v_next, qp_cap);
     if (w.fault == SolverFault::kQpFailure) qs = QpStatus::kFailed;
     qp_iters += w.sub_qp->iterations();
     out.sqp_iterations = it + 1;

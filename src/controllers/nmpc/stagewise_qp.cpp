@@ -11,17 +11,24 @@ namespace dcmpc {
 using namespace nmpc;
 
 void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) const {
-  const int H = H_;
+  const NmpcWeights& W = p_.weights;
+  qp.horizon = H_;
+  qp.x0 = xi0_;
+  for (int i = 0; i < H_; ++i) fill_stagewise_stage(v, i, qp);
+  qp.QN.setZero();
+  qp.QN.diagonal() = 2.0 * W.dcm_error;
+  qp.qN.setZero();
+}
+
+void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp) const {
   const NmpcWeights& W = p_.weights;
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
   const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
   const int zmp_of_axis[2] = {kRZmpX, kRZmpY};
   const int step_of_axis[2] = {kRStepX, kRStepY};
-  qp.horizon = H;
-  qp.x0 = xi0_;
   const double wz[kReducedStageSize] = {W.zmp_offset.x(), W.zmp_offset.y(), W.step_position.x(), W.step_position.y(),
                                         W.step_time, W.hip[0], W.hip[1]};
-  for (int i = 0; i < H; ++i) {
+  {
     auto& st = qp.stage[static_cast<size_t>(i)];
     const int o = kStageSize * i;
     st.A = alpha_ * Eigen::Matrix2d::Identity();
@@ -63,9 +70,6 @@ void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) 
       st.q[a] += Wb2 * e0 * gx;
     }
   }
-  qp.QN.setZero();
-  qp.QN.diagonal() = 2.0 * W.dcm_error;
-  qp.qN.setZero();
 }
 
 }  // namespace dcmpc

@@ -33,17 +33,31 @@ class RiccatiSubQp final : public SubQp {
   QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                  int max_iterations) noexcept override {
     f.fill_stagewise(v, qp_);
-    QpStatus qs = to_qp_status(solver_.solve(qp_, max_iterations, true));
-    for (int i = 0; i < f.horizon(); ++i) z_.segment<kReducedStageSize>(kReducedStageSize * i) = solver_.u(i);
-    if (!z_.allFinite()) qs = QpStatus::kFailed;
-    if (qs == QpStatus::kSolved || qs == QpStatus::kIterationCap) f.expand(z_, v, v_next);
-    return qs;
+    return finish(f, v, v_next, to_qp_status(solver_.solve(qp_, max_iterations, true)));
+  }
+  // The stages 1 .. H-1 and their backward Riccati recursion do not depend on xi_0; stage 0's
+  // linearised relation does (xi_bar = xi_0), so it is filled again in solve_prepared().
+  QpStatus prepare(const NmpcFormulation& f, const Eigen::VectorXd& v) noexcept override {
+    f.fill_stagewise(v, qp_);
+    return to_qp_status(solver_.prepare(qp_, true));
+  }
+  QpStatus solve_prepared(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
+                          int max_iterations) noexcept override {
+    qp_.x0 = f.initial_error();
+    f.fill_stagewise_stage(v, 0, qp_);
+    return finish(f, v, v_next, to_qp_status(solver_.solve_prepared(qp_, max_iterations)));
   }
   int iterations() const noexcept override { return solver_.iterations(); }
   void stage_entered_next_phase(int stage) noexcept override { solver_.copy_stage_working_set(stage, stage + 1); }
   void reset() noexcept override { solver_.reset(); }
 
  private:
+  QpStatus finish(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next, QpStatus qs) noexcept {
+    for (int i = 0; i < f.horizon(); ++i) z_.segment<kReducedStageSize>(kReducedStageSize * i) = solver_.u(i);
+    if (!z_.allFinite()) qs = QpStatus::kFailed;
+    if (qs == QpStatus::kSolved || qs == QpStatus::kIterationCap) f.expand(z_, v, v_next);
+    return qs;
+  }
   NmpcStageQp qp_;
   RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> solver_;
   Eigen::VectorXd z_;

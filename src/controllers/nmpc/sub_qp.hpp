@@ -19,6 +19,18 @@ class SubQp {
   /// inside proxsuite).
   virtual QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                          int max_iterations) noexcept = 0;
+  /// Real-time iteration split of the first sub-QP of a call: prepare() does what does not
+  /// depend on xi_0 (f.initial_error()), solve_prepared() the rest with f's xi_0 at that time;
+  /// together the same as solve() (default: prepare nothing, solve everything in solve_prepared).
+  virtual QpStatus prepare(const NmpcFormulation& f, const Eigen::VectorXd& v) noexcept {
+    (void)f;
+    (void)v;
+    return QpStatus::kSolved;
+  }
+  virtual QpStatus solve_prepared(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
+                                  int max_iterations) noexcept {
+    return solve(f, v, v_next, max_iterations);
+  }
   /// QP iterations of the last solve.
   virtual int iterations() const noexcept = 0;
   /// The SQP starts from scratch (cold start): the QP's warm-start point is no longer valid.

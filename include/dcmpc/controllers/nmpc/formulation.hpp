@@ -90,6 +90,11 @@ class NmpcFormulation {
   /// x_{i+1} = alpha x_i - beta c_i, stage cost from the state rows, the delta_b rows (which
   /// couple x_i and u_i) and the input weights.
   void fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) const;
+  /// Stage i of fill_stagewise alone (stage 0 is the only one that depends on xi_0; qp.x0 and
+  /// the terminal cost are not touched).
+  void fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp) const;
+  /// Replaces xi_0 = xi_err of the last set_input (the feedback phase of NmpcController).
+  void set_initial_error(const Vec2& dcm_error) { xi0_ = dcm_error; }
 
   /// The relation of stage i, axis a (0 = x, 1 = y) linearised at v.
   LinearisedRelation linearise_relation(const Eigen::VectorXd& v, int i, int a) const;

@@ -45,7 +45,22 @@ class NmpcController final : public Controller, public SolverFaultTarget {
   const char* name() const noexcept override { return "nmpc"; }
   void reset() noexcept override;
   int horizon_length() const noexcept override;
+  /// One control tick: prepare(in), then feedback(in.dcm_error, out).
   Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override;
+  /// Real-time iteration split (as acados' preparation / feedback phases): prepare() does what
+  /// does not need the measured DCM error -- validate_input(in) (with in.dcm_error as given, e.g.
+  /// the last measurement), the stage data and bounds of every stage, the warm start, and of the
+  /// first sub-QP everything but stage 0 (riccati backend: stages 1 .. H-1 and their backward
+  /// Riccati recursion; the stage-0 relation depends on xi_0 through its linearisation). Returns
+  /// kOk, or kInvalidInput (then feedback() returns the fallback for the new error). `in.horizon`
+  /// is read during prepare() only.
+  Status prepare(const ControllerInput& in) noexcept;
+  /// The rest of the tick for the measured DCM error xi_err = xi - xi_ref [m] (each component
+  /// in [-100, 100] m, else kInvalidInput): stage 0 of the first sub-QP, its solve and the
+  /// remaining SQP iterations. The command equals compute() with in.dcm_error = dcm_error (the
+  /// same operations). Without a successful prepare() since the last feedback(): kInvalidInput
+  /// and the ankle-only fallback. Never allocates (riccati, active-set backends).
+  Status feedback(const Vec2& dcm_error, ControllerOutput& out) noexcept;
   /// dcmpc::validate(in), then: in.horizon not null, horizon->length >= H (NmpcParameters::
   /// horizon), horizon->stage_time equal to NmpcParameters::stage_time (relative tolerance
   /// kStageTimeTolerance). compute() returns Status::kInvalidInput (ankle-only fallback) otherwise.
