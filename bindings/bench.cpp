@@ -2,13 +2,16 @@
 // and time each compute() call (the Python side: python/dcmpc/experiments/bench.py).
 //
 // All problems are converted to ControllerInput + HorizonReference before timing, into storage
-// allocated up front; the timed region is compute() alone (std::chrono::steady_clock). Heap
+// allocated up front; the timed region is compute() alone (std::chrono::steady_clock); for an
+// NmpcController it is prepare() (with the previous problem's DCM error, as before a measurement)
+// and feedback() (the measured one), timed apart: the same commands as compute(). Heap
 // allocations per call are counted when libdcmpc_alloc_counter.so is preloaded
 // (bindings/alloc_counter.cpp; found with dlsym at run time), else reported as -1.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 
 #include "dcmpc/controllers/controller.hpp"
+#include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 
 #include <dlfcn.h>
 
@@ -48,23 +51,40 @@ void dcmpc_register_bench(nb::module_& m, InputFromDict input_from_dict) {
         std::vector<dcmpc::HorizonReference> horizons(n);  // inputs[k].horizon points into this
         for (size_t k = 0; k < n; ++k) input_from_dict(nb::cast<nb::dict>(problems[k]), inputs[k], horizons[k]);
         const size_t total = n * static_cast<size_t>(repeats);
-        std::vector<double> time_us(total);
+        std::vector<double> time_us(total), prepare_us(total, 0.0), feedback_us(total, 0.0);
+        auto* nmpc = dynamic_cast<dcmpc::NmpcController*>(&controller);
         std::vector<std::int32_t> sqp(total), qp(total), status(total);
         std::vector<std::int64_t> allocations(total, -1);
         const CountFn count = alloc_counter();
         {
           nb::gil_scoped_release release;
           dcmpc::ControllerOutput out;
+          dcmpc::ControllerInput staged;
           for (int r = 0; r < repeats; ++r) {
             if (reset) controller.reset();  // every repeat replays the same warm-started sequence
             for (size_t k = 0; k < n; ++k) {
               const size_t idx = static_cast<size_t>(r) * n + k;
+              if (nmpc) {
+                staged = inputs[k];
+                staged.dcm_error = inputs[k > 0 ? k - 1 : 0].dcm_error;  // known before the measurement
+              }
               const long c0 = count ? count() : 0;
               const auto t0 = std::chrono::steady_clock::now();
-              controller.compute(inputs[k], out);
-              const auto t1 = std::chrono::steady_clock::now();
+              auto t1 = t0;
+              if (nmpc) {
+                nmpc->prepare(staged);
+                t1 = std::chrono::steady_clock::now();
+                nmpc->feedback(inputs[k].dcm_error, out);
+              } else {
+                controller.compute(inputs[k], out);
+              }
+              const auto t2 = std::chrono::steady_clock::now();
               const long c1 = count ? count() : 0;
-              time_us[idx] = std::chrono::duration<double, std::micro>(t1 - t0).count();
+              time_us[idx] = std::chrono::duration<double, std::micro>(t2 - t0).count();
+              if (nmpc) {
+                prepare_us[idx] = std::chrono::duration<double, std::micro>(t1 - t0).count();
+                feedback_us[idx] = std::chrono::duration<double, std::micro>(t2 - t1).count();
+              }
               sqp[idx] = out.sqp_iterations;
               qp[idx] = out.qp_iterations;
               status[idx] = static_cast<std::int32_t>(out.status);
@@ -75,6 +95,9 @@ void dcmpc_register_bench(nb::module_& m, InputFromDict input_from_dict) {
         const size_t R = static_cast<size_t>(repeats);
         nb::dict d;
         d["time_us"] = to_array(std::move(time_us), R, n);
+        d["split"] = nmpc != nullptr;
+        d["prepare_us"] = to_array(std::move(prepare_us), R, n);
+        d["feedback_us"] = to_array(std::move(feedback_us), R, n);
         d["sqp_iterations"] = to_array(std::move(sqp), R, n);
         d["qp_iterations"] = to_array(std::move(qp), R, n);
         d["status"] = to_array(std::move(status), R, n);
@@ -85,7 +108,8 @@ void dcmpc_register_bench(nb::module_& m, InputFromDict input_from_dict) {
       "controller"_a, "problems"_a, "repeats"_a = 1, "reset"_a = true,
       "Replay recorded problem dicts through controller.compute() (in order, warm-started; reset() before "
       "each repeat unless reset=False). Returns a dict of (repeats, n) arrays: time_us (steady_clock wall "
-      "time per call), sqp_iterations, qp_iterations, status, allocations (heap allocations per call, -1 "
+      "time per call; an NmpcController is called as prepare() + feedback(), split = True, and prepare_us / "
+      "feedback_us hold the two phases, else zeros), sqp_iterations, qp_iterations, status, allocations (heap allocations per call, -1 "
       "when libdcmpc_alloc_counter.so is not preloaded), and allocations_measured.");
   m.def(
       "allocation_count",

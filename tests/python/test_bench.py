@@ -39,6 +39,16 @@ def test_bench_json_fields(bench_json):
     assert row["machine"]["cpus"] == os.cpu_count()
 
 
+def test_bench_reports_the_feedback_phase_apart(bench_json):
+    # the NMPC is replayed as prepare() + feedback(): the feedback phase's median and p99 are
+    # reported apart (values are reported, never asserted against a time)
+    fb = bench_json["feedback"]
+    for key in ("median_us", "p99_us", "prepare_median_us", "median_ratio_to_full_call"):
+        assert key in fb, key
+    assert 0.0 < fb["median_us"] <= fb["p99_us"]
+    assert fb["median_ratio_to_full_call"] > 0.0
+
+
 @linux_counter
 def test_bench_reports_zero_allocations_for_riccati(bench_json):
     # dcmpc bench re-executed itself with the counter preloaded, so the count is real

@@ -133,6 +133,12 @@ def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: 
     controller = NMPC(variant=variant, qp_backend=backend, horizon=horizon).controller
     r = _core.bench_controller(controller, problems, repeats)
     out = _stats(np.asarray(r["time_us"]))
+    if r["split"]:  # the NMPC's real-time-iteration split (prepare before the measurement, feedback after)
+        fb = _stats(np.asarray(r["feedback_us"]))
+        out["feedback"] = {"median_us": fb["median_us"], "p99_us": fb["p99_us"],
+                           "median_spread_us": fb["median_spread_us"], "p99_spread_us": fb["p99_spread_us"],
+                           "prepare_median_us": float(np.median(np.asarray(r["prepare_us"]))),
+                           "median_ratio_to_full_call": fb["median_us"] / out["median_us"]}
     s, q, st = np.asarray(r["sqp_iterations"]), np.asarray(r["qp_iterations"]), np.asarray(r["status"])
     out.update({"problems": len(problems), "sqp_iterations_median": float(np.median(s)),
                 "sqp_iterations_max": int(s.max()), "qp_iterations_median": float(np.median(q)),
@@ -178,6 +184,12 @@ def format_row(row: Dict[str, Any]) -> str:
              f"p99s {row['p99_spread_us'][0]:.1f}-{row['p99_spread_us'][1]:.1f}); SQP median "
              f"{row['sqp_iterations_median']:g} max {row['sqp_iterations_max']}, QP median "
              f"{row['qp_iterations_median']:g} max {row['qp_iterations_max']}; allocations per solve {alloc_text}"]
+    fb = row.get("feedback")
+    if fb:
+        lines.append(f"        feedback phase (after prepare, median {fb['prepare_median_us']:.1f} us): median "
+                     f"{fb['median_us']:.1f} us, p99 {fb['p99_us']:.1f} (medians {fb['median_spread_us'][0]:.1f}-"
+                     f"{fb['median_spread_us'][1]:.1f}, p99s {fb['p99_spread_us'][0]:.1f}-{fb['p99_spread_us'][1]:.1f}); "
+                     f"{100.0 * fb['median_ratio_to_full_call']:.0f} % of the full call's median")
     w = row.get("walk")
     if w:
         lines.append(f"        default pushed walk ({w['calls_per_walk']} calls x {row['repeats']}, "
