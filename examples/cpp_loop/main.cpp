@@ -65,14 +65,16 @@ int main() {
     while (walker.begin_tick()) {
       const double t = walker.time();
       const bool pushing = walker.phase() == push_phase && walker.time_in_phase() < push_duration - 0.5 * loop.tick;
+      const bool push_starts = pushing && walker.time_in_phase() < 0.5 * loop.tick;
       walker.hold_standing(pushing);
       const dcmpc::WalkerTargets& out = walker.update(plant.dcm(), plant.torso_angle, plant.torso_velocity);
       if (out.controller_called && out.command.status == dcmpc::Status::kInvalidInput) ++invalid;
       max_error = std::fmax(max_error, out.dcm_error.norm());
-      if (ticks % 1000 == 0 || (pushing && walker.time_in_phase() < 0.5 * loop.tick))
-        std::printf("t = %5.3f s  phase %2d  |xi_err| = %6.4f m  p_c = (%+.4f, %+.4f) m  dT = %+.3f s  %s\n", t,
+      if (ticks % 1000 == 0 || push_starts)
+        std::printf("t = %5.3f s  phase %2d  |xi_err| = %6.4f m  p_c = (%+.4f, %+.4f) m  dT = %+.3f s  %s%s\n", t,
                     out.phase, out.dcm_error.norm(), out.command.zmp_offset.x(), out.command.zmp_offset.y(),
-                    out.command.step_time_change, dcmpc::to_string(out.command.status));
+                    out.command.step_time_change, dcmpc::to_string(out.command.status),
+                    push_starts ? "  <- 470 N push starts" : "");
       plant.step(out.cmp, out.hip_accel, pushing ? push_force : dcmpc::Vec2::Zero(), loop.tick);
       ++ticks;
     }
