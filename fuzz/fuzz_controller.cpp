@@ -174,6 +174,12 @@ void check(const char* who, const ControllerInput& in, const ControllerOutput& o
       !std::isfinite(o.step_time_change) || !finite2(o.dcm_offset_change))
     fail(who, "non-finite command", o);
   if (!input_is_valid(in) && o.status != Status::kInvalidInput) fail(who, "invalid input not reported", o);
+  // validate(): an explanation exactly when the input is invalid, written without overrunning
+  char message[64];
+  message[sizeof message - 1] = 'z';
+  const InputCheck ic = validate(in);
+  const int length = ic.format(message, sizeof message - 1);
+  if (ic.ok() != (length == 0) || message[sizeof message - 1] != 'z') fail(who, "validate() message", o);
   if (L) {
     // the foot limit, or in double support the support region between the feet when it is a
     // valid one (control_zmp_range; also the fallback's range on an invalid input)
