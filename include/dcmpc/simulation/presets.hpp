@@ -1,6 +1,7 @@
 #pragma once
-// The paper's Table I presets for C++ (flat-foot, point-foot, fig5-ankle, fig5-hip,
-// fig5-step-position, fig5-step-timing, experiment), generated at build time by
+// The NMPC presets for C++ -- the paper's Table I rows (flat-foot, point-foot, fig5-ankle,
+// fig5-hip, fig5-step-position, fig5-step-timing, experiment) and every other nmpc preset file
+// (e.g. the opt-in flat-foot-tuned) --, generated at build time by
 // cmake/generate_presets.py from the same TOML files the Python package ships
 // (python/dcmpc/presets/*.toml, `dcmpc presets`): one source for both languages.
 //
@@ -40,7 +41,7 @@ struct PresetEntry {
 /// The generated table, Table I order (build/.../presets_generated.cpp).
 const std::vector<PresetEntry>& preset_table();
 
-/// Names of the NMPC presets, Table I order.
+/// Names of the NMPC presets, Table I order first, then the others alphabetically.
 std::vector<std::string> preset_names();
 
 /// Preset `name` (see the header comment). Throws std::invalid_argument naming the known
