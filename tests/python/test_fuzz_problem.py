@@ -60,7 +60,10 @@ def mutated_problem(draw, problems):
         elif op == 2:  # an unknown key, also one with a newline in it (found by fuzz_problem.py)
             p[draw(st.sampled_from([key + "x", key[:-1], "horizon", "extra", key + "\n~", "\u2028" * 3]))] = 0.0
         elif op == 3 and key in p:  # the right kind, an extreme value
-            v = np.asarray(p[key])
+            try:
+                v = np.asarray(p[key])
+            except ValueError:  # an earlier mutation left a ragged sequence: nothing to scale
+                continue
             with np.errstate(all="ignore"):
                 p[key] = (v * draw(st.sampled_from([np.nan, np.inf, -1e12, 0.0, 1e300]))).astype(v.dtype) \
                     if v.dtype.kind == "f" else v
