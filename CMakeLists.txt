@@ -3,7 +3,8 @@ project(dcmpc VERSION 0.1.0 LANGUAGES CXX)
 
 # ---------------------------------------------------------------------------
 # Options
-option(DCMPC_BUILD_TESTS "Build the GoogleTest unit tests (needs GTest)" ON)
+option(DCMPC_BUILD_TESTS "Build the GoogleTest unit tests and the fuzz replays (needs GTest; scripts/test turns it on)" OFF)
+option(DCMPC_BUILD_EXAMPLES "Build examples/cpp_loop against this build tree" OFF)
 option(DCMPC_BUILD_PYTHON "Build the nanobind Python extension" OFF)
 option(DCMPC_NATIVE "Compile with -march=native (opt-in; not portable)" OFF)
 option(DCMPC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer (scripts/sanitize)" OFF)
@@ -29,8 +30,23 @@ if(Python_Interpreter_FOUND)
   endif()
 endif()
 find_package(Eigen3 3.4 REQUIRED CONFIG)
+message(STATUS "dcmpc: Eigen3 ${Eigen3_VERSION} from ${Eigen3_DIR}")
 # ProxQP (header-only, PyPI: libproxsuite + cmeel-cereal + cmeel-simde) for the dense QP backend.
 find_package(proxsuite CONFIG REQUIRED)
+
+# ---------------------------------------------------------------------------
+# The Table I presets for C++, generated from the Python package's TOML files (one source).
+if(NOT Python_Interpreter_FOUND)
+  message(FATAL_ERROR "dcmpc: the C++ presets are generated from python/dcmpc/presets/*.toml with a Python "
+                      "interpreter (>= 3.11, or with tomli); none found (-DPython_EXECUTABLE=...)")
+endif()
+file(GLOB DCMPC_PRESET_TOMLS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/python/dcmpc/presets/*.toml")
+set(DCMPC_PRESETS_CPP "${CMAKE_CURRENT_BINARY_DIR}/generated/presets_generated.cpp")
+add_custom_command(OUTPUT "${DCMPC_PRESETS_CPP}"
+  COMMAND "${Python_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/cmake/generate_presets.py" "${DCMPC_PRESETS_CPP}"
+          ${DCMPC_PRESET_TOMLS}
+  DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cmake/generate_presets.py" ${DCMPC_PRESET_TOMLS}
+  COMMENT "Generating the C++ Table I presets from python/dcmpc/presets/*.toml" VERBATIM)
 
 # ---------------------------------------------------------------------------
 # The core library, one folder per layer (model -> pattern -> solvers -> controllers -> simulation;
@@ -71,6 +87,8 @@ add_library(dcmpc_core
   src/simulation/walking_loop.cpp
   src/simulation/recording_controller.cpp
   src/simulation/fault_injection.cpp
+  src/simulation/presets.cpp
+  ${DCMPC_PRESETS_CPP}
 )
 add_library(dcmpc::core ALIAS dcmpc_core)
 set_target_properties(dcmpc_core PROPERTIES OUTPUT_NAME dcmpc EXPORT_NAME core)
@@ -123,6 +141,10 @@ if(DCMPC_BUILD_TESTS AND NOT SKBUILD)
   else()
     message(STATUS "GTest not found: C++ unit tests are not built")
   endif()
+endif()
+
+if(DCMPC_BUILD_EXAMPLES AND NOT SKBUILD)
+  add_subdirectory(examples/cpp_loop)
 endif()
 
 # Fuzz harnesses: the replay of the regression inputs runs with the tests; libFuzzer with DCMPC_FUZZ.

@@ -11,6 +11,7 @@
 #include "dcmpc/controllers/nmpc/formulation.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/simulation/fault_injection.hpp"
+#include "dcmpc/simulation/presets.hpp"
 #include "dcmpc/simulation/recording_controller.hpp"
 #include "dcmpc/pattern/footstep_plan.hpp"
 #include "dcmpc/pattern/preview_control.hpp"
@@ -335,7 +336,18 @@ NB_MODULE(_core, m) {
 
   nb::class_<Controller>(m, "Controller")
       .def_prop_ro("name", [](const Controller& c) { return std::string(c.name()); })
-      .def("horizon_length", &Controller::horizon_length);
+      .def("horizon_length", &Controller::horizon_length)
+      .def(
+          "validate_input",
+          [](const Controller& c, const nb::dict& problem) {
+            ControllerInput in;
+            HorizonReference h;
+            input_from_dict(problem, in, h);
+            return c.validate_input(in).message();
+          },
+          "problem"_a,
+          "What is wrong with a problem dict for this controller: one line naming the field, the rule, the value "
+          "and the allowed range (the C++ Controller::validate_input); '' when compute() accepts it.");
   nb::class_<NoReactionController, Controller>(m, "NoReactionController").def(nb::init<>());
 
   nb::enum_<AnkleLaw>(m, "AnkleLaw").value("deadbeat", AnkleLaw::kDeadbeat).value("proportional", AnkleLaw::kProportional);
@@ -408,6 +420,7 @@ NB_MODULE(_core, m) {
             d["upper"] = Eigen::VectorXd(c.formulation().upper());
             d["residual"] = c.last_residual();
             d["last_step"] = c.last_step();
+            d["input_error"] = c.validate_input(in).message();
             Eigen::VectorXd E(c.formulation().horizon());
             Eigen::MatrixX2d r(c.formulation().horizon(), 2);
             for (int i = 0; i < c.formulation().horizon(); ++i) {
@@ -639,6 +652,26 @@ NB_MODULE(_core, m) {
         for (int j = 0; j <= w.initial_plan().phase_count(); ++j) t.push_back(w.initial_plan().nominal_start_time(j));
         return t;
       });
+
+  m.def("preset_names", &preset_names, "The C++ Table I presets (generated from the TOML files), Table I order.");
+  m.def(
+      "preset",
+      [](const std::string& name) {
+        try {
+          const Preset p = preset(name);
+          nb::dict d;
+          d["name"] = p.name;
+          d["description"] = p.description;
+          d["robot"] = p.robot;
+          d["gait"] = p.gait;
+          d["loop"] = p.loop;
+          d["nmpc"] = p.nmpc;
+          return d;
+        } catch (const std::invalid_argument& e) {
+          throw nb::value_error(e.what());
+        }
+      },
+      "name"_a, "The C++ preset (dcmpc::preset): dict of name, description, robot, gait, loop, nmpc (bound structs).");
 
   nb::class_<Disturbance>(m, "Disturbance", "The pushes of a walk (force per tick by phase and time in step).")
       .def(nb::init<std::vector<PushParameters>, double>(), "pushes"_a, "tick"_a)

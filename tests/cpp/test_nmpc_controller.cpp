@@ -206,6 +206,8 @@ std::vector<Mutation> out_of_range() {
       {"step_duration_ref = 0", [](In& in, Hz&, double) { in.step_duration_ref = 0.0; }},
       {"horizon shorter than H", [](In&, Hz& h, double) { h.length = 5; }},
       {"horizon length > kMaxHorizon", [](In&, Hz& h, double) { h.length = kMaxHorizon + 1; }},
+      {"horizon missing", [](In& in, Hz&, double) { in.horizon = nullptr; }},
+      {"horizon.stage_time != NmpcParameters::stage_time", [](In&, Hz& h, double) { h.stage_time = 0.02; }},
       // finite but outside input_range (a corrupted or mis-scaled measurement)
       {"dcm.x = 1e9 m", [](In& in, Hz&, double) { in.dcm.x() = 1e9; in.dcm_error.x() = 1e9; }},
       {"dcm_error.y = 200 m", [](In& in, Hz&, double) { in.dcm_error.y() = 200.0; }},
@@ -675,6 +677,198 @@ TEST(NmpcController, BackendsAgreeInClosedLoop) {
   // ProxQpRepeatedSolvesMatchFreshSolves) and its commands differed by up to 0.2 s in delta T.
   EXPECT_EQ(sp.status_counts[2], 0);
   EXPECT_LT(d_prox, 1e-6);
+}
+
+}  // namespace
+
+namespace {
+
+// What an integrator writes by hand: single support of step 2, the reference DCM and the foothold
+// held over the horizon, the time in the step advancing by Delta per stage.
+struct HandFilled {
+  ControllerInput in;
+  HorizonReference h;
+  explicit HandFilled(const NmpcParameters& p, const Vec2& dcm_error) {
+    in.time = 2.3;
+    in.phase = 3;
+    in.phase_count = 11;
+    in.double_support = false;
+    in.step_adjustable = true;
+    in.time_in_phase = 0.2;
+    in.step_duration_ref = 0.7;
+    in.dcm_ref = Vec2(0.25, -0.08);
+    in.support_foot = Vec2(0.225, -0.11);
+    in.next_foothold = Vec2(0.375, 0.11);
+    in.dcm_error = dcm_error;
+    in.dcm = in.dcm_ref + dcm_error;
+    in.zmp_offset_min = -p.limits.zmp_offset_max;
+    in.zmp_offset_max = p.limits.zmp_offset_max;
+    h.length = p.horizon;
+    h.stage_time = p.stage_time;
+    for (int i = 0; i < p.horizon; ++i) {
+      const size_t k = static_cast<size_t>(i);
+      h.dcm[k] = in.dcm_ref;
+      h.foothold[k] = in.support_foot;
+      h.phase[k] = in.phase;
+      h.time_in_phase[k] = in.time_in_phase + i * p.stage_time;
+      h.step_duration[k] = in.step_duration_ref;
+    }
+    in.horizon = &h;
+  }
+  HandFilled(const HandFilled&) = delete;
+};
+
+// Each NMPC-specific rule of the input contract gives invalid_input with its explanation, and the
+// ankle-only fallback of docs/input-contract.md.
+TEST(NmpcValidateInput, MissingHorizonShortHorizonAndStageTimeMismatchAreExplained) {
+  const NmpcParameters p = consistent();
+  NmpcController c(p);
+  HandFilled pb(p, Vec2(0.02, 0.0));
+  EXPECT_TRUE(c.validate_input(pb.in).ok()) << c.validate_input(pb.in).message();
+  struct Case {
+    const char* name;
+    void (*spoil)(HandFilled&);
+    InputRule rule;
+    const char* message;
+  };
+  const Case cases[] = {
+      {"null horizon", [](HandFilled& x) { x.in.horizon = nullptr; }, InputRule::kMissing,
+       "horizon: required (15 stages), got null"},
+      {"horizon shorter than H", [](HandFilled& x) { x.h.length = 5; }, InputRule::kRange,
+       "horizon.length: must be in [15, 64], got 5"},
+      {"20 ms stages", [](HandFilled& x) { x.h.stage_time = 0.02; }, InputRule::kMismatch,
+       "horizon.stage_time: must equal NmpcParameters::stage_time = 0.025 s, got 0.02"},
+      {"a generic rule first", [](HandFilled& x) { x.h.step_duration[4] = 0.0; }, InputRule::kOpenRange,
+       "horizon.step_duration[4]: must be in (0, 10] s, got 0"},
+  };
+  for (const Case& k : cases) {
+    HandFilled bad(p, Vec2(0.02, 0.0));
+    k.spoil(bad);
+    const InputCheck check = c.validate_input(bad.in);
+    EXPECT_EQ(check.rule, k.rule) << k.name;
+    EXPECT_EQ(check.message(), k.message) << k.name;
+    ControllerOutput o;
+    EXPECT_EQ(c.compute(bad.in, o), Status::kInvalidInput) << k.name;
+    // the fallback: dead-beat ankle feedback inside the foot, nothing else
+    EXPECT_GT(o.zmp_offset.x(), 0.0) << k.name;
+    EXPECT_LE(o.zmp_offset.x(), p.limits.zmp_offset_max.x()) << k.name;
+    EXPECT_EQ(o.hip_acceleration, Vec2::Zero()) << k.name;
+    EXPECT_EQ(o.step_time_change, 0.0) << k.name;
+  }
+  // a stage time equal up to rounding is the same problem
+  pb.h.stage_time = p.stage_time * (1.0 + 1e-12);
+  EXPECT_TRUE(c.validate_input(pb.in).ok());
+  // the generic contract alone does not know the controller's H or Delta
+  pb.in.horizon = nullptr;
+  EXPECT_TRUE(dcmpc::validate(pb.in).ok());
+}
+
+// Why a hand-filled horizon gave iteration_cap on the first call: not the input (it is valid)
+// but the cold start. From the zero iterate, the Gauss-Newton SQP needs more than the default 3
+// iterations when the DCM error is not zero (the step-time lever e^{omega dT} is nonlinear); the
+// command is the last iterate, inside its bounds and close to the converged one, and the next
+// call, warm-started from it, converges. With no DCM error the zero plan is optimal at once.
+TEST(NmpcValidateInput, HandFilledHorizonFirstCallIterationCapIsTheColdStart) {
+  const NmpcParameters p = consistent();
+  ASSERT_EQ(p.max_sqp_iterations, 3);
+  {
+    HandFilled still(p, Vec2::Zero());
+    NmpcController c(p);
+    ControllerOutput o;
+    EXPECT_EQ(c.compute(still.in, o), Status::kOk);
+  }
+  HandFilled pb(p, Vec2(0.05, 0.0));
+  NmpcController c(p);
+  ASSERT_TRUE(c.validate_input(pb.in).ok());
+  ControllerOutput first, second;
+  EXPECT_EQ(c.compute(pb.in, first), Status::kIterationCap);
+  EXPECT_EQ(first.sqp_iterations, p.max_sqp_iterations);
+  EXPECT_GT(c.last_step(), p.sqp_tolerance);  // NmpcController::last_step() says how far
+  EXPECT_TRUE(within_stage0_bounds(first, c.formulation()));
+  EXPECT_EQ(c.compute(pb.in, second), Status::kOk);  // warm start
+  NmpcParameters many = p;
+  many.max_sqp_iterations = 50;
+  NmpcController converged(many);
+  ControllerOutput ref;
+  EXPECT_EQ(converged.compute(pb.in, ref), Status::kOk);
+  EXPECT_LT(ref.sqp_iterations, 50);
+  EXPECT_NEAR(first.zmp_offset.x(), ref.zmp_offset.x(), 1e-3);
+  EXPECT_NEAR(first.hip_acceleration[1], ref.hip_acceleration[1], 1e-2);
+  EXPECT_NEAR(second.zmp_offset.x(), ref.zmp_offset.x(), 1e-6);
+}
+
+}  // namespace
+
+namespace {
+
+// The real-time-iteration split: prepare() with the previous tick's DCM error (the new one is
+// not measured yet), then feedback() with the measured one, gives compute()'s commands over a
+// recorded pushed walk, for every backend; neither half allocates (riccati, active-set).
+TEST(NmpcPrepareFeedback, EqualsComputeOnRecordedPushedWalkWithoutAllocating) {
+  const NmpcParameters p = consistent();
+  RecordedWalk walk(kRobot, GaitParameters{}, {test::push(470.0, 0.0, 2)}, p);
+  ASSERT_TRUE(walk.run().recovered());
+  const std::vector<ControllerInput> inputs = test::replay_inputs(walk.recorder.records());
+  const size_t n = inputs.size();
+  ASSERT_GT(n, 1000u);
+  for (const QpBackend backend : {QpBackend::kRiccati, QpBackend::kActiveSet, QpBackend::kProxQp}) {
+    // ProxQP is slow: the 200 calls around the push (step 2 starts at call ~2100), from a cold start
+    const size_t first = backend == QpBackend::kProxQp ? 2050 : 0, last = backend == QpBackend::kProxQp ? 2250 : n;
+    NmpcController whole(p, backend), split(p, backend);
+    std::vector<ControllerOutput> a(n), b(n);
+    for (size_t k = first; k < last; ++k) whole.compute(inputs[k], a[k]);
+    ControllerInput stale = inputs[first];
+    split.compute(inputs[first], b[first]);  // not counted
+    test::AllocationGuard guard;
+    for (size_t k = first + 1; k < last; ++k) {
+      stale = inputs[k];
+      stale.dcm_error = inputs[k - 1].dcm_error;  // what is known before the measurement
+      stale.dcm = inputs[k - 1].dcm;
+      EXPECT_EQ(split.prepare(stale), Status::kOk);
+      split.feedback(inputs[k].dcm_error, b[k]);
+    }
+    const std::int64_t allocations = guard.allocations();
+    double diff = 0.0;
+    long differing_status = 0, moved = 0;
+    for (size_t k = first; k < last; ++k) {
+      diff = std::max({diff, (a[k].zmp_offset - b[k].zmp_offset).cwiseAbs().maxCoeff(),
+                       (a[k].hip_acceleration - b[k].hip_acceleration).cwiseAbs().maxCoeff(),
+                       (a[k].step_position_change - b[k].step_position_change).cwiseAbs().maxCoeff(),
+                       (a[k].dcm_offset_change - b[k].dcm_offset_change).cwiseAbs().maxCoeff(),
+                       std::abs(a[k].step_time_change - b[k].step_time_change)});
+      differing_status += a[k].status != b[k].status || a[k].sqp_iterations != b[k].sqp_iterations;
+      moved += k > first && inputs[k].dcm_error != inputs[k - 1].dcm_error;
+    }
+    const char* name = backend == QpBackend::kRiccati ? "riccati" : backend == QpBackend::kActiveSet ? "active-set" : "proxqp";
+    std::cout << "[ prepare/feedback ] " << name << ": max |diff| vs compute() " << diff << " over " << last - first
+              << " calls (" << moved << " with a new DCM error), " << allocations << " allocations\n";
+    EXPECT_GT(moved, static_cast<long>((last - first) / 2)) << "the stale error must differ from the measured one";
+    EXPECT_LE(diff, 1e-12) << name;
+    EXPECT_EQ(differing_status, 0) << name;
+    if (backend != QpBackend::kProxQp) EXPECT_EQ(allocations, 0) << name;
+  }
+}
+
+TEST(NmpcPrepareFeedback, FeedbackWithoutPrepareOrWithABadMeasurementIsInvalidInput) {
+  const NmpcParameters p = consistent();
+  HandFilled pb(p, Vec2(0.03, 0.01));
+  NmpcController c(p);
+  ControllerOutput o;
+  EXPECT_EQ(c.feedback(Vec2(0.03, 0.01), o), Status::kInvalidInput);  // nothing prepared
+  EXPECT_TRUE(test::finite(o));
+  ASSERT_EQ(c.prepare(pb.in), Status::kOk);
+  EXPECT_NE(c.feedback(Vec2(0.03, 0.01), o), Status::kInvalidInput);
+  EXPECT_EQ(c.feedback(Vec2(0.03, 0.01), o), Status::kInvalidInput);  // one feedback per prepare
+  ASSERT_EQ(c.prepare(pb.in), Status::kOk);
+  EXPECT_EQ(c.feedback(Vec2(kNaN, 0.0), o), Status::kInvalidInput);
+  EXPECT_TRUE(within_limits(o, p));
+  ASSERT_EQ(c.prepare(pb.in), Status::kOk);
+  EXPECT_EQ(c.feedback(Vec2(0.0, 150.0), o), Status::kInvalidInput);
+  EXPECT_TRUE(within_limits(o, p));
+  // an invalid prepared input stays invalid whatever the measurement
+  pb.h.stage_time = 0.02;
+  EXPECT_EQ(c.prepare(pb.in), Status::kInvalidInput);
+  EXPECT_EQ(c.feedback(Vec2(0.03, 0.01), o), Status::kInvalidInput);
 }
 
 }  // namespace
