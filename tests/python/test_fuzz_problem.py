@@ -62,13 +62,18 @@ def mutated_problem(draw, problems):
         elif op == 3 and key in p:  # the right kind, an extreme value
             try:
                 v = np.asarray(p[key])
-            except ValueError:  # a ragged value an earlier mutation (op 1) put there: no array to scale
+            except ValueError:  # an earlier mutation left a ragged sequence: nothing to scale
                 continue
             with np.errstate(all="ignore"):
                 p[key] = (v * draw(st.sampled_from([np.nan, np.inf, -1e12, 0.0, 1e300]))).astype(v.dtype) \
                     if v.dtype.kind == "f" else v
-        elif op == 4 and key in p and np.ndim(p[key]) > 0:  # wrong length
-            p[key] = np.asarray(p[key])[: draw(st.integers(0, 1))]
+        elif op == 4 and key in p:  # wrong length
+            try:
+                v = np.asarray(p[key])
+            except ValueError:  # ragged (an earlier mutation): already the wrong shape
+                continue
+            if v.ndim > 0:
+                p[key] = v[: draw(st.integers(0, 1))]
     return p
 
 
