@@ -18,11 +18,11 @@ const char* to_string(Status s) {
 
 namespace {
 
-// Every comparison is written so that NaN fails it.
-InputCheck range(const char* field, const char* unit, double v, double lo, double hi, int stage = -1) noexcept {
+// The check that `field` (unit, stage) broke `rule` with value v and the allowed lo .. hi.
+InputCheck broken(InputRule rule, const char* field, const char* unit, double v, double lo, double hi,
+                  int stage) noexcept {
   InputCheck c;
-  if (v >= lo && v <= hi) return c;
-  c.rule = InputRule::kRange;
+  c.rule = rule;
   c.field = field;
   c.unit = unit;
   c.value = v;
@@ -32,17 +32,15 @@ InputCheck range(const char* field, const char* unit, double v, double lo, doubl
   return c;
 }
 
+// Every comparison is written so that NaN fails it.
+InputCheck range(const char* field, const char* unit, double v, double lo, double hi, int stage = -1) noexcept {
+  if (v >= lo && v <= hi) return InputCheck{};
+  return broken(InputRule::kRange, field, unit, v, lo, hi, stage);
+}
+
 InputCheck open_range(const char* field, const char* unit, double v, double lo, double hi, int stage = -1) noexcept {
-  InputCheck c = range(field, unit, v, lo, hi, stage);
-  if (c.ok() && v > lo) return c;
-  c.rule = InputRule::kOpenRange;
-  c.field = field;
-  c.unit = unit;
-  c.value = v;
-  c.lo = lo;
-  c.hi = hi;
-  c.stage = stage;
-  return c;
+  if (v > lo && v <= hi) return InputCheck{};
+  return broken(InputRule::kOpenRange, field, unit, v, lo, hi, stage);
 }
 
 // Both components of a vector within [-m, m]; names[0], names[1] are the components' fields.
@@ -58,13 +56,8 @@ InputCheck ordered(const char* const lo_names[2], const char* const hi_names[2],
                    const Vec2& hi) noexcept {
   for (int a = 0; a < 2; ++a)
     if (lo[a] > hi[a]) {
-      InputCheck c;
-      c.rule = InputRule::kOrder;
-      c.field = lo_names[a];
+      InputCheck c = broken(InputRule::kOrder, lo_names[a], unit, lo[a], 0.0, hi[a], -1);
       c.other = hi_names[a];
-      c.unit = unit;
-      c.value = lo[a];
-      c.hi = hi[a];
       return c;
     }
   return {};
