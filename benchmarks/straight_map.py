@@ -1,15 +1,34 @@
 #!/usr/bin/env python3
 """The 21-point max-push map of the straight default walk (nmpc consistent; forward, +y, -y;
 push at t = 0.0..0.6 s into the 2nd step, 0.05 s, 10 N grid) -- the reproduce's map settings.
-Usage: python benchmarks/straight_map.py OUT.json (prints one line per point; about 2-4 min)."""
-import json, sys, time
+
+Usage: python benchmarks/straight_map.py OUT.json [--controller JSON] [--times T ...] [--directions D ...]
+(prints one line per point; about 2-4 min for the whole map). ``--controller`` merges [controller]
+keys into ``{"type": "nmpc"}``, e.g. ``'{"terminal_capture": true}'`` or ``'{"preset": "flat-foot-tuned"}'``.
+"""
+import argparse
+import json
+import time
+
 from dcmpc.experiments.max_push import max_push
+
+DIRECTIONS = {"forward": (1.0, 0.0), "+y": (0.0, 1.0), "-y": (0.0, -1.0)}
+
+ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+ap.add_argument("out")
+ap.add_argument("--controller", default="{}", help="JSON object of [controller] keys merged into type = nmpc")
+ap.add_argument("--times", nargs="+", type=float, default=[0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+ap.add_argument("--directions", nargs="+", choices=tuple(DIRECTIONS), default=list(DIRECTIONS))
+args = ap.parse_args()
+controller = {"type": "nmpc", **json.loads(args.controller)}
 out = {}
 t0 = time.time()
-for name, d in (("forward", (1.0, 0.0)), ("+y", (0.0, 1.0)), ("-y", (0.0, -1.0))):
-    for t in (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6):
-        r = max_push({"controller": {"type": "nmpc"}, "push": {"step": 2, "time": t, "duration": 0.05}},
+for name in args.directions:
+    d = DIRECTIONS[name]
+    for t in args.times:
+        r = max_push({"controller": controller, "push": {"step": 2, "time": t, "duration": 0.05}},
                      direction=d, resolution=10.0)
         out[f"{name} t={t}"] = r["max_force_N"]
         print(name, t, r["max_force_N"], f"{time.time()-t0:.0f}s", flush=True)
-json.dump(out, open(sys.argv[1], "w"), indent=1)
+with open(args.out, "w") as f:
+    json.dump(out, f, indent=1)

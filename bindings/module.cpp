@@ -95,6 +95,7 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
   d["hip_accel_max"] = Eigen::Vector2d(in.hip_accel_max);
   d["previous_step_position_change"] = Eigen::Vector2d(in.previous_step_position_change);
   d["previous_step_time_change"] = in.previous_step_time_change;
+  d["swing_yaw"] = in.swing_yaw;
   d["control_period"] = in.control_period;
   if (h) {
     const int n = h->length;
@@ -150,7 +151,7 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
     static const char* known[] = {"time", "phase", "phase_count", "double_support", "step_adjustable", "time_in_phase",
                                   "step_duration_ref", "dcm_error", "dcm", "dcm_ref", "support_foot", "next_foothold",
                                   "zmp_offset_min", "zmp_offset_max", "torso_angle", "torso_velocity", "hip_accel_min",
-                                  "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "control_period",
+                                  "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "swing_yaw", "control_period",
                                   "horizon_stage_time", "horizon_dcm", "horizon_foothold", "horizon_phase",
                                   "horizon_time_in_phase", "horizon_step_duration"};
     bool ok = false;
@@ -177,6 +178,7 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
   in.hip_accel_max = get<Eigen::Vector2d>(d, "hip_accel_max", in.hip_accel_max);
   in.previous_step_position_change = get<Eigen::Vector2d>(d, "previous_step_position_change", in.previous_step_position_change);
   in.previous_step_time_change = get(d, "previous_step_time_change", in.previous_step_time_change);
+  in.swing_yaw = get(d, "swing_yaw", in.swing_yaw);
   in.control_period = get(d, "control_period", in.control_period);
   in.horizon = nullptr;
   if (d.contains("horizon_dcm")) {
@@ -402,6 +404,9 @@ NB_MODULE(_core, m) {
       .def_rw("disable_hip", &NmpcParameters::disable_hip)
       .def_rw("disable_step_position", &NmpcParameters::disable_step_position)
       .def_rw("disable_step_timing", &NmpcParameters::disable_step_timing)
+      .def_rw("terminal_capture", &NmpcParameters::terminal_capture)
+      .def_rw("terminal_capture_weight", &NmpcParameters::terminal_capture_weight)
+      .def_rw("terminal_capture_steps", &NmpcParameters::terminal_capture_steps)
       .def("validate", [](const NmpcParameters& p) { return validate(p); });
   nb::class_<NmpcController, Controller>(m, "NmpcController")
       .def(nb::init<const NmpcParameters&, QpBackend>(), "parameters"_a, "backend"_a = QpBackend::kRiccati)

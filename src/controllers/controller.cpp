@@ -121,6 +121,7 @@ InputCheck validate(const ControllerInput& in) noexcept {
   if (fail(range2(kPrevStep, "m", in.previous_step_position_change, r::kMaxStepChange))) return c;
   if (fail(range("previous_step_time_change", "s", in.previous_step_time_change, -r::kMaxTimeChange, r::kMaxTimeChange)))
     return c;
+  if (fail(range("swing_yaw", "rad", in.swing_yaw, -r::kMaxYaw, r::kMaxYaw))) return c;
   if (fail(open_range("control_period", "s", in.control_period, 0.0, r::kMaxPeriod))) return c;
   if (!in.horizon) return c;
   const HorizonReference& h = *in.horizon;

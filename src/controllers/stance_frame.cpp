@@ -24,6 +24,7 @@ void input_in_yawed_axes(const ControllerInput& world, double yaw, ControllerInp
   local.support_foot = to_yawed_axes(world.support_foot, yaw);
   local.next_foothold = to_yawed_axes(world.next_foothold, yaw);
   local.previous_step_position_change = to_yawed_axes(world.previous_step_position_change, yaw);
+  local.swing_yaw = world.swing_yaw - yaw;
   if (world.horizon != nullptr) {
     const HorizonReference& h = *world.horizon;
     local_horizon.length = h.length;

@@ -263,6 +263,8 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
     }
     in.previous_step_position_change = previous_step_change_;
     in.previous_step_time_change = previous_step_time_change_;
+    // the landing heading of the swing foot (world; input_in_yawed_axes makes it relative to yaw)
+    in.swing_yaw = plan_.support(phase_) == Support::kDouble ? yaw : plan_.swing_target_yaw(phase_);
     const auto t0 = std::chrono::steady_clock::now();
     if (yaw == 0.0) {
       controller_.compute(in, last_output_);

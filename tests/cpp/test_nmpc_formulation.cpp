@@ -232,13 +232,20 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
   std::mt19937 rng(34);
   double worst_condensed = 0.0, worst_stagewise = 0.0, worst_full_violation = 0.0;
   int problems = 0, active_bounds = 0, prox_capped = 0;
-  for (const int variant : {0, 1, 2}) {  // consistent, reference, consistent predicting the return PD
+  int terminal_active = 0;
+  // consistent, reference, consistent predicting the return PD, consistent with the terminal capture
+  // condition (and the return PD)
+  for (const int variant : {0, 1, 2, 3}) {
     const bool consistent = variant != 1;
     for (const int H : {15, 20, 6}) {
       NmpcParameters p = consistent ? consistent_params(H) : reference_params(H);
-      if (variant == 2) {
+      if (variant >= 2) {
         p.return_kp = 6.0;
         p.return_kd = 4.0;
+      }
+      if (variant == 3) {
+        p.terminal_capture = true;
+        p.terminal_capture_weight = 1e5;
       }
       NmpcFormulation f(p);
       DenseQp full(f.variables(), f.equalities(), 0), reduced(f.reduced_variables(), 0, 0);
@@ -250,7 +257,9 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
       for (int rep = 0; rep < 5; ++rep) {
         RandomProblem pb = rep == 0 ? test::walk_problem(3, 0.55, H, p.stage_time) : test::random_problem(rng, H, p.stage_time);
         if (rep == 1) pb.in.dcm_error = Vec2(0.25, -0.15);  // a large push: many bounds active
-        if (variant == 2) {  // a leaning torso: the return PD's CMP shift is part of the prediction
+        if (variant == 3 && rep == 0) pb.in.dcm_error = Vec2(0.3, 0.2);  // the terminal term active
+        if (variant == 3) pb.in.swing_yaw = 0.15 * (rep % 3) - 0.1;  // delta u box in the landing foot's axes
+        if (variant >= 2) {  // a leaning torso: the return PD's CMP shift is part of the prediction
           pb.in.torso_angle = Vec2(0.3, -0.2);
           pb.in.torso_velocity = Vec2(0.5, 0.1);
         }
@@ -259,6 +268,12 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
         f.fill_cost(full);
         f.fill_bounds(full);
         f.fill_equalities(v, full);
+        f.fill_terminal_cost(v, full);
+        if (variant == 3)
+          for (int a = 0; a < 2; ++a) {
+            double s = 0.0;
+            if (f.terminal_target(v, a, s)) ++terminal_active;
+          }
         ProxQpBackend prox(full.n, full.n_eq, 0);
         QpSolution sp(full.n, full.n_eq, 0);
         QpSettings tight;
@@ -300,6 +315,8 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
             << worst_full_violation << ", ProxQP at its iteration cap " << prox_capped << "\n";
   RecordProperty("condensed_vs_full_max_abs_diff_e12", static_cast<int>(std::lround(worst_condensed * 1e12)));
   EXPECT_GT(active_bounds, 20);
+  std::cout << "[ condensed = full ] terminal capture term active on " << terminal_active << " axes\n";
+  EXPECT_GT(terminal_active, 5);  // the comparison covers the terminal term, not only its inactive side
 }
 
 // ------------------------------------------------------------------------------------------------
@@ -633,6 +650,122 @@ TEST(NmpcFormulation, ConsistentStageDataAreTranslationInvariantReferenceIsNot) 
       EXPECT_GT(dH + dg, 1e-3);
     }
   }
+}
+
+}  // namespace
+
+namespace {
+
+// ------------------------------------------------------------------------------------------------
+// Terminal capture condition (docs/formulation.md §6): the bound b_cap is the edge of the offsets
+// that later steps (delta u_max each, steps shortened to T + dT_min) and the ankle (c_max) keep
+// bounded, and the term pulls the last stage's end-of-step offset towards it.
+TEST(NmpcFormulation, TerminalCaptureBoundIsTheEdgeOfTheRecoverableOffsets) {
+  NmpcParameters p = consistent_params(15);
+  p.terminal_capture = true;
+  NmpcFormulation f(p);
+  RandomProblem pb = test::walk_problem(3, 0.2, 15, p.stage_time);
+  f.set_input(pb.in);
+  const Vec2 b = f.terminal_bound();
+  const double T = 0.7 + p.limits.step_time_change_min, g = std::exp(p.omega * T);
+  for (int a = 0; a < 2; ++a) {
+    const double c = p.limits.zmp_offset_max[a], du = p.limits.step_position_change_max[a];
+    // the offset after each later step with every strategy at its limit: e' = g (e - c) + c - du
+    auto after = [&](double e0, int steps) {
+      double e = e0;
+      for (int k = 0; k < steps; ++k) e = g * (e - c) + c - du;
+      return e;
+    };
+    EXPECT_LT(std::abs(after(b[a] * (1.0 - 1e-9), 8)), 1.0) << "axis " << a;  // stays bounded
+    EXPECT_GT(after(b[a] * (1.0 + 1e-3), 8), 1.0) << "axis " << a;            // runs away
+    EXPECT_GT(b[a], c);
+  }
+  // the final phase follows the last stage: no more steps, the ankle alone
+  RandomProblem late = test::walk_problem(9, 0.5, 15, p.stage_time);
+  f.set_input(late.in);
+  EXPECT_DOUBLE_EQ(f.terminal_bound().x(), p.limits.zmp_offset_max.x());
+  EXPECT_DOUBLE_EQ(f.terminal_bound().y(), p.limits.zmp_offset_max.y());
+  // off (and in the reference variant): no bound, no term
+  NmpcParameters off = consistent_params(15);
+  NmpcFormulation g_off(off);
+  g_off.set_input(pb.in);
+  EXPECT_EQ(g_off.terminal_weight(), 0.0);
+  NmpcParameters ref = reference_params(15);
+  ref.terminal_capture = true;
+  EXPECT_EQ(NmpcFormulation(ref).terminal_weight(), 0.0);
+}
+
+TEST(NmpcFormulation, TerminalCaptureTermPullsTheLastOffsetIntoTheBound) {
+  const int H = 15;
+  auto last_excess = [&](bool on, double& db_out) {
+    NmpcParameters p = consistent_params(H);
+    p.terminal_capture = on;
+    NmpcFormulation f(p);
+    RandomProblem pb = test::walk_problem(3, 0.1, H, p.stage_time);
+    pb.in.dcm_error = Vec2(0.0, 0.18);  // a lateral error just beyond what the plan keeps inside b_cap without the term
+    f.set_input(pb.in);
+    NmpcParameters pon = p;
+    pon.terminal_capture = true;
+    NmpcFormulation fb(pon);
+    fb.set_input(pb.in);
+    // a few SQP iterations of the stage-wise sub-QP from the zero plan
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(f.variables()), w(f.variables()), z(f.reduced_variables());
+    NmpcStageQp stage;
+    RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> riccati;
+    for (int it = 0; it < 8; ++it) {
+      f.fill_stagewise(v, stage);
+      riccati.reset();
+      EXPECT_EQ(riccati.solve(stage, 1000, false), StagewiseStatus::kSolved);
+      for (int i = 0; i < H; ++i) z.segment<kReducedStageSize>(kReducedStageSize * i) = riccati.u(i);
+      f.expand(z, v, w);
+      v = w;
+    }
+    db_out = v[NmpcFormulation::index(H - 1, kOffsetY)];
+    return std::max(std::abs(db_out) - fb.terminal_bound().y(), 0.0);
+  };
+  double db_off = 0.0, db_on = 0.0;
+  const double off = last_excess(false, db_off), on = last_excess(true, db_on);
+  std::cout << "[ terminal capture ] last-stage delta_b_y: off " << db_off << " m, on " << db_on
+            << " m; excess over b_cap: off " << off << " m, on " << on << " m\n";
+  EXPECT_GT(off, 0.01);      // the case needs the term
+  EXPECT_LT(on, 0.5 * off);  // and the term removes most of the excess (0.023 -> 0.006 m when measured)
+}
+
+// delta u in the landing foot's axes: with swing_yaw = phi the current phase's delta u variables are
+// R(phi)^T delta u, bounded by the box and the foot-speed reach around R(phi)^T delta u_prev; the
+// command is R(phi) delta u'; phi = 0 gives the stance axes exactly (the straight walk).
+TEST(NmpcFormulation, StepChangeBoxIsInTheLandingFootsAxes) {
+  NmpcParameters p = consistent_params(15);
+  NmpcFormulation f(p);
+  RandomProblem pb = test::walk_problem(3, 0.5, 15, p.stage_time);  // stages 0-7 in the current step
+  pb.in.previous_step_position_change = Vec2(0.05, 0.02);
+  const double phi = 0.3;
+  pb.in.swing_yaw = phi;
+  f.set_input(pb.in);
+  const Vec2 prev = pb.in.previous_step_position_change;
+  const Vec2 prev_l(std::cos(phi) * prev.x() + std::sin(phi) * prev.y(), -std::sin(phi) * prev.x() + std::cos(phi) * prev.y());
+  for (int i : {0, 1, 5}) {
+    const double reach_t = i == 0 ? pb.in.control_period : i * p.stage_time;
+    for (int a = 0; a < 2; ++a) {
+      const double m = p.limits.step_position_change_max[a], reach = p.limits.foot_speed_max[a] * reach_t;
+      EXPECT_NEAR(f.lower()[NmpcFormulation::index(i, kStepX + a)], std::max(-m, prev_l[a] - reach), 1e-15);
+      EXPECT_NEAR(f.upper()[NmpcFormulation::index(i, kStepX + a)], std::min(m, prev_l[a] + reach), 1e-15);
+    }
+    EXPECT_TRUE(f.step_rotated(i));
+    const Vec2 u(0.1, -0.07);
+    const Vec2 back = f.step_in_swing_axes(i, f.step_in_input_axes(i, u));
+    EXPECT_NEAR((back - u).norm(), 0.0, 1e-15);
+    EXPECT_NEAR(f.step_in_input_axes(i, u).x(), std::cos(phi) * u.x() - std::sin(phi) * u.y(), 1e-15);
+  }
+  // a stage of the next phase keeps the stance axes; phi = 0: no rotation anywhere
+  int later = -1;
+  for (int i = 0; i < 15; ++i)
+    if (pb.horizon.phase[static_cast<size_t>(i)] != pb.in.phase) later = later < 0 ? i : later;
+  ASSERT_GE(later, 0);
+  EXPECT_FALSE(f.step_rotated(later));
+  pb.in.swing_yaw = 0.0;
+  f.set_input(pb.in);
+  for (int i = 0; i < 15; ++i) EXPECT_FALSE(f.step_rotated(i));
 }
 
 }  // namespace

@@ -33,6 +33,7 @@ struct Stats {
   int proxqp_unsolved = 0;
   int beyond_1e8 = 0;             // QPs whose solutions differ by more than 1e-8
   int beyond_1e8_ours_better = 0; // ... where ours is feasible and has a cost <= ProxQP's
+  int terminal_active = 0;        // axes on which the terminal capture term was active
   std::vector<double> diffs;
 };
 
@@ -68,6 +69,13 @@ void compare_walk(NmpcParameters p, const Vec2& force, LoopSettings loop, int ev
     // full QP by ProxQP
     f.fill_bounds(full);
     f.fill_equalities(v, full);
+    if (f.terminal_weight() > 0.0) {
+      f.fill_terminal_cost(v, full);
+      for (int a = 0; a < 2; ++a) {
+        double s = 0.0;
+        if (f.terminal_target(v, a, s)) ++st.terminal_active;
+      }
+    }
     full.hessian_changed = true;
     const QpStatus ps = proxqp.solve(full, full_sol, tight);
     if (ps != QpStatus::kSolved) {
@@ -113,7 +121,8 @@ void compare_walk(NmpcParameters p, const Vec2& force, LoopSettings loop, int ev
       Eigen::VectorXd z(nr), ours(n);
       for (int i = 0; i < f.horizon(); ++i) z.segment<kReducedStageSize>(kReducedStageSize * i) = riccati.u(i);
       f.expand(z, v, ours);
-      const double cost_ours = 0.5 * ours.dot(full.H * ours), cost_theirs = 0.5 * full_sol.x.dot(full.H * full_sol.x);
+      const double cost_ours = 0.5 * ours.dot(full.H * ours) + full.g.dot(ours),
+                   cost_theirs = 0.5 * full_sol.x.dot(full.H * full_sol.x) + full.g.dot(full_sol.x);
       const double viol_ours = qp_constraint_violation(full, ours), viol_theirs = qp_constraint_violation(full, full_sol.x);
       if (viol_ours < 1e-10 && cost_ours <= cost_theirs + 1e-12 * (1.0 + std::abs(cost_theirs))) ++st.beyond_1e8_ours_better;
       else
@@ -141,16 +150,22 @@ TEST(QpAgreement, RiccatiAndDenseActiveSetMatchProxQp) {
   LoopSettings ref_loop;
   ref_loop.carry_step_change_over_touchdown = true;
   ref_loop.integrator_scale = 1.0;
+  NmpcParameters capture = consistent;  // with the terminal capture condition
+  capture.terminal_capture = true;
   for (const Vec2& force : {Vec2(0, 0), Vec2(470, 0), Vec2(0, 320), Vec2(0, -320), Vec2(300, 200)}) {
     compare_walk(consistent, force, LoopSettings{}, every, st);
     compare_walk(reference, force, ref_loop, every, st);
   }
+  // pushes beyond what the plan keeps inside the capture bound: the terminal term is active
+  for (const Vec2& force : {Vec2(0, 0), Vec2(560, 0), Vec2(0, 400), Vec2(0, -340)})
+    compare_walk(capture, force, LoopSettings{}, every, st);
   std::cout << "[agreement] QPs " << st.qps << ", max |riccati - proxqp| " << st.max_riccati_vs_proxqp
             << ", max |dense - riccati| " << st.max_dense_vs_riccati << ", active-set mismatches "
             << st.active_set_mismatches << " of " << st.compared_bounds << " compared bounds, ProxQP unsolved "
-            << st.proxqp_unsolved << "\n";
+            << st.proxqp_unsolved << ", terminal capture term active on " << st.terminal_active << " axes\n";
   RecordProperty("qps", st.qps);
   EXPECT_GT(st.qps, 500);
+  EXPECT_GT(st.terminal_active, 0);  // the terminal capture term is part of the comparison
   // ProxQP itself sometimes stops at its iteration cap at this tight tolerance; those QPs are
   // skipped (no reference) and must stay rare.
   EXPECT_LE(st.proxqp_unsolved, st.qps / 50 + 1);

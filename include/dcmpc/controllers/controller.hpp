@@ -50,6 +50,9 @@ struct ControllerInput {
   Vec2 hip_accel_max = Vec2::Constant(1e3);   ///< execute this tick (limits minus return PD) [rad/s^2]
   Vec2 previous_step_position_change = Vec2::Zero();  ///< delta u applied on the previous tick [m]
   double previous_step_time_change = 0.0;             ///< delta T applied on the previous tick [s]
+  double swing_yaw = 0.0;  ///< heading of the swing foot's landing (the next foothold's yaw) in the axes
+                           ///< of this input [rad], [-1e3, 1e3]; the NMPC's delta u box lies in the
+                           ///< landing foot's axes (0 on a straight walk: the input's axes)
   double control_period = 0.001;     ///< time until the next controller call [s]
   const HorizonReference* horizon = nullptr;  ///< reference over the horizon (may be null)
 };
@@ -137,6 +140,7 @@ constexpr double kMaxRate = 1e3;          ///< |torso_velocity| [rad/s]
 constexpr double kMaxAccel = 1e7;         ///< |hip_accel_min/max| [rad/s^2]
 constexpr double kMaxStepChange = 10.0;   ///< |previous_step_position_change| [m]
 constexpr double kMaxTimeChange = 10.0;   ///< |previous_step_time_change| [s]
+constexpr double kMaxYaw = 1e3;           ///< |swing_yaw| [rad]
 }  // namespace input_range
 
 /// The controller-independent input contract: the first field (in declaration order, then the

@@ -54,7 +54,7 @@ void CondensedQpBuilder::fill(const NmpcFormulation& f, const Eigen::VectorXd& v
     CU.setZero();
     CT.setZero();
     lc.setZero();
-    const double Q = W.dcm_error[a], Wb = W.dcm_offset[a];
+    const double Q = W.dcm_error[a];
     // free response s_k of the state (no inputs): s_0 = xi_0, s_{k+1} = alpha s_k - beta d_k
     const double beta = f.beta();
     double free[kMaxHorizon + 1];
@@ -69,12 +69,13 @@ void CondensedQpBuilder::fill(const NmpcFormulation& f, const Eigen::VectorXd& v
         for (int j = 0; j <= i; ++j) G(i, j) += Q * gi * gamma_(kk, j);
       }
     }
-    // offset rows i = 0..H-1
-    for (int i = 0; i < H; ++i) {
+    // offset rows i = 0..H-1: Wb (delta_b_i - s)^2 with the slack's weight (s = 0); the last stage's
+    // row once more with W_cap and s = +-b_cap when the terminal capture condition is active at v
+    auto add_offset_row = [&](int i, double Wb, double s) {
       const LinearisedRelation L = f.linearise_relation(v, i, a);
       const double gT = L.gT, gc = L.gc, gx = L.gx;
-      // constant part: rhs - gT dT - gc cbar - gx xbar + gx s_i (cbar without its known part d_i)
-      const double c0 = L.rhs - gT * L.dT_bar - gc * (L.c_bar - L.c_known) - gx * L.xi_bar + gx * free[i];
+      // constant part: rhs - gT dT - gc cbar - gx xbar + gx s_i - s (cbar without its known part d_i)
+      const double c0 = L.rhs - gT * L.dT_bar - gc * (L.c_bar - L.c_known) - gx * L.xi_bar + gx * free[i] - s;
       // c coefficients of the row
       for (int j = 0; j < H; ++j) row_[j] = 0.0;
       for (int j = 0; j < i; ++j) row_[j] = gx * gamma_(i, j);
@@ -85,15 +86,28 @@ void CondensedQpBuilder::fill(const NmpcFormulation& f, const Eigen::VectorXd& v
         CU(j, i) += -Wb * row_[j];
         CT(j, i) += Wb * row_[j] * gT;
       }
-      // du_i and dT_i terms
+      // du_i and dT_i terms (rotated delta u axes: du_{i,a} = sum_b R(a, b) du'_{i,b})
       const int ou = kReducedStageSize * i;
-      qp.H(ou + kRStepX + a, ou + kRStepX + a) += 2.0 * Wb;
-      qp.H(ou + kRStepX + a, ou + kRTime) += -2.0 * Wb * gT;
-      qp.H(ou + kRTime, ou + kRStepX + a) += -2.0 * Wb * gT;
-      qp.g[ou + kRStepX + a] += -2.0 * Wb * c0;
+      if (!f.step_rotated(i)) {
+        qp.H(ou + kRStepX + a, ou + kRStepX + a) += 2.0 * Wb;
+        qp.H(ou + kRStepX + a, ou + kRTime) += -2.0 * Wb * gT;
+        qp.H(ou + kRTime, ou + kRStepX + a) += -2.0 * Wb * gT;
+        qp.g[ou + kRStepX + a] += -2.0 * Wb * c0;
+      } else {
+        for (int b = 0; b < 2; ++b) {
+          const double rb = f.step_axis(i, a, b);
+          for (int c = 0; c < 2; ++c) qp.H(ou + kRStepX + b, ou + kRStepX + c) += 2.0 * Wb * rb * f.step_axis(i, a, c);
+          qp.H(ou + kRStepX + b, ou + kRTime) += -2.0 * Wb * gT * rb;
+          qp.H(ou + kRTime, ou + kRStepX + b) += -2.0 * Wb * gT * rb;
+          qp.g[ou + kRStepX + b] += -2.0 * Wb * c0 * rb;
+        }
+      }
       tt_diag[i] += Wb * gT * gT;
       t_lin[i] += Wb * gT * c0;
-    }
+    };
+    for (int i = 0; i < H; ++i) add_offset_row(i, W.dcm_offset[a], 0.0);
+    double s_cap = 0.0;
+    if (f.terminal_target(v, a, s_cap)) add_offset_row(H - 1, p.terminal_capture_weight, s_cap);
     // scatter the c blocks into the z Hessian (c_j = pc_j + k hip_j)
     const int pc = kRZmpX + a, hp = hip_of_axis[a];
     const double kc[2] = {1.0, k[a]};
@@ -114,9 +128,18 @@ void CondensedQpBuilder::fill(const NmpcFormulation& f, const Eigen::VectorXd& v
         qp.g[r1] += 2.0 * kc[p1] * lc[j];
         for (int i = 0; i < H; ++i) {
           if (CU(j, i) != 0.0) {
-            const int c1 = kReducedStageSize * i + kRStepX + a;
-            qp.H(r1, c1) += 2.0 * kc[p1] * CU(j, i);
-            qp.H(c1, r1) += 2.0 * kc[p1] * CU(j, i);
+            if (!f.step_rotated(i)) {
+              const int c1 = kReducedStageSize * i + kRStepX + a;
+              qp.H(r1, c1) += 2.0 * kc[p1] * CU(j, i);
+              qp.H(c1, r1) += 2.0 * kc[p1] * CU(j, i);
+            } else {
+              for (int b = 0; b < 2; ++b) {
+                const int c1 = kReducedStageSize * i + kRStepX + b;
+                const double val = 2.0 * kc[p1] * CU(j, i) * f.step_axis(i, a, b);
+                qp.H(r1, c1) += val;
+                qp.H(c1, r1) += val;
+              }
+            }
           }
           if (CT(j, i) != 0.0) {
             const int c1 = kReducedStageSize * i + kRTime;

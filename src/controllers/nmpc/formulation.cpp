@@ -44,6 +44,7 @@ NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
   }
   // The loop adds the return PD theta'' = -kp theta - kd theta' to the hip command; its CMP shift is
   // predicted along the torso's free motion under that PD: (theta, theta')' = [0 1; -kp -kd] (theta, theta').
+  terminal_on_ = p.variant == NmpcVariant::kConsistent && p.terminal_capture;
   predict_return_pd_ = p.variant == NmpcVariant::kConsistent && (p.return_kp > 0.0 || p.return_kd > 0.0);
   Eigen::Matrix2d free_motion;
   free_motion << 0.0, 1.0, -p.return_kp, -p.return_kd;
@@ -100,14 +101,47 @@ void NmpcFormulation::residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::Vecto
     for (int a = 0; a < 2; ++a) {
       const double xi_i = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
       out[4 * i + a] = v[o + kStateX + a] - alpha_ * xi_i + beta_ * c[a];
-      out[4 * i + 2 + a] = v[o + kStepX + a] + v[o + kOffsetX + a] - linearise_relation(v, i, a).rhs;
+      out[4 * i + 2 + a] = step_in_input_axes(i, v.segment<2>(o + kStepX))[a] + v[o + kOffsetX + a] -
+                           linearise_relation(v, i, a).rhs;
     }
+  }
+}
+
+bool NmpcFormulation::terminal_target(const Eigen::VectorXd& v, int a, double& target) const {
+  target = 0.0;
+  if (!terminal_on_) return false;
+  const int last = H_ - 1;
+  const double db = linearise_relation(v, last, a).rhs -
+                    step_in_input_axes(last, v.segment<2>(index(last, kStepX)))[a];  // delta_b(v)
+  const double b = terminal_bound_[a];
+  if (db > b) target = b;
+  else if (db < -b) target = -b;
+  else return false;
+  return true;
+}
+
+void NmpcFormulation::fill_terminal_cost(const Eigen::VectorXd& v, DenseQp& qp) const {
+  const int last = H_ - 1;
+  for (int a = 0; a < 2; ++a) {
+    const int k = index(last, kOffsetX + a);
+    double s = 0.0;
+    const bool active = terminal_target(v, a, s);
+    const double h = 2.0 * (p_.weights.dcm_offset[a] + (active ? p_.terminal_capture_weight : 0.0));
+    if (qp.H(k, k) != h) qp.hessian_changed = true;
+    qp.H(k, k) = h;
+    qp.g[k] = active ? -2.0 * p_.terminal_capture_weight * s : 0.0;
   }
 }
 
 double NmpcFormulation::cost(const Eigen::VectorXd& v) const {
   const NmpcWeights& W = p_.weights;
   double J = 0.0;
+  if (terminal_on_)  // W_cap dist(delta_b_{H-1}, [-b_cap, b_cap])^2 with the iterate's own delta_b
+    for (int a = 0; a < 2; ++a) {
+      const double db = v[index(H_ - 1, kOffsetX + a)], b = terminal_bound_[a];
+      const double out = db > b ? db - b : (db < -b ? db + b : 0.0);
+      J += p_.terminal_capture_weight * out * out;
+    }
   for (int i = 0; i < H_; ++i) {
     const int o = kStageSize * i;
     const double w[kStageSize] = {W.dcm_error.x(), W.dcm_error.y(), W.zmp_offset.x(), W.zmp_offset.y(),
@@ -126,10 +160,11 @@ void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v,
     for (int q = 0; q < kReducedStageSize; ++q) out[o + kReducedToFull[q]] = z[ou + q];
     const Vec2 c = Vec2(z[ou + kRZmpX] + k[0] * z[ou + kRHipPitch], z[ou + kRZmpY] + k[1] * z[ou + kRHipRoll]) +
                    d_[static_cast<size_t>(i)];
+    const Vec2 du = step_in_input_axes(i, z.segment<2>(ou + kRStepX));
     for (int a = 0; a < 2; ++a) {
       const LinearisedRelation L = linearise_relation(v, i, a);
       out[o + kOffsetX + a] = L.rhs + L.gT * (z[ou + kRTime] - L.dT_bar) + L.gc * (c[a] - L.c_bar) +
-                              L.gx * (xi[a] - L.xi_bar) - z[ou + kRStepX + a];
+                              L.gx * (xi[a] - L.xi_bar) - du[a];
     }
     xi = alpha_ * xi - beta_ * c;
     out[o + kStateX] = xi.x();

@@ -46,13 +46,16 @@ void NmpcFormulation::fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) con
       // end of step: F = du + db - rhs(dT, c, xi_i) = 0 (the relation), linearised at v
       const int rr = 4 * i + 2 + a;
       const LinearisedRelation L = linearise_relation(v, i, a);
-      const double F = v[o + kStepX + a] + v[o + kOffsetX + a] - L.rhs;
+      const double du_a = step_in_input_axes(i, v.segment<2>(o + kStepX))[a];
+      const double F = du_a + v[o + kOffsetX + a] - L.rhs;
       qp.A(rr, o + kStepX + a) = 1.0;
+      if (step_rotated(i))  // delta u = R delta u' (swing-foot axes)
+        for (int b = 0; b < 2; ++b) qp.A(rr, o + kStepX + b) = step_axis(i, a, b);
       qp.A(rr, o + kOffsetX + a) = 1.0;
       qp.A(rr, o + kTime) = -L.gT;
       qp.A(rr, o + zmp) = -L.gc;
       qp.A(rr, o + hip) = -L.gc * k[a];
-      double lin = v[o + kStepX + a] + v[o + kOffsetX + a] - L.gT * L.dT_bar - L.gc * (L.c_bar - L.c_known);
+      double lin = du_a + v[o + kOffsetX + a] - L.gT * L.dT_bar - L.gc * (L.c_bar - L.c_known);
       if (i > 0) {
         qp.A(rr, kStageSize * (i - 1) + kStateX + a) = -L.gx;
         lin -= L.gx * L.xi_bar;

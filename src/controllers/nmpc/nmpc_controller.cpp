@@ -95,7 +95,8 @@ void NmpcController::Workspace::write_output(ControllerOutput& out) const noexce
   const Eigen::VectorXd& ub = formulation.upper();
   auto proj = [&](int k) { return std::clamp(v[k], lb[k], ub[k]); };
   out.zmp_offset = Vec2(proj(kZmpX), proj(kZmpY));
-  out.step_position_change = Vec2(proj(kStepX), proj(kStepY));
+  // delta u of stage 0 is in the landing foot's axes (formulation.hpp): back to the input's axes
+  out.step_position_change = formulation.step_in_input_axes(0, Vec2(proj(kStepX), proj(kStepY)));
   out.dcm_offset_change = Vec2(v[kOffsetX], v[kOffsetY]);
   out.step_time_change = proj(kTime);
   out.hip_acceleration = Vec2(proj(kHipRoll), proj(kHipPitch));
@@ -114,8 +115,8 @@ void NmpcController::Workspace::fallback(const ControllerInput& in, ControllerOu
   if (have_last_good && bounds_ok) {
     // the previous feasible plan's first stage, projected onto the current bounds
     out.zmp_offset = Vec2(clamp_k(last_good.zmp_offset.x(), kZmpX), clamp_k(last_good.zmp_offset.y(), kZmpY));
-    out.step_position_change = Vec2(clamp_k(last_good.step_position_change.x(), kStepX),
-                                    clamp_k(last_good.step_position_change.y(), kStepY));
+    const Vec2 du = formulation.step_in_swing_axes(0, last_good.step_position_change);  // the box's axes
+    out.step_position_change = formulation.step_in_input_axes(0, Vec2(clamp_k(du.x(), kStepX), clamp_k(du.y(), kStepY)));
     out.step_time_change = clamp_k(last_good.step_time_change, kTime);
     out.hip_acceleration = Vec2(clamp_k(last_good.hip_acceleration.x(), kHipRoll),
                                 clamp_k(last_good.hip_acceleration.y(), kHipPitch));

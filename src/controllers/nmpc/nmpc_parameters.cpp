@@ -55,6 +55,9 @@ std::string validate(const NmpcParameters& p) {
   check("omega", p.omega, 0, 100, true, "1/s");
   check("return_kp", p.return_kp, 0, 1e4, false, "1/s^2");
   check("return_kd", p.return_kd, 0, 1e3, false, "1/s");
+  check("terminal_capture_weight", p.terminal_capture_weight, 0, 1e8, true, "1/m^2");
+  if (s.str().empty() && (p.terminal_capture_steps < 0 || p.terminal_capture_steps > 100))
+    s << "controller.terminal_capture_steps: must be in [0, 100], got " << p.terminal_capture_steps;
   return s.str();
 }
 

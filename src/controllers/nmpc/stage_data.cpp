@@ -58,7 +58,10 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     if (consistent && current) control_zmp_range(in, L.zmp_offset_max, p_.disable_ankle, zlo, zhi);
     lb_.segment<2>(o + kZmpX) = zlo;
     ub_.segment<2>(o + kZmpX) = zhi;
-    // eqs. (9), (11), (12): step range and foot speed around delta_u_prev
+    // eqs. (9), (11), (12): step range and foot speed around delta_u_prev, in the landing foot's axes
+    // for the stages of the current phase (consistent variant): delta u = R(swing_yaw) delta u'
+    const double phi = (consistent && current) ? in.swing_yaw : 0.0;
+    step_axes_[static_cast<size_t>(i)] = phi == 0.0 ? Vec2(1.0, 0.0) : Vec2(std::cos(phi), std::sin(phi));
     Vec2 ulo = -L.step_position_change_max, uhi = L.step_position_change_max;
     bool adjustable = !p_.disable_step_position;
     if (consistent) adjustable = adjustable && (current ? in.step_adjustable : (phase >= 1 && phase < last_phase));
@@ -71,7 +74,7 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
       const double horizon_time = consistent ? (i == 0 ? rate0 : i * p_.stage_time)
                                              : (i == 0 ? std::min(rate0, p_.stage_time) : (i + 1) * p_.stage_time);
       const Vec2 reach = L.foot_speed_max * horizon_time;
-      const Vec2 prev = in.previous_step_position_change;
+      const Vec2 prev = step_in_swing_axes(i, in.previous_step_position_change);
       ulo = ulo.cwiseMax(prev - reach);
       uhi = uhi.cwiseMin(prev + reach);
       for (int a = 0; a < 2; ++a)
@@ -105,6 +108,30 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     }
     lb_.segment<2>(o + kHipRoll) = hlo;
     ub_.segment<2>(o + kHipRoll) = hhi;
+  }
+  // Terminal capture bound (docs/formulation.md §6): delta_b_{H-1} is the DCM offset left at the
+  // start of the step after the last stage's phase, relative to its (moved) foothold. Later steps of
+  // nominal duration T (shortened by at most -step_time_change_min) each remove up to delta u_max,
+  // the ankle holds the CMP up to zmp_offset_max: an offset e stays bounded over infinitely many such
+  // steps iff |e| <= zmp_max + du_max / (e^{omega T_min} - 1) (the fixed point of
+  // e' = e^{omega T_min} (e - c) + c - du); it is brought inside the ankle's range |e| <= zmp_max in
+  // N steps iff |e| <= zmp_max + du_max sum_{k=1..N} e^{-k omega T_min} (N = terminal_capture_steps).
+  // No adjustable step after it (the final phase): zmp_max.
+  terminal_bound_.setZero();
+  if (terminal_on_) {
+    const int i = H_ - 1;
+    const bool have = ref && i < ref->length;
+    const int phase = have ? ref->phase[static_cast<size_t>(i)] : in.phase;
+    const double T = have ? ref->step_duration[static_cast<size_t>(i)] : in.step_duration_ref;
+    const Vec2 zmax = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
+    terminal_bound_ = zmax;
+    const bool steps_follow = !p_.disable_step_position && phase + 1 >= 1 && phase + 1 < last_phase;
+    if (steps_follow) {
+      const double shorten = p_.disable_step_timing ? 0.0 : L.step_time_change_min;
+      const double g = std::exp(w * std::max(T + shorten, p_.stage_time));
+      // N later steps: sum_{k=1..N} g^{-k} = (1 - g^{-N}) / (g - 1)
+      terminal_bound_ += L.step_position_change_max * ((1.0 - std::pow(g, -p_.terminal_capture_steps)) / (g - 1.0));
+    }
   }
 }
 

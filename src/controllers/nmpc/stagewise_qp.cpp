@@ -53,21 +53,33 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
     const double EeT = stage_growth(v, i);  // shared by both axes
     for (int a = 0; a < 2; ++a) {
       // delta_b_{i,a} = e0 + gx x_{i,a} + rho_u . u_i   (the linearised relation); rho_u has four
-      // nonzeros (dT, p_c, hip, du of axis a): the rank-one terms touch only those entries
+      // nonzeros (dT, p_c, hip, du of axis a; five in rotated delta u axes): the rank-one terms touch
+      // only those entries
       const LinearisedRelation L = linearise_relation(v, i, a, EeT);
       const double gT = L.gT, gc = L.gc, gx = L.gx;
       const double e0 = L.rhs - gT * L.dT_bar - gc * (L.c_bar - L.c_known) - gx * L.xi_bar;
-      const int idx[4] = {kRTime, zmp_of_axis[a], hip_of_axis[a], step_of_axis[a]};
-      const double ru[4] = {gT, gc, gc * k[a], -1.0};
-      const double Wb2 = 2.0 * W.dcm_offset[a];
-      for (int b = 0; b < 4; ++b) {
-        const double wr = Wb2 * ru[b];
-        for (int c = 0; c < 4; ++c) st.R(idx[b], idx[c]) += wr * ru[c];
-        st.r[idx[b]] += wr * e0;
-        st.S(idx[b], a) += wr * gx;
-      }
-      st.Q(a, a) += Wb2 * gx * gx;
-      st.q[a] += Wb2 * e0 * gx;
+      // (rotated delta u axes: the fifth entry, the other axis' delta u' variable)
+      const int idx[5] = {kRTime, zmp_of_axis[a], hip_of_axis[a], step_of_axis[a], step_of_axis[1 - a]};
+      const bool rotated = step_rotated(i);
+      const double ru[5] = {gT, gc, gc * k[a], rotated ? -step_axis(i, a, a) : -1.0,
+                            rotated ? -step_axis(i, a, 1 - a) : 0.0};
+      const int n = rotated ? 5 : 4;
+      // the row W (delta_b - s)^2: the slack's weight (s = 0) and, on the last stage, the terminal
+      // capture condition's term when it is active at v (s = +-b_cap)
+      auto add_row = [&](double Wrow, double s) {
+        const double Wb2 = 2.0 * Wrow, off = e0 - s;
+        for (int b = 0; b < n; ++b) {
+          const double wr = Wb2 * ru[b];
+          for (int c = 0; c < n; ++c) st.R(idx[b], idx[c]) += wr * ru[c];
+          st.r[idx[b]] += wr * off;
+          st.S(idx[b], a) += wr * gx;
+        }
+        st.Q(a, a) += Wb2 * gx * gx;
+        st.q[a] += Wb2 * off * gx;
+      };
+      add_row(W.dcm_offset[a], 0.0);
+      double s = 0.0;
+      if (i == H_ - 1 && terminal_target(v, a, s)) add_row(p_.terminal_capture_weight, s);
     }
   }
 }

@@ -108,6 +108,7 @@ class FullSubQp final : public SubQp {
                  int max_iterations) noexcept override {
     f.fill_bounds(qp_);
     f.fill_equalities(v, qp_);
+    if (f.terminal_weight() > 0.0) f.fill_terminal_cost(v, qp_);  // the Hessian changes only with the active side
     if (!qp_.A.allFinite() || !qp_.b.allFinite()) {
       solution_.iterations = 0;
       return QpStatus::kFailed;

@@ -22,6 +22,15 @@
 //                   refers to the end of that phase;
 //       reference:  r_i = xi_ref,i (world frame), E_i = e^{omega (T_i - t_s)} (one t_s for all).
 // Bounds (eqs. (8)-(12)) are simple bounds on single variables; see build_bounds().
+// Swing-foot axes (consistent variant): the delta u variables of the stages in the current phase are
+//   in the axes of the swing foot's landing heading (ControllerInput::swing_yaw = phi, relative to the
+//   input's axes), delta u = R(phi) delta u', so that their box (eqs. (9), (11), (12)) is the landing
+//   foot's; the relation above reads (R(phi) delta u')_a. Later phases and phi = 0: R = I.
+// Terminal capture condition (NmpcParameters::terminal_capture, consistent variant): the cost gets
+//   W_cap dist(delta_b_{H-1,a}, [-b_cap,a, b_cap,a])^2 per axis (docs/formulation.md §6), written in each
+//   sub-QP as W_cap (delta_b_{H-1,a} - s_a)^2 with s_a = +-b_cap,a when delta_b_{H-1,a}(v) lies beyond
+//   that side at the linearisation point v, and no term when it lies inside (a Gauss-Newton model of
+//   the squared distance; terminal_target()).
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
 #include "dcmpc/solvers/qp.hpp"
@@ -93,6 +102,35 @@ class NmpcFormulation {
   /// Stage i of fill_stagewise alone (stage 0 is the only one that depends on xi_0; qp.x0 and
   /// the terminal cost are not touched).
   void fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp) const;
+  /// Whether stage i's delta u variables are in rotated (swing-foot) axes.
+  bool step_rotated(int i) const { return step_axes_[static_cast<size_t>(i)].y() != 0.0; }
+  /// R_i(a, b): the input-axes component a of delta u per unit of stage i's variable b.
+  double step_axis(int i, int a, int b) const {
+    const Vec2& cs = step_axes_[static_cast<size_t>(i)];
+    return a == b ? cs.x() : (a == 0 ? -cs.y() : cs.y());
+  }
+  /// Stage i's delta u in the input's axes from its variables u' (the landing foot's axes): R_i u'.
+  Vec2 step_in_input_axes(int i, const Vec2& u) const {
+    const Vec2& cs = step_axes_[static_cast<size_t>(i)];
+    return cs.y() == 0.0 ? u : Vec2(cs.x() * u.x() - cs.y() * u.y(), cs.y() * u.x() + cs.x() * u.y());
+  }
+  /// The inverse: R_i^T u.
+  Vec2 step_in_swing_axes(int i, const Vec2& u) const {
+    const Vec2& cs = step_axes_[static_cast<size_t>(i)];
+    return cs.y() == 0.0 ? u : Vec2(cs.x() * u.x() + cs.y() * u.y(), -cs.y() * u.x() + cs.x() * u.y());
+  }
+  /// Terminal capture condition of axis a at the iterate v: true (and the target s = +-b_cap,a)
+  /// when the last stage's end-of-step offset delta_b_{H-1,a}(v) = rhs(v) - delta_u(v) lies
+  /// outside [-b_cap,a, b_cap,a]; false when inside or when the condition is off.
+  bool terminal_target(const Eigen::VectorXd& v, int a, double& target) const;
+  /// W_cap when the terminal capture condition is on (consistent variant), else 0.
+  double terminal_weight() const { return terminal_on_ ? p_.terminal_capture_weight : 0.0; }
+  /// b_cap (x, y) of the current call [m] (set_input; zero when off).
+  const Vec2& terminal_bound() const { return terminal_bound_; }
+  /// The full QP's cost terms of the terminal condition at v: H and g entries of delta_b_{H-1}
+  /// (2 (W_db + W_cap), -2 W_cap s when active, else 2 W_db and 0). Sets qp.hessian_changed when
+  /// the diagonal changed. fill_cost() must have been called once before.
+  void fill_terminal_cost(const Eigen::VectorXd& v, DenseQp& qp) const;
   /// Replaces xi_0 = xi_err of the last set_input (the feedback phase of NmpcController).
   void set_initial_error(const Vec2& dcm_error) { xi0_ = dcm_error; }
 
@@ -133,6 +171,9 @@ class NmpcFormulation {
   std::array<Vec2, kMaxHorizon> d_{};  // known CMP shift per stage (return PD), zero without it
   Eigen::Matrix2d torso_free_;         // (theta, theta') over one stage under the return PD alone
   bool predict_return_pd_ = false;
+  std::array<Vec2, kMaxHorizon> step_axes_{};  // (cos phi, sin phi) of each stage's delta u axes
+  bool terminal_on_ = false;            // terminal capture condition (consistent variant)
+  Vec2 terminal_bound_ = Vec2::Zero();  // b_cap of the current call
   Eigen::VectorXd lb_, ub_, scale_;
 };
 

@@ -38,6 +38,13 @@
 // | return_kp            | 1/s^2| 0           | [0, 1e4]      | the loop's return-to-upright PD on the torso, which it adds |
 // | return_kd            | 1/s  | 0           | [0, 1e3]      | to the hip command (0, 0: none); consistent variant: its CMP shift is predicted (docs/formulation.md §4) |
 // | disable_*            | -    | false       | bool          | ablation: bounds of that strategy set to 0 |
+//
+// Terminal capture condition (consistent variant only; docs/formulation.md §6):
+// | parameter               | unit  | default | range       | meaning                                   |
+// |-------------------------|-------|---------|-------------|-------------------------------------------|
+// | terminal_capture        | -     | false   | bool        | penalise the last stage's end-of-step DCM offset delta_b_{H-1} outside the capture bound b_cap (ankle range + what later steps of delta u_max can still remove) |
+// | terminal_capture_weight | 1/m^2 | 1e5     | (0, 1e8]    | weight W_cap of dist(delta_b_{H-1}, [-b_cap, b_cap])^2 |
+// | terminal_capture_steps  | -     | 100     | [0, 100]    | N: later steps counted in b_cap (N-step capture region; 100: the infinite-step limit to round-off) |
 #include "dcmpc/model/vec2.hpp"
 
 #include <Eigen/Core>
@@ -84,6 +91,15 @@ struct NmpcParameters {
   bool disable_hip = false;
   bool disable_step_position = false;
   bool disable_step_timing = false;
+  /// Terminal capture condition (consistent variant; off by default): adds
+  /// W_cap * dist(delta_b_{H-1,a}, [-b_cap,a, b_cap,a])^2 per axis to the cost, with
+  /// b_cap,a = zmp_offset_max_a + step_position_change_max_a (1 - g^{-N}) / (g - 1),
+  /// g = e^{omega (T + step_time_change_min)} (T the nominal duration of the last stage's phase,
+  /// N = terminal_capture_steps; only the ankle term when no adjustable step follows).
+  /// Derivation: docs/formulation.md §6.
+  bool terminal_capture = false;
+  double terminal_capture_weight = 1e5;  ///< [1/m^2] W_cap, range (0, 1e8]
+  int terminal_capture_steps = 100;      ///< N, range [0, 100]
 
   /// The released code's settings (H = 20, cold start, ||dv|| < 1, at most 101 QPs).
   static NmpcParameters reference_defaults();

@@ -10,6 +10,9 @@
     horizon = 15                # optional overrides: H, SQP cap, SQP tolerance
     max_sqp_iterations = 3
     sqp_tolerance = 1e-5
+    terminal_capture = false    # the terminal capture condition (consistent variant; docs/formulation.md)
+    terminal_capture_weight = 1e5
+    terminal_capture_steps = 100  # N of the N-step capture bound
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -38,7 +41,7 @@ from typing import Any, Dict, Mapping
 import numpy as np
 
 from ... import _core, presets
-from ...fields import Choice, ChoiceSet, Float, Int, Table, Vec2
+from ...fields import Bool, Choice, ChoiceSet, Float, Int, Table, Vec2
 from ...schema import GAIT, ROBOT, SIMULATION
 from ..registry import BuildContext, ControllerType, register
 
@@ -100,6 +103,11 @@ KEYS = {
     "horizon": Int(None, "horizon length H (default: the preset's; reference variant: 20)", "", lo=1, hi=64),
     "max_sqp_iterations": Int(None, "SQP iteration cap (default 3; reference variant: 101)", "", lo=1, hi=200),
     "sqp_tolerance": Float(None, "SQP stop tolerance (default 1e-5 scaled; reference: 1 raw)", "", lo=1e-12, hi=10.0),
+    "terminal_capture": Bool(False, "penalise the horizon's last end-of-step DCM offset outside the capture bound "
+                                    "(consistent variant)"),
+    "terminal_capture_weight": Float(1e5, "weight of the terminal capture condition", "1/m^2", lo=1e-8, hi=1e8),
+    "terminal_capture_steps": Int(100, "later steps counted in the capture bound (N-step capture region)", "",
+                                  lo=0, hi=100),
 }
 SUBTABLES = {"weights": WEIGHTS, "limits": LIMITS}
 
@@ -176,6 +184,11 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     apply_return_pd(p, robot, settings)
     for name in params.get("disable", ()):
         setattr(p, DISABLE_FLAGS[name], True)
+    p.terminal_capture = bool(params.get("terminal_capture", False))
+    if params.get("terminal_capture_weight") is not None:
+        p.terminal_capture_weight = float(params["terminal_capture_weight"])
+    if params.get("terminal_capture_steps") is not None:
+        p.terminal_capture_steps = int(params["terminal_capture_steps"])
     return p
 
 
@@ -199,6 +212,8 @@ def describe(p: Any) -> Dict[str, Any]:
                    "hip_accel_max": vec(lim.hip_accel_max), "step_time_change_min": lim.step_time_change_min,
                    "step_time_change_max": lim.step_time_change_max, "foot_speed_max": vec(lim.foot_speed_max)},
         "disabled": [s for s, flag in DISABLE_FLAGS.items() if getattr(p, flag)],
+        "terminal_capture": p.terminal_capture, "terminal_capture_weight": p.terminal_capture_weight,
+        "terminal_capture_steps": p.terminal_capture_steps,
     }
 
 

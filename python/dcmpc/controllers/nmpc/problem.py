@@ -27,7 +27,7 @@ INPUT_KEYS: Dict[str, str] = {
     "dcm": VEC2, "dcm_ref": VEC2, "support_foot": VEC2, "next_foothold": VEC2, "zmp_offset_min": VEC2,
     "zmp_offset_max": VEC2, "torso_angle": VEC2, "torso_velocity": VEC2, "hip_accel_min": VEC2,
     "hip_accel_max": VEC2, "previous_step_position_change": VEC2, "previous_step_time_change": NUMBER,
-    "control_period": NUMBER,
+    "swing_yaw": NUMBER, "control_period": NUMBER,
 }
 #: horizon arrays (n rows, 1 <= n <= 64) and their element kind; horizon_stage_time is a number
 HORIZON_ARRAYS: Dict[str, str] = {"horizon_dcm": "rows", "horizon_foothold": "rows", "horizon_phase": INTEGER,
