@@ -468,6 +468,30 @@ TEST(NmpcController, ConsistentVariantIsTranslationInvariant) {
   std::cout << "[ translation (+1, +0.5) ] consistent: max |difference| over the command channels " << worst << "\n";
 }
 
+// The same with the terminal capture condition (its bound and active side are relative quantities).
+TEST(NmpcController, ConsistentVariantWithTerminalCaptureIsTranslationInvariant) {
+  NmpcParameters p = consistent();
+  p.terminal_capture = true;
+  const PushParameters push = test::push(0.0, 400.0, 2);  // the term is active in this walk
+  const Histories a = run_walk(p, Vec2(0.0, 0.0), QpBackend::kRiccati, GaitParameters{}, push);
+  const Histories b = run_walk(p, Vec2(1.0, 0.5), QpBackend::kRiccati, GaitParameters{}, push);
+  EXPECT_EQ(a.recovered, b.recovered);
+  const auto names = compared_channels();
+  double worst = 0.0;
+  for (size_t c = 0; c < names.size(); ++c) {
+    ASSERT_EQ(a.channels[c].size(), b.channels[c].size()) << names[c];
+    const double d = test::max_abs_diff(a.channels[c], b.channels[c]);
+    worst = std::max(worst, d);
+    // positions and times: 1e-9 m / s. The hip commands (rad/s^2, up to 17.45): 1e-9 of their bound,
+    // i.e. 8e-11 m of CMP: the steep W_cap (1e5 against w_db 1e3) amplifies the round-off of the
+    // translated footholds in the least-weighted input (3.0e-9 rad/s^2 measured; 3.8e-10 without the term)
+    const bool hip = names[c].rfind("hip_accel", 0) == 0;
+    EXPECT_LT(d, hip ? 1e-9 * p.limits.hip_accel_max[0] : 1e-9) << names[c];
+  }
+  std::cout << "[ translation (+1, +0.5) ] consistent + terminal capture: recovered " << a.recovered
+            << ", max |difference| over the command channels " << worst << "\n";
+}
+
 TEST(NmpcController, ReferenceVariantDependsOnTheWorldFrame) {
   const NmpcParameters p = test::reference_for(kRobot);
   const Histories a = run_walk(p, Vec2(0.0, 0.0));

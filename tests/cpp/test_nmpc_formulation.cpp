@@ -657,7 +657,7 @@ TEST(NmpcFormulation, ConsistentStageDataAreTranslationInvariantReferenceIsNot) 
 namespace {
 
 // ------------------------------------------------------------------------------------------------
-// Terminal capture condition (docs/formulation.md §6): the bound b_cap is the edge of the offsets
+// Terminal capture condition (docs/formulation.md §8): the bound b_cap is the edge of the offsets
 // that later steps (delta u_max each, steps shortened to T + dT_min) and the ankle (c_max) keep
 // bounded, and the term pulls the last stage's end-of-step offset towards it.
 TEST(NmpcFormulation, TerminalCaptureBoundIsTheEdgeOfTheRecoverableOffsets) {

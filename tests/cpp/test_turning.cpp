@@ -282,6 +282,14 @@ TEST(Turning, NmpcIsRotationInvariant) {
   expect_rotation_invariant([] { return std::make_unique<NmpcController>(test::nmpc_for(kRobot)); }, "nmpc");
 }
 
+TEST(Turning, NmpcWithTerminalCaptureIsRotationInvariant) {
+  expect_rotation_invariant([] {
+    NmpcParameters p = test::nmpc_for(kRobot);
+    p.terminal_capture = true;
+    return std::make_unique<NmpcController>(p);
+  }, "nmpc + terminal capture");
+}
+
 TEST(Turning, NmpcRecoversAPushInsideATurn) {
   const FootstepPlanData plan = turning_walk(2, 10, 0.157, 2);  // 90 degrees over 10 steps
   NmpcController c(test::nmpc_for(kRobot));

@@ -20,6 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="sub-QP solver (default: %(default)s)")
     alias(p, "--backend", "--qp-backend", choices=["riccati", "active-set", "proxqp"])
     p.add_argument("--preset", metavar="P", help="nmpc preset (default: flat-foot; see dcmpc presets)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="controller_keys",
+                   help="a further [controller] key (TOML value), e.g. --set terminal_capture=true; repeatable")
     p.add_argument("--repeats", type=int, default=5, metavar="N", help="replays / walks per horizon (default: %(default)s)")
     p.add_argument("--every", type=int, default=20, metavar="K", help="record every K-th call (default: %(default)s)")
     p.add_argument("--no-walk", action="store_true", help="skip the closed-loop walk timing (replay only)")
@@ -27,20 +29,40 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="FILE.json", help="also write the results as JSON to this file")
 
 
+def _controller_keys(items) -> dict:
+    """``KEY=VALUE`` strings -> {KEY: value} with VALUE read as a TOML value (true, 1e5, [1, 2], "s")."""
+    try:
+        import tomllib
+    except ImportError:  # Python < 3.11
+        import tomli as tomllib
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"dcmpc bench: error: --set: expected KEY=VALUE, got {item!r}")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError as e:
+            raise UsageError(f"dcmpc bench: error: --set {key.strip()}: not a TOML value: {value!r} ({e})")
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     from ..experiments import bench
 
     if any(not 1 <= h <= 64 for h in args.horizon) or args.repeats < 1 or args.every < 1:
         raise UsageError("dcmpc bench: error: --horizon must be in [1, 64], --repeats and --every >= 1")
+    extra = _controller_keys(args.controller_keys)
     argv = ["--horizon", *map(str, args.horizon), "--variant", args.variant, "--qp-backend", args.qp_backend,
             "--repeats", str(args.repeats), "--every", str(args.every)] + ["--no-walk"] * args.no_walk \
         + ["--json"] * args.json + (["--out", args.out] if args.out is not None else []) \
-        + (["--preset", args.preset] if args.preset is not None else [])
+        + (["--preset", args.preset] if args.preset is not None else []) \
+        + [a for kv in args.controller_keys for a in ("--set", kv)]
     code = bench.reexec_with_counter(argv)  # once, with the LD_PRELOAD allocation counter (Linux)
     if code is not None:
         return code
     rows = bench.bench(args.horizon, args.variant, args.qp_backend, args.repeats, args.every, walk=not args.no_walk,
-                       preset=args.preset)
+                       preset=args.preset, extra=extra)
     write_json_out(args.out, {"results": rows}, "dcmpc bench")
     if args.json:
         print(json.dumps(rows[0] if len(rows) == 1 else rows, indent=2))

@@ -24,7 +24,7 @@ import os
 import platform
 import subprocess
 import sys
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -88,33 +88,36 @@ def _stats(t: np.ndarray) -> Dict[str, Any]:
             "max_spread_us": [min(p[3] for p in per), max(p[3] for p in per)]}
 
 
-def _controller_table(horizon: int, variant: str, backend: str, preset: Optional[str] = None) -> Dict[str, Any]:
-    table = {"type": "nmpc", "variant": variant, "qp_backend": backend, "horizon": horizon}
+def _controller_table(horizon: int, variant: str, backend: str, preset: Optional[str] = None,
+                      extra: Optional[Mapping[str, Any]] = None) -> Dict[str, Any]:
+    table = {"type": "nmpc", "variant": variant, "qp_backend": backend, "horizon": horizon, **dict(extra or {})}
     if preset is not None:
         table["preset"] = preset
     return table
 
 
 def record_set(horizon: int, variant: str = "consistent", backend: str = "riccati", every: int = 20,
-               preset: Optional[str] = None) -> List[dict]:
+               preset: Optional[str] = None, extra: Optional[Mapping[str, Any]] = None) -> List[dict]:
     """The recorded problems of RECORDED_WALKS (nominal + pushed), in walk order."""
     from ..recording import record_problems
 
     problems: List[dict] = []
     for force, step, time_s in RECORDED_WALKS:
-        scenario = {"controller": _controller_table(horizon, variant, backend, preset),
+        scenario = {"controller": _controller_table(horizon, variant, backend, preset, extra),
                     "push": {"force": list(force), "duration": 0.05, "step": step, "time": time_s}}
         problems.extend(record_problems(scenario, every=every).problems)
     return problems
 
 
-def bench_walk(horizon: int, variant: str, backend: str, repeats: int, preset: Optional[str] = None) -> Dict[str, Any]:
+def bench_walk(horizon: int, variant: str, backend: str, repeats: int, preset: Optional[str] = None,
+               extra: Optional[Mapping[str, Any]] = None) -> Dict[str, Any]:
     """(a) per-tick solve time logged by the loop over the default pushed walk."""
     from ..simulation import simulate
 
     times, sqp, qp, recovered = [], [], [], []
     for _ in range(repeats):
-        result = simulate({"controller": _controller_table(horizon, variant, backend, preset), "push": dict(WALK_PUSH)})
+        result = simulate({"controller": _controller_table(horizon, variant, backend, preset, extra),
+                           "push": dict(WALK_PUSH)})
         calls = result.controller_calls()
         times.append(np.asarray(result["solve_time_us"])[calls])
         sqp.append(np.asarray(result["sqp_iterations"])[calls])
@@ -130,13 +133,13 @@ def bench_walk(horizon: int, variant: str, backend: str, repeats: int, preset: O
 
 
 def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: int = 20,
-                 preset: Optional[str] = None) -> Dict[str, Any]:
+                 preset: Optional[str] = None, extra: Optional[Mapping[str, Any]] = None) -> Dict[str, Any]:
     """(b) replay of the recorded set through _core.bench_controller."""
     from ..controllers.nmpc.solver import NMPC
 
-    problems = record_set(horizon, variant, backend, every, preset)
+    problems = record_set(horizon, variant, backend, every, preset, extra)
     args = () if preset is None else (preset,)
-    controller = NMPC(*args, variant=variant, qp_backend=backend, horizon=horizon).controller
+    controller = NMPC(*args, variant=variant, qp_backend=backend, horizon=horizon, **dict(extra or {})).controller
     r = _core.bench_controller(controller, problems, repeats)
     out = _stats(np.asarray(r["time_us"]))
     if r["split"]:  # the NMPC's real-time-iteration split (prepare before the measurement, feedback after)
@@ -162,21 +165,23 @@ def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: 
 
 
 def bench(horizons: Sequence[int] = DEFAULT_HORIZONS, variant: str = "consistent", backend: str = "riccati",
-          repeats: int = 5, every: int = 20, walk: bool = True, preset: Optional[str] = None) -> List[Dict[str, Any]]:
+          repeats: int = 5, every: int = 20, walk: bool = True, preset: Optional[str] = None,
+          extra: Optional[Mapping[str, Any]] = None) -> List[Dict[str, Any]]:
     """One row per horizon: the replay numbers at top level, the loop numbers under ``walk``
-    (``preset``: the NMPC preset, default flat-foot)."""
+    (``preset``: the NMPC preset, default flat-foot; ``extra``: further [controller] keys, e.g.
+    ``{"terminal_capture": True}``)."""
     reason = allocation_status()
     rows = []
     for H in horizons:
-        rep = bench_replay(H, variant, backend, repeats, every, preset)
+        rep = bench_replay(H, variant, backend, repeats, every, preset, extra)
         row: Dict[str, Any] = {"horizon": H, "variant": variant, "backend": backend, "repeats": repeats,
-                               "preset": preset or "flat-foot",
+                               "preset": preset or "flat-foot", "controller_keys": dict(extra or {}),
                                "source": f"replay of {rep['problems']} recorded problems (every {every}th call of "
                                          "1 nominal + 3 pushed walks)", **rep}
         if reason is not None:
             row["allocations_reason"] = reason
         if walk:
-            row["walk"] = bench_walk(H, variant, backend, repeats, preset)
+            row["walk"] = bench_walk(H, variant, backend, repeats, preset, extra)
             row["sqp_iterations_max"] = max(row["sqp_iterations_max"], row["walk"]["sqp_iterations_max"])
         row["machine"] = machine()
         rows.append(row)

@@ -106,8 +106,10 @@ void CondensedQpBuilder::fill(const NmpcFormulation& f, const Eigen::VectorXd& v
       t_lin[i] += Wb * gT * c0;
     };
     for (int i = 0; i < H; ++i) add_offset_row(i, W.dcm_offset[a], 0.0);
-    double s_cap = 0.0;
-    if (f.terminal_target(v, a, s_cap)) add_offset_row(H - 1, p.terminal_capture_weight, s_cap);
+    for (int i = f.capture_first_stage(); i < H; ++i) {
+      double s_cap = 0.0;
+      if (f.terminal_target(v, i, a, s_cap)) add_offset_row(i, p.terminal_capture_weight, s_cap);
+    }
     // scatter the c blocks into the z Hessian (c_j = pc_j + k hip_j)
     const int pc = kRZmpX + a, hp = hip_of_axis[a];
     const double kc[2] = {1.0, k[a]};

@@ -45,6 +45,7 @@ NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
   // The loop adds the return PD theta'' = -kp theta - kd theta' to the hip command; its CMP shift is
   // predicted along the torso's free motion under that PD: (theta, theta')' = [0 1; -kp -kd] (theta, theta').
   terminal_on_ = p.variant == NmpcVariant::kConsistent && p.terminal_capture;
+  capture_first_ = terminal_on_ ? std::max(H_ - std::clamp(p.terminal_capture_stages, 1, H_), 0) : H_;
   predict_return_pd_ = p.variant == NmpcVariant::kConsistent && (p.return_kp > 0.0 || p.return_kd > 0.0);
   Eigen::Matrix2d free_motion;
   free_motion << 0.0, 1.0, -p.return_kp, -p.return_kd;
@@ -107,13 +108,12 @@ void NmpcFormulation::residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::Vecto
   }
 }
 
-bool NmpcFormulation::terminal_target(const Eigen::VectorXd& v, int a, double& target) const {
+bool NmpcFormulation::terminal_target(const Eigen::VectorXd& v, int i, int a, double& target) const {
   target = 0.0;
-  if (!terminal_on_) return false;
-  const int last = H_ - 1;
-  const double db = linearise_relation(v, last, a).rhs -
-                    step_in_input_axes(last, v.segment<2>(index(last, kStepX)))[a];  // delta_b(v)
-  const double b = terminal_bound_[a];
+  if (!terminal_on_ || i < capture_first_ || i >= H_) return false;
+  const double db = linearise_relation(v, i, a).rhs -
+                    step_in_input_axes(i, v.segment<2>(index(i, kStepX)))[a];  // delta_b(v)
+  const double b = terminal_bound_[static_cast<size_t>(i)][a];
   if (db > b) target = b;
   else if (db < -b) target = -b;
   else return false;
@@ -121,11 +121,11 @@ bool NmpcFormulation::terminal_target(const Eigen::VectorXd& v, int a, double& t
 }
 
 void NmpcFormulation::fill_terminal_cost(const Eigen::VectorXd& v, DenseQp& qp) const {
-  const int last = H_ - 1;
+  for (int i = capture_first_; i < H_; ++i)
   for (int a = 0; a < 2; ++a) {
-    const int k = index(last, kOffsetX + a);
+    const int k = index(i, kOffsetX + a);
     double s = 0.0;
-    const bool active = terminal_target(v, a, s);
+    const bool active = terminal_target(v, i, a, s);
     const double h = 2.0 * (p_.weights.dcm_offset[a] + (active ? p_.terminal_capture_weight : 0.0));
     if (qp.H(k, k) != h) qp.hessian_changed = true;
     qp.H(k, k) = h;
@@ -136,9 +136,10 @@ void NmpcFormulation::fill_terminal_cost(const Eigen::VectorXd& v, DenseQp& qp) 
 double NmpcFormulation::cost(const Eigen::VectorXd& v) const {
   const NmpcWeights& W = p_.weights;
   double J = 0.0;
-  if (terminal_on_)  // W_cap dist(delta_b_{H-1}, [-b_cap, b_cap])^2 with the iterate's own delta_b
+  // W_cap dist(delta_b_i, [-b_cap, b_cap])^2 with the iterate's own delta_b
+  for (int i = capture_first_; i < H_; ++i)
     for (int a = 0; a < 2; ++a) {
-      const double db = v[index(H_ - 1, kOffsetX + a)], b = terminal_bound_[a];
+      const double db = v[index(i, kOffsetX + a)], b = terminal_bound_[static_cast<size_t>(i)][a];
       const double out = db > b ? db - b : (db < -b ? db + b : 0.0);
       J += p_.terminal_capture_weight * out * out;
     }

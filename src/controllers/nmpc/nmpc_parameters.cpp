@@ -58,6 +58,8 @@ std::string validate(const NmpcParameters& p) {
   check("terminal_capture_weight", p.terminal_capture_weight, 0, 1e8, true, "1/m^2");
   if (s.str().empty() && (p.terminal_capture_steps < 0 || p.terminal_capture_steps > 100))
     s << "controller.terminal_capture_steps: must be in [0, 100], got " << p.terminal_capture_steps;
+  if (s.str().empty() && (p.terminal_capture_stages < 1 || p.terminal_capture_stages > 64))
+    s << "controller.terminal_capture_stages: must be in [1, 64], got " << p.terminal_capture_stages;
   return s.str();
 }
 

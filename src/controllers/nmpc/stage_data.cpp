@@ -109,7 +109,7 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     lb_.segment<2>(o + kHipRoll) = hlo;
     ub_.segment<2>(o + kHipRoll) = hhi;
   }
-  // Terminal capture bound (docs/formulation.md §6): delta_b_{H-1} is the DCM offset left at the
+  // Terminal capture bound (docs/formulation.md §8): delta_b_{H-1} is the DCM offset left at the
   // start of the step after the last stage's phase, relative to its (moved) foothold. Later steps of
   // nominal duration T (shortened by at most -step_time_change_min) each remove up to delta u_max,
   // the ankle holds the CMP up to zmp_offset_max: an offset e stays bounded over infinitely many such
@@ -117,20 +117,20 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
   // e' = e^{omega T_min} (e - c) + c - du); it is brought inside the ankle's range |e| <= zmp_max in
   // N steps iff |e| <= zmp_max + du_max sum_{k=1..N} e^{-k omega T_min} (N = terminal_capture_steps).
   // No adjustable step after it (the final phase): zmp_max.
-  terminal_bound_.setZero();
-  if (terminal_on_) {
-    const int i = H_ - 1;
+  for (int i = 0; i < H_; ++i) {
+    Vec2& bound = terminal_bound_[static_cast<size_t>(i)];
+    bound.setZero();
+    if (i < capture_first_) continue;
     const bool have = ref && i < ref->length;
     const int phase = have ? ref->phase[static_cast<size_t>(i)] : in.phase;
     const double T = have ? ref->step_duration[static_cast<size_t>(i)] : in.step_duration_ref;
-    const Vec2 zmax = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
-    terminal_bound_ = zmax;
+    bound = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
     const bool steps_follow = !p_.disable_step_position && phase + 1 >= 1 && phase + 1 < last_phase;
     if (steps_follow) {
       const double shorten = p_.disable_step_timing ? 0.0 : L.step_time_change_min;
       const double g = std::exp(w * std::max(T + shorten, p_.stage_time));
       // N later steps: sum_{k=1..N} g^{-k} = (1 - g^{-N}) / (g - 1)
-      terminal_bound_ += L.step_position_change_max * ((1.0 - std::pow(g, -p_.terminal_capture_steps)) / (g - 1.0));
+      bound += L.step_position_change_max * ((1.0 - std::pow(g, -p_.terminal_capture_steps)) / (g - 1.0));
     }
   }
 }

@@ -79,7 +79,7 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
       };
       add_row(W.dcm_offset[a], 0.0);
       double s = 0.0;
-      if (i == H_ - 1 && terminal_target(v, a, s)) add_row(p_.terminal_capture_weight, s);
+      if (i >= capture_first_ && terminal_target(v, i, a, s)) add_row(p_.terminal_capture_weight, s);
     }
   }
 }

@@ -27,7 +27,7 @@
 //   input's axes), delta u = R(phi) delta u', so that their box (eqs. (9), (11), (12)) is the landing
 //   foot's; the relation above reads (R(phi) delta u')_a. Later phases and phi = 0: R = I.
 // Terminal capture condition (NmpcParameters::terminal_capture, consistent variant): the cost gets
-//   W_cap dist(delta_b_{H-1,a}, [-b_cap,a, b_cap,a])^2 per axis (docs/formulation.md §6), written in each
+//   W_cap dist(delta_b_{H-1,a}, [-b_cap,a, b_cap,a])^2 per axis (docs/formulation.md §8), written in each
 //   sub-QP as W_cap (delta_b_{H-1,a} - s_a)^2 with s_a = +-b_cap,a when delta_b_{H-1,a}(v) lies beyond
 //   that side at the linearisation point v, and no term when it lies inside (a Gauss-Newton model of
 //   the squared distance; terminal_target()).
@@ -122,12 +122,20 @@ class NmpcFormulation {
   /// Terminal capture condition of axis a at the iterate v: true (and the target s = +-b_cap,a)
   /// when the last stage's end-of-step offset delta_b_{H-1,a}(v) = rhs(v) - delta_u(v) lies
   /// outside [-b_cap,a, b_cap,a]; false when inside or when the condition is off.
-  bool terminal_target(const Eigen::VectorXd& v, int a, double& target) const;
+  bool terminal_target(const Eigen::VectorXd& v, int a, double& target) const {
+    return terminal_target(v, H_ - 1, a, target);
+  }
+  /// The same for stage i (the term is on the last terminal_capture_stages stages, i >= capture_first_stage()).
+  bool terminal_target(const Eigen::VectorXd& v, int i, int a, double& target) const;
+  /// First stage with the capture term (H when the condition is off).
+  int capture_first_stage() const { return capture_first_; }
   /// W_cap when the terminal capture condition is on (consistent variant), else 0.
   double terminal_weight() const { return terminal_on_ ? p_.terminal_capture_weight : 0.0; }
   /// b_cap (x, y) of the current call [m] (set_input; zero when off).
-  const Vec2& terminal_bound() const { return terminal_bound_; }
-  /// The full QP's cost terms of the terminal condition at v: H and g entries of delta_b_{H-1}
+  const Vec2& terminal_bound() const { return terminal_bound_[static_cast<size_t>(H_ - 1)]; }
+  /// b_cap of stage i (zero for stages without the term).
+  const Vec2& terminal_bound(int i) const { return terminal_bound_[static_cast<size_t>(i)]; }
+  /// The full QP's cost terms of the terminal condition at v: H and g entries of delta_b_i, i >= capture_first_stage()
   /// (2 (W_db + W_cap), -2 W_cap s when active, else 2 W_db and 0). Sets qp.hessian_changed when
   /// the diagonal changed. fill_cost() must have been called once before.
   void fill_terminal_cost(const Eigen::VectorXd& v, DenseQp& qp) const;
@@ -173,7 +181,8 @@ class NmpcFormulation {
   bool predict_return_pd_ = false;
   std::array<Vec2, kMaxHorizon> step_axes_{};  // (cos phi, sin phi) of each stage's delta u axes
   bool terminal_on_ = false;            // terminal capture condition (consistent variant)
-  Vec2 terminal_bound_ = Vec2::Zero();  // b_cap of the current call
+  int capture_first_ = 0;               // first stage with the capture term (H_ when off)
+  std::array<Vec2, kMaxHorizon> terminal_bound_{};  // b_cap per stage of the current call
   Eigen::VectorXd lb_, ub_, scale_;
 };
 

@@ -39,11 +39,12 @@
 // | return_kd            | 1/s  | 0           | [0, 1e3]      | to the hip command (0, 0: none); consistent variant: its CMP shift is predicted (docs/formulation.md §4) |
 // | disable_*            | -    | false       | bool          | ablation: bounds of that strategy set to 0 |
 //
-// Terminal capture condition (consistent variant only; docs/formulation.md §6):
+// Terminal capture condition (consistent variant only; docs/formulation.md §8):
 // | parameter               | unit  | default | range       | meaning                                   |
 // |-------------------------|-------|---------|-------------|-------------------------------------------|
 // | terminal_capture        | -     | false   | bool        | penalise the last stage's end-of-step DCM offset delta_b_{H-1} outside the capture bound b_cap (ankle range + what later steps of delta u_max can still remove) |
 // | terminal_capture_weight | 1/m^2 | 1e5     | (0, 1e8]    | weight W_cap of dist(delta_b_{H-1}, [-b_cap, b_cap])^2 |
+// | terminal_capture_stages | -     | 1       | [1, 64]     | K: the term is on the last K stages' delta_b (each with its own phase's b_cap; 1: the terminal condition) |
 // | terminal_capture_steps  | -     | 100     | [0, 100]    | N: later steps counted in b_cap (N-step capture region; 100: the infinite-step limit to round-off) |
 #include "dcmpc/model/vec2.hpp"
 
@@ -96,10 +97,11 @@ struct NmpcParameters {
   /// b_cap,a = zmp_offset_max_a + step_position_change_max_a (1 - g^{-N}) / (g - 1),
   /// g = e^{omega (T + step_time_change_min)} (T the nominal duration of the last stage's phase,
   /// N = terminal_capture_steps; only the ankle term when no adjustable step follows).
-  /// Derivation: docs/formulation.md §6.
+  /// Derivation: docs/formulation.md §8.
   bool terminal_capture = false;
   double terminal_capture_weight = 1e5;  ///< [1/m^2] W_cap, range (0, 1e8]
   int terminal_capture_steps = 100;      ///< N, range [0, 100]
+  int terminal_capture_stages = 1;       ///< K: the last K stages get the term, range [1, 64]
 
   /// The released code's settings (H = 20, cold start, ||dv|| < 1, at most 101 QPs).
   static NmpcParameters reference_defaults();

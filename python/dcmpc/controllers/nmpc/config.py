@@ -13,6 +13,7 @@
     terminal_capture = false    # the terminal capture condition (consistent variant; docs/formulation.md)
     terminal_capture_weight = 1e5
     terminal_capture_steps = 100  # N of the N-step capture bound
+    terminal_capture_stages = 1   # the term on the last K stages
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -106,6 +107,8 @@ KEYS = {
     "terminal_capture": Bool(False, "penalise the horizon's last end-of-step DCM offset outside the capture bound "
                                     "(consistent variant)"),
     "terminal_capture_weight": Float(1e5, "weight of the terminal capture condition", "1/m^2", lo=1e-8, hi=1e8),
+    "terminal_capture_stages": Int(1, "the capture term on the last K stages (1: the terminal condition)", "",
+                                   lo=1, hi=64),
     "terminal_capture_steps": Int(100, "later steps counted in the capture bound (N-step capture region)", "",
                                   lo=0, hi=100),
 }
@@ -187,6 +190,8 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     p.terminal_capture = bool(params.get("terminal_capture", False))
     if params.get("terminal_capture_weight") is not None:
         p.terminal_capture_weight = float(params["terminal_capture_weight"])
+    if params.get("terminal_capture_stages") is not None:
+        p.terminal_capture_stages = int(params["terminal_capture_stages"])
     if params.get("terminal_capture_steps") is not None:
         p.terminal_capture_steps = int(params["terminal_capture_steps"])
     return p
@@ -213,7 +218,7 @@ def describe(p: Any) -> Dict[str, Any]:
                    "step_time_change_max": lim.step_time_change_max, "foot_speed_max": vec(lim.foot_speed_max)},
         "disabled": [s for s, flag in DISABLE_FLAGS.items() if getattr(p, flag)],
         "terminal_capture": p.terminal_capture, "terminal_capture_weight": p.terminal_capture_weight,
-        "terminal_capture_steps": p.terminal_capture_steps,
+        "terminal_capture_steps": p.terminal_capture_steps, "terminal_capture_stages": p.terminal_capture_stages,
     }
 
 
