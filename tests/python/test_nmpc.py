@@ -42,6 +42,21 @@ def test_explicit_overrides_and_sub_tables():
     assert p.limits.step_time_change_min == -0.1
 
 
+def test_terminal_capture_keys_reach_the_parameters_and_are_off_by_default():
+    p = _params({"controller": {"type": "nmpc"}})
+    assert (p.terminal_capture, p.terminal_capture_weight, p.terminal_capture_steps, p.terminal_capture_stages) == \
+        (False, 1e5, 100, 1)
+    p = _params({"controller": {"type": "nmpc", "terminal_capture": True, "terminal_capture_weight": 1e6,
+                                "terminal_capture_steps": 2, "terminal_capture_stages": 4}})
+    assert (p.terminal_capture, p.terminal_capture_weight, p.terminal_capture_steps, p.terminal_capture_stages) == \
+        (True, 1e6, 2, 4)
+    assert config.describe(p)["terminal_capture"] is True
+    # the C++ validation names the field too (parameters set directly)
+    q = _core.NmpcParameters()
+    q.terminal_capture_stages = 65
+    assert q.validate() == "controller.terminal_capture_stages: must be in [1, 64], got 65"
+
+
 @pytest.mark.parametrize("raw, message", [
     ({"variant": "paper"}, "controller.variant: must be one of \"consistent\", \"reference\", got 'paper'"),
     ({"disable": ["hips"]}, "controller.disable[0]: must be one of \"ankle\", \"hip\", \"step-position\", "
@@ -55,6 +70,10 @@ def test_explicit_overrides_and_sub_tables():
     ({"limits": {"hip_accel_max": [1.0, 2000.0]}}, "controller.limits.hip_accel_max: must be [roll, pitch] in "
                                                    "rad/s^2, each in [0, 1000]"),
     ({"sqp_tolerance": 0.0}, "controller.sqp_tolerance: must be in [1e-12, 10], got 0.0"),
+    ({"terminal_capture": 1}, "controller.terminal_capture: must be true or false, got integer 1"),
+    ({"terminal_capture_weight": 0.0}, "controller.terminal_capture_weight: must be in [1e-08, 1e8]"),
+    ({"terminal_capture_steps": 101}, "controller.terminal_capture_steps: must be in [0, 100], got 101"),
+    ({"terminal_capture_stages": 0}, "controller.terminal_capture_stages: must be in [1, 64], got 0"),
 ])
 def test_bad_controller_values_name_the_key(raw, message):
     with pytest.raises(ScenarioError) as info:
