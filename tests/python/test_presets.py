@@ -29,7 +29,8 @@ def _nmpc(preset, **extra):
 
 def test_every_table_i_row_is_a_packaged_file():
     assert presets.names()[:len(TABLE_I)] == tuple(TABLE_I)
-    assert presets.names()[len(TABLE_I):] == ("flat-foot-tuned",)  # not a Table I row (docs/gap.md)
+    # not Table I rows (docs/gap.md)
+    assert presets.names()[len(TABLE_I):] == ("flat-foot-capture", "flat-foot-tuned")
     for name in TABLE_I:  # the tests import the installed package, so this checks the wheel
         assert os.path.isfile(presets.path(name)), presets.path(name)
         assert config.load_preset(name).description
@@ -181,6 +182,14 @@ def test_fig5_presets_select_their_strategy(preset_walks):
     assert step["fig5-step-position"] > 0.2 > 0.05 > step["fig5-ankle"]
     assert timing["fig5-step-timing"] > 0.1 > 0.02 > timing["fig5-ankle"]
     assert hip["experiment"] == 0.0  # hip bounds 0 on the robot
+
+
+def test_the_capture_preset_is_the_tuned_weights_with_the_terminal_capture_condition():
+    tuned, capture = _nmpc("flat-foot-tuned").controller, _nmpc("flat-foot-capture").controller
+    assert capture["weights"] == tuned["weights"] and capture["limits"] == tuned["limits"]
+    assert _nmpc("flat-foot-capture").robot == _nmpc("flat-foot").robot  # same robot: the same ceiling
+    assert (capture["terminal_capture"], capture["terminal_capture_stages"]) == (True, 15)
+    assert (tuned["terminal_capture"], _nmpc("flat-foot").controller["terminal_capture"]) == (False, False)
 
 
 def test_the_tuned_preset_changes_only_two_weights_of_flat_foot():
