@@ -828,9 +828,8 @@ namespace {
 // The real-time-iteration split: prepare() with the previous tick's DCM error (the new one is
 // not measured yet), then feedback() with the measured one, gives compute()'s commands over a
 // recorded pushed walk, for every backend; neither half allocates (riccati, active-set).
-TEST(NmpcPrepareFeedback, EqualsComputeOnRecordedPushedWalkWithoutAllocating) {
-  const NmpcParameters p = consistent();
-  RecordedWalk walk(kRobot, GaitParameters{}, {test::push(470.0, 0.0, 2)}, p);
+void expect_split_equals_compute(const NmpcParameters& p, const PushParameters& push) {
+  RecordedWalk walk(kRobot, GaitParameters{}, {push}, p);
   ASSERT_TRUE(walk.run().recovered());
   const std::vector<ControllerInput> inputs = test::replay_inputs(walk.recorder.records());
   const size_t n = inputs.size();
@@ -871,6 +870,19 @@ TEST(NmpcPrepareFeedback, EqualsComputeOnRecordedPushedWalkWithoutAllocating) {
     EXPECT_EQ(differing_status, 0) << name;
     if (backend != QpBackend::kProxQp) EXPECT_EQ(allocations, 0) << name;
   }
+}
+
+TEST(NmpcPrepareFeedback, EqualsComputeOnRecordedPushedWalkWithoutAllocating) {
+  expect_split_equals_compute(consistent(), test::push(470.0, 0.0, 2));
+}
+
+// The terminal capture term on every stage: stage 0's term depends on the measured error (its
+// relation is linearised at xi_0) and is refilled in the feedback phase.
+TEST(NmpcPrepareFeedback, EqualsComputeWithTheTerminalCaptureTermOnEveryStage) {
+  NmpcParameters p = consistent();
+  p.terminal_capture = true;
+  p.terminal_capture_stages = p.horizon;
+  expect_split_equals_compute(p, test::push(0.0, 400.0, 2));
 }
 
 TEST(NmpcPrepareFeedback, FeedbackWithoutPrepareOrWithABadMeasurementIsInvalidInput) {

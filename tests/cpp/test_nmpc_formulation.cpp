@@ -766,6 +766,13 @@ TEST(NmpcFormulation, StepChangeBoxIsInTheLandingFootsAxes) {
   pb.in.swing_yaw = 0.0;
   f.set_input(pb.in);
   for (int i = 0; i < 15; ++i) EXPECT_FALSE(f.step_rotated(i));
+  // the ablation step_box_in_stance_axes keeps the stance axes whatever the landing heading
+  NmpcParameters q = p;
+  q.step_box_in_stance_axes = true;
+  NmpcFormulation g(q);
+  pb.in.swing_yaw = phi;
+  g.set_input(pb.in);
+  for (int i = 0; i < 15; ++i) EXPECT_FALSE(g.step_rotated(i));
 }
 
 }  // namespace

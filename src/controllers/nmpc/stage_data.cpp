@@ -60,7 +60,7 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     ub_.segment<2>(o + kZmpX) = zhi;
     // eqs. (9), (11), (12): step range and foot speed around delta_u_prev, in the landing foot's axes
     // for the stages of the current phase (consistent variant): delta u = R(swing_yaw) delta u'
-    const double phi = (consistent && current) ? in.swing_yaw : 0.0;
+    const double phi = (consistent && current && !p_.step_box_in_stance_axes) ? in.swing_yaw : 0.0;
     step_axes_[static_cast<size_t>(i)] = phi == 0.0 ? Vec2(1.0, 0.0) : Vec2(std::cos(phi), std::sin(phi));
     Vec2 ulo = -L.step_position_change_max, uhi = L.step_position_change_max;
     bool adjustable = !p_.disable_step_position;

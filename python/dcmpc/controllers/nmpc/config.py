@@ -14,6 +14,7 @@
     terminal_capture_weight = 1e5
     terminal_capture_steps = 100  # N of the N-step capture bound
     terminal_capture_stages = 1   # the term on the last K stages
+    step_box_in_stance_axes = false  # ablation: the delta u box in the stance foot's axes
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -107,6 +108,8 @@ KEYS = {
     "terminal_capture": Bool(False, "penalise the horizon's last end-of-step DCM offset outside the capture bound "
                                     "(consistent variant)"),
     "terminal_capture_weight": Float(1e5, "weight of the terminal capture condition", "1/m^2", lo=1e-8, hi=1e8),
+    "step_box_in_stance_axes": Bool(False, "ablation: the step-change box in the stance foot's axes, not the "
+                                           "landing foot's (docs/formulation.md)"),
     "terminal_capture_stages": Int(1, "the capture term on the last K stages (1: the terminal condition)", "",
                                    lo=1, hi=64),
     "terminal_capture_steps": Int(100, "later steps counted in the capture bound (N-step capture region)", "",
@@ -190,6 +193,7 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     p.terminal_capture = bool(params.get("terminal_capture", False))
     if params.get("terminal_capture_weight") is not None:
         p.terminal_capture_weight = float(params["terminal_capture_weight"])
+    p.step_box_in_stance_axes = bool(params.get("step_box_in_stance_axes", False))
     if params.get("terminal_capture_stages") is not None:
         p.terminal_capture_stages = int(params["terminal_capture_stages"])
     if params.get("terminal_capture_steps") is not None:
@@ -219,6 +223,7 @@ def describe(p: Any) -> Dict[str, Any]:
         "disabled": [s for s, flag in DISABLE_FLAGS.items() if getattr(p, flag)],
         "terminal_capture": p.terminal_capture, "terminal_capture_weight": p.terminal_capture_weight,
         "terminal_capture_steps": p.terminal_capture_steps, "terminal_capture_stages": p.terminal_capture_stages,
+        "step_box_in_stance_axes": p.step_box_in_stance_axes,
     }
 
 
