@@ -27,7 +27,8 @@
 //   input's axes), delta u = R(phi) delta u', so that their box (eqs. (9), (11), (12)) is the landing
 //   foot's; the relation above reads (R(phi) delta u')_a. Later phases and phi = 0: R = I.
 // Terminal capture condition (NmpcParameters::terminal_capture, consistent variant): the cost gets
-//   W_cap dist(delta_b_{H-1,a}, [-b_cap,a, b_cap,a])^2 per axis (docs/formulation.md §8), written in each
+//   W_cap dist(delta_b_{i,a}, [-b_cap,a, b_cap,a])^2 per axis for the last K = terminal_capture_stages
+//   stages i (K = 1: delta_b_{H-1} only; docs/formulation.md §8), written in each
 //   sub-QP as W_cap (delta_b_{H-1,a} - s_a)^2 with s_a = +-b_cap,a when delta_b_{H-1,a}(v) lies beyond
 //   that side at the linearisation point v, and no term when it lies inside (a Gauss-Newton model of
 //   the squared distance; terminal_target()).
