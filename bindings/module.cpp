@@ -91,6 +91,8 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
   d["zmp_offset_max"] = Eigen::Vector2d(in.zmp_offset_max);
   d["torso_angle"] = Eigen::Vector2d(in.torso_angle);
   d["torso_velocity"] = Eigen::Vector2d(in.torso_velocity);
+  d["torso_accel_min"] = Eigen::Vector2d(in.torso_accel_min);
+  d["torso_accel_max"] = Eigen::Vector2d(in.torso_accel_max);
   d["hip_accel_min"] = Eigen::Vector2d(in.hip_accel_min);
   d["hip_accel_max"] = Eigen::Vector2d(in.hip_accel_max);
   d["previous_step_position_change"] = Eigen::Vector2d(in.previous_step_position_change);
@@ -149,7 +151,7 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
     const std::string k = nb::cast<std::string>(item.first);
     static const char* known[] = {"time", "phase", "phase_count", "double_support", "step_adjustable", "time_in_phase",
                                   "step_duration_ref", "dcm_error", "dcm", "dcm_ref", "support_foot", "next_foothold",
-                                  "zmp_offset_min", "zmp_offset_max", "torso_angle", "torso_velocity", "hip_accel_min",
+                                  "zmp_offset_min", "zmp_offset_max", "torso_angle", "torso_velocity", "torso_accel_min", "torso_accel_max", "hip_accel_min",
                                   "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "control_period",
                                   "horizon_stage_time", "horizon_dcm", "horizon_foothold", "horizon_phase",
                                   "horizon_time_in_phase", "horizon_step_duration"};
@@ -173,6 +175,8 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
   in.zmp_offset_max = get<Eigen::Vector2d>(d, "zmp_offset_max", in.zmp_offset_max);
   in.torso_angle = get<Eigen::Vector2d>(d, "torso_angle", in.torso_angle);
   in.torso_velocity = get<Eigen::Vector2d>(d, "torso_velocity", in.torso_velocity);
+  in.torso_accel_min = get<Eigen::Vector2d>(d, "torso_accel_min", in.torso_accel_min);
+  in.torso_accel_max = get<Eigen::Vector2d>(d, "torso_accel_max", in.torso_accel_max);
   in.hip_accel_min = get<Eigen::Vector2d>(d, "hip_accel_min", in.hip_accel_min);
   in.hip_accel_max = get<Eigen::Vector2d>(d, "hip_accel_max", in.hip_accel_max);
   in.previous_step_position_change = get<Eigen::Vector2d>(d, "previous_step_position_change", in.previous_step_position_change);
@@ -394,6 +398,7 @@ NB_MODULE(_core, m) {
       .def_rw("max_qp_iterations", &NmpcParameters::max_qp_iterations)
       .def_rw("qp_tolerance", &NmpcParameters::qp_tolerance)
       .def_rw("warm_start", &NmpcParameters::warm_start)
+      .def_rw("time_budget", &NmpcParameters::time_budget)
       .def_rw("omega", &NmpcParameters::omega)
       .def_rw("cmp_per_hip_accel", &NmpcParameters::cmp_per_hip_accel)
       .def_rw("return_kp", &NmpcParameters::return_kp)

@@ -1,7 +1,8 @@
 // libFuzzer harness for the controllers' real-time entry (Controller::compute): bytes -> a
 // sequence of 1..4 ControllerInputs (fields of a plausible single-support state, each kept,
 // replaced by raw bytes, scaled, or set to a special value: NaN, +-inf, 0, huge, tiny) with a
-// horizon reference -> NmpcController (consistent/riccati, consistent/proxqp, reference/riccati),
+// horizon reference -> NmpcController (consistent/riccati, consistent/proxqp, reference/riccati,
+// consistent/riccati with a 1 ns time budget),
 // BaselineController, AnkleController. Every output must be finite, carry a valid status and
 // stay inside the controller's limits (the contract in docs/input-contract.md); a violation
 // aborts with a message (libFuzzer records the input).
@@ -94,8 +95,8 @@ void base_input(ControllerInput& in, HorizonReference& h, double ts) {
   in.zmp_offset_max = Vec2(0.09, 0.065);
   in.torso_angle = Vec2(0.01, -0.02);
   in.torso_velocity = Vec2(0.1, -0.2);
-  in.hip_accel_min = Vec2(-17.4, -17.4);
-  in.hip_accel_max = Vec2(17.4, 17.4);
+  in.torso_accel_min = Vec2(-17.4, -17.4);
+  in.torso_accel_max = Vec2(17.4, 17.4);
   in.control_period = 0.001;
   h = HorizonReference{};
   h.length = kH;
@@ -135,6 +136,8 @@ void mutate_input(Bytes& b, ControllerInput& in, HorizonReference& h) {
   mutate2(b, in.zmp_offset_max);
   mutate2(b, in.torso_angle);
   mutate2(b, in.torso_velocity);
+  mutate2(b, in.torso_accel_min);
+  mutate2(b, in.torso_accel_max);
   mutate2(b, in.hip_accel_min);
   mutate2(b, in.hip_accel_max);
   mutate2(b, in.previous_step_position_change);
@@ -165,11 +168,11 @@ void mutate_input(Bytes& b, ControllerInput& in, HorizonReference& h) {
 bool finite2(const Vec2& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
 
 void check(const char* who, const ControllerInput& in, const ControllerOutput& o, Status returned, const NmpcLimits* L,
-           bool hip_relative = false) {
+           const Controller* hip_relative = nullptr) {
   const double tol = 1e-9;
   if (returned != o.status) fail(who, "returned status differs from out.status", o);
   const int st = static_cast<int>(o.status);
-  if (st < 0 || st > 3) fail(who, "invalid status", o);
+  if (st < 0 || st >= kStatusCount) fail(who, "invalid status", o);
   if (!finite2(o.zmp_offset) || !finite2(o.hip_acceleration) || !finite2(o.step_position_change) ||
       !std::isfinite(o.step_time_change) || !finite2(o.dcm_offset_change))
     fail(who, "non-finite command", o);
@@ -198,10 +201,12 @@ void check(const char* who, const ControllerInput& in, const ControllerOutput& o
     if (!hip_relative && (o.hip_acceleration.cwiseAbs().array() > L->hip_accel_max.array() + tol).any())
       fail(who, "hip_acceleration beyond limit", o);
   }
-  if (hip_relative && input_is_valid(in) &&
-      ((o.hip_acceleration.array() < in.hip_accel_min.array() - tol).any() ||
-       (o.hip_acceleration.array() > in.hip_accel_max.array() + tol).any()))
-    fail(who, "hip_acceleration outside the input's interval", o);
+  if (hip_relative && input_is_valid(in)) {
+    Vec2 hlo, hhi;  // the torso's interval minus the controller's return PD
+    hip_relative->hip_interval(in, hlo, hhi);
+    if ((o.hip_acceleration.array() < hlo.array() - tol).any() || (o.hip_acceleration.array() > hhi.array() + tol).any())
+      fail(who, "hip_acceleration outside the input's interval", o);
+  }
   if (input_is_valid(in) && L == nullptr) {  // ankle: inside the support region it was given
     if ((o.zmp_offset.array() < in.zmp_offset_min.array() - tol).any() ||
         (o.zmp_offset.array() > in.zmp_offset_max.array() + tol).any())
@@ -209,11 +214,19 @@ void check(const char* who, const ControllerInput& in, const ControllerOutput& o
   }
 }
 
+// a wall-clock budget smaller than one QP: time_budget_exceeded with the first feasible iterate
+NmpcParameters budget_1ns() {
+  NmpcParameters p;
+  p.time_budget = 1e-9;
+  return p;
+}
+
 struct Controllers {
   NmpcParameters consistent{};
   NmpcParameters reference = NmpcParameters::reference_defaults();
   BaselineParameters baseline{};
-  std::unique_ptr<NmpcController> riccati, proxqp, ref;
+  NmpcParameters budgeted = budget_1ns();
+  std::unique_ptr<NmpcController> riccati, proxqp, ref, budget;
   std::unique_ptr<BaselineController> base;
   std::unique_ptr<AnkleController> ankle;
   Controllers() {
@@ -221,6 +234,7 @@ struct Controllers {
     riccati = std::make_unique<NmpcController>(consistent, QpBackend::kRiccati);
     proxqp = std::make_unique<NmpcController>(consistent, QpBackend::kProxQp);
     ref = std::make_unique<NmpcController>(reference, QpBackend::kRiccati);
+    budget = std::make_unique<NmpcController>(budgeted, QpBackend::kRiccati);
     base = std::make_unique<BaselineController>(baseline);
     ankle = std::make_unique<AnkleController>(AnkleParameters{});
   }
@@ -237,6 +251,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   c.riccati->reset();
   c.proxqp->reset();
   c.ref->reset();
+  c.budget->reset();
   c.base->reset();
   ControllerInput in;
   HorizonReference h;
@@ -252,8 +267,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     s = c.ref->compute(in, o);
     check("nmpc/reference", in, o, s, &c.reference.limits);
+    s = c.budget->compute(in, o);
+    check("nmpc/budget", in, o, s, &c.budgeted.limits);
     s = c.base->compute(in, o);
-    check("baseline", in, o, s, &c.baseline.limits, true);
+    check("baseline", in, o, s, &c.baseline.limits, c.base.get());
     s = c.ankle->compute(in, o);
     check("ankle", in, o, s, nullptr);
     if (b.empty()) break;

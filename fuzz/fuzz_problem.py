@@ -68,7 +68,7 @@ def TestOneInput(data: bytes):
         if not message.startswith("problem") or "\n" in message:
             raise AssertionError(f"ScenarioError must be one line naming a problem key, got {message!r}")
         return
-    if sol.status not in ("ok", "iteration_cap", "qp_failure", "invalid_input"):
+    if sol.status not in ("ok", "iteration_cap", "qp_failure", "invalid_input", "time_budget_exceeded"):
         raise AssertionError(f"unknown status {sol.status!r}")
     command = np.concatenate([sol.zmp_offset, sol.hip_acceleration, sol.step_position_change, sol.dcm_offset_change])
     if not np.all(np.isfinite(command)) or not math.isfinite(sol.step_time_change):

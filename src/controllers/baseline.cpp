@@ -95,8 +95,10 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
   // hip_ret and the total-acceleration interval (the loop adds the return PD to our command)
   const Vec2 ret = -p_.return_kp * in.torso_angle - p_.return_kd * in.torso_velocity;
-  const Vec2 hip_lo = (in.hip_accel_min + ret).cwiseMax(-L.hip_accel_max);
-  const Vec2 hip_hi = (in.hip_accel_max + ret).cwiseMin(L.hip_accel_max).cwiseMax(hip_lo);
+  Vec2 cmd_lo, cmd_hi;  // this tick's hip command interval (the torso's interval minus ret)
+  hip_command_interval(in, p_.return_kp, p_.return_kd, cmd_lo, cmd_hi);
+  const Vec2 hip_lo = (cmd_lo + ret).cwiseMax(-L.hip_accel_max);
+  const Vec2 hip_hi = (cmd_hi + ret).cwiseMin(L.hip_accel_max).cwiseMax(hip_lo);
   // db_a = f_a + gt_a tau + gh_a hip_a - du_a  (affine), from the relation above
   double f[2], gt[2], gh[2];
   for (int ax = 0; ax < 2; ++ax) {
@@ -173,7 +175,7 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   const double T = std::log(std::clamp(y[kTau], tlo, thi)) / w;
   out.step_time_change = last ? 0.0 : T - T_ref;
   const Vec2 hip_total(y[kRoll], y[kPitch]);
-  out.hip_acceleration = (hip_total - ret).cwiseMax(in.hip_accel_min).cwiseMin(in.hip_accel_max);
+  out.hip_acceleration = (hip_total - ret).cwiseMax(cmd_lo).cwiseMin(cmd_hi);
   for (int ax = 0; ax < 2; ++ax) {
     const int u = ax == 0 ? kUx : kUy, h = hip_idx[ax];
     out.dcm_offset_change[ax] = f[ax] + gt[ax] * y[kTau] + gh[ax] * y[h] - y[u];
@@ -186,6 +188,10 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   out.step_time_factor = y[kTau];
   out.status = qs == QpStatus::kSolved ? Status::kOk : Status::kIterationCap;
   return out.status;
+}
+
+void BaselineController::hip_interval(const ControllerInput& in, Vec2& lo, Vec2& hi) const noexcept {
+  hip_command_interval(in, p_.return_kp, p_.return_kd, lo, hi);
 }
 
 }  // namespace dcmpc

@@ -12,6 +12,7 @@ const char* to_string(Status s) {
     case Status::kIterationCap: return "iteration_cap";
     case Status::kQpFailure: return "qp_failure";
     case Status::kInvalidInput: return "invalid_input";
+    case Status::kTimeBudgetExceeded: return "time_budget_exceeded";
   }
   return "unknown";
 }
@@ -74,6 +75,8 @@ constexpr const char* kZmpMin[2] = DCMPC_XY("zmp_offset_min");
 constexpr const char* kZmpMax[2] = DCMPC_XY("zmp_offset_max");
 constexpr const char* kTorsoAngle[2] = DCMPC_RP("torso_angle");
 constexpr const char* kTorsoVelocity[2] = DCMPC_RP("torso_velocity");
+constexpr const char* kTorsoAccelMin[2] = DCMPC_RP("torso_accel_min");
+constexpr const char* kTorsoAccelMax[2] = DCMPC_RP("torso_accel_max");
 constexpr const char* kHipMin[2] = DCMPC_RP("hip_accel_min");
 constexpr const char* kHipMax[2] = DCMPC_RP("hip_accel_max");
 constexpr const char* kPrevStep[2] = DCMPC_XY("previous_step_position_change");
@@ -115,6 +118,9 @@ InputCheck validate(const ControllerInput& in) noexcept {
   if (fail(ordered(kZmpMin, kZmpMax, "m", in.zmp_offset_min, in.zmp_offset_max))) return c;
   if (fail(range2(kTorsoAngle, "rad", in.torso_angle, r::kMaxAngle))) return c;
   if (fail(range2(kTorsoVelocity, "rad/s", in.torso_velocity, r::kMaxRate))) return c;
+  if (fail(range2(kTorsoAccelMin, "rad/s^2", in.torso_accel_min, r::kMaxAccel))) return c;
+  if (fail(range2(kTorsoAccelMax, "rad/s^2", in.torso_accel_max, r::kMaxAccel))) return c;
+  if (fail(ordered(kTorsoAccelMin, kTorsoAccelMax, "rad/s^2", in.torso_accel_min, in.torso_accel_max))) return c;
   if (fail(range2(kHipMin, "rad/s^2", in.hip_accel_min, r::kMaxAccel))) return c;
   if (fail(range2(kHipMax, "rad/s^2", in.hip_accel_max, r::kMaxAccel))) return c;
   if (fail(ordered(kHipMin, kHipMax, "rad/s^2", in.hip_accel_min, in.hip_accel_max))) return c;
@@ -140,6 +146,27 @@ InputCheck validate(const ControllerInput& in) noexcept {
 bool input_is_valid(const ControllerInput& in) noexcept { return validate(in).ok(); }
 
 InputCheck Controller::validate_input(const ControllerInput& in) const noexcept { return dcmpc::validate(in); }
+
+void Controller::hip_interval(const ControllerInput& in, Vec2& lo, Vec2& hi) const noexcept {
+  hip_command_interval(in, 0.0, 0.0, lo, hi);
+}
+
+void hip_command_interval(const ControllerInput& in, double return_kp, double return_kd, Vec2& lo, Vec2& hi) noexcept {
+  for (int a = 0; a < 2; ++a) {
+    // the same operations as the loop's return PD (walker.cpp), so that a loop which used to pass
+    // "limits minus PD" in hip_accel_min/max gets bit-identical bounds
+    const double pd = -return_kp * in.torso_angle[a] - return_kd * in.torso_velocity[a];
+    const double tlo = in.torso_accel_min[a] - pd, thi = in.torso_accel_max[a] - pd;
+    const double l = std::max(tlo, in.hip_accel_min[a]), h = std::min(thi, in.hip_accel_max[a]);
+    if (l <= h) {
+      lo[a] = l;
+      hi[a] = h;
+    } else {  // no overlap (or NaN): the robot's limit
+      lo[a] = tlo;
+      hi[a] = thi;
+    }
+  }
+}
 
 int InputCheck::format(char* buf, std::size_t size) const noexcept {
   char name[96];

@@ -14,7 +14,7 @@ bool in_window(double t, double start, double duration) { return t >= start && t
 bool finite2(const Vec2& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
 
 // The safe command for this tick from a previous command: projected onto the input's intervals.
-ControllerOutput safe_command(const ControllerInput& in, const ControllerOutput* previous) {
+ControllerOutput safe_command(const ControllerInput& in, const Controller& inner, const ControllerOutput* previous) {
   ControllerOutput c;
   if (previous && finite2(previous->zmp_offset) && finite2(previous->hip_acceleration)) {
     c.zmp_offset = previous->zmp_offset;
@@ -22,8 +22,12 @@ ControllerOutput safe_command(const ControllerInput& in, const ControllerOutput*
   }
   if (finite2(in.zmp_offset_min) && finite2(in.zmp_offset_max))
     c.zmp_offset = c.zmp_offset.cwiseMax(in.zmp_offset_min).cwiseMin(in.zmp_offset_max);
-  if (finite2(in.hip_accel_min) && finite2(in.hip_accel_max))
-    c.hip_acceleration = c.hip_acceleration.cwiseMax(in.hip_accel_min).cwiseMin(in.hip_accel_max);
+  if (finite2(in.torso_accel_min) && finite2(in.torso_accel_max) && finite2(in.hip_accel_min) &&
+      finite2(in.hip_accel_max) && finite2(in.torso_angle) && finite2(in.torso_velocity)) {
+    Vec2 lo, hi;  // the inner controller's hip command interval
+    inner.hip_interval(in, lo, hi);
+    c.hip_acceleration = c.hip_acceleration.cwiseMax(lo).cwiseMin(hi);
+  }
   if (!finite2(c.zmp_offset)) c.zmp_offset.setZero();
   if (!finite2(c.hip_acceleration)) c.hip_acceleration.setZero();
   // stepping: keep what is applied (the loop ignores delta u when the step is not adjustable)
@@ -33,18 +37,20 @@ ControllerOutput safe_command(const ControllerInput& in, const ControllerOutput*
   return c;
 }
 
-bool command_is_safe(const ControllerInput& in, const ControllerOutput& o) {
+bool command_is_safe(const ControllerInput& in, const Controller& inner, const ControllerOutput& o) {
   const double tol = 1e-9;
   if (!finite2(o.zmp_offset) || !finite2(o.hip_acceleration) || !finite2(o.step_position_change) ||
       !std::isfinite(o.step_time_change) || !finite2(o.dcm_offset_change))
     return false;
   const int st = static_cast<int>(o.status);
-  if (st < 0 || st > 3) return false;
+  if (st < 0 || st >= kStatusCount) return false;
   if (!input_is_valid(in)) return true;  // no intervals to check against: finite is all we can ask
+  Vec2 lo, hi;  // the inner controller's hip command interval
+  inner.hip_interval(in, lo, hi);
   return (o.zmp_offset.array() >= in.zmp_offset_min.array() - tol).all() &&
          (o.zmp_offset.array() <= in.zmp_offset_max.array() + tol).all() &&
-         (o.hip_acceleration.array() >= in.hip_accel_min.array() - tol).all() &&
-         (o.hip_acceleration.array() <= in.hip_accel_max.array() + tol).all();
+         (o.hip_acceleration.array() >= lo.array() - tol).all() &&
+         (o.hip_acceleration.array() <= hi.array() + tol).all();
 }
 
 void window_check(std::ostringstream& m, const char* name, double start, double duration) {
@@ -169,15 +175,15 @@ Status FaultInjectingController::compute(const ControllerInput& in, ControllerOu
   if (solver_window && s_.solver == InjectedSolverFault::kOverrun) {
     ++stats_.overruns;
     const int sqp = out.sqp_iterations, qpi = out.qp_iterations;
-    out = safe_command(in, have_held_ ? &held_ : nullptr);
+    out = safe_command(in, inner_, have_held_ ? &held_ : nullptr);
     out.sqp_iterations = sqp;
     out.qp_iterations = qpi;
     out.status = Status::kIterationCap;
   }
   // 4. monitor (against the true intervals: only the DCM measurement was corrupted)
-  if (!command_is_safe(in, out)) {
+  if (!command_is_safe(in, inner_, out)) {
     ++stats_.unsafe_commands;
-    out = safe_command(in, have_held_ ? &held_ : nullptr);
+    out = safe_command(in, inner_, have_held_ ? &held_ : nullptr);
     out.status = Status::kInvalidInput;
   }
   held_ = out;

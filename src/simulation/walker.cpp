@@ -250,16 +250,13 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
     support_region(yaw, in.zmp_offset_min, in.zmp_offset_max);
     in.torso_angle = torso_angle;
     in.torso_velocity = torso_velocity;
-    // hip command interval this tick: the torso clamp minus the return PD the loop adds
+    // the robot's torso interval this tick (the controller subtracts the return PD itself)
     for (int a = 0; a < 2; ++a) {
       const AccelInterval iv = torso_accel_interval(in.torso_angle[a], in.torso_velocity[a], robot_.torso.angle_min[a],
                                                     robot_.torso.angle_max[a], robot_.torso.velocity_max[a],
                                                     robot_.torso.accel_max[a], tick);
-      const double pd = settings_.torso_return_pd
-                            ? -robot_.torso.return_kp * in.torso_angle[a] - robot_.torso.return_kd * in.torso_velocity[a]
-                            : 0.0;
-      in.hip_accel_min[a] = iv.lo - pd;
-      in.hip_accel_max[a] = iv.hi - pd;
+      in.torso_accel_min[a] = iv.lo;
+      in.torso_accel_max[a] = iv.hi;
     }
     in.previous_step_position_change = previous_step_change_;
     in.previous_step_time_change = previous_step_time_change_;

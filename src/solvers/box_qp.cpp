@@ -71,6 +71,10 @@ QpStatus BoxQpSolver::solve(const DenseQp& qp, QpSolution& s, const QpSettings& 
   const double tol = 1e-12;
   QpStatus status = QpStatus::kIterationCap;
   for (int it = 0; it < settings.max_iterations; ++it) {
+    if (it > 0 && settings.deadline && settings.deadline->passed()) {  // x_ is feasible after every iteration
+      status = QpStatus::kTimeLimit;
+      break;
+    }
     s.iterations = it + 1;
     if (!solve_free_subproblem(qp)) {
       status = QpStatus::kFailed;
@@ -123,9 +127,9 @@ QpStatus BoxQpSolver::solve(const DenseQp& qp, QpSolution& s, const QpSettings& 
     }
     state_[static_cast<size_t>(release)] = 0;
   }
-  if (status == QpStatus::kSolved || status == QpStatus::kIterationCap) {
+  if (status == QpStatus::kSolved || status == QpStatus::kIterationCap || status == QpStatus::kTimeLimit) {
     // multipliers of the bounds: z_box = -gradient on active bounds (lower: <= 0, upper: >= 0)
-    if (status == QpStatus::kIterationCap) {
+    if (status != QpStatus::kSolved) {
       grad_.noalias() = qp.H * x_;
       grad_ += qp.g;
     }

@@ -10,6 +10,7 @@ const char* to_string(QpStatus s) {
     case QpStatus::kIterationCap: return "iteration_cap";
     case QpStatus::kInfeasible: return "infeasible";
     case QpStatus::kFailed: return "failed";
+    case QpStatus::kTimeLimit: return "time_limit";
   }
   return "unknown";
 }

@@ -18,6 +18,7 @@
 //   dJ/du_i = R_i u_i + S_i x_i + r_i + B_i' lambda_{i+1}.
 // The working set is warm-started from the previous solve. Fixed-size storage, no allocation.
 // docs/solver.md has the details and the cost.
+#include "dcmpc/solvers/qp.hpp"
 #include "dcmpc/solvers/stagewise_qp.hpp"
 
 #include <Eigen/Core>
@@ -37,7 +38,11 @@ class RiccatiBoxQpSolver {
   using VecU = Eigen::Matrix<double, NU, 1>;
 
   /// Solves `qp`; u/x hold the solution afterwards. warm_start reuses the previous working set.
-  StagewiseStatus solve(const Problem& qp, int max_iterations, bool warm_start) noexcept;
+  /// With a deadline (qp.hpp), its clock is read once per active-set iteration after the first;
+  /// once it has passed the solve stops with kTimeLimit and u/x hold the last iterate, which
+  /// is feasible (every iterate of the primal active set keeps the bounds).
+  StagewiseStatus solve(const Problem& qp, int max_iterations, bool warm_start,
+                        const Deadline* deadline = nullptr) noexcept;
   /// The two halves of solve() (real-time iteration split; solve() = prepare + solve_prepared,
   /// the same operations in the same order): prepare() starts the working set and runs the first
   /// iteration's backward Riccati recursion over stages H-1 .. 1, which depend neither on qp.x0
@@ -45,7 +50,7 @@ class RiccatiBoxQpSolver {
   /// the rest of the active-set iterations. Between the two only qp.x0 and qp.stage[0]'s costs
   /// (Q, S, R, q, r; not its bounds or dynamics) may change. Never allocate.
   StagewiseStatus prepare(const Problem& qp, bool warm_start) noexcept;
-  StagewiseStatus solve_prepared(const Problem& qp, int max_iterations) noexcept;
+  StagewiseStatus solve_prepared(const Problem& qp, int max_iterations, const Deadline* deadline = nullptr) noexcept;
   void reset() noexcept { have_state_ = false; }
   /// Warm start of one stage's working set from another stage's (e.g. when stage `to` has just
   /// moved into the phase that stage `from` already belonged to).
@@ -210,9 +215,9 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept 
 
 template <int NX, int NU, int MaxStages>
 StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, int max_iterations,
-                                                              bool warm_start) noexcept {
+                                                              bool warm_start, const Deadline* deadline) noexcept {
   const StagewiseStatus s = prepare(qp, warm_start);
-  return s == StagewiseStatus::kSolved ? solve_prepared(qp, max_iterations) : s;
+  return s == StagewiseStatus::kSolved ? solve_prepared(qp, max_iterations, deadline) : s;
 }
 
 template <int NX, int NU, int MaxStages>
@@ -247,7 +252,8 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::prepare(const Problem& qp
 }
 
 template <int NX, int NU, int MaxStages>
-StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Problem& qp, int max_iterations) noexcept {
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Problem& qp, int max_iterations,
+                                                                       const Deadline* deadline) noexcept {
   const int H = qp.horizon;
   iterations_ = 0;
   const StagewiseStatus ready = prepared_;
@@ -257,6 +263,10 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
   StagewiseStatus status = StagewiseStatus::kIterationCap;
   int dirty = 0;  // last stage whose data or working set changed since the last backward recursion
   for (int it = 0; it < max_iterations; ++it) {
+    if (it > 0 && deadline && deadline->passed()) {  // u_ is feasible after every iteration
+      status = StagewiseStatus::kTimeLimit;
+      break;
+    }
     iterations_ = it + 1;
     if (!subproblem(qp, dirty)) {
       have_state_ = false;

@@ -872,3 +872,197 @@ TEST(NmpcPrepareFeedback, FeedbackWithoutPrepareOrWithABadMeasurementIsInvalidIn
 }
 
 }  // namespace
+
+namespace {
+
+// ------------------------------------------------------------------------------------------------
+// The wall-clock budget (NmpcParameters::time_budget), made deterministic with an injected clock.
+
+// A fake clock: every read advances it by `step` seconds; counts the reads.
+struct FakeClock {
+  double t = 0.0;
+  double step = 1.0;
+  long reads = 0;
+  static double read(void* self) noexcept {
+    auto* c = static_cast<FakeClock*>(self);
+    ++c->reads;
+    return c->t += c->step;
+  }
+};
+
+const char* backend_name(QpBackend b) {
+  return b == QpBackend::kRiccati ? "riccati" : b == QpBackend::kActiveSet ? "active-set" : "proxqp";
+}
+
+// Every variable of the controller's last plan inside its bounds (the states are free).
+::testing::AssertionResult plan_within_bounds(const NmpcController& c) {
+  const Eigen::VectorXd& v = c.solution();
+  const NmpcFormulation& f = c.formulation();
+  if (!v.allFinite()) return ::testing::AssertionFailure() << "non-finite plan";
+  for (Eigen::Index k = 0; k < v.size(); ++k)
+    if (v[k] < f.lower()[k] - 1e-12 || v[k] > f.upper()[k] + 1e-12)
+      return ::testing::AssertionFailure() << "plan variable " << k << " = " << v[k] << " outside [" << f.lower()[k]
+                                           << ", " << f.upper()[k] << "]";
+  return ::testing::AssertionSuccess();
+}
+
+// A budget smaller than one QP (1 ns; the fake clock advances 1 s per read): every call stops
+// after one active-set iteration of the first sub-QP with status time_budget_exceeded (unless
+// that first iterate already converged), a bounded command, a plan inside its bounds, and
+// exactly the command of a budget-less controller capped at one QP iteration and one SQP
+// iteration (the same iterate). The clock is read at most 3 times per call.
+TEST(NmpcTimeBudget, ABudgetSmallerThanOneQpGivesTheFirstFeasibleIterateAndItsStatus) {
+  std::vector<RecordedProblem> storage;
+  const std::vector<ControllerInput> inputs = recorded_problems(storage);
+  NmpcParameters p = consistent();
+  p.time_budget = 1e-9;
+  NmpcParameters capped = consistent();
+  capped.max_sqp_iterations = 1;
+  capped.max_qp_iterations = 1;
+  for (const QpBackend backend : {QpBackend::kRiccati, QpBackend::kActiveSet}) {
+    long exceeded = 0, ok = 0, max_reads = 0;
+    for (const bool warm_sequence : {false, true}) {
+      NmpcController seq_budget(p, backend), seq_capped(capped, backend);
+      FakeClock seq_clock;
+      seq_budget.set_clock(&FakeClock::read, &seq_clock);
+      for (size_t k = 0; k < inputs.size(); ++k) {
+        NmpcController fresh_budget(p, backend), fresh_capped(capped, backend);
+        FakeClock fresh_clock;
+        fresh_budget.set_clock(&FakeClock::read, &fresh_clock);
+        NmpcController& c = warm_sequence ? seq_budget : fresh_budget;
+        NmpcController& ref = warm_sequence ? seq_capped : fresh_capped;
+        FakeClock& clock = warm_sequence ? seq_clock : fresh_clock;
+        const long reads0 = clock.reads;
+        ControllerOutput o, r;
+        const Status s = c.compute(inputs[k], o);
+        ref.compute(inputs[k], r);
+        max_reads = std::max(max_reads, clock.reads - reads0);
+        EXPECT_LE(clock.reads - reads0, 3) << "problem " << k;
+        EXPECT_EQ(o.sqp_iterations, 1) << "problem " << k;
+        EXPECT_EQ(o.qp_iterations, 1) << "problem " << k;
+        if (c.last_step() < p.sqp_tolerance) {
+          ++ok;
+          EXPECT_EQ(s, Status::kOk) << "problem " << k;
+        } else {
+          ++exceeded;
+          EXPECT_EQ(s, Status::kTimeBudgetExceeded) << "problem " << k << ": " << to_string(s);
+        }
+        EXPECT_EQ(o.status, s);
+        EXPECT_TRUE(within_limits(o, p)) << "problem " << k;
+        EXPECT_TRUE(within_stage0_bounds(o, c.formulation())) << "problem " << k;
+        EXPECT_TRUE(plan_within_bounds(c)) << "problem " << k;
+        EXPECT_EQ(o.zmp_offset, r.zmp_offset) << "problem " << k;
+        EXPECT_EQ(o.hip_acceleration, r.hip_acceleration) << "problem " << k;
+        EXPECT_EQ(o.step_position_change, r.step_position_change) << "problem " << k;
+        EXPECT_EQ(o.step_time_change, r.step_time_change) << "problem " << k;
+      }
+    }
+    std::cout << "[ time budget 1 ns ] " << backend_name(backend) << ": " << 2 * inputs.size()
+              << " solves: time_budget_exceeded " << exceeded << ", ok " << ok << ", max clock reads per call "
+              << max_reads << "\n";
+    EXPECT_GT(exceeded, static_cast<long>(inputs.size()));
+  }
+}
+
+// ProxQP's QP is not interrupted: the budget stops the SQP after its first QP.
+TEST(NmpcTimeBudget, ProxQpStopsAfterItsFirstQp) {
+  std::vector<RecordedProblem> storage;
+  const std::vector<ControllerInput> inputs = recorded_problems(storage);
+  NmpcParameters p = consistent();
+  p.time_budget = 1e-9;
+  long exceeded = 0;
+  for (size_t k = 0; k < inputs.size(); k += 4) {
+    NmpcController c(p, QpBackend::kProxQp);
+    FakeClock clock;
+    c.set_clock(&FakeClock::read, &clock);
+    ControllerOutput o;
+    const Status s = c.compute(inputs[k], o);
+    EXPECT_EQ(o.sqp_iterations, 1) << "problem " << k;
+    EXPECT_LE(clock.reads, 2) << "problem " << k;
+    EXPECT_TRUE(s == Status::kTimeBudgetExceeded || s == Status::kOk) << "problem " << k << ": " << to_string(s);
+    exceeded += s == Status::kTimeBudgetExceeded;
+    EXPECT_TRUE(within_stage0_bounds(o, c.formulation())) << "problem " << k;
+    EXPECT_TRUE(within_limits(o, p)) << "problem " << k;
+  }
+  EXPECT_GT(exceeded, 0);
+}
+
+// A budget that is never spent (a clock that stands still) changes nothing: the same commands,
+// statuses and iterations as without a budget, over a recorded pushed walk, without allocating;
+// the clock is read at most 1 + SQP iterations + QP iterations times per call.
+TEST(NmpcTimeBudget, AnUnspentBudgetChangesNothingAndDoesNotAllocate) {
+  const NmpcParameters off = consistent();
+  RecordedWalk walk(kRobot, GaitParameters{}, {test::push(470.0, 0.0, 2)}, off);
+  ASSERT_TRUE(walk.run().recovered());
+  const std::vector<ControllerInput> inputs = test::replay_inputs(walk.recorder.records());
+  NmpcParameters on = off;
+  on.time_budget = 1e-3;
+  for (const QpBackend backend : {QpBackend::kRiccati, QpBackend::kActiveSet}) {
+    NmpcController a(off, backend), b(on, backend);
+    FakeClock still;
+    still.step = 0.0;
+    b.set_clock(&FakeClock::read, &still);
+    ControllerOutput oa, ob;
+    a.compute(inputs[0], oa);
+    b.compute(inputs[0], ob);  // not counted
+    long differing = 0, excess_reads = 0;
+    test::AllocationGuard guard;
+    for (size_t k = 1; k < inputs.size(); ++k) {
+      a.compute(inputs[k], oa);
+      const long reads0 = still.reads;
+      b.compute(inputs[k], ob);
+      excess_reads += still.reads - reads0 > 1 + ob.sqp_iterations + ob.qp_iterations;
+      differing += oa.status != ob.status || oa.sqp_iterations != ob.sqp_iterations ||
+                   oa.qp_iterations != ob.qp_iterations || oa.zmp_offset != ob.zmp_offset ||
+                   oa.hip_acceleration != ob.hip_acceleration || oa.step_position_change != ob.step_position_change ||
+                   oa.step_time_change != ob.step_time_change;
+    }
+    EXPECT_EQ(guard.allocations(), 0) << backend_name(backend);
+    EXPECT_EQ(differing, 0) << backend_name(backend);
+    EXPECT_EQ(excess_reads, 0) << backend_name(backend);
+    EXPECT_GT(still.reads, static_cast<long>(inputs.size())) << "the clock is read";
+  }
+}
+
+// The real steady clock with a 1 ns budget gives the same as the fake clock (the budget is
+// spent by the time of the first check); feedback() alone starts its own budget.
+TEST(NmpcTimeBudget, SteadyClockOneNanosecondAndFeedbackAlone) {
+  std::vector<RecordedProblem> storage;
+  const std::vector<ControllerInput> inputs = recorded_problems(storage);
+  NmpcParameters p = consistent();
+  p.time_budget = 1e-9;
+  long exceeded = 0;
+  for (size_t k = 0; k < inputs.size(); ++k) {
+    NmpcController real(p), fake(p), split(p);
+    FakeClock clock, clock2;
+    fake.set_clock(&FakeClock::read, &clock);
+    split.set_clock(&FakeClock::read, &clock2);
+    ControllerOutput a, b, c;
+    const Status sa = real.compute(inputs[k], a);
+    const Status sb = fake.compute(inputs[k], b);
+    ASSERT_EQ(split.prepare(inputs[k]), Status::kOk);
+    EXPECT_EQ(clock2.reads, 0) << "prepare() does not read the clock";
+    const Status sc = split.feedback(inputs[k].dcm_error, c);
+    EXPECT_EQ(sa, sb) << "problem " << k;
+    EXPECT_EQ(sc, sb) << "problem " << k;
+    EXPECT_EQ(a.zmp_offset, b.zmp_offset) << "problem " << k;
+    EXPECT_EQ(c.zmp_offset, b.zmp_offset) << "problem " << k;
+    EXPECT_EQ(c.hip_acceleration, b.hip_acceleration) << "problem " << k;
+    exceeded += sa == Status::kTimeBudgetExceeded;
+  }
+  EXPECT_GT(exceeded, 0);
+  EXPECT_STREQ(to_string(Status::kTimeBudgetExceeded), "time_budget_exceeded");
+}
+
+TEST(NmpcTimeBudget, OutOfRangeBudgetIsRejectedNamingTheField) {
+  NmpcParameters p = consistent();
+  for (const double bad : {-1e-3, 1.5, kNaN}) {
+    p.time_budget = bad;
+    EXPECT_NE(validate(p).find("controller.time_budget: must be in [0, 1] s"), std::string::npos) << validate(p);
+    EXPECT_THROW(NmpcController c(p), std::invalid_argument);
+  }
+  p.time_budget = 0.0;
+  EXPECT_EQ(validate(p), "");
+}
+
+}  // namespace

@@ -10,6 +10,7 @@ import pytest
 import dcmpc
 from dcmpc import _core, presets
 from dcmpc.controllers.baseline import config as bconfig
+from dcmpc.controllers.nmpc.problem import hip_command_interval
 from dcmpc.errors import ScenarioError
 from dcmpc.recording import record_problems
 from dcmpc.scenario import load_scenario
@@ -189,8 +190,9 @@ def _independent_qp(prob, p, tau_prev):
         tlo = thi = tau_ref
     lo[4], hi[4] = min(tlo, thi), thi
     # hip: the total acceleration (the loop adds the return PD to the command)
-    hlo = np.maximum(prob["hip_accel_min"] + ret, -lim.hip_accel_max)
-    hhi = np.maximum(np.minimum(prob["hip_accel_max"] + ret, lim.hip_accel_max), hlo)
+    cmd_lo, cmd_hi = hip_command_interval(prob, p.return_kp, p.return_kd)  # the torso's interval minus ret
+    hlo = np.maximum(cmd_lo + ret, -lim.hip_accel_max)
+    hhi = np.maximum(np.minimum(cmd_hi + ret, lim.hip_accel_max), hlo)
     lo[5:], hi[5:] = hlo, hhi
     # scale tau (O(10)) so the QP is well conditioned: tau = tau_ref (1 + s)
     S = np.ones(7)
@@ -203,7 +205,7 @@ def _independent_qp(prob, p, tau_prev):
     y = np.array(sol["x"]).ravel() * S
     T = math.log(min(max(y[4], lo[4]), hi[4])) / w
     dT = 0.0 if last else T - T_ref
-    hip_cmd = np.clip(y[5:] - ret, prob["hip_accel_min"], prob["hip_accel_max"])
+    hip_cmd = np.clip(y[5:] - ret, cmd_lo, cmd_hi)
     return {"pc": pc, "du": y[:2], "db": y[2:4], "dT": dT, "hip": hip_cmd}
 
 

@@ -24,7 +24,7 @@ from dcmpc.controllers.nmpc.problem import HORIZON_KEYS, INPUT_KEYS  # noqa: E40
 CAMPAIGN = float(os.environ.get("DCMPC_FUZZ_SECONDS", "0"))
 SETTINGS = settings(max_examples=40, deadline=None, database=None, suppress_health_check=list(HealthCheck))
 KEYS = list(INPUT_KEYS) + list(HORIZON_KEYS)
-STATUSES = {"ok", "iteration_cap", "qp_failure", "invalid_input"}
+STATUSES = {"ok", "iteration_cap", "qp_failure", "invalid_input", "time_budget_exceeded"}
 
 odd_scalars = st.one_of(
     st.none(), st.booleans(), st.text(max_size=6), st.sampled_from(["1.5", "false", "nan", ""]),

@@ -14,6 +14,7 @@ import pytest
 import dcmpc
 from dcmpc import NMPC, record_problems
 from dcmpc.controllers.nmpc.casadi_nlp import COMMAND, STEP, bounds, known_cmp_shift, levers, nlp, parameters
+from dcmpc.controllers.nmpc.problem import hip_command_interval
 
 ca = pytest.importorskip("casadi", reason="casadi is not installed (pip install 'dcmpc[test]'); the independent "
                          "NLP check needs CasADi + IPOPT")
@@ -58,8 +59,10 @@ def check_bounds_by_hand(problem, sol, variant, p):
         assert np.all(lo.step_position_change[0] >= prev - reach - 1e-12)
         assert np.all(hi.step_position_change[0] <= prev + reach + 1e-12)
     if variant == "consistent":
-        assert np.all(lo.hip_acceleration[0] >= problem["hip_accel_min"] - 1e-12)
-        assert np.all(hi.hip_acceleration[0] <= problem["hip_accel_max"] + 1e-12)
+        # the torso's interval minus the return PD the loop adds (the controller's return_kp/kd)
+        cmd_lo, cmd_hi = hip_command_interval(problem, p["return_kp"], p["return_kd"])
+        assert np.all(lo.hip_acceleration[0] >= cmd_lo - 1e-12)
+        assert np.all(hi.hip_acceleration[0] <= cmd_hi + 1e-12)
         tau_minus_T = problem["horizon_time_in_phase"] - problem["horizon_step_duration"]
         assert np.all(lo.step_time_change >= np.minimum(tau_minus_T, 0.0) - 1e-12)
 
@@ -101,7 +104,7 @@ def test_stage0_command_matches_ipopt(recorded):
             np.testing.assert_allclose(sol.dcm_ref_lever, r, rtol=0, atol=1e-14)
             assert sol.alpha == pytest.approx(alpha, abs=1e-15) and sol.beta == pytest.approx(beta, abs=1e-15)
             check_bounds_by_hand(problem, sol, variant, p)
-            lower, upper = bounds(problem, variant, p["limits"], H, delta)
+            lower, upper = bounds(problem, variant, p["limits"], H, delta, return_pd=(p["return_kp"], p["return_kd"]))
             np.testing.assert_array_equal(sol.lower_vector, lower)
             np.testing.assert_array_equal(sol.upper_vector, upper)
             shift = known_cmp_shift(problem, H, delta, p["return_kp"], p["return_kd"], p["cmp_per_hip_accel"]) \

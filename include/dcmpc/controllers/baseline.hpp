@@ -60,6 +60,8 @@ class BaselineController final : public Controller, public SolverFaultTarget {
   const char* name() const noexcept override { return "baseline"; }
   void reset() noexcept override;
   Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override;
+  /// hip_command_interval() with BaselineParameters::return_kp/kd.
+  void hip_interval(const ControllerInput& in, Vec2& lo, Vec2& hi) const noexcept override;
   void set_solver_fault(SolverFault fault) noexcept override;
   /// Residual of the (linearised) step relation of the last solve, per axis [m].
   const Vec2& last_relation_residual() const { return residual_; }

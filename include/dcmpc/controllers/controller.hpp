@@ -22,9 +22,12 @@ enum class Status : int {
                        ///< the zero plan; NmpcController::last_step() tells how far from converged)
   kQpFailure = 2,      ///< the QP failed; a safe fallback command was returned
   kInvalidInput = 3,   ///< NaN/inf or out-of-range input; a safe fallback command was returned
+  kTimeBudgetExceeded = 4,  ///< the wall-clock budget (NmpcParameters::time_budget) was spent
+                            ///< before the SQP converged; the command is the last feasible
+                            ///< iterate (bounded, finite; stage 0 projected onto its bounds)
 };
 /// Number of Status values (they are 0 .. kStatusCount - 1; size of per-status counters).
-constexpr int kStatusCount = 4;
+constexpr int kStatusCount = 5;
 const char* to_string(Status s);
 
 /// Everything a controller may read in one tick.
@@ -46,8 +49,21 @@ struct ControllerInput {
   Vec2 zmp_offset_max = Vec2::Zero();///< support region relative to support_foot [m] (upper corner)
   Vec2 torso_angle = Vec2::Zero();   ///< (roll, pitch) [rad]
   Vec2 torso_velocity = Vec2::Zero();///< (roll, pitch) [rad/s]
-  Vec2 hip_accel_min = Vec2::Constant(-1e3);  ///< (roll, pitch) command interval the torso can
-  Vec2 hip_accel_max = Vec2::Constant(1e3);   ///< execute this tick (limits minus return PD) [rad/s^2]
+  /// The robot's limit on the torso's total angular acceleration this tick (roll, pitch)
+  /// [rad/s^2], |value| <= 1e7, min <= max: what it can execute given its angle, rate and
+  /// acceleration limits over one tick (e.g. torso_accel_interval() in model/torso.hpp). The
+  /// return-to-upright PD the loop adds to the hip command (-return_kp theta - return_kd theta',
+  /// the controller's NmpcParameters/BaselineParameters return_kp/kd) is handled inside the
+  /// controller: its hip command stays in this interval minus that term
+  /// (hip_command_interval()). Default +-1e7: no limit.
+  Vec2 torso_accel_min = Vec2::Constant(-1e7);
+  Vec2 torso_accel_max = Vec2::Constant(1e7);
+  /// Compatible path of the interface before torso_accel_min/max: an interval on the hip command
+  /// itself (roll, pitch) [rad/s^2], |value| <= 1e7, min <= max -- "the limits minus the loop's
+  /// return PD" computed by the caller. Intersected with the torso interval minus the return
+  /// PD (hip_command_interval()). Default +-1e7: none. New code sets torso_accel_min/max.
+  Vec2 hip_accel_min = Vec2::Constant(-1e7);
+  Vec2 hip_accel_max = Vec2::Constant(1e7);
   Vec2 previous_step_position_change = Vec2::Zero();  ///< delta u applied on the previous tick [m]
   double previous_step_time_change = 0.0;             ///< delta T applied on the previous tick [s]
   double control_period = 0.001;     ///< time until the next controller call [s]
@@ -119,7 +135,18 @@ class Controller {
   /// The input contract of this controller: dcmpc::validate(in) plus what the controller itself
   /// needs (the NMPC: a horizon of at least H stages sampled at its stage_time). Never allocates.
   virtual InputCheck validate_input(const ControllerInput& in) const noexcept;
+  /// The interval of this controller's hip command this tick [rad/s^2] (roll, pitch):
+  /// hip_command_interval(in, return_kp, return_kd) with the controller's own return PD gains
+  /// (default: none, 0 and 0). For a valid input. Never allocates.
+  virtual void hip_interval(const ControllerInput& in, Vec2& lo, Vec2& hi) const noexcept;
 };
+
+/// The hip-command interval [lo, hi] (roll, pitch) [rad/s^2] of a tick for a controller whose
+/// command the loop adds the return PD to: the robot's torso interval minus that term,
+///   [torso_accel_min - pd, torso_accel_max - pd],  pd = -return_kp torso_angle - return_kd torso_velocity
+/// (return_kp [1/s^2], return_kd [1/s]), intersected with the compatible hip_accel_min/max; where
+/// the two do not overlap, the torso's interval (the robot's limit) is kept. Never allocates.
+void hip_command_interval(const ControllerInput& in, double return_kp, double return_kd, Vec2& lo, Vec2& hi) noexcept;
 
 /// The ranges input_is_valid() accepts (docs/input-contract.md). They are wide: their purpose is
 /// to reject garbage (corrupted measurements, unit mistakes) before it reaches a solver, not to
@@ -134,7 +161,7 @@ constexpr double kMaxDcmError = 100.0;    ///< |component| of dcm_error [m]
 constexpr double kMaxRegion = 10.0;       ///< |component| of zmp_offset_min/max [m]
 constexpr double kMaxAngle = 3.141592653589793;  ///< |torso_angle| [rad]
 constexpr double kMaxRate = 1e3;          ///< |torso_velocity| [rad/s]
-constexpr double kMaxAccel = 1e7;         ///< |hip_accel_min/max| [rad/s^2]
+constexpr double kMaxAccel = 1e7;         ///< |torso_accel_min/max|, |hip_accel_min/max| [rad/s^2]
 constexpr double kMaxStepChange = 10.0;   ///< |previous_step_position_change| [m]
 constexpr double kMaxTimeChange = 10.0;   ///< |previous_step_time_change| [s]
 }  // namespace input_range

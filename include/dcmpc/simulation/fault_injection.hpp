@@ -84,6 +84,7 @@ class FaultInjectingController final : public Controller {
   void reset() noexcept override;
   int horizon_length() const noexcept override { return inner_.horizon_length(); }
   InputCheck validate_input(const ControllerInput& in) const noexcept override { return inner_.validate_input(in); }
+  void hip_interval(const ControllerInput& in, Vec2& lo, Vec2& hi) const noexcept override { inner_.hip_interval(in, lo, hi); }
   Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override;
 
   const FaultStats& stats() const noexcept { return stats_; }

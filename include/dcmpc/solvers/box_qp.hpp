@@ -12,6 +12,8 @@
 // round-off); cost O(|F|^3/6) per iteration. Warm start: the working set of the previous
 // solve (index by index), which after a small change of the data needs 1-2 iterations.
 // Fixed variables (lb == ub) never enter the free set. No allocation after construction.
+// QpSettings::deadline: read once per iteration after the first; when it has passed, the last
+// (feasible) iterate is returned with QpStatus::kTimeLimit.
 #include "dcmpc/solvers/qp.hpp"
 
 #include <vector>

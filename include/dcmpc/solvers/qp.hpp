@@ -14,18 +14,34 @@ enum class QpStatus : int {
   kIterationCap = 1,  ///< iteration cap reached; x is the last iterate
   kInfeasible = 2,
   kFailed = 3,        ///< numerical failure or a non-finite result
+  kTimeLimit = 4,     ///< QpSettings::deadline passed; x is the last iterate (feasible: the
+                      ///< active-set solvers keep every iterate inside the bounds)
 };
 const char* to_string(QpStatus s);
+
+/// A wall-clock deadline for a solve: time is up once clock(context) >= at. The clock returns
+/// seconds of a monotonic time base (e.g. std::chrono::steady_clock; an injected clock in
+/// tests); it must not allocate or throw. A null clock never expires.
+struct Deadline {
+  using Clock = double (*)(void* context) noexcept;
+  Clock clock = nullptr;
+  void* context = nullptr;
+  double at = 0.0;  ///< [s] on the clock's time base
+  /// Reads the clock once.
+  bool passed() const noexcept { return clock != nullptr && clock(context) >= at; }
+};
 
 /// | setting         | unit | default | range      | meaning                                  |
 /// |-----------------|------|---------|------------|------------------------------------------|
 /// | max_iterations  | -    | 200     | [1, 1e5]   | cap on the backend's iterations          |
 /// | tolerance       | -    | 1e-10   | (0, 1e-2]  | absolute primal/dual residual tolerance  |
 /// | warm_start      | -    | true    | bool       | start from the QpSolution passed in      |
+/// | deadline        | -    | null    | pointer    | optional wall-clock deadline: the active-set solvers read it once per iteration after the first and stop with kTimeLimit (ProxQP ignores it) |
 struct QpSettings {
   int max_iterations = 200;
   double tolerance = 1e-10;
   bool warm_start = true;
+  const Deadline* deadline = nullptr;
 };
 
 struct DenseQp {

@@ -32,6 +32,7 @@ struct StagewiseQp {
   VecX qN = VecX::Zero();
 };
 
-enum class StagewiseStatus : int { kSolved = 0, kIterationCap = 1, kInfeasible = 2, kFailed = 3 };
+/// kTimeLimit: the deadline passed; the inputs are the last (feasible) iterate.
+enum class StagewiseStatus : int { kSolved = 0, kIterationCap = 1, kInfeasible = 2, kFailed = 3, kTimeLimit = 4 };
 
 }  // namespace dcmpc

@@ -36,7 +36,7 @@ DEFAULT_HORIZONS = (10, 15, 20)
 #: (push force [N], step, time in step [s]) of the recorded walks; (0, 0) = nominal walk
 RECORDED_WALKS = (((0.0, 0.0), 2, 0.0), ((470.0, 0.0), 2, 0.0), ((0.0, 320.0), 2, 0.1), ((0.0, -320.0), 3, 0.2))
 WALK_PUSH = {"force": [200.0, 0.0], "duration": 0.05, "step": 2, "time": 0.0}
-STATUS_NAMES = {i: _core_name for i, _core_name in enumerate(("ok", "iteration_cap", "qp_failure", "invalid_input"))}
+STATUS_NAMES = {i: _core_name for i, _core_name in enumerate(("ok", "iteration_cap", "qp_failure", "invalid_input", "time_budget_exceeded"))}
 
 
 def counter_library() -> Optional[str]:

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 
@@ -19,6 +20,11 @@ const NmpcParameters& checked(const NmpcParameters& p) {
   const std::string msg = validate(p);
   if (!msg.empty()) throw std::invalid_argument(msg);
   return p;
+}
+
+/// The default time source of the budget: std::chrono::steady_clock in seconds.
+double steady_seconds(void*) noexcept {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 QpSettings qp_settings(const NmpcParameters& p) {
@@ -41,7 +47,18 @@ struct NmpcController::Workspace {
         v_next(Eigen::VectorXd::Zero(formulation.variables())),
         residual(Eigen::VectorXd::Zero(formulation.equalities())) {
     ankle.omega = p.omega;
+    sub_qp->set_deadline(budget_on() ? &deadline : nullptr);
   }
+
+  bool budget_on() const noexcept { return p.time_budget > 0.0; }
+  /// A call's budget starts now (one clock read; nothing when the budget is off).
+  void start_budget() noexcept {
+    if (!budget_on()) return;
+    deadline.clock = clock;
+    deadline.context = clock_context;
+    deadline.at = clock(clock_context) + p.time_budget;
+  }
+  Status feedback(const Vec2& dcm_error, ControllerOutput& out) noexcept;
 
   void fallback(const ControllerInput& in, ControllerOutput& out, Status status) const noexcept;
   void write_output(ControllerOutput& out) const noexcept;
@@ -60,6 +77,10 @@ struct NmpcController::Workspace {
   double last_residual = 0.0;
   double last_step = 0.0;
   SolverFault fault = SolverFault::kNone;
+  // wall-clock budget (NmpcParameters::time_budget)
+  NmpcController::Clock clock = steady_seconds;
+  void* clock_context = nullptr;
+  Deadline deadline{};
   // real-time iteration split (prepare / feedback)
   ControllerInput in{};              ///< the prepared input (its horizon is not kept)
   ControllerOutput prepared_output{};///< prepare()'s fallback on an invalid input
@@ -89,6 +110,11 @@ void NmpcController::reset() noexcept {
 }
 
 void NmpcController::set_solver_fault(SolverFault fault) noexcept { w_->fault = fault; }
+
+void NmpcController::set_clock(Clock clock, void* context) noexcept {
+  w_->clock = clock ? clock : steady_seconds;
+  w_->clock_context = clock ? context : nullptr;
+}
 
 void NmpcController::Workspace::write_output(ControllerOutput& out) const noexcept {
   const Eigen::VectorXd& lb = formulation.lower();
@@ -171,13 +197,18 @@ InputCheck NmpcController::validate_input(const ControllerInput& in) const noexc
   return c;
 }
 
+void NmpcController::hip_interval(const ControllerInput& in, Vec2& lo, Vec2& hi) const noexcept {
+  hip_command_interval(in, w_->p.return_kp, w_->p.return_kd, lo, hi);
+}
+
 Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out) noexcept {
+  w_->start_budget();  // the budget covers both phases
   const Status prepared = prepare(in);
   if (prepared != Status::kOk) {
     out = w_->prepared_output;
     return out.status;
   }
-  return feedback(in.dcm_error, out);
+  return w_->feedback(in.dcm_error, out);
 }
 
 Status NmpcController::prepare(const ControllerInput& in) noexcept {
@@ -224,7 +255,12 @@ Status NmpcController::prepare(const ControllerInput& in) noexcept {
 }
 
 Status NmpcController::feedback(const Vec2& dcm_error, ControllerOutput& out) noexcept {
-  Workspace& w = *w_;
+  w_->start_budget();  // the budget covers this phase only
+  return w_->feedback(dcm_error, out);
+}
+
+Status NmpcController::Workspace::feedback(const Vec2& dcm_error, ControllerOutput& out) noexcept {
+  Workspace& w = *this;
   NmpcFormulation& f = w.formulation;
   out = ControllerOutput{};
   w.in.dcm_error = dcm_error;
@@ -250,7 +286,7 @@ Status NmpcController::feedback(const Vec2& dcm_error, ControllerOutput& out) no
     if (w.fault == SolverFault::kQpFailure) qs = QpStatus::kFailed;
     qp_iters += w.sub_qp->iterations();
     out.sqp_iterations = it + 1;
-    if (qs != QpStatus::kSolved && qs != QpStatus::kIterationCap) {
+    if (qs != QpStatus::kSolved && qs != QpStatus::kIterationCap && qs != QpStatus::kTimeLimit) {
       status = Status::kQpFailure;
       break;
     }
@@ -260,8 +296,17 @@ Status NmpcController::feedback(const Vec2& dcm_error, ControllerOutput& out) no
     w.v.swap(w.v_next);
     solved_once = true;
     w.last_step = step;
+    if (qs == QpStatus::kTimeLimit) {  // the QP stopped at its last feasible iterate
+      status = Status::kTimeBudgetExceeded;
+      break;
+    }
     if (step < w.p.sqp_tolerance) {
       status = Status::kOk;
+      break;
+    }
+    // one clock read per SQP iteration, before starting another one
+    if (w.budget_on() && it + 1 < sqp_cap && w.deadline.passed()) {
+      status = Status::kTimeBudgetExceeded;
       break;
     }
   }

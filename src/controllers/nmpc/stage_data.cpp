@@ -31,6 +31,9 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     d_[static_cast<size_t>(i)] = Vec2(p_.cmp_per_hip_accel[1] * pd[1], p_.cmp_per_hip_accel[0] * pd[0]);
     torso = torso_free_ * torso;
   }
+  // the hip command interval of this tick: the robot's torso interval minus the return PD
+  Vec2 hip_in_lo, hip_in_hi;
+  hip_command_interval(in, p_.return_kp, p_.return_kd, hip_in_lo, hip_in_hi);
   for (int i = 0; i < H_; ++i) {
     const bool have = ref && i < ref->length;
     const int phase = have ? ref->phase[static_cast<size_t>(i)] : in.phase;
@@ -92,15 +95,16 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     }
     lb_[o + kTime] = tlo;
     ub_[o + kTime] = thi;
-    // eq. (9): hip acceleration; consistent stage 0 also within the torso's current interval
+    // eq. (9): hip acceleration; consistent stage 0 also within this tick's hip command interval
+    // (the torso's interval minus the return PD, hip_command_interval())
     Vec2 hlo = p_.disable_hip ? Vec2::Zero() : Vec2(-L.hip_accel_max);
     Vec2 hhi = p_.disable_hip ? Vec2::Zero() : Vec2(L.hip_accel_max);
     if (consistent && i == 0) {
-      hlo = hlo.cwiseMax(in.hip_accel_min);
-      hhi = hhi.cwiseMin(in.hip_accel_max);
+      hlo = hlo.cwiseMax(hip_in_lo);
+      hhi = hhi.cwiseMin(hip_in_hi);
       for (int a = 0; a < 2; ++a)  // empty intersection: the executable value nearest to the range
         if (hlo[a] > hhi[a])
-          hlo[a] = hhi[a] = std::clamp(0.5 * (in.hip_accel_min[a] + in.hip_accel_max[a]),
+          hlo[a] = hhi[a] = std::clamp(0.5 * (hip_in_lo[a] + hip_in_hi[a]),
                                        p_.disable_hip ? 0.0 : -L.hip_accel_max[a], p_.disable_hip ? 0.0 : L.hip_accel_max[a]);
     }
     lb_.segment<2>(o + kHipRoll) = hlo;

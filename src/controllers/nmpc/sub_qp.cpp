@@ -15,11 +15,15 @@ using namespace nmpc;
 
 namespace {
 
+/// The QP returned an iterate the SQP can use (solved, or its last feasible iterate).
+bool usable(QpStatus s) { return s == QpStatus::kSolved || s == QpStatus::kIterationCap || s == QpStatus::kTimeLimit; }
+
 QpStatus to_qp_status(StagewiseStatus s) {
   switch (s) {
     case StagewiseStatus::kSolved: return QpStatus::kSolved;
     case StagewiseStatus::kIterationCap: return QpStatus::kIterationCap;
     case StagewiseStatus::kInfeasible: return QpStatus::kInfeasible;
+    case StagewiseStatus::kTimeLimit: return QpStatus::kTimeLimit;
     case StagewiseStatus::kFailed: break;
   }
   return QpStatus::kFailed;
@@ -33,7 +37,7 @@ class RiccatiSubQp final : public SubQp {
   QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                  int max_iterations) noexcept override {
     f.fill_stagewise(v, qp_);
-    return finish(f, v, v_next, to_qp_status(solver_.solve(qp_, max_iterations, true)));
+    return finish(f, v, v_next, to_qp_status(solver_.solve(qp_, max_iterations, true, deadline_)));
   }
   // The stages 1 .. H-1 and their backward Riccati recursion do not depend on xi_0; stage 0's
   // linearised relation does (xi_bar = xi_0), so it is filled again in solve_prepared().
@@ -45,7 +49,7 @@ class RiccatiSubQp final : public SubQp {
                           int max_iterations) noexcept override {
     qp_.x0 = f.initial_error();
     f.fill_stagewise_stage(v, 0, qp_);
-    return finish(f, v, v_next, to_qp_status(solver_.solve_prepared(qp_, max_iterations)));
+    return finish(f, v, v_next, to_qp_status(solver_.solve_prepared(qp_, max_iterations, deadline_)));
   }
   int iterations() const noexcept override { return solver_.iterations(); }
   void stage_entered_next_phase(int stage) noexcept override { solver_.copy_stage_working_set(stage, stage + 1); }
@@ -55,7 +59,7 @@ class RiccatiSubQp final : public SubQp {
   QpStatus finish(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next, QpStatus qs) noexcept {
     for (int i = 0; i < f.horizon(); ++i) z_.segment<kReducedStageSize>(kReducedStageSize * i) = solver_.u(i);
     if (!z_.allFinite()) qs = QpStatus::kFailed;
-    if (qs == QpStatus::kSolved || qs == QpStatus::kIterationCap) f.expand(z_, v, v_next);
+    if (usable(qs)) f.expand(z_, v, v_next);
     return qs;
   }
   NmpcStageQp qp_;
@@ -76,8 +80,9 @@ class CondensedSubQp final : public SubQp {
       return QpStatus::kFailed;
     }
     settings_.max_iterations = max_iterations;
+    settings_.deadline = deadline_;
     const QpStatus qs = solver_.solve(qp_, solution_, settings_);
-    if (qs == QpStatus::kSolved || qs == QpStatus::kIterationCap) f.expand(solution_.x, v, v_next);
+    if (usable(qs)) f.expand(solution_.x, v, v_next);
     return qs;
   }
   int iterations() const noexcept override { return solution_.iterations; }

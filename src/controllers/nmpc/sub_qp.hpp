@@ -15,8 +15,8 @@ class SubQp {
  public:
   virtual ~SubQp() = default;
   /// Builds the sub-QP of `f` linearised at the iterate v and solves it (at most max_iterations
-  /// QP iterations); the new iterate, in the full layout, goes to v_next. Never allocates (except
-  /// inside proxsuite).
+  /// QP iterations); the new iterate, in the full layout, goes to v_next (also on kIterationCap
+  /// and kTimeLimit: the last feasible QP iterate). Never allocates (except inside proxsuite).
   virtual QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                          int max_iterations) noexcept = 0;
   /// Real-time iteration split of the first sub-QP of a call: prepare() does what does not
@@ -40,6 +40,13 @@ class SubQp {
   virtual void stage_entered_next_phase(int stage) noexcept { (void)stage; }
   /// Forget all warm-start data.
   virtual void reset() noexcept = 0;
+  /// The wall-clock deadline the active-set backends check once per QP iteration after the
+  /// first (null: none; ProxQP never checks it). The pointee must outlive the sub-QP; its `at`
+  /// may change between solves.
+  void set_deadline(const Deadline* deadline) noexcept { deadline_ = deadline; }
+
+ protected:
+  const Deadline* deadline_ = nullptr;
 };
 
 /// The backend's sub-QP for `f`. Throws std::invalid_argument on an unknown backend.

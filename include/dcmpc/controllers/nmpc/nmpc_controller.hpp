@@ -17,6 +17,17 @@
 // On a QP failure: the previous plan's stage-0 command projected onto the current bounds, or,
 // without a previous plan, ankle-only feedback (dead-beat control ZMP, saturated), with
 // Status::kQpFailure.
+//
+// Wall-clock budget (NmpcParameters::time_budget [s], 0 = off): a compute() call's budget starts
+// when it is entered (prepare() included), a feedback() call's when feedback() is entered
+// (prepare() is not counted). The clock (steady_clock, or set_clock()) is read once at the
+// start, once per SQP iteration before another one would start, and (riccati, active-set
+// backends) once per active-set iteration of a QP after its first; ProxQP's QP is not
+// interrupted. When the budget is spent before the SQP converged, the SQP stops and the last
+// iterate -- feasible: each active-set iterate keeps the sub-QP's bounds, and the dynamics are
+// eliminated -- is output as usual (stage 0 projected onto its bounds) with
+// Status::kTimeBudgetExceeded. At least one active-set iteration of the first sub-QP always
+// runs, so the shortest call is prepare() + one Riccati pass (or one dense factorisation).
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
 #include "dcmpc/controllers/solver_fault.hpp"
@@ -67,7 +78,15 @@ class NmpcController final : public Controller, public SolverFaultTarget {
   InputCheck validate_input(const ControllerInput& in) const noexcept override;
   /// Relative tolerance of the horizon's stage_time against NmpcParameters::stage_time [-].
   static constexpr double kStageTimeTolerance = 1e-9;
+  /// hip_command_interval() with NmpcParameters::return_kp/kd (stage 0's hip bounds, consistent
+  /// variant, are this interval intersected with +-limits.hip_accel_max).
+  void hip_interval(const ControllerInput& in, Vec2& lo, Vec2& hi) const noexcept override;
   void set_solver_fault(SolverFault fault) noexcept override;
+  /// Time source of the budget: returns seconds on a monotonic time base; must not allocate or
+  /// throw. Default (and with clock = nullptr): std::chrono::steady_clock. For tests (a fake
+  /// clock) and for integrators with their own clock (e.g. simulated time).
+  using Clock = double (*)(void* context) noexcept;
+  void set_clock(Clock clock, void* context = nullptr) noexcept;
 
   /// The last iterate, all stages in the formulation's full layout (formulation.hpp).
   const Eigen::VectorXd& solution() const;

@@ -22,6 +22,8 @@ from typing import Any, Dict, Mapping, Tuple
 
 import numpy as np
 
+from .problem import hip_command_interval
+
 STEP = 11                          #: variables per stage
 COMMAND = [2, 3, 4, 5, 8, 9, 10]   #: p_c, du, dT, hip (roll, pitch) within a stage
 
@@ -93,7 +95,7 @@ FREE = 1e3
 
 
 def bounds(problem: Mapping[str, Any], variant: str, limits: Mapping[str, Any], H: int, delta: float,
-           disabled: Tuple[str, ...] = ()) -> Tuple[np.ndarray, np.ndarray]:
+           disabled: Tuple[str, ...] = (), return_pd: Tuple[float, float] = (0.0, 0.0)) -> Tuple[np.ndarray, np.ndarray]:
     """(lower, upper) of v (11 H) for one problem dict, written from the documented rules:
 
     * control ZMP within the foot (eq. (8)); consistent, current phase: in double support the
@@ -107,8 +109,10 @@ def bounds(problem: Mapping[str, Any], variant: str, limits: Mapping[str, Any], 
       the consistent variant; an empty interval collapses to the previous value, clamped;
     * delta T within [step_time_change_min, max] (eq. (10)); consistent: 0 in the final phase
       and never below tau - T (the step cannot end before the stage's own time);
-    * hip within +-hip_accel_max (eq. (9)); consistent stage 0 also within the torso's interval
-      (hip_accel_min/max), an empty intersection giving the interval's midpoint, clamped;
+    * hip within +-hip_accel_max (eq. (9)); consistent stage 0 also within the hip command
+      interval (the torso's interval minus the return PD with ``return_pd`` = (kp, kd), the
+      controller's return_kp/kd: ``problem.hip_command_interval``), an empty intersection giving
+      the interval's midpoint, clamped;
     * states and delta_b: +-FREE.
     """
     consistent = variant == "consistent"
@@ -159,10 +163,11 @@ def bounds(problem: Mapping[str, Any], variant: str, limits: Mapping[str, Any], 
         lo[o + 8], hi[o + 8] = tl, th
         hl, hh = -hip_max, hip_max.copy()
         if consistent and i == 0:
-            hl = np.maximum(hl, problem["hip_accel_min"])
-            hh = np.minimum(hh, problem["hip_accel_max"])
+            cmd_lo, cmd_hi = hip_command_interval(problem, *return_pd)
+            hl = np.maximum(hl, cmd_lo)
+            hh = np.minimum(hh, cmd_hi)
             empty = hl > hh
-            mid = np.clip(0.5 * (np.asarray(problem["hip_accel_min"]) + problem["hip_accel_max"]), -hip_max, hip_max)
+            mid = np.clip(0.5 * (cmd_lo + cmd_hi), -hip_max, hip_max)
             hl[empty] = hh[empty] = mid[empty]
         lo[o + 9:o + 11], hi[o + 9:o + 11] = hl, hh
     return lo, hi

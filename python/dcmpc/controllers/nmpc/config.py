@@ -10,6 +10,7 @@
     horizon = 15                # optional overrides: H, SQP cap, SQP tolerance
     max_sqp_iterations = 3
     sqp_tolerance = 1e-5
+    time_budget = 0.0           # wall-clock budget per call [s], 0 = off
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -100,6 +101,8 @@ KEYS = {
     "horizon": Int(None, "horizon length H (default: the preset's; reference variant: 20)", "", lo=1, hi=64),
     "max_sqp_iterations": Int(None, "SQP iteration cap (default 3; reference variant: 101)", "", lo=1, hi=200),
     "sqp_tolerance": Float(None, "SQP stop tolerance (default 1e-5 scaled; reference: 1 raw)", "", lo=1e-12, hi=10.0),
+    "time_budget": Float(0.0, "wall-clock budget per controller call; when spent the last feasible iterate is "
+                         "returned with status time_budget_exceeded (0 = off)", "s", lo=0.0, hi=1.0),
 }
 SUBTABLES = {"weights": WEIGHTS, "limits": LIMITS}
 
@@ -172,6 +175,7 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     for k in PRESET_SOLVER_KEYS:
         if params.get(k) is not None:
             setattr(p, k, params[k])
+    p.time_budget = float(params.get("time_budget") or 0.0)
     apply_robot_and_tables(p, robot, params)
     apply_return_pd(p, robot, settings)
     for name in params.get("disable", ()):
@@ -189,6 +193,7 @@ def describe(p: Any) -> Dict[str, Any]:
         "variant": p.variant.name, "horizon": p.horizon, "stage_time_s": p.stage_time,
         "max_sqp_iterations": p.max_sqp_iterations, "sqp_tolerance": p.sqp_tolerance,
         "max_qp_iterations": p.max_qp_iterations, "qp_tolerance": p.qp_tolerance, "warm_start": p.warm_start,
+        "time_budget_s": p.time_budget,
         "omega_per_s": p.omega, "cmp_per_hip_accel": vec(p.cmp_per_hip_accel),
         "return_kp": p.return_kp, "return_kd": p.return_kd,
         "weights": {"dcm_error": vec(w.dcm_error), "zmp_offset": vec(w.zmp_offset),

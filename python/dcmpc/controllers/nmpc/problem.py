@@ -1,8 +1,11 @@
 """One controller problem as a dict (what ``record_problems`` returns, what ``NMPC.solve`` takes):
 its keys, their types and shapes, checked before the C++ core sees them.
 
-Every key of ``ControllerInput`` is required; the horizon keys are required together (the NMPC
-needs its DCM reference over the horizon). A missing or unknown key, a value of the wrong type or
+Every key of ``ControllerInput`` is required except the torso's acceleration interval
+(``torso_accel_min/max``: the robot's limit; the controller subtracts its return PD itself) and the
+compatible ``hip_accel_min/max`` (the older "limits minus the loop's return PD"), which default to
++-1e7 rad/s^2 (no limit; see :func:`hip_command_interval`); the horizon keys are required together
+(the NMPC needs its DCM reference over the horizon). A missing or unknown key, a value of the wrong type or
 shape (a string, a complex number, None, a float such as 2.9 or nan for an integer key, "false"
 or 0 for a boolean) raises :class:`~dcmpc.errors.ScenarioError` naming the key
 (``"problem.phase: must be an integer, got float 2.9"``). Numbers of the right type but outside
@@ -25,10 +28,13 @@ INPUT_KEYS: Dict[str, str] = {
     "time": NUMBER, "phase": INTEGER, "phase_count": INTEGER, "double_support": BOOLEAN,
     "step_adjustable": BOOLEAN, "time_in_phase": NUMBER, "step_duration_ref": NUMBER, "dcm_error": VEC2,
     "dcm": VEC2, "dcm_ref": VEC2, "support_foot": VEC2, "next_foothold": VEC2, "zmp_offset_min": VEC2,
-    "zmp_offset_max": VEC2, "torso_angle": VEC2, "torso_velocity": VEC2, "hip_accel_min": VEC2,
-    "hip_accel_max": VEC2, "previous_step_position_change": VEC2, "previous_step_time_change": NUMBER,
-    "control_period": NUMBER,
+    "zmp_offset_max": VEC2, "torso_angle": VEC2, "torso_velocity": VEC2,
+    "previous_step_position_change": VEC2, "previous_step_time_change": NUMBER, "control_period": NUMBER,
 }
+#: optional keys and their default (the C++ ControllerInput's): [rad/s^2] (roll, pitch)
+NO_ACCEL_LIMIT = 1e7
+OPTIONAL_KEYS: Dict[str, Any] = {"torso_accel_min": (-NO_ACCEL_LIMIT,) * 2, "torso_accel_max": (NO_ACCEL_LIMIT,) * 2,
+                                 "hip_accel_min": (-NO_ACCEL_LIMIT,) * 2, "hip_accel_max": (NO_ACCEL_LIMIT,) * 2}
 #: horizon arrays (n rows, 1 <= n <= 64) and their element kind; horizon_stage_time is a number
 HORIZON_ARRAYS: Dict[str, str] = {"horizon_dcm": "rows", "horizon_foothold": "rows", "horizon_phase": INTEGER,
                                   "horizon_time_in_phase": NUMBER, "horizon_step_duration": NUMBER}
@@ -102,7 +108,7 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
     if not isinstance(ctx, Mapping):
         raise ScenarioError("problem", f"must be a dict of ControllerInput fields, got {got(ctx)}")
     check_nesting(ctx, "problem", limit=3)
-    valid = list(INPUT_KEYS) + list(HORIZON_KEYS)
+    valid = list(INPUT_KEYS) + list(OPTIONAL_KEYS) + list(HORIZON_KEYS)
     for k in ctx:
         if not isinstance(k, str) or k not in valid:
             raise unknown_key_error(f"problem.{k}", str(k), valid)
@@ -126,6 +132,8 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
             out[k] = bool(v)
         else:
             out[k] = _array(k, v, (2,), integer=False)
+    for k, default in OPTIONAL_KEYS.items():
+        out[k] = _array(k, ctx[k], (2,), integer=False) if k in ctx else np.array(default, dtype=float)
     if "horizon_dcm" in required:
         out["horizon_stage_time"] = _number("horizon_stage_time", ctx["horizon_stage_time"])
         rows = None
@@ -140,3 +148,17 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
             rows = n
             out[k] = arr
     return out
+
+
+def hip_command_interval(problem: Mapping[str, Any], return_kp: float, return_kd: float):
+    """(lo, hi) of the hip command [rad/s^2] (roll, pitch) a controller with return PD gains
+    ``return_kp`` [1/s^2], ``return_kd`` [1/s] may give for ``problem`` (as the C++
+    ``hip_command_interval``): the torso's interval minus pd = -kp angle - kd rate, intersected with
+    the compatible ``hip_accel_min/max``; where they do not overlap, the torso's interval."""
+    get = lambda k: np.asarray(problem.get(k, OPTIONAL_KEYS[k]), dtype=float)  # noqa: E731
+    pd = -return_kp * np.asarray(problem["torso_angle"], float) - return_kd * np.asarray(problem["torso_velocity"], float)
+    tlo, thi = get("torso_accel_min") - pd, get("torso_accel_max") - pd
+    lo, hi = np.maximum(tlo, get("hip_accel_min")), np.minimum(thi, get("hip_accel_max"))
+    apart = ~(lo <= hi)
+    lo[apart], hi[apart] = tlo[apart], thi[apart]
+    return lo, hi

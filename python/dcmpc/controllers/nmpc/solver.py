@@ -70,7 +70,8 @@ class Solution:
         zmp_offset, hip_acceleration (roll, pitch), step_position_change, dcm_offset_change:
             the stage-0 command, (2,) arrays [m, rad/s^2, m, m]; projected onto stage 0's bounds.
         step_time_change: stage-0 delta T [s].
-        status: "ok", "iteration_cap", "qp_failure" or "invalid_input".
+        status: "ok", "iteration_cap", "qp_failure", "invalid_input" or "time_budget_exceeded" (the
+            ``time_budget`` was spent; the command is the last feasible iterate).
         input_error: with "invalid_input", the broken rule in one line (field, rule, value, allowed
             range; :meth:`NMPC.validate`); "" otherwise.
         sqp_iterations, qp_iterations: iterations of this call.
@@ -134,7 +135,7 @@ class NMPC:
         qp_backend: "riccati" (default), "active-set" or "proxqp".
         simulation: ``[simulation]`` keys (``horizon_stage_time`` is the NMPC's stage time).
         **controller_keys: other ``[controller]`` keys of the nmpc type: ``horizon``,
-            ``max_sqp_iterations``, ``sqp_tolerance``, ``weights={...}``, ``limits={...}``.
+            ``max_sqp_iterations``, ``sqp_tolerance``, ``time_budget``, ``weights={...}``, ``limits={...}``.
 
     With a ``_core.NmpcParameters``, only ``variant``, ``disable`` and ``qp_backend`` may be given
     (applied on top of it).
