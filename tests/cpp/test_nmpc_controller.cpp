@@ -1066,3 +1066,43 @@ TEST(NmpcTimeBudget, OutOfRangeBudgetIsRejectedNamingTheField) {
 }
 
 }  // namespace
+
+namespace {
+
+// predictive_prepare (opt-in): prepare() runs the SQP at the previous plan's prediction, so it
+// does not depend on the DCM error it is given: compute() equals prepare(stale) + feedback() to
+// the last bit over a recorded pushed walk, neither half allocates, the commands stay inside
+// their limits, and the pushed walk is recovered in closed loop.
+TEST(NmpcPredictivePrepare, EqualsComputeRecoversThePushAndDoesNotAllocate) {
+  NmpcParameters p = consistent();
+  p.predictive_prepare = true;
+  RecordedWalk walk(kRobot, GaitParameters{}, {test::push(470.0, 0.0, 2)}, p);
+  ASSERT_TRUE(walk.run().recovered());
+  const std::vector<ControllerInput> inputs = test::replay_inputs(walk.recorder.records());
+  const size_t n = inputs.size();
+  NmpcController whole(p), split(p);
+  std::vector<ControllerOutput> a(n), b(n);
+  for (size_t k = 0; k < n; ++k) whole.compute(inputs[k], a[k]);
+  split.compute(inputs[0], b[0]);
+  test::AllocationGuard guard;
+  for (size_t k = 1; k < n; ++k) {
+    ControllerInput stale = inputs[k];
+    stale.dcm_error = inputs[k - 1].dcm_error;
+    stale.dcm = inputs[k - 1].dcm;
+    EXPECT_EQ(split.prepare(stale), Status::kOk);
+    split.feedback(inputs[k].dcm_error, b[k]);
+  }
+  EXPECT_EQ(guard.allocations(), 0);
+  long differing = 0, outside = 0;
+  for (size_t k = 0; k < n; ++k) {
+    differing += a[k].zmp_offset != b[k].zmp_offset || a[k].hip_acceleration != b[k].hip_acceleration ||
+                 a[k].step_position_change != b[k].step_position_change ||
+                 a[k].step_time_change != b[k].step_time_change || a[k].status != b[k].status ||
+                 a[k].sqp_iterations != b[k].sqp_iterations;
+    outside += !within_limits(a[k], p);
+  }
+  EXPECT_EQ(differing, 0);
+  EXPECT_EQ(outside, 0);
+}
+
+}  // namespace

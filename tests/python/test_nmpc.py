@@ -250,3 +250,37 @@ def test_riccati_backend_walk_matches_the_default(all_strategies):
     assert r.summary()["qp_backend"] == "riccati"
     for ch in ("zmp_offset_x", "step_position_change_x", "step_time_change", "hip_accel_cmd_pitch"):
         np.testing.assert_allclose(r[ch], all_strategies[ch], rtol=0, atol=1e-8, err_msg=ch)
+
+
+def test_time_budget_key_and_status(recording):
+    """controller.time_budget: 0 (off) by default, validated, and a 1 ns budget (smaller than one QP)
+    gives time_budget_exceeded with a command inside its bounds on a cold pushed problem."""
+    assert _params({"controller": {"type": "nmpc"}}).time_budget == 0.0
+    assert _params({"controller": {"type": "nmpc", "time_budget": 2e-4}}).time_budget == 2e-4
+    with pytest.raises(ScenarioError, match=r"controller.time_budget: must be in \[0, 1\] s"):
+        _params({"controller": {"type": "nmpc", "time_budget": 2.0}})
+    problems, _, _ = recording
+    budget, free = NMPC(time_budget=1e-9), NMPC()
+    statuses = set()
+    for problem in problems[::10]:
+        budget.reset()
+        free.reset()
+        a, b = budget.solve(problem), free.solve(problem)
+        statuses.add(a.status)
+        assert a.status in ("ok", "time_budget_exceeded")
+        assert a.sqp_iterations == 1 and a.qp_iterations == 1
+        assert np.all(a.lower_vector <= a.vector + 1e-12) and np.all(a.vector <= a.upper_vector + 1e-12)
+        assert np.all(np.isfinite(a.vector))
+        assert b.status in ("ok", "iteration_cap")
+    assert "time_budget_exceeded" in statuses
+    assert NMPC(time_budget=1e-9).describe()["time_budget_s"] == 1e-9
+
+
+def test_predictive_prepare_key_walks_and_recovers():
+    """controller.predictive_prepare (opt-in) is a TOML key; the pushed short walk is recovered."""
+    assert _params({"controller": {"type": "nmpc"}}).predictive_prepare is False
+    with pytest.raises(ScenarioError, match="controller.predictive_prepare: must be true or false"):
+        _params({"controller": {"type": "nmpc", "predictive_prepare": 1}})
+    r = simulate({**SHORT, "controller": {"type": "nmpc", "predictive_prepare": True}})
+    assert r.recovered
+    assert NMPC(predictive_prepare=True).describe()["predictive_prepare"] is True

@@ -23,6 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeats", type=int, default=5, metavar="N", help="replays / walks per horizon (default: %(default)s)")
     p.add_argument("--every", type=int, default=20, metavar="K", help="record every K-th call (default: %(default)s)")
     p.add_argument("--no-walk", action="store_true", help="skip the closed-loop walk timing (replay only)")
+    p.add_argument("--predictive-prepare", action="store_true",
+                   help="time the NMPC with controller.predictive_prepare on (prepare() solves at the predicted DCM "
+                        "error; the recorded problems are the default controller's)")
     p.add_argument("--json", action="store_true", help="print JSON (a list, or one object for one horizon)")
     p.add_argument("--out", metavar="FILE.json", help="also write the results as JSON to this file")
 
@@ -35,12 +38,13 @@ def run(args: argparse.Namespace) -> int:
     argv = ["--horizon", *map(str, args.horizon), "--variant", args.variant, "--qp-backend", args.qp_backend,
             "--repeats", str(args.repeats), "--every", str(args.every)] + ["--no-walk"] * args.no_walk \
         + ["--json"] * args.json + (["--out", args.out] if args.out is not None else []) \
+        + ["--predictive-prepare"] * args.predictive_prepare \
         + (["--preset", args.preset] if args.preset is not None else [])
     code = bench.reexec_with_counter(argv)  # once, with the LD_PRELOAD allocation counter (Linux)
     if code is not None:
         return code
     rows = bench.bench(args.horizon, args.variant, args.qp_backend, args.repeats, args.every, walk=not args.no_walk,
-                       preset=args.preset)
+                       preset=args.preset, predictive_prepare=args.predictive_prepare)
     write_json_out(args.out, {"results": rows}, "dcmpc bench")
     if args.json:
         print(json.dumps(rows[0] if len(rows) == 1 else rows, indent=2))

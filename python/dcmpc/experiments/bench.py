@@ -108,13 +108,17 @@ def record_set(horizon: int, variant: str = "consistent", backend: str = "riccat
     return problems
 
 
-def bench_walk(horizon: int, variant: str, backend: str, repeats: int, preset: Optional[str] = None) -> Dict[str, Any]:
+def bench_walk(horizon: int, variant: str, backend: str, repeats: int, preset: Optional[str] = None,
+               predictive_prepare: bool = False) -> Dict[str, Any]:
     """(a) per-tick solve time logged by the loop over the default pushed walk."""
     from ..simulation import simulate
 
     times, sqp, qp, recovered = [], [], [], []
+    table = _controller_table(horizon, variant, backend, preset)
+    if predictive_prepare:
+        table["predictive_prepare"] = True
     for _ in range(repeats):
-        result = simulate({"controller": _controller_table(horizon, variant, backend, preset), "push": dict(WALK_PUSH)})
+        result = simulate({"controller": dict(table), "push": dict(WALK_PUSH)})
         calls = result.controller_calls()
         times.append(np.asarray(result["solve_time_us"])[calls])
         sqp.append(np.asarray(result["sqp_iterations"])[calls])
@@ -130,13 +134,15 @@ def bench_walk(horizon: int, variant: str, backend: str, repeats: int, preset: O
 
 
 def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: int = 20,
-                 preset: Optional[str] = None) -> Dict[str, Any]:
-    """(b) replay of the recorded set through _core.bench_controller."""
+                 preset: Optional[str] = None, predictive_prepare: bool = False) -> Dict[str, Any]:
+    """(b) replay of the recorded set through _core.bench_controller (recorded with the default
+    controller; ``predictive_prepare`` applies to the controller that is timed)."""
     from ..controllers.nmpc.solver import NMPC
 
     problems = record_set(horizon, variant, backend, every, preset)
     args = () if preset is None else (preset,)
-    controller = NMPC(*args, variant=variant, qp_backend=backend, horizon=horizon).controller
+    controller = NMPC(*args, variant=variant, qp_backend=backend, horizon=horizon,
+                      predictive_prepare=predictive_prepare).controller
     r = _core.bench_controller(controller, problems, repeats)
     out = _stats(np.asarray(r["time_us"]))
     if r["split"]:  # the NMPC's real-time-iteration split (prepare before the measurement, feedback after)
@@ -162,21 +168,23 @@ def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: 
 
 
 def bench(horizons: Sequence[int] = DEFAULT_HORIZONS, variant: str = "consistent", backend: str = "riccati",
-          repeats: int = 5, every: int = 20, walk: bool = True, preset: Optional[str] = None) -> List[Dict[str, Any]]:
+          repeats: int = 5, every: int = 20, walk: bool = True, preset: Optional[str] = None,
+          predictive_prepare: bool = False) -> List[Dict[str, Any]]:
     """One row per horizon: the replay numbers at top level, the loop numbers under ``walk``
-    (``preset``: the NMPC preset, default flat-foot)."""
+    (``preset``: the NMPC preset, default flat-foot; ``predictive_prepare``: the controller's
+    option of that name)."""
     reason = allocation_status()
     rows = []
     for H in horizons:
-        rep = bench_replay(H, variant, backend, repeats, every, preset)
+        rep = bench_replay(H, variant, backend, repeats, every, preset, predictive_prepare)
         row: Dict[str, Any] = {"horizon": H, "variant": variant, "backend": backend, "repeats": repeats,
-                               "preset": preset or "flat-foot",
+                               "preset": preset or "flat-foot", "predictive_prepare": predictive_prepare,
                                "source": f"replay of {rep['problems']} recorded problems (every {every}th call of "
                                          "1 nominal + 3 pushed walks)", **rep}
         if reason is not None:
             row["allocations_reason"] = reason
         if walk:
-            row["walk"] = bench_walk(H, variant, backend, repeats, preset)
+            row["walk"] = bench_walk(H, variant, backend, repeats, preset, predictive_prepare)
             row["sqp_iterations_max"] = max(row["sqp_iterations_max"], row["walk"]["sqp_iterations_max"])
         row["machine"] = machine()
         rows.append(row)
@@ -186,7 +194,8 @@ def bench(horizons: Sequence[int] = DEFAULT_HORIZONS, variant: str = "consistent
 def format_row(row: Dict[str, Any]) -> str:
     alloc = row["allocations_per_solve"]
     alloc_text = f"{alloc}" if alloc is not None else f"n/a ({row.get('allocations_reason', '')})"
-    lines = [f"H = {row['horizon']:2d} ({row['variant']}, {row['backend']}): replay of {row['problems']} problems x "
+    mode = ", predictive prepare" if row.get("predictive_prepare") else ""
+    lines = [f"H = {row['horizon']:2d} ({row['variant']}, {row['backend']}{mode}): replay of {row['problems']} problems x "
              f"{row['repeats']}: median {row['median_us']:.1f} us, p90 {row['p90_us']:.1f}, p99 {row['p99_us']:.1f}, "
              f"max {row['max_us']:.1f} (medians {row['median_spread_us'][0]:.1f}-{row['median_spread_us'][1]:.1f}, "
              f"p99s {row['p99_spread_us'][0]:.1f}-{row['p99_spread_us'][1]:.1f}); SQP median "

@@ -9,6 +9,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace dcmpc {
@@ -59,6 +60,16 @@ struct NmpcController::Workspace {
     deadline.at = clock(clock_context) + p.time_budget;
   }
   Status feedback(const Vec2& dcm_error, ControllerOutput& out) noexcept;
+  /// What sqp() did: the status, whether a QP gave a usable iterate, the SQP and QP iterations.
+  struct SqpRun {
+    Status status = Status::kIterationCap;
+    bool solved_once = false;
+    int sqp_iterations = 0;
+    int qp_iterations = 0;
+  };
+  /// SQP iterations from the iterate v at the formulation's current xi_0, the first sub-QP
+  /// already prepared (sub_qp->prepare()); v holds the last usable iterate afterwards.
+  SqpRun sqp(int sqp_cap, int qp_cap) noexcept;
 
   void fallback(const ControllerInput& in, ControllerOutput& out, Status status) const noexcept;
   void write_output(ControllerOutput& out) const noexcept;
@@ -68,14 +79,19 @@ struct NmpcController::Workspace {
   NmpcFormulation formulation;
   std::unique_ptr<SubQp> sub_qp;
   AnkleParameters ankle;
-  Eigen::VectorXd v, v_next, residual;
+  Eigen::VectorXd v, v_next;
+  mutable Eigen::VectorXd residual;
   bool have_plan = false;
   std::array<int, kMaxHorizon> stage_phase{};  ///< phase of every stage at the previous call
   int plan_phase = -1;
+  double plan_time = 0.0;  ///< in.time of the plan's call [s]
   ControllerOutput last_good{};
   bool have_last_good = false;
-  double last_residual = 0.0;
+  mutable double last_residual = 0.0;
+  mutable bool residual_pending = false;  ///< last_residual is computed when asked (not per tick)
   double last_step = 0.0;
+  int prepared_sqp_iterations = 0;  ///< predictive_prepare: prepare()'s SQP, counted in the output
+  int prepared_qp_iterations = 0;
   SolverFault fault = SolverFault::kNone;
   // wall-clock budget (NmpcParameters::time_budget)
   NmpcController::Clock clock = steady_seconds;
@@ -95,7 +111,15 @@ NmpcController::~NmpcController() = default;
 int NmpcController::horizon_length() const noexcept { return w_->formulation.horizon(); }
 const Eigen::VectorXd& NmpcController::solution() const { return w_->v; }
 const NmpcFormulation& NmpcController::formulation() const { return w_->formulation; }
-double NmpcController::last_residual() const { return w_->last_residual; }
+double NmpcController::last_residual() const {
+  const Workspace& w = *w_;
+  if (w.residual_pending) {  // the plan and its problem are still those of the last feedback()
+    w.formulation.residual(w.v, w.residual);
+    w.last_residual = w.residual.cwiseAbs().maxCoeff();
+    w.residual_pending = false;
+  }
+  return w.last_residual;
+}
 double NmpcController::last_step() const { return w_->last_step; }
 const NmpcParameters& NmpcController::parameters() const { return w_->p; }
 QpBackend NmpcController::backend() const { return w_->backend; }
@@ -203,7 +227,7 @@ void NmpcController::hip_interval(const ControllerInput& in, Vec2& lo, Vec2& hi)
 
 Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out) noexcept {
   w_->start_budget();  // the budget covers both phases
-  const Status prepared = prepare(in);
+  const Status prepared = prepare_phase(in);
   if (prepared != Status::kOk) {
     out = w_->prepared_output;
     return out.status;
@@ -212,9 +236,19 @@ Status NmpcController::compute(const ControllerInput& in, ControllerOutput& out)
 }
 
 Status NmpcController::prepare(const ControllerInput& in) noexcept {
+  w_->deadline.clock = nullptr;  // prepare() alone is not budgeted
+  return prepare_phase(in);
+}
+
+Status NmpcController::prepare_phase(const ControllerInput& in) noexcept {
   Workspace& w = *w_;
   NmpcFormulation& f = w.formulation;
   w.prepared = false;
+  w.prepared_sqp_iterations = w.prepared_qp_iterations = 0;
+  if (w.residual_pending) {  // the problem changes now: the last plan's residual is no longer asked for
+    w.residual_pending = false;
+    w.last_residual = std::numeric_limits<double>::quiet_NaN();
+  }
   w.in = in;
   w.in.horizon = nullptr;  // read here only (the fallback does not need it)
   if (!validate_input(in).ok()) {
@@ -222,12 +256,28 @@ Status NmpcController::prepare(const ControllerInput& in) noexcept {
     w.fallback(in, w.prepared_output, Status::kInvalidInput);
     return Status::kInvalidInput;
   }
+  const bool continuing = w.have_plan && w.plan_phase == in.phase;
+  const double s = std::clamp(in.control_period / w.p.stage_time, 0.0, 1.0);
+  // predictive_prepare: the previous plan's DCM error at this call's time (linear between the
+  // plan's states xi_0 .. xi_H, which are Delta apart), read before set_input() replaces xi_0;
+  // not in.dcm_error, so that prepare() does not depend on the error it is given
+  // (compute() == prepare() + feedback())
+  const bool predict = w.p.predictive_prepare && continuing && w.fault == SolverFault::kNone;
+  Vec2 predicted = Vec2::Zero();
+  if (predict) {
+    const int Hp = f.horizon();
+    const double ahead = std::clamp((in.time - w.plan_time) / w.p.stage_time, 0.0, static_cast<double>(Hp));
+    const int j = std::min(static_cast<int>(ahead), Hp - 1);
+    const double frac = ahead - j;
+    auto state = [&](int i) -> Vec2 {  // xi_i of the previous plan (xi_0: its initial error)
+      return i == 0 ? Vec2(f.initial_error()) : Vec2(w.v.segment<2>(kStageSize * (i - 1) + kStateX));
+    };
+    predicted = (1.0 - frac) * state(j) + frac * state(j + 1);
+  }
   f.set_input(in);
   const int H = f.horizon();
-  const bool continuing = w.have_plan && w.plan_phase == in.phase;
   // Warm start: shift the previous solution by one control period (or cold start).
   if (w.p.warm_start && continuing) {
-    const double s = std::clamp(in.control_period / w.p.stage_time, 0.0, 1.0);
     for (int i = 0; i + 1 < H; ++i)
       w.v.segment<kStageSize>(kStageSize * i) =
           (1.0 - s) * w.v.segment<kStageSize>(kStageSize * i) + s * w.v.segment<kStageSize>(kStageSize * (i + 1));
@@ -247,11 +297,57 @@ Status NmpcController::prepare(const ControllerInput& in) noexcept {
     for (int i = 0; i < H && i < in.horizon->length; ++i)
       w.stage_phase[static_cast<size_t>(i)] = in.horizon->phase[static_cast<size_t>(i)];
 
+  if (predict) {
+    // the SQP at the predicted error: feedback() then starts from its plan (usually one QP)
+    f.set_initial_error(predicted);
+    (void)w.sub_qp->prepare(f, w.v);
+    const Workspace::SqpRun run = w.sqp(w.p.max_sqp_iterations, w.p.max_qp_iterations);
+    w.prepared_sqp_iterations = run.sqp_iterations;
+    w.prepared_qp_iterations = run.qp_iterations;
+    f.set_initial_error(in.dcm_error);
+  }
   // the first sub-QP, as far as it does not need the measured DCM error (riccati: every stage
   // but stage 0 and their backward Riccati recursion); its outcome is solve_prepared()'s
   (void)w.sub_qp->prepare(f, w.v);
   w.prepared = true;
   return Status::kOk;
+}
+
+NmpcController::Workspace::SqpRun NmpcController::Workspace::sqp(int sqp_cap, int qp_cap) noexcept {
+  Workspace& w = *this;
+  const NmpcFormulation& f = w.formulation;
+  const bool consistent = w.p.variant == NmpcVariant::kConsistent;
+  SqpRun run;
+  for (int it = 0; it < sqp_cap; ++it) {
+    QpStatus qs = it == 0 ? w.sub_qp->solve_prepared(f, w.v, w.v_next, qp_cap) : w.sub_qp->solve(f, w.v, w.v_next, qp_cap);
+    if (w.fault == SolverFault::kQpFailure) qs = QpStatus::kFailed;
+    run.qp_iterations += w.sub_qp->iterations();
+    run.sqp_iterations = it + 1;
+    if (qs != QpStatus::kSolved && qs != QpStatus::kIterationCap && qs != QpStatus::kTimeLimit) {
+      run.status = Status::kQpFailure;
+      break;
+    }
+    // step size (scaled inf-norm; reference: raw 2-norm as the released code)
+    const double step = consistent ? ((w.v_next - w.v).array() / f.scale().array()).abs().maxCoeff()
+                                   : (w.v_next - w.v).norm();
+    w.v.swap(w.v_next);
+    run.solved_once = true;
+    w.last_step = step;
+    if (qs == QpStatus::kTimeLimit) {  // the QP stopped at its last feasible iterate
+      run.status = Status::kTimeBudgetExceeded;
+      break;
+    }
+    if (step < w.p.sqp_tolerance) {
+      run.status = Status::kOk;
+      break;
+    }
+    // one clock read per SQP iteration, before starting another one
+    if (w.budget_on() && it + 1 < sqp_cap && w.deadline.passed()) {
+      run.status = Status::kTimeBudgetExceeded;
+      break;
+    }
+  }
+  return run;
 }
 
 Status NmpcController::feedback(const Vec2& dcm_error, ControllerOutput& out) noexcept {
@@ -273,55 +369,23 @@ Status NmpcController::Workspace::feedback(const Vec2& dcm_error, ControllerOutp
   w.prepared = false;  // one feedback per prepare
   const ControllerInput& in = w.in;
   f.set_initial_error(dcm_error);
-  const bool consistent = w.p.variant == NmpcVariant::kConsistent;
-  Status status = Status::kIterationCap;
-  int qp_iters = 0;
-  bool solved_once = false;
   w.last_step = 0.0;
   const bool capped = w.fault == SolverFault::kIterationCap;
-  const int sqp_cap = capped ? 1 : w.p.max_sqp_iterations;
-  const int qp_cap = capped ? 1 : w.p.max_qp_iterations;
-  for (int it = 0; it < sqp_cap; ++it) {
-    QpStatus qs = it == 0 ? w.sub_qp->solve_prepared(f, w.v, w.v_next, qp_cap) : w.sub_qp->solve(f, w.v, w.v_next, qp_cap);
-    if (w.fault == SolverFault::kQpFailure) qs = QpStatus::kFailed;
-    qp_iters += w.sub_qp->iterations();
-    out.sqp_iterations = it + 1;
-    if (qs != QpStatus::kSolved && qs != QpStatus::kIterationCap && qs != QpStatus::kTimeLimit) {
-      status = Status::kQpFailure;
-      break;
-    }
-    // step size (scaled inf-norm; reference: raw 2-norm as the released code)
-    const double step = consistent ? ((w.v_next - w.v).array() / f.scale().array()).abs().maxCoeff()
-                                   : (w.v_next - w.v).norm();
-    w.v.swap(w.v_next);
-    solved_once = true;
-    w.last_step = step;
-    if (qs == QpStatus::kTimeLimit) {  // the QP stopped at its last feasible iterate
-      status = Status::kTimeBudgetExceeded;
-      break;
-    }
-    if (step < w.p.sqp_tolerance) {
-      status = Status::kOk;
-      break;
-    }
-    // one clock read per SQP iteration, before starting another one
-    if (w.budget_on() && it + 1 < sqp_cap && w.deadline.passed()) {
-      status = Status::kTimeBudgetExceeded;
-      break;
-    }
-  }
-  out.qp_iterations = qp_iters;
-  if (!solved_once || status == Status::kQpFailure) {
+  const SqpRun run = w.sqp(capped ? 1 : w.p.max_sqp_iterations, capped ? 1 : w.p.max_qp_iterations);
+  const Status status = run.status;
+  out.sqp_iterations = w.prepared_sqp_iterations + run.sqp_iterations;
+  out.qp_iterations = w.prepared_qp_iterations + run.qp_iterations;
+  if (!run.solved_once || status == Status::kQpFailure) {
     w.have_plan = false;
     w.fallback(in, out, Status::kQpFailure);
     return out.status;
   }
-  f.residual(w.v, w.residual);
-  w.last_residual = w.residual.cwiseAbs().maxCoeff();
+  w.residual_pending = true;  // last_residual() computes it when asked
   w.write_output(out);
   out.status = status;
   w.have_plan = true;
   w.plan_phase = in.phase;
+  w.plan_time = in.time;
   w.last_good = out;
   w.have_last_good = true;
   return out.status;

@@ -18,6 +18,15 @@
 // without a previous plan, ankle-only feedback (dead-beat control ZMP, saturated), with
 // Status::kQpFailure.
 //
+// Predictive preparation (NmpcParameters::predictive_prepare, off by default): when the call
+// continues the previous plan (same phase), prepare() also runs the SQP (up to
+// max_sqp_iterations) at that plan's predicted DCM error for this call's time (linear between
+// its states xi_i, which are Delta apart; never the error prepare() is given), then prepares the
+// first sub-QP at the resulting plan; feedback() runs its SQP from there, and when the prediction
+// was good its first QP step is already below sqp_tolerance (one QP). The commands differ from the
+// default mode (another SQP start point, the same tolerance); ControllerOutput's sqp/qp_iterations
+// count both phases.
+//
 // Wall-clock budget (NmpcParameters::time_budget [s], 0 = off): a compute() call's budget starts
 // when it is entered (prepare() included), a feedback() call's when feedback() is entered
 // (prepare() is not counted). The clock (steady_clock, or set_clock()) is read once at the
@@ -92,13 +101,16 @@ class NmpcController final : public Controller, public SolverFaultTarget {
   const Eigen::VectorXd& solution() const;
   /// The problem of the last call (stage data, bounds) the solution belongs to.
   const NmpcFormulation& formulation() const;
-  /// Max |equality residual| and the scaled size of the last SQP step of the last call.
+  /// Max |equality residual| and the scaled size of the last SQP step of the last call. The
+  /// residual is computed when asked (not in the real-time path), from the plan of the last
+  /// feedback()/compute(); NaN once a later prepare() has replaced that problem.
   double last_residual() const;
   double last_step() const;
   const NmpcParameters& parameters() const;
   QpBackend backend() const;
 
  private:
+  Status prepare_phase(const ControllerInput& in) noexcept;  // prepare() without resetting the budget
   struct Workspace;  // src/controllers/nmpc/nmpc_controller.cpp
   std::unique_ptr<Workspace> w_;
 };

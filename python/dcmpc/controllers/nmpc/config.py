@@ -11,6 +11,7 @@
     max_sqp_iterations = 3
     sqp_tolerance = 1e-5
     time_budget = 0.0           # wall-clock budget per call [s], 0 = off
+    predictive_prepare = false  # prepare() solves at the predicted DCM error (opt-in)
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -39,7 +40,7 @@ from typing import Any, Dict, Mapping
 import numpy as np
 
 from ... import _core, presets
-from ...fields import Choice, ChoiceSet, Float, Int, Table, Vec2
+from ...fields import Bool, Choice, ChoiceSet, Float, Int, Table, Vec2
 from ...schema import GAIT, ROBOT, SIMULATION
 from ..registry import BuildContext, ControllerType, register
 
@@ -103,6 +104,8 @@ KEYS = {
     "sqp_tolerance": Float(None, "SQP stop tolerance (default 1e-5 scaled; reference: 1 raw)", "", lo=1e-12, hi=10.0),
     "time_budget": Float(0.0, "wall-clock budget per controller call; when spent the last feasible iterate is "
                          "returned with status time_budget_exceeded (0 = off)", "s", lo=0.0, hi=1.0),
+    "predictive_prepare": Bool(False, "prepare() also runs the SQP at the previous plan's predicted DCM error, so "
+                               "that feedback() starts from it (opt-in; changes the commands)"),
 }
 SUBTABLES = {"weights": WEIGHTS, "limits": LIMITS}
 
@@ -176,6 +179,7 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
         if params.get(k) is not None:
             setattr(p, k, params[k])
     p.time_budget = float(params.get("time_budget") or 0.0)
+    p.predictive_prepare = bool(params.get("predictive_prepare", False))
     apply_robot_and_tables(p, robot, params)
     apply_return_pd(p, robot, settings)
     for name in params.get("disable", ()):
@@ -193,7 +197,7 @@ def describe(p: Any) -> Dict[str, Any]:
         "variant": p.variant.name, "horizon": p.horizon, "stage_time_s": p.stage_time,
         "max_sqp_iterations": p.max_sqp_iterations, "sqp_tolerance": p.sqp_tolerance,
         "max_qp_iterations": p.max_qp_iterations, "qp_tolerance": p.qp_tolerance, "warm_start": p.warm_start,
-        "time_budget_s": p.time_budget,
+        "time_budget_s": p.time_budget, "predictive_prepare": p.predictive_prepare,
         "omega_per_s": p.omega, "cmp_per_hip_accel": vec(p.cmp_per_hip_accel),
         "return_kp": p.return_kp, "return_kd": p.return_kd,
         "weights": {"dcm_error": vec(w.dcm_error), "zmp_offset": vec(w.zmp_offset),
