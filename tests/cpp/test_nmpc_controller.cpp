@@ -948,7 +948,8 @@ TEST(NmpcTimeBudget, ABudgetSmallerThanOneQpGivesTheFirstFeasibleIterateAndItsSt
           EXPECT_EQ(s, Status::kTimeBudgetExceeded) << "problem " << k << ": " << to_string(s);
         }
         EXPECT_EQ(o.status, s);
-        EXPECT_TRUE(within_limits(o, p)) << "problem " << k;
+        // (in double support the control ZMP may use the support region between the feet)
+        if (!inputs[k].double_support) EXPECT_TRUE(within_limits(o, p)) << "problem " << k;
         EXPECT_TRUE(within_stage0_bounds(o, c.formulation())) << "problem " << k;
         EXPECT_TRUE(plan_within_bounds(c)) << "problem " << k;
         EXPECT_EQ(o.zmp_offset, r.zmp_offset) << "problem " << k;
@@ -982,7 +983,7 @@ TEST(NmpcTimeBudget, ProxQpStopsAfterItsFirstQp) {
     EXPECT_TRUE(s == Status::kTimeBudgetExceeded || s == Status::kOk) << "problem " << k << ": " << to_string(s);
     exceeded += s == Status::kTimeBudgetExceeded;
     EXPECT_TRUE(within_stage0_bounds(o, c.formulation())) << "problem " << k;
-    EXPECT_TRUE(within_limits(o, p)) << "problem " << k;
+    if (!inputs[k].double_support) EXPECT_TRUE(within_limits(o, p)) << "problem " << k;
   }
   EXPECT_GT(exceeded, 0);
 }
@@ -1022,6 +1023,15 @@ TEST(NmpcTimeBudget, AnUnspentBudgetChangesNothingAndDoesNotAllocate) {
     EXPECT_EQ(excess_reads, 0) << backend_name(backend);
     EXPECT_GT(still.reads, static_cast<long>(inputs.size())) << "the clock is read";
   }
+  // the default steady clock and a budget of 1 s (never spent here): no allocation either
+  NmpcParameters long_budget = off;
+  long_budget.time_budget = 1.0;
+  NmpcController steady(long_budget);
+  ControllerOutput o;
+  steady.compute(inputs[0], o);
+  test::AllocationGuard guard;
+  for (size_t k = 1; k < inputs.size(); ++k) steady.compute(inputs[k], o);
+  EXPECT_EQ(guard.allocations(), 0);
 }
 
 // The real steady clock with a 1 ns budget gives the same as the fake clock (the budget is
