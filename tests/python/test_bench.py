@@ -49,6 +49,18 @@ def test_bench_reports_the_feedback_phase_apart(bench_json):
     assert fb["median_ratio_to_full_call"] > 0.0
 
 
+def test_bench_predictive_prepare_flag_times_that_mode_without_allocating():
+    env = {k: v for k, v in os.environ.items() if k != bench.PRELOAD_FLAG}
+    proc = _run("bench", "--horizon", "5", "--json", "--repeats", "1", "--every", "80", "--no-walk",
+                "--predictive-prepare", env=env)
+    assert proc.returncode == 0, proc.stderr
+    row = json.loads(proc.stdout)
+    assert row["predictive_prepare"] is True and "feedback" in row
+    assert row["sqp_iterations_max"] <= 6  # both phases' SQP iterations, each at most the cap of 3
+    if row["allocations_per_solve"] is not None:
+        assert row["allocations_per_solve"] == 0
+
+
 @linux_counter
 def test_bench_reports_zero_allocations_for_riccati(bench_json):
     # dcmpc bench re-executed itself with the counter preloaded, so the count is real
