@@ -298,7 +298,7 @@ Status NmpcController::prepare_phase(const ControllerInput& in) noexcept {
       w.stage_phase[static_cast<size_t>(i)] = in.horizon->phase[static_cast<size_t>(i)];
 
   if (predict) {
-    // the SQP at the predicted error: feedback() then starts from its plan (usually one QP)
+    // the SQP at the predicted error: feedback() then starts from its plan
     f.set_initial_error(predicted);
     (void)w.sub_qp->prepare(f, w.v);
     const Workspace::SqpRun run = w.sqp(w.p.max_sqp_iterations, w.p.max_qp_iterations);

@@ -23,9 +23,9 @@
 // max_sqp_iterations) at that plan's predicted DCM error for this call's time (linear between
 // its states xi_i, which are Delta apart; never the error prepare() is given), then prepares the
 // first sub-QP at the resulting plan; feedback() runs its SQP from there, and when the prediction
-// was good its first QP step is already below sqp_tolerance (one QP). The commands differ from the
-// default mode (another SQP start point, the same tolerance); ControllerOutput's sqp/qp_iterations
-// count both phases.
+// was good it needs fewer SQP iterations (its first step is only the prediction's error). The
+// commands differ from the default mode (another SQP start point, the same tolerance);
+// ControllerOutput's sqp/qp_iterations count both phases.
 //
 // Wall-clock budget (NmpcParameters::time_budget [s], 0 = off): a compute() call's budget starts
 // when it is entered (prepare() included), a feedback() call's when feedback() is entered
