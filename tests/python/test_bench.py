@@ -94,3 +94,18 @@ def test_allocation_counter_counts_and_riccati_nmpc_is_allocation_free():
 def test_bench_rejects_bad_horizon():
     proc = _run("bench", "--horizon", "0")
     assert proc.returncode == 2 and "--horizon" in proc.stderr
+
+
+@pytest.mark.parametrize("argv, key", [
+    (["--repeats", "9" * 400], "bench.repeats: must be an integer in [1, 1000]"),  # a 400-digit integer
+    (["--repeats", "0"], "bench.repeats: must be an integer in [1, 1000]"),
+    (["--every", "nan"], "bench.every: must be an integer in [1, 100000]"),
+    (["--horizon", "10", "65"], "bench.horizon[1]: must be an integer in [1, 64]"),
+    (["--horizon", "10.5"], "bench.horizon[0]: must be an integer in [1, 64]"),
+])
+def test_bench_flags_out_of_range_are_one_line_usage_errors(argv, key):
+    proc = _run("bench", *argv)
+    assert proc.returncode == 2, proc.stderr
+    assert key in proc.stderr and "(from --" in proc.stderr
+    assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1

@@ -4,34 +4,43 @@ from __future__ import annotations
 import argparse
 import json
 
-from .arguments import EXIT_OK, UsageError, alias, write_json_out
+from .arguments import EXIT_OK, alias, check_int, number, write_json_out
 
 NAME = "bench"
 ORDER = 40
 HELP = "NMPC solve time (median/p90/p99/max), iterations and heap allocations per solve, per horizon"
 
+#: flag -> (key in error messages, allowed integer range)
+LIMITS = {"horizon": ("bench.horizon", 1, 64), "repeats": ("bench.repeats", 1, 1000),
+          "every": ("bench.every", 1, 100000)}
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--horizon", nargs="+", type=int, default=[10, 15, 20], metavar="H",
-                   help="horizons to measure (default: 10 15 20)")
+    p.add_argument("--horizon", nargs="+", type=number, default=[10, 15, 20], metavar="H",
+                   help="horizons to measure, each in [1, 64] stages (default: 10 15 20)")
     p.add_argument("--variant", default="consistent", choices=["consistent", "reference"],
                    help="nmpc variant (default: %(default)s)")
     p.add_argument("--qp-backend", default="riccati", choices=["riccati", "active-set", "proxqp"],
                    help="sub-QP solver (default: %(default)s)")
     alias(p, "--backend", "--qp-backend", choices=["riccati", "active-set", "proxqp"])
     p.add_argument("--preset", metavar="P", help="nmpc preset (default: flat-foot; see dcmpc presets)")
-    p.add_argument("--repeats", type=int, default=5, metavar="N", help="replays / walks per horizon (default: %(default)s)")
-    p.add_argument("--every", type=int, default=20, metavar="K", help="record every K-th call (default: %(default)s)")
+    p.add_argument("--repeats", type=number, default=5, metavar="N",
+                   help="replays / walks per horizon, in [1, 1000] (default: %(default)s)")
+    p.add_argument("--every", type=number, default=20, metavar="K",
+                   help="record every K-th call, in [1, 100000] (default: %(default)s)")
     p.add_argument("--no-walk", action="store_true", help="skip the closed-loop walk timing (replay only)")
     p.add_argument("--json", action="store_true", help="print JSON (a list, or one object for one horizon)")
     p.add_argument("--out", metavar="FILE.json", help="also write the results as JSON to this file")
+    p.set_defaults(overrides={dest: (key, "--" + dest) for dest, (key, _, _) in LIMITS.items()})
 
 
 def run(args: argparse.Namespace) -> int:
     from ..experiments import bench
 
-    if any(not 1 <= h <= 64 for h in args.horizon) or args.repeats < 1 or args.every < 1:
-        raise UsageError("dcmpc bench: error: --horizon must be in [1, 64], --repeats and --every >= 1")
+    for dest, (key, lo, hi) in LIMITS.items():  # ScenarioError naming the key and its range (exit 2)
+        values = getattr(args, dest)
+        for i, value in enumerate(values if isinstance(values, list) else [values]):
+            check_int(f"{key}[{i}]" if isinstance(values, list) else key, value, lo, hi)
     argv = ["--horizon", *map(str, args.horizon), "--variant", args.variant, "--qp-backend", args.qp_backend,
             "--repeats", str(args.repeats), "--every", str(args.every)] + ["--no-walk"] * args.no_walk \
         + ["--json"] * args.json + (["--out", args.out] if args.out is not None else []) \
