@@ -11,7 +11,7 @@ recursive touches them, and every user string echoed in an error message is shor
 |---|---|
 | scenario TOML file | regular file, <= ``MAX_TOML_BYTES`` (1 MiB), tables/arrays nested <= ``MAX_NESTING`` (16) deep |
 | force profile CSV | regular file, <= ``MAX_CSV_BYTES`` (16 MiB), <= ``MAX_CSV_ROWS`` (200,000) data rows |
-| dict scenarios, ``NMPC.solve`` problems | nested <= ``MAX_NESTING`` deep |
+| dict scenarios | nested <= ``MAX_NESTING`` deep; ``NMPC.solve`` problems: <= 3 deep |
 | a path or text echoed in a message | <= ``ECHO_CHARS`` (200) characters (head ... tail, with the full length) |
 """
 from __future__ import annotations
@@ -103,7 +103,8 @@ def nesting_depth(value: Any, limit: int = MAX_NESTING) -> int:
     return deepest
 
 
-def check_nesting(value: Any, key: str, limit: int = MAX_NESTING) -> None:
-    """ScenarioError(key) when ``value`` nests tables/arrays more than ``limit`` deep."""
+def check_nesting(value: Any, key: str, limit: int = MAX_NESTING, needed: str = "a scenario needs at most 4") -> None:
+    """ScenarioError(key) when ``value`` nests tables/arrays more than ``limit`` deep (``needed``: how
+    deep a valid value of this kind nests, said in the message)."""
     if nesting_depth(value, limit) > limit:
-        raise ScenarioError(key, f"nested more than {limit} tables/arrays deep (a scenario needs at most 4)")
+        raise ScenarioError(key, f"nested more than {limit} tables/arrays deep ({needed})")

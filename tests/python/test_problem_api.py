@@ -143,3 +143,9 @@ def test_every_controller_binds_validate_input(problem):
     assert ankle.validate_input(core_problem(dict(problem, horizon_stage_time=0.02))) == ""
     assert "time_in_phase: must be in [0, 20] s, got -1" == ankle.validate_input(
         core_problem(dict(problem, time_in_phase=-1.0)))
+
+
+def test_a_problem_nested_too_deep_is_refused_with_the_problem_limit(mpc, problem):
+    exc = error(mpc, problem, dcm_error=[[[[[0.0]]]]])
+    assert exc.key == "problem" and "nested more than 3" in str(exc)
+    assert "a problem is a dict of numbers, vectors and (n, 2) arrays" in str(exc) and "scenario" not in str(exc)

@@ -361,6 +361,35 @@ def test_a_scheduler_that_never_answers_fails_within_the_bound_and_leaves_nothin
         server.wait()
 
 
+GARBAGE_SERVER = """
+import socket, sys, threading, time
+s = socket.socket(); s.bind(("127.0.0.1", 0)); s.listen(8)
+print(s.getsockname()[1], flush=True)
+def serve(c):
+    c.sendall(b"HTTP/1.1 400 Bad Request\\r\\nContent-Length: 0\\r\\n\\r\\n"); time.sleep(60)
+while True:
+    c, _ = s.accept(); threading.Thread(target=serve, args=(c,), daemon=True).start()
+"""
+
+
+def test_a_listener_that_answers_another_protocol_is_named_as_not_a_scheduler(tmp_path):
+    # it sends an HTTP reply at once; Dask reads its first 8 bytes as a frame length (EiB)
+    server = subprocess.Popen([sys.executable, "-c", GARBAGE_SERVER], stdout=subprocess.PIPE, text=True)
+    try:
+        port = int(server.stdout.readline())
+        out = tmp_path / "o"
+        proc = run_cli("soak", "--runs", "2", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", out, "--quiet",
+                       timeout=60)
+        assert proc.returncode == 2, proc.stderr
+        assert f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}: it answered, but not as a Dask " \
+               "scheduler" in proc.stderr, proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1 and "internal error" not in proc.stderr
+        assert not out.exists()
+    finally:
+        server.kill()
+        server.wait()
+
+
 @pytest.mark.parametrize("address, expected", [
     ("not-a-url", "must be a Dask scheduler address tcp://host:port"),
     ("tcp://host:99999", "must be a Dask scheduler address"),

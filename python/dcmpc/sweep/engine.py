@@ -99,8 +99,13 @@ def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S):
     thread.join(timeout_s + 1.0)
     if "client" in box:
         return box["client"]
-    why = (f"{type(box['error']).__name__}: {box['error']}" if "error" in box else
-           f"no answer within {timeout_s:g} s (is it a Dask scheduler?)")
+    error = box.get("error")
+    if error is None:
+        why = f"no answer within {timeout_s:g} s (is it a Dask scheduler?)"
+    elif isinstance(error, OSError):  # refused, unreachable, timed out, closed by the peer
+        why = f"{type(error).__name__}: {error}"
+    else:  # the listener sent bytes that Dask could not decode (e.g. an HTTP server's reply)
+        why = f"it answered, but not as a Dask scheduler ({type(error).__name__}: {error})"
     raise ScenarioError("scheduler", f"cannot reach the Dask scheduler at {address}: {shorten(why, 200)}")
 
 

@@ -101,7 +101,7 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
     """
     if not isinstance(ctx, Mapping):
         raise ScenarioError("problem", f"must be a dict of ControllerInput fields, got {got(ctx)}")
-    check_nesting(ctx, "problem", limit=3)
+    check_nesting(ctx, "problem", limit=3, needed="a problem is a dict of numbers, vectors and (n, 2) arrays")
     valid = list(INPUT_KEYS) + list(HORIZON_KEYS)
     for k in ctx:
         if not isinstance(k, str) or k not in valid:
