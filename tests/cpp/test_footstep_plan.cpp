@@ -19,7 +19,8 @@ using dcmpc::Vec2;
 
 const double kPelvis = dcmpc::RobotParameters{}.pelvis_width;  // 0.22
 
-// Reference notes section 3, defaults: p(1..11).
+// The default plan's footholds p(1..11), as the released MATLAB code's pattern generator
+// (github.com/DrcdKAIST/Gazelle_NMPC_controller, main.m / zmpTotal.m) places them with PARA.m's defaults.
 const std::vector<Vec2> kDefaultFootholds = {
     {0.0, 0.0},     {0.0, -0.11},  {0.075, 0.11}, {0.225, -0.11}, {0.375, 0.11}, {0.525, -0.11},
     {0.675, 0.11},  {0.825, -0.11}, {0.975, 0.11}, {1.05, -0.11},  {1.05, 0.0},

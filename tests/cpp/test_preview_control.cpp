@@ -72,7 +72,10 @@ TEST(PreviewControl, GainsAt25msMatchReleasedCode) {
 }
 
 TEST(PreviewControl, TruncatedPreviewBias) {
-  // Reference notes 6.3: G_x(1) + sum G_p = 54.8 at 1 kHz and 2.65 at 25 ms (not 0).
+  // The truncated preview does not cancel the state's position gain: G_x(1) + sum G_p = 54.8 at
+  // 1 kHz and 2.65 at 25 ms (not 0). The gains are those of the preview controller of Katayama et al.
+  // (1985) as Kajita et al. (2003) use it, computed as the released MATLAB code's findPreviewGain.m
+  // (github.com/DrcdKAIST/Gazelle_NMPC_controller) does; the values below are this implementation's.
   const PreviewGains g1 = gains_at(0.001), g25 = gains_at(0.025);
   EXPECT_NEAR(g1.state_gain(0) + preview_sum(g1), 54.8, 0.1);
   EXPECT_NEAR(g25.state_gain(0) + preview_sum(g25), 2.65, 0.05);

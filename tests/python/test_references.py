@@ -16,7 +16,7 @@ FOLDERS = ("docs", "include", "src", "python", "tests", "benchmarks", "scripts",
 PATH = re.compile(r"(?<![\w./-])((?:%s)/[\w./-]*\w\.(?:md|hpp|cpp|h|py|toml|sh|csv|txt|xml|json|png|gif|mp4|cmake|in))"
                   % "|".join(re.escape(f) for f in FOLDERS))
 #: documents outside the repository, and our own tracker's issue numbers
-FORBIDDEN = re.compile(r"shared/reference|\.\./shared/|reference notes|\b[Ii]ssues? #?\d+\b")
+FORBIDDEN = re.compile(r"shared/reference|\.\./shared/|reference notes|\bissues? #?\d+\b", re.IGNORECASE)
 #: paths that are produced, not tracked (written by a run)
 GENERATED = re.compile(r"^benchmarks/results/.*\.(json|txt)$|^docs/results/|^tests/python/.*\.json$")
 
