@@ -70,6 +70,27 @@ def test_the_table_shows_the_sweep_results_it_is_built_from(quick):
             assert f"| {impulse:.1f} N s |" in line and f"| {difference} |" in line
 
 
+def test_the_map_shares_compare_the_same_timings_for_every_row(quick):
+    # the quick grid has the no-step-timing ablations at t = 0 only: every row's share of the ceiling
+    # in that direction is then over t = 0 (as below the Fig. 4 panels), not each row over its own
+    _, out, res = quick
+    md = (out / "results.md").read_text()
+    rows, ceiling = res["fig4"]["controllers"], {(c["direction"], c["time_s"]): c["nominal_impulse_Ns"]
+                                                 for c in res["fig4"]["ceiling"]}
+    for d in ("+x", "+y", "-y"):
+        names = dict.fromkeys(r["controller"] for r in rows if r["direction"] == d)
+        times = sorted(set.intersection(*({r["time_s"] for r in rows if r["direction"] == d and r["controller"] == n}
+                                          for n in names)))
+        section = md.split(f"### push {d}\n", 1)[1].split("###", 1)[0]
+        assert f"share of ceiling (t = {', '.join(f'{t:g}' for t in times)} s) |" in section
+        for name in names:
+            ratios = [r["nominal_impulse_Ns"] / ceiling[(d, r["time_s"])] for r in rows
+                      if r["controller"] == name and r["direction"] == d and r["time_s"] in times]
+            line = next(l for l in section.splitlines() if l.startswith(f"| {name} |"))
+            assert line.endswith(f"| {round(100 * sum(ratios) / len(ratios)):.0f} % |"), (d, line)
+    assert "share of ceiling (t = 0 s)" in md.split("### push +x", 1)[1].split("###", 1)[0]  # the quick ablation
+
+
 def test_no_controller_exceeds_the_ceiling_on_the_map(quick):
     _, _, res = quick
     ceiling = {(c["direction"], c["time_s"]): c["nominal_impulse_Ns"] for c in res["fig4"]["ceiling"]}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Dict, List, Optional
 
+from ...plots.robustness_map import ceiling_fractions, common_timings
 from .paper import PAPER, value
 
 
@@ -119,7 +120,9 @@ def _map_tables(results: Dict[str, Any]) -> str:
     out: List[str] = ["\n## Fig. 4: maximum recoverable push (N s) vs push timing, and the ceiling\n",
                       "Each cell: nominal impulse F × duration in N s (force N). The ceiling is the largest push any controller could "
                       "recover in the same LIPFM with the same limits (docs/ceiling.md); 'share' is the "
-                      "controller's mean fraction of it over the timings. '+' after a value: the search reached "
+                      "controller's mean fraction of it over the timings every row of the table has (named in "
+                      "the column head; the same shares as below the Fig. 4 panels), so that the shares compare "
+                      "the same pushes. '+' after a value: the search reached "
                       "its force cap (the true maximum is higher); '—': no result at that point (not in this grid, "
                       "or the point failed: see the failed points above).\n"]
     times = results["plan"]["times_s"]
@@ -129,12 +132,15 @@ def _map_tables(results: Dict[str, Any]) -> str:
     for r in ctrls:
         if r["controller"] not in labels:
             labels.append(r["controller"])
+    fractions = ceiling_fractions(ctrls, results["fig4"]["ceiling"])
     for d in ("+x", "+y", "-y"):
+        common = common_timings(ctrls, results["fig4"]["ceiling"], d)
         out.append(f"\n### push {d}\n")
-        out.append("| controller | " + " | ".join(f"t = {t:.1f} s" for t in times) + " | share of ceiling |")
+        out.append("| controller | " + " | ".join(f"t = {t:.1f} s" for t in times)
+                   + f" | share of ceiling (t = {', '.join(f'{t:g}' for t in common)} s) |")
         out.append("|---|" + "---:|" * (len(times) + 1))
         for label in labels + ["ceiling"]:
-            cells, shares = [], []
+            cells = []
             for t in times:
                 rec = ceil.get((d, t)) if label == "ceiling" else next(
                     (r for r in ctrls if r["controller"] == label and r["direction"] == d and abs(r["time_s"] - t) < 1e-9),
@@ -144,12 +150,9 @@ def _map_tables(results: Dict[str, Any]) -> str:
                     continue
                 cap = "+" if rec.get("capped") else ""
                 cells.append(f"{rec['nominal_impulse_Ns']:.1f}{cap} ({rec['max_force_N']:.0f})")
-                c = ceil.get((d, t))
-                if label != "ceiling" and c and c["nominal_impulse_Ns"] > 0:
-                    shares.append(rec["nominal_impulse_Ns"] / c["nominal_impulse_Ns"])
             if all(c == "—" for c in cells):
                 continue
-            share = f"{100 * sum(shares) / len(shares):.0f} %" if shares else ""
+            share = _percent(fractions.get(label, {}).get(d)) if label != "ceiling" else ""
             out.append(f"| {label} | " + " | ".join(cells) + f" | {share} |")
         above = [(r["controller"], r["time_s"]) for r in ctrls if r["direction"] == d
                  and (d, r["time_s"]) in ceil and r["nominal_impulse_Ns"] > ceil[(d, r["time_s"])]["nominal_impulse_Ns"] + 1e-9]
