@@ -4,6 +4,8 @@ never mixes the files of two runs.
 * :func:`check_out_dir`: a non-empty path that is (or can be made) a writable folder; else
   ScenarioError naming ``--out`` (exit 2 at the CLI) before anything is computed.
 * :func:`make_out_dir`: create it (errors as above).
+* :func:`check_out_file`: the same for ``--out FILE.json`` (``max-push``, ``bench``): a non-empty
+  path that is not a folder, in a folder that is (or can be made) writable.
 * :func:`write_set`: write one run's set of files (``simulate``: log.npz, summary.json, figure.png)
   into a temporary folder inside DIR, then move them in and delete this command's files that the
   new run did not write (an old figure.png after ``--no-figure``). If any write fails (a full disk)
@@ -28,7 +30,14 @@ def check_out_dir(path, key: str = KEY) -> str:
     if not isinstance(path, (str, os.PathLike)) or not os.fspath(path).strip():
         raise ScenarioError(key, f"must be a folder path, got {shorten(repr(path))}")
     path = os.fspath(path)
-    shown = shorten(path)
+    problem = _folder_problem(path)
+    if problem:
+        raise ScenarioError(key, f"cannot write results to {shorten(path)}: {problem}")
+    return path
+
+
+def _folder_problem(path: str) -> str:
+    """Why ``path`` cannot be (made) a writable folder ("" when it can)."""
     probe = os.path.abspath(path)
     while not os.path.exists(probe):  # the nearest existing ancestor decides
         parent = os.path.dirname(probe)
@@ -36,10 +45,27 @@ def check_out_dir(path, key: str = KEY) -> str:
             break
         probe = parent
     if not os.path.isdir(probe):
-        where = "" if probe == os.path.abspath(path) else f" ({shorten(probe)} is a file)"
-        raise ScenarioError(key, f"cannot write results to {shown}: not a folder{where}")
+        return "not a folder" + ("" if probe == os.path.abspath(path) else f" ({shorten(probe)} is a file)")
     if not os.access(probe, os.W_OK | os.X_OK):
-        raise ScenarioError(key, f"cannot write results to {shown}: {shorten(probe)} is not writable")
+        return f"{shorten(probe)} is not writable"
+    return ""
+
+
+def check_out_file(path, key: str = KEY) -> str:
+    """``path`` if a file can be written there (not a folder; its folder is, or can be made, a
+    writable folder); else ScenarioError(key). Checked before any work, like :func:`check_out_dir`."""
+    if not isinstance(path, (str, os.PathLike)) or not os.fspath(path).strip():
+        raise ScenarioError(key, f"must be a file path, got {shorten(repr(path))}")
+    path = os.fspath(path)
+    if os.path.isdir(path) or path.endswith(("/", os.sep)):
+        raise ScenarioError(key, f"cannot write {shorten(path)}: it is a folder; give a file path (e.g. "
+                            f"{shorten(os.path.join(path, 'result.json'))})")
+    folder = os.path.dirname(os.path.abspath(path))
+    problem = _folder_problem(folder)
+    if problem.startswith("not a folder"):
+        problem = f"{shorten(folder)} is not a folder" + problem[len("not a folder"):]
+    if problem:
+        raise ScenarioError(key, f"cannot write {shorten(path)}: {problem}")
     return path
 
 

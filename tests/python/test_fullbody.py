@@ -162,3 +162,19 @@ def test_foot_forces_count_contacts_with_debris_blocks():
     assert forces[:, 0].sum() == pytest.approx(weight, rel=0.1)
     assert forces[0, 0] > 0.3 * weight and forces[1, 0] > 0.3 * weight
     assert abs(forces[:, 2].sum() / forces[:, 0].sum()) < 0.11
+
+
+def test_fullbody_max_push_checks_and_writes_its_out(tmp_path, monkeypatch, capsys):
+    # --out FILE.json as for max-push: refused before the search, else the printed JSON also goes there
+    from dcmpc import cli
+    from dcmpc.cli import fullbody as fullbody_cli
+
+    assert cli.main(["fullbody", "max-push", "--out", ""]) == 2
+    assert "--out: must be a file path, got ''" in capsys.readouterr().err
+    found = {"max_force_N": 123.0}
+    monkeypatch.setattr(fullbody_cli, "search", lambda args, **kw: dict(found))
+    target = tmp_path / "fb.json"
+    assert cli.main(["fullbody", "max-push", "--out", str(target), "--quiet"]) == 0
+    import json
+    written = json.loads(target.read_text())
+    assert written["max_force_N"] == 123.0 and written["plant"] == "mujoco full body"

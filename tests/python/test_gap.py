@@ -71,6 +71,58 @@ def test_gap_writes_the_series_and_the_figure(tmp_path):
     rows = list(csv.reader(open(paths["series_csv"])))
     assert rows[0][0] == "source" and "cmp_x" in rows[0]
     assert (tmp_path / "gap" / "gap.png").stat().st_size > 10_000
+    # written as one set: a rerun without the figure removes the old gap.png, and no staging folder is left
+    again = write(out, str(tmp_path / "gap"), figure=False)
+    assert "figure" not in again and sorted(p.name for p in (tmp_path / "gap").iterdir()) == \
+        ["gap.json", "series.csv", "series.json"]
+
+
+def test_a_failed_gap_write_keeps_the_previous_files(tmp_path, monkeypatch):
+    from dcmpc import atomic
+
+    folder = tmp_path / "gap"
+    folder.mkdir()
+    (folder / "gap.json").write_text('{"old": true}')
+    (folder / "series.csv").write_text("old")
+    out = {"summary": {"force_N": 1.0}, "series": {"controller_t_s": np.zeros(2), "ceiling_t_s": np.zeros(2)}}
+    real = atomic.write_json
+
+    def full_disk_on_series(path, data):
+        if path.endswith("series.json"):
+            raise OSError(28, "No space left on device")
+        real(path, data)
+
+    monkeypatch.setattr(atomic, "write_json", full_disk_on_series)
+    with pytest.raises(OSError):
+        write(out, str(folder), figure=False)
+    assert (folder / "gap.json").read_text() == '{"old": true}' and (folder / "series.csv").read_text() == "old"
+    assert sorted(p.name for p in folder.iterdir()) == ["gap.json", "series.csv"]
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["gap", "--out", ""], "--out: must be a folder path, got ''"),
+    (["gap", "--out", "FILE/x"], "--out: cannot write results to FILE/x: not a folder"),
+    (["max-push", "--out", "."], "--out: cannot write .: it is a folder; give a file path"),
+    (["max-push", "--out", "FILE/x.json"], "is not a folder"),
+    (["max-push", "--out", ""], "--out: must be a file path, got ''"),
+    (["bench", "--out", "FILE/x.json"], "is not a folder"),
+])
+def test_an_unusable_out_is_refused_before_any_work(tmp_path, monkeypatch, capsys, argv, expected):
+    from dcmpc import cli
+    from dcmpc.cli import max_push as max_push_cli
+    from dcmpc.experiments import bench, gap as gap_mod
+
+    def no_work(*a, **k):
+        raise AssertionError("the work started before --out was checked")
+
+    monkeypatch.setattr(gap_mod, "gap", no_work)
+    monkeypatch.setattr(max_push_cli, "search", no_work)
+    monkeypatch.setattr(bench, "reexec_with_counter", no_work)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "FILE").write_text("a file")
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert expected in err and "\n" not in err and "Traceback" not in err, err
 
 
 def test_bad_force_names_the_key_and_the_flag():

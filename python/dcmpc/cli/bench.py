@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from ..outdir import check_out_file
 from .arguments import EXIT_OK, alias, check_int, number, write_json_out
 
 NAME = "bench"
@@ -41,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
         values = getattr(args, dest)
         for i, value in enumerate(values if isinstance(values, list) else [values]):
             check_int(f"{key}[{i}]" if isinstance(values, list) else key, value, lo, hi)
+    if args.out is not None:  # before the measurement: a bad --out fails at once
+        check_out_file(args.out)
     argv = ["--horizon", *map(str, args.horizon), "--variant", args.variant, "--qp-backend", args.qp_backend,
             "--repeats", str(args.repeats), "--every", str(args.every)] + ["--no-walk"] * args.no_walk \
         + ["--json"] * args.json + (["--out", args.out] if args.out is not None else []) \

@@ -10,9 +10,9 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..outdir import check_out_dir
+from ..outdir import check_out_dir, check_out_file
 from .arguments import (EXIT_OK, SIMULATE_OVERRIDES, Parser, UsageError, check_push_flags, json_lines, number,
-                        overrides, summary_line)
+                        overrides, summary_line, write_json_out)
 from .max_push import add_arguments as add_max_push_arguments
 from .max_push import search
 from .presets import print_presets
@@ -120,6 +120,8 @@ def _run_max_push(args: argparse.Namespace) -> int:
     settings = _settings(args)
     if args.jobs != 1:
         raise UsageError("dcmpc fullbody max-push: error: --jobs: must be 1 (the MuJoCo walk holds the GIL)")
+    if args.out is not None:  # before the search: a bad --out fails at once
+        check_out_file(args.out)
     if args.robot != "gazelle-like":
         if settings.debris_count:
             raise UsageError(f"dcmpc fullbody max-push: error: --debris is not available for --robot {args.robot}")
@@ -129,11 +131,13 @@ def _run_max_push(args: argparse.Namespace) -> int:
         out = search(args, jobs=1, simulate_fn=lambda sc: walk_humanoid(robot, sc))
         out["plant"] = "mujoco whole body (torque QP)"
         out["robot"] = robot
+        write_json_out(args.out, out, "dcmpc fullbody max-push")
         print(json_lines(out))
         return EXIT_OK
     out = search(args, jobs=1, simulate_fn=lambda sc: simulate_fullbody(sc, settings=settings))
     out["plant"] = "mujoco full body"
     out["debris_count"] = settings.debris_count
+    write_json_out(args.out, out, "dcmpc fullbody max-push")
     print(json_lines(out))
     return EXIT_OK
 

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import argparse
 
-from .arguments import (EXIT_OK, MAX_PUSH_OVERRIDES, add_nmpc_flags, add_push_timing, add_scenario_and_controller,
-                        alias, json_lines, number, overrides, progress_printer)
+from ..input_limits import shorten
+from .arguments import (EXIT_OK, MAX_PUSH_OVERRIDES, UsageError, add_nmpc_flags, add_push_timing,
+                        add_scenario_and_controller, alias, json_lines, number, overrides, progress_printer)
 
 NAME = "gap"
 ORDER = 35
@@ -43,10 +44,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..experiments.gap import gap, write
+    from ..outdir import check_out_dir
 
+    check_out_dir(args.out)  # before the search and the ceiling: a bad --out fails at once
     out = gap(args.scenario, overrides(args, MAX_PUSH_OVERRIDES), direction=args.push_direction, force=args.force,
               resolution=args.resolution, progress=progress_printer(args.quiet))
-    paths = write(out, args.out, figure=not args.no_figure)
+    try:
+        paths = write(out, args.out, figure=not args.no_figure)
+    except OSError as exc:  # a full disk, a folder that vanished: nothing of this run is left in it
+        raise UsageError(f"dcmpc gap: error: --out: cannot write results to {shorten(args.out)}: "
+                         f"{exc.strerror or exc}") from exc
     s = out["summary"]
     absorbed = s["absorbed_m"]
     brief = {key: s[key] for key in ("direction", "step", "time_s", "force_N", "controller_max_force_N",

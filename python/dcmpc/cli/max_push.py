@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..outdir import check_out_file
 from .arguments import (EXIT_OK, MAX_PUSH_OVERRIDES, add_max_push_search, json_lines, overrides, progress_printer,
                         write_json_out)
 
@@ -42,6 +43,8 @@ def search(args: argparse.Namespace, **kwargs) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.out is not None:  # before the search (minutes): a bad --out fails at once
+        check_out_file(args.out)
     out = search(args)
     out["robot"] = args.robot
     write_json_out(args.out, out, "dcmpc max-push")

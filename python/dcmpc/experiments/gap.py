@@ -234,36 +234,44 @@ def gap(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, 
     return {"summary": summary, "series": series}
 
 
+#: the files ``dcmpc gap`` writes into its folder (a rerun removes those it did not write again)
+FILES = ("gap.json", "series.json", "series.csv", "gap.png")
+
+
 def write(out: Dict[str, Any], out_dir: str, figure: bool = True) -> Dict[str, str]:
     """gap.json, series.json, series.csv (two blocks: controller rows, ceiling rows) and gap.png in
-    ``out_dir``; returns name -> path."""
+    ``out_dir``, written as one set (:func:`dcmpc.outdir.write_set`: a failed write leaves the
+    previous run's files; a ``figure=False`` rerun removes an old gap.png); returns name -> path."""
     import csv
-    import os
 
     from ..atomic import write_json
-    from ..outdir import check_out_dir
+    from ..outdir import check_out_dir, write_set
 
     out_dir = check_out_dir(out_dir)
-    os.makedirs(out_dir, exist_ok=True)
-    paths = {"gap": os.path.join(out_dir, "gap.json"), "series_json": os.path.join(out_dir, "series.json"),
-             "series_csv": os.path.join(out_dir, "series.csv")}
-    write_json(paths["gap"], out["summary"])
     series = out["series"]
-    write_json(paths["series_json"], {k: [None if not np.isfinite(v) else float(v) for v in arr]
-                                      for k, arr in series.items()})
-    with open(paths["series_csv"], "w", newline="") as fh:
-        wr = csv.writer(fh)
-        for who in ("controller", "ceiling"):
-            names = [k for k in series if k.startswith(who + "_")]
-            wr.writerow(["source"] + [k[len(who) + 1:] for k in names])
-            for row in zip(*(series[k] for k in names)):
-                wr.writerow([who] + [f"{v:.9g}" for v in row])
+
+    def write_series_csv(path: str) -> None:
+        with open(path, "w", newline="") as fh:
+            wr = csv.writer(fh)
+            for who in ("controller", "ceiling"):
+                names = [k for k in series if k.startswith(who + "_")]
+                wr.writerow(["source"] + [k[len(who) + 1:] for k in names])
+                for row in zip(*(series[k] for k in names)):
+                    wr.writerow([who] + [f"{v:.9g}" for v in row])
+
+    writers = {
+        "gap.json": lambda path: write_json(path, out["summary"]),
+        "series.json": lambda path: write_json(path, {k: [None if not np.isfinite(v) else float(v) for v in arr]
+                                                      for k, arr in series.items()}),
+        "series.csv": write_series_csv,
+    }
     if figure:
         from ..plots.gap import gap_figure
 
-        paths["figure"] = os.path.join(out_dir, "gap.png")
-        gap_figure(out, paths["figure"])
-    return paths
+        writers["gap.png"] = lambda path: gap_figure(out, path)
+    written = write_set(out_dir, writers, FILES)
+    keys = {"gap.json": "gap", "series.json": "series_json", "series.csv": "series_csv", "gap.png": "figure"}
+    return {keys[name]: path for name, path in written.items()}
 
 
 __all__ = ["gap", "write", "STRATEGIES"]
