@@ -202,7 +202,7 @@ def test_a_damaged_line_refuses_resume_and_repair_keeps_the_valid_records(tmp_pa
         assert path.read_bytes() == before
     report = repair(str(path))
     assert report.kept == 2 and [n for n, _ in report.dropped] == [3 if where == "last" else 2]
-    assert "kept 2 valid records, dropped 1 lines" in report.describe()
+    assert "kept 2 valid records, dropped 1 line (" in report.describe()
     assert (tmp_path / "s.jsonl.dropped").read_bytes() == bad  # nothing is lost
     assert [json.loads(x)["id"] for x in path.read_text().splitlines()] == [rec(1)["id"], rec(2)["id"]]
     res = run_sweep(ankle_points()[:1], str(path), workers=0, resume=True)  # it resumes
@@ -227,7 +227,7 @@ def test_repair_and_resume_at_the_cli(tmp_path):
     proc = run_cli("soak", "--runs", "3", "--workers", "0", "--out", out, "--resume", "--quiet")
     assert proc.returncode == 2 and "line 3 is JSON without" in proc.stderr and "--repair" in proc.stderr
     proc = run_cli("soak", "--out", out, "--repair")
-    assert proc.returncode == 0 and "kept 2 valid records, dropped 1 lines" in proc.stdout, proc.stdout
+    assert proc.returncode == 0 and "kept 2 valid records, dropped 1 line (" in proc.stdout, proc.stdout
     proc = run_cli("soak", "--runs", "3", "--workers", "0", "--out", out, "--resume", "--quiet")
     assert proc.returncode in (0, 1) and json.loads(proc.stdout)["runs"] == 3, proc.stderr
     assert len((out / "soak.jsonl").read_text().splitlines()) == 3

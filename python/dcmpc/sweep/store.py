@@ -95,7 +95,7 @@ class RepairReport:
             parts.append(f"and {len(self.dropped) - 5} more")
         if self.torn_bytes:
             parts.append(f"an unfinished last line ({self.torn_bytes} bytes)")
-        return (f"repaired {self.path}: kept {self.kept} valid records, dropped {len(self.dropped)} lines"
+        return (f"repaired {self.path}: kept {self.kept} valid records, dropped {len(self.dropped)} line{'' if len(self.dropped) == 1 else 's'}"
                 f"{' and an unfinished last line' if self.torn_bytes else ''} ({'; '.join(parts)}); "
                 f"the dropped bytes are in {self.dropped_file}; continue with --resume")
 
@@ -141,7 +141,8 @@ class ResultStore:
         scan = self.scan()
         if not scan.clean:
             n, why, _ = scan.damaged[0]
-            more = f" (and {len(scan.damaged) - 1} more bad lines)" if len(scan.damaged) > 1 else ""
+            extra = len(scan.damaged) - 1
+            more = f" (and {extra} more bad line{'' if extra == 1 else 's'})" if extra else ""
             raise ScenarioError("resume", f"{shorten(self.path)} line {n} is {why}{more}; it holds "
                                 f"{len(scan.records)} valid records: rerun with --repair to keep them and drop the "
                                 "damaged lines, or choose another --out")
