@@ -52,7 +52,7 @@ def read_steps_csv(path: str, step_duration: float) -> Tuple[Step, ...]:
     except (UnicodeDecodeError, csv.Error) as exc:
         raise ScenarioError(KEY, f"cannot read {shown}: {exc}") from None
     if len(rows) > min(MAX_CSV_ROWS, MAX_PLAN_STEPS) + 1:
-        raise ScenarioError(KEY, f"{shown}: {len(rows)} rows; a footstep plan may have at most "
+        raise ScenarioError(KEY, f"{shown}: {len(rows) - 1} steps below the header; a footstep plan may have at most "
                             f"{min(MAX_CSV_ROWS, MAX_PLAN_STEPS)} steps")
     numbered = [(i + 1, r) for i, r in enumerate(rows)
                 if any(c.strip() for c in r) and not ",".join(r).lstrip().startswith("#")]

@@ -81,7 +81,8 @@ def read_profile(path: str) -> ForceProfile:
     except (UnicodeDecodeError, csv.Error) as exc:
         raise ScenarioError(KEY, f"cannot read {shown}: {exc}") from None
     if len(rows) > MAX_CSV_ROWS + 1:
-        raise ScenarioError(KEY, f"{shown}: {len(rows)} rows; a force profile may have at most {MAX_CSV_ROWS} rows")
+        raise ScenarioError(KEY, f"{shown}: {len(rows) - 1} data rows below the header; a force profile may have "
+                                 f"at most {MAX_CSV_ROWS} rows")
 
     numbered = [(i + 1, r) for i, r in enumerate(rows)
                 if any(c.strip() for c in r) and not ",".join(r).lstrip().startswith("#")]

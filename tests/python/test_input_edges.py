@@ -142,6 +142,24 @@ def test_oversized_files_are_refused_before_parsing(tmp_path):
         read_profile(str(csv))
 
 
+def test_csv_row_limits_count_the_rows_below_the_header(tmp_path):
+    from dcmpc.footsteps import read_steps_csv
+    from dcmpc.input_limits import MAX_CSV_ROWS
+    from dcmpc.schema import MAX_PLAN_STEPS
+
+    profile = tmp_path / "rows.csv"
+    profile.write_text("time,fx,fy\n" + "".join(f"{i * 1e-4:.4f},1,0\n" for i in range(MAX_CSV_ROWS + 1)))
+    with pytest.raises(ScenarioError, match=f"{MAX_CSV_ROWS + 1} data rows below the header; a force profile may "
+                                            f"have at most {MAX_CSV_ROWS} rows"):
+        read_profile(str(profile))
+    steps = tmp_path / "steps.csv"
+    steps.write_text("foot,x,y,yaw,duration\n" + "".join(
+        f"{'left' if i % 2 == 0 else 'right'},0,{0.11 if i % 2 == 0 else -0.11},0,0.7\n" for i in range(MAX_PLAN_STEPS + 1)))
+    with pytest.raises(ScenarioError, match=f"{MAX_PLAN_STEPS + 1} steps below the header; a footstep plan may have "
+                                            f"at most {MAX_PLAN_STEPS} steps"):
+        read_steps_csv(str(steps), 0.7)
+
+
 def test_deep_nesting_is_refused_naming_the_file(tmp_path):
     deep = tmp_path / "deep.toml"
     deep.write_text("[robot]\nx = " + "[" * 500 + "]" * 500 + "\n")
