@@ -11,7 +11,7 @@ import time
 import pytest
 
 from dcmpc.errors import ScenarioError
-from dcmpc.sweep import Point, ResultStore, folder_lock, point_id, repair, run_sweep, store
+from dcmpc.sweep import Point, ResultStore, engine, folder_lock, point_id, repair, run_sweep, store
 
 from conftest import run_cli
 
@@ -388,6 +388,24 @@ def test_a_listener_that_answers_another_protocol_is_named_as_not_a_scheduler(tm
     finally:
         server.kill()
         server.wait()
+
+
+@pytest.mark.parametrize("command", ["soak", "reproduce"])
+@pytest.mark.parametrize("argv, expected", [
+    (["--workers", "1", "--scheduler", "tcp://127.0.0.1:1"], "workers: give workers or a scheduler, not both"),
+    (["--resume", "--repair"], "--repair: cannot be combined with --resume"),
+    (["--repair"], "repair: no results file to repair: "),
+])
+def test_conflicting_sweep_flags_and_a_repair_without_a_folder_are_exit_2(tmp_path, command, argv, expected):
+    out = tmp_path / "o"
+    proc = run_cli(command, *argv, "--out", out, "--quiet", timeout=60)
+    assert proc.returncode == 2 and expected in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_the_engine_refuses_workers_and_a_scheduler_together():
+    with pytest.raises(ScenarioError, match="give workers or a scheduler, not both"):
+        engine.Backend(workers=2, scheduler="tcp://127.0.0.1:1")
 
 
 @pytest.mark.parametrize("address, expected", [

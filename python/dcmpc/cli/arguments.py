@@ -17,6 +17,7 @@ from typing import Callable, Dict, Optional, Tuple
 
 from ..errors import ScenarioError
 from ..fields import show
+from ..input_limits import shorten
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -228,12 +229,19 @@ def add_repair_flag(p: argparse.ArgumentParser, results_file: str) -> None:
                    f"(the rest goes to {results_file}.dropped), say what was dropped, and stop; then --resume")
 
 
-def repair_results(out: str, results_file: str) -> int:
-    """``--repair``: keep the valid records of OUT/``results_file``, print what was dropped."""
+def repair_results(args: argparse.Namespace, results_file: str) -> int:
+    """``--repair``: keep the valid records of OUT/``results_file``, print what was dropped (it
+    repairs and stops, so it does not combine with --resume)."""
     from ..outdir import check_out_dir
     from ..sweep import repair
 
-    print(repair(os.path.join(check_out_dir(out), results_file)).describe())
+    if args.resume:
+        raise ScenarioError("--repair", "cannot be combined with --resume: --repair keeps the valid records and "
+                            "stops; then run again with --resume")
+    path = os.path.join(check_out_dir(args.out), results_file)
+    if not os.path.isdir(args.out):
+        raise ScenarioError("repair", f"no results file to repair: {shorten(path)}")
+    print(repair(path).describe())
     return EXIT_OK
 
 

@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     from ..experiments.reproduce import reproduce
 
     if args.repair:
-        return repair_results(args.out, "sweep.jsonl")
+        return repair_results(args, "sweep.jsonl")
     results = reproduce(args.out, quick=args.quick, workers=args.workers, scheduler=args.scheduler,
                         resume=args.resume, figures=not args.no_figures, progress=progress_printer(args.quiet))
     print(os.path.join(results["out_dir"], "results.md"))

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     from ..experiments import soak
 
     if args.repair:
-        return repair_results(args.out, soak.RESULTS_FILE)
+        return repair_results(args, soak.RESULTS_FILE)
     check_int("soak.runs", args.runs, 1, 10**7)
     check_int("soak.seed", args.seed, 0, 2**63 - 1)
     progress = None if args.quiet else every_nth_line(max(1, args.runs // 100))

@@ -118,6 +118,9 @@ class Backend:
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                     or not 0 <= workers <= 256):
             raise ScenarioError("workers", f"must be an integer in [0, 256] (0: in-process), got {show(workers)}")
+        if workers is not None and scheduler is not None:  # the scheduler's own workers run the points
+            raise ScenarioError("workers", f"give workers or a scheduler, not both (got workers {workers} and "
+                                f"scheduler {show(scheduler)})")
         self.workers = workers if workers is not None else _default_workers()
         self.scheduler = scheduler
         self._cluster = None
