@@ -124,6 +124,11 @@ if(DCMPC_BUILD_PYTHON)
   nanobind_add_module(_core NOMINSIZE bindings/module.cpp bindings/bench.cpp)
   target_link_libraries(_core PRIVATE dcmpc_core ${CMAKE_DL_LIBS})
   install(TARGETS _core LIBRARY DESTINATION dcmpc)
+  # Type stubs of the extension (_core.pyi) from nanobind's stubgen at build time (it imports the
+  # built module), shipped beside it; python/dcmpc/py.typed marks the package as typed (PEP 561).
+  nanobind_add_stub(_core_stub MODULE _core OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/_core.pyi"
+                    PYTHON_PATH "$<TARGET_FILE_DIR:_core>" DEPENDS _core)
+  install(FILES "${CMAKE_CURRENT_BINARY_DIR}/_core.pyi" DESTINATION dcmpc)
   if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
     # LD_PRELOAD heap-allocation counter for `dcmpc bench` (bindings/alloc_counter.cpp)
     add_library(dcmpc_alloc_counter SHARED bindings/alloc_counter.cpp)

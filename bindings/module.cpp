@@ -2,6 +2,7 @@
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
@@ -215,6 +216,119 @@ nb::dict output_dict(const ControllerOutput& o) {
   return d;
 }
 
+
+// ---- bound classes: ControllerInput (owning its horizon), reprs, the Walker's target row ----
+// The C++ ControllerInput points to a HorizonReference it does not own; the Python class owns one.
+struct BoundInput : ControllerInput {
+  HorizonReference horizon_storage;
+  bool has_horizon = false;
+  const ControllerInput& get() {
+    horizon = has_horizon ? &horizon_storage : nullptr;
+    return *this;
+  }
+};
+
+BoundInput bound_input(const ControllerInput& in, const HorizonReference* h) {
+  BoundInput b;
+  static_cast<ControllerInput&>(b) = in;
+  if (h) b.horizon_storage = *h, b.has_horizon = true;
+  b.horizon = nullptr;
+  return b;
+}
+
+// A problem given as a ControllerInput or as a problem dict (the older form): into (in, h).
+void read_problem(nb::handle problem, ControllerInput& in, HorizonReference& h) {
+  if (nb::isinstance<BoundInput>(problem)) {
+    BoundInput& b = nb::cast<BoundInput&>(problem);
+    in = b;
+    if (b.has_horizon) h = b.horizon_storage;
+    in.horizon = b.has_horizon ? &h : nullptr;
+  } else if (nb::isinstance<nb::dict>(problem)) {
+    input_from_dict(nb::borrow<nb::dict>(problem), in, h);
+  } else {
+    throw nb::type_error("problem: must be a dcmpc._core.ControllerInput or a dict of its fields");
+  }
+}
+
+Eigen::MatrixX2d stage_rows(const std::array<Vec2, kMaxHorizon>& a, int n) {
+  Eigen::MatrixX2d m(n, 2);
+  for (int j = 0; j < n; ++j) m.row(j) = a[static_cast<size_t>(j)].transpose();
+  return m;
+}
+template <typename T>
+Eigen::Matrix<T, Eigen::Dynamic, 1> stage_values(const std::array<T, kMaxHorizon>& a, int n) {
+  Eigen::Matrix<T, Eigen::Dynamic, 1> v(n);
+  for (int j = 0; j < n; ++j) v[j] = a[static_cast<size_t>(j)];
+  return v;
+}
+
+std::string fmt2(const Vec2& v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "[%.6g, %.6g]", v.x(), v.y());
+  return buf;
+}
+std::string fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+std::string repr_input(const ControllerInput& in, bool has_horizon, int stages) {
+  return "ControllerInput(time=" + fmt(in.time) + ", phase=" + std::to_string(in.phase) + "/" +
+         std::to_string(in.phase_count) + ", double_support=" + (in.double_support ? "True" : "False") +
+         ", time_in_phase=" + fmt(in.time_in_phase) + ", step_duration_ref=" + fmt(in.step_duration_ref) +
+         ", dcm_error=" + fmt2(in.dcm_error) + ", support_foot=" + fmt2(in.support_foot) + ", horizon=" +
+         (has_horizon ? std::to_string(stages) + " stages" : std::string("None")) + ")";
+}
+
+std::string repr_output(const ControllerOutput& o) {
+  return std::string("ControllerOutput(status=") + to_string(o.status) + ", zmp_offset=" + fmt2(o.zmp_offset) +
+         ", hip_acceleration=" + fmt2(o.hip_acceleration) + ", step_position_change=" + fmt2(o.step_position_change) +
+         ", step_time_change=" + fmt(o.step_time_change) + ", sqp_iterations=" + std::to_string(o.sqp_iterations) +
+         ", qp_iterations=" + std::to_string(o.qp_iterations) + ")";
+}
+
+const char* support_name(Support s) { return s == Support::kDouble ? "double" : s == Support::kLeft ? "left" : "right"; }
+
+// Walker.target_names, in the order write_target_row() writes them.
+const std::vector<std::string>& target_names() {
+  static const std::vector<std::string> names = {
+      "t", "phase", "support", "time_in_phase", "step_duration",
+      "dcm_x", "dcm_y", "dcm_error_x", "dcm_error_y", "dcm_ref_x", "dcm_ref_y",
+      "com_ref_x", "com_ref_y", "com_ref_velocity_x", "com_ref_velocity_y",
+      "com_ref_acceleration_x", "com_ref_acceleration_y",
+      "support_foothold_x", "support_foothold_y", "zmp_x", "zmp_y", "cmp_x", "cmp_y",
+      "zmp_offset_x", "zmp_offset_y",
+      "hip_accel_cmd_roll", "hip_accel_cmd_pitch", "hip_accel_roll", "hip_accel_pitch",
+      "next_foothold_x", "next_foothold_y", "swing_target_x", "swing_target_y",
+      "left_foot_x", "left_foot_y", "left_foot_z", "right_foot_x", "right_foot_y", "right_foot_z",
+      "step_position_change_x", "step_position_change_y", "step_time_change", "dcm_offset_change_x",
+      "dcm_offset_change_y", "status", "sqp_iterations", "qp_iterations", "controller_called", "solve_time_us",
+      "zmp_outside_support", "cmp_outside_support", "frame_yaw", "left_foot_yaw", "right_foot_yaw"};
+  return names;
+}
+
+// The targets as one flat row (len(target_names()) values; r must hold that many).
+void write_target_row(const WalkerTargets& t, double* r) {
+  int i = 0;
+  auto put = [&](double v) { r[i++] = v; };
+  auto put2 = [&](const Vec2& v) { r[i++] = v.x(); r[i++] = v.y(); };
+  const ControllerOutput& c = t.command;
+  put(t.time); put(t.phase); put(static_cast<double>(t.support)); put(t.time_in_phase); put(t.step_duration);
+  put2(t.dcm); put2(t.dcm_error); put2(t.dcm_ref);
+  put2(t.com_ref); put2(t.com_ref_velocity); put2(t.com_ref_acceleration);
+  put2(t.support_foothold); put2(t.zmp); put2(t.cmp); put2(c.zmp_offset);
+  put2(t.hip_accel_cmd); put2(t.hip_accel);
+  put2(t.next_foothold); put2(t.swing_target);
+  put(t.left_foot.x()); put(t.left_foot.y()); put(t.left_foot.z());
+  put(t.right_foot.x()); put(t.right_foot.y()); put(t.right_foot.z());
+  put2(c.step_position_change); put(c.step_time_change); put2(c.dcm_offset_change);
+  put(static_cast<double>(c.status)); put(c.sqp_iterations); put(c.qp_iterations);
+  put(t.controller_called ? 1.0 : 0.0); put(t.solve_time_us);
+  put(t.zmp_outside ? 1.0 : 0.0); put(t.cmp_outside ? 1.0 : 0.0);
+  put(t.frame_yaw); put(t.left_foot_yaw); put(t.right_foot_yaw);
+}
+
 }  // namespace
 
 void dcmpc_register_bench(nb::module_& m, void (*input_from_dict)(const nb::dict&, ControllerInput&, HorizonReference&));  // bench.cpp
@@ -332,22 +446,158 @@ NB_MODULE(_core, m) {
         PreviewSettings s{sample_time, preview_time, error_weight, jerk_weight};
         return compute_preview_gains(s, omega);
       },
-      "sample_time"_a, "preview_time"_a = 1.6, "error_weight"_a = 10.0, "jerk_weight"_a = 0.01, "omega"_a);
+      "sample_time"_a, "preview_time"_a = 1.6, "error_weight"_a = 10.0, "jerk_weight"_a = 0.01, nb::kw_only(),
+      "omega"_a, "Preview-control gains for a sampling [s], a preview time [s] and omega [1/s] (keyword).");
+
+  // ---- the controller interface as bound classes (controller.hpp, dcm_reference.hpp) ----------
+  nb::enum_<Status>(m, "Status", "Status of one controller call (controller.hpp).")
+      .value("ok", Status::kOk, "converged / solved")
+      .value("iteration_cap", Status::kIterationCap, "SQP or QP iteration cap reached; the last feasible iterate")
+      .value("qp_failure", Status::kQpFailure, "the QP failed; a safe fallback command")
+      .value("invalid_input", Status::kInvalidInput, "NaN/inf or out-of-range input; a safe fallback command");
+  nb::enum_<Support>(m, "Support", "The support of a gait phase.")
+      .value("double", Support::kDouble)
+      .value("left", Support::kLeft)
+      .value("right", Support::kRight);
+
+  nb::class_<HorizonReference>(m, "HorizonReference",
+                               "The reference over the NMPC horizon, one row per stage (dcm_reference.hpp). World "
+                               "frame; all arrays have `length` rows (1..64).")
+      .def(
+          "__init__",
+          [](HorizonReference* h, double stage_time, const Eigen::MatrixX2d& dcm, const Eigen::MatrixX2d& foothold,
+             const Eigen::VectorXi& phase, const Eigen::VectorXd& time_in_phase, const Eigen::VectorXd& step_duration) {
+            const auto n = dcm.rows();
+            if (n < 1 || n > kMaxHorizon) throw nb::value_error("HorizonReference.dcm: must have 1..64 rows");
+            if (foothold.rows() != n || phase.size() != n || time_in_phase.size() != n || step_duration.size() != n)
+              throw nb::value_error("HorizonReference: dcm, foothold, phase, time_in_phase and step_duration must "
+                                    "have the same number of stages");
+            new (h) HorizonReference();
+            h->length = static_cast<int>(n);
+            h->stage_time = stage_time;
+            for (int j = 0; j < h->length; ++j) {
+              const size_t k = static_cast<size_t>(j);
+              h->dcm[k] = dcm.row(j).transpose();
+              h->foothold[k] = foothold.row(j).transpose();
+              h->phase[k] = phase[j];
+              h->time_in_phase[k] = time_in_phase[j];
+              h->step_duration[k] = step_duration[j];
+            }
+          },
+          "stage_time"_a, "dcm"_a, "foothold"_a, "phase"_a, "time_in_phase"_a, "step_duration"_a,
+          "stage_time [s] (0, 1]; dcm, foothold (n, 2) [m]; phase (n,); time_in_phase, step_duration (n,) [s].")
+      .def_ro("length", &HorizonReference::length, "number of stages H")
+      .def_ro("stage_time", &HorizonReference::stage_time, "Delta, the sampling of the stages [s]")
+      .def_prop_ro("dcm", [](const HorizonReference& h) { return stage_rows(h.dcm, h.length); },
+                   "(H, 2) reference DCM at each stage's start [m]")
+      .def_prop_ro("foothold", [](const HorizonReference& h) { return stage_rows(h.foothold, h.length); },
+                   "(H, 2) reference ZMP of each stage's phase [m]")
+      .def_prop_ro("phase", [](const HorizonReference& h) { return stage_values<int>(h.phase, h.length); },
+                   "(H,) phase index of each stage")
+      .def_prop_ro("time_in_phase",
+                   [](const HorizonReference& h) { return stage_values<double>(h.time_in_phase, h.length); },
+                   "(H,) time since that phase began [s]")
+      .def_prop_ro("step_duration",
+                   [](const HorizonReference& h) { return stage_values<double>(h.step_duration, h.length); },
+                   "(H,) nominal duration of that phase [s]")
+      .def("__repr__", [](const HorizonReference& h) {
+        return "HorizonReference(length=" + std::to_string(h.length) + ", stage_time=" + fmt(h.stage_time) + ")";
+      });
+
+  nb::class_<BoundInput>(m, "ControllerInput",
+                         "Everything a controller may read in one tick (controller.hpp): SI units, world frame. "
+                         "Vector fields are 2-element float64 arrays (x, y) or (roll, pitch), writable in place. "
+                         "from_dict()/to_dict() convert from/to the problem dicts of dcmpc.NMPC.solve.")
+      .def(nb::init<>())
+      .def_rw("time", &ControllerInput::time, "time since the walk started [s], [0, 1e6]")
+      .def_rw("phase", &ControllerInput::phase, "current gait phase, [0, phase_count)")
+      .def_rw("phase_count", &ControllerInput::phase_count, "number of phases of the walk")
+      .def_rw("double_support", &ControllerInput::double_support, "the current phase is a double-support phase")
+      .def_rw("step_adjustable", &ControllerInput::step_adjustable, "the next foothold may still be moved")
+      .def_rw("time_in_phase", &ControllerInput::time_in_phase, "t_s, time since the phase began [s], [0, 20]")
+      .def_rw("step_duration_ref", &ControllerInput::step_duration_ref, "T_ref, nominal phase duration [s], (0, 10]")
+      .def_rw("dcm_error", &ControllerInput::dcm_error, "xi - xi_ref [m], |.| <= 100")
+      .def_rw("dcm", &ControllerInput::dcm, "measured DCM xi [m]")
+      .def_rw("dcm_ref", &ControllerInput::dcm_ref, "reference DCM now [m]")
+      .def_rw("support_foot", &ControllerInput::support_foot, "reference ZMP of the current phase [m]")
+      .def_rw("next_foothold", &ControllerInput::next_foothold, "nominal next foothold [m]")
+      .def_rw("zmp_offset_min", &ControllerInput::zmp_offset_min, "support region's lower corner, rel. support_foot [m]")
+      .def_rw("zmp_offset_max", &ControllerInput::zmp_offset_max, "support region's upper corner, rel. support_foot [m]")
+      .def_rw("torso_angle", &ControllerInput::torso_angle, "(roll, pitch) [rad]")
+      .def_rw("torso_velocity", &ControllerInput::torso_velocity, "(roll, pitch) [rad/s]")
+      .def_rw("hip_accel_min", &ControllerInput::hip_accel_min, "(roll, pitch) executable command interval [rad/s^2]")
+      .def_rw("hip_accel_max", &ControllerInput::hip_accel_max, "(roll, pitch) executable command interval [rad/s^2]")
+      .def_rw("previous_step_position_change", &ControllerInput::previous_step_position_change,
+              "delta u applied on the previous tick [m]")
+      .def_rw("previous_step_time_change", &ControllerInput::previous_step_time_change,
+              "delta T applied on the previous tick [s]")
+      .def_rw("control_period", &ControllerInput::control_period, "time until the next controller call [s], (0, 1]")
+      .def_prop_rw(
+          "horizon",
+          [](const BoundInput& b) -> std::optional<HorizonReference> {
+            if (!b.has_horizon) return std::nullopt;
+            return b.horizon_storage;
+          },
+          [](BoundInput& b, std::optional<HorizonReference> h) {
+            b.has_horizon = h.has_value();
+            if (h) b.horizon_storage = *h;
+          },
+          "the reference over the horizon (a copy), or None (the NMPC needs one)")
+      .def_static(
+          "from_dict",
+          [](const nb::dict& d) {
+            BoundInput b;
+            input_from_dict(d, b, b.horizon_storage);
+            b.has_horizon = b.horizon != nullptr;
+            b.horizon = nullptr;
+            return b;
+          },
+          "problem"_a, "From a problem dict (ControllerInput fields and horizon_* arrays); ValueError naming a bad key.")
+      .def("to_dict", [](const BoundInput& b) { return input_dict(b, b.has_horizon ? &b.horizon_storage : nullptr); },
+           "The problem dict (the form dcmpc.NMPC.solve and record_problems use).")
+      .def("__repr__", [](const BoundInput& b) { return repr_input(b, b.has_horizon, b.horizon_storage.length); });
+
+  nb::class_<ControllerOutput>(m, "ControllerOutput",
+                               "Everything a controller commands in one tick (controller.hpp), SI units.")
+      .def(nb::init<>())
+      .def_rw("zmp_offset", &ControllerOutput::zmp_offset, "control ZMP p_c relative to the support foot [m]")
+      .def_rw("hip_acceleration", &ControllerOutput::hip_acceleration, "(roll, pitch) body angular acceleration [rad/s^2]")
+      .def_rw("step_position_change", &ControllerOutput::step_position_change, "delta u of the next foothold [m]")
+      .def_rw("step_time_change", &ControllerOutput::step_time_change, "delta T of the current step [s]")
+      .def_rw("dcm_offset_change", &ControllerOutput::dcm_offset_change, "delta b (slack, not applied) [m]")
+      .def_rw("status", &ControllerOutput::status, "the call's Status")
+      .def_rw("sqp_iterations", &ControllerOutput::sqp_iterations, "SQP iterations of the call")
+      .def_rw("qp_iterations", &ControllerOutput::qp_iterations, "QP iterations of the call")
+      .def_rw("unsaturated_zmp_offset", &ControllerOutput::unsaturated_zmp_offset,
+              "the ankle law's p_c before saturation (ankle; baseline stage 1) [m]")
+      .def_rw("planned_step_duration", &ControllerOutput::planned_step_duration,
+              "T the controller planned the step with (baseline) [s]")
+      .def_rw("step_time_factor", &ControllerOutput::step_time_factor, "tau = e^{omega T} of that plan (baseline)")
+      .def("to_dict", &output_dict, "The command as a dict (status as its name), as RecordingController.outputs().")
+      .def("__repr__", &repr_output);
 
   nb::class_<Controller>(m, "Controller")
       .def_prop_ro("name", [](const Controller& c) { return std::string(c.name()); })
       .def("horizon_length", &Controller::horizon_length)
       .def(
           "validate_input",
-          [](const Controller& c, const nb::dict& problem) {
+          [](const Controller& c, nb::handle problem) {
             ControllerInput in;
             HorizonReference h;
-            input_from_dict(problem, in, h);
+            read_problem(problem, in, h);
             return c.validate_input(in).message();
           },
-          "problem"_a,
-          "What is wrong with a problem dict for this controller: one line naming the field, the rule, the value "
-          "and the allowed range (the C++ Controller::validate_input); '' when compute() accepts it.");
+          "problem"_a, nb::sig("def validate_input(self, problem: ControllerInput | dict[str, typing.Any]) -> str"),
+          "What is wrong with a problem (ControllerInput or dict) for this controller: one line naming the field, the "
+          "rule, the value and the allowed range (the C++ Controller::validate_input); '' when compute() accepts it.")
+      .def(
+          "compute",
+          [](Controller& c, BoundInput& in) {
+            ControllerOutput out;
+            c.compute(in.get(), out);
+            return out;
+          },
+          "input"_a, "One control tick (the C++ Controller::compute): the command for this input.");
   nb::class_<NoReactionController, Controller>(m, "NoReactionController").def(nb::init<>());
 
   nb::enum_<AnkleLaw>(m, "AnkleLaw").value("deadbeat", AnkleLaw::kDeadbeat).value("proportional", AnkleLaw::kProportional);
@@ -408,10 +658,10 @@ NB_MODULE(_core, m) {
       .def("reset", &NmpcController::reset)
       .def(
           "solve",
-          [](NmpcController& c, const nb::dict& problem) {
+          [](NmpcController& c, nb::handle problem) {
             ControllerInput in;
             HorizonReference h;
-            input_from_dict(problem, in, h);
+            read_problem(problem, in, h);
             ControllerOutput out;
             c.compute(in, out);
             nb::dict d = output_dict(out);
@@ -433,7 +683,8 @@ NB_MODULE(_core, m) {
             d["beta"] = c.formulation().beta();
             return d;
           },
-          "problem"_a, "Solve one problem (dict of ControllerInput fields and horizon_* arrays).");
+          "problem"_a, "Solve one problem (a ControllerInput, or a dict of its fields and horizon_* arrays): the command "
+                       "and the solver's internals as a dict.");
 
   nb::enum_<BaselineAnkleLaw>(m, "BaselineAnkleLaw")
       .value("deadbeat_ref", BaselineAnkleLaw::kDeadbeatRef)
@@ -454,10 +705,10 @@ NB_MODULE(_core, m) {
   nb::class_<BaselineController, Controller>(m, "BaselineController")
       .def(nb::init<const BaselineParameters&>(), "parameters"_a)
       .def("reset", &BaselineController::reset)
-      .def("solve", [](BaselineController& c, const nb::dict& problem) {
+      .def("solve", [](BaselineController& c, nb::handle problem) {
         ControllerInput in;
         HorizonReference h;
-        input_from_dict(problem, in, h);
+        read_problem(problem, in, h);
         ControllerOutput out;
         c.compute(in, out);
         nb::dict d = output_dict(out);
@@ -480,7 +731,27 @@ NB_MODULE(_core, m) {
         nb::list out;
         for (const auto& rec : r.records()) out.append(output_dict(rec.output));
         return out;
-      });
+      })
+      .def(
+          "inputs",
+          [](const RecordingController& r) {
+            std::vector<BoundInput> out;
+            out.reserve(r.records().size());
+            for (const auto& rec : r.records()) {
+              out.push_back(bound_input(rec.input, rec.has_horizon ? &rec.horizon : nullptr));
+            }
+            return out;
+          },
+          "The recorded inputs as ControllerInput objects (problems() gives them as dicts).")
+      .def(
+          "commands",
+          [](const RecordingController& r) {
+            std::vector<ControllerOutput> out;
+            out.reserve(r.records().size());
+            for (const auto& rec : r.records()) out.push_back(rec.output);
+            return out;
+          },
+          "The recorded commands as ControllerOutput objects (outputs() gives them as dicts).");
 
   nb::enum_<MeasurementFault>(m, "MeasurementFault")
       .value("none", MeasurementFault::kNone)
@@ -550,21 +821,54 @@ NB_MODULE(_core, m) {
       });
 
   // ---- per-tick walker (any plant): numpy in, one preallocated numpy row out -----------------
-  static const std::vector<std::string> target_names = {
-      "t", "phase", "support", "time_in_phase", "step_duration",
-      "dcm_x", "dcm_y", "dcm_error_x", "dcm_error_y", "dcm_ref_x", "dcm_ref_y",
-      "com_ref_x", "com_ref_y", "com_ref_velocity_x", "com_ref_velocity_y",
-      "com_ref_acceleration_x", "com_ref_acceleration_y",
-      "support_foothold_x", "support_foothold_y", "zmp_x", "zmp_y", "cmp_x", "cmp_y",
-      "zmp_offset_x", "zmp_offset_y",
-      "hip_accel_cmd_roll", "hip_accel_cmd_pitch", "hip_accel_roll", "hip_accel_pitch",
-      "next_foothold_x", "next_foothold_y", "swing_target_x", "swing_target_y",
-      "left_foot_x", "left_foot_y", "left_foot_z", "right_foot_x", "right_foot_y", "right_foot_z",
-      "step_position_change_x", "step_position_change_y", "step_time_change", "dcm_offset_change_x",
-      "dcm_offset_change_y", "status", "sqp_iterations", "qp_iterations", "controller_called", "solve_time_us",
-      "zmp_outside_support", "cmp_outside_support", "frame_yaw", "left_foot_yaw", "right_foot_yaw"};
   using Vec2In = nb::ndarray<const double, nb::shape<2>, nb::device::cpu>;
   using RowOut = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+  nb::class_<WalkerTargets>(m, "WalkerTargets",
+                            "Everything a plant needs from the pattern and the controller at one tick (walker.hpp), "
+                            "all at time t, SI units, world frame. Returned by Walker.step() and Walker.targets.")
+      .def_ro("time", &WalkerTargets::time, "t [s]")
+      .def_ro("phase", &WalkerTargets::phase, "phase index (0: initial double support)")
+      .def_ro("support", &WalkerTargets::support, "the phase's support")
+      .def_ro("time_in_phase", &WalkerTargets::time_in_phase, "t_s [s]")
+      .def_ro("step_duration", &WalkerTargets::step_duration, "T_step of this phase incl. delta T [s]")
+      .def_ro("dcm", &WalkerTargets::dcm, "measured DCM (the input) [m]")
+      .def_ro("dcm_error", &WalkerTargets::dcm_error, "xi - xi_ref [m]")
+      .def_ro("dcm_ref", &WalkerTargets::dcm_ref, "reference DCM [m]")
+      .def_ro("com_ref", &WalkerTargets::com_ref, "preview-control COM [m]")
+      .def_ro("com_ref_velocity", &WalkerTargets::com_ref_velocity, "[m/s]")
+      .def_ro("com_ref_acceleration", &WalkerTargets::com_ref_acceleration, "[m/s^2]")
+      .def_ro("support_foothold", &WalkerTargets::support_foothold, "foothold of this phase (ZMP reference) [m]")
+      .def_ro("zmp", &WalkerTargets::zmp, "control ZMP = foothold + p_c [m]")
+      .def_ro("cmp", &WalkerTargets::cmp, "CMP with the applied hip acceleration [m]")
+      .def_ro("hip_accel_cmd", &WalkerTargets::hip_accel_cmd, "(roll, pitch) command + return PD [rad/s^2]")
+      .def_ro("hip_accel", &WalkerTargets::hip_accel, "(roll, pitch) after the torso clamp [rad/s^2]")
+      .def_ro("next_foothold", &WalkerTargets::next_foothold, "foothold of the next phase + applied delta u [m]")
+      .def_ro("swing_target", &WalkerTargets::swing_target, "where the swing foot lands [m]")
+      .def_ro("left_foot", &WalkerTargets::left_foot, "left foot position (x, y, z) [m]")
+      .def_ro("right_foot", &WalkerTargets::right_foot, "right foot position (x, y, z) [m]")
+      .def_ro("applied_step_change", &WalkerTargets::applied_step_change, "delta u applied this tick [m]")
+      .def_ro("frame_yaw", &WalkerTargets::frame_yaw, "heading psi of the controller's axes (stance foot) [rad]")
+      .def_ro("left_foot_yaw", &WalkerTargets::left_foot_yaw, "[rad]")
+      .def_ro("right_foot_yaw", &WalkerTargets::right_foot_yaw, "[rad]")
+      .def_ro("zmp_outside", &WalkerTargets::zmp_outside, "ZMP outside the support region")
+      .def_ro("cmp_outside", &WalkerTargets::cmp_outside, "CMP outside the support region")
+      .def_ro("controller_called", &WalkerTargets::controller_called, "the controller ran this tick")
+      .def_ro("solve_time_us", &WalkerTargets::solve_time_us, "controller time this tick [us] (0: not called)")
+      .def_ro("command", &WalkerTargets::command, "the controller output in effect")
+      .def(
+          "row",
+          [](const WalkerTargets& t) {
+            Eigen::VectorXd r(static_cast<Eigen::Index>(target_names().size()));
+            write_target_row(t, r.data());
+            return r;
+          },
+          "The flat float64 row Walker.tick() writes (order: Walker.target_names).")
+      .def("__repr__", [](const WalkerTargets& t) {
+        return "WalkerTargets(time=" + fmt(t.time) + ", phase=" + std::to_string(t.phase) + ", support=" +
+               support_name(t.support) + ", time_in_phase=" + fmt(t.time_in_phase) + ", dcm_error=" +
+               fmt2(t.dcm_error) + ", zmp=" + fmt2(t.zmp) + ", next_foothold=" + fmt2(t.next_foothold) +
+               ", status=" + to_string(t.command.status) + ")";
+      });
   nb::class_<Walker>(m, "Walker",
                      "The pattern/controller half of the walking loop, one tick per call (see walker.hpp). "
                      "tick(dcm, torso_angle, torso_velocity, out) writes the targets into out "
@@ -589,37 +893,31 @@ NB_MODULE(_core, m) {
           "steps"_a, "Append steps after the last one; ValueError naming the step.")
       .def_prop_ro("step_count", [](const Walker& w) { return w.plan().step_count(); })
       .def_prop_ro("step_capacity", [](const Walker& w) { return w.plan().step_capacity(); })
-      .def_prop_ro_static("target_names", [](nb::handle) { return target_names; })
+      .def_prop_ro_static("target_names", [](nb::handle) { return target_names(); })
       .def("reset", &Walker::reset)
       .def(
           "tick",
           [](Walker& w, Vec2In dcm, Vec2In torso_angle, Vec2In torso_velocity, RowOut out) {
-            if (out.shape(0) < target_names.size())
+            if (out.shape(0) < target_names().size())
               throw nb::value_error("Walker.tick: out must have at least len(Walker.target_names) elements");
             if (!w.begin_tick()) return false;
-            const WalkerTargets& t = w.update(Vec2(dcm(0), dcm(1)), Vec2(torso_angle(0), torso_angle(1)),
-                                              Vec2(torso_velocity(0), torso_velocity(1)));
-            double* r = out.data();
-            int i = 0;
-            auto put = [&](double v) { r[i++] = v; };
-            auto put2 = [&](const Vec2& v) { r[i++] = v.x(); r[i++] = v.y(); };
-            const ControllerOutput& c = t.command;
-            put(t.time); put(t.phase); put(static_cast<double>(t.support)); put(t.time_in_phase); put(t.step_duration);
-            put2(t.dcm); put2(t.dcm_error); put2(t.dcm_ref);
-            put2(t.com_ref); put2(t.com_ref_velocity); put2(t.com_ref_acceleration);
-            put2(t.support_foothold); put2(t.zmp); put2(t.cmp); put2(c.zmp_offset);
-            put2(t.hip_accel_cmd); put2(t.hip_accel);
-            put2(t.next_foothold); put2(t.swing_target);
-            put(t.left_foot.x()); put(t.left_foot.y()); put(t.left_foot.z());
-            put(t.right_foot.x()); put(t.right_foot.y()); put(t.right_foot.z());
-            put2(c.step_position_change); put(c.step_time_change); put2(c.dcm_offset_change);
-            put(static_cast<double>(c.status)); put(c.sqp_iterations); put(c.qp_iterations);
-            put(t.controller_called ? 1.0 : 0.0); put(t.solve_time_us);
-            put(t.zmp_outside ? 1.0 : 0.0); put(t.cmp_outside ? 1.0 : 0.0);
-            put(t.frame_yaw); put(t.left_foot_yaw); put(t.right_foot_yaw);
+            write_target_row(w.update(Vec2(dcm(0), dcm(1)), Vec2(torso_angle(0), torso_angle(1)),
+                                      Vec2(torso_velocity(0), torso_velocity(1))),
+                             out.data());
             return true;
           },
           "dcm"_a, "torso_angle"_a, "torso_velocity"_a, "out"_a.noconvert())
+      .def(
+          "step",
+          [](Walker& w, const Eigen::Vector2d& dcm, const Eigen::Vector2d& torso_angle,
+             const Eigen::Vector2d& torso_velocity) -> std::optional<WalkerTargets> {
+            if (!w.begin_tick()) return std::nullopt;
+            return w.update(dcm, torso_angle, torso_velocity);
+          },
+          "dcm"_a, "torso_angle"_a, "torso_velocity"_a,
+          "One tick as tick() does, returning the targets (a WalkerTargets copy) or None when the walk is finished.")
+      .def_prop_ro("targets", [](const Walker& w) { return w.targets(); },
+                   "The targets of the last updated tick (a copy).")
       .def_prop_ro("time", &Walker::time)
       .def_prop_ro("phase", &Walker::phase)
       .def_prop_ro("time_in_phase", &Walker::time_in_phase)

@@ -14,6 +14,7 @@ Public API::
 """
 from .version import __version__
 from . import _core  # noqa: F401
+from ._core import ControllerInput, ControllerOutput, HorizonReference, Status, WalkerTargets  # noqa: E402,F401
 from .errors import ScenarioError  # noqa: E402
 from .scenario import Scenario, load_scenario  # noqa: E402
 from .result import Result  # noqa: E402
@@ -23,4 +24,5 @@ from .controllers.nmpc.solver import NMPC, Solution, Stages  # noqa: E402
 from .experiments.max_push import max_push  # noqa: E402
 
 __all__ = ["simulate", "Result", "Scenario", "load_scenario", "ScenarioError", "record_problems", "Recording",
-           "NMPC", "Solution", "Stages", "max_push", "__version__"]
+           "NMPC", "Solution", "Stages", "max_push", "ControllerInput", "ControllerOutput", "HorizonReference",
+           "Status", "WalkerTargets", "__version__"]

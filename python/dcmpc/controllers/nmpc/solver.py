@@ -29,6 +29,11 @@ from .problem import core_problem
 STAGE_SIZE = 11
 
 
+def _as_dict(ctx: Any) -> Any:
+    """A bound ControllerInput as its problem dict; anything else unchanged (checked by core_problem)."""
+    return ctx.to_dict() if isinstance(ctx, _core.ControllerInput) else ctx
+
+
 @dataclass(frozen=True)
 class Stages:
     """Per-stage values, row i = stage i = 0..H-1 (all numpy arrays).
@@ -188,16 +193,17 @@ class NMPC:
         """Forget the warm start and the previous plan (the next solve is a cold start)."""
         self.controller.reset()
 
-    def solve(self, ctx: Mapping[str, Any]) -> Solution:
-        """Solve one problem (a dict as ``record_problems`` returns).
+    def solve(self, ctx: Union[Mapping[str, Any], "_core.ControllerInput"]) -> Solution:
+        """Solve one problem: a dict as ``record_problems`` returns, or a bound
+        :class:`dcmpc.ControllerInput` (converted with its ``to_dict()``, then checked the same way).
 
         Raises:
             ScenarioError: a missing or unknown key, or a value of the wrong type or shape, naming
                 the key (:mod:`dcmpc.controllers.nmpc.problem`); out-of-range numbers give ``status == "invalid_input"``.
         """
-        return Solution.from_core(self.controller.solve(core_problem(ctx)))
+        return Solution.from_core(self.controller.solve(core_problem(_as_dict(ctx))))
 
-    def validate(self, ctx: Mapping[str, Any]) -> str:
+    def validate(self, ctx: Union[Mapping[str, Any], "_core.ControllerInput"]) -> str:
         """What is wrong with a problem for this controller, in one line naming the field, the rule,
         the value and the allowed range (``"horizon.stage_time: must equal NmpcParameters::stage_time
         = 0.025 s, got 0.02"``); "" when :meth:`solve` accepts it. The C++ ``validate_input``.
@@ -205,7 +211,7 @@ class NMPC:
         Raises:
             ScenarioError: as :meth:`solve` for missing/unknown keys and wrong types.
         """
-        return str(self.controller.validate_input(core_problem(ctx)))
+        return str(self.controller.validate_input(core_problem(_as_dict(ctx))))
 
     def describe(self) -> Dict[str, Any]:
         """The effective parameters as plain data."""
