@@ -376,7 +376,10 @@ NB_MODULE(_core, m) {
       .def_rw("foot", &Footstep::foot)
       .def_rw("position", &Footstep::position)
       .def_rw("yaw", &Footstep::yaw)
-      .def_rw("duration", &Footstep::duration);
+      .def_rw("duration", &Footstep::duration, "single-support duration [s], [0.2, 5]")
+      .def_rw("double_support", &Footstep::double_support,
+              "double support before this step lifts off [s]: NaN = the plan's double_support, 0 = none, else "
+              "[0.05, 5]; step 0: NaN or 0");
   nb::class_<FootstepPlanData>(m, "FootstepPlanData", "A footstep plan as data: initial stance and footsteps.")
       .def(nb::init<>())
       .def_rw("left_foot", &FootstepPlanData::left_foot)
@@ -385,6 +388,8 @@ NB_MODULE(_core, m) {
       .def_rw("right_yaw", &FootstepPlanData::right_yaw)
       .def_rw("initial_double_support", &FootstepPlanData::initial_double_support)
       .def_rw("final_double_support", &FootstepPlanData::final_double_support)
+      .def_rw("double_support", &FootstepPlanData::double_support,
+              "double support before each step k >= 1 without its own [s]: 0 (none, default) or [0.05, 5]")
       .def_rw("origin", &FootstepPlanData::origin)
       .def_rw("steps", &FootstepPlanData::steps)
       .def("validate", [](const FootstepPlanData& p) { return validate(p); });
@@ -927,6 +932,11 @@ NB_MODULE(_core, m) {
       .def("hold_standing", &Walker::hold_standing, "acting"_a,
            "A push is still acting: the final double support does not end yet (up to standing_time_max).")
       .def_prop_ro("phase_count", [](const Walker& w) { return w.plan().phase_count(); })
+      .def("push_phase", [](const Walker& w, int phase) { return w.plan().push_phase(phase); }, "phase"_a,
+           "The phase number Disturbance.force() takes for a phase (step k's single support: k + 1; an intermediate "
+           "double support: -1, where no push starts).")
+      .def("phase_of_step", [](const Walker& w, int step) { return w.plan().phase_of_step(step); }, "step"_a,
+           "The single-support phase of step k (k + 1 without intermediate double support).")
       .def("support", [](const Walker& w, int phase) { return static_cast<int>(w.plan().support(phase)); }, "phase"_a)
       .def("stats", [](const Walker& w) {
         const WalkerStats& s = w.stats();

@@ -24,6 +24,10 @@ Vec2 in_foot_frame(const Vec2& p, const Vec2& origin, double yaw) {
 
 const char* foot_name(Foot f) { return f == Foot::kLeft ? "left" : "right"; }
 
+bool valid_double_support(double d) {
+  return d == 0.0 || (std::isfinite(d) && d >= kMinDoubleSupport && d <= kMaxPhaseDuration);
+}
+
 }  // namespace
 
 double mean_yaw(double a, double b) {
@@ -123,6 +127,16 @@ std::string validate_steps(const Footstep* steps, int count, int first_index, co
         << st.duration;
       return s.str();
     }
+    if (!std::isnan(st.double_support) && !valid_double_support(st.double_support)) {
+      s << name() << ".double_support: must be 0 (none) or in [" << kMinDoubleSupport << ", " << kMaxPhaseDuration
+        << "] s (unset: the plan's double_support), got " << st.double_support;
+      return s.str();
+    }
+    if (k == 0 && !std::isnan(st.double_support) && st.double_support != 0.0) {
+      s << name() << ".double_support: the first step follows the initial double support "
+        << "(gait.initial_double_support); must be unset or 0, got " << st.double_support;
+      return s.str();
+    }
     const int sw = static_cast<int>(st.foot), su = 3 - sw;
     const Vec2 local = in_foot_frame(st.position, pos[su], yaw[su]);
     const double side = st.foot == Foot::kLeft ? 1.0 : -1.0;  // the swing foot's own side
@@ -175,6 +189,11 @@ std::string validate(const FootstepPlanData& p) {
     s << "gait.final_double_support: must be in [0.2, 5] s, got " << p.final_double_support;
     return s.str();
   }
+  if (!valid_double_support(p.double_support)) {
+    s << "gait.double_support: must be 0 (none) or in [" << kMinDoubleSupport << ", " << kMaxPhaseDuration
+      << "] s, got " << p.double_support;
+    return s.str();
+  }
   const bool explicit_origin = std::isfinite(p.origin.x()) || std::isfinite(p.origin.y());
   if (explicit_origin && !finite_position(p.origin)) return "gait.origin: must be finite with |x|, |y| <= 1e6 m";
   if (p.steps.empty() || p.steps.size() > static_cast<size_t>(kMaxPlanSteps)) {
@@ -194,12 +213,17 @@ FootstepPlan::FootstepPlan(const FootstepPlanData& data, int step_capacity) {
   if (step_capacity < 0 || step_capacity > kMaxPlanSteps)
     throw std::invalid_argument("plan.step_capacity: must be in [0, " + std::to_string(kMaxPlanSteps) + "]");
   const int n = static_cast<int>(data.steps.size());
-  const size_t phases = static_cast<size_t>(std::max(n, step_capacity) + 2);
+  const int steps = std::max(n, step_capacity);
+  // room for a double support before every step but the first
+  const size_t phases = static_cast<size_t>(2 * steps + 1);
+  step_phase_.assign(static_cast<size_t>(steps), 0);
   foothold_.assign(phases, Vec2::Zero());
   duration_.assign(phases, 0.0);
   support_.assign(phases, Support::kDouble);
   yaw_.assign(phases, 0.0);
   landing_yaw_.assign(phases, 0.0);
+  landing_.assign(phases, Vec2::Zero());
+  default_double_support_ = data.double_support;
   initial_left_ = data.left_foot;
   initial_right_ = data.right_foot;
   initial_left_yaw_ = data.left_yaw;
@@ -217,36 +241,74 @@ void FootstepPlan::write_steps(int first_step, const Footstep* steps, int count,
                                Vec2 right, double right_yaw) {
   Vec2 pos[3] = {Vec2::Zero(), left, right};
   double yaw[3] = {0.0, left_yaw, right_yaw};
+  size_t j = static_cast<size_t>(first_phase_of_step(first_step));
   for (int i = 0; i < count; ++i) {
     const Footstep& st = steps[i];
+    const int k = first_step + i;
+    const double ds = k == 0 ? 0.0 : (std::isnan(st.double_support) ? default_double_support_ : st.double_support);
+    if (ds > 0.0) {  // both feet stand: the centre between them, their mean heading
+      foothold_[j] = 0.5 * (pos[1] + pos[2]);
+      duration_[j] = ds;
+      support_[j] = Support::kDouble;
+      yaw_[j] = mean_yaw(yaw[1], yaw[2]);
+      landing_yaw_[j] = 0.0;
+      landing_[j] = foothold_[j];
+      ++j;
+    }
     const int sw = static_cast<int>(st.foot), su = 3 - sw;
-    const size_t j = static_cast<size_t>(first_step + i + 1);  // the step's single-support phase
-    foothold_[j] = pos[su];
+    foothold_[j] = pos[su];  // the step's single-support phase
     duration_[j] = st.duration;
     support_[j] = static_cast<Support>(su);
     yaw_[j] = yaw[su];
     landing_yaw_[j] = st.yaw;
-    if (i == count - 1) final_landing_offset_ = st.position - pos[su];
+    landing_[j] = st.position;
+    step_phase_[static_cast<size_t>(k)] = static_cast<int>(j);
+    ++j;
     pos[sw] = st.position;
     yaw[sw] = st.yaw;
   }
-  phase_count_ = first_step + count + 2;
-  const size_t last = static_cast<size_t>(phase_count_ - 1);
+  step_count_ = first_step + count;
+  phase_count_ = static_cast<int>(j) + 1;
+  const size_t last = j;
   foothold_[last] = 0.5 * (pos[1] + pos[2]);
   duration_[last] = final_double_support_;
   support_[last] = Support::kDouble;
   yaw_[last] = mean_yaw(yaw[1], yaw[2]);
   landing_yaw_[last] = 0.0;
+  landing_[last] = foothold_[last];
+}
+
+int FootstepPlan::phase_of_step(int step) const {
+  if (step_count_ == 0) return 1;
+  return step_phase_[static_cast<size_t>(std::clamp(step, 0, step_count_ - 1))];
+}
+
+int FootstepPlan::first_phase_of_step(int step) const {
+  if (step <= 0) return 1;
+  if (step > step_count_) step = step_count_;
+  return step_phase_[static_cast<size_t>(step - 1)] + 1;
+}
+
+int FootstepPlan::push_phase(int phase) const {
+  if (phase <= 0) return 0;
+  if (phase >= phase_count_ - 1) return step_count_ + 1;
+  if (support_[static_cast<size_t>(phase)] == Support::kDouble) return -1;
+  // the step whose single support this is: binary search of the increasing step_phase_
+  const auto begin = step_phase_.begin(), end = begin + step_count_;
+  return static_cast<int>(std::lower_bound(begin, end, phase) - begin) + 1;
+}
+
+double FootstepPlan::double_support_before(int step) const {
+  if (step <= 0) return duration_[0];
+  const int ss = phase_of_step(step);
+  return support_[static_cast<size_t>(ss - 1)] == Support::kDouble && ss - 1 > 0 ? duration_[static_cast<size_t>(ss - 1)]
+                                                                                  : 0.0;
 }
 
 int FootstepPlan::clamp_phase(int phase) const { return std::clamp(phase, 0, phase_count_ - 1); }
 
 Vec2 FootstepPlan::swing_target(int phase) const {
-  const int p = std::clamp(phase, 1, phase_count_ - 2);
-  // the foot that swings in phase p supports phase p+1; the last landing is kept as an offset from
-  // its support foothold (it has no phase of its own)
-  if (p + 1 <= phase_count_ - 2) return foothold_[static_cast<size_t>(p + 1)];
-  return foothold_[static_cast<size_t>(p)] + final_landing_offset_;
+  return landing_[static_cast<size_t>(std::clamp(phase, 1, phase_count_ - 2))];
 }
 
 double FootstepPlan::nominal_start_time(int phase) const {
@@ -257,6 +319,8 @@ double FootstepPlan::nominal_start_time(int phase) const {
 
 void FootstepPlan::shift_from(int first_phase, const Vec2& delta) {
   for (int j = std::max(first_phase, 0); j < phase_count_; ++j) foothold_[static_cast<size_t>(j)] += delta;
+  // the landings: of these phases, and the one that ends at first_phase (it lands on the shift)
+  for (int j = std::max(first_phase - 1, 1); j < phase_count_; ++j) landing_[static_cast<size_t>(j)] += delta;
 }
 
 void FootstepPlan::feet_before(int first_step, Vec2& left, double& left_yaw, Vec2& right, double& right_yaw) const {
@@ -265,9 +329,9 @@ void FootstepPlan::feet_before(int first_step, Vec2& left, double& left_yaw, Vec
   left_yaw = initial_left_yaw_;
   right_yaw = initial_right_yaw_;
   if (first_step <= 0) return;
-  // after step first_step-1 (phase first_step): its support foot stands on foothold(first_step),
-  // its swing foot on swing_target(first_step)
-  const int p = first_step;
+  // after step first_step-1 (its single-support phase p): its support foot stands on
+  // foothold(p), its swing foot on swing_target(p)
+  const int p = phase_of_step(std::min(first_step, step_count_) - 1);
   const Support su = support_[static_cast<size_t>(p)];
   const Vec2 stand = foothold_[static_cast<size_t>(p)];
   const Vec2 landed = swing_target(p);
@@ -290,7 +354,9 @@ std::string FootstepPlan::replace_steps(int first_step, const Footstep* steps, i
   Vec2 left, right;
   double left_yaw, right_yaw;
   feet_before(first_step, left, left_yaw, right, right_yaw);
-  const Foot prev = first_step > 0 ? (support_[static_cast<size_t>(first_step)] == Support::kLeft ? Foot::kRight : Foot::kLeft)
+  const Foot prev = first_step > 0 ? (support_[static_cast<size_t>(phase_of_step(first_step - 1))] == Support::kLeft
+                                        ? Foot::kRight
+                                        : Foot::kLeft)
                                    : Foot::kLeft;
   const std::string err = validate_steps(steps, count, first_step, left, left_yaw, right, right_yaw, prev, first_step > 0);
   if (!err.empty()) return err;

@@ -80,9 +80,10 @@ void Walker::update_max_ticks() {
 std::string Walker::replace_steps(int first_step, const Footstep* steps, int count) {
   if (stats_.finished || phase_ >= plan_.phase_count() - 1)
     return "plan: the walk is in its final double support (or finished); steps can no longer be changed";
-  if (first_step < phase_)
-    return "plan: step " + std::to_string(first_step) + " has begun; the first replaced step must be >= " +
-           std::to_string(phase_);
+  if (first_step >= 0 && first_step <= plan_.step_count() && plan_.first_phase_of_step(first_step) <= phase_)
+    return "plan: step " + std::to_string(first_step) + " has begun (its first phase is " +
+           std::to_string(plan_.first_phase_of_step(first_step)) + ", the walk is in phase " + std::to_string(phase_) +
+           "); replace only steps not begun yet";
   const std::string err = plan_.replace_steps(first_step, steps, count);
   if (err.empty()) update_max_ticks();
   return err;
@@ -219,7 +220,9 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   fill_zmp_window(plan_, phase_, time_in_phase_, tick, tick, origin, zmp_window_);
   preview_step(gains_tick_, zmp_window_, reference_);
   const Vec2 xi_err = xi - xi_ref;
-  const bool adjustable = phase_ >= 1 && phase_ < last_phase;
+  const bool adjustable = plan_.support(phase_) != Support::kDouble && phase_ < last_phase;
+  // the next foothold: where this step lands (past an intermediate double support, the next support)
+  const int next_phase = phase_ + 1 < last_phase && plan_.support(phase_ + 1) == Support::kDouble ? phase_ + 2 : phase_ + 1;
   if (phase_ == last_phase) {  // at rest: settled, and capturable (the ZMP can be put on the DCM)
     Vec2 lo, hi;
     support_region(yaw, lo, hi);
@@ -246,7 +249,7 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
     in.dcm = xi;
     in.dcm_ref = xi_ref;
     in.support_foot = plan_.foothold(phase_);
-    in.next_foothold = plan_.foothold(phase_ + 1);
+    in.next_foothold = plan_.foothold(next_phase);
     support_region(yaw, in.zmp_offset_min, in.zmp_offset_max);
     in.torso_angle = torso_angle;
     in.torso_velocity = torso_velocity;
@@ -349,7 +352,7 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   out.cmp = cmp;
   out.hip_accel_cmd = hip_cmd;
   out.hip_accel = hip_applied;
-  out.next_foothold = plan_.foothold(phase_ + 1) + applied_step_change_;
+  out.next_foothold = plan_.foothold(next_phase) + applied_step_change_;
   out.swing_target = swing_target_;
   out.left_foot = left_foot_;
   out.right_foot = right_foot_;

@@ -8,6 +8,13 @@ namespace dcmpc {
 
 namespace {
 
+/// The log's "step" of a phase: the step it belongs to (an intermediate double support: the step
+/// it precedes; the initial double support -1).
+int step_of_phase(const FootstepPlan& plan, int phase) {
+  const int p = plan.push_phase(phase);
+  return (p < 0 ? plan.push_phase(phase + 1) : p) - 1;
+}
+
 const std::vector<std::string>& channel_names() {
   static const std::vector<std::string> names = {
       "t", "phase", "step", "time_in_phase", "step_duration",
@@ -222,7 +229,7 @@ const SimulationSummary& WalkingSimulation::run() {
     }
     // 3. disturbance (before the measurement)
     disturbance_.set_time(t);
-    const Vec2 push = disturbance_.force(walker_.phase(), walker_.time_in_phase());
+    const Vec2 push = disturbance_.force(walker_.plan().push_phase(walker_.phase()), walker_.time_in_phase());
     if (push.x() != 0.0 || push.y() != 0.0) plant_.apply_push_increment(push, tick);
 
     // 4.-8. references, controller, stepping, torso, CMP, swing foot
@@ -268,7 +275,7 @@ void WalkingSimulation::write_log_row(const WalkerTargets& w, const Vec2& push) 
   int i = 0;
   auto put = [&](double v) { r[i++] = v; };
   auto put2 = [&](const Vec2& v) { r[i++] = v.x(); r[i++] = v.y(); };
-  put(w.time); put(w.phase); put(w.phase - 1); put(w.time_in_phase); put(w.step_duration);
+  put(w.time); put(w.phase); put(step_of_phase(walker_.plan(), w.phase)); put(w.time_in_phase); put(w.step_duration);
   put2(push);
   put2(w.dcm_error); put2(w.dcm); put2(w.dcm_ref);
   put2(s.com); put2(s.com_velocity); put2(w.com_ref);

@@ -10,6 +10,7 @@ set(DCMPC_TESTS
   test_verdict
   test_walker
   test_turning
+  test_double_support
   test_continuous_walk
   test_allocations
   test_baseline

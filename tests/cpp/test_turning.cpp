@@ -206,7 +206,7 @@ TEST(FootstepPlanData, TurningPhasesCarryTheSupportFootHeading) {
   const FootstepPlan plan(d);
   ASSERT_EQ(plan.step_count(), 6);
   for (int k = 0; k < plan.step_count(); ++k) {
-    const int phase = FootstepPlan::phase_of_step(k);
+    const int phase = plan.phase_of_step(k);
     EXPECT_DOUBLE_EQ(plan.swing_target_yaw(phase), d.steps[static_cast<size_t>(k)].yaw);
     EXPECT_TRUE(plan.swing_target(phase).isApprox(d.steps[static_cast<size_t>(k)].position, 1e-15));
     if (k >= 1) {
@@ -244,7 +244,7 @@ TEST(Walker, ReplacesAndAppendsStepsOnlineWithoutAllocation) {
   EXPECT_EQ(err, "");
   EXPECT_EQ(w.plan().step_count(), static_cast<int>(more.steps.size()));
   for (int k = 3; k < w.plan().step_count(); ++k)
-    EXPECT_TRUE(w.plan().swing_target(FootstepPlan::phase_of_step(k)).isApprox(more.steps[static_cast<size_t>(k)].position, 1e-12)) << k;
+    EXPECT_TRUE(w.plan().swing_target(w.plan().phase_of_step(k)).isApprox(more.steps[static_cast<size_t>(k)].position, 1e-12)) << k;
   // a step that does not alternate is refused and the plan stays
   std::vector<Footstep> bad(1, more.steps.back());
   EXPECT_NE(w.append_steps(bad).find("feet must alternate"), std::string::npos);

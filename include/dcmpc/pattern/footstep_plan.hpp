@@ -4,13 +4,22 @@
 // list of footsteps (FootstepPlanData). The straight walk of GaitParameters is one generator of
 // such a list (straight_walk()).
 //
-// Phases (0-based here; the released code counts from 1), for a plan of n footsteps:
+// Phases (0-based here; the released code counts from 1), for a plan of n footsteps without
+// intermediate double support (the released walk: the support switches at touchdown):
 //   phase 0            initial double support, reference ZMP at the walk's origin (the centre
 //                      between the feet);
 //   phase k+1          step k (k = 0 .. n-1): single support on the foot opposite steps[k].foot,
 //                      which swings to steps[k].position in steps[k].duration; reference ZMP =
 //                      the support foot;
 //   phase n+1          final double support, reference ZMP at the centre between the feet.
+// A step k >= 1 with a double-support time d > 0 (Footstep::double_support, default the plan's
+// FootstepPlanData::double_support, default 0) gets a double-support phase of duration d before
+// its single support: both feet stand (after step k-1 landed), reference ZMP at the centre
+// between them, heading their mean. Every later phase index then moves by one: phase_of_step(k)
+// maps a step to its single-support phase (k + 1 without intermediate double support),
+// push_phase() maps a phase back to the step numbering pushes use. At touchdown the walker
+// shifts the footholds of all later phases by the applied delta u, the double-support centre
+// included (as the final double support's), which is what the NMPC's horizon predicts.
 // Step 0 of the straight walk is the half step; "the 2nd step" of the paper (starts about 2.1 s
 // into the default walk) is step 2 = phase 3. The yaw of a phase (yaw()) is its support foot's
 // heading; in double support the mean heading of both feet.
@@ -35,9 +44,12 @@
 // |           |      | 0 < dy <= kMaxStepWidth = 2 m (no crossing; pelvis_width range)              |
 // | yaw       | rad  | finite; |yaw - support foot's yaw| <= kMaxStepYaw = pi/2 (wrapped)         |
 // | duration  | s    | [0.2, 5] (gait.step_duration's range, which the controllers' limits assume) |
+// | double_support | s | NaN (default: the plan's double_support), 0 (none) or [0.05, 5]; step 0:   |
+// |           |      | NaN or 0 (it follows the initial double support)                            |
 // FootstepPlanData: left/right_foot finite (|.| <= 1e6 m), left foot on the left of the right foot
 // (in the right foot's frame, lateral gap in (0, 2] m), yaws finite,
-// initial/final double support in [0.2, 5] s, 1 .. kMaxPlanSteps steps.
+// initial/final double support in [0.2, 5] s, double_support (the steps' default) 0 or [0.05, 5] s,
+// 1 .. kMaxPlanSteps steps.
 #include "dcmpc/model/vec2.hpp"
 
 #include <Eigen/Core>
@@ -69,14 +81,18 @@ constexpr double kMaxStepWidth = 2.0;  ///< lateral distance from the support fo
 constexpr double kMaxStepYaw = 1.5707963267948966;  ///< |yaw change| over one step [rad]
 constexpr double kMinPhaseDuration = 0.2;  ///< [s]
 constexpr double kMaxPhaseDuration = 5.0;  ///< [s]
+constexpr double kMinDoubleSupport = 0.05; ///< shortest intermediate double support (0: none) [s]
 
 /// One footstep: the swing foot `foot` lands at `position` with heading `yaw` at the end of a
-/// single-support phase of `duration`.
+/// single-support phase of `duration`, which follows a double support of `double_support`.
 struct Footstep {
   Foot foot = Foot::kLeft;
   Vec2 position = Vec2::Zero();  ///< [m, world]
   double yaw = 0.0;              ///< heading of the landed foot, from +x towards +y [rad]
-  double duration = 0.7;         ///< single-support duration of this step [s]
+  double duration = 0.7;         ///< single-support duration of this step [s], [0.2, 5]
+  /// Both feet on the ground before this step lifts off [s]: NaN (default) = the plan's
+  /// FootstepPlanData::double_support; 0 = none; else [kMinDoubleSupport, 5]. Step 0: NaN or 0.
+  double double_support = std::nan("");
 };
 
 /// A footstep plan as data.
@@ -87,6 +103,9 @@ struct FootstepPlanData {
   double right_yaw = 0.0;       ///< [rad]
   double initial_double_support = 0.7;  ///< phase 0 duration [s]
   double final_double_support = 0.7;    ///< last phase's nominal duration [s] (then standing)
+  /// Double support before each step k >= 1 that gives none of its own [s]: 0 (default: the
+  /// support switches at touchdown, the released walk) or [kMinDoubleSupport, 5].
+  double double_support = 0.0;
   /// The walk's frame origin and the initial double support's reference ZMP [m, world];
   /// non-finite (default): the midpoint of the initial feet.
   Vec2 origin{std::nan(""), std::nan("")};
@@ -119,10 +138,20 @@ class FootstepPlan {
   explicit FootstepPlan(const FootstepPlanData& data, int step_capacity = 0);
 
   int phase_count() const { return phase_count_; }
-  int step_count() const { return phase_count_ - 2; }
-  int step_capacity() const { return static_cast<int>(foothold_.size()) - 2; }
-  /// Phase index of step k (step 0 = the first step): k + 1.
-  static int phase_of_step(int step) { return step + 1; }
+  int step_count() const { return step_count_; }
+  int step_capacity() const { return static_cast<int>(step_phase_.size()); }
+  /// The single-support phase of step k (k + 1 without intermediate double support); k clamped
+  /// to [0, step_count() - 1].
+  int phase_of_step(int step) const;
+  /// The first phase of step k: its double support if it has one, else its single support;
+  /// step_count() gives the final double support.
+  int first_phase_of_step(int step) const;
+  /// The phase number pushes and logs count in (PushParameters::step + 1 = the step's single
+  /// support): step k's single support -> k + 1, the initial double support -> 0, the final one ->
+  /// step_count() + 1, an intermediate double support -> -1 (no push starts there).
+  int push_phase(int phase) const;
+  /// The double support before step k's single support [s] (0: none; step 0: the initial one).
+  double double_support_before(int step) const;
 
   /// Reference ZMP of a phase: the support foot in single support, the centre in double support.
   const Vec2& foothold(int phase) const { return foothold_[static_cast<size_t>(clamp_phase(phase))]; }
@@ -169,13 +198,16 @@ class FootstepPlan {
   void write_steps(int first_step, const Footstep* steps, int count, Vec2 left, double left_yaw, Vec2 right,
                    double right_yaw);
   int phase_count_ = 0;
+  int step_count_ = 0;
   double final_double_support_ = 0.7;
+  double default_double_support_ = 0.0;
+  std::vector<int> step_phase_;  // per step: its single-support phase (capacity: the step capacity)
   std::vector<Vec2> foothold_;
   std::vector<double> duration_;
   std::vector<Support> support_;
   std::vector<double> yaw_;
   std::vector<double> landing_yaw_;
-  Vec2 final_landing_offset_ = Vec2::Zero();  // last landing minus its support foothold
+  std::vector<Vec2> landing_;  // single support: where its swing foot lands (shifted with the footholds)
   Vec2 initial_left_, initial_right_;
   double initial_left_yaw_ = 0.0, initial_right_yaw_ = 0.0;
   Vec2 origin_;

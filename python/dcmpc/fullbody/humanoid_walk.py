@@ -176,7 +176,7 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
         if not walker.tick(dcm, theta, rate, out):
             break
         t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_phase"]]
-        push = dist.force(t, phase, tis)
+        push = dist.force(t, walker.push_phase(phase), tis)  # the step numbering of pushes
         support = int(out[ix["support"]])
         stance = (support != 2, support != 1)
         hip = np.array((out[ix["hip_accel_roll"]], out[ix["hip_accel_pitch"]]))

@@ -161,7 +161,7 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
         if not walker.tick(dcm, theta, rate, out):
             break
         t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_phase"]]
-        push = dist.force(t, phase, tis)
+        push = dist.force(t, walker.push_phase(phase), tis)  # the step numbering of pushes
         d.xfrc_applied[biped.pelvis, :2] = push
         left[:] = (out[ix["left_foot_x"]], out[ix["left_foot_y"]], out[ix["left_foot_z"]])
         right[:] = (out[ix["right_foot_x"]], out[ix["right_foot_y"]], out[ix["right_foot_z"]])
