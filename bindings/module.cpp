@@ -688,7 +688,8 @@ NB_MODULE(_core, m) {
             d["beta"] = c.formulation().beta();
             return d;
           },
-          "problem"_a, "Solve one problem (a ControllerInput, or a dict of its fields and horizon_* arrays): the command "
+          "problem"_a, nb::sig("def solve(self, problem: ControllerInput | dict[str, typing.Any]) -> dict[str, typing.Any]"),
+          "Solve one problem (a ControllerInput, or a dict of its fields and horizon_* arrays): the command "
                        "and the solver's internals as a dict.");
 
   nb::enum_<BaselineAnkleLaw>(m, "BaselineAnkleLaw")
@@ -720,7 +721,8 @@ NB_MODULE(_core, m) {
         d["stage1_zmp_offset"] = Eigen::Vector2d(out.unsaturated_zmp_offset);
         d["relation_residual"] = Eigen::Vector2d(c.last_relation_residual());
         return d;
-      }, "problem"_a);
+      }, "problem"_a, nb::sig("def solve(self, problem: ControllerInput | dict[str, typing.Any]) -> dict[str, typing.Any]"),
+      "Solve one problem (a ControllerInput or its dict): the command, the stage-1 ZMP offset and the relation residual.");
 
   nb::class_<RecordingController, Controller>(m, "RecordingController")
       .def(nb::init<Controller&, int, int>(), "inner"_a, "capacity"_a, "every"_a = 1, nb::keep_alive<1, 2>())

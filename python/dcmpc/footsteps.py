@@ -4,14 +4,20 @@ a circle).
 
 A plan is the initial stance (both feet at ``gait.origin`` +- ``robot.pelvis_width`` / 2 across the
 heading ``gait.initial_yaw``) and a list of footsteps, each: the foot that lands (feet alternate),
-where it lands ``position = [x, y]`` [m], its heading ``yaw`` [rad] and the duration of the
-single-support phase that places it [s] (default ``gait.step_duration``). The C++ core checks
+where it lands ``position = [x, y]`` [m], its heading ``yaw`` [rad], the duration of the
+single-support phase that places it [s] (default ``gait.step_duration``) and, optionally, the
+double support before it lifts off ``double_support`` [s] (default ``gait.double_support``, 0:
+none, as in the released walk; else in [0.05, 5] s; the first step follows the initial double
+support and takes none). A double support is a phase of its own: both feet stand, the ZMP
+reference waits at the centre between them, and the preview pattern and the NMPC's horizon follow
+it (C++ footstep_plan.hpp). The C++ core checks
 reachability in the support foot's frame (|forward| <= 1 m, 0 < lateral <= 2 m towards the swing
 foot's side, |turn| <= pi/2 per step; footstep_plan.hpp) and every error names the step and the
 field, e.g. ``gait.steps[3].position: step width ...``.
 
-CSV: the header ``foot,x,y,yaw,duration`` (case and spaces ignored; ``duration`` may be empty:
-gait.step_duration), one footstep per row; blank and ``#`` comment lines are skipped; rows are
+CSV: the header ``foot,x,y,yaw,duration`` or ``foot,x,y,yaw,duration,double_support`` (case and
+spaces ignored; ``duration`` may be empty: gait.step_duration; ``double_support`` may be empty:
+gait.double_support), one footstep per row; blank and ``#`` comment lines are skipped; rows are
 numbered as in a spreadsheet (the header is row 1).
 """
 from __future__ import annotations
@@ -27,12 +33,13 @@ from .errors import ScenarioError
 from .fields import fmt_number
 from .input_limits import MAX_CSV_BYTES, MAX_CSV_ROWS, read_regular_file, shorten
 from .profile import NUMBER
-from .schema import MAX_PLAN_STEPS
+from .schema import MAX_PLAN_STEPS, MIN_DOUBLE_SUPPORT
 
 CSV_HEADER = ("foot", "x", "y", "yaw", "duration")
+CSV_HEADER_DS = CSV_HEADER + ("double_support",)
 KEY = "gait.steps_file"
 
-Step = Dict[str, Any]  # {"foot": "left"|"right", "position": (x, y), "yaw": rad, "duration": s}
+Step = Dict[str, Any]  # {"foot": "left"|"right", "position": (x, y), "yaw": rad, "duration": s[, "double_support": s]}
 
 
 def _cell(text: str, what: str, where: str) -> float:
@@ -59,16 +66,18 @@ def read_steps_csv(path: str, step_duration: float) -> Tuple[Step, ...]:
     if not numbered:
         raise ScenarioError(KEY, f"{shown}: empty file; expected the header foot,x,y,yaw,duration and a step per row")
     row_no, header = numbered[0]
-    if tuple(c.strip().lower() for c in header) != CSV_HEADER:
-        raise ScenarioError(KEY, f"{shown} row {row_no}: header must be foot,x,y,yaw,duration (-, m, m, rad, s), "
-                            f"got {shorten(','.join(header))!r}")
+    columns = tuple(c.strip().lower() for c in header)
+    if columns not in (CSV_HEADER, CSV_HEADER_DS):
+        raise ScenarioError(KEY, f"{shown} row {row_no}: header must be foot,x,y,yaw,duration (-, m, m, rad, s) or "
+                            f"foot,x,y,yaw,duration,double_support (..., s), got {shorten(','.join(header))!r}")
+    width = len(columns)
     if len(numbered) < 2:
         raise ScenarioError(KEY, f"{shown}: needs at least 1 step after the header")
     steps = []
     for row_no, row in numbered[1:]:
         where = f"{shown} row {row_no}"
-        if len(row) != 5:
-            raise ScenarioError(KEY, f"{where}: expected 5 values foot,x,y,yaw,duration, got {len(row)}")
+        if len(row) != width:
+            raise ScenarioError(KEY, f"{where}: expected {width} values {','.join(columns)}, got {len(row)}")
         foot = row[0].strip().lower()
         if foot not in ("left", "right"):
             raise ScenarioError(KEY, f"{where}: foot must be left or right, got {shorten(row[0].strip())!r}")
@@ -77,7 +86,14 @@ def read_steps_csv(path: str, step_duration: float) -> Tuple[Step, ...]:
         duration = step_duration if not row[4].strip() else _cell(row[4], "duration", where)
         if max(abs(x), abs(y)) > 1e6 or abs(yaw) > 1e3 or not 0.2 <= duration <= 5.0:
             raise ScenarioError(KEY, f"{where}: need |x|, |y| <= 1e6 m, |yaw| <= 1000 rad, duration in [0.2, 5] s")
-        steps.append({"foot": foot, "position": (x, y), "yaw": yaw, "duration": duration})
+        step: Step = {"foot": foot, "position": (x, y), "yaw": yaw, "duration": duration}
+        if width == 6 and row[5].strip():
+            ds = _cell(row[5], "double_support", where)
+            if not (ds == 0.0 or MIN_DOUBLE_SUPPORT <= ds <= 5.0):
+                raise ScenarioError(KEY, f"{where}: double_support must be 0 (none) or in [{MIN_DOUBLE_SUPPORT}, 5] s, "
+                                    f"got {fmt_number(ds)}")
+            step["double_support"] = ds
+        steps.append(step)
     return tuple(steps)
 
 
@@ -100,6 +116,7 @@ def plan_data(gait: Mapping[str, Any], pelvis_width: float) -> Any:
     d.left_yaw = d.right_yaw = float(gait["initial_yaw"])
     d.origin = np.array(gait["origin"], dtype=float)
     d.initial_double_support = d.final_double_support = float(gait["step_duration"])
+    d.double_support = float(gait.get("double_support", 0.0))
     d.steps = [footstep(s, gait["step_duration"]) for s in gait["steps"]]
     return d
 
@@ -113,6 +130,8 @@ def footstep(s: Mapping[str, Any], step_duration: float) -> Any:
     f.position = np.array(s["position"], dtype=float)
     f.yaw = float(s.get("yaw", 0.0))
     f.duration = float(s.get("duration") or step_duration)
+    if s.get("double_support") is not None:  # else NaN: the plan's double_support
+        f.double_support = float(s["double_support"])
     return f
 
 

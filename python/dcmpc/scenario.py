@@ -46,7 +46,7 @@ from .fields import fmt_number, type_name, unknown_key_error
 from .input_limits import MAX_NESTING, MAX_TOML_BYTES, check_nesting, read_regular_file, shorten
 from .profile import ForceProfile, read_profile
 from .schema import (DEFAULT_CONTROLLER, FAULTS, FOOTSTEP, GAIT, LOG_CHANNELS_ESTIMATE, MAX_LOG_BYTES,
-                     MAX_TICK_PREVIEW_PRODUCT, PUSH, ROBOT, SIMULATION, SOLVER_FAULT_CONTROLLERS, TABLE_ORDER, TABLES)
+                     MAX_TICK_PREVIEW_PRODUCT, MIN_DOUBLE_SUPPORT, PUSH, ROBOT, SIMULATION, SOLVER_FAULT_CONTROLLERS, TABLE_ORDER, TABLES)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -168,6 +168,9 @@ class Scenario:
         for k, v in self.simulation.items():
             setattr(s, k, v)
         plan = footsteps.plan_data(self.gait, self.robot["pelvis_width"]) if self.gait.get("steps") else None
+        if plan is None and self.gait.get("double_support", 0.0) > 0.0:  # the straight walk, as a plan
+            plan = _core.straight_walk(g, self.robot["pelvis_width"])
+            plan.double_support = self.gait["double_support"]
         walk = None
         if self.gait.get("walk_velocity") is not None:
             walk = _core.ContinuousWalk()
@@ -334,6 +337,12 @@ def _parse_gait(raw: Any, robot: dict, base_dir: str) -> dict:
             raise ScenarioError("gait.walk_velocity", msg.split(": ", 1)[1] if ": " in msg else msg)
     if "steps" in gait and "steps_file" in gait:
         raise ScenarioError("gait.steps_file", "cannot be combined with [[gait.steps]]; remove one of them")
+    ds = gait["double_support"]
+    if 0.0 < ds < MIN_DOUBLE_SUPPORT:
+        raise ScenarioError("gait.double_support", f"must be 0 (none) or in [{MIN_DOUBLE_SUPPORT}, 5] s, got {ds}")
+    if ds > 0.0 and "walk_velocity" in gait:
+        raise ScenarioError("gait.double_support", "continuous walking (gait.walk_velocity) has no intermediate "
+                            "double support; set it to 0 or give a footstep plan")
     if "steps_file" in gait:
         path = os.path.abspath(os.path.join(base_dir, os.path.expanduser(gait["steps_file"])))
         gait["steps"] = footsteps.read_steps_csv(path, gait["step_duration"])

@@ -58,6 +58,7 @@ ROBOT = Table(
 #: One footstep of a plan given as data (C++ footstep_plan.hpp, Footstep); reachability and
 #: alternation are checked against the previous feet in dcmpc.footsteps / C++ validate().
 MAX_PLAN_STEPS = 10000  # C++ kMaxPlanSteps
+MIN_DOUBLE_SUPPORT = 0.05  # C++ kMinDoubleSupport [s]: an intermediate double support is 0 or >= this
 FOOTSTEP = Table(
     "gait.steps",
     {
@@ -67,6 +68,10 @@ FOOTSTEP = Table(
         # default: gait.step_duration (filled in by dcmpc.footsteps)
         "duration": Float(None, "single-support duration of this step (default gait.step_duration)", "s",
                           lo=0.2, hi=5.0),
+        # default: gait.double_support; 0 or [0.05, 5] (C++ validate); step 0: unset or 0
+        "double_support": Float(None, "double support before this step lifts off (default gait.double_support; "
+                                "0: none, else >= 0.05; the first step follows gait's initial double support)", "s",
+                                lo=0.0, hi=5.0),
     },
     doc="one footstep",
 )
@@ -82,9 +87,14 @@ GAIT = Table(
         "origin": Vec2((0.0, 0.0), "world position of the walk's starting centre", "m", lo=(-1e6, -1e6), hi=(1e6, 1e6)),
         # a footstep plan as data (instead of the straight walk of the keys above); the initial feet stand
         # at origin +- pelvis_width / 2 across the heading initial_yaw
-        "steps": TableList(None, "footsteps of the walk ([[gait.steps]] tables: foot, position, yaw, duration)",
+        "double_support": Float(0.0, "double support before every step but the first (0: none, the support switches "
+                                "at touchdown as in the released walk; else >= 0.05); a step may give its own",
+                                "s", lo=0.0, hi=5.0),
+        "steps": TableList(None, "footsteps of the walk ([[gait.steps]] tables: foot, position, yaw, duration, "
+                           "double_support)",
                            table=FOOTSTEP, max_items=MAX_PLAN_STEPS),
-        "steps_file": Text(None, "CSV footstep plan (foot,x,y,yaw,duration) instead of [[gait.steps]]; relative to "
+        "steps_file": Text(None, "CSV footstep plan (foot,x,y,yaw,duration[,double_support]) instead of "
+                           "[[gait.steps]]; relative to "
                            "the TOML file"),
         # continuous walking (C++ walking_loop.hpp ContinuousWalk, velocity_footsteps.hpp): steps of
         # step_duration and step_width from a velocity command until walk_duration, then a stop

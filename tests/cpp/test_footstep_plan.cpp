@@ -74,8 +74,9 @@ TEST(FootstepPlan, PhaseCountAndStepIndex) {
     // advanced by L/2 + (n - 2) L + L/2 = (n - 1) L.
     expect_vec_near(plan.foothold(n + 2), Vec2((n - 1) * g.step_length, 0.0), 1e-12, "last");
   }
-  EXPECT_EQ(FootstepPlan::phase_of_step(0), 1);
-  EXPECT_EQ(FootstepPlan::phase_of_step(2), 3);  // "the 2nd step" of the paper, starts at 2.1 s
+  const FootstepPlan plan(GaitParameters{}, kPelvis);
+  EXPECT_EQ(plan.phase_of_step(0), 1);
+  EXPECT_EQ(plan.phase_of_step(2), 3);  // "the 2nd step" of the paper, starts at 2.1 s
 }
 
 TEST(FootstepPlan, NominalTimes) {

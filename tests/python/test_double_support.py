@@ -1,0 +1,115 @@
+"""Per-step double support in footstep plans (``[[gait.steps]]`` ``double_support``, the CSV's optional
+``double_support`` column, ``gait.double_support``): the ZMP reference waits at the centre between the
+feet for the given time, later phases move by it, pushes keep their step numbering, bad values name the
+field and the range."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dcmpc
+from dcmpc import _core, footsteps
+from dcmpc.errors import ScenarioError
+
+DS, STEP = 0.5, 3  # a 0.5 s double support before step 3
+
+
+def straight_steps():
+    g = _core.GaitParameters()
+    plan = _core.straight_walk(g, 0.22)
+    return [{"foot": s.foot.name, "position": (float(s.position[0]), float(s.position[1])), "yaw": float(s.yaw),
+             "duration": float(s.duration)} for s in plan.steps]
+
+
+def walk(steps, **over):
+    sc = {"gait": {"steps": steps, **over}, "controller": {"type": "ankle"}, "push": {"force": [0.0, 0.0]}}
+    return dcmpc.simulate(sc)
+
+
+def test_one_long_double_support_delays_the_zmp_reference_by_its_duration():
+    base = walk(straight_steps())
+    steps = straight_steps()
+    steps[STEP]["double_support"] = DS
+    ds = walk(steps)
+    nb, nd = base.nominal_phase_start_times, ds.nominal_phase_start_times
+    assert len(nd) == len(nb) + 1
+    np.testing.assert_allclose(nd[:STEP + 2], nb[:STEP + 2], atol=1e-12)   # up to the double support's start
+    np.testing.assert_allclose(nd[STEP + 2:], nb[STEP + 1:] + DS, atol=1e-12)  # everything after: DS later
+    # the ankle controller does not change step timing: the logged ZMP reference switches on time
+    t0 = nb[STEP + 1]  # 2.8 s: step 2 lands, both feet stand
+    centre = ds.nominal_footholds[STEP + 1]
+    fx, fy = ds["support_foothold_x"], ds["support_foothold_y"]
+    during = (ds.t > t0 + 0.002) & (ds.t < t0 + DS - 0.002)
+    assert during.sum() > 490
+    np.testing.assert_allclose(fx[during], centre[0], atol=1e-12)
+    np.testing.assert_allclose(fy[during], centre[1], atol=1e-12)
+    assert np.all(ds["phase"][during] == STEP + 1) and np.all(ds["step"][during] == STEP)
+    # before: the same reference as without; after: the same, DS later
+    before = ds.t < t0 - 0.002
+    np.testing.assert_array_equal(fx[before], base["support_foothold_x"][: before.sum()])
+    after_d = (ds.t > t0 + DS + 0.002) & (ds.t < nd[-2] - 0.002)
+    after_b = (base.t > t0 + 0.002) & (base.t < nb[-2] - 0.002)
+    n = min(after_d.sum(), after_b.sum())
+    np.testing.assert_allclose(fy[after_d][:n], base["support_foothold_y"][after_b][:n], atol=1e-12)
+    assert ds.recovered and ds.summary()["phase_start_times_s"] == pytest.approx(list(nd[:-1]), abs=1e-9)
+
+
+def test_pushes_count_steps_not_phases():
+    steps = straight_steps()
+    steps[STEP]["double_support"] = DS
+    sc = {"gait": {"steps": steps}, "controller": {"type": "nmpc"},
+          "push": {"force": [150.0, 0.0], "step": STEP + 1, "time": 0.1, "duration": 0.05}}
+    r = dcmpc.simulate(sc)
+    s = r.summary()
+    starts = s["phase_start_times_s"]
+    assert r.recovered
+    assert s["push_start_time_s"] == pytest.approx(starts[STEP + 3] + 0.1, abs=1e-9)  # step 4 = phase 6 here
+
+
+def test_csv_column_and_gait_default(tmp_path):
+    rows = ["foot,x,y,yaw,duration,double_support"]
+    for k, st in enumerate(straight_steps()):
+        ds = "0.3" if k == STEP else ""
+        rows.append(f"{st['foot']},{st['position'][0]},{st['position'][1]},0,,{ds}")
+    path = tmp_path / "plan.csv"
+    path.write_text("\n".join(rows) + "\n")
+    parsed = footsteps.read_steps_csv(str(path), 0.7)
+    assert parsed[STEP]["double_support"] == 0.3 and "double_support" not in parsed[STEP + 1]
+    r = dcmpc.simulate({"gait": {"steps_file": str(path), "double_support": 0.1}, "controller": {"type": "ankle"},
+                        "push": {"force": [0.0, 0.0]}})
+    durations = np.diff(r.nominal_phase_start_times)
+    n = len(parsed)
+    assert len(durations) == 2 * n + 1  # initial, (ds, ss) per step but the first, ss of step 0, final
+    assert durations[STEP * 2] == pytest.approx(0.3) and durations[(STEP + 1) * 2] == pytest.approx(0.1)
+    assert r.recovered
+    # the straight walk of [gait] takes gait.double_support too
+    r = dcmpc.simulate({"gait": {"double_support": 0.2}, "controller": {"type": "ankle"}, "push": {"force": [0, 0]}})
+    assert len(r.nominal_phase_start_times) - 1 == 2 * (r.scenario.gait["number_of_steps"] + 1) + 1 and r.recovered
+
+
+@pytest.mark.parametrize("gait, key, why", [
+    ({"double_support": 0.01}, "gait.double_support", "must be 0 (none) or in [0.05, 5] s, got 0.01"),
+    ({"double_support": -1.0}, "gait.double_support", ">= 0"),
+    ({"steps": "bad2"}, "gait.steps[2].double_support", "must be 0 (none) or in [0.05, 5] s"),
+    ({"steps": "bad0"}, "gait.steps[0].double_support", "the first step follows the initial double support"),
+    ({"double_support": 0.2, "walk_velocity": [0.2, 0.0, 0.0]}, "gait.double_support", "continuous walking"),
+])
+def test_bad_double_support_names_the_field(gait, key, why):
+    if gait.get("steps") == "bad2":
+        steps = straight_steps()
+        steps[2]["double_support"] = 0.01
+        gait = {"steps": steps}
+    elif gait.get("steps") == "bad0":
+        steps = straight_steps()
+        steps[0]["double_support"] = 0.3
+        gait = {"steps": steps}
+    with pytest.raises(ScenarioError) as e:
+        dcmpc.load_scenario({"gait": gait})
+    assert e.value.key == key and why in str(e.value), str(e.value)
+
+
+def test_bad_csv_double_support(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("foot,x,y,yaw,duration,double_support\nleft,0,0.11,0,,0.01\n")
+    with pytest.raises(ScenarioError, match=r"row 2: double_support must be 0 \(none\) or in \[0.05, 5\] s, got 0.01"):
+        footsteps.read_steps_csv(str(path), 0.7)
