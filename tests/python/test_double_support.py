@@ -38,7 +38,7 @@ def test_one_long_double_support_delays_the_zmp_reference_by_its_duration():
     # the ankle controller does not change step timing: the logged ZMP reference switches on time
     t0 = nb[STEP + 1]  # 2.8 s: step 2 lands, both feet stand
     centre = ds.nominal_footholds[STEP + 1]
-    fx, fy = ds["support_foothold_x"], ds["support_foothold_y"]
+    fx, fy = ds["zmp_ref_x"], ds["zmp_ref_y"]
     during = (ds.t > t0 + 0.002) & (ds.t < t0 + DS - 0.002)
     assert during.sum() > 490
     np.testing.assert_allclose(fx[during], centre[0], atol=1e-12)
@@ -46,11 +46,11 @@ def test_one_long_double_support_delays_the_zmp_reference_by_its_duration():
     assert np.all(ds["phase"][during] == STEP + 1) and np.all(ds["step"][during] == STEP)
     # before: the same reference as without; after: the same, DS later
     before = ds.t < t0 - 0.002
-    np.testing.assert_array_equal(fx[before], base["support_foothold_x"][: before.sum()])
+    np.testing.assert_array_equal(fx[before], base["zmp_ref_x"][: before.sum()])
     after_d = (ds.t > t0 + DS + 0.002) & (ds.t < nd[-2] - 0.002)
     after_b = (base.t > t0 + 0.002) & (base.t < nb[-2] - 0.002)
     n = min(after_d.sum(), after_b.sum())
-    np.testing.assert_allclose(fy[after_d][:n], base["support_foothold_y"][after_b][:n], atol=1e-12)
+    np.testing.assert_allclose(fy[after_d][:n], base["zmp_ref_y"][after_b][:n], atol=1e-12)
     assert ds.recovered and ds.summary()["phase_start_times_s"] == pytest.approx(list(nd[:-1]), abs=1e-9)
 
 
@@ -89,7 +89,7 @@ def test_csv_column_and_gait_default(tmp_path):
 
 @pytest.mark.parametrize("gait, key, why", [
     ({"double_support": 0.01}, "gait.double_support", "must be 0 (none) or in [0.05, 5] s, got 0.01"),
-    ({"double_support": -1.0}, "gait.double_support", ">= 0"),
+    ({"double_support": -1.0}, "gait.double_support", "must be in [0, 5] s, got -1.0"),
     ({"steps": "bad2"}, "gait.steps[2].double_support", "must be 0 (none) or in [0.05, 5] s"),
     ({"steps": "bad0"}, "gait.steps[0].double_support", "the first step follows the initial double support"),
     ({"double_support": 0.2, "walk_velocity": [0.2, 0.0, 0.0]}, "gait.double_support", "continuous walking"),
