@@ -5,6 +5,7 @@ rejects a misspelt field, so the check is real)."""
 from __future__ import annotations
 
 import importlib.util
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -141,8 +142,8 @@ def test_walker_step_targets_equal_the_tick_row():
 
 
 def _mypy(*args: str):
-    return subprocess.run([sys.executable, "-m", "mypy", "--no-incremental", *args], cwd=ROOT, capture_output=True,
-                          text=True, timeout=600)
+    cmd = [sys.executable, "-m", "mypy", "--no-incremental", "--cache-dir", os.devnull, *args]
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
 
 
 @pytest.mark.skipif(importlib.util.find_spec("mypy") is None, reason="mypy is not installed (pip install .[test])")
