@@ -113,3 +113,15 @@ def test_bad_csv_double_support(tmp_path):
     path.write_text("foot,x,y,yaw,duration,double_support\nleft,0,0.11,0,,0.01\n")
     with pytest.raises(ScenarioError, match=r"row 2: double_support must be 0 \(none\) or in \[0.05, 5\] s, got 0.01"):
         footsteps.read_steps_csv(str(path), 0.7)
+
+
+def test_nmpc_recovers_a_push_inside_the_double_support():
+    steps = straight_steps()
+    steps[STEP]["double_support"] = DS
+    t_ds = 2.8  # step 2 lands and the double support begins (nominal time)
+    r = dcmpc.simulate({"gait": {"steps": steps}, "controller": {"type": "nmpc"},
+                        "push": {"force": [400.0, 0.0], "at": t_ds + 0.2, "duration": 0.05}})
+    s = r.summary()
+    i = int(np.searchsorted(r.t, s["push_start_time_s"]))
+    assert r["phase"][i] == STEP + 1 and r["support"][i] == 0  # the push lands in the double support
+    assert r.recovered
