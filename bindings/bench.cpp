@@ -22,7 +22,8 @@
 namespace nb = nanobind;
 using namespace nb::literals;
 
-using InputFromDict = void (*)(const nb::dict&, dcmpc::ControllerInput&, dcmpc::HorizonReference&);
+/// Reads one problem (a bound ControllerInput or a problem dict; module.cpp's read_problem).
+using ReadProblem = void (*)(nb::handle, dcmpc::ControllerInput&, dcmpc::HorizonReference&);
 
 namespace {
 
@@ -41,15 +42,15 @@ nb::ndarray<nb::numpy, T, nb::ndim<2>> to_array(std::vector<T>&& v, size_t rows,
 
 }  // namespace
 
-void dcmpc_register_bench(nb::module_& m, InputFromDict input_from_dict) {
+void dcmpc_register_bench(nb::module_& m, ReadProblem read_problem) {
   m.def(
       "bench_controller",
-      [input_from_dict](dcmpc::Controller& controller, const nb::list& problems, int repeats, bool reset) {
+      [read_problem](dcmpc::Controller& controller, const nb::list& problems, int repeats, bool reset) {
         if (repeats < 1) throw nb::value_error("repeats: must be >= 1");
         const size_t n = nb::len(problems);
         std::vector<dcmpc::ControllerInput> inputs(n);
         std::vector<dcmpc::HorizonReference> horizons(n);  // inputs[k].horizon points into this
-        for (size_t k = 0; k < n; ++k) input_from_dict(nb::cast<nb::dict>(problems[k]), inputs[k], horizons[k]);
+        for (size_t k = 0; k < n; ++k) read_problem(nb::object(problems[k]), inputs[k], horizons[k]);
         const size_t total = n * static_cast<size_t>(repeats);
         std::vector<double> time_us(total), prepare_us(total, 0.0), feedback_us(total, 0.0);
         auto* nmpc = dynamic_cast<dcmpc::NmpcController*>(&controller);

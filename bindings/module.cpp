@@ -331,7 +331,7 @@ void write_target_row(const WalkerTargets& t, double* r) {
 
 }  // namespace
 
-void dcmpc_register_bench(nb::module_& m, void (*input_from_dict)(const nb::dict&, ControllerInput&, HorizonReference&));  // bench.cpp
+void dcmpc_register_bench(nb::module_& m, void (*read_problem)(nb::handle, ControllerInput&, HorizonReference&));  // bench.cpp
 
 NB_MODULE(_core, m) {
   m.doc() = "dcmpc C++ core (LIPFM model, walking pattern, controllers, simulation loop)";
@@ -997,5 +997,5 @@ NB_MODULE(_core, m) {
         return std::isnan(d.first_start_time()) ? nb::none() : nb::cast(d.first_start_time());
       })
       .def("reset", &Disturbance::reset);
-  dcmpc_register_bench(m, &input_from_dict);
+  dcmpc_register_bench(m, &read_problem);
 }

@@ -160,3 +160,12 @@ def test_mypy_accepts_the_examples_and_rejects_a_wrong_field(tmp_path):
     assert r.returncode != 0
     assert "dcm_eror" in r.stdout and "time_in_phase" not in r.stdout.split("bad.py:3")[0]
     assert 'bad.py:5: error: Incompatible types in assignment (expression has type "float"' in r.stdout, r.stdout
+
+
+def test_bench_replays_bound_inputs_like_dicts(recording):
+    problems, _, _ = recording
+    inputs = [_core.ControllerInput.from_dict(p) for p in problems]
+    a = _core.bench_controller(dcmpc.NMPC("flat-foot").controller, problems, 1, True)
+    b = _core.bench_controller(dcmpc.NMPC("flat-foot").controller, inputs, 1, True)
+    for k in ("sqp_iterations", "qp_iterations", "status"):
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
