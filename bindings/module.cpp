@@ -102,12 +102,14 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
     Eigen::MatrixX2d dcm(n, 2), foot(n, 2);
     Eigen::VectorXi phase(n);
     Eigen::VectorXd tau(n), T(n);
+    Eigen::Matrix<bool, Eigen::Dynamic, 1> ds(n);
     for (int j = 0; j < n; ++j) {
       dcm.row(j) = h->dcm[static_cast<size_t>(j)].transpose();
       foot.row(j) = h->foothold[static_cast<size_t>(j)].transpose();
       phase[j] = h->phase[static_cast<size_t>(j)];
       tau[j] = h->time_in_phase[static_cast<size_t>(j)];
       T[j] = h->step_duration[static_cast<size_t>(j)];
+      ds[j] = h->double_support[static_cast<size_t>(j)];
     }
     d["horizon_stage_time"] = h->stage_time;
     d["horizon_dcm"] = dcm;
@@ -115,6 +117,7 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
     d["horizon_phase"] = phase;
     d["horizon_time_in_phase"] = tau;
     d["horizon_step_duration"] = T;
+    d["horizon_double_support"] = ds;
   }
   return d;
 }
@@ -127,6 +130,7 @@ const char* expected_type() {
   else if constexpr (std::is_same_v<T, Eigen::Vector2d>) return "an array of 2 numbers";
   else if constexpr (std::is_same_v<T, Eigen::MatrixX2d>) return "an (n, 2) array of numbers";
   else if constexpr (std::is_same_v<T, Eigen::VectorXi>) return "a 1-D array of integers";
+  else if constexpr (std::is_same_v<T, Eigen::Matrix<bool, Eigen::Dynamic, 1>>) return "a 1-D array of true/false";
   else return "a 1-D array of numbers";
 }
 
@@ -153,7 +157,7 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
                                   "zmp_offset_min", "zmp_offset_max", "torso_angle", "torso_velocity", "hip_accel_min",
                                   "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "control_period",
                                   "horizon_stage_time", "horizon_dcm", "horizon_foothold", "horizon_phase",
-                                  "horizon_time_in_phase", "horizon_step_duration"};
+                                  "horizon_time_in_phase", "horizon_step_duration", "horizon_double_support"};
     bool ok = false;
     for (const char* q : known) ok = ok || k == q;
     if (!ok) throw nb::value_error(("problem: unknown key '" + k + "'").c_str());
@@ -190,6 +194,10 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
     const Eigen::VectorXd T = cast_field<Eigen::VectorXd>(d, "horizon_step_duration");
     if (foot.rows() != n || phase.size() != n || tau.size() != n || T.size() != n)
       throw nb::value_error("problem.horizon_*: all horizon arrays must have the same length");
+    using Bools = Eigen::Matrix<bool, Eigen::Dynamic, 1>;
+    const Bools ds = d.contains("horizon_double_support") ? cast_field<Bools>(d, "horizon_double_support")
+                                                          : Bools::Zero(n).eval();
+    if (ds.size() != n) throw nb::value_error("problem.horizon_double_support: must have one entry per horizon stage");
     h.length = n;
     h.stage_time = get(d, "horizon_stage_time", 0.025);
     for (int j = 0; j < n; ++j) {
@@ -198,6 +206,7 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
       h.phase[static_cast<size_t>(j)] = phase[j];
       h.time_in_phase[static_cast<size_t>(j)] = tau[j];
       h.step_duration[static_cast<size_t>(j)] = T[j];
+      h.double_support[static_cast<size_t>(j)] = ds[j];
     }
     in.horizon = &h;
   }
@@ -471,12 +480,14 @@ NB_MODULE(_core, m) {
       .def(
           "__init__",
           [](HorizonReference* h, double stage_time, const Eigen::MatrixX2d& dcm, const Eigen::MatrixX2d& foothold,
-             const Eigen::VectorXi& phase, const Eigen::VectorXd& time_in_phase, const Eigen::VectorXd& step_duration) {
+             const Eigen::VectorXi& phase, const Eigen::VectorXd& time_in_phase, const Eigen::VectorXd& step_duration,
+             std::optional<Eigen::Matrix<bool, Eigen::Dynamic, 1>> double_support) {
             const auto n = dcm.rows();
             if (n < 1 || n > kMaxHorizon) throw nb::value_error("HorizonReference.dcm: must have 1..64 rows");
-            if (foothold.rows() != n || phase.size() != n || time_in_phase.size() != n || step_duration.size() != n)
-              throw nb::value_error("HorizonReference: dcm, foothold, phase, time_in_phase and step_duration must "
-                                    "have the same number of stages");
+            if (foothold.rows() != n || phase.size() != n || time_in_phase.size() != n || step_duration.size() != n ||
+                (double_support && double_support->size() != n))
+              throw nb::value_error("HorizonReference: dcm, foothold, phase, time_in_phase, step_duration (and "
+                                    "double_support) must have the same number of stages");
             new (h) HorizonReference();
             h->length = static_cast<int>(n);
             h->stage_time = stage_time;
@@ -487,10 +498,13 @@ NB_MODULE(_core, m) {
               h->phase[k] = phase[j];
               h->time_in_phase[k] = time_in_phase[j];
               h->step_duration[k] = step_duration[j];
+              h->double_support[k] = double_support ? (*double_support)[j] : false;
             }
           },
           "stage_time"_a, "dcm"_a, "foothold"_a, "phase"_a, "time_in_phase"_a, "step_duration"_a,
-          "stage_time [s] (0, 1]; dcm, foothold (n, 2) [m]; phase (n,); time_in_phase, step_duration (n,) [s].")
+          "double_support"_a = nb::none(),
+          "stage_time [s] (0, 1]; dcm, foothold (n, 2) [m]; phase (n,); time_in_phase, step_duration (n,) [s]; "
+          "double_support (n,) bool, default all false.")
       .def_ro("length", &HorizonReference::length, "number of stages H")
       .def_ro("stage_time", &HorizonReference::stage_time, "Delta, the sampling of the stages [s]")
       .def_prop_ro("dcm", [](const HorizonReference& h) { return stage_rows(h.dcm, h.length); },
@@ -505,6 +519,9 @@ NB_MODULE(_core, m) {
       .def_prop_ro("step_duration",
                    [](const HorizonReference& h) { return stage_values<double>(h.step_duration, h.length); },
                    "(H,) nominal duration of that phase [s]")
+      .def_prop_ro("double_support",
+                   [](const HorizonReference& h) { return stage_values<bool>(h.double_support, h.length); },
+                   "(H,) that phase is an intermediate double support (no step change planned for it)")
       .def("__repr__", [](const HorizonReference& h) {
         return "HorizonReference(length=" + std::to_string(h.length) + ", stage_time=" + fmt(h.stage_time) + ")";
       });

@@ -36,6 +36,7 @@ void input_in_yawed_axes(const ControllerInput& world, double yaw, ControllerInp
       local_horizon.phase[i] = h.phase[i];
       local_horizon.time_in_phase[i] = h.time_in_phase[i];
       local_horizon.step_duration[i] = h.step_duration[i];
+      local_horizon.double_support[i] = h.double_support[i];
     }
     local.horizon = &local_horizon;
   }

@@ -46,6 +46,7 @@ void DcmReferenceWindow::compute(const FootstepPlan& plan, int phase, double tim
     out.time_in_phase[static_cast<size_t>(j)] = tau;
     out.foothold[static_cast<size_t>(j)] = plan.foothold(q);
     out.step_duration[static_cast<size_t>(j)] = T;
+    out.double_support[static_cast<size_t>(j)] = q > 0 && q < last && plan.support(q) == Support::kDouble;
     fill_zmp_window(plan, q, tau, delta, tick_, frame_origin, window_);
     preview_step(gains_, window_, s);
     tau += delta;

@@ -1,6 +1,7 @@
 // Per-step double support (footstep_plan.hpp, Footstep::double_support): the phase table, the ZMP
 // reference and the DCM reference window follow it, the walker and the NMPC walk it, pushes keep
 // their step numbering, and bad values are rejected naming the field and the range.
+#include "dcmpc/controllers/nmpc/formulation.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/model/robot.hpp"
 #include "dcmpc/pattern/dcm_reference.hpp"
@@ -125,6 +126,56 @@ TEST(DoubleSupport, DcmReferenceWindowSeesTheDoubleSupportPhase) {
   }
   EXPECT_NEAR(h.time_in_phase[4], 0.0, 1e-9);
   EXPECT_NEAR(h.time_in_phase[23], 0.475, 1e-9);
+  for (int j = 0; j < 30; ++j) EXPECT_EQ(h.double_support[static_cast<size_t>(j)], j >= 4 && j < 24) << j;
+  // the initial and the final double support are not flagged
+  win.compute(b, 0, 0.0, CartTableState{}, b.origin(), 10, h);
+  for (int j = 0; j < 10; ++j) EXPECT_FALSE(h.double_support[static_cast<size_t>(j)]) << j;
+}
+
+TEST(DoubleSupport, NmpcPlansNoStepChangeForADoubleSupportStage) {
+  const FootstepPlan b(with_long_double_support());
+  NmpcParameters p = test::nmpc_for(kRobot);
+  p.horizon = 30;
+  NmpcController nmpc(p);
+  PreviewSettings ps;
+  ps.sample_time = p.stage_time;
+  DcmReferenceWindow win(compute_preview_gains(ps, kRobot.omega()), kRobot.omega(), kTick, kTick / p.stage_time);
+  HorizonReference h;
+  win.compute(b, kStep, 0.6, CartTableState{}, b.origin(), p.horizon, h);
+  ControllerInput in;
+  in.phase = kStep;
+  in.phase_count = b.phase_count();
+  in.double_support = false;
+  in.step_adjustable = true;
+  in.time_in_phase = 0.6;
+  in.step_duration_ref = b.duration(kStep);
+  in.dcm_error = Vec2(0.02, 0.01);
+  in.support_foot = b.foothold(kStep);
+  in.zmp_offset_min = Vec2(-0.1, -0.05);
+  in.zmp_offset_max = Vec2(0.1, 0.05);
+  in.horizon = &h;
+  ControllerOutput out;
+  ASSERT_TRUE(nmpc.validate_input(in).ok()) << nmpc.validate_input(in).message();
+  nmpc.compute(in, out);
+  const Eigen::VectorXd& lo = nmpc.formulation().lower();
+  const Eigen::VectorXd& hi = nmpc.formulation().upper();
+  for (int i = 0; i < p.horizon; ++i) {
+    const int o = nmpc::kStageSize * i + nmpc::kStepX;
+    const bool ds = i >= 4 && i < 24;  // the stages of the 0.5 s double support: no foot lands at its end
+    for (int a = 0; a < 2; ++a) {
+      if (ds) {
+        EXPECT_EQ(lo[o + a], 0.0) << i;
+        EXPECT_EQ(hi[o + a], 0.0) << i;
+      } else {
+        EXPECT_LT(lo[o + a], hi[o + a]) << i;  // step 2 now, step 3 after the double support
+      }
+    }
+  }
+  // without the flag (a hand-filled horizon), those stages would be adjustable as before
+  for (int j = 0; j < p.horizon; ++j) h.double_support[static_cast<size_t>(j)] = false;
+  nmpc.compute(in, out);
+  EXPECT_LT(nmpc.formulation().lower()[nmpc::kStageSize * 10 + nmpc::kStepX],
+            nmpc.formulation().upper()[nmpc::kStageSize * 10 + nmpc::kStepX]);
 }
 
 TEST(DoubleSupport, NmpcWalksThePlanAndAPushKeepsItsStep) {

@@ -33,6 +33,9 @@ struct HorizonReference {
   std::array<int, kMaxHorizon> phase{};           ///< phase index of the stage
   std::array<double, kMaxHorizon> time_in_phase{};///< time since that phase began [s]
   std::array<double, kMaxHorizon> step_duration{};///< nominal duration of that phase [s]
+  /// That phase is an intermediate double support (a Footstep::double_support; not the initial or
+  /// the final one): its end lands no foot, so the NMPC plans no step change for it. Default false.
+  std::array<bool, kMaxHorizon> double_support{};
 };
 
 class DcmReferenceWindow {

@@ -61,7 +61,10 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     // eqs. (9), (11), (12): step range and foot speed around delta_u_prev
     Vec2 ulo = -L.step_position_change_max, uhi = L.step_position_change_max;
     bool adjustable = !p_.disable_step_position;
-    if (consistent) adjustable = adjustable && (current ? in.step_adjustable : (phase >= 1 && phase < last_phase));
+    // (a later stage: a single-support phase; the final and intermediate double supports land no foot)
+    const bool later_double = have && ref->double_support[static_cast<size_t>(i)];
+    if (consistent)
+      adjustable = adjustable && (current ? in.step_adjustable : (phase >= 1 && phase < last_phase && !later_double));
     if (!adjustable) {
       ulo.setZero();
       uhi.setZero();

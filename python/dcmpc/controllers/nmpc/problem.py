@@ -33,6 +33,8 @@ INPUT_KEYS: Dict[str, str] = {
 HORIZON_ARRAYS: Dict[str, str] = {"horizon_dcm": "rows", "horizon_foothold": "rows", "horizon_phase": INTEGER,
                                   "horizon_time_in_phase": NUMBER, "horizon_step_duration": NUMBER}
 HORIZON_KEYS = ("horizon_stage_time", *HORIZON_ARRAYS)
+#: optional (default all false): the stage's phase is an intermediate double support (C++ HorizonReference)
+HORIZON_DOUBLE_SUPPORT = "horizon_double_support"
 MAX_ROWS = 64
 _INT32 = (-(2**31), 2**31 - 1)
 
@@ -102,7 +104,7 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
     if not isinstance(ctx, Mapping):
         raise ScenarioError("problem", f"must be a dict of ControllerInput fields, got {got(ctx)}")
     check_nesting(ctx, "problem", limit=3)
-    valid = list(INPUT_KEYS) + list(HORIZON_KEYS)
+    valid = list(INPUT_KEYS) + list(HORIZON_KEYS) + [HORIZON_DOUBLE_SUPPORT]
     for k in ctx:
         if not isinstance(k, str) or k not in valid:
             raise unknown_key_error(f"problem.{k}", str(k), valid)
@@ -139,4 +141,19 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
                 raise ScenarioError(f"problem.{k}", f"must have as many rows as problem.horizon_dcm ({rows}), got {n}")
             rows = n
             out[k] = arr
+        if HORIZON_DOUBLE_SUPPORT in ctx:
+            out[HORIZON_DOUBLE_SUPPORT] = _bools(HORIZON_DOUBLE_SUPPORT, ctx[HORIZON_DOUBLE_SUPPORT], rows)
+    elif HORIZON_DOUBLE_SUPPORT in ctx:
+        raise ScenarioError(f"problem.{HORIZON_DOUBLE_SUPPORT}", "needs the other horizon keys (problem.horizon_dcm, ...)")
     return out
+
+
+def _bools(key: str, value: Any, rows: Any) -> np.ndarray:
+    """A 1-D array of booleans with one entry per horizon stage."""
+    items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else None
+    if items is None or any(not isinstance(v, (bool, np.bool_)) for v in items) or \
+            (isinstance(value, np.ndarray) and value.ndim != 1):
+        raise _fail(key, "a 1-D array of true/false", value)
+    if len(items) != rows:
+        raise ScenarioError(f"problem.{key}", f"must have as many rows as problem.horizon_dcm ({rows}), got {len(items)}")
+    return np.array(items, dtype=bool)
