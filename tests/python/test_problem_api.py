@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from dcmpc import NMPC, ScenarioError, record_problems
-from dcmpc.controllers.nmpc.problem import HORIZON_KEYS, INPUT_KEYS, core_problem
+from dcmpc.controllers.nmpc.problem import HORIZON_DOUBLE_SUPPORT, HORIZON_KEYS, INPUT_KEYS, core_problem
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +46,7 @@ def test_every_key_is_required(mpc, problem, key):
 
 
 def test_the_horizon_keys_go_together_when_they_are_optional(problem):
-    without = {k: v for k, v in problem.items() if k not in HORIZON_KEYS}
+    without = {k: v for k, v in problem.items() if k not in HORIZON_KEYS and k != HORIZON_DOUBLE_SUPPORT}
     assert "horizon_dcm" not in core_problem(without, need_horizon=False)
     partial = dict(without, horizon_dcm=problem["horizon_dcm"])
     with pytest.raises(ScenarioError, match="problem.horizon_stage_time: required key missing"):
@@ -129,7 +129,8 @@ def test_validate_explains_what_compute_would_refuse(mpc, problem):
     assert mpc.validate(bad) == message
     solution = mpc.solve(bad)
     assert solution.status == "invalid_input" and solution.input_error == message
-    short = dict(problem, **{k: np.asarray(problem[k])[:5] for k in HORIZON_KEYS if k != "horizon_stage_time"})
+    short = dict(problem, **{k: np.asarray(problem[k])[:5] for k in (*HORIZON_KEYS, HORIZON_DOUBLE_SUPPORT)
+                             if k != "horizon_stage_time"})
     assert mpc.validate(short) == f"horizon.length: must be in [{mpc.horizon}, 64], got 5"
     spoilt = dict(problem, dcm_error=[float("nan"), 0.0])
     assert mpc.validate(spoilt) == "dcm_error.x: must be in [-100, 100] m, got nan"
@@ -143,3 +144,14 @@ def test_every_controller_binds_validate_input(problem):
     assert ankle.validate_input(core_problem(dict(problem, horizon_stage_time=0.02))) == ""
     assert "time_in_phase: must be in [0, 20] s, got -1" == ankle.validate_input(
         core_problem(dict(problem, time_in_phase=-1.0)))
+
+
+def test_horizon_double_support_is_optional_and_checked(problem):
+    assert HORIZON_DOUBLE_SUPPORT in problem and not problem[HORIZON_DOUBLE_SUPPORT].any()  # the straight walk
+    without = {k: v for k, v in problem.items() if k != HORIZON_DOUBLE_SUPPORT}
+    assert HORIZON_DOUBLE_SUPPORT not in core_problem(without)
+    n = len(problem["horizon_dcm"])
+    with pytest.raises(ScenarioError, match="problem.horizon_double_support: must have as many rows"):
+        core_problem(dict(problem, horizon_double_support=[False] * (n + 1)))
+    with pytest.raises(ScenarioError, match="problem.horizon_double_support: must be a 1-D array of true/false"):
+        core_problem(dict(problem, horizon_double_support=[0] * n))
