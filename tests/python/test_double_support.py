@@ -125,3 +125,26 @@ def test_nmpc_recovers_a_push_inside_the_double_support():
     i = int(np.searchsorted(r.t, s["push_start_time_s"]))
     assert r["phase"][i] == STEP + 1 and r["support"][i] == 0  # the push lands in the double support
     assert r.recovered
+
+
+def test_recorded_double_support_problems_have_the_documented_bounds():
+    """The written-from-the-rules bounds (casadi_nlp.bounds) agree with the C++ NMPC's on problems whose
+    horizon reaches into the double support: no step change for those stages."""
+    from dcmpc.controllers.nmpc.casadi_nlp import bounds
+
+    steps = straight_steps()
+    steps[STEP]["double_support"] = DS
+    problems, _, _ = dcmpc.record_problems({"gait": {"steps": steps}, "controller": {"type": "nmpc"},
+                                            "push": {"force": [0.0, 0.0]}}, every=20)
+    mpc = dcmpc.NMPC("flat-foot")
+    p = mpc.describe()
+    flagged = [q for q in problems if q["horizon_double_support"].any()]
+    assert len(flagged) >= 20
+    for q in flagged:
+        sol = mpc.solve(q)
+        lower, upper = bounds(q, "consistent", p["limits"], p["horizon"], p["stage_time_s"])
+        np.testing.assert_array_equal(sol.lower_vector, lower)
+        np.testing.assert_array_equal(sol.upper_vector, upper)
+        ds = q["horizon_double_support"][: p["horizon"]]
+        step = np.asarray(upper).reshape(-1, 11)[:, 4:6]
+        assert np.all(step[ds] == 0.0) and np.all(np.asarray(lower).reshape(-1, 11)[:, 4:6][ds] == 0.0)

@@ -139,7 +139,8 @@ def bounds(problem: Mapping[str, Any], variant: str, limits: Mapping[str, Any], 
         ul, uh = -du_max, du_max.copy()
         adjustable = "step-position" not in disabled
         if consistent:
-            adjustable = adjustable and (problem["step_adjustable"] if current else 1 <= phase < last)
+            later_double = bool(problem.get("horizon_double_support", np.zeros(H, bool))[i])  # no foot lands
+            adjustable = adjustable and (problem["step_adjustable"] if current else 1 <= phase < last and not later_double)
         if not adjustable:
             ul, uh = np.zeros(2), np.zeros(2)
         elif not consistent or current:
