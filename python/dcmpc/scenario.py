@@ -59,12 +59,12 @@ Source = Union[None, "Scenario", Mapping[str, Any], str, "os.PathLike[str]"]
 class CoreParameters(NamedTuple):
     """The C++ parameter objects of a scenario (fresh copies on every call)."""
 
-    robot: Any  # _core.RobotParameters
-    gait: Any  # _core.GaitParameters
-    pushes: List[Any]  # list of _core.PushParameters (empty: no push)
-    settings: Any  # _core.LoopSettings
-    plan: Any = None  # _core.FootstepPlanData when the gait gives footsteps ([[gait.steps]], gait.steps_file)
-    walk: Any = None  # _core.ContinuousWalk when the gait gives gait.walk_velocity
+    robot: _core.RobotParameters
+    gait: _core.GaitParameters
+    pushes: List[_core.PushParameters]  # empty: no push
+    settings: _core.LoopSettings
+    plan: Optional[_core.FootstepPlanData] = None  # when the gait gives footsteps (or gait.double_support)
+    walk: Optional[_core.ContinuousWalk] = None  # when the gait gives gait.walk_velocity
 
 
 @dataclass(frozen=True)
@@ -195,7 +195,7 @@ class Scenario:
             setattr(f, k, v)
         return f
 
-    def build_controller(self, core: Optional[CoreParameters] = None):
+    def build_controller(self, core: Optional[CoreParameters] = None) -> _core.Controller:
         """The compiled controller of ``[controller]`` (via the registry in dcmpc.controllers)."""
         core = core or self.core_parameters()
         return controllers.build(self.controller, controllers.BuildContext(core.robot, core.gait, core.settings))
