@@ -45,14 +45,21 @@ def record_problems(scenario: Source = None, every: int = 10, capacity: Optional
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise ScenarioError("every", f"must be an integer >= 1, got {show(every)}")
     sc = resolve(scenario, overrides)
+    core = sc.core_parameters()
     if capacity is None:
         sim = sc.simulation
         phases = sc.gait["number_of_steps"] + 3
-        calls = math.ceil((phases * sc.gait["step_duration"] + phases + 1.0) / sim["control_period"]) + 2
+        walk_time = phases * sc.gait["step_duration"]
+        if core.plan is not None:  # a plan: its steps, their double supports, the initial and final phases
+            plan = core.plan
+            phases = 2 * len(plan.steps) + 2
+            walk_time = plan.initial_double_support + plan.final_double_support + sum(
+                st.duration + (0.0 if k == 0 else plan.double_support if math.isnan(st.double_support)
+                               else st.double_support) for k, st in enumerate(plan.steps))
+        calls = math.ceil((walk_time + phases + 1.0) / sim["control_period"]) + 2
         capacity = calls // every + 1
     if isinstance(capacity, bool) or not isinstance(capacity, int) or not 0 <= capacity <= 10**6:
         raise ScenarioError("capacity", f"must be an integer in [0, 1000000], got {show(capacity)}")
-    core = sc.core_parameters()
     inner = sc.build_controller(core)
     recorder = _core.RecordingController(inner, capacity, every)
     result = run_walk(sc, core, recorder)

@@ -134,8 +134,9 @@ def test_recorded_double_support_problems_have_the_documented_bounds():
 
     steps = straight_steps()
     steps[STEP]["double_support"] = DS
-    problems, _, _ = dcmpc.record_problems({"gait": {"steps": steps}, "controller": {"type": "nmpc"},
-                                            "push": {"force": [0.0, 0.0]}}, every=20)
+    problems, result, _ = dcmpc.record_problems({"gait": {"steps": steps}, "controller": {"type": "nmpc"},
+                                                 "push": {"force": [0.0, 0.0]}}, every=20)
+    assert len(problems) == -(-result.summary()["controller_calls"] // 20)  # the whole walk (capacity from the plan)
     mpc = dcmpc.NMPC("flat-foot")
     p = mpc.describe()
     flagged = [q for q in problems if q["horizon_double_support"].any()]
