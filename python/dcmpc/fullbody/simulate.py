@@ -180,6 +180,8 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
         zmp_meas = (forces[:, 1].sum() / fz, forces[:, 2].sum() / fz) if fz > 1.0 else (np.nan, np.nan)
         r = log[rows]
         _fill_row(r, ch, ix, out, push, com, vel, theta, rate, zmp_meas, forces, wb, biped, d)
+        step = walker.push_phase(phase)  # the step numbering (an intermediate double support: the next step's)
+        r[ch["step"]] = (step if step >= 0 else walker.push_phase(phase + 1)) - 1
         rows += 1
         err = float(np.hypot(out[ix["dcm_error_x"]], out[ix["dcm_error_y"]]))
         max_err = max(max_err, err)
@@ -241,7 +243,6 @@ COPY_CHANNELS = ["t", "phase", "time_in_phase", "step_duration", "dcm_error_x", 
 def _fill_row(r, ch, ix, out, push, com, vel, theta, rate, zmp_meas, forces, wb, biped, d):
     for n in COPY_CHANNELS:
         r[ch[n]] = out[ix[n]]
-    r[ch["step"]] = out[ix["phase"]] - 1
     r[ch["push_force_x"]], r[ch["push_force_y"]] = push[0], push[1]
     r[ch["com_x"]], r[ch["com_y"]] = com[0], com[1]
     r[ch["com_velocity_x"]], r[ch["com_velocity_y"]] = vel[0], vel[1]
