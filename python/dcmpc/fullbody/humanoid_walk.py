@@ -221,7 +221,8 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
         r = log[rows]
         for n in COPY_CHANNELS:
             r[ch[n]] = out[ix[n]]
-        r[ch["step"]] = phase - 1
+        step = walker.push_phase(phase)  # the step numbering (an intermediate double support: the next step's)
+        r[ch["step"]] = (step if step >= 0 else walker.push_phase(phase + 1)) - 1
         r[ch["push_force_x"]], r[ch["push_force_y"]] = push[0], push[1]
         r[ch["com_x"]], r[ch["com_y"]], r[ch["com_z"]] = c
         r[ch["com_velocity_x"]], r[ch["com_velocity_y"]] = cd[0], cd[1]
