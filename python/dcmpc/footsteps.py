@@ -105,7 +105,7 @@ def initial_feet(origin: Sequence[float], yaw: float, pelvis_width: float) -> Tu
     return (ox + lx, oy + ly), (ox - lx, oy - ly)
 
 
-def plan_data(gait: Mapping[str, Any], pelvis_width: float) -> Any:
+def plan_data(gait: Mapping[str, Any], pelvis_width: float) -> _core.FootstepPlanData:
     """The ``_core.FootstepPlanData`` of a validated gait table with steps (gait["steps"])."""
     import numpy as np
 
@@ -121,7 +121,7 @@ def plan_data(gait: Mapping[str, Any], pelvis_width: float) -> Any:
     return d
 
 
-def footstep(s: Mapping[str, Any], step_duration: float) -> Any:
+def footstep(s: Mapping[str, Any], step_duration: float) -> _core.Footstep:
     """One ``_core.Footstep`` from a step dict."""
     import numpy as np
 

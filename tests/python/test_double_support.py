@@ -149,3 +149,16 @@ def test_recorded_double_support_problems_have_the_documented_bounds():
         ds = q["horizon_double_support"][: p["horizon"]]
         step = np.asarray(upper).reshape(-1, 11)[:, 4:6]
         assert np.all(step[ds] == 0.0) and np.all(np.asarray(lower).reshape(-1, 11)[:, 4:6][ds] == 0.0)
+
+
+def test_walker_maps_steps_and_phases():
+    steps = straight_steps()
+    steps[STEP]["double_support"] = DS
+    sc = dcmpc.load_scenario({"gait": {"steps": steps}, "controller": {"type": "ankle"}})
+    core = sc.core_parameters()
+    assert core.plan is not None and np.isnan(core.plan.steps[0].double_support)
+    assert core.plan.steps[STEP].double_support == DS
+    w = _core.Walker(core.robot, core.plan, core.settings, sc.build_controller(core))
+    assert w.phase_count == len(steps) + 3
+    assert [w.phase_of_step(k) for k in range(len(steps))] == [k + 1 if k < STEP else k + 2 for k in range(len(steps))]
+    assert w.push_phase(STEP + 1) == -1 and w.push_phase(STEP + 2) == STEP + 1 and w.support(STEP + 1) == 0
