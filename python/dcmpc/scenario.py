@@ -46,7 +46,7 @@ from .fields import fmt_number, type_name, unknown_key_error
 from .input_limits import MAX_NESTING, MAX_TOML_BYTES, check_nesting, read_regular_file, shorten
 from .profile import ForceProfile, read_profile
 from .schema import (DEFAULT_CONTROLLER, FAULTS, FOOTSTEP, GAIT, LOG_CHANNELS_ESTIMATE, MAX_LOG_BYTES,
-                     MAX_TICK_PREVIEW_PRODUCT, PUSH, ROBOT, SIMULATION, SOLVER_FAULT_CONTROLLERS, TABLE_ORDER, TABLES)
+                     MAX_TICK_PREVIEW_PRODUCT, MIN_DOUBLE_SUPPORT, PUSH, ROBOT, SIMULATION, SOLVER_FAULT_CONTROLLERS, TABLE_ORDER, TABLES)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -59,12 +59,12 @@ Source = Union[None, "Scenario", Mapping[str, Any], str, "os.PathLike[str]"]
 class CoreParameters(NamedTuple):
     """The C++ parameter objects of a scenario (fresh copies on every call)."""
 
-    robot: Any  # _core.RobotParameters
-    gait: Any  # _core.GaitParameters
-    pushes: List[Any]  # list of _core.PushParameters (empty: no push)
-    settings: Any  # _core.LoopSettings
-    plan: Any = None  # _core.FootstepPlanData when the gait gives footsteps ([[gait.steps]], gait.steps_file)
-    walk: Any = None  # _core.ContinuousWalk when the gait gives gait.walk_velocity
+    robot: _core.RobotParameters
+    gait: _core.GaitParameters
+    pushes: List[_core.PushParameters]  # empty: no push
+    settings: _core.LoopSettings
+    plan: Optional[_core.FootstepPlanData] = None  # when the gait gives footsteps (or gait.double_support)
+    walk: Optional[_core.ContinuousWalk] = None  # when the gait gives gait.walk_velocity
 
 
 @dataclass(frozen=True)
@@ -168,6 +168,9 @@ class Scenario:
         for k, v in self.simulation.items():
             setattr(s, k, v)
         plan = footsteps.plan_data(self.gait, self.robot["pelvis_width"]) if self.gait.get("steps") else None
+        if plan is None and self.gait.get("double_support", 0.0) > 0.0:  # the straight walk, as a plan
+            plan = _core.straight_walk(g, self.robot["pelvis_width"])
+            plan.double_support = self.gait["double_support"]
         walk = None
         if self.gait.get("walk_velocity") is not None:
             walk = _core.ContinuousWalk()
@@ -192,7 +195,7 @@ class Scenario:
             setattr(f, k, v)
         return f
 
-    def build_controller(self, core: Optional[CoreParameters] = None):
+    def build_controller(self, core: Optional[CoreParameters] = None) -> _core.Controller:
         """The compiled controller of ``[controller]`` (via the registry in dcmpc.controllers)."""
         core = core or self.core_parameters()
         return controllers.build(self.controller, controllers.BuildContext(core.robot, core.gait, core.settings))
@@ -334,6 +337,12 @@ def _parse_gait(raw: Any, robot: dict, base_dir: str) -> dict:
             raise ScenarioError("gait.walk_velocity", msg.split(": ", 1)[1] if ": " in msg else msg)
     if "steps" in gait and "steps_file" in gait:
         raise ScenarioError("gait.steps_file", "cannot be combined with [[gait.steps]]; remove one of them")
+    ds = gait["double_support"]
+    if 0.0 < ds < MIN_DOUBLE_SUPPORT:
+        raise ScenarioError("gait.double_support", f"must be 0 (none) or in [{MIN_DOUBLE_SUPPORT}, 5] s, got {ds}")
+    if ds > 0.0 and "walk_velocity" in gait:
+        raise ScenarioError("gait.double_support", "continuous walking (gait.walk_velocity) has no intermediate "
+                            "double support; set it to 0 or give a footstep plan")
     if "steps_file" in gait:
         path = os.path.abspath(os.path.join(base_dir, os.path.expanduser(gait["steps_file"])))
         gait["steps"] = footsteps.read_steps_csv(path, gait["step_duration"])

@@ -176,7 +176,7 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
         if not walker.tick(dcm, theta, rate, out):
             break
         t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_phase"]]
-        push = dist.force(t, phase, tis)
+        push = dist.force(t, walker.push_phase(phase), tis)  # the step numbering of pushes
         support = int(out[ix["support"]])
         stance = (support != 2, support != 1)
         hip = np.array((out[ix["hip_accel_roll"]], out[ix["hip_accel_pitch"]]))
@@ -221,7 +221,8 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
         r = log[rows]
         for n in COPY_CHANNELS:
             r[ch[n]] = out[ix[n]]
-        r[ch["step"]] = phase - 1
+        step = walker.push_phase(phase)  # the step numbering (an intermediate double support: the next step's)
+        r[ch["step"]] = (step if step >= 0 else walker.push_phase(phase + 1)) - 1
         r[ch["push_force_x"]], r[ch["push_force_y"]] = push[0], push[1]
         r[ch["com_x"]], r[ch["com_y"]], r[ch["com_z"]] = c
         r[ch["com_velocity_x"]], r[ch["com_velocity_y"]] = cd[0], cd[1]

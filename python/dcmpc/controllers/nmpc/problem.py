@@ -39,6 +39,8 @@ OPTIONAL_KEYS: Dict[str, Any] = {"torso_accel_min": (-NO_ACCEL_LIMIT,) * 2, "tor
 HORIZON_ARRAYS: Dict[str, str] = {"horizon_dcm": "rows", "horizon_foothold": "rows", "horizon_phase": INTEGER,
                                   "horizon_time_in_phase": NUMBER, "horizon_step_duration": NUMBER}
 HORIZON_KEYS = ("horizon_stage_time", *HORIZON_ARRAYS)
+#: optional (default all false): the stage's phase is an intermediate double support (C++ HorizonReference)
+HORIZON_DOUBLE_SUPPORT = "horizon_double_support"
 MAX_ROWS = 64
 _INT32 = (-(2**31), 2**31 - 1)
 
@@ -108,7 +110,7 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
     if not isinstance(ctx, Mapping):
         raise ScenarioError("problem", f"must be a dict of ControllerInput fields, got {got(ctx)}")
     check_nesting(ctx, "problem", limit=3, needed="a problem is a dict of numbers, vectors and (n, 2) arrays")
-    valid = list(INPUT_KEYS) + list(OPTIONAL_KEYS) + list(HORIZON_KEYS)
+    valid = list(INPUT_KEYS) + list(OPTIONAL_KEYS) + list(HORIZON_KEYS) + [HORIZON_DOUBLE_SUPPORT]
     for k in ctx:
         if not isinstance(k, str) or k not in valid:
             raise unknown_key_error(f"problem.{k}", str(k), valid)
@@ -147,6 +149,10 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
                 raise ScenarioError(f"problem.{k}", f"must have as many rows as problem.horizon_dcm ({rows}), got {n}")
             rows = n
             out[k] = arr
+        if HORIZON_DOUBLE_SUPPORT in ctx:
+            out[HORIZON_DOUBLE_SUPPORT] = _bools(HORIZON_DOUBLE_SUPPORT, ctx[HORIZON_DOUBLE_SUPPORT], rows)
+    elif HORIZON_DOUBLE_SUPPORT in ctx:
+        raise ScenarioError(f"problem.{HORIZON_DOUBLE_SUPPORT}", "needs the other horizon keys (problem.horizon_dcm, ...)")
     return out
 
 
@@ -162,3 +168,14 @@ def hip_command_interval(problem: Mapping[str, Any], return_kp: float, return_kd
     apart = ~(lo <= hi)
     lo[apart], hi[apart] = tlo[apart], thi[apart]
     return lo, hi
+
+
+def _bools(key: str, value: Any, rows: Any) -> np.ndarray:
+    """A 1-D array of booleans with one entry per horizon stage."""
+    items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else None
+    if items is None or any(not isinstance(v, (bool, np.bool_)) for v in items) or \
+            (isinstance(value, np.ndarray) and value.ndim != 1):
+        raise _fail(key, "a 1-D array of true/false", value)
+    if len(items) != rows:
+        raise ScenarioError(f"problem.{key}", f"must have as many rows as problem.horizon_dcm ({rows}), got {len(items)}")
+    return np.array(items, dtype=bool)
