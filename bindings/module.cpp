@@ -472,7 +472,9 @@ NB_MODULE(_core, m) {
       .value("ok", Status::kOk, "converged / solved")
       .value("iteration_cap", Status::kIterationCap, "SQP or QP iteration cap reached; the last feasible iterate")
       .value("qp_failure", Status::kQpFailure, "the QP failed; a safe fallback command")
-      .value("invalid_input", Status::kInvalidInput, "NaN/inf or out-of-range input; a safe fallback command");
+      .value("invalid_input", Status::kInvalidInput, "NaN/inf or out-of-range input; a safe fallback command")
+      .value("time_budget_exceeded", Status::kTimeBudgetExceeded,
+             "the wall-clock budget (NmpcParameters.time_budget) was spent; the last feasible iterate");
   nb::enum_<Support>(m, "Support", "The support of a gait phase.")
       .value("double", Support::kDouble)
       .value("left", Support::kLeft)
@@ -551,8 +553,15 @@ NB_MODULE(_core, m) {
       .def_rw("zmp_offset_max", &ControllerInput::zmp_offset_max, "support region's upper corner, rel. support_foot [m]")
       .def_rw("torso_angle", &ControllerInput::torso_angle, "(roll, pitch) [rad]")
       .def_rw("torso_velocity", &ControllerInput::torso_velocity, "(roll, pitch) [rad/s]")
-      .def_rw("hip_accel_min", &ControllerInput::hip_accel_min, "(roll, pitch) executable command interval [rad/s^2]")
-      .def_rw("hip_accel_max", &ControllerInput::hip_accel_max, "(roll, pitch) executable command interval [rad/s^2]")
+      .def_rw("torso_accel_min", &ControllerInput::torso_accel_min,
+              "(roll, pitch) the robot's torso angular-acceleration interval, lower end [rad/s^2] (the controller "
+              "subtracts its own return PD)")
+      .def_rw("torso_accel_max", &ControllerInput::torso_accel_max,
+              "(roll, pitch) the robot's torso angular-acceleration interval, upper end [rad/s^2]")
+      .def_rw("hip_accel_min", &ControllerInput::hip_accel_min,
+              "(roll, pitch) compatible path: an executable command interval intersected with the torso's [rad/s^2]")
+      .def_rw("hip_accel_max", &ControllerInput::hip_accel_max,
+              "(roll, pitch) compatible path: an executable command interval intersected with the torso's [rad/s^2]")
       .def_rw("previous_step_position_change", &ControllerInput::previous_step_position_change,
               "delta u applied on the previous tick [m]")
       .def_rw("previous_step_time_change", &ControllerInput::previous_step_time_change,
