@@ -32,7 +32,20 @@ endif()
 find_package(Eigen3 3.4 REQUIRED CONFIG)
 message(STATUS "dcmpc: Eigen3 ${Eigen3_VERSION} from ${Eigen3_DIR}")
 # ProxQP (header-only, PyPI: libproxsuite + cmeel-cereal + cmeel-simde) for the dense QP backend.
-find_package(proxsuite CONFIG REQUIRED)
+# Only the plain header-only target is used. proxsuite >= 0.8 (whose config the `proxsuite` Python
+# wheel installs into the same cmeel prefix, overwriting libproxsuite 0.7's) loads *every*
+# component when none is named, and its `parallel` components require OpenMP, which the clang fuzz
+# build does not have: so ask a >= 0.8 config for the `proxsuite` component only. The 0.7 config
+# has no components (naming one makes it include itself), and its version file rejects the 0.8
+# request before the config is read: then it is found without components.
+find_package(proxsuite 0.8 CONFIG QUIET COMPONENTS proxsuite)
+if(NOT proxsuite_FOUND)
+  find_package(proxsuite CONFIG REQUIRED)
+endif()
+if(NOT TARGET proxsuite::proxsuite)
+  message(FATAL_ERROR "dcmpc: the proxsuite CMake package (${proxsuite_DIR}) defines no proxsuite::proxsuite target")
+endif()
+message(STATUS "dcmpc: proxsuite ${proxsuite_VERSION} (header-only target proxsuite::proxsuite) from ${proxsuite_DIR}")
 
 # ---------------------------------------------------------------------------
 # The Table I presets for C++, generated from the Python package's TOML files (one source).
