@@ -95,6 +95,8 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
   d["hip_accel_max"] = Eigen::Vector2d(in.hip_accel_max);
   d["previous_step_position_change"] = Eigen::Vector2d(in.previous_step_position_change);
   d["previous_step_time_change"] = in.previous_step_time_change;
+  d["step_position_change_min"] = Eigen::Vector2d(in.step_position_change_min);
+  d["step_position_change_max"] = Eigen::Vector2d(in.step_position_change_max);
   d["control_period"] = in.control_period;
   if (h) {
     const int n = h->length;
@@ -151,7 +153,7 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
                                   "step_duration_ref", "dcm_error", "dcm", "dcm_ref", "support_foot", "next_foothold",
                                   "zmp_offset_min", "zmp_offset_max", "torso_angle", "torso_velocity", "hip_accel_min",
                                   "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "control_period",
-                                  "horizon_stage_time", "horizon_dcm", "horizon_foothold", "horizon_phase",
+                                  "step_position_change_min", "step_position_change_max", "horizon_stage_time", "horizon_dcm", "horizon_foothold", "horizon_phase",
                                   "horizon_time_in_phase", "horizon_step_duration"};
     bool ok = false;
     for (const char* q : known) ok = ok || k == q;
@@ -177,6 +179,8 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
   in.hip_accel_max = get<Eigen::Vector2d>(d, "hip_accel_max", in.hip_accel_max);
   in.previous_step_position_change = get<Eigen::Vector2d>(d, "previous_step_position_change", in.previous_step_position_change);
   in.previous_step_time_change = get(d, "previous_step_time_change", in.previous_step_time_change);
+  in.step_position_change_min = get<Eigen::Vector2d>(d, "step_position_change_min", in.step_position_change_min);
+  in.step_position_change_max = get<Eigen::Vector2d>(d, "step_position_change_max", in.step_position_change_max);
   in.control_period = get(d, "control_period", in.control_period);
   in.horizon = nullptr;
   if (d.contains("horizon_dcm")) {
@@ -241,6 +245,7 @@ NB_MODULE(_core, m) {
       .def_rw("foot_length", &RobotParameters::foot_length)
       .def_rw("foot_width", &RobotParameters::foot_width)
       .def_rw("pelvis_width", &RobotParameters::pelvis_width)
+      .def_rw("min_foot_distance", &RobotParameters::min_foot_distance)
       .def_rw("torso", &RobotParameters::torso)
       .def("omega", &RobotParameters::omega)
       .def("validate", [](const RobotParameters& p) { return validate(p); });

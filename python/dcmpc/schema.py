@@ -50,6 +50,8 @@ ROBOT = Table(
         "foot_width": Float(0.13, "foot width l_F,y (0 = point foot)", "m", lo=1e-3, hi=1.0, special=(0.0,),
                             special_doc="point foot"),
         "pelvis_width": Float(0.22, "lateral distance between the feet at rest", "m", lo=0.01, hi=2.0),
+        "min_foot_distance": Float(0.0, "least lateral distance of the landing foothold from the stance foothold "
+                                   "on the swing side (bounds delta u; 0 = none)", "m", lo=0.0, hi=2.0),
     },
     subtables={"torso": TORSO},
     doc="LIPFM robot model",

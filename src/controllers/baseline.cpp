@@ -132,11 +132,14 @@ Status BaselineController::compute(const ControllerInput& in, ControllerOutput& 
   const double tick = in.control_period;
   for (int ax = 0; ax < 2; ++ax) {
     const int u = ax == 0 ? kUx : kUy;
-    double lo = -L.step_position_change_max[ax], hi = L.step_position_change_max[ax];
+    // the step range within the loop's interval (the minimum lateral foot distance; contains 0)
+    const double range_lo = std::max(-L.step_position_change_max[ax], in.step_position_change_min[ax]);
+    const double range_hi = std::min(L.step_position_change_max[ax], in.step_position_change_max[ax]);
+    double lo = range_lo, hi = range_hi;
     const double prev = in.previous_step_position_change[ax];
     lo = std::max(lo, prev - L.foot_speed_max[ax] * tick);
     hi = std::min(hi, prev + L.foot_speed_max[ax] * tick);
-    if (lo > hi) lo = hi = std::clamp(prev, -L.step_position_change_max[ax], L.step_position_change_max[ax]);
+    if (lo > hi) lo = hi = std::clamp(prev, range_lo, range_hi);
     if (!in.step_adjustable) lo = hi = 0.0;
     qp_.lb[u] = lo;
     qp_.ub[u] = hi;

@@ -77,6 +77,8 @@ constexpr const char* kTorsoVelocity[2] = DCMPC_RP("torso_velocity");
 constexpr const char* kHipMin[2] = DCMPC_RP("hip_accel_min");
 constexpr const char* kHipMax[2] = DCMPC_RP("hip_accel_max");
 constexpr const char* kPrevStep[2] = DCMPC_XY("previous_step_position_change");
+constexpr const char* kStepMin[2] = DCMPC_XY("step_position_change_min");
+constexpr const char* kStepMax[2] = DCMPC_XY("step_position_change_max");
 constexpr const char* kHorizonDcm[2] = DCMPC_XY("horizon.dcm");
 constexpr const char* kHorizonFoothold[2] = DCMPC_XY("horizon.foothold");
 #undef DCMPC_XY
@@ -121,6 +123,10 @@ InputCheck validate(const ControllerInput& in) noexcept {
   if (fail(range2(kPrevStep, "m", in.previous_step_position_change, r::kMaxStepChange))) return c;
   if (fail(range("previous_step_time_change", "s", in.previous_step_time_change, -r::kMaxTimeChange, r::kMaxTimeChange)))
     return c;
+  for (int a = 0; a < 2; ++a) {  // the nominal foothold (delta u = 0) is always allowed
+    if (fail(range(kStepMin[a], "m", in.step_position_change_min[a], -r::kMaxStepChange, 0.0))) return c;
+    if (fail(range(kStepMax[a], "m", in.step_position_change_max[a], 0.0, r::kMaxStepChange))) return c;
+  }
   if (fail(open_range("control_period", "s", in.control_period, 0.0, r::kMaxPeriod))) return c;
   if (!in.horizon) return c;
   const HorizonReference& h = *in.horizon;

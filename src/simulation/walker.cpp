@@ -124,6 +124,20 @@ void Walker::reset() {
   controller_.reset();
 }
 
+void Walker::step_change_interval(double yaw, Vec2& lo, Vec2& hi) const {
+  lo = Vec2::Constant(-input_range::kMaxStepChange);
+  hi = Vec2::Constant(input_range::kMaxStepChange);
+  const double d = robot_.min_foot_distance;
+  const Support support = plan_.support(phase_);
+  if (d <= 0.0 || support == Support::kDouble || phase_ + 1 >= plan_.phase_count()) return;
+  // the stance foothold and the nominal next one in the stance foot's axes (robot.hpp)
+  const Vec2 rel = to_yawed_axes(plan_.foothold(phase_ + 1) - plan_.foothold(phase_), yaw);
+  if (support == Support::kLeft)  // the right foot lands on the stance foot's -y side
+    hi.y() = std::clamp(-d - rel.y(), 0.0, input_range::kMaxStepChange);
+  else
+    lo.y() = std::clamp(d - rel.y(), -input_range::kMaxStepChange, 0.0);
+}
+
 void Walker::support_region(double yaw, Vec2& lo, Vec2& hi) const {
   if (yaw == 0.0 && left_yaw_ == 0.0 && right_yaw_ == 0.0) return support_region(lo, hi);
   const Vec2 half(0.5 * robot_.foot_length, 0.5 * robot_.foot_width);
@@ -263,6 +277,7 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
     }
     in.previous_step_position_change = previous_step_change_;
     in.previous_step_time_change = previous_step_time_change_;
+    step_change_interval(yaw, in.step_position_change_min, in.step_position_change_max);
     const auto t0 = std::chrono::steady_clock::now();
     if (yaw == 0.0) {
       controller_.compute(in, last_output_);
@@ -282,6 +297,14 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
       c.status = Status::kInvalidInput;
     }
     if (!adjustable) c.step_position_change.setZero();
+    // the loop's interval for any controller (the minimum lateral foot distance), in its axes
+    if (adjustable && robot_.min_foot_distance > 0.0) {
+      const Vec2& lo = in.step_position_change_min;
+      const Vec2& hi = in.step_position_change_max;
+      const Vec2 local = yaw == 0.0 ? c.step_position_change : to_yawed_axes(c.step_position_change, yaw);
+      const Vec2 kept = local.cwiseMax(lo).cwiseMin(hi);
+      if (kept != local) c.step_position_change = yaw == 0.0 ? kept : from_yawed_axes(kept, yaw);
+    }
     command_ = c;
     const int st = static_cast<int>(c.status);
     if (st >= 0 && st < kStatusCount) ++stats_.status_counts[st];

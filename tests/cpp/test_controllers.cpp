@@ -359,6 +359,8 @@ TEST(InputIsValid, RejectsFiniteValuesOutsideTheirRange) {
       {"hip_accel_max", [](ControllerInput& i) { i.hip_accel_max[1] = 2 * r::kMaxAccel; }},
       {"previous_step_position_change", [](ControllerInput& i) { i.previous_step_position_change.y() = 11.0; }},
       {"previous_step_time_change", [](ControllerInput& i) { i.previous_step_time_change = -11.0; }},
+      {"step_position_change_min", [](ControllerInput& i) { i.step_position_change_min.y() = -11.0; }},
+      {"step_position_change_max", [](ControllerInput& i) { i.step_position_change_max.x() = 11.0; }},
       {"phase_count", [](ControllerInput& i) { i.phase_count = -1; }},
   };
   for (const Case& c : cases) {
@@ -464,6 +466,10 @@ TEST(ValidateInput, EachRuleNamesFieldValueAndRange) {
          i.hip_accel_max[1] = 4.0;
        },
        R::kOrder, "hip_accel_min.pitch", "hip_accel_min.pitch: must be <= hip_accel_max.pitch = 4 rad/s^2, got 5"},
+      {"delta u interval without the nominal foothold", [](ControllerInput& i) { i.step_position_change_min.y() = 0.05; },
+       R::kRange, "step_position_change_min.y", "step_position_change_min.y: must be in [-10, 0] m, got 0.05"},
+      {"delta u interval max below 0", [](ControllerInput& i) { i.step_position_change_max.x() = -0.01; }, R::kRange,
+       "step_position_change_max.x", "step_position_change_max.x: must be in [0, 10] m, got -0.01"},
       {"torso roll beyond pi", [](ControllerInput& i) { i.torso_angle[0] = 4.0; }, R::kRange, "torso_angle.roll",
        "torso_angle.roll: must be in [-3.14159265359, 3.14159265359] rad, got 4"},
   };

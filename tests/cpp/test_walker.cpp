@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -130,3 +132,40 @@ TEST(Walker, RejectsBadParametersNamingTheField) {
 }
 
 }  // namespace
+
+// RobotParameters::min_foot_distance: the NMPC's delta u (through ControllerInput::
+// step_position_change_min/max, and the walker's clamp) keeps every landing foothold that far
+// from the stance foothold laterally. A -y push at the 2nd step makes the NMPC step the swinging
+// left foot next to the right one (2 cm apart) without it.
+double min_lateral_gap(double min_foot_distance, double push_y) {
+  RobotParameters robot;
+  robot.min_foot_distance = min_foot_distance;
+  NmpcController nmpc(test::nmpc_for(robot));
+  WalkingSimulation sim(robot, GaitParameters{}, {test::push(0.0, push_y)}, LoopSettings{}, nmpc);
+  sim.run();
+  const FootstepPlan& plan = sim.plan();
+  double gap = 1e9;
+  for (int k = 1; k + 2 < plan.phase_count(); ++k)  // single support k -> landing foothold k + 1
+    gap = std::min(gap, std::abs(plan.foothold(k + 1).y() - plan.foothold(k).y()));
+  return gap;
+}
+
+TEST(Walker, MinFootDistanceKeepsTheLandingFootAwayFromTheStanceFoot) {
+  EXPECT_LT(min_lateral_gap(0.0, -400.0), 0.1);  // without it the feet come within 10 cm (measured 2 cm)
+  EXPECT_GE(min_lateral_gap(0.15, -400.0), 0.15 - 1e-9);
+  EXPECT_GE(min_lateral_gap(0.15, 400.0), 0.15 - 1e-9);
+  // inactive where the walk never comes that close: the same walk as without it
+  EXPECT_EQ(min_lateral_gap(0.05, -200.0), min_lateral_gap(0.0, -200.0));
+}
+
+TEST(Walker, MinFootDistanceIsValidated) {
+  RobotParameters robot;
+  robot.min_foot_distance = -0.01;
+  NmpcController nmpc(test::nmpc_for(RobotParameters{}));
+  try {
+    Walker w(robot, GaitParameters{}, LoopSettings{}, nmpc);
+    FAIL() << "accepted a negative min_foot_distance";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("robot.min_foot_distance: must be in [0, 2] m"), std::string::npos) << e.what();
+  }
+}

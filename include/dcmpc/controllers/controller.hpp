@@ -50,6 +50,14 @@ struct ControllerInput {
   Vec2 hip_accel_max = Vec2::Constant(1e3);   ///< execute this tick (limits minus return PD) [rad/s^2]
   Vec2 previous_step_position_change = Vec2::Zero();  ///< delta u applied on the previous tick [m]
   double previous_step_time_change = 0.0;             ///< delta T applied on the previous tick [s]
+  /// The delta u interval the loop allows for the next foothold (besides the controller's own
+  /// step range and foot speed), in the controller's axes (the stance foot's in a turning walk, like
+  /// zmp_offset_min/max) [m]; default -10 / +10 m (no limit);
+  /// min in [-10, 0] m, max in [0, 10] m (the nominal foothold, delta u = 0, is always allowed). The Walker narrows it in y
+  /// so that the landing foot stays RobotParameters::min_foot_distance from the stance foot on
+  /// the swing side (the legs do not cross). Only the current step's delta u is bounded by it.
+  Vec2 step_position_change_min = Vec2::Constant(-10.0);
+  Vec2 step_position_change_max = Vec2::Constant(10.0);
   double control_period = 0.001;     ///< time until the next controller call [s]
   const HorizonReference* horizon = nullptr;  ///< reference over the horizon (may be null)
 };

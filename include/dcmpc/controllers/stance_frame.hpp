@@ -5,7 +5,8 @@
 //   positions and vectors of the input are mapped p' = R^T p (a rotation about the world origin,
 //   which the translation-invariant controllers do not see), the support region
 //   zmp_offset_min/max is given in these axes by the caller (the rotated sole), and the commands
-//   are rotated back: p_c = R p_c', delta u = R delta u', delta b = R delta b'. Body-frame
+//   are rotated back: p_c = R p_c', delta u = R delta u', delta b = R delta b'; the delta u interval
+//   step_position_change_min/max is, like the support region, given in these axes by the caller. Body-frame
 //   quantities (torso roll/pitch, hip accelerations and their bounds) and times are unchanged.
 // psi = 0 is the identity (the input is copied unchanged). No allocation (the rotated horizon is
 // written into a caller-owned HorizonReference).

@@ -13,6 +13,16 @@
 // | foot_length           | m        | 0.18    | [0, 1]          | l_F,x (0 = point foot)                   |
 // | foot_width            | m        | 0.13    | [0, 1]          | l_F,y (0 = point foot)                   |
 // | pelvis_width          | m        | 0.22    | (0, 2]          | lateral distance between the feet at rest|
+// | min_foot_distance     | m        | 0       | [0, 2]          | least lateral distance (stance foot's y  |
+// |                       |          |         |                 | axis) of the landing foothold from the   |
+// |                       |          |         |                 | stance foothold on the swing side; 0: no |
+// |                       |          |         |                 | limit (the LIPFM's feet do not collide)  |
+//
+// min_foot_distance: the Walker bounds delta u in y (ControllerInput::step_position_change_min/max)
+// so that the NMPC (and the baseline) cannot cross the legs: with the stance foothold s and the
+// nominal next foothold n in the stance foot's axes, a left stance foot (right foot swinging to
+// -y) gets delta u_y <= max(0, (s_y - d) - n_y), a right one delta u_y >= min(0, (s_y + d) - n_y).
+// A nominal step narrower than d is left as planned (delta u = 0 always allowed), only not narrowed.
 // | torso.*               | see TorsoLimits in torso.hpp                                               |
 #include "dcmpc/model/torso.hpp"
 
@@ -29,6 +39,7 @@ struct RobotParameters {
   double foot_length = 0.18;
   double foot_width = 0.13;
   double pelvis_width = 0.22;
+  double min_foot_distance = 0.0;
   TorsoLimits torso{};
 
   /// Natural frequency omega = sqrt(g / z_c) [1/s].

@@ -12,7 +12,8 @@
 //     (flywheel) angle and rate;
 //  3. update(dcm, torso_angle, torso_velocity): COM/DCM reference from the 1 kHz preview
 //     controller, DCM reference over the horizon, the controller (every control_period),
-//     next foothold = nominal + delta u, T_step = T_ref + delta T, the hip acceleration
+//     next foothold = nominal + delta u (delta u kept within ControllerInput::step_position_change_
+//     min/max: robot.min_foot_distance), T_step = T_ref + delta T, the hip acceleration
 //     (+ return PD, clamped to the torso limits), CMP = support foothold + p_c + J theta''/(m g),
 //     swing-foot position; returns the targets of this tick and advances the tick clock.
 // Plans: the walker follows a FootstepPlan (footstep_plan.hpp) given as data at construction
@@ -139,6 +140,8 @@ class Walker {
   /// The support region relative to the reference ZMP, in axes rotated by yaw (yaw 0: world).
   void support_region(double yaw, Vec2& lo, Vec2& hi) const;
   void update_max_ticks();
+  /// The delta u interval of this tick in the controller's axes (RobotParameters::min_foot_distance).
+  void step_change_interval(double yaw, Vec2& lo, Vec2& hi) const;
 
   RobotParameters robot_;
   LoopSettings settings_;

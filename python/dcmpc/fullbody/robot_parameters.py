@@ -13,6 +13,7 @@ Everything is computed from the package's URDF in the walking posture (both sole
 | foot_length, _width  | m        | extent of that region: the LIPFM's foot (symmetric about its centre)          |
 | zmp_centre           | m        | centre of that region relative to the ankle (left foot; y mirrored on the right) |
 | pelvis_width         | m        | lateral distance of the two region centres in the posture                     |
+| min_foot_distance    | m        | sole width (lateral extent of the contact spheres, radius included) + ``FOOT_CLEARANCE``: the landing foothold stays that far from the stance one on the swing side (the NMPC's delta u bound; the soles do not overlap, the legs do not cross) |
 | foot_speed_max       | m/s      | the largest swing-foot speed along x / y with the leg's joint speed limits (the unique joint rates of the 6-DoF leg moving the foot without rotation) |
 | torso limits         | rad, ... | waist joint range about the posture, joint speed limit, tau_max / inertia    |
 
@@ -28,6 +29,8 @@ from typing import Any, Dict, Tuple
 import numpy as np
 
 GRAVITY = 9.81  # [m/s^2]
+#: lateral gap kept between the two soles' edges (swing-foot tracking error, ankle roll) [m]
+FOOT_CLEARANCE = 0.02
 
 
 @dataclass
@@ -47,6 +50,7 @@ class HumanoidLipfm:
     foot_width: float
     zmp_centre: Tuple[float, float]
     pelvis_width: float
+    min_foot_distance: float
     foot_speed_max: Tuple[float, float]
     torso_angle_min: Tuple[float, float]
     torso_angle_max: Tuple[float, float]
@@ -65,7 +69,7 @@ class HumanoidLipfm:
         return {"robot.mass": self.mass, "robot.com_height": self.com_height, "robot.gravity": GRAVITY,
                 "robot.inertia_roll": self.inertia_roll, "robot.inertia_pitch": self.inertia_pitch,
                 "robot.foot_length": self.foot_length, "robot.foot_width": self.foot_width,
-                "robot.pelvis_width": self.pelvis_width,
+                "robot.pelvis_width": self.pelvis_width, "robot.min_foot_distance": self.min_foot_distance,
                 "robot.torso.angle_min": list(self.torso_angle_min), "robot.torso.angle_max": list(self.torso_angle_max),
                 "robot.torso.velocity_max": list(self.torso_velocity_max),
                 "robot.torso.accel_max": list(self.torso_accel_max),
@@ -116,6 +120,7 @@ def robot_parameters(name: str) -> HumanoidLipfm:
     import pinocchio as pin
 
     from .humanoid_model import Humanoid
+    from .humanoids import SOLE_SPHERE_RADIUS
 
     h = Humanoid(name)
     s = h.spec
@@ -151,7 +156,9 @@ def robot_parameters(name: str) -> HumanoidLipfm:
         robot=name, mass=h.mass, com_height=float(com[2]), inertia_roll=inertia[0], inertia_pitch=inertia[1],
         sole_x=sole_x, sole_y=sole_y, ankle_zmp_x=ankle_x, ankle_zmp_y=ankle_y, zmp_x=zmp_x, zmp_y=zmp_y,
         foot_length=zmp_x[1] - zmp_x[0], foot_width=zmp_y[1] - zmp_y[0], zmp_centre=centre,
-        pelvis_width=float(yl - yr), foot_speed_max=_foot_speed(h, q, 0),
+        pelvis_width=float(yl - yr),
+        min_foot_distance=float(ys.max() - ys.min() + 2.0 * SOLE_SPHERE_RADIUS + FOOT_CLEARANCE),
+        foot_speed_max=_foot_speed(h, q, 0),
         torso_angle_min=tuple(lo), torso_angle_max=tuple(hi), torso_velocity_max=tuple(vel),
         torso_accel_max=tuple(acc), lateral_hip_strategy=inertia[0] > 0.0,
         step_length=s.step_length, step_width=float(yl - yr), step_duration=s.step_duration)

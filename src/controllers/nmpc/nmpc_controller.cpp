@@ -135,6 +135,8 @@ void NmpcController::Workspace::fallback(const ControllerInput& in, ControllerOu
   const Vec2& prev = in.previous_step_position_change;
   if (std::isfinite(prev.x()) && std::isfinite(prev.y()))
     out.step_position_change = prev.cwiseMax(-p.limits.step_position_change_max).cwiseMin(p.limits.step_position_change_max);
+  if (bounds_ok)  // the loop's interval (valid input: it contains 0)
+    out.step_position_change = out.step_position_change.cwiseMax(in.step_position_change_min).cwiseMin(in.step_position_change_max);
   if (!in.step_adjustable) out.step_position_change.setZero();
 }
 

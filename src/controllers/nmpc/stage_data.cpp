@@ -58,7 +58,9 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     if (consistent && current) control_zmp_range(in, L.zmp_offset_max, p_.disable_ankle, zlo, zhi);
     lb_.segment<2>(o + kZmpX) = zlo;
     ub_.segment<2>(o + kZmpX) = zhi;
-    // eqs. (9), (11), (12): step range and foot speed around delta_u_prev
+    // eqs. (9), (11), (12): step range and foot speed around delta_u_prev; the current step's
+    // range also within the loop's interval (ControllerInput::step_position_change_min/max: the
+    // minimum lateral foot distance), which always contains 0
     Vec2 ulo = -L.step_position_change_max, uhi = L.step_position_change_max;
     bool adjustable = !p_.disable_step_position;
     if (consistent) adjustable = adjustable && (current ? in.step_adjustable : (phase >= 1 && phase < last_phase));
@@ -66,6 +68,9 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
       ulo.setZero();
       uhi.setZero();
     } else if (!consistent || current) {
+      ulo = ulo.cwiseMax(in.step_position_change_min);
+      uhi = uhi.cwiseMin(in.step_position_change_max);
+      const Vec2 range_lo = ulo, range_hi = uhi;
       // consistent: stage 0 one control period, stage i >= 1 i Delta (paper);
       // reference (released code): stage i gets (i+1) Delta, and stage 0 also one control period.
       const double horizon_time = consistent ? (i == 0 ? rate0 : i * p_.stage_time)
@@ -75,7 +80,7 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
       ulo = ulo.cwiseMax(prev - reach);
       uhi = uhi.cwiseMin(prev + reach);
       for (int a = 0; a < 2; ++a)
-        if (ulo[a] > uhi[a]) ulo[a] = uhi[a] = std::clamp(prev[a], -L.step_position_change_max[a], L.step_position_change_max[a]);
+        if (ulo[a] > uhi[a]) ulo[a] = uhi[a] = std::clamp(prev[a], range_lo[a], range_hi[a]);
     }
     lb_.segment<2>(o + kStepX) = ulo;
     ub_.segment<2>(o + kStepX) = uhi;

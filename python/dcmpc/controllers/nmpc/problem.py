@@ -1,7 +1,8 @@
 """One controller problem as a dict (what ``record_problems`` returns, what ``NMPC.solve`` takes):
 its keys, their types and shapes, checked before the C++ core sees them.
 
-Every key of ``ControllerInput`` is required; the horizon keys are required together (the NMPC
+Every key of ``ControllerInput`` is required but the optional ``OPTIONAL_INPUT_KEYS`` (the loop's
+delta u interval, default -10 / +10 m: no limit); the horizon keys are required together (the NMPC
 needs its DCM reference over the horizon). A missing or unknown key, a value of the wrong type or
 shape (a string, a complex number, None, a float such as 2.9 or nan for an integer key, "false"
 or 0 for a boolean) raises :class:`~dcmpc.errors.ScenarioError` naming the key
@@ -29,6 +30,8 @@ INPUT_KEYS: Dict[str, str] = {
     "hip_accel_max": VEC2, "previous_step_position_change": VEC2, "previous_step_time_change": NUMBER,
     "control_period": NUMBER,
 }
+#: optional (the C++ default when absent): the loop's delta u interval (minimum lateral foot distance)
+OPTIONAL_INPUT_KEYS: Dict[str, str] = {"step_position_change_min": VEC2, "step_position_change_max": VEC2}
 #: horizon arrays (n rows, 1 <= n <= 64) and their element kind; horizon_stage_time is a number
 HORIZON_ARRAYS: Dict[str, str] = {"horizon_dcm": "rows", "horizon_foothold": "rows", "horizon_phase": INTEGER,
                                   "horizon_time_in_phase": NUMBER, "horizon_step_duration": NUMBER}
@@ -102,7 +105,7 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
     if not isinstance(ctx, Mapping):
         raise ScenarioError("problem", f"must be a dict of ControllerInput fields, got {got(ctx)}")
     check_nesting(ctx, "problem", limit=3)
-    valid = list(INPUT_KEYS) + list(HORIZON_KEYS)
+    valid = list(INPUT_KEYS) + list(OPTIONAL_INPUT_KEYS) + list(HORIZON_KEYS)
     for k in ctx:
         if not isinstance(k, str) or k not in valid:
             raise unknown_key_error(f"problem.{k}", str(k), valid)
@@ -126,6 +129,9 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
             out[k] = bool(v)
         else:
             out[k] = _array(k, v, (2,), integer=False)
+    for k in OPTIONAL_INPUT_KEYS:
+        if k in ctx:
+            out[k] = _array(k, ctx[k], (2,), integer=False)
     if "horizon_dcm" in required:
         out["horizon_stage_time"] = _number("horizon_stage_time", ctx["horizon_stage_time"])
         rows = None
