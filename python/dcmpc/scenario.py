@@ -47,6 +47,7 @@ from .input_limits import MAX_NESTING, MAX_TOML_BYTES, check_nesting, read_regul
 from .profile import ForceProfile, read_profile
 from .schema import (DEFAULT_CONTROLLER, FAULTS, FOOTSTEP, GAIT, LOG_CHANNELS_ESTIMATE, MAX_LOG_BYTES,
                      MAX_TICK_PREVIEW_PRODUCT, PUSH, ROBOT, SIMULATION, SOLVER_FAULT_CONTROLLERS, TABLE_ORDER, TABLES)
+from .schema import FULLBODY
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -92,6 +93,12 @@ class Scenario:
     profile: Optional[ForceProfile] = None
     raw: Optional[Dict[str, Any]] = field(default=None, compare=False, repr=False)
     faults: Optional[Dict[str, Any]] = None
+    fullbody: Optional[Dict[str, Any]] = None  # [fullbody] when it names a body other than the default
+
+    @property
+    def fullbody_robot(self) -> str:
+        """``[fullbody] robot``: the body of the full-body commands ("gazelle-like", "g1", "talos")."""
+        return self.fullbody["robot"] if self.fullbody is not None else FULLBODY.fields["robot"].default
 
     def to_dict(self) -> Dict[str, Any]:
         """The scenario as resolved: plain TOML/JSON data; ``load_scenario(s.to_dict()) == s``."""
@@ -105,6 +112,8 @@ class Scenario:
         }
         if self.faults is not None:
             out["faults"] = FAULTS.to_plain(self.faults)
+        if self.fullbody is not None:
+            out["fullbody"] = FULLBODY.to_plain(self.fullbody)
         return out
 
     def replace(self, overrides: Mapping[str, Any]) -> "Scenario":
@@ -308,6 +317,9 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     controller = controllers.parse_table(raw.get("controller"), DEFAULT_CONTROLLER)
     simulation = _parse_simulation(raw.get("simulation"))
     faults = _parse_faults(raw.get("faults"), controller["type"])
+    fullbody = FULLBODY.parse(raw.get("fullbody"))
+    if fullbody == FULLBODY.parse(None):
+        fullbody = None  # the default body: as a scenario without the table
     tables = {"robot": robot, "gait": gait, "push": push, "controller": controller, "simulation": simulation}
     entry = controllers.get(controller["type"])
     if entry.check:
@@ -317,7 +329,7 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
         given["gait"]["steps_file"] = gait["steps_file"]  # absolute, as for push.profile
     if profile is not None and isinstance(given.get("push"), dict):
         given["push"]["profile"] = profile.path  # absolute: replace() must not depend on base_dir
-    return Scenario(robot, gait, push, controller, simulation, path, profile, given, faults)
+    return Scenario(robot, gait, push, controller, simulation, path, profile, given, faults, fullbody)
 
 
 def _parse_gait(raw: Any, robot: dict, base_dir: str) -> dict:

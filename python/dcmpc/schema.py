@@ -169,12 +169,26 @@ FAULTS = Table(
     },
     doc="fault injection (testing): corrupted measurements, sensor noise, solver failures, overruns",
 )
+#: The bodies of the full-body commands (dcmpc fullbody simulate|max-push; the LIPFM walk ignores the table).
+FULLBODY_ROBOTS = ("gazelle-like", "g1", "talos")
+FULLBODY = Table(
+    "fullbody",
+    {
+        "robot": Choice("gazelle-like", "the full-body model: gazelle-like (the paper's robot, position servos + IK) "
+                        "or a humanoid from example-robot-data under the whole-body torque QP (g1, talos: their "
+                        "derived LIPFM parameters and nominal gait replace [robot] and the gait's length, width and "
+                        "duration)", choices=FULLBODY_ROBOTS),
+    },
+    doc="full-body simulation (MuJoCo; dcmpc fullbody): which body walks",
+)
+
 #: Controller types that solve a QP (the qp_failure and iteration_cap faults need one).
 SOLVER_FAULT_CONTROLLERS = ("nmpc", "baseline")
 
 #: Scenario tables in file order ("controller" is defined by dcmpc.controllers).
-TABLES = {"robot": ROBOT, "gait": GAIT, "push": PUSH, "simulation": SIMULATION, "faults": FAULTS}
-TABLE_ORDER = ("robot", "gait", "push", "controller", "simulation", "faults")
+TABLES = {"robot": ROBOT, "gait": GAIT, "push": PUSH, "simulation": SIMULATION, "faults": FAULTS,
+          "fullbody": FULLBODY}
+TABLE_ORDER = ("robot", "gait", "push", "controller", "simulation", "faults", "fullbody")
 
 #: Controller type when a scenario does not name one (and its keys imply none; see
 #: dcmpc.controllers.type_name_of): the product, the seamless NMPC.

@@ -35,3 +35,26 @@ def test_cli_robot_flag_errors():
     assert out.returncode == 2
     out = run_cli("fullbody", "simulate", "--robot", "asimo")
     assert out.returncode == 2 and "--robot" in out.stderr
+
+
+def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summary(tmp_path):
+    import json
+
+    from dcmpc.fullbody.simulate import simulate_fullbody
+
+    scen = tmp_path / "g1.toml"
+    scen.write_text('[fullbody]\nrobot = "g1"\n[gait]\nnumber_of_steps = 2\n[controller]\ntype = "nmpc"\n'
+                    '[push]\nforce = [0.0, 0.0]\n', encoding="utf-8")
+    out = run_cli("fullbody", "simulate", str(scen), "--no-figure", "--out", str(tmp_path / "g1"), timeout=600)
+    assert out.returncode == 0, out.stderr
+    g1 = json.loads((tmp_path / "g1" / "summary.json").read_text(encoding="utf-8"))
+    g1 = g1.get("summary", g1)
+    assert g1["model"] == "g1" and g1["plant"] == "mujoco whole body (torque QP)" and g1["finished"]
+    # the flag wins over the scenario: --robot gazelle-like walks the paper's robot
+    gz = simulate_fullbody(str(scen), robot="gazelle-like").core_summary
+    assert gz["model"] == "gazelle_like.xml"
+    common = {"finished", "fell", "push_complete", "came_to_rest", "recovered", "max_dcm_error_m", "fall_reason",
+              "applied_impulse_Ns", "phase_start_times_s", "status_counts", "plant", "model"}
+    assert common <= set(g1) and common <= set(gz)
+    assert {"foothold_error_rms_m", "real_time_factor"} <= set(g1) - set(gz)
+    assert {"debris_count", "debris_seed"} <= set(gz) - set(g1)

@@ -198,3 +198,16 @@ def test_unknown_keys_with_newlines_or_huge_names_give_one_short_line():
         with pytest.raises(ScenarioError) as info:
             load_scenario({"gait": {key: 1.0}})
         assert "\n" not in str(info.value) and len(str(info.value)) < 600
+
+
+def test_fullbody_table_names_the_body():
+    from dcmpc import ScenarioError, load_scenario
+
+    default = load_scenario(None)
+    assert default.fullbody is None and default.fullbody_robot == "gazelle-like" and "fullbody" not in default.to_dict()
+    g1 = load_scenario({"fullbody": {"robot": "g1"}})
+    assert g1.fullbody_robot == "g1" and load_scenario(g1.to_dict()) == g1
+    assert load_scenario(None, {"fullbody.robot": "talos"}).fullbody_robot == "talos"
+    assert load_scenario({"fullbody": {"robot": "gazelle-like"}}) == default
+    with pytest.raises(ScenarioError, match=r"fullbody\.robot: must be one of .*got 'g2'"):
+        load_scenario({"fullbody": {"robot": "g2"}})

@@ -49,10 +49,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _add_fullbody_flags(p: argparse.ArgumentParser) -> None:
     if "--robot" not in p._option_string_actions:  # max-push has it already (dcmpc max-push --robot)
-        p.add_argument("--robot", choices=("gazelle-like",) + ROBOT_CHOICES, default="gazelle-like",
-                       help="the body: gazelle-like (the paper's robot, position servos + IK; default) or a "
+        p.add_argument("--robot", choices=("gazelle-like",) + ROBOT_CHOICES, default=None,
+                       help="the body: gazelle-like (the paper's robot, position servos + IK) or a "
                        "humanoid from example-robot-data under the whole-body torque QP (g1, talos; their derived "
-                       "LIPFM parameters and nominal gait)")
+                       "LIPFM parameters and nominal gait); default: the scenario's [fullbody] robot, else "
+                       "gazelle-like")
     p.add_argument("--debris", type=number, default=0, metavar="N",
                    help="N random blocks on the floor along the walk (default 0: flat floor)")
     p.add_argument("--debris-seed", type=number, default=0, metavar="S", help="seed of the block layout (default 0)")
@@ -67,6 +68,17 @@ def run(args: argparse.Namespace) -> int:
     if not available():
         raise UsageError(f"dcmpc fullbody: error: {MISSING_HINT}")
     return args.fullbody_run(args)
+
+
+def fullbody_robot(args: argparse.Namespace) -> str:
+    """The body of a full-body command: --robot, else the scenario's ``[fullbody] robot``, else gazelle-like."""
+    if getattr(args, "robot", None) is not None:
+        return args.robot
+    if args.scenario is None:
+        return "gazelle-like"
+    from ..scenario import load_scenario
+
+    return load_scenario(args.scenario).fullbody_robot
 
 
 def _settings(args):
@@ -96,6 +108,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
             recorder["r"](biped, t, push)
 
         os.makedirs(args.out, exist_ok=True)
+    args.robot = fullbody_robot(args)
     if args.robot != "gazelle-like":
         if args.video or settings.debris_count:
             raise UsageError(f"dcmpc fullbody simulate: error: --video and --debris are not available for --robot {args.robot}")
@@ -103,7 +116,8 @@ def _run_simulate(args: argparse.Namespace) -> int:
 
         result = walk_humanoid(args.robot, args.scenario, overrides(args, SIMULATE_OVERRIDES))
     else:
-        result = simulate_fullbody(args.scenario, overrides(args, SIMULATE_OVERRIDES), settings, frame_callback=callback)
+        result = simulate_fullbody(args.scenario, overrides(args, SIMULATE_OVERRIDES), settings, frame_callback=callback,
+                                   robot="gazelle-like")
     paths = save(result, args.out, not args.no_figure, "dcmpc fullbody simulate")
     if "r" in recorder:
         paths["video"] = recorder["r"].close()
@@ -120,6 +134,7 @@ def _run_max_push(args: argparse.Namespace) -> int:
     settings = _settings(args)
     if args.jobs != 1:
         raise UsageError("dcmpc fullbody max-push: error: --jobs: must be 1 (the MuJoCo walk holds the GIL)")
+    args.robot = fullbody_robot(args)
     if args.robot != "gazelle-like":
         if settings.debris_count:
             raise UsageError(f"dcmpc fullbody max-push: error: --debris is not available for --robot {args.robot}")
@@ -131,7 +146,7 @@ def _run_max_push(args: argparse.Namespace) -> int:
         out["robot"] = robot
         print(json_lines(out))
         return EXIT_OK
-    out = search(args, jobs=1, simulate_fn=lambda sc: simulate_fullbody(sc, settings=settings))
+    out = search(args, jobs=1, simulate_fn=lambda sc: simulate_fullbody(sc, settings=settings, robot="gazelle-like"))
     out["plant"] = "mujoco full body"
     out["debris_count"] = settings.debris_count
     print(json_lines(out))

@@ -17,14 +17,15 @@ ROBOTS = ("gazelle-like", "g1", "talos")
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_max_push_search(p)
-    p.add_argument("--robot", choices=ROBOTS, default="gazelle-like",
+    p.add_argument("--robot", choices=ROBOTS, default=None,
                    help="robot parameters: gazelle-like (the scenario's [robot], default) or the LIPFM parameters "
-                   "and nominal gait derived from a humanoid model (g1, talos; extra [fullbody])")
+                   "and nominal gait derived from a humanoid model (g1, talos; extra [fullbody]); "
+                   "dcmpc fullbody max-push: the body (default: the scenario's [fullbody] robot, else gazelle-like)")
 
 
 def robot_overrides(args: argparse.Namespace) -> dict:
     """The derived LIPFM parameters of --robot as scenario overrides ({} for gazelle-like)."""
-    if getattr(args, "robot", "gazelle-like") == "gazelle-like":
+    if getattr(args, "robot", None) in (None, "gazelle-like"):
         return {}
     from ..fullbody.robot_parameters import robot_parameters
 
@@ -43,7 +44,7 @@ def search(args: argparse.Namespace, **kwargs) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     out = search(args)
-    out["robot"] = args.robot
+    out["robot"] = args.robot or "gazelle-like"
     write_json_out(args.out, out, "dcmpc max-push")
     print(json_lines(out))
     return EXIT_OK

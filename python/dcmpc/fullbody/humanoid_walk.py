@@ -22,11 +22,11 @@ from typing import Any, Dict, Mapping, Optional
 
 import numpy as np
 
-from .. import _core, verdict
+from .. import _core
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
-from .simulate import COPY_CHANNELS, lipfm_channels
+from .simulate import COPY_CHANNELS, lipfm_channels, walk_summary
 from .torque_qp import QpTargets, TorqueQp, TorqueQpSettings
 
 SETTLE_TIME = 0.5  # [s] standing (QP, COM to the plan's start) before the walk (not logged)
@@ -264,30 +264,17 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
             fell, fall_time, fall_reason = True, float(t + tick), reason
             break
     wall = time.perf_counter() - start
-    stats = walker.stats()
-    finished = bool(stats["finished"]) and not fell
-    impulse, planned = dist.applied_impulse(), dist.planned_impulse()
     sim_time = rows * tick
-    summary = {
-        "finished": finished, "fell": fell, "push_complete": bool(dist.complete()),
-        "came_to_rest": bool(stats["came_to_rest"]) and not fell, "standing_time_s": stats["standing_time_s"],
-        "final_dcm_error_m": stats["final_dcm_error_m"], "planned_impulse_Ns": [float(planned[0]), float(planned[1])],
-        "fall_time_s": fall_time, "fall_reason": fall_reason,
-        "end_time_s": float(log[rows - 1, 0]) if rows else 0.0, "max_dcm_error_m": max_err, "ticks": rows,
-        "controller_calls": stats["controller_calls"], "zmp_outside_support_ticks": zmp_out,
-        "cmp_outside_support_ticks": cmp_out, "first_cmp_outside_support_time_s": first_cmp_out,
-        "status_counts": stats["status_counts"], "applied_impulse_Ns": [float(impulse[0]), float(impulse[1])],
-        "push_start_time_s": dist.first_start_time(), "max_solve_time_us": stats["max_solve_time_us"],
-        "phase_start_times_s": stats["phase_start_times_s"], "plant": "mujoco whole body (torque QP)",
-        "model": robot, "qp_failures": qp_fail,
-        "touchdowns": len(touchdown_err),
-        "foothold_error_rms_m": float(np.sqrt(np.mean(np.square(touchdown_err)))) if touchdown_err else None,
-        "foothold_error_max_m": float(np.max(touchdown_err)) if touchdown_err else None,
-        "zmp_error_single_support_rms_m": float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
-        "real_time_factor": sim_time / wall if wall > 0 else None,
-        "qp_to_mj_step_cost": qp_time / mj_time if mj_time > 0 else None,
-        "loop_to_mj_step_cost": wall / mj_time if mj_time > 0 else None,
-    }
-    summary["recovered"] = verdict.recovered(summary)
+    summary = walk_summary(
+        walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason, max_dcm_error=max_err,
+        zmp_outside_ticks=zmp_out, cmp_outside_ticks=cmp_out, first_cmp_outside_time=first_cmp_out,
+        plant="mujoco whole body (torque QP)", model=robot, qp_failures=qp_fail,
+        touchdowns=len(touchdown_err),
+        foothold_error_rms_m=float(np.sqrt(np.mean(np.square(touchdown_err)))) if touchdown_err else None,
+        foothold_error_max_m=float(np.max(touchdown_err)) if touchdown_err else None,
+        zmp_error_single_support_rms_m=float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
+        real_time_factor=sim_time / wall if wall > 0 else None,
+        qp_to_mj_step_cost=qp_time / mj_time if mj_time > 0 else None,
+        loop_to_mj_step_cost=wall / mj_time if mj_time > 0 else None)
     return Result(sc, controller.name, log[:rows].copy(), channels, walker.footholds(), walker.nominal_footholds(),
                   walker.nominal_phase_start_times(), summary, wall)

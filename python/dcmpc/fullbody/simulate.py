@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, List, Mapping, Optional
+from typing import Any, Callable, Dict, List, Mapping, Optional
 
 import mujoco
 import numpy as np
@@ -76,6 +76,35 @@ def model_xml(settings: FullBodySettings, x_range=(0.15, 1.0), y_range=(-0.25, 0
     return xml.replace('<geom name="floor"', "\n    ".join(blocks) + '\n    <geom name="floor"', 1)
 
 
+def walk_summary(walker: Any, dist: Any, log: np.ndarray, rows: int, *, fell: bool, fall_time: Optional[float],
+                 fall_reason: Optional[str], max_dcm_error: float, zmp_outside_ticks: int, cmp_outside_ticks: int,
+                 first_cmp_outside_time: Optional[float], plant: str, model: str,
+                 **extra: Any) -> Dict[str, Any]:
+    """The summary of a full-body walk (the LIPFM summary's fields, the same ``recovered``), shared by
+    the Gazelle-like walk (:func:`simulate_fullbody`) and the humanoids' (``humanoid_walk``);
+    ``extra`` adds the plant's own fields (they may not replace the common ones)."""
+    stats = walker.stats()
+    impulse, planned = dist.applied_impulse(), dist.planned_impulse()
+    summary: Dict[str, Any] = {
+        "finished": bool(stats["finished"]) and not fell, "fell": fell, "push_complete": bool(dist.complete()),
+        "came_to_rest": bool(stats["came_to_rest"]) and not fell, "standing_time_s": stats["standing_time_s"],
+        "final_dcm_error_m": stats["final_dcm_error_m"], "planned_impulse_Ns": [float(planned[0]), float(planned[1])],
+        "fall_time_s": fall_time, "fall_reason": fall_reason,
+        "end_time_s": float(log[rows - 1, 0]) if rows else 0.0, "max_dcm_error_m": max_dcm_error, "ticks": rows,
+        "controller_calls": stats["controller_calls"], "zmp_outside_support_ticks": zmp_outside_ticks,
+        "cmp_outside_support_ticks": cmp_outside_ticks, "first_cmp_outside_support_time_s": first_cmp_outside_time,
+        "status_counts": stats["status_counts"], "applied_impulse_Ns": [float(impulse[0]), float(impulse[1])],
+        "push_start_time_s": dist.first_start_time(), "max_solve_time_us": stats["max_solve_time_us"],
+        "phase_start_times_s": stats["phase_start_times_s"], "plant": plant, "model": model,
+    }
+    clash = sorted(set(extra) & set(summary))
+    if clash:
+        raise ValueError(f"walk_summary: extra fields {clash} would replace common ones")
+    summary.update(extra)
+    summary["recovered"] = verdict.recovered(summary)  # the same definition as the LIPFM walk
+    return summary
+
+
 def lipfm_channels() -> List[str]:
     sim = _core.WalkingSimulation(_core.RobotParameters(), _core.GaitParameters(), [], _core.LoopSettings(),
                                   _core.NoReactionController())
@@ -84,8 +113,12 @@ def lipfm_channels() -> List[str]:
 
 def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = None,
                       settings: Optional[FullBodySettings] = None,
-                      frame_callback: Optional[Callable[[Biped, float, np.ndarray], None]] = None, frame_every: int = 33) -> Result:
+                      frame_callback: Optional[Callable[[Biped, float, np.ndarray], None]] = None, frame_every: int = 33,
+                      robot: Optional[str] = None) -> Result:
     """Run one full-body walk. ``scenario``/``overrides`` as for :func:`dcmpc.simulate`.
+
+    ``robot``: the body ("gazelle-like", "g1", "talos"); default the scenario's ``[fullbody] robot``.
+    A humanoid walks through :func:`dcmpc.fullbody.humanoid_walk.walk_humanoid` (no debris, no video).
 
     ``frame_callback(biped, t, push)`` is called every ``frame_every`` ticks (video rendering).
     Returns a :class:`~dcmpc.result.Result` whose log has the LIPFM channels (com/dcm measured in
@@ -94,6 +127,13 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     settings = settings or FullBodySettings()
     settings.validate()
     sc = resolve(scenario, overrides)
+    robot = robot or sc.fullbody_robot
+    if robot != "gazelle-like":
+        if settings.debris_count or frame_callback is not None:
+            raise ScenarioError("fullbody.robot", f"debris and video are not available for {robot!r} (gazelle-like only)")
+        from .humanoid_walk import walk_humanoid
+
+        return walk_humanoid(robot, sc)
     core = sc.core_parameters()
     if core.plan is not None or core.walk is not None:
         key = "gait.walk_velocity" if core.walk is not None else "gait.steps"
@@ -202,23 +242,10 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
             fell, fall_time, fall_reason = True, float(t + tick), reason or "non-finite state"
             break
     wall = time.perf_counter() - start
-    stats = walker.stats()
-    finished = bool(stats["finished"]) and not fell
-    impulse, planned = dist.applied_impulse(), dist.planned_impulse()
-    summary = {
-        "finished": finished, "fell": fell, "push_complete": bool(dist.complete()),
-        "came_to_rest": bool(stats["came_to_rest"]) and not fell, "standing_time_s": stats["standing_time_s"],
-        "final_dcm_error_m": stats["final_dcm_error_m"], "planned_impulse_Ns": [float(planned[0]), float(planned[1])],
-        "fall_time_s": fall_time, "fall_reason": fall_reason,
-        "end_time_s": float(log[rows - 1, 0]) if rows else 0.0, "max_dcm_error_m": max_err, "ticks": rows,
-        "controller_calls": stats["controller_calls"], "zmp_outside_support_ticks": zmp_out,
-        "cmp_outside_support_ticks": cmp_out, "first_cmp_outside_support_time_s": first_cmp_out,
-        "status_counts": stats["status_counts"], "applied_impulse_Ns": [float(impulse[0]), float(impulse[1])],
-        "push_start_time_s": dist.first_start_time(), "max_solve_time_us": stats["max_solve_time_us"],
-        "phase_start_times_s": stats["phase_start_times_s"], "plant": "mujoco full body",
-        "model": "gazelle_like.xml", "debris_count": settings.debris_count, "debris_seed": settings.debris_seed,
-    }
-    summary["recovered"] = verdict.recovered(summary)  # the same definition as the LIPFM walk
+    summary = walk_summary(walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason,
+                           max_dcm_error=max_err, zmp_outside_ticks=zmp_out, cmp_outside_ticks=cmp_out,
+                           first_cmp_outside_time=first_cmp_out, plant="mujoco full body", model="gazelle_like.xml",
+                           debris_count=settings.debris_count, debris_seed=settings.debris_seed)
     return Result(sc, controller.name, log[:rows].copy(), channels, walker.footholds(), walker.nominal_footholds(),
                   walker.nominal_phase_start_times(), summary, wall)
 
