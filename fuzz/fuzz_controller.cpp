@@ -153,6 +153,9 @@ void mutate_input(Bytes& b, ControllerInput& in, HorizonReference& h) {
     h.time_in_phase[i] = mutate(b, h.time_in_phase[i]);
     h.step_duration[i] = mutate(b, h.step_duration[i]);
   }
+  // the loop's delta u interval (last, so that the older corpus keeps its meaning)
+  mutate2(b, in.step_position_change_min);
+  mutate2(b, in.step_position_change_max);
 }
 
 [[noreturn]] void fail(const char* who, const char* what, const ControllerOutput& o) {
