@@ -7,6 +7,20 @@ import textwrap
 import pytest
 
 
+def pytest_addoption(parser):
+    parser.addoption("--run-slow", action="store_true", default=False,
+                     help="also run the tests marked slow (or set DCMPC_SLOW_TESTS=1)")
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("--run-slow") or os.environ.get("DCMPC_SLOW_TESTS") == "1":
+        return
+    skip = pytest.mark.skip(reason="slow: run with --run-slow or DCMPC_SLOW_TESTS=1")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
+
+
 def run_cli(*args, cwd=None, timeout=120):
     """Run ``python -m dcmpc ARGS``; returns the CompletedProcess (text mode)."""
     return subprocess.run([sys.executable, "-m", "dcmpc", *map(str, args)], cwd=cwd, capture_output=True, text=True,

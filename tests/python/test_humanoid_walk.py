@@ -1,5 +1,6 @@
-"""A short headless G1 walk (2 steps, NMPC, unpushed) through the whole-body torque QP
-(dcmpc.fullbody.humanoid_walk), and the CLI's --robot checks. Skipped without mujoco, pin or
+"""Short headless G1 and Talos walks (2 steps, NMPC; a 60 N lateral push on G1) through the whole-body torque QP
+(dcmpc.fullbody.humanoid_walk), the CLI's --robot checks and [fullbody] robot; the default 8-step walks are
+marked slow (--run-slow). Skipped without mujoco, pin or
 example-robot-data."""
 import numpy as np
 import pytest
@@ -58,3 +59,33 @@ def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summ
     assert common <= set(g1) and common <= set(gz)
     assert {"foothold_error_rms_m", "real_time_factor"} <= set(g1) - set(gz)
     assert {"debris_count", "debris_seed"} <= set(gz) - set(g1)
+
+
+def test_g1_recovers_a_lateral_push_with_the_minimum_foot_distance():
+    # a 4-step walk, 60 N +y for 0.05 s at the start of the 2nd step (max measured 80 N on a 10 N grid)
+    r = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 4, "push.force": [0.0, 60.0],
+                                   "push.step": 2, "push.time": 0.0, "push.duration": 0.05})
+    s = r.summary()
+    assert s["recovered"], s["fall_reason"]
+    f = r.footholds
+    d = r.scenario.robot["min_foot_distance"]
+    assert d > 0.05
+    assert all(abs(f[k + 1][1] - f[k][1]) >= d - 1e-9 for k in range(1, len(f) - 2))
+
+
+def test_short_talos_walk_with_the_nmpc():
+    r = walk_humanoid("talos", None, {"controller.type": "nmpc", "gait.number_of_steps": 2, "push.force": [0.0, 0.0]})
+    s = r.summary()
+    assert s["finished"] and not s["fell"], s["fall_reason"]
+    assert s["foothold_error_rms_m"] < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["g1", "talos"])
+def test_default_walk_lands_within_1_cm(robot):
+    # the issue's criterion: the default straight walk of the nominal gait (8 steps), unpushed,
+    # foothold error at touchdown <= 1 cm RMS (16 s G1, 23 s Talos here; more on a loaded machine)
+    r = walk_humanoid(robot, None, {"controller.type": "nmpc", "push.force": [0.0, 0.0]})
+    s = r.summary()
+    assert s["finished"] and not s["fell"], s["fall_reason"]
+    assert s["touchdowns"] >= 9 and s["foothold_error_rms_m"] <= 0.01
