@@ -26,7 +26,7 @@ from .. import _core
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
-from .simulate import COPY_CHANNELS, lipfm_channels, walk_summary
+from .walk_log import COPY_CHANNELS, lipfm_channels, walk_summary
 from .torque_qp import QpTargets, TorqueQp, TorqueQpSettings
 
 SETTLE_TIME = 0.5  # [s] standing (QP, COM to the plan's start) before the walk (not logged)

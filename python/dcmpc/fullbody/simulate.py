@@ -19,16 +19,17 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, List, Mapping, Optional
+from typing import Any, Callable, Mapping, Optional
 
 import mujoco
 import numpy as np
 
-from .. import _core, verdict
+from .. import _core
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
 from .model import DEFAULT_MODEL, Biped
+from .walk_log import COPY_CHANNELS, lipfm_channels, walk_summary
 from .wholebody import WholeBody, WholeBodySettings
 
 SETTLE_TIME = 0.5  # [s] standing on the initial pose before the walk starts (not logged)
@@ -74,41 +75,6 @@ def model_xml(settings: FullBodySettings, x_range=(0.15, 1.0), y_range=(-0.25, 0
         blocks.append(f'<geom name="debris{i}" type="box" size="{half:.4f} {half:.4f} {hz:.4f}" '
                       f'pos="{x:.4f} {y:.4f} {hz:.4f}" euler="0 0 {yaw:.4f}" rgba="0.55 0.35 0.2 1"/>')
     return xml.replace('<geom name="floor"', "\n    ".join(blocks) + '\n    <geom name="floor"', 1)
-
-
-def walk_summary(walker: Any, dist: Any, log: np.ndarray, rows: int, *, fell: bool, fall_time: Optional[float],
-                 fall_reason: Optional[str], max_dcm_error: float, zmp_outside_ticks: int, cmp_outside_ticks: int,
-                 first_cmp_outside_time: Optional[float], plant: str, model: str,
-                 **extra: Any) -> Dict[str, Any]:
-    """The summary of a full-body walk (the LIPFM summary's fields, the same ``recovered``), shared by
-    the Gazelle-like walk (:func:`simulate_fullbody`) and the humanoids' (``humanoid_walk``);
-    ``extra`` adds the plant's own fields (they may not replace the common ones)."""
-    stats = walker.stats()
-    impulse, planned = dist.applied_impulse(), dist.planned_impulse()
-    summary: Dict[str, Any] = {
-        "finished": bool(stats["finished"]) and not fell, "fell": fell, "push_complete": bool(dist.complete()),
-        "came_to_rest": bool(stats["came_to_rest"]) and not fell, "standing_time_s": stats["standing_time_s"],
-        "final_dcm_error_m": stats["final_dcm_error_m"], "planned_impulse_Ns": [float(planned[0]), float(planned[1])],
-        "fall_time_s": fall_time, "fall_reason": fall_reason,
-        "end_time_s": float(log[rows - 1, 0]) if rows else 0.0, "max_dcm_error_m": max_dcm_error, "ticks": rows,
-        "controller_calls": stats["controller_calls"], "zmp_outside_support_ticks": zmp_outside_ticks,
-        "cmp_outside_support_ticks": cmp_outside_ticks, "first_cmp_outside_support_time_s": first_cmp_outside_time,
-        "status_counts": stats["status_counts"], "applied_impulse_Ns": [float(impulse[0]), float(impulse[1])],
-        "push_start_time_s": dist.first_start_time(), "max_solve_time_us": stats["max_solve_time_us"],
-        "phase_start_times_s": stats["phase_start_times_s"], "plant": plant, "model": model,
-    }
-    clash = sorted(set(extra) & set(summary))
-    if clash:
-        raise ValueError(f"walk_summary: extra fields {clash} would replace common ones")
-    summary.update(extra)
-    summary["recovered"] = verdict.recovered(summary)  # the same definition as the LIPFM walk
-    return summary
-
-
-def lipfm_channels() -> List[str]:
-    sim = _core.WalkingSimulation(_core.RobotParameters(), _core.GaitParameters(), [], _core.LoopSettings(),
-                                  _core.NoReactionController())
-    return list(sim.channels())
 
 
 def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = None,
@@ -254,15 +220,6 @@ def _initial_feet(core):
     half = 0.5 * core.robot.pelvis_width
     ox, oy = core.gait.origin[0], core.gait.origin[1]
     return np.array([ox, oy + half, 0.0]), np.array([ox, oy - half, 0.0])
-
-
-COPY_CHANNELS = ["t", "phase", "time_in_phase", "step_duration", "dcm_error_x", "dcm_error_y", "dcm_x", "dcm_y",
-         "dcm_ref_x", "dcm_ref_y", "com_ref_x", "com_ref_y", "zmp_offset_x", "zmp_offset_y",
-         "step_position_change_x", "step_position_change_y", "dcm_offset_change_x", "dcm_offset_change_y",
-         "step_time_change", "hip_accel_cmd_roll", "hip_accel_cmd_pitch", "hip_accel_roll", "hip_accel_pitch",
-         "cmp_x", "cmp_y", "zmp_x", "zmp_y", "next_foothold_x", "next_foothold_y", "left_foot_x", "left_foot_y",
-         "left_foot_z", "right_foot_x", "right_foot_y", "right_foot_z", "support", "status", "sqp_iterations",
-         "qp_iterations", "solve_time_us", "zmp_outside_support", "cmp_outside_support"]
 
 
 def _fill_row(r, ch, ix, out, push, com, vel, theta, rate, zmp_meas, forces, wb, biped, d):
