@@ -29,6 +29,11 @@ def test_short_g1_walk_with_the_nmpc():
     assert s["qp_failures"] < 0.01 * s["ticks"]
     assert s["zmp_error_single_support_rms_m"] is not None and s["real_time_factor"] > 0
     assert np.all(np.isfinite(r["com_z"])) and np.all(np.abs(r["com_z"] - r["com_z"][0]) < 0.05)
+    # reproducible bit for bit (numpy's BLAS on one thread), but for the wall-time channels
+    again = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 2, "push.force": [0.0, 0.0]})
+    timing = {"solve_time_us", "qp_time_us", "mj_step_time_us"}
+    keep = [i for i, n in enumerate(r.channels) if n not in timing]
+    assert np.array_equal(r.log[:, keep], again.log[:, keep], equal_nan=True)
 
 
 def test_cli_robot_flag_errors():

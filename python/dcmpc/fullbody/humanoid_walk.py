@@ -48,6 +48,11 @@ class WalkGains:
     kd_posture: float = 20.0   # [1/s]
     fall_height: float = 0.6   # [-] fall when the root link is below this share of its standing height
     fall_tilt: float = 1.0     # [rad] ... or its z axis tilts more than this from the vertical
+    # late touchdown: a foot the walker puts in stance is a stance contact of the QP only once its
+    # force sensor carries this share of m g; until then it keeps moving down (0: switch with the
+    # walker's phase)
+    touchdown_force: float = 0.1   # [-] share of m g
+    touchdown_speed: float = 0.3   # [m/s] descent of a foot that has not touched down yet
 
 
 def _rot_x(a):
@@ -83,6 +88,24 @@ def foot_forces(h, out: np.ndarray) -> np.ndarray:
 
 def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[str, Any]] = None,
                   gains: Optional[WalkGains] = None, qp_settings: Optional[TorqueQpSettings] = None) -> Result:
+    """One walk of humanoid ``robot`` under the whole-body torque QP (see the module docstring).
+
+    The walk runs with every BLAS and OpenMP pool of the process on one thread (threadpoolctl;
+    numpy's and scipy's OpenBLAS, libgomp): with several threads their reductions are not bitwise
+    reproducible, and a walk near the edge of a fall then recovers or falls from run to run
+    (measured: the same 90 N push on G1 did both)."""
+    import mujoco  # noqa: F401 (loaded before the limit, so that their thread pools are limited too)
+    import pinocchio  # noqa: F401
+    import proxsuite  # noqa: F401
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        return _walk_humanoid(robot, scenario, overrides, gains, qp_settings)
+
+
+def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]], gains: Optional[WalkGains],
+                   qp_settings: Optional[TorqueQpSettings]) -> Result:
     import mujoco
     import pinocchio as pin
 
@@ -155,6 +178,9 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
     log = np.full((walker.max_ticks, len(channels)), np.nan)
     theta, rate = np.zeros(2), np.zeros(2)
     forces = np.zeros((2, 3))
+    foot_forces(h, forces)
+    landed = [True, True]  # both feet stand after the settling
+    mg = h.mass * 9.81
     foot_prev = [None, None]
     foot_vel = [np.zeros(3), np.zeros(3)]
     touchdown_err = []
@@ -178,7 +204,15 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
         t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_phase"]]
         push = dist.force(t, phase, tis)
         support = int(out[ix["support"]])
-        stance = (support != 2, support != 1)
+        walker_stance = (support != 2, support != 1)
+        # late touchdown (foot force sensors, last tick): a foot the walker lands stays a swing foot
+        # of the QP, moving down, until it carries load
+        for side in (0, 1):
+            if not walker_stance[side]:
+                landed[side] = False
+            elif not landed[side] and (gk.touchdown_force <= 0.0 or forces[side, 0] >= gk.touchdown_force * mg):
+                landed[side] = True
+        stance = (walker_stance[0] and landed[0], walker_stance[1] and landed[1])
         hip = np.array((out[ix["hip_accel_roll"]], out[ix["hip_accel_pitch"]]))
         rate += hip * tick
         theta += rate * tick
@@ -198,6 +232,11 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
             vel = (p - foot_prev[side]) / tick
             accff = (vel - foot_vel[side]) / tick
             foot_vel[side], foot_prev[side] = vel, p.copy()
+            if walker_stance[side] and not stance[side]:  # late: down at touchdown_speed, at the landing point
+                fid = h.foot_frames[side]
+                cur = pd.oMf[fid].translation
+                p = np.array((p[0], p[1], cur[2] - gk.touchdown_speed * tick))
+                vel, accff = np.array((0.0, 0.0, -gk.touchdown_speed)), np.zeros(3)
             if not stance[side]:
                 fid = h.foot_frames[side]
                 vf = pin.getFrameVelocity(pm, pd, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
