@@ -1,4 +1,4 @@
-"""Short headless G1 and Talos walks (2 steps, NMPC; a 60 N lateral push on G1) through the whole-body torque QP
+"""Short headless G1 and Talos walks (2 steps, NMPC; a 100 N lateral push on G1) through the whole-body torque QP
 (dcmpc.fullbody.humanoid_walk), the CLI's --robot checks and [fullbody] robot; the default 8-step walks are
 marked slow (--run-slow). Skipped without mujoco, pin or
 example-robot-data."""
@@ -67,8 +67,9 @@ def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summ
 
 
 def test_g1_recovers_a_lateral_push_with_the_minimum_foot_distance():
-    # a 4-step walk, 60 N +y for 0.05 s at the start of the 2nd step (max measured 80 N on a 10 N grid)
-    r = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 4, "push.force": [0.0, 60.0],
+    # a 4-step walk, 100 N toward -y for 0.05 s at the start of the 2nd step, while the left foot
+    # swings toward the stance foot (max measured 130 N, 150 N fell; the +y side is not monotone)
+    r = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 4, "push.force": [0.0, -100.0],
                                    "push.step": 2, "push.time": 0.0, "push.duration": 0.05})
     s = r.summary()
     assert s["recovered"], s["fall_reason"]
