@@ -50,6 +50,8 @@ ROBOT = Table(
         "foot_width": Float(0.13, "foot width l_F,y (0 = point foot)", "m", lo=1e-3, hi=1.0, special=(0.0,),
                             special_doc="point foot"),
         "pelvis_width": Float(0.22, "lateral distance between the feet at rest", "m", lo=0.01, hi=2.0),
+        "min_foot_distance": Float(0.0, "least lateral distance of the landing foothold from the stance foothold "
+                                   "on the swing side (bounds delta u; 0 = none)", "m", lo=0.0, hi=2.0),
     },
     subtables={"torso": TORSO},
     doc="LIPFM robot model",
@@ -177,12 +179,26 @@ FAULTS = Table(
     },
     doc="fault injection (testing): corrupted measurements, sensor noise, solver failures, overruns",
 )
+#: The bodies of the full-body commands (dcmpc fullbody simulate|max-push; the LIPFM walk ignores the table).
+FULLBODY_ROBOTS = ("gazelle-like", "g1", "talos")
+FULLBODY = Table(
+    "fullbody",
+    {
+        "robot": Choice("gazelle-like", "the full-body model: gazelle-like (the paper's robot, position servos + IK) "
+                        "or a humanoid from example-robot-data under the whole-body torque QP (g1, talos: their "
+                        "derived LIPFM parameters and nominal gait replace [robot] and the gait's length, width and "
+                        "duration)", choices=FULLBODY_ROBOTS),
+    },
+    doc="full-body simulation (MuJoCo; dcmpc fullbody): which body walks",
+)
+
 #: Controller types that solve a QP (the qp_failure and iteration_cap faults need one).
 SOLVER_FAULT_CONTROLLERS = ("nmpc", "baseline")
 
 #: Scenario tables in file order ("controller" is defined by dcmpc.controllers).
-TABLES = {"robot": ROBOT, "gait": GAIT, "push": PUSH, "simulation": SIMULATION, "faults": FAULTS}
-TABLE_ORDER = ("robot", "gait", "push", "controller", "simulation", "faults")
+TABLES = {"robot": ROBOT, "gait": GAIT, "push": PUSH, "simulation": SIMULATION, "faults": FAULTS,
+          "fullbody": FULLBODY}
+TABLE_ORDER = ("robot", "gait", "push", "controller", "simulation", "faults", "fullbody")
 
 #: Controller type when a scenario does not name one (and its keys imply none; see
 #: dcmpc.controllers.type_name_of): the product, the seamless NMPC.

@@ -1,5 +1,6 @@
-"""A short headless G1 walk (2 steps, NMPC, unpushed) through the whole-body torque QP
-(dcmpc.fullbody.humanoid_walk), and the CLI's --robot checks. Skipped without mujoco, pin or
+"""Short headless G1 and Talos walks (2 steps, NMPC; a 100 N lateral push on G1) through the whole-body torque QP
+(dcmpc.fullbody.humanoid_walk), the CLI's --robot checks and [fullbody] robot; the default 8-step walks are
+marked slow (--run-slow). Skipped without mujoco, pin or
 example-robot-data."""
 import numpy as np
 import pytest
@@ -28,6 +29,11 @@ def test_short_g1_walk_with_the_nmpc():
     assert s["qp_failures"] < 0.01 * s["ticks"]
     assert s["zmp_error_single_support_rms_m"] is not None and s["real_time_factor"] > 0
     assert np.all(np.isfinite(r["com_z"])) and np.all(np.abs(r["com_z"] - r["com_z"][0]) < 0.05)
+    # reproducible bit for bit (numpy's BLAS on one thread), but for the wall-time channels
+    again = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 2, "push.force": [0.0, 0.0]})
+    timing = {"solve_time_us", "qp_time_us", "mj_step_time_us"}
+    keep = [i for i, n in enumerate(r.channels) if n not in timing]
+    assert np.array_equal(r.log[:, keep], again.log[:, keep], equal_nan=True)
 
 
 def test_cli_robot_flag_errors():
@@ -35,3 +41,57 @@ def test_cli_robot_flag_errors():
     assert out.returncode == 2
     out = run_cli("fullbody", "simulate", "--robot", "asimo")
     assert out.returncode == 2 and "--robot" in out.stderr
+
+
+def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summary(tmp_path):
+    import json
+
+    from dcmpc.fullbody.simulate import simulate_fullbody
+
+    scen = tmp_path / "g1.toml"
+    scen.write_text('[fullbody]\nrobot = "g1"\n[gait]\nnumber_of_steps = 2\n[controller]\ntype = "nmpc"\n'
+                    '[push]\nforce = [0.0, 0.0]\n', encoding="utf-8")
+    out = run_cli("fullbody", "simulate", str(scen), "--no-figure", "--out", str(tmp_path / "g1"), timeout=600)
+    assert out.returncode == 0, out.stderr
+    g1 = json.loads((tmp_path / "g1" / "summary.json").read_text(encoding="utf-8"))
+    g1 = g1.get("summary", g1)
+    assert g1["model"] == "g1" and g1["plant"] == "mujoco whole body (torque QP)" and g1["finished"]
+    # the flag wins over the scenario: --robot gazelle-like walks the paper's robot
+    gz = simulate_fullbody(str(scen), robot="gazelle-like").core_summary
+    assert gz["model"] == "gazelle_like.xml"
+    common = {"finished", "fell", "push_complete", "came_to_rest", "recovered", "max_dcm_error_m", "fall_reason",
+              "applied_impulse_Ns", "phase_start_times_s", "status_counts", "plant", "model"}
+    assert common <= set(g1) and common <= set(gz)
+    assert {"foothold_error_rms_m", "real_time_factor"} <= set(g1) - set(gz)
+    assert {"debris_count", "debris_seed"} <= set(gz) - set(g1)
+
+
+def test_g1_recovers_a_lateral_push_with_the_minimum_foot_distance():
+    # a 4-step walk, 100 N toward -y for 0.05 s at the start of the 2nd step, while the left foot
+    # swings toward the stance foot (max measured 130 N, 150 N fell; the +y side is not monotone)
+    r = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 4, "push.force": [0.0, -100.0],
+                                   "push.step": 2, "push.time": 0.0, "push.duration": 0.05})
+    s = r.summary()
+    assert s["recovered"], s["fall_reason"]
+    f = r.footholds
+    d = r.scenario.robot["min_foot_distance"]
+    assert d > 0.05
+    assert all(abs(f[k + 1][1] - f[k][1]) >= d - 1e-9 for k in range(1, len(f) - 2))
+
+
+def test_short_talos_walk_with_the_nmpc():
+    r = walk_humanoid("talos", None, {"controller.type": "nmpc", "gait.number_of_steps": 2, "push.force": [0.0, 0.0]})
+    s = r.summary()
+    assert s["finished"] and not s["fell"], s["fall_reason"]
+    assert s["foothold_error_rms_m"] < 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["g1", "talos"])
+def test_default_walk_lands_within_1_cm(robot):
+    # the issue's criterion: the default straight walk of the nominal gait (8 steps), unpushed,
+    # foothold error at touchdown <= 1 cm RMS (16 s G1, 23 s Talos here; more on a loaded machine)
+    r = walk_humanoid(robot, None, {"controller.type": "nmpc", "push.force": [0.0, 0.0]})
+    s = r.summary()
+    assert s["finished"] and not s["fell"], s["fall_reason"]
+    assert s["touchdowns"] >= 9 and s["foothold_error_rms_m"] <= 0.01

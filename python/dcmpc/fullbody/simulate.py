@@ -19,16 +19,17 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, List, Mapping, Optional
+from typing import Any, Callable, Mapping, Optional
 
 import mujoco
 import numpy as np
 
-from .. import _core, verdict
+from .. import _core
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
 from .model import DEFAULT_MODEL, Biped
+from .walk_log import COPY_CHANNELS, lipfm_channels, walk_summary
 from .wholebody import WholeBody, WholeBodySettings
 
 SETTLE_TIME = 0.5  # [s] standing on the initial pose before the walk starts (not logged)
@@ -76,16 +77,14 @@ def model_xml(settings: FullBodySettings, x_range=(0.15, 1.0), y_range=(-0.25, 0
     return xml.replace('<geom name="floor"', "\n    ".join(blocks) + '\n    <geom name="floor"', 1)
 
 
-def lipfm_channels() -> List[str]:
-    sim = _core.WalkingSimulation(_core.RobotParameters(), _core.GaitParameters(), [], _core.LoopSettings(),
-                                  _core.NoReactionController())
-    return list(sim.channels())
-
-
 def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = None,
                       settings: Optional[FullBodySettings] = None,
-                      frame_callback: Optional[Callable[[Biped, float, np.ndarray], None]] = None, frame_every: int = 33) -> Result:
+                      frame_callback: Optional[Callable[[Biped, float, np.ndarray], None]] = None, frame_every: int = 33,
+                      robot: Optional[str] = None) -> Result:
     """Run one full-body walk. ``scenario``/``overrides`` as for :func:`dcmpc.simulate`.
+
+    ``robot``: the body ("gazelle-like", "g1", "talos"); default the scenario's ``[fullbody] robot``.
+    A humanoid walks through :func:`dcmpc.fullbody.humanoid_walk.walk_humanoid` (no debris, no video).
 
     ``frame_callback(biped, t, push)`` is called every ``frame_every`` ticks (video rendering).
     Returns a :class:`~dcmpc.result.Result` whose log has the LIPFM channels (com/dcm measured in
@@ -94,6 +93,13 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     settings = settings or FullBodySettings()
     settings.validate()
     sc = resolve(scenario, overrides)
+    robot = robot or sc.fullbody_robot
+    if robot != "gazelle-like":
+        if settings.debris_count or frame_callback is not None:
+            raise ScenarioError("fullbody.robot", f"debris and video are not available for {robot!r} (gazelle-like only)")
+        from .humanoid_walk import walk_humanoid
+
+        return walk_humanoid(robot, sc)
     core = sc.core_parameters()
     if core.plan is not None or core.walk is not None:
         key = "gait.walk_velocity" if core.walk is not None else "gait.steps"
@@ -204,23 +210,10 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
             fell, fall_time, fall_reason = True, float(t + tick), reason or "non-finite state"
             break
     wall = time.perf_counter() - start
-    stats = walker.stats()
-    finished = bool(stats["finished"]) and not fell
-    impulse, planned = dist.applied_impulse(), dist.planned_impulse()
-    summary = {
-        "finished": finished, "fell": fell, "push_complete": bool(dist.complete()),
-        "came_to_rest": bool(stats["came_to_rest"]) and not fell, "standing_time_s": stats["standing_time_s"],
-        "final_dcm_error_m": stats["final_dcm_error_m"], "planned_impulse_Ns": [float(planned[0]), float(planned[1])],
-        "fall_time_s": fall_time, "fall_reason": fall_reason,
-        "end_time_s": float(log[rows - 1, 0]) if rows else 0.0, "max_dcm_error_m": max_err, "ticks": rows,
-        "controller_calls": stats["controller_calls"], "zmp_outside_support_ticks": zmp_out,
-        "cmp_outside_support_ticks": cmp_out, "first_cmp_outside_support_time_s": first_cmp_out,
-        "status_counts": stats["status_counts"], "applied_impulse_Ns": [float(impulse[0]), float(impulse[1])],
-        "push_start_time_s": dist.first_start_time(), "max_solve_time_us": stats["max_solve_time_us"],
-        "phase_start_times_s": stats["phase_start_times_s"], "plant": "mujoco full body",
-        "model": "gazelle_like.xml", "debris_count": settings.debris_count, "debris_seed": settings.debris_seed,
-    }
-    summary["recovered"] = verdict.recovered(summary)  # the same definition as the LIPFM walk
+    summary = walk_summary(walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason,
+                           max_dcm_error=max_err, zmp_outside_ticks=zmp_out, cmp_outside_ticks=cmp_out,
+                           first_cmp_outside_time=first_cmp_out, plant="mujoco full body", model="gazelle_like.xml",
+                           debris_count=settings.debris_count, debris_seed=settings.debris_seed)
     return Result(sc, controller.name, log[:rows].copy(), channels, walker.footholds(), walker.nominal_footholds(),
                   walker.nominal_phase_start_times(), summary, wall)
 
@@ -229,15 +222,6 @@ def _initial_feet(core):
     half = 0.5 * core.robot.pelvis_width
     ox, oy = core.gait.origin[0], core.gait.origin[1]
     return np.array([ox, oy + half, 0.0]), np.array([ox, oy - half, 0.0])
-
-
-COPY_CHANNELS = ["t", "phase", "time_in_phase", "step_duration", "dcm_error_x", "dcm_error_y", "dcm_x", "dcm_y",
-         "dcm_ref_x", "dcm_ref_y", "com_ref_x", "com_ref_y", "zmp_offset_x", "zmp_offset_y",
-         "step_position_change_x", "step_position_change_y", "dcm_offset_change_x", "dcm_offset_change_y",
-         "step_time_change", "hip_accel_cmd_roll", "hip_accel_cmd_pitch", "hip_accel_roll", "hip_accel_pitch",
-         "cmp_x", "cmp_y", "zmp_x", "zmp_y", "next_foothold_x", "next_foothold_y", "left_foot_x", "left_foot_y",
-         "left_foot_z", "right_foot_x", "right_foot_y", "right_foot_z", "support", "status", "sqp_iterations",
-         "qp_iterations", "solve_time_us", "zmp_outside_support", "cmp_outside_support"]
 
 
 def _fill_row(r, ch, ix, out, push, com, vel, theta, rate, zmp_meas, forces, wb, biped, d):

@@ -1,10 +1,12 @@
 """One controller problem as a dict (what ``record_problems`` returns, what ``NMPC.solve`` takes):
 its keys, their types and shapes, checked before the C++ core sees them.
 
-Every key of ``ControllerInput`` is required except the torso's acceleration interval
-(``torso_accel_min/max``: the robot's limit; the controller subtracts its return PD itself) and the
-compatible ``hip_accel_min/max`` (the older "limits minus the loop's return PD"), which default to
-+-1e7 rad/s^2 (no limit; see :func:`hip_command_interval`); the horizon keys are required together
+Every key of ``ControllerInput`` is required except the optional ``OPTIONAL_KEYS``, which take the
+C++ ControllerInput's default when absent: the torso's acceleration interval (``torso_accel_min/max``:
+the robot's limit; the controller subtracts its return PD itself), the compatible ``hip_accel_min/max``
+(the older "limits minus the loop's return PD"), both +-1e7 rad/s^2 (no limit; see
+:func:`hip_command_interval`), and the loop's delta u interval ``step_position_change_min/max``
+(the minimum lateral foot distance; -10 / +10 m: no limit); the horizon keys are required together
 (the NMPC needs its DCM reference over the horizon). A missing or unknown key, a value of the wrong type or
 shape (a string, a complex number, None, a float such as 2.9 or nan for an integer key, "false"
 or 0 for a boolean) raises :class:`~dcmpc.errors.ScenarioError` naming the key
@@ -31,10 +33,13 @@ INPUT_KEYS: Dict[str, str] = {
     "zmp_offset_max": VEC2, "torso_angle": VEC2, "torso_velocity": VEC2,
     "previous_step_position_change": VEC2, "previous_step_time_change": NUMBER, "control_period": NUMBER,
 }
-#: optional keys and their default (the C++ ControllerInput's): [rad/s^2] (roll, pitch)
+#: optional keys and their default (the C++ ControllerInput's): [rad/s^2] (roll, pitch), [m] (x, y)
 NO_ACCEL_LIMIT = 1e7
+NO_STEP_LIMIT = 10.0
 OPTIONAL_KEYS: Dict[str, Any] = {"torso_accel_min": (-NO_ACCEL_LIMIT,) * 2, "torso_accel_max": (NO_ACCEL_LIMIT,) * 2,
-                                 "hip_accel_min": (-NO_ACCEL_LIMIT,) * 2, "hip_accel_max": (NO_ACCEL_LIMIT,) * 2}
+                                 "hip_accel_min": (-NO_ACCEL_LIMIT,) * 2, "hip_accel_max": (NO_ACCEL_LIMIT,) * 2,
+                                 "step_position_change_min": (-NO_STEP_LIMIT,) * 2,
+                                 "step_position_change_max": (NO_STEP_LIMIT,) * 2}
 #: horizon arrays (n rows, 1 <= n <= 64) and their element kind; horizon_stage_time is a number
 HORIZON_ARRAYS: Dict[str, str] = {"horizon_dcm": "rows", "horizon_foothold": "rows", "horizon_phase": INTEGER,
                                   "horizon_time_in_phase": NUMBER, "horizon_step_duration": NUMBER}
