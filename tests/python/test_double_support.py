@@ -143,7 +143,8 @@ def test_recorded_double_support_problems_have_the_documented_bounds():
     assert len(flagged) >= 20
     for q in flagged:
         sol = mpc.solve(q)
-        lower, upper = bounds(q, "consistent", p["limits"], p["horizon"], p["stage_time_s"])
+        lower, upper = bounds(q, "consistent", p["limits"], p["horizon"], p["stage_time_s"],
+                              return_pd=(p["return_kp"], p["return_kd"]))
         np.testing.assert_array_equal(sol.lower_vector, lower)
         np.testing.assert_array_equal(sol.upper_vector, upper)
         ds = q["horizon_double_support"][: p["horizon"]]
