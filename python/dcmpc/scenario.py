@@ -46,7 +46,8 @@ from .fields import fmt_number, type_name, unknown_key_error
 from .input_limits import MAX_NESTING, MAX_TOML_BYTES, check_nesting, read_regular_file, shorten
 from .profile import ForceProfile, read_profile
 from .schema import (DEFAULT_CONTROLLER, FAULTS, FOOTSTEP, GAIT, LOG_CHANNELS_ESTIMATE, MAX_LOG_BYTES,
-                     MAX_TICK_PREVIEW_PRODUCT, PUSH, ROBOT, SIMULATION, SOLVER_FAULT_CONTROLLERS, TABLE_ORDER, TABLES)
+                     MAX_TICK_PREVIEW_PRODUCT, MIN_DOUBLE_SUPPORT, PUSH, ROBOT, SIMULATION, SOLVER_FAULT_CONTROLLERS, TABLE_ORDER, TABLES)
+from .schema import FULLBODY
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -59,12 +60,12 @@ Source = Union[None, "Scenario", Mapping[str, Any], str, "os.PathLike[str]"]
 class CoreParameters(NamedTuple):
     """The C++ parameter objects of a scenario (fresh copies on every call)."""
 
-    robot: Any  # _core.RobotParameters
-    gait: Any  # _core.GaitParameters
-    pushes: List[Any]  # list of _core.PushParameters (empty: no push)
-    settings: Any  # _core.LoopSettings
-    plan: Any = None  # _core.FootstepPlanData when the gait gives footsteps ([[gait.steps]], gait.steps_file)
-    walk: Any = None  # _core.ContinuousWalk when the gait gives gait.walk_velocity
+    robot: _core.RobotParameters
+    gait: _core.GaitParameters
+    pushes: List[_core.PushParameters]  # empty: no push
+    settings: _core.LoopSettings
+    plan: Optional[_core.FootstepPlanData] = None  # when the gait gives footsteps (or gait.double_support)
+    walk: Optional[_core.ContinuousWalk] = None  # when the gait gives gait.walk_velocity
 
 
 @dataclass(frozen=True)
@@ -92,6 +93,12 @@ class Scenario:
     profile: Optional[ForceProfile] = None
     raw: Optional[Dict[str, Any]] = field(default=None, compare=False, repr=False)
     faults: Optional[Dict[str, Any]] = None
+    fullbody: Optional[Dict[str, Any]] = None  # [fullbody] when it names a body other than the default
+
+    @property
+    def fullbody_robot(self) -> str:
+        """``[fullbody] robot``: the body of the full-body commands ("gazelle-like", "g1", "talos")."""
+        return self.fullbody["robot"] if self.fullbody is not None else FULLBODY.fields["robot"].default
 
     def to_dict(self) -> Dict[str, Any]:
         """The scenario as resolved: plain TOML/JSON data; ``load_scenario(s.to_dict()) == s``."""
@@ -105,6 +112,8 @@ class Scenario:
         }
         if self.faults is not None:
             out["faults"] = FAULTS.to_plain(self.faults)
+        if self.fullbody is not None:
+            out["fullbody"] = FULLBODY.to_plain(self.fullbody)
         return out
 
     def replace(self, overrides: Mapping[str, Any]) -> "Scenario":
@@ -168,6 +177,9 @@ class Scenario:
         for k, v in self.simulation.items():
             setattr(s, k, v)
         plan = footsteps.plan_data(self.gait, self.robot["pelvis_width"]) if self.gait.get("steps") else None
+        if plan is None and self.gait.get("double_support", 0.0) > 0.0:  # the straight walk, as a plan
+            plan = _core.straight_walk(g, self.robot["pelvis_width"])
+            plan.double_support = self.gait["double_support"]
         walk = None
         if self.gait.get("walk_velocity") is not None:
             walk = _core.ContinuousWalk()
@@ -192,7 +204,7 @@ class Scenario:
             setattr(f, k, v)
         return f
 
-    def build_controller(self, core: Optional[CoreParameters] = None):
+    def build_controller(self, core: Optional[CoreParameters] = None) -> _core.Controller:
         """The compiled controller of ``[controller]`` (via the registry in dcmpc.controllers)."""
         core = core or self.core_parameters()
         return controllers.build(self.controller, controllers.BuildContext(core.robot, core.gait, core.settings))
@@ -308,6 +320,9 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
     controller = controllers.parse_table(raw.get("controller"), DEFAULT_CONTROLLER)
     simulation = _parse_simulation(raw.get("simulation"))
     faults = _parse_faults(raw.get("faults"), controller["type"])
+    fullbody = FULLBODY.parse(raw.get("fullbody"))
+    if fullbody == FULLBODY.parse(None):
+        fullbody = None  # the default body: as a scenario without the table
     tables = {"robot": robot, "gait": gait, "push": push, "controller": controller, "simulation": simulation}
     entry = controllers.get(controller["type"])
     if entry.check:
@@ -317,7 +332,7 @@ def _validate(raw: Any, base_dir: str, path: Optional[str]) -> Scenario:
         given["gait"]["steps_file"] = gait["steps_file"]  # absolute, as for push.profile
     if profile is not None and isinstance(given.get("push"), dict):
         given["push"]["profile"] = profile.path  # absolute: replace() must not depend on base_dir
-    return Scenario(robot, gait, push, controller, simulation, path, profile, given, faults)
+    return Scenario(robot, gait, push, controller, simulation, path, profile, given, faults, fullbody)
 
 
 def _parse_gait(raw: Any, robot: dict, base_dir: str) -> dict:
@@ -334,6 +349,12 @@ def _parse_gait(raw: Any, robot: dict, base_dir: str) -> dict:
             raise ScenarioError("gait.walk_velocity", msg.split(": ", 1)[1] if ": " in msg else msg)
     if "steps" in gait and "steps_file" in gait:
         raise ScenarioError("gait.steps_file", "cannot be combined with [[gait.steps]]; remove one of them")
+    ds = gait["double_support"]
+    if 0.0 < ds < MIN_DOUBLE_SUPPORT:
+        raise ScenarioError("gait.double_support", f"must be 0 (none) or in [{MIN_DOUBLE_SUPPORT}, 5] s, got {ds}")
+    if ds > 0.0 and "walk_velocity" in gait:
+        raise ScenarioError("gait.double_support", "continuous walking (gait.walk_velocity) has no intermediate "
+                            "double support; set it to 0 or give a footstep plan")
     if "steps_file" in gait:
         path = os.path.abspath(os.path.join(base_dir, os.path.expanduser(gait["steps_file"])))
         gait["steps"] = footsteps.read_steps_csv(path, gait["step_duration"])

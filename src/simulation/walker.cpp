@@ -80,9 +80,10 @@ void Walker::update_max_ticks() {
 std::string Walker::replace_steps(int first_step, const Footstep* steps, int count) {
   if (stats_.finished || phase_ >= plan_.phase_count() - 1)
     return "plan: the walk is in its final double support (or finished); steps can no longer be changed";
-  if (first_step < phase_)
-    return "plan: step " + std::to_string(first_step) + " has begun; the first replaced step must be >= " +
-           std::to_string(phase_);
+  if (first_step >= 0 && first_step <= plan_.step_count() && plan_.first_phase_of_step(first_step) <= phase_)
+    return "plan: step " + std::to_string(first_step) + " has begun (its first phase is " +
+           std::to_string(plan_.first_phase_of_step(first_step)) + ", the walk is in phase " + std::to_string(phase_) +
+           "); replace only steps not begun yet";
   const std::string err = plan_.replace_steps(first_step, steps, count);
   if (err.empty()) update_max_ticks();
   return err;
@@ -122,6 +123,20 @@ void Walker::reset() {
   in_.phase_count = plan_.phase_count();
   in_.horizon = controller_.horizon_length() > 0 ? &horizon_ : nullptr;
   controller_.reset();
+}
+
+void Walker::step_change_interval(double yaw, Vec2& lo, Vec2& hi) const {
+  lo = Vec2::Constant(-input_range::kMaxStepChange);
+  hi = Vec2::Constant(input_range::kMaxStepChange);
+  const double d = robot_.min_foot_distance;
+  const Support support = plan_.support(phase_);
+  if (d <= 0.0 || support == Support::kDouble || phase_ + 1 >= plan_.phase_count()) return;
+  // the stance foothold and the nominal next one in the stance foot's axes (robot.hpp)
+  const Vec2 rel = to_yawed_axes(plan_.foothold(phase_ + 1) - plan_.foothold(phase_), yaw);
+  if (support == Support::kLeft)  // the right foot lands on the stance foot's -y side
+    hi.y() = std::clamp(-d - rel.y(), 0.0, input_range::kMaxStepChange);
+  else
+    lo.y() = std::clamp(d - rel.y(), -input_range::kMaxStepChange, 0.0);
 }
 
 void Walker::support_region(double yaw, Vec2& lo, Vec2& hi) const {
@@ -219,7 +234,9 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   fill_zmp_window(plan_, phase_, time_in_phase_, tick, tick, origin, zmp_window_);
   preview_step(gains_tick_, zmp_window_, reference_);
   const Vec2 xi_err = xi - xi_ref;
-  const bool adjustable = phase_ >= 1 && phase_ < last_phase;
+  const bool adjustable = plan_.support(phase_) != Support::kDouble && phase_ < last_phase;
+  // the next foothold: where this step lands (past an intermediate double support, the next support)
+  const int next_phase = phase_ + 1 < last_phase && plan_.support(phase_ + 1) == Support::kDouble ? phase_ + 2 : phase_ + 1;
   if (phase_ == last_phase) {  // at rest: settled, and capturable (the ZMP can be put on the DCM)
     Vec2 lo, hi;
     support_region(yaw, lo, hi);
@@ -246,25 +263,23 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
     in.dcm = xi;
     in.dcm_ref = xi_ref;
     in.support_foot = plan_.foothold(phase_);
-    in.next_foothold = plan_.foothold(phase_ + 1);
+    in.next_foothold = plan_.foothold(next_phase);
     support_region(yaw, in.zmp_offset_min, in.zmp_offset_max);
     in.torso_angle = torso_angle;
     in.torso_velocity = torso_velocity;
-    // hip command interval this tick: the torso clamp minus the return PD the loop adds
+    // the robot's torso interval this tick (the controller subtracts the return PD itself)
     for (int a = 0; a < 2; ++a) {
       const AccelInterval iv = torso_accel_interval(in.torso_angle[a], in.torso_velocity[a], robot_.torso.angle_min[a],
                                                     robot_.torso.angle_max[a], robot_.torso.velocity_max[a],
                                                     robot_.torso.accel_max[a], tick);
-      const double pd = settings_.torso_return_pd
-                            ? -robot_.torso.return_kp * in.torso_angle[a] - robot_.torso.return_kd * in.torso_velocity[a]
-                            : 0.0;
-      in.hip_accel_min[a] = iv.lo - pd;
-      in.hip_accel_max[a] = iv.hi - pd;
+      in.torso_accel_min[a] = iv.lo;
+      in.torso_accel_max[a] = iv.hi;
     }
     in.previous_step_position_change = previous_step_change_;
     in.previous_step_time_change = previous_step_time_change_;
     // the landing heading of the swing foot (world; input_in_yawed_axes makes it relative to yaw)
     in.swing_yaw = plan_.support(phase_) == Support::kDouble ? yaw : plan_.swing_target_yaw(phase_);
+    step_change_interval(yaw, in.step_position_change_min, in.step_position_change_max);
     const auto t0 = std::chrono::steady_clock::now();
     if (yaw == 0.0) {
       controller_.compute(in, last_output_);
@@ -284,6 +299,14 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
       c.status = Status::kInvalidInput;
     }
     if (!adjustable) c.step_position_change.setZero();
+    // the loop's interval for any controller (the minimum lateral foot distance), in its axes
+    if (adjustable && robot_.min_foot_distance > 0.0) {
+      const Vec2& lo = in.step_position_change_min;
+      const Vec2& hi = in.step_position_change_max;
+      const Vec2 local = yaw == 0.0 ? c.step_position_change : to_yawed_axes(c.step_position_change, yaw);
+      const Vec2 kept = local.cwiseMax(lo).cwiseMin(hi);
+      if (kept != local) c.step_position_change = yaw == 0.0 ? kept : from_yawed_axes(kept, yaw);
+    }
     command_ = c;
     const int st = static_cast<int>(c.status);
     if (st >= 0 && st < kStatusCount) ++stats_.status_counts[st];
@@ -351,7 +374,7 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   out.cmp = cmp;
   out.hip_accel_cmd = hip_cmd;
   out.hip_accel = hip_applied;
-  out.next_foothold = plan_.foothold(phase_ + 1) + applied_step_change_;
+  out.next_foothold = plan_.foothold(next_phase) + applied_step_change_;
   out.swing_target = swing_target_;
   out.left_foot = left_foot_;
   out.right_foot = right_foot_;

@@ -19,7 +19,8 @@ using dcmpc::Vec2;
 
 const double kPelvis = dcmpc::RobotParameters{}.pelvis_width;  // 0.22
 
-// Reference notes section 3, defaults: p(1..11).
+// The default plan's footholds p(1..11), as the released MATLAB code's pattern generator
+// (github.com/DrcdKAIST/Gazelle_NMPC_controller, main.m / zmpTotal.m) places them with PARA.m's defaults.
 const std::vector<Vec2> kDefaultFootholds = {
     {0.0, 0.0},     {0.0, -0.11},  {0.075, 0.11}, {0.225, -0.11}, {0.375, 0.11}, {0.525, -0.11},
     {0.675, 0.11},  {0.825, -0.11}, {0.975, 0.11}, {1.05, -0.11},  {1.05, 0.0},
@@ -74,8 +75,9 @@ TEST(FootstepPlan, PhaseCountAndStepIndex) {
     // advanced by L/2 + (n - 2) L + L/2 = (n - 1) L.
     expect_vec_near(plan.foothold(n + 2), Vec2((n - 1) * g.step_length, 0.0), 1e-12, "last");
   }
-  EXPECT_EQ(FootstepPlan::phase_of_step(0), 1);
-  EXPECT_EQ(FootstepPlan::phase_of_step(2), 3);  // "the 2nd step" of the paper, starts at 2.1 s
+  const FootstepPlan plan(GaitParameters{}, kPelvis);
+  EXPECT_EQ(plan.phase_of_step(0), 1);
+  EXPECT_EQ(plan.phase_of_step(2), 3);  // "the 2nd step" of the paper, starts at 2.1 s
 }
 
 TEST(FootstepPlan, NominalTimes) {

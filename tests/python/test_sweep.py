@@ -11,7 +11,7 @@ import time
 import pytest
 
 from dcmpc.errors import ScenarioError
-from dcmpc.sweep import Point, ResultStore, folder_lock, point_id, repair, run_sweep, store
+from dcmpc.sweep import Point, ResultStore, engine, folder_lock, point_id, repair, run_sweep, store
 
 from conftest import run_cli
 
@@ -202,7 +202,7 @@ def test_a_damaged_line_refuses_resume_and_repair_keeps_the_valid_records(tmp_pa
         assert path.read_bytes() == before
     report = repair(str(path))
     assert report.kept == 2 and [n for n, _ in report.dropped] == [3 if where == "last" else 2]
-    assert "kept 2 valid records, dropped 1 lines" in report.describe()
+    assert "kept 2 valid records, dropped 1 line (" in report.describe()
     assert (tmp_path / "s.jsonl.dropped").read_bytes() == bad  # nothing is lost
     assert [json.loads(x)["id"] for x in path.read_text().splitlines()] == [rec(1)["id"], rec(2)["id"]]
     res = run_sweep(ankle_points()[:1], str(path), workers=0, resume=True)  # it resumes
@@ -227,7 +227,7 @@ def test_repair_and_resume_at_the_cli(tmp_path):
     proc = run_cli("soak", "--runs", "3", "--workers", "0", "--out", out, "--resume", "--quiet")
     assert proc.returncode == 2 and "line 3 is JSON without" in proc.stderr and "--repair" in proc.stderr
     proc = run_cli("soak", "--out", out, "--repair")
-    assert proc.returncode == 0 and "kept 2 valid records, dropped 1 lines" in proc.stdout, proc.stdout
+    assert proc.returncode == 0 and "kept 2 valid records, dropped 1 line (" in proc.stdout, proc.stdout
     proc = run_cli("soak", "--runs", "3", "--workers", "0", "--out", out, "--resume", "--quiet")
     assert proc.returncode in (0, 1) and json.loads(proc.stdout)["runs"] == 3, proc.stderr
     assert len((out / "soak.jsonl").read_text().splitlines()) == 3
@@ -359,6 +359,53 @@ def test_a_scheduler_that_never_answers_fails_within_the_bound_and_leaves_nothin
     finally:
         server.kill()
         server.wait()
+
+
+GARBAGE_SERVER = """
+import socket, sys, threading, time
+s = socket.socket(); s.bind(("127.0.0.1", 0)); s.listen(8)
+print(s.getsockname()[1], flush=True)
+def serve(c):
+    c.sendall(b"HTTP/1.1 400 Bad Request\\r\\nContent-Length: 0\\r\\n\\r\\n"); time.sleep(60)
+while True:
+    c, _ = s.accept(); threading.Thread(target=serve, args=(c,), daemon=True).start()
+"""
+
+
+def test_a_listener_that_answers_another_protocol_is_named_as_not_a_scheduler(tmp_path):
+    # it sends an HTTP reply at once; Dask reads its first 8 bytes as a frame length (EiB)
+    server = subprocess.Popen([sys.executable, "-c", GARBAGE_SERVER], stdout=subprocess.PIPE, text=True)
+    try:
+        port = int(server.stdout.readline())
+        out = tmp_path / "o"
+        proc = run_cli("soak", "--runs", "2", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", out, "--quiet",
+                       timeout=60)
+        assert proc.returncode == 2, proc.stderr
+        assert f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}: it answered, but not as a Dask " \
+               "scheduler" in proc.stderr, proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1 and "internal error" not in proc.stderr
+        assert not out.exists()
+    finally:
+        server.kill()
+        server.wait()
+
+
+@pytest.mark.parametrize("command", ["soak", "reproduce"])
+@pytest.mark.parametrize("argv, expected", [
+    (["--workers", "1", "--scheduler", "tcp://127.0.0.1:1"], "workers: give workers or a scheduler, not both"),
+    (["--resume", "--repair"], "--repair: cannot be combined with --resume"),
+    (["--repair"], "repair: no results file to repair: "),
+])
+def test_conflicting_sweep_flags_and_a_repair_without_a_folder_are_exit_2(tmp_path, command, argv, expected):
+    out = tmp_path / "o"
+    proc = run_cli(command, *argv, "--out", out, "--quiet", timeout=60)
+    assert proc.returncode == 2 and expected in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_the_engine_refuses_workers_and_a_scheduler_together():
+    with pytest.raises(ScenarioError, match="give workers or a scheduler, not both"):
+        engine.Backend(workers=2, scheduler="tcp://127.0.0.1:1")
 
 
 @pytest.mark.parametrize("address, expected", [

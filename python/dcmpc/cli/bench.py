@@ -4,16 +4,21 @@ from __future__ import annotations
 import argparse
 import json
 
-from .arguments import EXIT_OK, UsageError, alias, write_json_out
+from ..outdir import check_out_file
+from .arguments import EXIT_OK, UsageError, alias, check_int, number, write_json_out
 
 NAME = "bench"
 ORDER = 40
 HELP = "NMPC solve time (median/p90/p99/max), iterations and heap allocations per solve, per horizon"
 
+#: flag -> (key in error messages, allowed integer range)
+LIMITS = {"horizon": ("bench.horizon", 1, 64), "repeats": ("bench.repeats", 1, 1000),
+          "every": ("bench.every", 1, 100000)}
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--horizon", nargs="+", type=int, default=[10, 15, 20], metavar="H",
-                   help="horizons to measure (default: 10 15 20)")
+    p.add_argument("--horizon", nargs="+", type=number, default=[10, 15, 20], metavar="H",
+                   help="horizons to measure, each in [1, 64] stages (default: 10 15 20)")
     p.add_argument("--variant", default="consistent", choices=["consistent", "reference"],
                    help="nmpc variant (default: %(default)s)")
     p.add_argument("--qp-backend", default="riccati", choices=["riccati", "active-set", "proxqp"],
@@ -22,11 +27,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preset", metavar="P", help="nmpc preset (default: flat-foot; see dcmpc presets)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="controller_keys",
                    help="a further [controller] key (TOML value), e.g. --set terminal_capture=true; repeatable")
-    p.add_argument("--repeats", type=int, default=5, metavar="N", help="replays / walks per horizon (default: %(default)s)")
-    p.add_argument("--every", type=int, default=20, metavar="K", help="record every K-th call (default: %(default)s)")
+    p.add_argument("--repeats", type=number, default=5, metavar="N",
+                   help="replays / walks per horizon, in [1, 1000] (default: %(default)s)")
+    p.add_argument("--every", type=number, default=20, metavar="K",
+                   help="record every K-th call, in [1, 100000] (default: %(default)s)")
     p.add_argument("--no-walk", action="store_true", help="skip the closed-loop walk timing (replay only)")
+    p.add_argument("--predictive-prepare", action="store_true",
+                   help="time the NMPC with controller.predictive_prepare on (prepare() solves at the predicted DCM "
+                        "error; the recorded problems are the default controller's)")
     p.add_argument("--json", action="store_true", help="print JSON (a list, or one object for one horizon)")
     p.add_argument("--out", metavar="FILE.json", help="also write the results as JSON to this file")
+    p.set_defaults(overrides={dest: (key, "--" + dest) for dest, (key, _, _) in LIMITS.items()})
 
 
 def _controller_keys(items) -> dict:
@@ -50,19 +61,24 @@ def _controller_keys(items) -> dict:
 def run(args: argparse.Namespace) -> int:
     from ..experiments import bench
 
-    if any(not 1 <= h <= 64 for h in args.horizon) or args.repeats < 1 or args.every < 1:
-        raise UsageError("dcmpc bench: error: --horizon must be in [1, 64], --repeats and --every >= 1")
-    extra = _controller_keys(args.controller_keys)
+    for dest, (key, lo, hi) in LIMITS.items():  # ScenarioError naming the key and its range (exit 2)
+        values = getattr(args, dest)
+        for i, value in enumerate(values if isinstance(values, list) else [values]):
+            check_int(f"{key}[{i}]" if isinstance(values, list) else key, value, lo, hi)
+    if args.out is not None:  # before the measurement: a bad --out fails at once
+        check_out_file(args.out)
     argv = ["--horizon", *map(str, args.horizon), "--variant", args.variant, "--qp-backend", args.qp_backend,
             "--repeats", str(args.repeats), "--every", str(args.every)] + ["--no-walk"] * args.no_walk \
         + ["--json"] * args.json + (["--out", args.out] if args.out is not None else []) \
+        + ["--predictive-prepare"] * args.predictive_prepare \
         + (["--preset", args.preset] if args.preset is not None else []) \
         + [a for kv in args.controller_keys for a in ("--set", kv)]
     code = bench.reexec_with_counter(argv)  # once, with the LD_PRELOAD allocation counter (Linux)
     if code is not None:
         return code
     rows = bench.bench(args.horizon, args.variant, args.qp_backend, args.repeats, args.every, walk=not args.no_walk,
-                       preset=args.preset, extra=extra)
+                       preset=args.preset, predictive_prepare=args.predictive_prepare,
+                       extra=_controller_keys(args.controller_keys))
     write_json_out(args.out, {"results": rows}, "dcmpc bench")
     if args.json:
         print(json.dumps(rows[0] if len(rows) == 1 else rows, indent=2))

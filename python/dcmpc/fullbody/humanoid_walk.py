@@ -22,11 +22,11 @@ from typing import Any, Dict, Mapping, Optional
 
 import numpy as np
 
-from .. import _core, verdict
+from .. import _core
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
-from .simulate import COPY_CHANNELS, lipfm_channels
+from .walk_log import COPY_CHANNELS, lipfm_channels, walk_summary
 from .torque_qp import QpTargets, TorqueQp, TorqueQpSettings
 
 SETTLE_TIME = 0.5  # [s] standing (QP, COM to the plan's start) before the walk (not logged)
@@ -48,6 +48,11 @@ class WalkGains:
     kd_posture: float = 20.0   # [1/s]
     fall_height: float = 0.6   # [-] fall when the root link is below this share of its standing height
     fall_tilt: float = 1.0     # [rad] ... or its z axis tilts more than this from the vertical
+    # late touchdown: a foot the walker puts in stance is a stance contact of the QP only once its
+    # force sensor carries this share of m g; until then it keeps moving down (0: switch with the
+    # walker's phase)
+    touchdown_force: float = 0.1   # [-] share of m g
+    touchdown_speed: float = 0.3   # [m/s] descent of a foot that has not touched down yet
 
 
 def _rot_x(a):
@@ -83,6 +88,24 @@ def foot_forces(h, out: np.ndarray) -> np.ndarray:
 
 def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[str, Any]] = None,
                   gains: Optional[WalkGains] = None, qp_settings: Optional[TorqueQpSettings] = None) -> Result:
+    """One walk of humanoid ``robot`` under the whole-body torque QP (see the module docstring).
+
+    The walk runs with every BLAS and OpenMP pool of the process on one thread (threadpoolctl;
+    numpy's and scipy's OpenBLAS, libgomp): with several threads their reductions are not bitwise
+    reproducible, and a walk near the edge of a fall then recovers or falls from run to run
+    (measured: the same 90 N push on G1 did both)."""
+    import mujoco  # noqa: F401 (loaded before the limit, so that their thread pools are limited too)
+    import pinocchio  # noqa: F401
+    import proxsuite  # noqa: F401
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        return _walk_humanoid(robot, scenario, overrides, gains, qp_settings)
+
+
+def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]], gains: Optional[WalkGains],
+                   qp_settings: Optional[TorqueQpSettings]) -> Result:
     import mujoco
     import pinocchio as pin
 
@@ -155,6 +178,9 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
     log = np.full((walker.max_ticks, len(channels)), np.nan)
     theta, rate = np.zeros(2), np.zeros(2)
     forces = np.zeros((2, 3))
+    foot_forces(h, forces)
+    landed = [True, True]  # both feet stand after the settling
+    mg = h.mass * 9.81
     foot_prev = [None, None]
     foot_vel = [np.zeros(3), np.zeros(3)]
     touchdown_err = []
@@ -176,9 +202,17 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
         if not walker.tick(dcm, theta, rate, out):
             break
         t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_phase"]]
-        push = dist.force(t, phase, tis)
+        push = dist.force(t, walker.push_phase(phase), tis)  # the step numbering of pushes
         support = int(out[ix["support"]])
-        stance = (support != 2, support != 1)
+        walker_stance = (support != 2, support != 1)
+        # late touchdown (foot force sensors, last tick): a foot the walker lands stays a swing foot
+        # of the QP, moving down, until it carries load
+        for side in (0, 1):
+            if not walker_stance[side]:
+                landed[side] = False
+            elif not landed[side] and (gk.touchdown_force <= 0.0 or forces[side, 0] >= gk.touchdown_force * mg):
+                landed[side] = True
+        stance = (walker_stance[0] and landed[0], walker_stance[1] and landed[1])
         hip = np.array((out[ix["hip_accel_roll"]], out[ix["hip_accel_pitch"]]))
         rate += hip * tick
         theta += rate * tick
@@ -198,6 +232,11 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
             vel = (p - foot_prev[side]) / tick
             accff = (vel - foot_vel[side]) / tick
             foot_vel[side], foot_prev[side] = vel, p.copy()
+            if walker_stance[side] and not stance[side]:  # late: down at touchdown_speed, at the landing point
+                fid = h.foot_frames[side]
+                cur = pd.oMf[fid].translation
+                p = np.array((p[0], p[1], cur[2] - gk.touchdown_speed * tick))
+                vel, accff = np.array((0.0, 0.0, -gk.touchdown_speed)), np.zeros(3)
             if not stance[side]:
                 fid = h.foot_frames[side]
                 vf = pin.getFrameVelocity(pm, pd, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
@@ -221,7 +260,8 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
         r = log[rows]
         for n in COPY_CHANNELS:
             r[ch[n]] = out[ix[n]]
-        r[ch["step"]] = phase - 1
+        step = walker.push_phase(phase)  # the step numbering (an intermediate double support: the next step's)
+        r[ch["step"]] = (step if step >= 0 else walker.push_phase(phase + 1)) - 1
         r[ch["push_force_x"]], r[ch["push_force_y"]] = push[0], push[1]
         r[ch["com_x"]], r[ch["com_y"]], r[ch["com_z"]] = c
         r[ch["com_velocity_x"]], r[ch["com_velocity_y"]] = cd[0], cd[1]
@@ -264,30 +304,17 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
             fell, fall_time, fall_reason = True, float(t + tick), reason
             break
     wall = time.perf_counter() - start
-    stats = walker.stats()
-    finished = bool(stats["finished"]) and not fell
-    impulse, planned = dist.applied_impulse(), dist.planned_impulse()
     sim_time = rows * tick
-    summary = {
-        "finished": finished, "fell": fell, "push_complete": bool(dist.complete()),
-        "came_to_rest": bool(stats["came_to_rest"]) and not fell, "standing_time_s": stats["standing_time_s"],
-        "final_dcm_error_m": stats["final_dcm_error_m"], "planned_impulse_Ns": [float(planned[0]), float(planned[1])],
-        "fall_time_s": fall_time, "fall_reason": fall_reason,
-        "end_time_s": float(log[rows - 1, 0]) if rows else 0.0, "max_dcm_error_m": max_err, "ticks": rows,
-        "controller_calls": stats["controller_calls"], "zmp_outside_support_ticks": zmp_out,
-        "cmp_outside_support_ticks": cmp_out, "first_cmp_outside_support_time_s": first_cmp_out,
-        "status_counts": stats["status_counts"], "applied_impulse_Ns": [float(impulse[0]), float(impulse[1])],
-        "push_start_time_s": dist.first_start_time(), "max_solve_time_us": stats["max_solve_time_us"],
-        "phase_start_times_s": stats["phase_start_times_s"], "plant": "mujoco whole body (torque QP)",
-        "model": robot, "qp_failures": qp_fail,
-        "touchdowns": len(touchdown_err),
-        "foothold_error_rms_m": float(np.sqrt(np.mean(np.square(touchdown_err)))) if touchdown_err else None,
-        "foothold_error_max_m": float(np.max(touchdown_err)) if touchdown_err else None,
-        "zmp_error_single_support_rms_m": float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
-        "real_time_factor": sim_time / wall if wall > 0 else None,
-        "qp_to_mj_step_cost": qp_time / mj_time if mj_time > 0 else None,
-        "loop_to_mj_step_cost": wall / mj_time if mj_time > 0 else None,
-    }
-    summary["recovered"] = verdict.recovered(summary)
+    summary = walk_summary(
+        walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason, max_dcm_error=max_err,
+        zmp_outside_ticks=zmp_out, cmp_outside_ticks=cmp_out, first_cmp_outside_time=first_cmp_out,
+        plant="mujoco whole body (torque QP)", model=robot, qp_failures=qp_fail,
+        touchdowns=len(touchdown_err),
+        foothold_error_rms_m=float(np.sqrt(np.mean(np.square(touchdown_err)))) if touchdown_err else None,
+        foothold_error_max_m=float(np.max(touchdown_err)) if touchdown_err else None,
+        zmp_error_single_support_rms_m=float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
+        real_time_factor=sim_time / wall if wall > 0 else None,
+        qp_to_mj_step_cost=qp_time / mj_time if mj_time > 0 else None,
+        loop_to_mj_step_cost=wall / mj_time if mj_time > 0 else None)
     return Result(sc, controller.name, log[:rows].copy(), channels, walker.footholds(), walker.nominal_footholds(),
                   walker.nominal_phase_start_times(), summary, wall)

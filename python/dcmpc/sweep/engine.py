@@ -99,8 +99,13 @@ def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S):
     thread.join(timeout_s + 1.0)
     if "client" in box:
         return box["client"]
-    why = (f"{type(box['error']).__name__}: {box['error']}" if "error" in box else
-           f"no answer within {timeout_s:g} s (is it a Dask scheduler?)")
+    error = box.get("error")
+    if error is None:
+        why = f"no answer within {timeout_s:g} s (is it a Dask scheduler?)"
+    elif isinstance(error, OSError):  # refused, unreachable, timed out, closed by the peer
+        why = f"{type(error).__name__}: {error}"
+    else:  # the listener sent bytes that Dask could not decode (e.g. an HTTP server's reply)
+        why = f"it answered, but not as a Dask scheduler ({type(error).__name__}: {error})"
     raise ScenarioError("scheduler", f"cannot reach the Dask scheduler at {address}: {shorten(why, 200)}")
 
 
@@ -113,6 +118,9 @@ class Backend:
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                     or not 0 <= workers <= 256):
             raise ScenarioError("workers", f"must be an integer in [0, 256] (0: in-process), got {show(workers)}")
+        if workers is not None and scheduler is not None:  # the scheduler's own workers run the points
+            raise ScenarioError("workers", f"give workers or a scheduler, not both (got workers {workers} and "
+                                f"scheduler {show(scheduler)})")
         self.workers = workers if workers is not None else _default_workers()
         self.scheduler = scheduler
         self._cluster = None

@@ -31,6 +31,9 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     d_[static_cast<size_t>(i)] = Vec2(p_.cmp_per_hip_accel[1] * pd[1], p_.cmp_per_hip_accel[0] * pd[0]);
     torso = torso_free_ * torso;
   }
+  // the hip command interval of this tick: the robot's torso interval minus the return PD
+  Vec2 hip_in_lo, hip_in_hi;
+  hip_command_interval(in, p_.return_kp, p_.return_kd, hip_in_lo, hip_in_hi);
   for (int i = 0; i < H_; ++i) {
     const bool have = ref && i < ref->length;
     const int phase = have ? ref->phase[static_cast<size_t>(i)] : in.phase;
@@ -58,17 +61,26 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     if (consistent && current) control_zmp_range(in, L.zmp_offset_max, p_.disable_ankle, zlo, zhi);
     lb_.segment<2>(o + kZmpX) = zlo;
     ub_.segment<2>(o + kZmpX) = zhi;
-    // eqs. (9), (11), (12): step range and foot speed around delta_u_prev, in the landing foot's axes
-    // for the stages of the current phase (consistent variant): delta u = R(swing_yaw) delta u'
+    // eqs. (9), (11), (12): step range and foot speed around delta_u_prev; the current step's
+    // range also within the loop's interval (ControllerInput::step_position_change_min/max: the
+    // minimum lateral foot distance), which always contains 0; in the landing foot's axes for the stages of the current phase
+    // (consistent variant): delta u = R(swing_yaw) delta u', the loop's interval applied to delta u' (an
+    // approximation on turns: it is given in the stance axes, docs/formulation.md §9)
     const double phi = (consistent && current && !p_.step_box_in_stance_axes) ? in.swing_yaw : 0.0;
     step_axes_[static_cast<size_t>(i)] = phi == 0.0 ? Vec2(1.0, 0.0) : Vec2(std::cos(phi), std::sin(phi));
     Vec2 ulo = -L.step_position_change_max, uhi = L.step_position_change_max;
     bool adjustable = !p_.disable_step_position;
-    if (consistent) adjustable = adjustable && (current ? in.step_adjustable : (phase >= 1 && phase < last_phase));
+    // (a later stage: a single-support phase; the final and intermediate double supports land no foot)
+    const bool later_double = have && ref->double_support[static_cast<size_t>(i)];
+    if (consistent)
+      adjustable = adjustable && (current ? in.step_adjustable : (phase >= 1 && phase < last_phase && !later_double));
     if (!adjustable) {
       ulo.setZero();
       uhi.setZero();
     } else if (!consistent || current) {
+      ulo = ulo.cwiseMax(in.step_position_change_min);
+      uhi = uhi.cwiseMin(in.step_position_change_max);
+      const Vec2 range_lo = ulo, range_hi = uhi;
       // consistent: stage 0 one control period, stage i >= 1 i Delta (paper);
       // reference (released code): stage i gets (i+1) Delta, and stage 0 also one control period.
       const double horizon_time = consistent ? (i == 0 ? rate0 : i * p_.stage_time)
@@ -78,7 +90,7 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
       ulo = ulo.cwiseMax(prev - reach);
       uhi = uhi.cwiseMin(prev + reach);
       for (int a = 0; a < 2; ++a)
-        if (ulo[a] > uhi[a]) ulo[a] = uhi[a] = std::clamp(prev[a], -L.step_position_change_max[a], L.step_position_change_max[a]);
+        if (ulo[a] > uhi[a]) ulo[a] = uhi[a] = std::clamp(prev[a], range_lo[a], range_hi[a]);
     }
     lb_.segment<2>(o + kStepX) = ulo;
     ub_.segment<2>(o + kStepX) = uhi;
@@ -95,15 +107,16 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     }
     lb_[o + kTime] = tlo;
     ub_[o + kTime] = thi;
-    // eq. (9): hip acceleration; consistent stage 0 also within the torso's current interval
+    // eq. (9): hip acceleration; consistent stage 0 also within this tick's hip command interval
+    // (the torso's interval minus the return PD, hip_command_interval())
     Vec2 hlo = p_.disable_hip ? Vec2::Zero() : Vec2(-L.hip_accel_max);
     Vec2 hhi = p_.disable_hip ? Vec2::Zero() : Vec2(L.hip_accel_max);
     if (consistent && i == 0) {
-      hlo = hlo.cwiseMax(in.hip_accel_min);
-      hhi = hhi.cwiseMin(in.hip_accel_max);
+      hlo = hlo.cwiseMax(hip_in_lo);
+      hhi = hhi.cwiseMin(hip_in_hi);
       for (int a = 0; a < 2; ++a)  // empty intersection: the executable value nearest to the range
         if (hlo[a] > hhi[a])
-          hlo[a] = hhi[a] = std::clamp(0.5 * (in.hip_accel_min[a] + in.hip_accel_max[a]),
+          hlo[a] = hhi[a] = std::clamp(0.5 * (hip_in_lo[a] + hip_in_hi[a]),
                                        p_.disable_hip ? 0.0 : -L.hip_accel_max[a], p_.disable_hip ? 0.0 : L.hip_accel_max[a]);
     }
     lb_.segment<2>(o + kHipRoll) = hlo;

@@ -17,6 +17,26 @@
 // On a QP failure: the previous plan's stage-0 command projected onto the current bounds, or,
 // without a previous plan, ankle-only feedback (dead-beat control ZMP, saturated), with
 // Status::kQpFailure.
+//
+// Predictive preparation (NmpcParameters::predictive_prepare, off by default): when the call
+// continues the previous plan (same phase), prepare() also runs the SQP (up to
+// max_sqp_iterations) at that plan's predicted DCM error for this call's time (linear between
+// its states xi_i, which are Delta apart; never the error prepare() is given), then prepares the
+// first sub-QP at the resulting plan; feedback() runs its SQP from there, and when the prediction
+// was good it needs fewer SQP iterations (its first step is only the prediction's error). The
+// commands differ from the default mode (another SQP start point, the same tolerance);
+// ControllerOutput's sqp/qp_iterations count both phases.
+//
+// Wall-clock budget (NmpcParameters::time_budget [s], 0 = off): a compute() call's budget starts
+// when it is entered (prepare() included), a feedback() call's when feedback() is entered
+// (prepare() is not counted). The clock (steady_clock, or set_clock()) is read once at the
+// start, once per SQP iteration before another one would start, and (riccati, active-set
+// backends) once per active-set iteration of a QP after its first; ProxQP's QP is not
+// interrupted. When the budget is spent before the SQP converged, the SQP stops and the last
+// iterate -- feasible: each active-set iterate keeps the sub-QP's bounds, and the dynamics are
+// eliminated -- is output as usual (stage 0 projected onto its bounds) with
+// Status::kTimeBudgetExceeded. At least one active-set iteration of the first sub-QP always
+// runs, so the shortest call is prepare() + one Riccati pass (or one dense factorisation).
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
 #include "dcmpc/controllers/solver_fault.hpp"
@@ -67,19 +87,30 @@ class NmpcController final : public Controller, public SolverFaultTarget {
   InputCheck validate_input(const ControllerInput& in) const noexcept override;
   /// Relative tolerance of the horizon's stage_time against NmpcParameters::stage_time [-].
   static constexpr double kStageTimeTolerance = 1e-9;
+  /// hip_command_interval() with NmpcParameters::return_kp/kd (stage 0's hip bounds, consistent
+  /// variant, are this interval intersected with +-limits.hip_accel_max).
+  void hip_interval(const ControllerInput& in, Vec2& lo, Vec2& hi) const noexcept override;
   void set_solver_fault(SolverFault fault) noexcept override;
+  /// Time source of the budget: returns seconds on a monotonic time base; must not allocate or
+  /// throw. Default (and with clock = nullptr): std::chrono::steady_clock. For tests (a fake
+  /// clock) and for integrators with their own clock (e.g. simulated time).
+  using Clock = double (*)(void* context) noexcept;
+  void set_clock(Clock clock, void* context = nullptr) noexcept;
 
   /// The last iterate, all stages in the formulation's full layout (formulation.hpp).
   const Eigen::VectorXd& solution() const;
   /// The problem of the last call (stage data, bounds) the solution belongs to.
   const NmpcFormulation& formulation() const;
-  /// Max |equality residual| and the scaled size of the last SQP step of the last call.
+  /// Max |equality residual| and the scaled size of the last SQP step of the last call. The
+  /// residual is computed when asked (not in the real-time path), from the plan of the last
+  /// feedback()/compute(); NaN once a later prepare() has replaced that problem.
   double last_residual() const;
   double last_step() const;
   const NmpcParameters& parameters() const;
   QpBackend backend() const;
 
  private:
+  Status prepare_phase(const ControllerInput& in) noexcept;  // prepare() without resetting the budget
   struct Workspace;  // src/controllers/nmpc/nmpc_controller.cpp
   std::unique_ptr<Workspace> w_;
 };
