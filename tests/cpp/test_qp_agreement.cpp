@@ -37,7 +37,15 @@ struct Stats {
   std::vector<double> diffs;
 };
 
+void compare_walk_inner(NmpcParameters p, const Vec2& force, LoopSettings loop, int every, Stats& st);
 void compare_walk(NmpcParameters p, const Vec2& force, LoopSettings loop, int every, Stats& st) {
+  const int before = st.proxqp_unsolved, qps = st.qps;
+  compare_walk_inner(p, force, loop, every, st);
+  std::cout << "[agreement] walk " << (p.variant == NmpcVariant::kReference ? "reference" : p.terminal_capture ? "capture" : "consistent")
+            << " force (" << force.x() << ", " << force.y() << "): QPs " << st.qps - qps << ", ProxQP unsolved "
+            << st.proxqp_unsolved - before << "\n";
+}
+void compare_walk_inner(NmpcParameters p, const Vec2& force, LoopSettings loop, int every, Stats& st) {
   NmpcController inner(p);
   RecordingController rec(inner, 20000, every);
   PushParameters push;
@@ -57,7 +65,7 @@ void compare_walk(NmpcParameters p, const Vec2& force, LoopSettings loop, int ev
   auto stage_qp = std::make_unique<NmpcStageQp>();
   QpSettings tight;
   tight.tolerance = 1e-12;
-  tight.max_iterations = 2000;
+  tight.max_iterations = 10000;  // the steep capture term (W_cap 1e5) needs more ProxQP iterations at 1e-12
   f.fill_cost(full);
   for (const RecordedProblem& r : rec.records()) {
     ControllerInput in = r.input;
@@ -156,8 +164,9 @@ TEST(QpAgreement, RiccatiAndDenseActiveSetMatchProxQp) {
     compare_walk(consistent, force, LoopSettings{}, every, st);
     compare_walk(reference, force, ref_loop, every, st);
   }
-  // pushes beyond what the plan keeps inside the capture bound: the terminal term is active
-  for (const Vec2& force : {Vec2(0, 0), Vec2(560, 0), Vec2(0, 400), Vec2(0, -340)})
+  // pushes beyond what the plan keeps inside the capture bound: the terminal term is active (-y: 300 N,
+  // a walk that falls early, e.g. 340 N, gives mostly QPs that ProxQP leaves unsolved)
+  for (const Vec2& force : {Vec2(0, 0), Vec2(560, 0), Vec2(0, 400), Vec2(0, -300)})
     compare_walk(capture, force, LoopSettings{}, every, st);
   std::cout << "[agreement] QPs " << st.qps << ", max |riccati - proxqp| " << st.max_riccati_vs_proxqp
             << ", max |dense - riccati| " << st.max_dense_vs_riccati << ", active-set mismatches "
