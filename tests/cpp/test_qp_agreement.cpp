@@ -65,7 +65,7 @@ void compare_walk_inner(NmpcParameters p, const Vec2& force, LoopSettings loop, 
   auto stage_qp = std::make_unique<NmpcStageQp>();
   QpSettings tight;
   tight.tolerance = 1e-12;
-  tight.max_iterations = 10000;  // the steep capture term (W_cap 1e5) needs more ProxQP iterations at 1e-12
+  tight.max_iterations = 10000;  // (was 2000; the ProxQP reference solves skipped as unsolved are not iteration caps here)
   f.fill_cost(full);
   for (const RecordedProblem& r : rec.records()) {
     ControllerInput in = r.input;
