@@ -100,6 +100,7 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
   d["previous_step_time_change"] = in.previous_step_time_change;
   d["step_position_change_min"] = Eigen::Vector2d(in.step_position_change_min);
   d["step_position_change_max"] = Eigen::Vector2d(in.step_position_change_max);
+  d["swing_yaw"] = in.swing_yaw;
   d["control_period"] = in.control_period;
   if (h) {
     const int n = h->length;
@@ -159,7 +160,7 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
     static const char* known[] = {"time", "phase", "phase_count", "double_support", "step_adjustable", "time_in_phase",
                                   "step_duration_ref", "dcm_error", "dcm", "dcm_ref", "support_foot", "next_foothold",
                                   "zmp_offset_min", "zmp_offset_max", "torso_angle", "torso_velocity", "torso_accel_min", "torso_accel_max", "hip_accel_min",
-                                  "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "control_period",
+                                  "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "swing_yaw", "control_period",
                                   "step_position_change_min", "step_position_change_max", "horizon_stage_time", "horizon_dcm",
                                   "horizon_foothold", "horizon_phase", "horizon_time_in_phase", "horizon_step_duration",
                                   "horizon_double_support"};
@@ -191,6 +192,7 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
   in.previous_step_time_change = get(d, "previous_step_time_change", in.previous_step_time_change);
   in.step_position_change_min = get<Eigen::Vector2d>(d, "step_position_change_min", in.step_position_change_min);
   in.step_position_change_max = get<Eigen::Vector2d>(d, "step_position_change_max", in.step_position_change_max);
+  in.swing_yaw = get(d, "swing_yaw", in.swing_yaw);
   in.control_period = get(d, "control_period", in.control_period);
   in.horizon = nullptr;
   if (d.contains("horizon_dcm")) {
@@ -572,6 +574,8 @@ NB_MODULE(_core, m) {
               "delta u applied on the previous tick [m]")
       .def_rw("previous_step_time_change", &ControllerInput::previous_step_time_change,
               "delta T applied on the previous tick [s]")
+      .def_rw("swing_yaw", &ControllerInput::swing_yaw,
+              "heading of the swing foot's landing in the input's axes [rad], [-1e3, 1e3] (the NMPC's delta u box axes)")
       .def_rw("control_period", &ControllerInput::control_period, "time until the next controller call [s], (0, 1]")
       .def_prop_rw(
           "horizon",
@@ -695,6 +699,11 @@ NB_MODULE(_core, m) {
       .def_rw("disable_hip", &NmpcParameters::disable_hip)
       .def_rw("disable_step_position", &NmpcParameters::disable_step_position)
       .def_rw("disable_step_timing", &NmpcParameters::disable_step_timing)
+      .def_rw("terminal_capture", &NmpcParameters::terminal_capture)
+      .def_rw("terminal_capture_weight", &NmpcParameters::terminal_capture_weight)
+      .def_rw("terminal_capture_steps", &NmpcParameters::terminal_capture_steps)
+      .def_rw("terminal_capture_stages", &NmpcParameters::terminal_capture_stages)
+      .def_rw("step_box_in_stance_axes", &NmpcParameters::step_box_in_stance_axes)
       .def("validate", [](const NmpcParameters& p) { return validate(p); });
   nb::class_<NmpcController, Controller>(m, "NmpcController")
       .def(nb::init<const NmpcParameters&, QpBackend>(), "parameters"_a, "backend"_a = QpBackend::kRiccati)

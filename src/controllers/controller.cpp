@@ -133,6 +133,7 @@ InputCheck validate(const ControllerInput& in) noexcept {
     if (fail(range(kStepMin[a], "m", in.step_position_change_min[a], -r::kMaxStepChange, 0.0))) return c;
     if (fail(range(kStepMax[a], "m", in.step_position_change_max[a], 0.0, r::kMaxStepChange))) return c;
   }
+  if (fail(range("swing_yaw", "rad", in.swing_yaw, -r::kMaxYaw, r::kMaxYaw))) return c;
   if (fail(open_range("control_period", "s", in.control_period, 0.0, r::kMaxPeriod))) return c;
   if (!in.horizon) return c;
   const HorizonReference& h = *in.horizon;

@@ -277,6 +277,8 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
     }
     in.previous_step_position_change = previous_step_change_;
     in.previous_step_time_change = previous_step_time_change_;
+    // the landing heading of the swing foot (world; input_in_yawed_axes makes it relative to yaw)
+    in.swing_yaw = plan_.support(phase_) == Support::kDouble ? yaw : plan_.swing_target_yaw(phase_);
     step_change_interval(yaw, in.step_position_change_min, in.step_position_change_max);
     const auto t0 = std::chrono::steady_clock::now();
     if (yaw == 0.0) {

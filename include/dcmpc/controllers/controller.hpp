@@ -74,6 +74,9 @@ struct ControllerInput {
   /// the swing side (the legs do not cross). Only the current step's delta u is bounded by it.
   Vec2 step_position_change_min = Vec2::Constant(-10.0);
   Vec2 step_position_change_max = Vec2::Constant(10.0);
+  double swing_yaw = 0.0;  ///< heading of the swing foot's landing (the next foothold's yaw) in the axes
+                           ///< of this input [rad], [-1e3, 1e3]; the NMPC's delta u box lies in the
+                           ///< landing foot's axes (0 on a straight walk: the input's axes)
   double control_period = 0.001;     ///< time until the next controller call [s]
   const HorizonReference* horizon = nullptr;  ///< reference over the horizon (may be null)
 };
@@ -172,6 +175,7 @@ constexpr double kMaxRate = 1e3;          ///< |torso_velocity| [rad/s]
 constexpr double kMaxAccel = 1e7;         ///< |torso_accel_min/max|, |hip_accel_min/max| [rad/s^2]
 constexpr double kMaxStepChange = 10.0;   ///< |previous_step_position_change| [m]
 constexpr double kMaxTimeChange = 10.0;   ///< |previous_step_time_change| [s]
+constexpr double kMaxYaw = 1e3;           ///< |swing_yaw| [rad]
 }  // namespace input_range
 
 /// The controller-independent input contract: the first field (in declaration order, then the

@@ -5,7 +5,7 @@ import argparse
 import json
 
 from ..outdir import check_out_file
-from .arguments import EXIT_OK, alias, check_int, number, write_json_out
+from .arguments import EXIT_OK, UsageError, alias, check_int, number, write_json_out
 
 NAME = "bench"
 ORDER = 40
@@ -25,6 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="sub-QP solver (default: %(default)s)")
     alias(p, "--backend", "--qp-backend", choices=["riccati", "active-set", "proxqp"])
     p.add_argument("--preset", metavar="P", help="nmpc preset (default: flat-foot; see dcmpc presets)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="controller_keys",
+                   help="a further [controller] key (TOML value), e.g. --set terminal_capture=true; repeatable")
     p.add_argument("--repeats", type=number, default=5, metavar="N",
                    help="replays / walks per horizon, in [1, 1000] (default: %(default)s)")
     p.add_argument("--every", type=number, default=20, metavar="K",
@@ -36,6 +38,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON (a list, or one object for one horizon)")
     p.add_argument("--out", metavar="FILE.json", help="also write the results as JSON to this file")
     p.set_defaults(overrides={dest: (key, "--" + dest) for dest, (key, _, _) in LIMITS.items()})
+
+
+def _controller_keys(items) -> dict:
+    """``KEY=VALUE`` strings -> {KEY: value} with VALUE read as a TOML value (true, 1e5, [1, 2], "s")."""
+    try:
+        import tomllib
+    except ImportError:  # Python < 3.11
+        import tomli as tomllib
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"dcmpc bench: error: --set: expected KEY=VALUE, got {item!r}")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError as e:
+            raise UsageError(f"dcmpc bench: error: --set {key.strip()}: not a TOML value: {value!r} ({e})")
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -51,12 +71,14 @@ def run(args: argparse.Namespace) -> int:
             "--repeats", str(args.repeats), "--every", str(args.every)] + ["--no-walk"] * args.no_walk \
         + ["--json"] * args.json + (["--out", args.out] if args.out is not None else []) \
         + ["--predictive-prepare"] * args.predictive_prepare \
-        + (["--preset", args.preset] if args.preset is not None else [])
+        + (["--preset", args.preset] if args.preset is not None else []) \
+        + [a for kv in args.controller_keys for a in ("--set", kv)]
     code = bench.reexec_with_counter(argv)  # once, with the LD_PRELOAD allocation counter (Linux)
     if code is not None:
         return code
     rows = bench.bench(args.horizon, args.variant, args.qp_backend, args.repeats, args.every, walk=not args.no_walk,
-                       preset=args.preset, predictive_prepare=args.predictive_prepare)
+                       preset=args.preset, predictive_prepare=args.predictive_prepare,
+                       extra=_controller_keys(args.controller_keys))
     write_json_out(args.out, {"results": rows}, "dcmpc bench")
     if args.json:
         print(json.dumps(rows[0] if len(rows) == 1 else rows, indent=2))

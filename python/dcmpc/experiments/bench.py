@@ -24,7 +24,7 @@ import os
 import platform
 import subprocess
 import sys
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -88,8 +88,12 @@ def _stats(t: np.ndarray) -> Dict[str, Any]:
             "max_spread_us": [min(p[3] for p in per), max(p[3] for p in per)]}
 
 
+#: further [controller] keys for every measurement of a bench() call (dcmpc bench --set KEY=VALUE)
+_EXTRA: Dict[str, Any] = {}
+
+
 def _controller_table(horizon: int, variant: str, backend: str, preset: Optional[str] = None) -> Dict[str, Any]:
-    table = {"type": "nmpc", "variant": variant, "qp_backend": backend, "horizon": horizon}
+    table = {"type": "nmpc", "variant": variant, "qp_backend": backend, "horizon": horizon, **_EXTRA}
     if preset is not None:
         table["preset"] = preset
     return table
@@ -142,7 +146,7 @@ def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: 
     problems = record_set(horizon, variant, backend, every, preset)
     args = () if preset is None else (preset,)
     controller = NMPC(*args, variant=variant, qp_backend=backend, horizon=horizon,
-                      predictive_prepare=predictive_prepare).controller
+                      **{"predictive_prepare": predictive_prepare, **_EXTRA}).controller
     r = _core.bench_controller(controller, problems, repeats)
     out = _stats(np.asarray(r["time_us"]))
     if r["split"]:  # the NMPC's real-time-iteration split (prepare before the measurement, feedback after)
@@ -169,16 +173,20 @@ def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: 
 
 def bench(horizons: Sequence[int] = DEFAULT_HORIZONS, variant: str = "consistent", backend: str = "riccati",
           repeats: int = 5, every: int = 20, walk: bool = True, preset: Optional[str] = None,
-          predictive_prepare: bool = False) -> List[Dict[str, Any]]:
+          predictive_prepare: bool = False,
+          extra: Optional[Mapping[str, Any]] = None) -> List[Dict[str, Any]]:
     """One row per horizon: the replay numbers at top level, the loop numbers under ``walk``
     (``preset``: the NMPC preset, default flat-foot; ``predictive_prepare``: the controller's
-    option of that name)."""
+    option of that name; ``extra``: further [controller] keys, e.g. ``{"terminal_capture": True}``)."""
+    _EXTRA.clear()
+    _EXTRA.update(extra or {})
     reason = allocation_status()
     rows = []
     for H in horizons:
         rep = bench_replay(H, variant, backend, repeats, every, preset, predictive_prepare)
         row: Dict[str, Any] = {"horizon": H, "variant": variant, "backend": backend, "repeats": repeats,
                                "preset": preset or "flat-foot", "predictive_prepare": predictive_prepare,
+                               "controller_keys": dict(_EXTRA),
                                "source": f"replay of {rep['problems']} recorded problems (every {every}th call of "
                                          "1 nominal + 3 pushed walks)", **rep}
         if reason is not None:

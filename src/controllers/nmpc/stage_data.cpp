@@ -63,7 +63,11 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     ub_.segment<2>(o + kZmpX) = zhi;
     // eqs. (9), (11), (12): step range and foot speed around delta_u_prev; the current step's
     // range also within the loop's interval (ControllerInput::step_position_change_min/max: the
-    // minimum lateral foot distance), which always contains 0
+    // minimum lateral foot distance), which always contains 0; in the landing foot's axes for the stages of the current phase
+    // (consistent variant): delta u = R(swing_yaw) delta u', the loop's interval applied to delta u' (an
+    // approximation on turns: it is given in the stance axes, docs/formulation.md §9)
+    const double phi = (consistent && current && !p_.step_box_in_stance_axes) ? in.swing_yaw : 0.0;
+    step_axes_[static_cast<size_t>(i)] = phi == 0.0 ? Vec2(1.0, 0.0) : Vec2(std::cos(phi), std::sin(phi));
     Vec2 ulo = -L.step_position_change_max, uhi = L.step_position_change_max;
     bool adjustable = !p_.disable_step_position;
     // (a later stage: a single-support phase; the final and intermediate double supports land no foot)
@@ -82,7 +86,7 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
       const double horizon_time = consistent ? (i == 0 ? rate0 : i * p_.stage_time)
                                              : (i == 0 ? std::min(rate0, p_.stage_time) : (i + 1) * p_.stage_time);
       const Vec2 reach = L.foot_speed_max * horizon_time;
-      const Vec2 prev = in.previous_step_position_change;
+      const Vec2 prev = step_in_swing_axes(i, in.previous_step_position_change);
       ulo = ulo.cwiseMax(prev - reach);
       uhi = uhi.cwiseMin(prev + reach);
       for (int a = 0; a < 2; ++a)
@@ -117,6 +121,30 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     }
     lb_.segment<2>(o + kHipRoll) = hlo;
     ub_.segment<2>(o + kHipRoll) = hhi;
+  }
+  // Terminal capture bound (docs/formulation.md §8): delta_b_{H-1} is the DCM offset left at the
+  // start of the step after the last stage's phase, relative to its (moved) foothold. Later steps of
+  // nominal duration T (shortened by at most -step_time_change_min) each remove up to delta u_max,
+  // the ankle holds the CMP up to zmp_offset_max: an offset e stays bounded over infinitely many such
+  // steps iff |e| <= zmp_max + du_max / (e^{omega T_min} - 1) (the fixed point of
+  // e' = e^{omega T_min} (e - c) + c - du); it is brought inside the ankle's range |e| <= zmp_max in
+  // N steps iff |e| <= zmp_max + du_max sum_{k=1..N} e^{-k omega T_min} (N = terminal_capture_steps).
+  // No adjustable step after it (the final phase): zmp_max.
+  for (int i = 0; i < H_; ++i) {
+    Vec2& bound = terminal_bound_[static_cast<size_t>(i)];
+    bound.setZero();
+    if (i < capture_first_) continue;
+    const bool have = ref && i < ref->length;
+    const int phase = have ? ref->phase[static_cast<size_t>(i)] : in.phase;
+    const double T = have ? ref->step_duration[static_cast<size_t>(i)] : in.step_duration_ref;
+    bound = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
+    const bool steps_follow = !p_.disable_step_position && phase + 1 >= 1 && phase + 1 < last_phase;
+    if (steps_follow) {
+      const double shorten = p_.disable_step_timing ? 0.0 : L.step_time_change_min;
+      const double g = std::exp(w * std::max(T + shorten, p_.stage_time));
+      // N later steps: sum_{k=1..N} g^{-k} = (1 - g^{-N}) / (g - 1)
+      bound += L.step_position_change_max * ((1.0 - std::pow(g, -p_.terminal_capture_steps)) / (g - 1.0));
+    }
   }
 }
 

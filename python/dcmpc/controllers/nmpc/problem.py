@@ -31,7 +31,8 @@ INPUT_KEYS: Dict[str, str] = {
     "step_adjustable": BOOLEAN, "time_in_phase": NUMBER, "step_duration_ref": NUMBER, "dcm_error": VEC2,
     "dcm": VEC2, "dcm_ref": VEC2, "support_foot": VEC2, "next_foothold": VEC2, "zmp_offset_min": VEC2,
     "zmp_offset_max": VEC2, "torso_angle": VEC2, "torso_velocity": VEC2,
-    "previous_step_position_change": VEC2, "previous_step_time_change": NUMBER, "control_period": NUMBER,
+    "previous_step_position_change": VEC2, "previous_step_time_change": NUMBER, "swing_yaw": NUMBER,
+    "control_period": NUMBER,
 }
 #: optional keys and their default (the C++ ControllerInput's): [rad/s^2] (roll, pitch), [m] (x, y)
 NO_ACCEL_LIMIT = 1e7
