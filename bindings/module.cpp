@@ -574,6 +574,10 @@ NB_MODULE(_core, m) {
               "delta u applied on the previous tick [m]")
       .def_rw("previous_step_time_change", &ControllerInput::previous_step_time_change,
               "delta T applied on the previous tick [s]")
+      .def_rw("step_position_change_min", &ControllerInput::step_position_change_min,
+              "the loop's delta u interval, lower end, in the input's axes [m], [-10, 0] (default -10: none)")
+      .def_rw("step_position_change_max", &ControllerInput::step_position_change_max,
+              "the loop's delta u interval, upper end [m], [0, 10] (default 10: none; the minimum foot distance)")
       .def_rw("swing_yaw", &ControllerInput::swing_yaw,
               "heading of the swing foot's landing in the input's axes [rad], [-1e3, 1e3] (the NMPC's delta u box axes)")
       .def_rw("control_period", &ControllerInput::control_period, "time until the next controller call [s], (0, 1]")

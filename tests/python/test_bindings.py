@@ -56,6 +56,17 @@ def test_controller_input_round_trips_the_problem_dict(recording):
         _core.ControllerInput.from_dict({**problems[0], "dcm_error": [1.0, 2.0, 3.0]})
 
 
+def test_every_input_key_is_an_attribute_of_the_bound_class(recording):
+    """A field of the problem dict (the C++ ControllerInput) that the bound class lacks is invisible
+    to users of the class and its stub."""
+    problems, _, _ = recording
+    ci = _core.ControllerInput.from_dict(problems[0])
+    fields = [k for k in ci.to_dict() if not k.startswith("horizon_")]
+    assert [k for k in fields if not hasattr(ci, k)] == []
+    for k in fields:
+        np.testing.assert_array_equal(np.asarray(getattr(ci, k)), np.asarray(ci.to_dict()[k]), err_msg=k)
+
+
 def test_recorded_inputs_and_commands_match_the_dicts(recording):
     sc = resolve({"controller": {"type": "nmpc"}})
     core = sc.core_parameters()
