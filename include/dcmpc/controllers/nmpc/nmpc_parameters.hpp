@@ -46,9 +46,13 @@
 // |-------------------------|-------|---------|-------------|-------------------------------------------|
 // | terminal_capture        | -     | false   | bool        | penalise the last stage's end-of-step DCM offset delta_b_{H-1} outside the capture bound b_cap (ankle range + what later steps of delta u_max can still remove) |
 // | terminal_capture_weight | 1/m^2 | 1e5     | (0, 1e8]    | weight W_cap of dist(delta_b_{H-1}, [-b_cap, b_cap])^2 |
-// | step_box_in_stance_axes | -     | false   | bool        | ablation: the delta u box in the stance foot's axes (before docs/formulation.md §9) instead of the landing foot's |
 // | terminal_capture_stages | -     | 1       | [1, 64]     | K: the term is on the last K stages' delta_b (each with its own phase's b_cap; 1: the terminal condition) |
 // | terminal_capture_steps  | -     | 100     | [0, 100]    | N: later steps counted in b_cap (N-step capture region; 100: the infinite-step limit to round-off) |
+//
+// Landing-axes step box (consistent variant; docs/formulation.md §9):
+// | parameter               | unit  | default | range       | meaning                                   |
+// |-------------------------|-------|---------|-------------|-------------------------------------------|
+// | step_box_in_stance_axes | -     | false   | bool        | ablation: the delta u box in the stance foot's axes instead of the landing foot's |
 #include "dcmpc/model/vec2.hpp"
 
 #include <Eigen/Core>
@@ -107,8 +111,8 @@ struct NmpcParameters {
   double terminal_capture_weight = 1e5;  ///< [1/m^2] W_cap, range (0, 1e8]
   int terminal_capture_steps = 100;      ///< N, range [0, 100]
   int terminal_capture_stages = 1;       ///< K: the last K stages get the term, range [1, 64]
-  /// Ablation: the delta u box in the stance foot's axes, ignoring ControllerInput::swing_yaw (as before
-  /// docs/formulation.md §9). Default false: the landing foot's axes.
+  /// Ablation: the delta u box in the stance foot's axes, ignoring ControllerInput::swing_yaw
+  /// (docs/formulation.md §9). Default false: the landing foot's axes.
   bool step_box_in_stance_axes = false;
 
   /// The released code's settings (H = 20, cold start, ||dv|| < 1, at most 101 QPs).
