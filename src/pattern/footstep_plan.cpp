@@ -242,19 +242,20 @@ void FootstepPlan::write_steps(int first_step, const Footstep* steps, int count,
   Vec2 pos[3] = {Vec2::Zero(), left, right};
   double yaw[3] = {0.0, left_yaw, right_yaw};
   size_t j = static_cast<size_t>(first_phase_of_step(first_step));
+  // a double-support phase: both feet stand, the centre between them, their mean heading
+  auto write_double_support = [&](size_t phase, double duration) {
+    foothold_[phase] = 0.5 * (pos[1] + pos[2]);
+    duration_[phase] = duration;
+    support_[phase] = Support::kDouble;
+    yaw_[phase] = mean_yaw(yaw[1], yaw[2]);
+    landing_yaw_[phase] = 0.0;
+    landing_[phase] = foothold_[phase];
+  };
   for (int i = 0; i < count; ++i) {
     const Footstep& st = steps[i];
     const int k = first_step + i;
     const double ds = k == 0 ? 0.0 : (std::isnan(st.double_support) ? default_double_support_ : st.double_support);
-    if (ds > 0.0) {  // both feet stand: the centre between them, their mean heading
-      foothold_[j] = 0.5 * (pos[1] + pos[2]);
-      duration_[j] = ds;
-      support_[j] = Support::kDouble;
-      yaw_[j] = mean_yaw(yaw[1], yaw[2]);
-      landing_yaw_[j] = 0.0;
-      landing_[j] = foothold_[j];
-      ++j;
-    }
+    if (ds > 0.0) write_double_support(j++, ds);  // an intermediate double support before the step
     const int sw = static_cast<int>(st.foot), su = 3 - sw;
     foothold_[j] = pos[su];  // the step's single-support phase
     duration_[j] = st.duration;
@@ -269,13 +270,7 @@ void FootstepPlan::write_steps(int first_step, const Footstep* steps, int count,
   }
   step_count_ = first_step + count;
   phase_count_ = static_cast<int>(j) + 1;
-  const size_t last = j;
-  foothold_[last] = 0.5 * (pos[1] + pos[2]);
-  duration_[last] = final_double_support_;
-  support_[last] = Support::kDouble;
-  yaw_[last] = mean_yaw(yaw[1], yaw[2]);
-  landing_yaw_[last] = 0.0;
-  landing_[last] = foothold_[last];
+  write_double_support(j, final_double_support_);  // the final double support
 }
 
 int FootstepPlan::phase_of_step(int step) const {
