@@ -451,20 +451,28 @@ std::vector<std::string> compared_channels() {
   return names;
 }
 
+// max over the compared channels of |a - b|; each channel's difference checked against tolerance(name).
+template <class Tolerance>
+double max_channel_difference(const Histories& a, const Histories& b, Tolerance tolerance) {
+  const auto names = compared_channels();
+  double worst = 0.0;
+  for (size_t c = 0; c < names.size(); ++c) {
+    EXPECT_EQ(a.channels[c].size(), b.channels[c].size()) << names[c];
+    if (a.channels[c].size() != b.channels[c].size()) continue;
+    const double d = test::max_abs_diff(a.channels[c], b.channels[c]);
+    worst = std::max(worst, d);
+    EXPECT_LT(d, tolerance(names[c])) << names[c];
+  }
+  return worst;
+}
+
 TEST(NmpcController, ConsistentVariantIsTranslationInvariant) {
   const NmpcParameters p = consistent();
   const Histories a = run_walk(p, Vec2(0.0, 0.0));
   const Histories b = run_walk(p, Vec2(1.0, 0.5));
   EXPECT_TRUE(a.recovered);
   EXPECT_EQ(a.recovered, b.recovered);
-  const auto names = compared_channels();
-  double worst = 0.0;
-  for (size_t c = 0; c < names.size(); ++c) {
-    ASSERT_EQ(a.channels[c].size(), b.channels[c].size()) << names[c];
-    const double d = test::max_abs_diff(a.channels[c], b.channels[c]);
-    worst = std::max(worst, d);
-    EXPECT_LT(d, 1e-9) << names[c];
-  }
+  const double worst = max_channel_difference(a, b, [](const std::string&) { return 1e-9; });
   std::cout << "[ translation (+1, +0.5) ] consistent: max |difference| over the command channels " << worst << "\n";
 }
 
@@ -476,18 +484,12 @@ TEST(NmpcController, ConsistentVariantWithTerminalCaptureIsTranslationInvariant)
   const Histories a = run_walk(p, Vec2(0.0, 0.0), QpBackend::kRiccati, GaitParameters{}, push);
   const Histories b = run_walk(p, Vec2(1.0, 0.5), QpBackend::kRiccati, GaitParameters{}, push);
   EXPECT_EQ(a.recovered, b.recovered);
-  const auto names = compared_channels();
-  double worst = 0.0;
-  for (size_t c = 0; c < names.size(); ++c) {
-    ASSERT_EQ(a.channels[c].size(), b.channels[c].size()) << names[c];
-    const double d = test::max_abs_diff(a.channels[c], b.channels[c]);
-    worst = std::max(worst, d);
-    // positions and times: 1e-9 m / s. The hip commands (rad/s^2, up to 17.45): 1e-9 of their bound,
-    // i.e. 8e-11 m of CMP: the steep W_cap (1e5 against w_db 1e3) amplifies the round-off of the
-    // translated footholds in the least-weighted input (3.0e-9 rad/s^2 measured; 3.8e-10 without the term)
-    const bool hip = names[c].rfind("hip_accel", 0) == 0;
-    EXPECT_LT(d, hip ? 1e-9 * p.limits.hip_accel_max[0] : 1e-9) << names[c];
-  }
+  // positions and times: 1e-9 m / s. The hip commands (rad/s^2, up to 17.45): 1e-9 of their bound,
+  // i.e. 8e-11 m of CMP: the steep W_cap (1e5 against w_db 1e3) amplifies the round-off of the
+  // translated footholds in the least-weighted input (3.0e-9 rad/s^2 measured; 3.8e-10 without the term)
+  const double worst = max_channel_difference(a, b, [&](const std::string& name) {
+    return name.rfind("hip_accel", 0) == 0 ? 1e-9 * p.limits.hip_accel_max[0] : 1e-9;
+  });
   std::cout << "[ translation (+1, +0.5) ] consistent + terminal capture: recovered " << a.recovered
             << ", max |difference| over the command channels " << worst << "\n";
 }
@@ -868,7 +870,9 @@ void expect_split_equals_compute(const NmpcParameters& p, const PushParameters& 
     EXPECT_GT(moved, static_cast<long>((last - first) / 2)) << "the stale error must differ from the measured one";
     EXPECT_LE(diff, 1e-12) << name;
     EXPECT_EQ(differing_status, 0) << name;
-    if (backend != QpBackend::kProxQp) EXPECT_EQ(allocations, 0) << name;
+    if (backend != QpBackend::kProxQp) {
+      EXPECT_EQ(allocations, 0) << name;
+    }
   }
 }
 
@@ -985,7 +989,9 @@ TEST(NmpcTimeBudget, ABudgetSmallerThanOneQpGivesTheFirstFeasibleIterateAndItsSt
         }
         EXPECT_EQ(o.status, s);
         // (in double support the control ZMP may use the support region between the feet)
-        if (!inputs[k].double_support) EXPECT_TRUE(within_limits(o, p)) << "problem " << k;
+        if (!inputs[k].double_support) {
+          EXPECT_TRUE(within_limits(o, p)) << "problem " << k;
+        }
         EXPECT_TRUE(within_stage0_bounds(o, c.formulation())) << "problem " << k;
         EXPECT_TRUE(plan_within_bounds(c)) << "problem " << k;
         EXPECT_EQ(o.zmp_offset, r.zmp_offset) << "problem " << k;
@@ -1019,7 +1025,9 @@ TEST(NmpcTimeBudget, ProxQpStopsAfterItsFirstQp) {
     EXPECT_TRUE(s == Status::kTimeBudgetExceeded || s == Status::kOk) << "problem " << k << ": " << to_string(s);
     exceeded += s == Status::kTimeBudgetExceeded;
     EXPECT_TRUE(within_stage0_bounds(o, c.formulation())) << "problem " << k;
-    if (!inputs[k].double_support) EXPECT_TRUE(within_limits(o, p)) << "problem " << k;
+    if (!inputs[k].double_support) {
+      EXPECT_TRUE(within_limits(o, p)) << "problem " << k;
+    }
   }
   EXPECT_GT(exceeded, 0);
 }
