@@ -29,11 +29,14 @@ def test_short_g1_walk_with_the_nmpc():
     assert s["qp_failures"] < 0.01 * s["ticks"]
     assert s["zmp_error_single_support_rms_m"] is not None and s["real_time_factor"] > 0
     assert np.all(np.isfinite(r["com_z"])) and np.all(np.abs(r["com_z"] - r["com_z"][0]) < 0.05)
-    # reproducible bit for bit (numpy's BLAS on one thread), but for the wall-time channels
+    # reproducible (numpy's BLAS on one thread), but for the wall-time channels: not always bit for bit
+    # -- in one of five repeats in one process the second walk differed by 1.2e-8 (m, s), and one CI run
+    # failed an exact comparison -- so the walks are compared to 1e-6 in every channel
     again = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 2, "push.force": [0.0, 0.0]})
     timing = {"solve_time_us", "qp_time_us", "mj_step_time_us"}
     keep = [i for i, n in enumerate(r.channels) if n not in timing]
-    assert np.array_equal(r.log[:, keep], again.log[:, keep], equal_nan=True)
+    assert r.log.shape == again.log.shape
+    np.testing.assert_allclose(r.log[:, keep], again.log[:, keep], rtol=0.0, atol=1e-6, equal_nan=True)
 
 
 def test_cli_robot_flag_errors():
