@@ -5,10 +5,13 @@
 // allows it (perf_event_open, user space only), the retired instructions, which do not depend on
 // what else runs on the machine. The profiling driver of docs/benchmarks.md ("Where the time goes").
 //
-//   nmpc_replay_profile [H=15] [repeats=3] [calls.csv]
+//   nmpc_replay_profile [H=15] [repeats=3] [calls.csv|-] [kkt_stop=1]
 //     prints one JSON object (replay and walk: median/p90/p99/max of time [us] and instructions,
-//     SQP/QP iterations); with calls.csv, one line per replayed call of the first repeat:
-//     index, phase change, time_us, instructions, sqp, qp, status and the stage-0 command.
+//     SQP/QP iterations; replay also max_of_min_us = the largest over problems of each problem's
+//     fastest repeat, the worst case without preemption); with calls.csv, one line per replayed
+//     call of the first repeat: index, phase change, time_us, instructions, sqp, qp, status and
+//     the stage-0 command. kkt_stop=0 times the controller with
+//     NmpcParameters::kkt_stop off (ignored by a core without that parameter).
 //   Instruction counts on machines without a PMU: under callgrind, compute() alone is collected
 //   (valgrind --tool=callgrind --collect-atstart=no ...); with DCMPC_CALLGRIND_PER_CALL=1 and
 //   --combine-dumps=yes every call is one dump ("totals:" line per call, in call order: replay
@@ -105,6 +108,13 @@ class TimedController final : public Controller {
   std::vector<Call>& calls_;
 };
 
+// NmpcParameters::kkt_stop where the core has it (so that this driver also builds against
+// older cores for before/after runs)
+template <class P>
+auto set_kkt_stop(P& p, bool on, int) -> decltype(p.kkt_stop = on, void()) { p.kkt_stop = on; }
+template <class P>
+void set_kkt_stop(P&, bool, long) {}
+
 double percentile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   const double pos = q / 100.0 * static_cast<double>(v.size() - 1);
@@ -113,7 +123,7 @@ double percentile(std::vector<double> v, double q) {
   return i + 1 < v.size() ? v[i] * (1.0 - f) + v[i + 1] * f : v[i];
 }
 
-void print_stats(const char* key, const std::vector<Call>& calls) {
+void print_stats(const char* key, const std::vector<Call>& calls, double max_of_min = -1.0) {
   std::vector<double> t, ins, sqp, qp;
   for (const Call& c : calls) {
     t.push_back(c.time_us);
@@ -124,13 +134,14 @@ void print_stats(const char* key, const std::vector<Call>& calls) {
   std::printf("\"%s\": {\"calls\": %zu, \"median_us\": %.2f, \"p90_us\": %.2f, \"p99_us\": %.2f, \"max_us\": %.2f, "
               "\"instr_median\": %.0f, \"instr_p90\": %.0f, \"instr_p99\": %.0f, \"instr_max\": %.0f, "
               "\"instr_mean\": %.0f, \"sqp_median\": %.0f, \"sqp_max\": %.0f, \"qp_median\": %.0f, \"qp_p99\": %.0f, "
-              "\"qp_max\": %.0f}",
+              "\"qp_max\": %.0f%s",
               key, calls.size(), percentile(t, 50), percentile(t, 90), percentile(t, 99),
               *std::max_element(t.begin(), t.end()), percentile(ins, 50), percentile(ins, 90), percentile(ins, 99),
               *std::max_element(ins.begin(), ins.end()),
               [&] { double s = 0; for (double x : ins) s += x; return s / static_cast<double>(ins.size()); }(),
               percentile(sqp, 50), *std::max_element(sqp.begin(), sqp.end()), percentile(qp, 50),
-              percentile(qp, 99), *std::max_element(qp.begin(), qp.end()));
+              percentile(qp, 99), *std::max_element(qp.begin(), qp.end()), max_of_min >= 0.0 ? "" : "}");
+  if (max_of_min >= 0.0) std::printf(", \"max_of_min_us\": %.2f}", max_of_min);
 }
 
 }  // namespace
@@ -138,7 +149,8 @@ void print_stats(const char* key, const std::vector<Call>& calls) {
 int main(int argc, char** argv) {
   const int H = argc > 1 ? std::atoi(argv[1]) : 15;
   const int repeats = argc > 2 ? std::max(1, std::atoi(argv[2])) : 3;
-  const char* csv = argc > 3 ? argv[3] : nullptr;
+  const char* csv = argc > 3 && std::strcmp(argv[3], "-") != 0 ? argv[3] : nullptr;
+  const bool kkt_stop = argc > 4 ? std::atoi(argv[4]) != 0 : true;
   RobotParameters robot;
   GaitParameters gait;
   LoopSettings settings;
@@ -146,6 +158,8 @@ int main(int argc, char** argv) {
   p.horizon = H;
   p.omega = robot.omega();
   InstructionCounter ic;
+  NmpcParameters timed_p = p;  // the recorded set comes from the default controller
+  set_kkt_stop(timed_p, kkt_stop, 0);
 
   // the recorded set (as python/dcmpc/experiments/bench.py: RECORDED_WALKS, every = 20)
   struct Walk { Vec2 force; int step; double time; };
@@ -168,7 +182,7 @@ int main(int argc, char** argv) {
   replay.reserve(problems.size() * static_cast<size_t>(repeats));
   std::vector<ControllerOutput> outs(problems.size());
   {
-    NmpcController controller(p);
+    NmpcController controller(timed_p);
     std::vector<Call> calls;
     calls.reserve(problems.size());
     TimedController timed(controller, ic, calls);
@@ -184,14 +198,20 @@ int main(int argc, char** argv) {
   std::vector<Call> walk;
   bool recovered = true;
   for (int r = 0; r < repeats; ++r) {
-    NmpcController controller(p);
+    NmpcController controller(timed_p);
     TimedController timed(controller, ic, walk);
     WalkingSimulation sim(robot, gait, {PushParameters{}}, settings, timed);
     recovered = recovered && sim.run().recovered();
   }
   std::printf("{\"horizon\": %d, \"repeats\": %d, \"problems\": %zu, \"instructions_counted\": %s, ", H, repeats,
               problems.size(), first.empty() || first[0].instructions < 0 ? "false" : "true");
-  print_stats("replay", replay);
+  double max_of_min = 0.0;
+  for (size_t k = 0; k < problems.size(); ++k) {
+    double best = replay[k].time_us;
+    for (int r = 1; r < repeats; ++r) best = std::min(best, replay[static_cast<size_t>(r) * problems.size() + k].time_us);
+    max_of_min = std::max(max_of_min, best);
+  }
+  print_stats("replay", replay, max_of_min);
   std::printf(", ");
   print_stats("walk", walk);
   std::printf(", \"walk_recovered\": %s}\n", recovered ? "true" : "false");

@@ -125,7 +125,16 @@ QpStatus BoxQpSolver::solve(const DenseQp& qp, QpSolution& s, const QpSettings& 
       status = QpStatus::kSolved;
       break;
     }
-    state_[static_cast<size_t>(release)] = 0;
+    // Release every bound whose multiplier has the wrong sign, not only the worst one (as the
+    // Riccati active set, docs/solver.md): from this subproblem optimum the step to the new
+    // subproblem optimum is still a descent direction and the ratio test keeps the iterate
+    // feasible (a released bound that would be violated blocks and is added again). One bound
+    // per iteration made long release chains: 200-iteration caps on replay QPs at H = 30.
+    for (int i = 0; i < n_; ++i) {
+      const signed char st = state_[static_cast<size_t>(i)];
+      if (st == 0 || qp.lb[i] == qp.ub[i]) continue;
+      if (((st < 0) ? -grad_[i] : grad_[i]) > gtol) state_[static_cast<size_t>(i)] = 0;
+    }
   }
   if (status == QpStatus::kSolved || status == QpStatus::kIterationCap || status == QpStatus::kTimeLimit) {
     // multipliers of the bounds: z_box = -gradient on active bounds (lower: <= 0, upper: >= 0)

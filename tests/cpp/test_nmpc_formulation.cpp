@@ -775,4 +775,30 @@ TEST(NmpcFormulation, StepChangeBoxIsInTheLandingFootsAxes) {
   for (int i = 0; i < 15; ++i) EXPECT_FALSE(g.step_rotated(i));
 }
 
+// The dense active set releases every bound whose multiplier has the wrong sign at once: a warm
+// start from a working set that is wrong everywhere needs a few iterations, not one per bound.
+TEST(BoxQpRelease, AWrongWarmStartWorkingSetIsLeftInFewIterations) {
+  const int n = 120;
+  DenseQp qp(n, 0, 0);
+  qp.H = Eigen::MatrixXd::Identity(n, n);
+  for (int i = 0; i + 1 < n; ++i) qp.H(i, i + 1) = qp.H(i + 1, i) = 0.3;  // diagonally dominant, SPD
+  qp.lb.setConstant(-1.0);
+  qp.ub.setConstant(1.0);
+  qp.g.setConstant(0.5);  // the optimum is inside the box for every variable
+  BoxQpSolver box(n);
+  QpSolution s(n, 0, 0);
+  QpSettings settings;
+  settings.warm_start = false;
+  qp.g.setConstant(-5.0);  // first: everything at its upper bound
+  ASSERT_EQ(box.solve(qp, s, settings), QpStatus::kSolved);
+  for (int i = 0; i < n; ++i) ASSERT_EQ(box.working_set()[static_cast<size_t>(i)], 1);
+  qp.g.setConstant(0.5);  // now every bound's multiplier has the wrong sign
+  settings.warm_start = true;
+  settings.max_iterations = 10;
+  EXPECT_EQ(box.solve(qp, s, settings), QpStatus::kSolved);
+  EXPECT_LE(s.iterations, 3);
+  const Eigen::VectorXd x = qp.H.ldlt().solve(-qp.g);
+  EXPECT_LT((s.x - x).cwiseAbs().maxCoeff(), 1e-12);
+}
+
 }  // namespace

@@ -341,6 +341,18 @@ NmpcController::Workspace::SqpRun NmpcController::Workspace::sqp(int sqp_cap, in
       break;
     }
     if (step < w.p.sqp_tolerance) {
+      // a QP stopped by its iteration cap returned a feasible but not an optimal point: the
+      // plan is not the NMPC's solution even when the SQP step is small
+      run.status = qs == QpStatus::kSolved ? Status::kOk : Status::kIterationCap;
+      break;
+    }
+    // Stop without the extra iteration (docs/solver.md): when the sub-QP relinearised at the
+    // new iterate provably has it as its solution, the next iteration would return it again
+    // (a step of 0, to round-off) and stop; stop now. Consistent variant (the reference variant
+    // keeps the released code's test).
+    if (w.p.kkt_stop && consistent && qs == QpStatus::kSolved && it + 1 < sqp_cap &&
+        f.relinearised_optimum_unchanged(w.v_next, w.v)) {  // (after the swap: v_next is the old iterate)
+      w.last_step = 0.0;
       run.status = Status::kOk;
       break;
     }

@@ -84,4 +84,38 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
   }
 }
 
+bool NmpcFormulation::relinearised_optimum_unchanged(const Eigen::VectorXd& v_old, const Eigen::VectorXd& v_new) const {
+  const NmpcWeights& W = p_.weights;
+  for (int i = 0; i < H_; ++i) {
+    const int k = index(i, kTime);
+    const double dT = v_new[k];
+    if (dT != v_old[k]) return false;  // delta T moved: the relation's linearisation changed
+    const bool fixed = lb_[k] == ub_[k], at_lo = dT == lb_[k], at_hi = dT == ub_[k];
+    if (!fixed && !at_lo && !at_hi) return false;  // free delta T: its stationarity moves with gT
+    // dJ/d dT_i of the relinearised sub-QP at v_new: the delta T weight and the delta_b rows
+    // W (delta_b - s)^2 with the new slope gT (delta T enters no dynamics)
+    const double EeT = stage_growth(v_new, i);
+    double mu = 2.0 * W.step_time * dT, magnitude = std::abs(mu);
+    const Vec2 du = step_in_input_axes(i, v_new.segment<2>(index(i, kStepX)));
+    for (int a = 0; a < 2; ++a) {
+      const LinearisedRelation L = linearise_relation(v_new, i, a, EeT);
+      const double db = L.rhs - du[a];  // delta_b(v_new)
+      double term = 2.0 * W.dcm_offset[a] * db * L.gT;
+      if (i >= capture_first_) {
+        double s_old = 0.0, s_new = 0.0;
+        const bool was = terminal_target(v_old, i, a, s_old), is = terminal_target(v_new, i, a, s_new);
+        if (was != is || s_old != s_new) return false;  // the capture row changed
+        if (is) term += 2.0 * p_.terminal_capture_weight * (db - s_new) * L.gT;
+      }
+      mu += term;
+      magnitude += std::abs(term);
+    }
+    if (fixed) continue;
+    // at the upper bound dJ/d dT <= 0, at the lower bound >= 0 (as the QP's release test)
+    const double wrong = at_hi ? mu : -mu;
+    if (wrong > 1e-12 * (1.0 + magnitude)) return false;
+  }
+  return true;
+}
+
 }  // namespace dcmpc

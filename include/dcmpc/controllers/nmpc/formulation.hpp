@@ -103,6 +103,16 @@ class NmpcFormulation {
   /// Stage i of fill_stagewise alone (stage 0 is the only one that depends on xi_0; qp.x0 and
   /// the terminal cost are not touched).
   void fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp) const;
+  /// The SQP's KKT stop (docs/solver.md, "Stopping without the extra iteration"): v_new is the
+  /// solution of the sub-QP linearised at v_old; true when it is also the solution of the sub-QP
+  /// linearised at v_new, so that another SQP iteration would return v_new again. The sub-QP
+  /// depends on its linearisation point only through delta T (E e^{omega dT} and the slope
+  /// gT = omega E e^{omega dT} (r + xi - c)) and the capture term's active side: when no stage's
+  /// delta T moved and each is at a bound, the relation is linear in the other variables at that
+  /// delta T, so the relinearised sub-QP differs only in the delta T column, and v_new satisfies
+  /// its KKT conditions iff every delta T bound's multiplier keeps its sign (with the new gT)
+  /// and no capture term changed side. O(H), one exp per stage; never allocates.
+  bool relinearised_optimum_unchanged(const Eigen::VectorXd& v_old, const Eigen::VectorXd& v_new) const;
   /// Whether stage i's delta u variables are in rotated (swing-foot) axes.
   bool step_rotated(int i) const { return step_axes_[static_cast<size_t>(i)].y() != 0.0; }
   /// R_i(a, b): the input-axes component a of delta u per unit of stage i's variable b.
