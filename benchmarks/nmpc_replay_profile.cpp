@@ -5,13 +5,14 @@
 // allows it (perf_event_open, user space only), the retired instructions, which do not depend on
 // what else runs on the machine. The profiling driver of docs/benchmarks.md ("Where the time goes").
 //
-//   nmpc_replay_profile [H=15] [repeats=3] [calls.csv|-] [kkt_stop=1]
+//   nmpc_replay_profile [H=15] [repeats=3] [calls.csv|-] [kkt_stop=1] [backend=riccati|active-set]
 //     prints one JSON object (replay and walk: median/p90/p99/max of time [us] and instructions,
 //     SQP/QP iterations; replay also max_of_min_us = the largest over problems of each problem's
 //     fastest repeat, the worst case without preemption); with calls.csv, one line per replayed
 //     call of the first repeat: index, phase change, time_us, instructions, sqp, qp, status and
 //     the stage-0 command. kkt_stop=0 times the controller with
-//     NmpcParameters::kkt_stop off (ignored by a core without that parameter).
+//     NmpcParameters::kkt_stop off (ignored by a core without that parameter); backend: the QP
+//     backend of the replayed controller (the problems are recorded with the default one).
 //   Instruction counts on machines without a PMU: under callgrind, compute() alone is collected
 //   (valgrind --tool=callgrind --collect-atstart=no ...); with DCMPC_CALLGRIND_PER_CALL=1 and
 //   --combine-dumps=yes every call is one dump ("totals:" line per call, in call order: replay
@@ -151,6 +152,7 @@ int main(int argc, char** argv) {
   const int repeats = argc > 2 ? std::max(1, std::atoi(argv[2])) : 3;
   const char* csv = argc > 3 && std::strcmp(argv[3], "-") != 0 ? argv[3] : nullptr;
   const bool kkt_stop = argc > 4 ? std::atoi(argv[4]) != 0 : true;
+  const QpBackend backend = argc > 5 && std::strcmp(argv[5], "active-set") == 0 ? QpBackend::kActiveSet : QpBackend::kRiccati;
   RobotParameters robot;
   GaitParameters gait;
   LoopSettings settings;
@@ -182,7 +184,7 @@ int main(int argc, char** argv) {
   replay.reserve(problems.size() * static_cast<size_t>(repeats));
   std::vector<ControllerOutput> outs(problems.size());
   {
-    NmpcController controller(timed_p);
+    NmpcController controller(timed_p, backend);
     std::vector<Call> calls;
     calls.reserve(problems.size());
     TimedController timed(controller, ic, calls);
