@@ -629,6 +629,46 @@ TEST(NmpcController, SqpConvergesWithALargeIterationCap) {
             << worst_residual << ", not converged " << not_ok << "\n";
 }
 
+// The KKT stop (NmpcParameters::kkt_stop, docs/solver.md) ends the SQP only where one more
+// iteration would return the same iterate: the same commands (to round-off) and statuses as the
+// step test alone, with fewer SQP iterations, warm-started as in the loop and cold.
+TEST(NmpcController, KktStopChangesNoCommandAndSavesIterations) {
+  std::vector<RecordedProblem> storage;
+  const std::vector<ControllerInput> inputs = recorded_problems(storage);
+  NmpcParameters on = consistent(), off = consistent();
+  off.kkt_stop = false;
+  ASSERT_TRUE(on.kkt_stop);  // the default
+  long sqp_on = 0, sqp_off = 0, stopped_early = 0;
+  double worst = 0.0;
+  for (const bool warm_sequence : {false, true}) {
+    NmpcController seq_on(on), seq_off(off);
+    for (size_t k = 0; k < inputs.size(); ++k) {
+      NmpcController fresh_on(on), fresh_off(off);
+      NmpcController& a = warm_sequence ? seq_on : fresh_on;
+      NmpcController& b = warm_sequence ? seq_off : fresh_off;
+      ControllerOutput oa, ob;
+      const Status sa = a.compute(inputs[k], oa), sb = b.compute(inputs[k], ob);
+      EXPECT_EQ(sa, sb) << "problem " << k;
+      EXPECT_LE(oa.sqp_iterations, ob.sqp_iterations) << "problem " << k;
+      worst = std::max({worst, (oa.zmp_offset - ob.zmp_offset).cwiseAbs().maxCoeff(),
+                        (oa.hip_acceleration - ob.hip_acceleration).cwiseAbs().maxCoeff(),
+                        (oa.step_position_change - ob.step_position_change).cwiseAbs().maxCoeff(),
+                        (oa.dcm_offset_change - ob.dcm_offset_change).cwiseAbs().maxCoeff(),
+                        std::abs(oa.step_time_change - ob.step_time_change)});
+      sqp_on += oa.sqp_iterations;
+      sqp_off += ob.sqp_iterations;
+      stopped_early += oa.sqp_iterations < ob.sqp_iterations;
+      if (sa == Status::kOk) {
+        EXPECT_LT(a.last_step(), on.sqp_tolerance) << "problem " << k;
+      }
+    }
+  }
+  std::cout << "[ kkt stop ] " << 2 * inputs.size() << " solves: SQP iterations " << sqp_off << " -> " << sqp_on
+            << " (" << stopped_early << " calls stopped earlier), max |command difference| " << worst << "\n";
+  EXPECT_LT(worst, 1e-12);
+  EXPECT_GT(stopped_early, 0);
+}
+
 TEST(NmpcController, SingleSqpIterationReportsIterationCapAndStaysBounded) {
   std::vector<RecordedProblem> storage;
   const std::vector<ControllerInput> inputs = recorded_problems(storage);
