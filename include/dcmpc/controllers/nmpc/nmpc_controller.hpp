@@ -12,7 +12,10 @@
 //     (linear interpolation between stages), reset at a phase change; the reference variant
 //     cold-starts at zero as the released code; (3) up to max_sqp_iterations QPs, each
 //     linearising eq. (7) at the current iterate and solved for the new iterate; stop when the
-//     step is small (scaled inf-norm < sqp_tolerance; reference: raw 2-norm < 1);
+//     step is small (scaled inf-norm < sqp_tolerance; reference: raw 2-norm < 1), or, consistent
+//     variant with NmpcParameters::kkt_stop, as soon as the sub-QP relinearised at the new
+//     iterate provably has that iterate as its solution (the next step would be 0; docs/solver.md);
+//     a QP stopped by its iteration cap makes the call's status kIterationCap;
 // (4) output stage 0, projected onto its bounds (removes QP tolerance-level violations).
 // On a QP failure: the previous plan's stage-0 command projected onto the current bounds, or,
 // without a previous plan, ankle-only feedback (dead-beat control ZMP, saturated), with
@@ -101,7 +104,8 @@ class NmpcController final : public Controller, public SolverFaultTarget {
   const Eigen::VectorXd& solution() const;
   /// The problem of the last call (stage data, bounds) the solution belongs to.
   const NmpcFormulation& formulation() const;
-  /// Max |equality residual| and the scaled size of the last SQP step of the last call. The
+  /// Max |equality residual| and the scaled size of the last SQP step of the last call (0 when
+  /// the KKT stop ended the SQP: the next step would have been 0). The
   /// residual is computed when asked (not in the real-time path), from the plan of the last
   /// feedback()/compute(); NaN once a later prepare() has replaced that problem.
   double last_residual() const;
