@@ -10,6 +10,7 @@
 #include "solvers/riccati_box_qp.hpp"  // private to the core (src/)
 #include "test_utils.hpp"
 
+#include <Eigen/Cholesky>
 #include <gtest/gtest.h>
 
 #include <cmath>
