@@ -422,7 +422,9 @@ NB_MODULE(_core, m) {
   nb::class_<ContinuousWalk>(m, "ContinuousWalk", "Continuous walking: a velocity command until stop_time [s].")
       .def(nb::init<>())
       .def_rw("command", &ContinuousWalk::command)
-      .def_rw("stop_time", &ContinuousWalk::stop_time);
+      .def_rw("stop_time", &ContinuousWalk::stop_time)
+      .def_rw("double_support", &ContinuousWalk::double_support,
+              "double support before every step but the first [s]: 0 (none, default) or [0.05, 5]");
   nb::class_<VelocityFootstepGenerator>(m, "VelocityFootstepGenerator",
                                         "Footsteps from a velocity command (velocity_footsteps.hpp).")
       .def(nb::init<double, double>(), "step_duration"_a, "step_width"_a)

@@ -177,7 +177,8 @@ class Scenario:
         for k, v in self.simulation.items():
             setattr(s, k, v)
         plan = footsteps.plan_data(self.gait, self.robot["pelvis_width"]) if self.gait.get("steps") else None
-        if plan is None and self.gait.get("double_support", 0.0) > 0.0:  # the straight walk, as a plan
+        if plan is None and self.gait.get("double_support", 0.0) > 0.0 and self.gait.get("walk_velocity") is None:
+            # the straight walk, as a plan (continuous walking carries its double support itself)
             plan = _core.straight_walk(g, self.robot["pelvis_width"])
             plan.double_support = self.gait["double_support"]
         walk = None
@@ -187,6 +188,7 @@ class Scenario:
             c.vx, c.vy, c.yaw_rate = self.gait["walk_velocity"]
             walk.command = c
             walk.stop_time = self.gait["walk_duration"]
+            walk.double_support = self.gait.get("double_support", 0.0)
         return CoreParameters(r, g, pushes, s, plan, walk)
 
     def fault_settings(self):
@@ -352,9 +354,6 @@ def _parse_gait(raw: Any, robot: dict, base_dir: str) -> dict:
     ds = gait["double_support"]
     if 0.0 < ds < MIN_DOUBLE_SUPPORT:
         raise ScenarioError("gait.double_support", f"must be 0 (none) or in [{MIN_DOUBLE_SUPPORT}, 5] s, got {ds}")
-    if ds > 0.0 and "walk_velocity" in gait:
-        raise ScenarioError("gait.double_support", "continuous walking (gait.walk_velocity) has no intermediate "
-                            "double support; set it to 0 or give a footstep plan")
     if "steps_file" in gait:
         path = os.path.abspath(os.path.join(base_dir, os.path.expanduser(gait["steps_file"])))
         gait["steps"] = footsteps.read_steps_csv(path, gait["step_duration"])

@@ -75,6 +75,12 @@ int continuous_capacity(const ContinuousWalk& w, double lookahead, double step_d
   return static_cast<int>(std::ceil((w.stop_time + lookahead) / step_duration)) + 4;
 }
 
+/// The intermediate double support of the walk, 0 when invalid (validate_continuous reports it).
+double continuous_double_support(const ContinuousWalk& w) {
+  const double d = w.double_support;
+  return (d == 0.0 || (d >= kMinDoubleSupport && d <= kMaxPhaseDuration)) ? d : 0.0;
+}
+
 bool validate_continuous(const RobotParameters& robot, const GaitParameters& gait, const ContinuousWalk& walk,
                          const LoopSettings& settings, const std::vector<PushParameters>& pushes, int capacity) {
   checked(validate(robot));
@@ -83,6 +89,10 @@ bool validate_continuous(const RobotParameters& robot, const GaitParameters& gai
   checked(validate(walk.command, gait.step_duration));
   if (!(walk.stop_time >= 0.0 && walk.stop_time <= 600.0))
     throw std::invalid_argument("walk.duration: must be in [0, 600] s, got " + std::to_string(walk.stop_time));
+  const double ds = walk.double_support;
+  if (!(ds == 0.0 || (ds >= kMinDoubleSupport && ds <= kMaxPhaseDuration)))
+    throw std::invalid_argument("gait.double_support: must be 0 (none) or in [0.05, 5] s for continuous walking, got " +
+                                std::to_string(ds));
   for (const auto& p : pushes) checked(validate(p, capacity - 1, gait.step_duration));
   return true;
 }
@@ -97,6 +107,7 @@ FootstepPlanData continuous_start(const RobotParameters& robot, const GaitParame
   d.left_foot = g.origin + Vec2(0.0, robot.pelvis_width / 2.0);
   d.right_foot = g.origin - Vec2(0.0, robot.pelvis_width / 2.0);
   d.initial_double_support = d.final_double_support = g.step_duration;
+  d.double_support = continuous_double_support(w);  // before every step but the first (the plan's default)
   const int n = static_cast<int>(std::ceil(lookahead / g.step_duration)) + 1;
   d.steps.resize(static_cast<size_t>(n));
   const VelocityFootstepGenerator gen(g.step_duration, g.step_width);
@@ -119,9 +130,11 @@ WalkingSimulation::WalkingSimulation(const RobotParameters& robot, const GaitPar
               continuous_capacity(walk, lookahead_for(settings, controller, gait.step_duration), gait.step_duration)),
       disturbance_(std::move(pushes), settings.tick),
       plant_(robot),
-      // the longest walk: every step of the capacity, both double supports, the standing time, 1 s margin
+      // the longest walk: every step of the capacity (with its double support), both double supports,
+      // the standing time, 1 s margin
       log_(channel_names(),
-           static_cast<long>(std::ceil((gait.step_duration * (walker_.plan().step_capacity() + 2) +
+           static_cast<long>(std::ceil(((gait.step_duration + continuous_double_support(walk)) *
+                                            (walker_.plan().step_capacity() + 2) +
                                         settings.standing_time_max + 1.0) /
                                        settings.tick)) + 2),
       fall_dcm_error_(settings.fall_dcm_error),
@@ -148,13 +161,13 @@ void WalkingSimulation::extend_plan() {
   double ly, ry;
   if (walker_.time() >= walk_.stop_time - 1e-9) {  // stop: the swing foot of the next step lands beside
     stopped_ = true;
-    const int first = walker_.phase();               // phase p runs step p - 1: step p is the next one
-    if (first > plan.step_count() - 1) return;       // the last step has begun already
+    // the first step not begun (its first phase -- its double support, if any -- is still ahead)
+    int first = 0;
+    while (first < plan.step_count() && plan.first_phase_of_step(first) <= walker_.phase()) ++first;
+    if (first > plan.step_count() - 1) return;  // the last step has begun already
     plan.feet_after(first, l, ly, r, ry);
-    // the foot of step `first`: the one that supports phase `first` (feet alternate); step 0: the
-    // foot opposite the support of phase 1
-    const Support su = plan.support(first == 0 ? 1 : first);
-    const Foot swing = (first == 0) == (su == Support::kLeft) ? Foot::kRight : Foot::kLeft;
+    // the foot of step `first`: the one not supporting its single support
+    const Foot swing = plan.support(plan.phase_of_step(first)) == Support::kLeft ? Foot::kRight : Foot::kLeft;
     const bool left = swing == Foot::kLeft;
     const Footstep s = generator_->stop(swing, left ? r : l, left ? ry : ly);
     walker_.replace_steps(first, &s, 1);
@@ -167,7 +180,7 @@ void WalkingSimulation::extend_plan() {
     const bool left = swing == Foot::kLeft;
     const Footstep s = generator_->next(swing, left ? r : l, left ? ry : ly, walk_.command);
     if (!walker_.replace_steps(plan.step_count(), &s, 1).empty()) break;
-    ahead += s.duration;
+    ahead += s.duration + plan.double_support_before(plan.step_count() - 1);
   }
   if (min_ahead_ < 0.0 || ahead < min_ahead_) min_ahead_ = ahead;
 }

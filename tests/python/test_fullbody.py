@@ -178,3 +178,40 @@ def test_fullbody_max_push_checks_and_writes_its_out(tmp_path, monkeypatch, caps
     import json
     written = json.loads(target.read_text())
     assert written["max_force_N"] == 123.0 and written["plant"] == "mujoco full body"
+
+
+def _turning_steps(step_length=0.15, step_width=0.22, radius=0.55):
+    """4 steps turning 15 degrees each (60 degrees), then a straight step and the closing one."""
+    import math
+
+    from dcmpc import footsteps
+
+    steps = footsteps.turn_steps(math.radians(60), radius, straight_before=1, straight_after=1,
+                                 step_length=step_length, step_width=step_width)
+    turns = np.diff([0.0] + [s["yaw"] for s in steps])
+    assert np.sum(np.abs(turns - math.radians(15)) < 1e-9) == 4
+    return steps
+
+
+def test_gazelle_like_body_walks_a_turning_plan():
+    steps = _turning_steps()
+    r = simulate_fullbody({"gait": {"steps": steps}, "controller": {"type": "nmpc"}, "push": {"force": [0.0, 0.0]}})
+    s = r.core_summary
+    assert s["recovered"] and not s["fell"], s["fall_reason"]
+    assert s["touchdowns"] == len(steps)
+    # every touchdown: the landed sole's heading within 0.05 rad of the plan's (measured max 0.025 rad,
+    # RMS 0.018), its centre within 3 cm of the walker's (adapted) target (measured RMS 1.2 cm)
+    assert s["foothold_yaw_error_max_rad"] < 0.05, s
+    assert s["foothold_error_rms_m"] < 0.03, s
+    final = steps[-1]["yaw"]
+    for ch in ("pelvis_yaw", "left_sole_yaw", "right_sole_yaw"):  # the body turned with the feet
+        assert abs(r[ch][-1] - final) < 0.05, (ch, r[ch][-1])
+    assert np.max(np.abs(r["pelvis_yaw"])) < final + 0.05
+
+
+def test_fullbody_refuses_continuous_walking_naming_the_key():
+    from dcmpc.errors import ScenarioError
+
+    with pytest.raises(ScenarioError) as e:
+        simulate_fullbody({"gait": {"walk_velocity": [0.2, 0.0, 0.0]}})
+    assert e.value.key == "gait.walk_velocity"

@@ -65,7 +65,8 @@ def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summ
     common = {"finished", "fell", "push_complete", "came_to_rest", "recovered", "max_dcm_error_m", "fall_reason",
               "applied_impulse_Ns", "phase_start_times_s", "status_counts", "plant", "model"}
     assert common <= set(g1) and common <= set(gz)
-    assert {"foothold_error_rms_m", "real_time_factor"} <= set(g1) - set(gz)
+    assert {"qp_failures", "real_time_factor"} <= set(g1) - set(gz)
+    assert {"foothold_error_rms_m", "foothold_yaw_error_max_rad"} <= set(g1) & set(gz)
     assert {"debris_count", "debris_seed"} <= set(gz) - set(g1)
 
 
@@ -98,3 +99,27 @@ def test_default_walk_lands_within_1_cm(robot):
     s = r.summary()
     assert s["finished"] and not s["fell"], s["fall_reason"]
     assert s["touchdowns"] >= 9 and s["foothold_error_rms_m"] <= 0.01
+
+
+def test_g1_walks_a_turning_plan():
+    import math
+
+    from dcmpc import footsteps
+
+    # 4 steps turning 15 degrees each (G1's nominal step length 0.1 m, width its pelvis width), then a
+    # straight step and the closing one
+    steps = footsteps.turn_steps(math.radians(60), 0.38, straight_before=1, straight_after=1, step_length=0.1,
+                                 step_width=0.23701291)
+    assert np.sum(np.abs(np.diff([0.0] + [st["yaw"] for st in steps]) - math.radians(15)) < 1e-9) == 4
+    r = walk_humanoid("g1", {"gait": {"steps": steps}}, {"controller.type": "nmpc", "push.force": [0.0, 0.0]})
+    s = r.summary()
+    assert s["finished"] and not s["fell"], s["fall_reason"]
+    assert s["touchdowns"] == len(steps)
+    # every touchdown's sole heading within 0.02 rad of the plan (measured max 0.0031 rad, RMS 0.0013),
+    # the sole centre within 5 mm RMS of the walker's target (measured 0.65 mm)
+    assert s["foothold_yaw_error_max_rad"] < 0.02, s
+    assert s["foothold_error_rms_m"] < 0.005, s
+    final = steps[-1]["yaw"]
+    for ch in ("torso_yaw", "left_sole_yaw", "right_sole_yaw"):  # the torso turned with the feet
+        assert abs(r[ch][-1] - final) < 0.02, (ch, r[ch][-1])
+    assert s["qp_failures"] < 0.01 * s["ticks"]

@@ -68,14 +68,18 @@ struct SimulationSummary {
 /// preview-control window, plus the controller's horizon, plus one step: the preview window never
 /// reaches the end of the plan while walking) by appending steps online. At stop_time the steps
 /// not begun are replaced by one step that puts the swing foot beside the support foot and the
-/// walk comes to rest in its final double support.
-// | field      | unit | default | allowed range | meaning                                      |
-// |------------|------|---------|---------------|----------------------------------------------|
-// | command    | -    | zero    | velocity_footsteps.hpp | vx [m/s], vy [m/s], yaw_rate [rad/s] |
-// | stop_time  | s    | 10      | [0, 600]      | walk time of the stop command                |
+/// walk comes to rest in its final double support. With double_support > 0 every step but the
+/// first (the stop step too) follows an intermediate double support of that duration
+/// (FootstepPlanData::double_support), and the lookahead counts it.
+// | field          | unit | default | allowed range | meaning                                      |
+// |----------------|------|---------|---------------|----------------------------------------------|
+// | command        | -    | zero    | velocity_footsteps.hpp | vx [m/s], vy [m/s], yaw_rate [rad/s] |
+// | stop_time      | s    | 10      | [0, 600]      | walk time of the stop command                |
+// | double_support | s    | 0       | 0 or [0.05, 5] | double support before every step but the first (0: none) |
 struct ContinuousWalk {
   VelocityCommand command;
   double stop_time = 10.0;
+  double double_support = 0.0;
 };
 
 class WalkingSimulation {

@@ -169,9 +169,9 @@ class Humanoid:
                          [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                          [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
-    def standing_configuration(self, x: float = 0.0, y: float = 0.0) -> np.ndarray:
+    def standing_configuration(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> np.ndarray:
         """Pinocchio q of the walking posture with both soles flat on the floor (z = 0), the midpoint
-        of the ankles above (x, y)."""
+        of the ankles above (x, y), the robot turned by ``yaw`` [rad] about the vertical there."""
         import pinocchio as pin
 
         pm, pd = self.pin_model, self.pin_data
@@ -183,6 +183,11 @@ class Humanoid:
         q[0] += x - mid[0]
         q[1] += y - mid[1]
         q[2] -= min(z)
+        if yaw != 0.0:  # turn the whole robot about the vertical through (x, y)
+            c, sn = np.cos(yaw), np.sin(yaw)
+            dx, dy = q[0] - x, q[1] - y
+            q[0], q[1] = x + c * dx - sn * dy, y + sn * dx + c * dy
+            q[3:7] = (0.0, 0.0, np.sin(0.5 * yaw), np.cos(0.5 * yaw))  # (x, y, z, w); the neutral base is upright
         return q
 
     def non_foot_ground_contact(self) -> Optional[str]:

@@ -13,6 +13,14 @@ walker's DCM error left to the NMPC (0 by default), COM height PD; angular momen
 hip strategy (L_x' = -J_roll theta''_roll, L_y' = J_pitch theta''_pitch) minus damping; torso to the
 flywheel angle (roll about -x, pitch about y); swing foot: PD to the walker's swing-foot point with
 its finite-difference velocity/acceleration as feed-forward, sole kept flat.
+
+Turning (a footstep plan with headings): every foot follows the walker's heading (the swing foot
+turns from its lift-off heading to the landing one with the walker's smoothstep; the orientation
+task of a swing sole is Rz(yaw), a stance sole is held by its contact rows), the ankle is the
+foothold minus the ZMP-region centre rotated by the foot's heading, the torso heads the mean of
+both feet's headings (continuous through a swing), and the hip strategy's angular momentum rate is
+rotated by the walker's stance heading (frame_yaw), as the walker rotates its CMP shift. The CoP
+box of a sole needs no rotation: the contact points move with the foot.
 """
 from __future__ import annotations
 
@@ -26,13 +34,15 @@ from .. import _core
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
-from .walk_log import COPY_CHANNELS, lipfm_channels, walk_summary
+from .stance import initial_stance, make_walker, mean_heading, rot_z, rotate2
+from .walk_log import COPY_CHANNELS, TouchdownTracker, lipfm_channels, walk_summary
 from .torque_qp import QpTargets, TorqueQp, TorqueQpSettings
 
 SETTLE_TIME = 0.5  # [s] standing (QP, COM to the plan's start) before the walk (not logged)
 EXTRA_CHANNELS = ["com_z", "measured_zmp_x", "measured_zmp_y", "foot_force_left", "foot_force_right",
                   "left_sole_x", "left_sole_y", "left_sole_z", "right_sole_x", "right_sole_y", "right_sole_z",
-                  "qp_time_us", "mj_step_time_us"]
+                  "qp_time_us", "mj_step_time_us", "left_sole_yaw", "right_sole_yaw", "torso_yaw",
+                  "left_foot_yaw", "right_foot_yaw", "frame_yaw"]
 
 
 @dataclass
@@ -117,8 +127,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     sc = resolve(scenario, {**params.overrides(), **(overrides or {})})
     core = sc.core_parameters()
     controller = sc.build_controller(core)
+    walker = make_walker(core, controller)  # the straight walk of [gait] or the footstep plan (turning)
     try:
-        walker = _core.Walker(core.robot, core.gait, core.settings, controller)
         dist = _core.Disturbance(core.pushes, core.settings.tick)
     except ValueError as exc:
         raise ScenarioError.from_message(str(exc)) from exc
@@ -130,12 +140,14 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     J = (core.robot.inertia_roll, core.robot.inertia_pitch)
     pm, pd = h.pin_model, h.pin_data
     centre = np.array([params.zmp_centre[0], params.zmp_centre[1], 0.0])
-    centre_of = (centre, centre * (1, -1, 1))  # right foot mirrored in y
+    centre_of = (centre, centre * (1, -1, 1))  # right foot mirrored in y (in the foot's axes)
     ankle_height = -float(np.mean(h.sole_points[0][:, 2]))
 
     # initial pose: foothold centres at the plan's initial feet, feet flat, then settle under the QP
-    ox, oy = core.gait.origin[0], core.gait.origin[1]
-    q0 = h.standing_configuration(ox - centre[0], oy)
+    l0, lyaw0, r0, ryaw0, (ox, oy) = initial_stance(core)
+    yaw0 = mean_heading(lyaw0, ryaw0)
+    mid0 = 0.5 * (l0 + r0) - rotate2(centre[:2], yaw0)  # the ankles' midpoint
+    q0 = h.standing_configuration(mid0[0], mid0[1], yaw0)
     h.set_mujoco_state(q0)
     mujoco.mj_forward(m, d)
     qp = TorqueQp(h, qp_settings)
@@ -143,14 +155,21 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     c_start = np.array([ox, oy, z_com])
     root = m.body(h.spec.root).id
 
-    def targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing):
+    def targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing, frame_yaw=0.0, heading=0.0, heading_rate=0.0):
         pin.computeCentroidalMomentum(pm, pd, q, v)
         L = pd.hg.angular
         acc = np.r_[acc_xy, gk.kp_z * (z_com - c[2]) - gk.kd_z * cd[2]]
-        Ldot = np.array([-J[0] * hip[0], J[1] * hip[1], 0.0]) - gk.k_angular * L
+        Ldot = np.array([-J[0] * hip[0], J[1] * hip[1], 0.0])
         R_des = _rot_x(-theta[0]) @ _rot_y(theta[1])
         w_des = np.array([-rate[0], rate[1], 0.0])
         a_ff = np.array([-hip[0], hip[1], 0.0])
+        if frame_yaw != 0.0 or heading != 0.0:  # turning: the hip strategy in the stance axes, the torso heading
+            Ldot = rot_z(frame_yaw) @ Ldot
+            Rz = rot_z(heading)
+            R_des = Rz @ R_des
+            w_des = Rz @ w_des + (0.0, 0.0, heading_rate)
+            a_ff = Rz @ a_ff
+        Ldot = Ldot - gk.k_angular * L
         Rt = pd.oMf[h.torso_frame].rotation
         wt = pin.getFrameVelocity(pm, pd, h.torso_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
         torso = a_ff + gk.kp_torso * pin.log3(R_des @ Rt.T) + gk.kd_torso * (w_des - wt)
@@ -183,9 +202,9 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     mg = h.mass * 9.81
     foot_prev = [None, None]
     foot_vel = [np.zeros(3), np.zeros(3)]
-    touchdown_err = []
-    prev_support = 0
-    prev_target = np.zeros(2)
+    touchdowns = TouchdownTracker()
+    heading_prev = yaw0
+    yaw_prev, yaw_rate, yaw_accel = [lyaw0, ryaw0], [0.0, 0.0], [0.0, 0.0]
     zmp_err_ss = []
     fell, fall_time, fall_reason = False, None, None
     max_err, zmp_out, cmp_out, first_cmp_out = 0.0, 0, 0, None
@@ -217,15 +236,25 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         rate += hip * tick
         theta += rate * tick
         cmp = np.array((out[ix["cmp_x"]], out[ix["cmp_y"]]))
+        foot_yaw = (float(out[ix["left_foot_yaw"]]), float(out[ix["right_foot_yaw"]]))
+        frame_yaw = float(out[ix["frame_yaw"]])
+        heading = mean_heading(*foot_yaw)
+        heading_rate = np.arctan2(np.sin(heading - heading_prev), np.cos(heading - heading_prev)) / tick
+        heading_prev = heading
+        for side in (0, 1):  # the feet's commanded yaw rate and acceleration (finite differences)
+            w = np.arctan2(np.sin(foot_yaw[side] - yaw_prev[side]), np.cos(foot_yaw[side] - yaw_prev[side])) / tick
+            yaw_accel[side] = (w - yaw_rate[side]) / tick
+            yaw_rate[side] = w
+            yaw_prev[side] = foot_yaw[side]
         pin.framesForwardKinematics(pm, pd, q)
-        # touchdown: the landed sole centre against the walker's target of the last swing tick
+        # touchdown: the landed sole centre and heading against the walker's target of the last swing tick
         sole_centres = [pd.oMf[f].act(cs) for f, cs in zip(h.foot_frames, centre_of)]
-        if prev_support != 0 and support != prev_support:
-            landed = sole_centres[0 if prev_support == 2 else 1]
-            touchdown_err.append(float(np.hypot(*(landed[:2] - prev_target))))
+        sole_yaws = [float(np.arctan2(pd.oMf[f].rotation[1, 0], pd.oMf[f].rotation[0, 0])) for f in h.foot_frames]
+        touchdowns.update(support, out[[ix["swing_target_x"], ix["swing_target_y"]]], foot_yaw, sole_centres, sole_yaws)
         swing = [None, None]
         for side, key in ((0, "left_foot"), (1, "right_foot")):
-            p = np.array((out[ix[key + "_x"]], out[ix[key + "_y"]], out[ix[key + "_z"]])) - centre_of[side]
+            p = np.array((out[ix[key + "_x"]], out[ix[key + "_y"]], out[ix[key + "_z"]]))
+            p -= centre_of[side] if foot_yaw[side] == 0.0 else rot_z(foot_yaw[side]) @ centre_of[side]
             p[2] = out[ix[key + "_z"]] + ankle_height
             if foot_prev[side] is None:
                 foot_prev[side] = p.copy()
@@ -241,11 +270,18 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
                 fid = h.foot_frames[side]
                 vf = pin.getFrameVelocity(pm, pd, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
                 lin = np.clip(accff, -50, 50) + gk.kp_foot * (p - pd.oMf[fid].translation) + gk.kd_foot * (vel - vf.linear)
-                ang = -gk.kp_torso * pin.log3(pd.oMf[fid].rotation) - gk.kd_torso * vf.angular  # sole flat
+                if foot_yaw[side] == 0.0:
+                    ang = -gk.kp_torso * pin.log3(pd.oMf[fid].rotation) - gk.kd_torso * vf.angular  # sole flat
+                else:  # sole flat at the walker's heading of this foot, its yaw rate/acceleration fed forward
+                    Rf = rot_z(foot_yaw[side])
+                    w_ff = np.array((0.0, 0.0, yaw_rate[side]))
+                    ang = (np.array((0.0, 0.0, np.clip(yaw_accel[side], -200.0, 200.0)))
+                           + gk.kp_torso * pin.log3(Rf @ pd.oMf[fid].rotation.T) + gk.kd_torso * (w_ff - vf.angular))
                 swing[side] = np.r_[lin, ang]
         acc_xy = omega ** 2 * (c[:2] - cmp)
         t0 = time.perf_counter()
-        tau, _, _, ok = qp.solve(q, v, stance, targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing))
+        tau, _, _, ok = qp.solve(q, v, stance, targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing,
+                                                           frame_yaw, heading, heading_rate))
         t1 = time.perf_counter()
         qp_fail += int(not ok)
         h.apply_torques(tau)
@@ -274,6 +310,11 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
             sc_ = sole_centres[side]
             r[ch[f"{name}_sole_x"]], r[ch[f"{name}_sole_y"]] = sc_[0], sc_[1]
             r[ch[f"{name}_sole_z"]] = sc_[2]
+            r[ch[f"{name}_sole_yaw"]] = sole_yaws[side]
+            r[ch[f"{name}_foot_yaw"]] = foot_yaw[side]
+        Rt = pd.oMf[h.torso_frame].rotation
+        r[ch["torso_yaw"]] = float(np.arctan2(Rt[1, 0], Rt[0, 0]))
+        r[ch["frame_yaw"]] = frame_yaw
         r[ch["qp_time_us"]] = 1e6 * (t1 - t0)
         rows += 1
         max_err = max(max_err, float(np.hypot(out[ix["dcm_error_x"]], out[ix["dcm_error_y"]])))
@@ -281,8 +322,6 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         if out[ix["cmp_outside_support"]]:
             cmp_out += 1
             first_cmp_out = t if first_cmp_out is None else first_cmp_out
-        prev_support = support
-        prev_target = out[[ix["swing_target_x"], ix["swing_target_y"]]].copy()
         t2 = time.perf_counter()
         mujoco.mj_step(m, d)
         t3 = time.perf_counter()
@@ -309,9 +348,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason, max_dcm_error=max_err,
         zmp_outside_ticks=zmp_out, cmp_outside_ticks=cmp_out, first_cmp_outside_time=first_cmp_out,
         plant="mujoco whole body (torque QP)", model=robot, qp_failures=qp_fail,
-        touchdowns=len(touchdown_err),
-        foothold_error_rms_m=float(np.sqrt(np.mean(np.square(touchdown_err)))) if touchdown_err else None,
-        foothold_error_max_m=float(np.max(touchdown_err)) if touchdown_err else None,
+        **touchdowns.summary(),
         zmp_error_single_support_rms_m=float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
         real_time_factor=sim_time / wall if wall > 0 else None,
         qp_to_mj_step_cost=qp_time / mj_time if mj_time > 0 else None,

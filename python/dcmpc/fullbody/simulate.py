@@ -29,14 +29,16 @@ from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
 from .model import DEFAULT_MODEL, Biped
-from .walk_log import COPY_CHANNELS, lipfm_channels, walk_summary
+from .stance import initial_stance, make_walker, mean_heading
+from .walk_log import COPY_CHANNELS, TouchdownTracker, lipfm_channels, walk_summary
 from .wholebody import WholeBody, WholeBodySettings
 
 SETTLE_TIME = 0.5  # [s] standing on the initial pose before the walk starts (not logged)
 SETTLE_DROP = 0.002  # [m]
 EXTRA_CHANNELS = ["com_z", "pelvis_z", "measured_zmp_x", "measured_zmp_y", "foot_force_left", "foot_force_right",
                   "com_des_x", "com_des_y", "left_sole_x", "left_sole_y", "left_sole_z",
-                  "right_sole_x", "right_sole_y", "right_sole_z", "pelvis_roll", "pelvis_pitch"]
+                  "right_sole_x", "right_sole_y", "right_sole_z", "pelvis_roll", "pelvis_pitch",
+                  "left_sole_yaw", "right_sole_yaw", "pelvis_yaw", "left_foot_yaw", "right_foot_yaw", "frame_yaw"]
 
 
 @dataclass
@@ -101,13 +103,9 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
 
         return walk_humanoid(robot, sc)
     core = sc.core_parameters()
-    if core.plan is not None or core.walk is not None:
-        key = "gait.walk_velocity" if core.walk is not None else "gait.steps"
-        raise ScenarioError(key, "the full-body walk follows the straight walk of [gait] only (no footstep plans, "
-                            "turning or continuous walking yet)")
     controller = sc.build_controller(core)
+    walker = make_walker(core, controller)  # the straight walk of [gait] or the footstep plan (turning)
     try:
-        walker = _core.Walker(core.robot, core.gait, core.settings, controller)
         dist = _core.Disturbance(core.pushes, core.settings.tick)
     except ValueError as exc:
         raise ScenarioError.from_message(str(exc)) from exc
@@ -126,15 +124,15 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     ch = {n: i for i, n in enumerate(channels)}
     log = np.zeros((walker.max_ticks, len(channels)))
 
-    # initial pose: feet on the plan's initial footholds, COM above the origin at com_height
-    feet0 = _initial_feet(core)
-    origin = np.array([core.gait.origin[0], core.gait.origin[1]])
+    # initial pose: feet on the plan's initial footholds and headings, COM above the origin at com_height
+    l0, lyaw0, r0, ryaw0, origin = initial_stance(core)
+    feet0 = (np.r_[l0, 0.0], np.r_[r0, 0.0])
     z_com = settings.wholebody.com_height if settings.wholebody.com_height is not None else core.robot.com_height
     if not 0.6 <= z_com <= 0.8:
         raise ScenarioError("robot.com_height", f"the full-body robot reaches COM heights in [0.6, 0.8] m, got {z_com}")
     pelvis = np.array([origin[0], origin[1], z_com + 0.06])
     for _ in range(20):
-        wb.pose(pelvis, feet0[0], feet0[1], np.zeros(2))
+        wb.pose(pelvis, feet0[0], feet0[1], np.zeros(2), lyaw0, ryaw0)
         mujoco.mj_forward(m, d)
         err = np.array([origin[0], origin[1], z_com]) - biped.com()
         pelvis += err
@@ -146,7 +144,8 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     d.qpos[2] += SETTLE_DROP  # start just above the floor, let the servos settle on it
     for _ in range(int(round(SETTLE_TIME / m.opt.timestep))):
         mujoco.mj_step(m, d)
-    wb.start(biped.com().copy(), float(pelvis[2]))
+    wb.start(biped.com().copy(), float(pelvis[2]), mean_heading(lyaw0, ryaw0))
+    wb.set_foot_yaw(lyaw0, ryaw0)
 
     forces = np.zeros((2, 3))
     dcm = np.zeros(2)
@@ -154,6 +153,8 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     fell, fall_time, fall_reason = False, None, None
     max_err, zmp_out, cmp_out, first_cmp_out = 0.0, 0, 0, None
     rows = 0
+    touchdowns = TouchdownTracker()
+    feet_ids = (biped.feet["l"], biped.feet["r"])
     start = time.perf_counter()
     for k in range(walker.max_ticks):
         com = biped.com().copy()
@@ -175,6 +176,11 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
         wb.swing(int(out[ix["support"]]), tis, out[ix["step_duration"]],
                  out[[ix["swing_target_x"], ix["swing_target_y"]]], left, right)
         hip = np.array((out[ix["hip_accel_roll"]], out[ix["hip_accel_pitch"]]))
+        foot_yaws = (out[ix["left_foot_yaw"]], out[ix["right_foot_yaw"]])
+        wb.set_foot_yaw(*foot_yaws)
+        touchdowns.update(int(out[ix["support"]]), out[[ix["swing_target_x"], ix["swing_target_y"]]], foot_yaws,
+                          (d.xpos[feet_ids[0]], d.xpos[feet_ids[1]]),
+                          (_yaw_of(d.xmat[feet_ids[0]]), _yaw_of(d.xmat[feet_ids[1]])))
         biped.foot_forces(forces)
         zmp_cmd = out[[ix["zmp_x"], ix["zmp_y"]]]
         wb.stabilise(zmp_cmd, forces)
@@ -213,15 +219,15 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     summary = walk_summary(walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason,
                            max_dcm_error=max_err, zmp_outside_ticks=zmp_out, cmp_outside_ticks=cmp_out,
                            first_cmp_outside_time=first_cmp_out, plant="mujoco full body", model="gazelle_like.xml",
-                           debris_count=settings.debris_count, debris_seed=settings.debris_seed)
+                           debris_count=settings.debris_count, debris_seed=settings.debris_seed,
+                           **touchdowns.summary())
     return Result(sc, controller.name, log[:rows].copy(), channels, walker.footholds(), walker.nominal_footholds(),
                   walker.nominal_phase_start_times(), summary, wall)
 
 
-def _initial_feet(core):
-    half = 0.5 * core.robot.pelvis_width
-    ox, oy = core.gait.origin[0], core.gait.origin[1]
-    return np.array([ox, oy + half, 0.0]), np.array([ox, oy - half, 0.0])
+def _yaw_of(R) -> float:
+    """Heading of a body from its row-major rotation matrix (Z-Y-X yaw)."""
+    return float(np.arctan2(R[3], R[0]))
 
 
 def _fill_row(r, ch, ix, out, push, com, vel, theta, rate, zmp_meas, forces, wb, biped, d):
@@ -245,3 +251,7 @@ def _fill_row(r, ch, ix, out, push, com, vel, theta, rate, zmp_meas, forces, wb,
         p = d.xpos[biped.feet[s]]
         r[ch[f"{name}_sole_x"]], r[ch[f"{name}_sole_y"]] = p[0], p[1]
         r[ch[f"{name}_sole_z"]] = p[2] - biped.ankle_height
+        r[ch[f"{name}_sole_yaw"]] = _yaw_of(d.xmat[biped.feet[s]])
+        r[ch[f"{name}_foot_yaw"]] = out[ix[f"{name}_foot_yaw"]]
+    r[ch["pelvis_yaw"]] = _yaw_of(R)
+    r[ch["frame_yaw"]] = out[ix["frame_yaw"]]

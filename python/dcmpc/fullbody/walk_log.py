@@ -52,3 +52,38 @@ def walk_summary(walker: Any, dist: Any, log: np.ndarray, rows: int, *, fell: bo
     summary.update(extra)
     summary["recovered"] = verdict.recovered(summary)  # the same definition as the LIPFM walk
     return summary
+
+
+class TouchdownTracker:
+    """Per touchdown (the walker's single support ends), the landed sole against the walker's
+    target of the last swing tick: planar position error [m] and heading error [rad] (the sole's
+    measured yaw minus the walker's landing heading, wrapped). Feed ``update`` once per tick,
+    before the physics step, with the walker's targets and the soles' measured centres/headings."""
+
+    def __init__(self) -> None:
+        self.position_errors: List[float] = []
+        self.yaw_errors: List[float] = []
+        self._support = 0
+        self._target = np.zeros(2)
+        self._target_yaw = 0.0
+
+    def update(self, support: int, target_xy: np.ndarray, foot_yaws: Any, sole_xy: Any, sole_yaws: Any) -> None:
+        """support: the walker's (0 double, 1 left, 2 right); foot_yaws: its (left, right) headings;
+        sole_xy/sole_yaws: the measured (left, right) sole centres / headings."""
+        if self._support != 0 and support != self._support:
+            k = 1 if self._support == 1 else 0  # the swing foot of the ending single support
+            self.position_errors.append(float(np.hypot(*(np.asarray(sole_xy[k][:2]) - self._target))))
+            d = float(sole_yaws[k]) - self._target_yaw
+            self.yaw_errors.append(float(np.arctan2(np.sin(d), np.cos(d))))
+        if support != 0:
+            self._target[:] = target_xy
+            self._target_yaw = float(foot_yaws[1 if support == 1 else 0])
+        self._support = support
+
+    def summary(self) -> Dict[str, Any]:
+        p, y = np.array(self.position_errors), np.abs(np.array(self.yaw_errors))
+        return {"touchdowns": len(p),
+                "foothold_error_rms_m": float(np.sqrt(np.mean(p ** 2))) if len(p) else None,
+                "foothold_error_max_m": float(np.max(p)) if len(p) else None,
+                "foothold_yaw_error_rms_rad": float(np.sqrt(np.mean(y ** 2))) if len(y) else None,
+                "foothold_yaw_error_max_rad": float(np.max(y)) if len(y) else None}

@@ -19,7 +19,15 @@
   ahead accelerates the COM forward); removes the lag of the robot behind the pattern.
 * Feet: the walker's swing curve to the adapted foothold, landing at the adapted touchdown time,
   or with ``soft_landing`` a minimum-jerk path to the same target landing at zero velocity
-  (swing()); flat, yaw 0; analytic leg IK (ik.py) for both legs.
+  (swing()); flat, each foot at the walker's heading (left/right_foot_yaw: the swing foot turns
+  from its lift-off heading to the landing foot's with the walker's smoothstep); analytic leg IK
+  (ik.py) for both legs.
+* Turning: the pelvis heading follows the feet (the mean of both feet's headings, continuous
+  through the swing); the ankle damping control maps the ZMP error into the stance foot's own
+  axes (its measured heading), so the ZMP box is the rotated sole; the COM-ZMP stabiliser and
+  the desired COM are in world axes (rotation-free). The torso flywheel's roll/pitch act in the
+  pelvis axes (the mean heading), the walker rotates the hip's CMP shift by the stance heading:
+  they differ by at most half a step's turn.
 
 | setting            | unit  | default | range     | meaning                                    |
 |--------------------|-------|---------|-----------|--------------------------------------------|
@@ -50,6 +58,7 @@ import numpy as np
 from ..errors import ScenarioError
 from .ik import leg_ik
 from .model import Biped
+from .stance import mean_heading, rot_z
 
 EYE = np.eye(3)
 
@@ -122,15 +131,24 @@ class WholeBody:
         self._swing_start = np.zeros(2)  # lift-off point of the current swing [m]
         self._swing_phase = None
         self.p_eff = np.zeros(2)  # the CMP the desired COM is integrated under [m]
+        self.pelvis_yaw = 0.0  # heading of the pelvis in the IK [rad]
+        self.foot_yaw = {"l": 0.0, "r": 0.0}  # the feet's commanded headings (set_foot_yaw) [rad]
+        self._foot_rot = {"l": np.eye(3), "r": np.eye(3)}
+        self._yaw_rot = np.eye(3)
+        self._pelvis_rot = np.eye(3)
 
-    def pose(self, pelvis: np.ndarray, left: np.ndarray, right: np.ndarray, theta: np.ndarray) -> None:
-        """Set qpos to the pose with the pelvis at ``pelvis`` and the soles at left/right."""
+    def pose(self, pelvis: np.ndarray, left: np.ndarray, right: np.ndarray, theta: np.ndarray,
+             left_yaw: float = 0.0, right_yaw: float = 0.0) -> None:
+        """Set qpos to the pose with the pelvis at ``pelvis`` (heading: the feet's mean) and the
+        soles at left/right with headings left_yaw/right_yaw [rad]."""
         d = self.b.data
+        yaw = mean_heading(left_yaw, right_yaw)
         d.qpos[:3] = pelvis
-        d.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+        d.qpos[3:7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
         d.qvel[:] = 0.0
-        for side, foot in (("l", left), ("r", right)):
-            self._leg(side, pelvis, foot, EYE)
+        prot = rot_z(yaw)
+        for side, foot, fy in (("l", left, left_yaw), ("r", right, right_yaw)):
+            self._leg(side, pelvis, foot, rot_z(fy), prot)
             d.qpos[self.b.leg_qpos[side]] = self._q
         d.qpos[self.b.waist_qpos] = theta
 
@@ -142,7 +160,8 @@ class WholeBody:
         self._ankle[2] += self.b.ankle_height
         return leg_ik(self._hip, pelvis_rot, self._ankle, foot_rot, self.b.thigh, self.b.shank, self._q)
 
-    def start(self, com: np.ndarray, pelvis_z: float) -> None:
+    def start(self, com: np.ndarray, pelvis_z: float, pelvis_yaw: float = 0.0) -> None:
+        self.pelvis_yaw = pelvis_yaw
         self.c_d[:] = com[:2]
         self.v_d[:] = 0.0
         self.theta[:] = 0.0
@@ -197,6 +216,11 @@ class WholeBody:
         self.zmp_int += s.zmp_integral * h * self.zmp_err
         np.clip(self.zmp_int, -s.zmp_integral_max, s.zmp_integral_max, out=self.zmp_int)
 
+    def set_foot_yaw(self, left_yaw: float, right_yaw: float) -> None:
+        """The feet's headings of this tick [rad] (the walker's left/right_foot_yaw), read by
+        ankle_control()/ankle_torques() and control()."""
+        self.foot_yaw["l"], self.foot_yaw["r"] = left_yaw, right_yaw
+
     def ankle_torques(self, support: int, zmp: np.ndarray, forces: np.ndarray) -> None:
         """Torque mode: every loaded foot gets the ankle torque that puts its centre of pressure at
         its share of the commanded ZMP (double support: the ZMP split along the line between the
@@ -211,11 +235,11 @@ class WholeBody:
         # centre of the feet weighted by the measured loads; each foot's COP moves with the ZMP error
         cx = (fl * pl[0] + fr * pr[0]) / total
         cy = (fl * pl[1] + fr * pr[1]) / total
-        ex, ey = zmp[0] - cx, zmp[1] - cy
         half_x, half_y = 0.5 * self.b.foot_size[0] - 0.005, 0.5 * self.b.foot_size[1] - 0.005
         for k, (side, f, p) in enumerate((("l", fl, pl), ("r", fr, pr))):
             if f < 20.0:
                 continue
+            ex, ey = self._in_foot_axes(side, zmp[0] - cx, zmp[1] - cy)  # the sole's own axes
             dx = min(half_x, max(-half_x, ex))
             dy = min(half_y, max(-half_y, ey))
             ip, ir = self._ankle_ids[side]
@@ -225,6 +249,14 @@ class WholeBody:
                 kp, kv = m.actuator_gainprm[a, 0], -m.actuator_biasprm[a, 2]
                 self._tau_target[k, j] = q + (tau + kv * qd) / kp
                 self._tau_mode[k] = True
+
+    def _in_foot_axes(self, side: str, x: float, y: float):
+        """(x, y) [world] in the axes of the foot's commanded heading (its ankle pitch/roll axes)."""
+        yaw = self.foot_yaw[side]
+        if yaw == 0.0:
+            return x, y
+        c, s = math.cos(yaw), math.sin(yaw)
+        return c * x + s * y, -s * x + c * y
 
     def ankle_control(self, support: int, zmp: np.ndarray, forces: np.ndarray) -> None:
         """Damping control of the stance ankle (support: 0 double, 1 left, 2 right)."""
@@ -238,8 +270,9 @@ class WholeBody:
             if stance and s.ankle_damping > 0.0 and forces[k, 0] > 50.0:
                 fz = forces[k, 0]
                 ankle = d.xpos[self.b.feet[side]]
-                tau_d_pitch = (zmp[0] - ankle[0]) * fz
-                tau_d_roll = -(zmp[1] - ankle[1]) * fz
+                ex, ey = self._in_foot_axes(side, zmp[0] - ankle[0], zmp[1] - ankle[1])
+                tau_d_pitch = ex * fz
+                tau_d_roll = -ey * fz
                 ip, ir = self._ankle_ids[side]
                 off[0] += h * ((tau_d_pitch - d.actuator_force[ip]) / s.ankle_damping - off[0] / s.ankle_return_time)
                 off[1] += h * ((tau_d_roll - d.actuator_force[ir]) / s.ankle_damping - off[1] / s.ankle_return_time)
@@ -249,9 +282,12 @@ class WholeBody:
 
     def control(self, com: np.ndarray, com_vel: np.ndarray, pelvis: np.ndarray, pelvis_mat: np.ndarray,
                 cmp: np.ndarray, hip_accel: np.ndarray, left: np.ndarray, right: np.ndarray, ctrl: np.ndarray) -> None:
-        """One tick: writes the actuator targets into ctrl (pelvis_mat: measured, row-major 9)."""
+        """One tick: writes the actuator targets into ctrl (pelvis_mat: measured, row-major 9). The
+        feet head set_foot_yaw()'s headings, the pelvis their mean."""
+        left_yaw, right_yaw = self.foot_yaw["l"], self.foot_yaw["r"]
         h, s = self.tick, self.s
         # pelvis posture: integral action on the measured roll (about x) and pitch (about y)
+        # (Z-Y-X angles: roll and pitch in the pelvis's own heading)
         roll = math.atan2(pelvis_mat[7], pelvis_mat[8])
         pitch = -math.asin(max(-1.0, min(1.0, pelvis_mat[6])))
         self.tilt_cmd[0] -= s.posture_gain * h * roll
@@ -263,6 +299,11 @@ class WholeBody:
         R[0, 0], R[0, 1], R[0, 2] = cp, sp * sr, sp * cr
         R[1, 0], R[1, 1], R[1, 2] = 0.0, cr, -sr
         R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
+        turning = left_yaw != 0.0 or right_yaw != 0.0 or self.pelvis_yaw != 0.0
+        if turning:  # the pelvis heads the feet's mean heading: Rz(yaw) Ry(pitch) Rx(roll)
+            self.pelvis_yaw = mean_heading(left_yaw, right_yaw)
+            np.dot(rot_z(self.pelvis_yaw, self._yaw_rot), R, out=self._pelvis_rot)
+            R = self._pelvis_rot
         # desired COM: LIPM under the commanded CMP + pull toward the measurement
         pe = self.p_eff
         pe[:] = cmp
@@ -281,8 +322,8 @@ class WholeBody:
         p[0] = self.c_d[0] + (pelvis[0] - com[0])
         p[1] = self.c_d[1] + (pelvis[1] - com[1])
         p[2] = self.pelvis_z
-        for side, foot in (("l", left), ("r", right)):
-            self._leg(side, p, foot, EYE, R)
+        for side, foot, fy in (("l", left, left_yaw), ("r", right, right_yaw)):
+            self._leg(side, p, foot, rot_z(fy, self._foot_rot[side]) if turning else EYE, R)
             self._q[4] += self.ankle_offset[side][0]
             self._q[5] += self.ankle_offset[side][1]
             k = 0 if side == "l" else 1
