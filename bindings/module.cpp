@@ -1005,6 +1005,7 @@ NB_MODULE(_core, m) {
         for (int i = 0; i < kStatusCount; ++i) st[to_string(static_cast<Status>(i))] = s.status_counts[i];
         d["status_counts"] = st;
         d["max_solve_time_us"] = s.max_solve_time_us;
+        d["max_step_interval_correction_m"] = s.max_step_interval_correction;
         d["phase_start_times_s"] = s.phase_start_times;
         return d;
       })

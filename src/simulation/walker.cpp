@@ -305,7 +305,11 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
       const Vec2& hi = in.step_position_change_max;
       const Vec2 local = yaw == 0.0 ? c.step_position_change : to_yawed_axes(c.step_position_change, yaw);
       const Vec2 kept = local.cwiseMax(lo).cwiseMin(hi);
-      if (kept != local) c.step_position_change = yaw == 0.0 ? kept : from_yawed_axes(kept, yaw);
+      if (kept != local) {
+        c.step_position_change = yaw == 0.0 ? kept : from_yawed_axes(kept, yaw);
+        stats_.max_step_interval_correction =
+            std::max(stats_.max_step_interval_correction, (kept - local).cwiseAbs().maxCoeff());
+      }
     }
     command_ = c;
     const int st = static_cast<int>(c.status);

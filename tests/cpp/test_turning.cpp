@@ -296,3 +296,56 @@ TEST(Turning, NmpcRecoversAPushInsideATurn) {
   const WalkRun r = walk(c, plan, test::push(0.0, 250.0, 6, 0.2));
   EXPECT_TRUE(r.recovered);
 }
+
+// The loop's delta u interval (robot.min_foot_distance) on a turn: the Walker gives it in the
+// stance foot's axes, the NMPC's QP holds it on the landing foot's axes (delta u', rotated by the
+// landing heading phi relative to the stance foot). The applied foothold keeps the distance in the
+// stance axes exactly (the Walker clamps any controller's delta u there); the clamp's correction
+// is the error of the QP's approximation, 0 on a straight walk (phi = 0: the QP's interval is the
+// true one) and at most |sin phi| |delta u'_x| + (1 - cos phi) |delta u'_y| on a turn.
+namespace {
+struct GapRun {
+  double gap = 1e9;          // least lateral distance, stance axes, of a landing from its stance foot [m]
+  double correction = 0.0;   // WalkerStats::max_step_interval_correction [m]
+  bool recovered = false;
+};
+
+GapRun min_distance_walk(const FootstepPlanData& plan, double d, double push_lateral, int step) {
+  RobotParameters robot;
+  robot.min_foot_distance = d;
+  NmpcController nmpc(test::nmpc_for(robot));
+  // the push toward the stance foot's side (its -y for a right stance foot): the swing foot steps inward
+  const double psi = plan.steps[static_cast<size_t>(step - 1)].yaw;
+  const Vec2 f = from_yawed_axes(Vec2(0.0, push_lateral), psi);
+  WalkingSimulation sim(robot, plan, {test::push(f.x(), f.y(), step, 0.1)}, LoopSettings{}, nmpc);
+  GapRun r;
+  r.recovered = sim.run().recovered();
+  r.correction = sim.walker_stats().max_step_interval_correction;
+  const FootstepPlan& p = sim.plan();
+  for (int k = 1; k + 2 < p.phase_count(); ++k) {  // single support k -> the foothold landed, k + 1
+    if (p.support(k) == Support::kDouble) continue;
+    r.gap = std::min(r.gap, std::abs(to_yawed_axes(p.foothold(k + 1) - p.foothold(k), p.yaw(k)).y()));
+  }
+  return r;
+}
+}  // namespace
+
+TEST(Turning, MinFootDistanceHoldsInTheStanceAxesAndTheQpApproximationIsBounded) {
+  const double d = 0.15, phi = 0.157;
+  const FootstepPlanData turn = turning_walk(2, 10, phi, 2);  // 90 degrees over 10 steps
+  const FootstepPlanData straight = turning_walk(2, 10, 0.0, 2);
+  // step 6 swings the left foot (steps alternate from the left), a push to the right of the heading
+  const GapRun free_turn = min_distance_walk(turn, 0.0, -300.0, 6);
+  const GapRun t = min_distance_walk(turn, d, -300.0, 6);
+  const GapRun s = min_distance_walk(straight, d, -300.0, 6);
+  std::cout << "[ min foot distance 0.15 m, 300 N inward at step 6 ] turn: gap without " << free_turn.gap
+            << " m, with " << t.gap << " m, clamp correction " << t.correction << " m; straight: gap " << s.gap
+            << " m, correction " << s.correction << " m\n";
+  EXPECT_LT(free_turn.gap, d);  // the push does bring the feet closer than d without the limit
+  EXPECT_TRUE(t.recovered);
+  EXPECT_GE(t.gap, d - 1e-9);  // exact in the stance axes, on the turn too
+  EXPECT_GE(s.gap, d - 1e-9);
+  EXPECT_LE(s.correction, 1e-6);  // straight: the QP's interval is the true one
+  // the NMPC's box: |delta u'_x| <= 0.3 m, |delta u'_y| <= 0.2 m (NmpcParameters' defaults)
+  EXPECT_LE(t.correction, std::abs(std::sin(phi)) * 0.3 + (1.0 - std::cos(phi)) * 0.2);
+}

@@ -92,7 +92,8 @@ def test_csv_column_and_gait_default(tmp_path):
     ({"double_support": -1.0}, "gait.double_support", "must be in [0, 5] s, got -1.0"),
     ({"steps": "bad2"}, "gait.steps[2].double_support", "must be 0 (none) or in [0.05, 5] s"),
     ({"steps": "bad0"}, "gait.steps[0].double_support", "the first step follows the initial double support"),
-    ({"double_support": 0.2, "walk_velocity": [0.2, 0.0, 0.0]}, "gait.double_support", "continuous walking"),
+    ({"double_support": 0.02, "walk_velocity": [0.2, 0.0, 0.0]}, "gait.double_support",
+     "must be 0 (none) or in [0.05, 5] s, got 0.02"),
 ])
 def test_bad_double_support_names_the_field(gait, key, why):
     if gait.get("steps") == "bad2":
@@ -163,3 +164,17 @@ def test_walker_maps_steps_and_phases():
     assert w.phase_count == len(steps) + 3
     assert [w.phase_of_step(k) for k in range(len(steps))] == [k + 1 if k < STEP else k + 2 for k in range(len(steps))]
     assert w.push_phase(STEP + 1) == -1 and w.push_phase(STEP + 2) == STEP + 1 and w.support(STEP + 1) == 0
+
+
+def test_continuous_walk_takes_the_gait_double_support():
+    # --walk-velocity with gait.double_support: every step but the first follows it, the walk stops at rest
+    r = dcmpc.simulate({"gait": {"walk_velocity": [0.3, 0.0, 0.2], "walk_duration": 6.0, "double_support": 0.1},
+                        "controller": {"type": "nmpc"}, "push": {"force": [0.0, 0.0]}})
+    s = r.summary()
+    assert s["recovered"] and s["came_to_rest"], s
+    support = r.signals["support"]
+    entered = np.flatnonzero((support[1:] == 0) & (support[:-1] != 0)) + 1  # a double support begins
+    lengths = [np.argmax(support[i:] != 0) for i in entered[:-1]]  # ticks until the next single support
+    # 0.1 s each, give or take the step-time change the NMPC may make there (measured 0.097-0.098 s)
+    assert len(lengths) >= 6 and all(abs(n * 0.001 - 0.1) <= 0.01 for n in lengths), lengths
+    assert support[-1] == 0  # it ends in double support

@@ -81,6 +81,12 @@ struct WalkerStats {
   long controller_calls = 0;
   long status_counts[kStatusCount] = {};
   double max_solve_time_us = 0.0;
+  /// The largest change [m] (max over both axes, in the stance foot's axes) the Walker's clamp of a
+  /// controller's delta u to the loop's interval (the minimum foot distance) made. The NMPC's QP holds
+  /// the interval exactly on a straight walk; on a turn it holds it on the landing foot's axes, so
+  /// this is the error of that approximation (bounded by |sin phi| |delta u'_x| +
+  /// (1 - cos phi) |delta u'_y|, phi the landing heading relative to the stance foot).
+  double max_step_interval_correction = 0.0;
   std::vector<double> phase_start_times;  ///< actual start of every phase reached [s]
 };
 

@@ -101,6 +101,7 @@ class WalkingSimulation {
   const SignalLog& log() const { return log_; }
   const SimulationSummary& summary() const { return summary_; }
   const FootstepPlan& plan() const { return walker_.plan(); }
+  const WalkerStats& walker_stats() const { return walker_.stats(); }
   const FootstepPlan& initial_plan() const { return walker_.initial_plan(); }
   const PreviewGains& preview_gains() const { return walker_.preview_gains(); }
   const PreviewGains& horizon_preview_gains() const { return walker_.horizon_preview_gains(); }
