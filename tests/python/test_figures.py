@@ -184,3 +184,23 @@ def test_attribution_figure_terms_are_the_analysis_terms():
     from dcmpc.plots.attribution import TERMS as FIGURE_TERMS
 
     assert FIGURE_TERMS == TERMS
+
+
+def test_response_figure_top_view_draws_the_soles_at_their_heading():
+    from matplotlib.patches import Rectangle
+
+    from dcmpc import footsteps
+    from dcmpc.plots.response import response_figure
+
+    def angles(result):
+        fig = response_figure(result)
+        top = fig.axes[0]
+        return sorted({round(p.get_angle(), 6) for p in top.patches if isinstance(p, Rectangle)})
+
+    steps = footsteps.turn_steps(math.radians(60), 0.55, straight_before=1, straight_after=1)
+    turn = simulate({"gait": {"steps": steps}, "controller": {"type": "ankle"}, "push": {"force": [0.0, 0.0]}})
+    drawn = angles(turn)
+    for s in steps:  # every planned heading is drawn (degrees)
+        assert any(abs(a - math.degrees(s["yaw"])) < 1e-6 for a in drawn), (s["yaw"], drawn)
+    straight = simulate({"controller": {"type": "ankle"}, "gait": {"number_of_steps": 2}, "push": {"force": [0.0, 0.0]}})
+    assert angles(straight) == [0.0]

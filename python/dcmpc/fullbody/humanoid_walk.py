@@ -146,7 +146,10 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     # initial pose: foothold centres at the plan's initial feet, feet flat, then settle under the QP
     l0, lyaw0, r0, ryaw0, (ox, oy) = initial_stance(core)
     yaw0 = mean_heading(lyaw0, ryaw0)
-    mid0 = 0.5 * (l0 + r0) - rotate2(centre[:2], yaw0)  # the ankles' midpoint
+    # the ankles' midpoint: each foothold minus its ZMP-region centre in the foot's axes
+    mid0 = 0.5 * ((l0 - rotate2(centre_of[0][:2], lyaw0)) + (r0 - rotate2(centre_of[1][:2], ryaw0)))
+    if core.plan is None:  # the straight walk: exactly as before plans (feet symmetric about the origin)
+        mid0 = np.array((ox - centre[0], oy))
     q0 = h.standing_configuration(mid0[0], mid0[1], yaw0)
     h.set_mujoco_state(q0)
     mujoco.mj_forward(m, d)

@@ -213,20 +213,34 @@ def _feet(footholds: np.ndarray, sides: List[Optional[str]]) -> List[Tuple[np.nd
     return feet
 
 
+def _phase_headings(result: "Result", n_phases: int):
+    """phase -> Rectangle keywords rotating a sole to the heading the walk logged in that phase
+    (``frame_yaw``: the support foot's, the feet's mean in double support); {} on a straight walk."""
+    if "frame_yaw" not in result.channels or not np.any(result["frame_yaw"] != 0.0):
+        return lambda phase: {}
+    phases, yaws = result["phase"], result["frame_yaw"]
+    heading = np.zeros(n_phases)
+    for j in range(n_phases):
+        k = np.flatnonzero(phases == j)
+        heading[j] = yaws[k[0]] if len(k) else (heading[j - 1] if j else 0.0)
+    return lambda phase: {"angle": float(np.degrees(heading[min(phase, n_phases - 1)])), "rotation_point": "center"}
+
+
 def _top_view(result: "Result", ax) -> None:
     sc = result.scenario
     length, width = sc.robot["foot_length"], sc.robot["foot_width"]
     sides = _foot_sides(len(result.footholds), sc.gait["first_swing"] == "left")
     reached = len(result.core_summary.get("phase_start_times_s", []))  # phases that started
     colors = {"left": style.LEFT_FOOT, "right": style.RIGHT_FOOT}
+    yaw = _phase_headings(result, len(result.footholds))  # a turning walk: soles drawn at their heading
 
     for pos, side, phase in _feet(result.nominal_footholds, sides):
         ax.add_patch(Rectangle((pos[0] - length / 2, pos[1] - width / 2), length, width, fill=False,
-                               ec=colors[side], lw=1.2, ls="--", zorder=2))
+                               ec=colors[side], lw=1.2, ls="--", zorder=2, **yaw(phase)))
     for pos, side, phase in _feet(result.footholds, sides):
         if phase < reached:
             ax.add_patch(Rectangle((pos[0] - length / 2, pos[1] - width / 2), length, width,
-                                   fc=(*colors[side], 0.55), ec=colors[side], lw=1.2, zorder=3))
+                                   fc=(*colors[side], 0.55), ec=colors[side], lw=1.2, zorder=3, **yaw(phase)))
             ax.plot(*pos, marker="+", color="0.3", ms=5, zorder=4)
 
     ax.plot(result["com_x"], result["com_y"], color=style.COM, lw=1.6, zorder=5, label="COM")
