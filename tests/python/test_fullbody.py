@@ -215,3 +215,13 @@ def test_fullbody_refuses_continuous_walking_naming_the_key():
     with pytest.raises(ScenarioError) as e:
         simulate_fullbody({"gait": {"walk_velocity": [0.2, 0.0, 0.0]}})
     assert e.value.key == "gait.walk_velocity"
+
+
+def test_gazelle_like_body_recovers_a_push_inside_the_turn():
+    # 150 N along +y (world) for 0.05 s, 0.2 s into step 3 (its support foot heads 0.52 rad);
+    # measured: 150 N and 300 N +y, 200 N -y, 200 N and 400 N +x recovered at this point
+    r = simulate_fullbody({"gait": {"steps": _turning_steps()}, "controller": {"type": "nmpc"},
+                           "push": {"force": [0.0, 150.0], "step": 3, "time": 0.2, "duration": 0.05}})
+    s = r.core_summary
+    assert s["recovered"] and s["push_complete"], s["fall_reason"]
+    assert s["foothold_yaw_error_max_rad"] < 0.05, s
