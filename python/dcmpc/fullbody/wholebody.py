@@ -24,7 +24,7 @@
   (ik.py) for both legs.
 * Turning: the pelvis heading follows the feet (the mean of both feet's headings, continuous
   through the swing); the ankle damping control maps the ZMP error into the stance foot's own
-  axes (its measured heading), so the ZMP box is the rotated sole; the COM-ZMP stabiliser and
+  axes (its commanded heading, set_foot_yaw()), so the ZMP box is the rotated sole; the COM-ZMP stabiliser and
   the desired COM are in world axes (rotation-free). The torso flywheel's roll/pitch act in the
   pelvis axes (the mean heading), the walker rotates the hip's CMP shift by the stance heading:
   they differ by at most half a step's turn.
