@@ -18,7 +18,7 @@ from dcmpc.fullbody.capture import standing_capture_limit  # noqa: E402
 from dcmpc.fullbody.humanoid_model import Humanoid  # noqa: E402
 from dcmpc.fullbody.humanoid_stand import stand, standing_capture_limit_of  # noqa: E402
 from dcmpc.fullbody.robot_parameters import robot_parameters  # noqa: E402
-from dcmpc.fullbody.torque_qp import QpTargets, TorqueQp  # noqa: E402
+from dcmpc.fullbody.torque_qp import QpTargets, TorqueQp, TorqueQpSettings  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -26,17 +26,23 @@ def g1():
     return Humanoid("g1")
 
 
-@pytest.mark.parametrize("stance", [(True, True), (True, False)])
-def test_qp_solution_satisfies_dynamics_and_contacts(g1, stance):
-    h = g1
-    rng = np.random.default_rng(7)
+def _random_tick(h, seed=7):
+    rng = np.random.default_rng(seed)
     q = h.standing_configuration()
     q[7:] += rng.uniform(-0.05, 0.05, h.nv - 6)
     v = rng.standard_normal(h.nv) * 0.2
-    qp = TorqueQp(h)
     targets = QpTargets(com_accel=np.array([0.3, -0.2, 0.1]), angular_momentum_rate=np.array([1.0, -2.0, 0.0]),
                         torso_angular_accel=np.zeros(3), posture_accel=-10.0 * v[6:],
                         swing_accel=(None, np.r_[0.5, 0.0, 1.0, 0.0, 0.0, 0.0]))
+    return q, v, targets
+
+
+@pytest.mark.parametrize("solver", ["daqp", "proxqp"])
+@pytest.mark.parametrize("stance", [(True, True), (True, False)])
+def test_qp_solution_satisfies_dynamics_and_contacts(g1, stance, solver):
+    h = g1
+    q, v, targets = _random_tick(h)
+    qp = TorqueQp(h, TorqueQpSettings(solver=solver))
     tau, vdot, f, ok = qp.solve(q, v, stance, targets)
     assert ok
     # an independent check of the dynamics with Pinocchio's RNEA: M vdot + h = S^T tau + J_c^T f
@@ -66,6 +72,47 @@ def test_qp_solution_satisfies_dynamics_and_contacts(g1, stance):
     # the total vertical force carries the robot's weight plus its COM acceleration
     com_acc = (qp.Ag[:3] @ vdot + qp.dAg_v[:3]) / h.mass
     assert fz.sum() == pytest.approx(h.mass * (9.81 + com_acc[2]), rel=1e-6)
+
+
+@pytest.mark.parametrize("stance", [(True, True), (False, True)])
+def test_daqp_and_proxqp_find_the_same_optimum(g1, stance):
+    # the two solvers on the same problem, several ticks in a row (warm starts): the same vdot and
+    # forces to well below what the walk can feel (1e-9 s^-2 and N after 1e-6 relative scaling)
+    h = g1
+    a, b = TorqueQp(h, TorqueQpSettings(solver="daqp")), TorqueQp(h, TorqueQpSettings(solver="proxqp"))
+    for seed in (1, 2, 3):
+        q, v, targets = _random_tick(h, seed)
+        ta, va, fa, oka = a.solve(q, v, stance, targets)
+        ta, va, fa = ta.copy(), va.copy(), fa.copy()
+        tb, vb, fb, okb = b.solve(q, v, stance, targets)
+        assert oka and okb
+        assert np.max(np.abs(va - vb)) < 1e-5 * max(1.0, np.max(np.abs(vb)))
+        assert np.max(np.abs(fa - fb)) < 1e-5 * max(1.0, np.max(np.abs(fb)))
+        assert np.max(np.abs(ta - tb)) < 1e-5 * max(1.0, np.max(np.abs(tb)))
+        swing = [s for s in (0, 1) if not stance[s]]
+        npts = len(h.sole_points[0])
+        for s in swing:
+            assert not np.any(fa[3 * npts * s: 3 * npts * (s + 1)])  # a swing foot's forces are exactly 0
+
+
+def test_centroidal_map_from_the_inertia_matches_pinocchio(g1):
+    # A_g = X_G* M[:6] and Adot_g v = X_G* h[:6] + (m g, 0) (torque_qp's docstring) against Pinocchio's
+    # own centroidal map and its time variation
+    h = g1
+    q, v, targets = _random_tick(h, 11)
+    qp = TorqueQp(h)
+    qp.solve(q, v, (True, True), targets)
+    data = h.pin_model.createData()
+    pin.computeCentroidalMapTimeVariation(h.pin_model, data, q, v)
+    assert np.max(np.abs(qp.Ag - data.Ag)) < 1e-9 * max(1.0, np.max(np.abs(data.Ag)))
+    assert np.max(np.abs(qp.dAg_v - data.dAg @ v)) < 1e-8 * max(1.0, np.max(np.abs(data.dAg @ v)))
+
+
+def test_qp_settings_are_checked(g1):
+    with pytest.raises(ValueError, match="solver"):
+        TorqueQp(g1, TorqueQpSettings(solver="osqp"))
+    with pytest.raises(ValueError, match="max_iter"):
+        TorqueQp(g1, TorqueQpSettings(max_iter=0))
 
 
 def test_capture_limit_lp_matches_the_ankle_only_closed_form():

@@ -1,21 +1,31 @@
-"""Whole-body torque QP on Pinocchio, solved by ProxQP (dense) every 1 ms tick.
+"""Whole-body torque QP on Pinocchio, solved every 1 ms tick by DAQP (dual active set, default) or
+ProxQP (dense).
 
-Unknowns x = (vdot [nv], f [3 per sole contact point, world frame]); the joint torques follow from
-the actuated rows of the dynamics, tau = M_a vdot + h_a - J_a^T f, so that
+Unknowns x = (vdot [nv], f [3 per contact point of each *stance* sole, world frame]); the joint
+torques follow from the actuated rows of the dynamics, tau = M_a vdot + h_a - J_a^T f, so that
 
 * equality: floating-base dynamics M_u vdot + h_u = J_u^T f (the 6 unactuated rows) and, for each
-  stance foot, no sole acceleration J_foot vdot + Jdot_foot v = -k_v J_foot v (6 rows; a swing
-  foot's rows are zero);
-* inequalities: per contact point 0 <= f_z <= f_max (0 on a swing foot), friction pyramid
-  |f_x|, |f_y| <= mu f_z (so the CoP of each sole stays in the hull of its contact points, i.e.
-  inside the sole), and -tau_max <= tau <= tau_max;
+  stance foot, no sole acceleration J_foot vdot + Jdot_foot v = -k_v J_foot v (6 rows);
+* inequalities: per stance contact point 0 <= f_z <= f_max, friction pyramid |f_x|, |f_y| <= mu f_z
+  (so the CoP of each sole stays in the hull of its contact points, i.e. inside the sole), and
+  -tau_max <= tau <= tau_max;
+* a swing foot carries no force: its contact points are not unknowns of the QP (the returned f holds
+  zeros there), which is the same optimum as bounding them to zero, in a smaller problem;
 * tasks (weighted least squares): centroidal linear momentum (COM acceleration, from the NMPC's CMP
   c'' = omega^2 (c - p_cmp) plus the layer's feedback), centroidal angular momentum rate (the hip
   strategy: L_x' = -J_roll theta''_roll, L_y' = J_pitch theta''_pitch, so that
   p_cmp = p_zmp + (J_pitch theta''_pitch, J_roll theta''_roll)/(m g) as in the walker), swing-foot
   acceleration, torso orientation, joint posture, and a small force regulariser.
 
-| weight / gain   | unit   | default | meaning                                       |
+The centroidal map comes from the joint-space inertia: with the free-flyer velocity in the base
+frame, the base rows of M v are the robot's spatial momentum in the base frame, so
+A_g = X_G* M[:6] (X_G* the dual transform to the COM with world axes), and the Newton-Euler
+equation of the whole body, h_G' = X_G* (M[:6] vdot + h[:6]) + (m g, 0), gives
+Adot_g v = X_G* h[:6] + (m g, 0) (checked against Pinocchio's computeCentroidalMapTimeVariation in
+the tests). Every per-tick array is allocated once per robot and stance combination; the solvers'
+own outputs are the only per-tick allocations (vectors of the problem's size).
+
+| setting / weight | unit   | default | meaning                                       |
 |-----------------|--------|---------|-----------------------------------------------|
 | w_com           | -      | 1e3     | COM acceleration task                         |
 | w_angular       | -      | 10      | angular momentum rate task                    |
@@ -26,8 +36,14 @@ the actuated rows of the dynamics, tau = M_a vdot + h_a - J_a^T f, so that
 | mu              | -      | 0.7     | friction coefficient of the pyramid (floor 1.0)|
 | f_max           | N      | 2 m g   | upper bound of one point's normal force       |
 | contact_kv      | 1/s    | 10      | damping of the stance-foot velocity           |
-| eps_abs         | -      | 1e-9    | ProxQP absolute tolerance                     |
-| max_iter        | -      | 300     | ProxQP iteration cap per solve (bounds a tick's cost; a capped solve counts as failed) |
+| solver          | -      | "daqp"  | "daqp" (PyPI ``daqp``, MIT) or "proxqp" (``proxsuite``) |
+| eps_abs         | -      | 1e-9    | ProxQP absolute tolerance; DAQP's primal tolerance |
+| max_iter        | -      | 300     | iteration cap per solve (ProxQP: iterations; DAQP: 10x this many active-set changes); a capped solve counts as failed |
+
+DAQP is warm-started with the last tick's active set (its multipliers) while the stance does not
+change; ProxQP keeps one problem per stance combination, ``update()`` + warm start from the last
+result while the stance is unchanged, ``init()`` (cold) after a switch. A failed warm solve is
+repeated cold; a failed cold solve keeps the last torques and reports ``ok = False``.
 """
 from __future__ import annotations
 
@@ -35,6 +51,8 @@ from dataclasses import dataclass
 from typing import Optional, Sequence
 
 import numpy as np
+
+SOLVERS = ("daqp", "proxqp")
 
 
 @dataclass
@@ -48,6 +66,7 @@ class TorqueQpSettings:
     mu: float = 0.7
     f_max: Optional[float] = None
     contact_kv: float = 10.0
+    solver: str = "daqp"
     eps_abs: float = 1e-9
     max_iter: int = 300
 
@@ -66,168 +85,273 @@ def skew(r: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
 
 
+class _Problem:
+    """The preallocated QP of one stance combination: x = (vdot, f of the stance soles' points)."""
+
+    def __init__(self, qp: "TorqueQp", stance):
+        nv, na = qp.nv, qp.na
+        self.stance = stance
+        self.sides = [s for s in (0, 1) if stance[s]]
+        # rows of the full force vector (all points) that are unknowns here
+        # (a slice: the stance soles' points are contiguous, left before right)
+        self.frows = slice(qp.foff[self.sides[0]], qp.foff[self.sides[-1] + 1]) if self.sides else slice(0, 0)
+        self.npt = (self.frows.stop - self.frows.start) // 3
+        self.nf = 3 * self.npt
+        self.n = n = nv + self.nf
+        self.n_eq = 6 + 6 * len(self.sides)
+        self.n_in = 5 * self.npt + na
+        self.H = np.zeros((n, n))
+        self.g = np.zeros(n)
+        # constraints, equalities first: A_all = [A; C], lo <= A_all x <= up
+        self.A_all = np.zeros((self.n_eq + self.n_in, n))
+        self.lo = np.zeros(self.n_eq + self.n_in)
+        self.up = np.zeros(self.n_eq + self.n_in)
+        self.A, self.b = self.A_all[:self.n_eq], self.lo[:self.n_eq]
+        self.C = self.A_all[self.n_eq:]
+        self.l, self.u = self.lo[self.n_eq:], self.up[self.n_eq:]
+        self.sense = np.zeros(self.n_eq + self.n_in, dtype=np.int32)
+        self.sense[:self.n_eq] = 5  # DAQP: equality
+        mu = qp.s.mu
+        for k in range(self.npt):  # per point (fz, fx - mu fz, fx + mu fz, fy - mu fz, fy + mu fz)
+            r, c = 5 * k, nv + 3 * k
+            C = self.C
+            C[r, c + 2] = 1.0
+            C[r + 1, c], C[r + 1, c + 2] = 1.0, -mu
+            C[r + 2, c], C[r + 2, c + 2] = 1.0, mu
+            C[r + 3, c + 1], C[r + 3, c + 2] = 1.0, -mu
+            C[r + 4, c + 1], C[r + 4, c + 2] = 1.0, mu
+            self.l[r:r + 5] = (0.0, -np.inf, 0.0, -np.inf, 0.0)
+            self.u[r:r + 5] = (qp.f_max, 0.0, np.inf, 0.0, np.inf)
+        self.r_tau = 5 * self.npt
+        # constant regularisers on the diagonal of H: the force block is diagonal and constant
+        self.reg_v = np.full(nv, 1e-9)
+        self.reg_v[6:] += qp.s.w_posture
+        self.diag_v = np.arange(nv)
+        self.H[np.arange(nv, n), np.arange(nv, n)] = qp.s.w_force + 1e-9
+        self.lam = None            # DAQP's multipliers of the last solve (warm start)
+        self.proxqp = None         # ProxQP's problem object of this combination
+        self.proxqp_warm = False
+
+
 class TorqueQp:
     """Build once per robot; ``solve(q, v, stance, targets)`` per tick -> (tau, vdot, f, ok)."""
 
     def __init__(self, humanoid, settings: Optional[TorqueQpSettings] = None):
-        import proxsuite
-
         self.h = humanoid
         self.s = settings or TorqueQpSettings()
+        if self.s.solver not in SOLVERS:
+            raise ValueError(f"TorqueQpSettings.solver: must be one of {SOLVERS}, got {self.s.solver!r}")
+        if not self.s.max_iter >= 1:
+            raise ValueError(f"TorqueQpSettings.max_iter: must be >= 1, got {self.s.max_iter}")
+        if not self.s.eps_abs > 0.0:
+            raise ValueError(f"TorqueQpSettings.eps_abs: must be > 0, got {self.s.eps_abs}")
+        if self.s.solver == "daqp":
+            try:
+                import daqp  # noqa: F401
+            except ImportError as exc:
+                raise ImportError("TorqueQpSettings.solver = 'daqp' needs the daqp package "
+                                  "(pip install daqp, or the [fullbody] extra)") from exc
+        else:
+            import proxsuite  # noqa: F401
         self.nv = nv = humanoid.nv
         self.na = nv - 6
         self.npts = [len(p) for p in humanoid.sole_points]
+        self.foff = [0, 3 * self.npts[0], 3 * sum(self.npts)]
         self.nf = 3 * sum(self.npts)
         self.n = nv + self.nf
-        self.n_eq = 6 + 12
-        self.n_in = 5 * sum(self.npts) + self.na
-        self.qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
-        self.qp.settings.eps_abs = self.s.eps_abs
-        self.qp.settings.eps_rel = 0.0
-        self.qp.settings.max_iter = self.s.max_iter
-        self.qp.settings.verbose = False
-        self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        self._initialised = False
-        self._stance = (True, True)
         self.cold_solves = 0
-        n = self.n
-        self.H = np.zeros((n, n))
-        self.g = np.zeros(n)
-        self.A = np.zeros((self.n_eq, n))
-        self.b = np.zeros(self.n_eq)
-        self.C = np.zeros((self.n_in, n))
-        self.l = np.zeros(self.n_in)
-        self.u = np.zeros(self.n_in)
-        self.Jc = np.zeros((self.nf, nv))   # contact point Jacobians (world, linear)
+        self.f_max = self.s.f_max if self.s.f_max is not None else 2.0 * humanoid.mass * 9.81
+        self._problems = {}
+        self._stance = None
+        # kinematics, refreshed every tick in place
+        self.Jc = np.zeros((self.nf, nv))   # contact point Jacobians (world, linear), all points
         self.M = np.zeros((nv, nv))
         self.nle = np.zeros(nv)
-        self.f_max = self.s.f_max if self.s.f_max is not None else 2.0 * humanoid.mass * 9.81
-        # friction rows are constant: per point (fz, fx - mu fz, fx + mu fz, fy - mu fz, fy + mu fz)
-        mu = self.s.mu
-        for k in range(sum(self.npts)):
-            r, c = 5 * k, nv + 3 * k
-            self.C[r, c + 2] = 1.0
-            self.C[r + 1, c], self.C[r + 1, c + 2] = 1.0, -mu
-            self.C[r + 2, c], self.C[r + 2, c + 2] = 1.0, mu
-            self.C[r + 3, c + 1], self.C[r + 3, c + 2] = 1.0, -mu
-            self.C[r + 4, c + 1], self.C[r + 4, c + 2] = 1.0, mu
-            self.l[r + 1: r + 5] = (-np.inf, 0.0, -np.inf, 0.0)
-            self.u[r + 1: r + 5] = (0.0, np.inf, 0.0, np.inf)
-        self._joint_diag = np.arange(6, nv)
-        self._force_diag = np.arange(nv, n)
-        self._diag = np.arange(n)
+        self.Ag = np.zeros((6, nv))
+        self.dAg_v = np.zeros(6)
+        self.J_feet = [np.zeros((6, nv)), np.zeros((6, nv))]
+        self.drift_feet = [np.zeros(6), np.zeros(6)]
+        self.J_torso = np.zeros((3, nv))
+        self.drift_torso = np.zeros(3)
+        self._lower = np.tril_indices(nv, -1)
+        self._Xs = np.zeros((6, 6))
+        self._gravity_wrench = np.array([0.0, 0.0, -humanoid.mass * 9.81, 0.0, 0.0, 0.0])
+        self._skews = [np.zeros((n, 3, 3)) for n in self.npts]
+        # stacked task rows (sqrt-weighted): com 3, angular 3, torso 3, swing feet 6 + 6
+        self._Jt = np.zeros((21, nv))
+        self._rt = np.zeros(21)
+        self._zero_v = np.zeros(nv)
         self.last_tau = np.zeros(self.na)
         self.last_f = np.zeros(self.nf)
         self.last_vdot = np.zeros(nv)
+        self._tau = np.zeros(self.na)
 
+    # -- kinematics --------------------------------------------------------------------------------
     def _kinematics(self, q, v):
         import pinocchio as pin
 
         h, pm, pd = self.h, self.h.pin_model, self.h.pin_data
-        pin.forwardKinematics(pm, pd, q, v, np.zeros(self.nv))  # accelerations = the drift (vdot = 0)
-        pin.computeJointJacobians(pm, pd, q)
+        nv = self.nv
+        pin.forwardKinematics(pm, pd, q, v, self._zero_v)  # accelerations = the drift (vdot = 0)
         pin.updateFramePlacements(pm, pd)
-        self.M[:] = pin.crba(pm, pd, q)
-        self.M[:] = np.triu(self.M) + np.triu(self.M, 1).T
+        pin.computeJointJacobians(pm, pd)  # from the placements just computed
+        M = self.M
+        M[:] = pin.crba(pm, pd, q)
+        M[self._lower] = M.T[self._lower]  # crba fills the upper triangle
         self.nle[:] = pin.nonLinearEffects(pm, pd, q, v)
-        pin.computeCentroidalMapTimeVariation(pm, pd, q, v)
-        self.Ag, self.dAg_v = pd.Ag.copy(), pd.dAg @ v
+        # centroidal map and its drift from the base rows of M and h (module docstring)
+        com = pin.centerOfMass(pm, pd, pin.KinematicLevel.POSITION, False)
+        base = pd.oMi[1]
+        R = base.rotation
+        r = base.translation - com
+        Xs = self._Xs
+        Xs[:3, :3] = R
+        Xs[3:, 3:] = R
+        Xs[3:, :3] = skew(r) @ R
+        np.matmul(Xs, M[:6], out=self.Ag)
+        np.matmul(Xs, self.nle[:6], out=self.dAg_v)
+        self.dAg_v += self._gravity_wrench
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        self.J_feet, self.drift_feet = [], []
-        k = 0
         for side, fid in enumerate(h.foot_frames):
-            J = pin.getFrameJacobian(pm, pd, fid, lwa)
+            J = self.J_feet[side]
+            J[:] = pin.getFrameJacobian(pm, pd, fid, lwa)
             a = pin.getFrameClassicalAcceleration(pm, pd, fid, lwa)
-            self.J_feet.append(J)
-            self.drift_feet.append(np.r_[a.linear, a.angular])
-            R, o = pd.oMf[fid].rotation, pd.oMf[fid].translation
-            for p in h.sole_points[side]:
-                r = R @ p
-                self.Jc[3 * k: 3 * k + 3] = J[:3] - skew(r) @ J[3:]
-                k += 1
-        self.J_torso = pin.getFrameJacobian(pm, pd, h.torso_frame, lwa)[3:]
-        self.drift_torso = pin.getFrameClassicalAcceleration(pm, pd, h.torso_frame, lwa).angular.copy()
+            dr = self.drift_feet[side]
+            dr[:3], dr[3:] = a.linear, a.angular
+            # point Jacobians J_lin - [R p]x J_ang, all points of the sole at once
+            rp = h.sole_points[side] @ pd.oMf[fid].rotation.T
+            S = self._skews[side]
+            S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -rp[:, 2], rp[:, 1], -rp[:, 0]
+            S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = rp[:, 2], -rp[:, 1], rp[:, 0]
+            Jc = self.Jc[self.foff[side]:self.foff[side + 1]].reshape(-1, 3, nv)
+            np.matmul(S, J[3:], out=Jc)
+            np.subtract(J[:3], Jc, out=Jc)
+        self.J_torso[:] = pin.getFrameJacobian(pm, pd, h.torso_frame, lwa)[3:]
+        self.drift_torso[:] = pin.getFrameClassicalAcceleration(pm, pd, h.torso_frame, lwa).angular
 
+    def _problem(self, stance) -> _Problem:
+        p = self._problems.get(stance)
+        if p is None:
+            p = self._problems[stance] = _Problem(self, stance)
+        return p
+
+    # -- one tick ----------------------------------------------------------------------------------
     def solve(self, q: np.ndarray, v: np.ndarray, stance: Sequence[bool], t: QpTargets):
         """One QP. ``stance[side]``: that foot is in contact. Returns (tau [na], vdot [nv], f [nf], ok)."""
-        s, nv, na = self.s, self.nv, self.na
-        self._kinematics(q, v)
-        H, g, A, b, C, l, u = self.H, self.g, self.A, self.b, self.C, self.l, self.u
-        H[:] = 0.0
-        g[:] = 0.0
-
-        def task(Ja, rhs, w):  # w ||Ja vdot - rhs||^2 on the vdot block
-            H[:nv, :nv] += w * Ja.T @ Ja
-            g[:nv] -= w * Ja.T @ rhs
-
-        m = self.h.mass
-        task(self.Ag[:3] / m, t.com_accel - self.dAg_v[:3] / m, s.w_com)
-        task(self.Ag[3:], t.angular_momentum_rate - self.dAg_v[3:], s.w_angular)
-        task(self.J_torso, t.torso_angular_accel - self.drift_torso, s.w_torso)
-        joints = self._joint_diag  # the posture task's Jacobian is the joint selection: add w on the diagonal
-        H[joints, joints] += s.w_posture
-        g[6:nv] -= s.w_posture * t.posture_accel
-        for side in (0, 1):
-            if not stance[side] and t.swing_accel[side] is not None:
-                task(self.J_feet[side], t.swing_accel[side] - self.drift_feet[side], s.w_foot)
-        forces = self._force_diag
-        H[forces, forces] += s.w_force
-        H[self._diag, self._diag] += 1e-9  # strictly convex
-        # equalities: base dynamics, stance feet
-        JcT = self.Jc.T
-        A[:] = 0.0
-        b[:] = 0.0
-        A[:6, :nv] = self.M[:6]
-        A[:6, nv:] = -JcT[:6]
-        b[:6] = -self.nle[:6]
-        for side in (0, 1):
-            if stance[side]:
-                r = 6 + 6 * side
-                A[r:r + 6, :nv] = self.J_feet[side]
-                b[r:r + 6] = -self.drift_feet[side] - s.contact_kv * (self.J_feet[side] @ v)
-        # inequalities: normal force range (0 on a swing foot), torque limits
-        k = 0
-        for side in (0, 1):
-            for _ in range(self.npts[side]):
-                l[5 * k] = 0.0
-                u[5 * k] = self.f_max if stance[side] else 0.0
-                k += 1
-        r0 = 5 * k
-        C[r0:, :nv] = self.M[6:]
-        C[r0:, nv:] = -JcT[6:]
-        l[r0:] = -self.h.tau_max - self.nle[6:]
-        u[r0:] = self.h.tau_max - self.nle[6:]
-        # warm start from the last tick, cold after a contact switch; a warm start that fails (ProxQP
-        # then reports a spurious primal infeasibility) is repeated cold
+        s, nv = self.s, self.nv
         stance = (bool(stance[0]), bool(stance[1]))
-        if not self._initialised or stance != self._stance:
-            self._cold()
-        else:
-            self.qp.update(H, g, A, b, C, l, u)
-            self.qp.solve()
-            if not self._solved():
-                self._cold()
-        self._initialised, self._stance = True, stance
-        x = self.qp.results.x
-        ok = self._solved()
-        vdot, f = x[:nv], x[nv:]
-        tau = self.M[6:] @ vdot + self.nle[6:] - JcT[6:] @ f
+        self._kinematics(q, v)
+        P = self._problem(stance)
+        # tasks: stacked rows sqrt(w) (J vdot - rhs), H_vv = Jt^T Jt, g_v = -Jt^T rt
+        Jt, rt = self._Jt, self._rt
+        m = self.h.mass
+        wc, wa, wt, wf = np.sqrt((s.w_com, s.w_angular, s.w_torso, s.w_foot))
+        np.multiply(self.Ag[:3], wc / m, out=Jt[0:3])
+        rt[0:3] = wc * (t.com_accel - self.dAg_v[:3] / m)
+        np.multiply(self.Ag[3:], wa, out=Jt[3:6])
+        rt[3:6] = wa * (t.angular_momentum_rate - self.dAg_v[3:])
+        np.multiply(self.J_torso, wt, out=Jt[6:9])
+        rt[6:9] = wt * (t.torso_angular_accel - self.drift_torso)
+        for side in (0, 1):
+            rows = slice(9 + 6 * side, 15 + 6 * side)
+            acc = t.swing_accel[side]
+            if not stance[side] and acc is not None:
+                np.multiply(self.J_feet[side], wf, out=Jt[rows])
+                rt[rows] = wf * (acc - self.drift_feet[side])
+            else:
+                Jt[rows] = 0.0
+                rt[rows] = 0.0
+        H, g = P.H, P.g
+        np.matmul(Jt.T, Jt, out=H[:nv, :nv])
+        np.matmul(Jt.T, rt, out=g[:nv])
+        np.negative(g[:nv], out=g[:nv])
+        g[6:nv] -= s.w_posture * t.posture_accel
+        H[P.diag_v, P.diag_v] += P.reg_v
+        # equalities: base dynamics, stance feet
+        JcT = self.Jc.T[:, P.frows]     # (nv, nf of this problem)
+        A, b = P.A, P.b
+        A[:6, :nv] = self.M[:6]
+        np.negative(JcT[:6], out=A[:6, nv:])
+        np.negative(self.nle[:6], out=b[:6])
+        for i, side in enumerate(P.sides):
+            r = 6 + 6 * i
+            A[r:r + 6, :nv] = self.J_feet[side]
+            b[r:r + 6] = -self.drift_feet[side] - s.contact_kv * (self.J_feet[side] @ v)
+        P.up[:P.n_eq] = b
+        # inequalities: torque limits (the friction and normal-force rows are constant)
+        r0 = P.r_tau
+        C = P.C
+        C[r0:, :nv] = self.M[6:]
+        np.negative(JcT[6:], out=C[r0:, nv:])
+        np.subtract(-self.h.tau_max, self.nle[6:], out=P.l[r0:])
+        np.subtract(self.h.tau_max, self.nle[6:], out=P.u[r0:])
+        switched = stance != self._stance
+        self._stance = stance
+        x = self._solve_daqp(P, switched) if s.solver == "daqp" else self._solve_proxqp(P, switched)
+        ok = x is not None
         if ok:
-            self.last_tau[:], self.last_f[:], self.last_vdot[:] = tau, f, vdot
+            vdot, fp = x[:nv], x[nv:]
+            tau = self._tau
+            np.matmul(self.M[6:], vdot, out=tau)
+            tau += self.nle[6:]
+            tau -= JcT[6:] @ fp
+            self.last_tau[:] = tau
+            self.last_vdot[:] = vdot
+            self.last_f[:] = 0.0
+            self.last_f[P.frows] = fp
         return np.clip(self.last_tau, -self.h.tau_max, self.h.tau_max), self.last_vdot, self.last_f, ok
 
-    def _cold(self) -> None:
+    def _solve_daqp(self, P: _Problem, switched: bool):
+        import daqp
+
+        warm = None if switched or P.lam is None else P.lam
+        for attempt in (0, 1):
+            if warm is None:
+                self.cold_solves += 1
+            x, _, flag, info = daqp.solve(P.H, P.g, P.A_all, P.up, P.lo, P.sense,
+                                          **({} if warm is None else {"dual_start": warm}),
+                                          primal_tol=self.s.eps_abs, iter_limit=10 * self.s.max_iter)
+            if flag == 1 and np.all(np.isfinite(x)):
+                P.lam = info["lam"]
+                return x
+            if warm is None:
+                break
+            warm = None
+        P.lam = None
+        return None
+
+    def _solve_proxqp(self, P: _Problem, switched: bool):
         import proxsuite
 
         guess = proxsuite.proxqp.InitialGuess
-        self.qp.settings.initial_guess = guess.NO_INITIAL_GUESS
-        self.qp.init(self.H, self.g, self.A, self.b, self.C, self.l, self.u)
-        self.qp.solve()
-        self.qp.settings.initial_guess = guess.WARM_START_WITH_PREVIOUS_RESULT
-        self.cold_solves += 1
+        if P.proxqp is None:
+            qp = P.proxqp = proxsuite.proxqp.dense.QP(P.n, P.n_eq, P.n_in)
+            qp.settings.eps_abs = self.s.eps_abs
+            qp.settings.eps_rel = 0.0
+            qp.settings.max_iter = self.s.max_iter
+            qp.settings.verbose = False
+        qp = P.proxqp
 
-    def _solved(self) -> bool:
-        return bool(np.all(np.isfinite(self.qp.results.x))) and str(self.qp.results.info.status).endswith("SOLVED")
+        def cold():
+            qp.settings.initial_guess = guess.NO_INITIAL_GUESS
+            qp.init(P.H, P.g, P.A, P.b, P.C, P.l, P.u)
+            qp.solve()
+            qp.settings.initial_guess = guess.WARM_START_WITH_PREVIOUS_RESULT
+            self.cold_solves += 1
+
+        if switched or not P.proxqp_warm:
+            cold()
+        else:
+            qp.update(P.H, P.g, P.A, P.b, P.C, P.l, P.u)
+            qp.solve()
+            if not self._proxqp_solved(qp):
+                cold()
+        P.proxqp_warm = self._proxqp_solved(qp)
+        return qp.results.x if P.proxqp_warm else None
+
+    @staticmethod
+    def _proxqp_solved(qp) -> bool:
+        return bool(np.all(np.isfinite(qp.results.x))) and str(qp.results.info.status).endswith("SOLVED")
 
     def dynamics_residual(self, vdot: np.ndarray, f: np.ndarray, tau: np.ndarray) -> float:
         """max |M vdot + h - S^T tau - J_c^T f| of the last tick's model."""
