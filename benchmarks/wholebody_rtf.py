@@ -9,6 +9,9 @@ robot, median / min / max over the repeats of
 
 * ``real_time_factor``: simulated time / wall time of the walk loop (the 0.5 s settling before the
   walk is not counted, as in the walk's summary);
+* ``real_time_factor_cpu``: simulated time / CPU time of this process during the walk loop
+  (``time.process_time``; the loop is single-threaded), i.e. the real-time factor on one core of its
+  own, less dependent on what else the machine runs than the wall-time factor;
 * ``mj_step_real_time_factor``: simulated time / the time spent in ``mujoco.mj_step`` in the same run,
   i.e. what a loop that did nothing but step the simulator would reach on this machine now;
 * ``loop_to_mj_step_cost`` and ``qp_to_mj_step_cost``: wall time of the loop and of the torque QP
@@ -53,6 +56,7 @@ def one_walk(robot: str, steps: int):
     sim_time = s["ticks"] * float(r.scenario.simulation["tick"])
     return {
         "real_time_factor": s["real_time_factor"],
+        "real_time_factor_cpu": s["real_time_factor_cpu"],
         "mj_step_real_time_factor": sim_time / (1e-6 * float(np.sum(mj_us))),
         "loop_to_mj_step_cost": s["loop_to_mj_step_cost"],
         "qp_to_mj_step_cost": s["qp_to_mj_step_cost"],
@@ -90,7 +94,7 @@ def main(argv=None) -> int:
         out["robots"][robot] = res
         print(f"{robot}: real-time factor {res['real_time_factor']['median']:.2f} "
               f"[{res['real_time_factor']['min']:.2f}, {res['real_time_factor']['max']:.2f}], "
-              f"mj_step only {res['mj_step_real_time_factor']['median']:.1f}, "
+              f"on CPU time {res['real_time_factor_cpu']['median']:.2f}, mj_step only {res['mj_step_real_time_factor']['median']:.1f}, "
               f"loop/mj_step {res['loop_to_mj_step_cost']['median']:.1f}, "
               f"QP/mj_step {res['qp_to_mj_step_cost']['median']:.1f}, load {load_before[0]:.1f}", flush=True)
     with open(a.out, "w", encoding="utf-8") as f:

@@ -125,6 +125,7 @@ class Humanoid:
                    and m.geom_contype[g] != 0]
             self.sole_points.append(np.array(pts))
         self.foot_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] in self.foot_bodies}
+        self._is_foot_geom = np.array([g in self.foot_geoms for g in range(m.ngeom)], dtype=bool)
         self.mass = float(sum(pm.inertias[i].mass for i in range(pm.njoints)))
         self.posture = posture(s)
         self.q_posture = np.array([self.posture.get(n, 0.0) for n in pin_joints])
@@ -186,13 +187,20 @@ class Humanoid:
         return q
 
     def non_foot_ground_contact(self) -> Optional[str]:
+        """The name of the first body other than a foot that touches a world geom, or None."""
         m, d = self.model, self.data
-        for i in range(d.ncon):
-            c = d.contact[i]
-            for g, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
-                if m.geom_bodyid[g] == 0 and m.geom_bodyid[other] != 0 and other not in self.foot_geoms:
-                    return m.body(m.geom_bodyid[other]).name
-        return None
+        if d.ncon == 0:
+            return None
+        con = d.contact  # the arrays of all active contacts at once
+        g1, g2 = con.geom1, con.geom2
+        b1, b2 = m.geom_bodyid[g1], m.geom_bodyid[g2]
+        bad1 = (b1 == 0) & (b2 != 0) & ~self._is_foot_geom[g2]  # geom1 on the world, geom2 not a foot
+        bad2 = (b2 == 0) & (b1 != 0) & ~self._is_foot_geom[g1]
+        hit = np.flatnonzero(bad1 | bad2)
+        if hit.size == 0:
+            return None
+        i = hit[0]
+        return m.body(int(b2[i] if bad1[i] else b1[i])).name
 
 
 def model_summary(h: Humanoid) -> Dict[str, object]:

@@ -71,18 +71,23 @@ def foot_forces(h, out: np.ndarray) -> np.ndarray:
 
     m, d = h.model, h.data
     out[:] = 0.0
-    f6 = np.zeros(6)
-    for i in range(d.ncon):
-        c = d.contact[i]
-        b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
-        body = b2 if b1 == 0 else (b1 if b2 == 0 else -1)
-        if body not in h.foot_bodies:
-            continue
-        k = h.foot_bodies.index(body)
-        mujoco.mj_contactForce(m, d, i, f6)
-        fr = c.frame
-        fz = abs(f6[0] * fr[2] + f6[1] * fr[5] + f6[2] * fr[8])
-        out[k] += (fz, fz * c.pos[0], fz * c.pos[1])
+    if d.ncon == 0:
+        return out
+    con = d.contact  # the arrays of all active contacts at once
+    b1, b2 = m.geom_bodyid[con.geom1], m.geom_bodyid[con.geom2]
+    body = np.where(b1 == 0, b2, np.where(b2 == 0, b1, -1))
+    idx = np.flatnonzero((body == h.foot_bodies[0]) | (body == h.foot_bodies[1]))
+    if idx.size == 0:
+        return out
+    f6 = np.zeros((idx.size, 6))
+    for j, i in enumerate(idx.tolist()):
+        mujoco.mj_contactForce(m, d, i, f6[j])
+    fr = con.frame[idx]
+    fz = np.abs(f6[:, 0] * fr[:, 2] + f6[:, 1] * fr[:, 5] + f6[:, 2] * fr[:, 8])  # world z of the contact force
+    pos = con.pos[idx]
+    for k, foot in enumerate(h.foot_bodies):
+        sel = body[idx] == foot
+        out[k] = (fz[sel].sum(), fz[sel] @ pos[sel, 0], fz[sel] @ pos[sel, 1])
     return out
 
 
@@ -146,7 +151,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     def targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing):
         pin.computeCentroidalMomentum(pm, pd, q, v)
         L = pd.hg.angular
-        acc = np.r_[acc_xy, gk.kp_z * (z_com - c[2]) - gk.kd_z * cd[2]]
+        acc = np.array((acc_xy[0], acc_xy[1], gk.kp_z * (z_com - c[2]) - gk.kd_z * cd[2]))
         Ldot = np.array([-J[0] * hip[0], J[1] * hip[1], 0.0]) - gk.k_angular * L
         R_des = _rot_x(-theta[0]) @ _rot_y(theta[1])
         w_des = np.array([-rate[0], rate[1], 0.0])
@@ -192,7 +197,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     rows, qp_fail = 0, 0
     qp_time = mj_time = 0.0
     z_root0 = d.qpos[2]
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     for k in range(walker.max_ticks):
         q, v = h.pin_state()
         c = pin.centerOfMass(pm, pd, q, v)
@@ -242,7 +247,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
                 vf = pin.getFrameVelocity(pm, pd, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
                 lin = np.clip(accff, -50, 50) + gk.kp_foot * (p - pd.oMf[fid].translation) + gk.kd_foot * (vel - vf.linear)
                 ang = -gk.kp_torso * pin.log3(pd.oMf[fid].rotation) - gk.kd_torso * vf.angular  # sole flat
-                swing[side] = np.r_[lin, ang]
+                swing[side] = np.concatenate((lin, ang))
         acc_xy = omega ** 2 * (c[:2] - cmp)
         t0 = time.perf_counter()
         tau, _, _, ok = qp.solve(q, v, stance, targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing))
@@ -303,7 +308,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         if reason is not None:
             fell, fall_time, fall_reason = True, float(t + tick), reason
             break
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
     sim_time = rows * tick
     summary = walk_summary(
         walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason, max_dcm_error=max_err,
@@ -314,6 +319,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         foothold_error_max_m=float(np.max(touchdown_err)) if touchdown_err else None,
         zmp_error_single_support_rms_m=float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
         real_time_factor=sim_time / wall if wall > 0 else None,
+        real_time_factor_cpu=sim_time / cpu if cpu > 0 else None,
         qp_to_mj_step_cost=qp_time / mj_time if mj_time > 0 else None,
         loop_to_mj_step_cost=wall / mj_time if mj_time > 0 else None)
     return Result(sc, controller.name, log[:rows].copy(), channels, walker.footholds(), walker.nominal_footholds(),

@@ -126,9 +126,9 @@ class _Problem:
         # constant regularisers on the diagonal of H: the force block is diagonal and constant
         self.reg_v = np.full(nv, 1e-9)
         self.reg_v[6:] += qp.s.w_posture
-        self.diag_v = np.arange(nv)
+        self.H_diag_v = self.H.reshape(-1)[::n + 1][:nv]  # a view of the vdot block's diagonal
         self.H[np.arange(nv, n), np.arange(nv, n)] = qp.s.w_force + 1e-9
-        self.lam = None            # DAQP's multipliers of the last solve (warm start)
+        self.daqp = None           # DAQP's workspace of this combination (set up once)
         self.proxqp = None         # ProxQP's problem object of this combination
         self.proxqp_warm = False
 
@@ -181,6 +181,7 @@ class TorqueQp:
         self._Jt = np.zeros((21, nv))
         self._rt = np.zeros(21)
         self._zero_v = np.zeros(nv)
+        self._sqrt_w = tuple(float(np.sqrt(w)) for w in (self.s.w_com, self.s.w_angular, self.s.w_torso, self.s.w_foot))
         self.last_tau = np.zeros(self.na)
         self.last_f = np.zeros(self.nf)
         self.last_vdot = np.zeros(nv)
@@ -245,7 +246,7 @@ class TorqueQp:
         # tasks: stacked rows sqrt(w) (J vdot - rhs), H_vv = Jt^T Jt, g_v = -Jt^T rt
         Jt, rt = self._Jt, self._rt
         m = self.h.mass
-        wc, wa, wt, wf = np.sqrt((s.w_com, s.w_angular, s.w_torso, s.w_foot))
+        wc, wa, wt, wf = self._sqrt_w
         np.multiply(self.Ag[:3], wc / m, out=Jt[0:3])
         rt[0:3] = wc * (t.com_accel - self.dAg_v[:3] / m)
         np.multiply(self.Ag[3:], wa, out=Jt[3:6])
@@ -266,7 +267,7 @@ class TorqueQp:
         np.matmul(Jt.T, rt, out=g[:nv])
         np.negative(g[:nv], out=g[:nv])
         g[6:nv] -= s.w_posture * t.posture_accel
-        H[P.diag_v, P.diag_v] += P.reg_v
+        P.H_diag_v += P.reg_v
         # equalities: base dynamics, stance feet
         JcT = self.Jc.T[:, P.frows]     # (nv, nf of this problem)
         A, b = P.A, P.b
@@ -304,20 +305,22 @@ class TorqueQp:
     def _solve_daqp(self, P: _Problem, switched: bool):
         import daqp
 
-        warm = None if switched or P.lam is None else P.lam
         for attempt in (0, 1):
-            if warm is None:
-                self.cold_solves += 1
-            x, _, flag, info = daqp.solve(P.H, P.g, P.A_all, P.up, P.lo, P.sense,
-                                          **({} if warm is None else {"dual_start": warm}),
-                                          primal_tol=self.s.eps_abs, iter_limit=10 * self.s.max_iter)
+            cold = switched or attempt == 1 or P.daqp is None
+            if P.daqp is None:
+                P.daqp = daqp.Model()
+                P.daqp.settings = {"primal_tol": self.s.eps_abs, "iter_limit": 10 * self.s.max_iter}
+                P.daqp.setup(P.H, P.g, P.A_all, P.up, P.lo, P.sense)
+            elif cold:  # the sense flags given again: no working set from an earlier solve
+                P.daqp.update(H=P.H, f=P.g, A=P.A_all, bupper=P.up, blower=P.lo, sense=P.sense)
+            else:       # warm: DAQP starts from the last solve's working set
+                P.daqp.update(H=P.H, f=P.g, A=P.A_all, bupper=P.up, blower=P.lo)
+            self.cold_solves += int(cold)
+            x, _, flag, _ = P.daqp.solve()
             if flag == 1 and np.all(np.isfinite(x)):
-                P.lam = info["lam"]
                 return x
-            if warm is None:
+            if cold:
                 break
-            warm = None
-        P.lam = None
         return None
 
     def _solve_proxqp(self, P: _Problem, switched: bool):
