@@ -23,7 +23,7 @@ robot, median / min / max over the repeats of
 
 The machine's load average is recorded before and after each robot.
 
-Usage: python benchmarks/wholebody_rtf.py OUT.json [--robots g1 talos] [--repeats 3] [--steps 8]
+Usage: python benchmarks/wholebody_rtf.py OUT.json [--robots g1 talos] [--repeats 3] [--steps 8] [--label TEXT]
 """
 from __future__ import annotations
 
@@ -72,6 +72,7 @@ def main(argv=None) -> int:
     ap.add_argument("--robots", nargs="+", default=["g1", "talos"])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--steps", type=int, default=8, help="gait.number_of_steps (default 8, the nominal walk)")
+    ap.add_argument("--label", default=None, help="a free-text label stored in the JSON (e.g. which version ran)")
     a = ap.parse_args(argv)
     if a.repeats < 1:
         ap.error("--repeats must be >= 1")
@@ -81,7 +82,7 @@ def main(argv=None) -> int:
     except OSError:
         commit = None
     out = {"benchmark": "wholebody_rtf", "date_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(),
-           "commit": commit, "python": sys.version.split()[0], "machine": platform.machine(),
+           "commit": commit, "label": a.label, "python": sys.version.split()[0], "machine": platform.machine(),
            "cpus": os.cpu_count(), "repeats": a.repeats, "steps": a.steps, "robots": {}}
     for robot in a.robots:
         load_before = os.getloadavg()

@@ -134,3 +134,33 @@ def test_standing_g1_holds_80_percent_of_the_capture_limit(g1):
     assert s["qp_failures"] == 0 and s["max_dynamics_residual"] < 1e-8
     assert s["max_dcm_error_m"] > 0.03  # the push did move it
     assert np.hypot(*(np.array(s["final_com"][:2]) - s["com_ref"][:2])) < 0.03  # and it came back
+
+
+@pytest.mark.parametrize("stance", [(True, True), (True, False)])
+def test_a_tick_allocates_no_large_array(g1, stance):
+    # after the first tick of a stance combination, the peak of a tick's transient numpy/Python
+    # allocations (tracemalloc) stays below 8 KB: no array of the size of the inertia matrix (35 x 35:
+    # 9.8 KB) or the Hessian (59 x 59: 28 KB) is made per tick (measured 3.3-3.5 KB: Pinocchio's
+    # frame Jacobian copies, the solver's solution and multipliers; the ProxQP version with the
+    # per-tick copies it replaced: 41 KB)
+    import tracemalloc
+
+    h = g1
+    q, v, targets = _random_tick(h, 5)
+    qp = TorqueQp(h)
+    for _ in range(3):
+        qp.solve(q, v, stance, targets)
+    tracemalloc.start()
+    try:
+        worst = 0
+        for k in range(20):
+            q[7:] += 1e-4  # a new state each tick
+            before, _ = tracemalloc.get_traced_memory()
+            tracemalloc.reset_peak()
+            _, _, _, ok = qp.solve(q, v, stance, targets)
+            _, peak = tracemalloc.get_traced_memory()
+            assert ok
+            worst = max(worst, peak - before)
+    finally:
+        tracemalloc.stop()
+    assert worst < 8 * 1024, worst

@@ -173,14 +173,14 @@ class TorqueQp:
         self.drift_feet = [np.zeros(6), np.zeros(6)]
         self.J_torso = np.zeros((3, nv))
         self.drift_torso = np.zeros(3)
-        self._lower = np.tril_indices(nv, -1)
         self._Xs = np.zeros((6, 6))
         self._gravity_wrench = np.array([0.0, 0.0, -humanoid.mass * 9.81, 0.0, 0.0, 0.0])
         self._skews = [np.zeros((n, 3, 3)) for n in self.npts]
         # stacked task rows (sqrt-weighted): com 3, angular 3, torso 3, swing feet 6 + 6
         self._Jt = np.zeros((21, nv))
         self._rt = np.zeros(21)
-        self._zero_v = np.zeros(nv)
+        self._Hvv = np.zeros((nv, nv))
+        self._nJcT = np.zeros((nv, self.nf))
         self._sqrt_w = tuple(float(np.sqrt(w)) for w in (self.s.w_com, self.s.w_angular, self.s.w_torso, self.s.w_foot))
         self.last_tau = np.zeros(self.na)
         self.last_f = np.zeros(self.nf)
@@ -193,15 +193,15 @@ class TorqueQp:
 
         h, pm, pd = self.h, self.h.pin_model, self.h.pin_data
         nv = self.nv
-        pin.forwardKinematics(pm, pd, q, v, self._zero_v)  # accelerations = the drift (vdot = 0)
+        # one pass: placements, velocities, the drift accelerations (vdot = 0), joint Jacobians,
+        # M (full, symmetric), h, COM -- into pin_data, nothing returned (no array allocated)
+        pin.computeAllTerms(pm, pd, q, v)
         pin.updateFramePlacements(pm, pd)
-        pin.computeJointJacobians(pm, pd)  # from the placements just computed
         M = self.M
-        M[:] = pin.crba(pm, pd, q)
-        M[self._lower] = M.T[self._lower]  # crba fills the upper triangle
-        self.nle[:] = pin.nonLinearEffects(pm, pd, q, v)
+        M[:] = pd.M
+        self.nle[:] = pd.nle
         # centroidal map and its drift from the base rows of M and h (module docstring)
-        com = pin.centerOfMass(pm, pd, pin.KinematicLevel.POSITION, False)
+        com = pd.com[0]
         base = pd.oMi[1]
         R = base.rotation
         r = base.translation - com
@@ -226,7 +226,8 @@ class TorqueQp:
             S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = rp[:, 2], -rp[:, 1], rp[:, 0]
             Jc = self.Jc[self.foff[side]:self.foff[side + 1]].reshape(-1, 3, nv)
             np.matmul(S, J[3:], out=Jc)
-            np.subtract(J[:3], Jc, out=Jc)
+            for Jk in Jc:  # per point (a broadcast over the points would buffer)
+                np.subtract(J[:3], Jk, out=Jk)
         self.J_torso[:] = pin.getFrameJacobian(pm, pd, h.torso_frame, lwa)[3:]
         self.drift_torso[:] = pin.getFrameClassicalAcceleration(pm, pd, h.torso_frame, lwa).angular
 
@@ -263,16 +264,20 @@ class TorqueQp:
                 Jt[rows] = 0.0
                 rt[rows] = 0.0
         H, g = P.H, P.g
-        np.matmul(Jt.T, Jt, out=H[:nv, :nv])
+        np.matmul(Jt.T, Jt, out=self._Hvv)  # (a contiguous out: numpy buffers a strided one)
+        H[:nv, :nv] = self._Hvv
         np.matmul(Jt.T, rt, out=g[:nv])
         np.negative(g[:nv], out=g[:nv])
         g[6:nv] -= s.w_posture * t.posture_accel
         P.H_diag_v += P.reg_v
         # equalities: base dynamics, stance feet
-        JcT = self.Jc.T[:, P.frows]     # (nv, nf of this problem)
+        nJ = self._nJcT
+        nJ[:] = self.Jc.T             # -J_c^T, contiguous (assigning the transposed view, then negating
+        np.negative(nJ, out=nJ)       # in place: a ufunc reading the transposed view would buffer 8-12 KB)
+        nJcT = nJ[:, P.frows]         # (nv, nf of this problem)
         A, b = P.A, P.b
         A[:6, :nv] = self.M[:6]
-        np.negative(JcT[:6], out=A[:6, nv:])
+        A[:6, nv:] = nJcT[:6]
         np.negative(self.nle[:6], out=b[:6])
         for i, side in enumerate(P.sides):
             r = 6 + 6 * i
@@ -283,7 +288,7 @@ class TorqueQp:
         r0 = P.r_tau
         C = P.C
         C[r0:, :nv] = self.M[6:]
-        np.negative(JcT[6:], out=C[r0:, nv:])
+        C[r0:, nv:] = nJcT[6:]
         np.subtract(-self.h.tau_max, self.nle[6:], out=P.l[r0:])
         np.subtract(self.h.tau_max, self.nle[6:], out=P.u[r0:])
         switched = stance != self._stance
@@ -295,7 +300,7 @@ class TorqueQp:
             tau = self._tau
             np.matmul(self.M[6:], vdot, out=tau)
             tau += self.nle[6:]
-            tau -= JcT[6:] @ fp
+            tau += nJcT[6:] @ fp
             self.last_tau[:] = tau
             self.last_vdot[:] = vdot
             self.last_f[:] = 0.0
