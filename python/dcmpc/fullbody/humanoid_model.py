@@ -132,18 +132,25 @@ class Humanoid:
         self.dof_index = {n: 6 + i for i, n in enumerate(pin_joints)}  # joint name -> Pinocchio v index
         self._q = np.zeros(pm.nq)
         self._v = np.zeros(pm.nv)
+        self._quat_conj = np.zeros(4)
+        self._vtmp = np.zeros(3)
 
     # -- state ------------------------------------------------------------------------------------
     def pin_state(self):
         """(q, v) of Pinocchio from MuJoCo's qpos/qvel (the perfect floating-base estimate); views
         into buffers reused every call."""
+        import mujoco
+
         d, q, v = self.data, self._q, self._v
         q[:3] = d.qpos[:3]
         w, x, y, z = d.qpos[3:7]
         q[3:7] = (x, y, z, w)
         q[7:] = d.qpos[self.mj_qadr]
-        R = self.rotation_matrix(d.qpos[3:7])
-        v[:3] = R.T @ d.qvel[:3]
+        # the world linear velocity into the base frame: R^T v (mju_rotVecQuat with the conjugate)
+        self._quat_conj[0] = w
+        self._quat_conj[1:] = (-x, -y, -z)
+        mujoco.mju_rotVecQuat(self._vtmp, d.qvel[:3], self._quat_conj)
+        v[:3] = self._vtmp
         v[3:6] = d.qvel[3:6]
         v[6:] = d.qvel[self.mj_dadr]
         return q, v

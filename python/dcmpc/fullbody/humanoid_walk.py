@@ -181,6 +181,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     channels = lipfm_channels() + EXTRA_CHANNELS
     ch = {n: i for i, n in enumerate(channels)}
     log = np.full((walker.max_ticks, len(channels)), np.nan)
+    copy_dst = np.array([ch[n] for n in COPY_CHANNELS])
+    copy_src = np.array([ix[n] for n in COPY_CHANNELS])
     theta, rate = np.zeros(2), np.zeros(2)
     forces = np.zeros((2, 3))
     foot_forces(h, forces)
@@ -263,8 +265,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         if support != 0 and fz > 1.0:
             zmp_err_ss.append(float(np.hypot(zmp_meas[0] - zmp_cmd[0], zmp_meas[1] - zmp_cmd[1])))
         r = log[rows]
-        for n in COPY_CHANNELS:
-            r[ch[n]] = out[ix[n]]
+        r[copy_dst] = out[copy_src]  # the walker's channels, one gather
         step = walker.push_phase(phase)  # the step numbering (an intermediate double support: the next step's)
         r[ch["step"]] = (step if step >= 0 else walker.push_phase(phase + 1)) - 1
         r[ch["push_force_x"]], r[ch["push_force_y"]] = push[0], push[1]
