@@ -27,7 +27,7 @@ def test_short_g1_walk_with_the_nmpc():
     assert s["touchdowns"] >= 3  # half step, 2 steps (and the final one)
     assert s["foothold_error_rms_m"] < 0.02
     assert s["qp_failures"] < 0.01 * s["ticks"]
-    assert s["zmp_error_single_support_rms_m"] is not None and s["real_time_factor"] > 0
+    assert s["zmp_error_single_support_rms_m"] is not None and s["real_time_factor"] > 0 and s["real_time_factor_cpu"] > 0
     assert np.all(np.isfinite(r["com_z"])) and np.all(np.abs(r["com_z"] - r["com_z"][0]) < 0.05)
     # reproducible (numpy's BLAS on one thread), but for the wall-time channels: not always bit for bit
     # -- in one of five repeats in one process the second walk differed by 1.2e-8 (m, s), and one CI run
@@ -65,7 +65,7 @@ def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summ
     common = {"finished", "fell", "push_complete", "came_to_rest", "recovered", "max_dcm_error_m", "fall_reason",
               "applied_impulse_Ns", "phase_start_times_s", "status_counts", "plant", "model"}
     assert common <= set(g1) and common <= set(gz)
-    assert {"foothold_error_rms_m", "real_time_factor"} <= set(g1) - set(gz)
+    assert {"foothold_error_rms_m", "real_time_factor", "real_time_factor_cpu"} <= set(g1) - set(gz)
     assert {"debris_count", "debris_seed"} <= set(gz) - set(g1)
 
 
