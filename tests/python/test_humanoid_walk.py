@@ -98,3 +98,23 @@ def test_default_walk_lands_within_1_cm(robot):
     s = r.summary()
     assert s["finished"] and not s["fell"], s["fall_reason"]
     assert s["touchdowns"] >= 9 and s["foothold_error_rms_m"] <= 0.01
+
+
+def test_wholebody_rtf_benchmark_writes_its_fields(tmp_path):
+    # the benchmark's smoke run (1 short walk): it reports numbers and asserts nothing, so this only
+    # checks that it runs and writes what docs/fullbody.md reads from it
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "wholebody_rtf.py"
+    out = tmp_path / "rtf.json"
+    run = subprocess.run([sys.executable, str(script), str(out), "--robots", "g1", "--repeats", "1", "--steps", "2"],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    g1 = json.loads(out.read_text(encoding="utf-8"))["robots"]["g1"]
+    for key in ("real_time_factor", "real_time_factor_cpu", "mj_step_real_time_factor", "loop_to_mj_step_cost",
+                "qp_to_mj_step_cost"):
+        assert g1[key]["min"] <= g1[key]["median"] <= g1[key]["max"] and g1[key]["median"] > 0
+    assert g1["physics"][0]["finished"] and g1["physics"][0]["qp_failures"] == 0
