@@ -422,7 +422,9 @@ NB_MODULE(_core, m) {
   nb::class_<ContinuousWalk>(m, "ContinuousWalk", "Continuous walking: a velocity command until stop_time [s].")
       .def(nb::init<>())
       .def_rw("command", &ContinuousWalk::command)
-      .def_rw("stop_time", &ContinuousWalk::stop_time);
+      .def_rw("stop_time", &ContinuousWalk::stop_time)
+      .def_rw("double_support", &ContinuousWalk::double_support,
+              "double support before every step but the first [s]: 0 (none, default) or [0.05, 5]");
   nb::class_<VelocityFootstepGenerator>(m, "VelocityFootstepGenerator",
                                         "Footsteps from a velocity command (velocity_footsteps.hpp).")
       .def(nb::init<double, double>(), "step_duration"_a, "step_width"_a)
@@ -1003,6 +1005,7 @@ NB_MODULE(_core, m) {
         for (int i = 0; i < kStatusCount; ++i) st[to_string(static_cast<Status>(i))] = s.status_counts[i];
         d["status_counts"] = st;
         d["max_solve_time_us"] = s.max_solve_time_us;
+        d["max_step_interval_correction_m"] = s.max_step_interval_correction;
         d["phase_start_times_s"] = s.phase_start_times;
         return d;
       })
