@@ -72,7 +72,8 @@ def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summ
 
 def test_g1_recovers_a_lateral_push_with_the_minimum_foot_distance():
     # a 4-step walk, 100 N toward -y for 0.05 s at the start of the 2nd step, while the left foot
-    # swings toward the stance foot (max measured 130 N, 150 N fell; the +y side is not monotone)
+    # swings toward the stance foot (measured with ProxQP: 130 N recovered, 150 N fell; with DAQP 150 N
+    # recovered too; the +y side is not monotone)
     r = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 4, "push.force": [0.0, -100.0],
                                    "push.step": 2, "push.time": 0.0, "push.duration": 0.05})
     s = r.summary()
