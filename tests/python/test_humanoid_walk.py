@@ -27,7 +27,7 @@ def test_short_g1_walk_with_the_nmpc():
     assert s["touchdowns"] >= 3  # half step, 2 steps (and the final one)
     assert s["foothold_error_rms_m"] < 0.02
     assert s["qp_failures"] < 0.01 * s["ticks"]
-    assert s["zmp_error_single_support_rms_m"] is not None and s["real_time_factor"] > 0
+    assert s["zmp_error_single_support_rms_m"] is not None and s["real_time_factor"] > 0 and s["real_time_factor_cpu"] > 0
     assert np.all(np.isfinite(r["com_z"])) and np.all(np.abs(r["com_z"] - r["com_z"][0]) < 0.05)
     # reproducible (numpy's BLAS on one thread), but for the wall-time channels: not always bit for bit
     # -- in one of five repeats in one process the second walk differed by 1.2e-8 (m, s), and one CI run
@@ -65,14 +65,15 @@ def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summ
     common = {"finished", "fell", "push_complete", "came_to_rest", "recovered", "max_dcm_error_m", "fall_reason",
               "applied_impulse_Ns", "phase_start_times_s", "status_counts", "plant", "model"}
     assert common <= set(g1) and common <= set(gz)
-    assert {"qp_failures", "real_time_factor"} <= set(g1) - set(gz)
+    assert {"qp_failures", "real_time_factor", "real_time_factor_cpu"} <= set(g1) - set(gz)
     assert {"foothold_error_rms_m", "foothold_yaw_error_max_rad"} <= set(g1) & set(gz)
     assert {"debris_count", "debris_seed"} <= set(gz) - set(g1)
 
 
 def test_g1_recovers_a_lateral_push_with_the_minimum_foot_distance():
     # a 4-step walk, 100 N toward -y for 0.05 s at the start of the 2nd step, while the left foot
-    # swings toward the stance foot (max measured 130 N, 150 N fell; the +y side is not monotone)
+    # swings toward the stance foot (measured with ProxQP: 130 N recovered, 150 N fell; with DAQP 150 N
+    # recovered too; the +y side is not monotone)
     r = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 4, "push.force": [0.0, -100.0],
                                    "push.step": 2, "push.time": 0.0, "push.duration": 0.05})
     s = r.summary()
@@ -123,3 +124,23 @@ def test_g1_walks_a_turning_plan():
     for ch in ("torso_yaw", "left_sole_yaw", "right_sole_yaw"):  # the torso turned with the feet
         assert abs(r[ch][-1] - final) < 0.02, (ch, r[ch][-1])
     assert s["qp_failures"] < 0.01 * s["ticks"]
+
+
+def test_wholebody_rtf_benchmark_writes_its_fields(tmp_path):
+    # the benchmark's smoke run (1 short walk): it reports numbers and asserts nothing, so this only
+    # checks that it runs and writes what docs/fullbody.md reads from it
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "wholebody_rtf.py"
+    out = tmp_path / "rtf.json"
+    run = subprocess.run([sys.executable, str(script), str(out), "--robots", "g1", "--repeats", "1", "--steps", "2"],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    g1 = json.loads(out.read_text(encoding="utf-8"))["robots"]["g1"]
+    for key in ("real_time_factor", "real_time_factor_cpu", "mj_step_real_time_factor", "loop_to_mj_step_cost",
+                "qp_to_mj_step_cost"):
+        assert g1[key]["min"] <= g1[key]["median"] <= g1[key]["max"] and g1[key]["median"] > 0
+    assert g1["physics"][0]["finished"] and g1["physics"][0]["qp_failures"] == 0

@@ -125,24 +125,32 @@ class Humanoid:
                    and m.geom_contype[g] != 0]
             self.sole_points.append(np.array(pts))
         self.foot_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] in self.foot_bodies}
+        self._is_foot_geom = np.array([g in self.foot_geoms for g in range(m.ngeom)], dtype=bool)
         self.mass = float(sum(pm.inertias[i].mass for i in range(pm.njoints)))
         self.posture = posture(s)
         self.q_posture = np.array([self.posture.get(n, 0.0) for n in pin_joints])
         self.dof_index = {n: 6 + i for i, n in enumerate(pin_joints)}  # joint name -> Pinocchio v index
         self._q = np.zeros(pm.nq)
         self._v = np.zeros(pm.nv)
+        self._quat_conj = np.zeros(4)
+        self._vtmp = np.zeros(3)
 
     # -- state ------------------------------------------------------------------------------------
     def pin_state(self):
         """(q, v) of Pinocchio from MuJoCo's qpos/qvel (the perfect floating-base estimate); views
         into buffers reused every call."""
+        import mujoco
+
         d, q, v = self.data, self._q, self._v
         q[:3] = d.qpos[:3]
         w, x, y, z = d.qpos[3:7]
         q[3:7] = (x, y, z, w)
         q[7:] = d.qpos[self.mj_qadr]
-        R = self.rotation_matrix(d.qpos[3:7])
-        v[:3] = R.T @ d.qvel[:3]
+        # the world linear velocity into the base frame: R^T v (mju_rotVecQuat with the conjugate)
+        self._quat_conj[0] = w
+        self._quat_conj[1:] = (-x, -y, -z)
+        mujoco.mju_rotVecQuat(self._vtmp, d.qvel[:3], self._quat_conj)
+        v[:3] = self._vtmp
         v[3:6] = d.qvel[3:6]
         v[6:] = d.qvel[self.mj_dadr]
         return q, v
@@ -191,13 +199,20 @@ class Humanoid:
         return q
 
     def non_foot_ground_contact(self) -> Optional[str]:
+        """The name of the first body other than a foot that touches a world geom, or None."""
         m, d = self.model, self.data
-        for i in range(d.ncon):
-            c = d.contact[i]
-            for g, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
-                if m.geom_bodyid[g] == 0 and m.geom_bodyid[other] != 0 and other not in self.foot_geoms:
-                    return m.body(m.geom_bodyid[other]).name
-        return None
+        if d.ncon == 0:
+            return None
+        con = d.contact  # the arrays of all active contacts at once
+        g1, g2 = con.geom1, con.geom2
+        b1, b2 = m.geom_bodyid[g1], m.geom_bodyid[g2]
+        bad1 = (b1 == 0) & (b2 != 0) & ~self._is_foot_geom[g2]  # geom1 on the world, geom2 not a foot
+        bad2 = (b2 == 0) & (b1 != 0) & ~self._is_foot_geom[g1]
+        hit = np.flatnonzero(bad1 | bad2)
+        if hit.size == 0:
+            return None
+        i = hit[0]
+        return m.body(int(b2[i] if bad1[i] else b1[i])).name
 
 
 def model_summary(h: Humanoid) -> Dict[str, object]:
