@@ -16,7 +16,7 @@ from .arguments import (EXIT_OK, SIMULATE_OVERRIDES, Parser, UsageError, check_p
 from .max_push import add_arguments as add_max_push_arguments
 from .max_push import search
 from .presets import print_presets
-from .simulate import add_walk_arguments, save, wrote_line
+from .simulate import add_walk_arguments, check_rerun_flag, save, write_rerun_flag, wrote_line
 
 ROBOT_CHOICES = ("g1", "talos")
 NAME = "fullbody"
@@ -96,6 +96,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         return print_presets()
     check_push_flags(args, "dcmpc fullbody simulate")
     check_out_dir(args.out)
+    check_rerun_flag(args, "dcmpc fullbody simulate")
     settings = _settings(args)
     recorder = {}
     callback = None
@@ -121,6 +122,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     paths = save(result, args.out, not args.no_figure, "dcmpc fullbody simulate")
     if "r" in recorder:
         paths["video"] = recorder["r"].close()
+    write_rerun_flag(args, result, paths, "dcmpc fullbody simulate")
     s = result.core_summary
     why = f" ({s['fall_reason']})" if s.get("fall_reason") else ""
     print(f"fullbody {summary_line(result)}{why}")

@@ -12,7 +12,7 @@ from .presets import print_presets
 
 NAME = "simulate"
 ORDER = 10
-HELP = "simulate one walk and write summary.json, log.npz and figure.png"
+HELP = "simulate one walk and write summary.json, log.npz and figure.png (and a Rerun recording: --rerun)"
 
 
 def add_walk_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
@@ -22,9 +22,44 @@ def add_walk_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--out", default=default_out, metavar="DIR",
                    help="output folder for summary.json, log.npz, figure.png (default: %(default)s)")
     p.add_argument("--no-figure", action="store_true", help="do not draw figure.png (faster)")
+    add_rerun_flag(p)
     add_nmpc_flags(p)
     p.add_argument("--list-presets", action="store_true", help="list the nmpc presets and exit")
     p.set_defaults(overrides=SIMULATE_OVERRIDES)
+
+
+def add_rerun_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--rerun", metavar="FILE.rrd", default=None,
+                   help="also write a Rerun recording: every logged channel as a time series and the 3-D scene "
+                   "(COM, DCM, CMP, ZMP, feet, footholds, push arrow); open it with `rerun FILE.rrd` "
+                   "(extra [rerun], rerun-sdk pinned)")
+
+
+def check_rerun_flag(args: argparse.Namespace, prog: str) -> None:
+    """Before the walk: --rerun needs the SDK and a writable file path."""
+    if getattr(args, "rerun", None) is None:
+        return
+    from ..errors import ScenarioError
+    from ..outdir import check_out_file
+    from ..recording_rerun import MISSING_HINT, available
+
+    if not available():
+        raise UsageError(f"{prog}: error: --rerun: {MISSING_HINT}")
+    try:
+        check_out_file(args.rerun, "--rerun")
+    except ScenarioError as exc:
+        raise UsageError(f"{prog}: error: {exc}") from exc
+
+
+def write_rerun_flag(args: argparse.Namespace, result, paths: dict, prog: str) -> None:
+    if getattr(args, "rerun", None) is None:
+        return
+    from ..recording_rerun import write_rerun
+
+    try:
+        paths["rerun"] = write_rerun(result, args.rerun)
+    except OSError as exc:
+        raise UsageError(f"{prog}: error: --rerun: cannot write {shorten(args.rerun)}: {exc.strerror or exc}") from exc
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -49,7 +84,11 @@ def save(result, out: str, figure: bool, prog: str) -> dict:
 
 
 def wrote_line(out: str, paths: dict) -> str:
-    return f"wrote {os.path.join(out, '')} ({', '.join(os.path.basename(v) for v in paths.values())})"
+    files = {k: v for k, v in paths.items() if k != "rerun"}
+    line = f"wrote {os.path.join(out, '')} ({', '.join(os.path.basename(v) for v in files.values())})"
+    if "rerun" in paths:
+        line += f" and {paths['rerun']} (open: rerun {paths['rerun']})"
+    return line
 
 
 def run(args: argparse.Namespace) -> int:
@@ -59,8 +98,10 @@ def run(args: argparse.Namespace) -> int:
         return print_presets()
     check_push_flags(args, "dcmpc simulate")
     check_out_dir(args.out)
+    check_rerun_flag(args, "dcmpc simulate")
     result = simulate(args.scenario, {**overrides(args, SIMULATE_OVERRIDES), **overrides(args, WALK_OVERRIDES)})
     paths = save(result, args.out, not args.no_figure, "dcmpc simulate")
+    write_rerun_flag(args, result, paths, "dcmpc simulate")
     print(summary_line(result))
     print(wrote_line(args.out, paths))
     return EXIT_OK
