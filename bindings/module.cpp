@@ -9,6 +9,7 @@
 #include "dcmpc/controllers/ankle.hpp"
 #include "dcmpc/controllers/baseline.hpp"
 #include "dcmpc/controllers/no_reaction.hpp"
+#include "dcmpc/controllers/switching.hpp"
 #include "dcmpc/controllers/nmpc/formulation.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/simulation/fault_injection.hpp"
@@ -774,6 +775,17 @@ NB_MODULE(_core, m) {
         return d;
       }, "problem"_a, nb::sig("def solve(self, problem: ControllerInput | dict[str, typing.Any]) -> dict[str, typing.Any]"),
       "Solve one problem (a ControllerInput or its dict): the command, the stage-1 ZMP offset and the relation residual.");
+
+  nb::class_<SwitchingController, Controller>(
+      m, "SwitchingController",
+      "One of several controllers is active; select(i) changes which from the next compute() (switching.hpp). "
+      "horizon_length is the largest of all; the controllers must outlive it (the list passed is kept alive: do "
+      "not change it).")
+      .def(nb::init<const std::vector<Controller*>&, int>(), "controllers"_a, "active"_a = 0, nb::keep_alive<1, 2>())
+      .def("select", &SwitchingController::select, "index"_a,
+           "Make controller index the active one (it is reset); False (no change) outside [0, count).")
+      .def_prop_ro("active", &SwitchingController::active)
+      .def_prop_ro("count", &SwitchingController::count);
 
   nb::class_<RecordingController, Controller>(m, "RecordingController")
       .def(nb::init<Controller&, int, int>(), "inner"_a, "capacity"_a, "every"_a = 1, nb::keep_alive<1, 2>())

@@ -1,0 +1,336 @@
+"""The plants of the live mode, one tick at a time: the LIPFM (``LipfmPlant``, drawn in MuJoCo) and the
+humanoids of example-robot-data under the whole-body torque QP (``HumanoidPlant``: G1, Talos).
+
+A plant measures (``measure() -> dcm, torso angle, torso rate``), turns the walker's targets of one tick
+into its own commands (``control(targets, push)``; ``targets``: a :class:`Targets`), advances one tick
+(``step()``) and says whether it fell (``fall_reason()``). ``external`` (MuJoCo's ``xfrc_applied`` rows
+the viewer's mouse perturbation wrote, or zeros) is added to the scripted push every tick.
+
+The humanoid plant is the per-tick body of :func:`dcmpc.fullbody.humanoid_walk.walk_humanoid` (the same
+tasks, gains, late touchdown and fall tests, its public pieces reused), cut into calls so that the
+live loop can interleave the viewer, keys and a controller switch; the straight-walk function stays as
+it is (the batch runs and their tests use it).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Tuple
+
+import numpy as np
+
+
+@dataclass
+class Targets:
+    """What a plant needs from the walker (or the standing hold) for one tick, SI units, world frame."""
+
+    support: int = 0                       # 0 both feet, 1 left, 2 right
+    cmp: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    zmp: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    hip: np.ndarray = field(default_factory=lambda: np.zeros(2))   # (roll, pitch) [rad/s^2]
+    left: np.ndarray = field(default_factory=lambda: np.zeros(3))  # walker foot points [m]
+    right: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+LIPFM_XML = """
+<mujoco model="lipfm">
+  <option timestep="0.001" gravity="0 0 0"/>
+  <visual><headlight ambient="0.5 0.5 0.5" diffuse="0.5 0.5 0.5"/><global offwidth="1280" offheight="720"/></visual>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" width="512" height="512" rgb1="0.82 0.84 0.86" rgb2="0.72 0.74 0.76"/>
+    <material name="grid" texture="grid" texrepeat="8 8" reflectance="0.1"/>
+  </asset>
+  <worldbody>
+    <light pos="0 0 4" dir="0 0 -1" diffuse="0.6 0.6 0.6"/>
+    <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="0" conaffinity="0"/>
+    <body name="com" pos="0 0 0.8">
+      <freejoint name="com"/>
+      <geom name="com" type="sphere" size="0.06" rgba="0.12 0.45 0.9 1" mass="{mass}" contype="0" conaffinity="0"/>
+    </body>
+    <body name="left_foot" mocap="true">
+      <geom type="box" size="{hl} {hw} 0.01" rgba="0.2 0.2 0.8 0.9" contype="0" conaffinity="0"/>
+    </body>
+    <body name="right_foot" mocap="true">
+      <geom type="box" size="{hl} {hw} 0.01" rgba="0.8 0.2 0.2 0.9" contype="0" conaffinity="0"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+class LipfmPlant:
+    """The linear inverted pendulum with flywheel: c'' = omega^2 (c - p_cmp) + F / m (p_cmp: the walker's CMP,
+    which holds the hip strategy), the torso angle integrated from the applied hip acceleration. Drawn as a
+    MuJoCo scene (COM sphere, the feet as mocap boxes); the viewer's mouse force on the COM sphere acts as a push."""
+
+    name = "lipfm"
+
+    def __init__(self, core) -> None:
+        import mujoco
+
+        self.robot = core.robot
+        self.tick = core.settings.tick
+        self.omega = self.robot.omega()
+        self.mass = self.robot.mass
+        self.z = self.robot.com_height
+        self.fall_dcm_error = core.settings.fall_dcm_error
+        xml = LIPFM_XML.replace("{hl}", f"{self.robot.foot_length / 2:.4f}").replace(
+            "{hw}", f"{self.robot.foot_width / 2:.4f}").replace("{mass}", f"{self.mass:.4f}")
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.model.opt.timestep = self.tick
+        self.data = mujoco.MjData(self.model)
+        self.root = self.model.body("com").id
+        self._mocap = (self.model.body("left_foot").mocapid[0], self.model.body("right_foot").mocapid[0])
+        self.external = np.zeros((self.model.nbody, 6))
+        self.origin = np.array(core.gait.origin, dtype=float)
+        self.reset()
+
+    def reset(self, origin: Optional[np.ndarray] = None) -> None:
+        if origin is not None:
+            self.origin = np.asarray(origin, dtype=float)
+        self.c = self.origin.copy()
+        self.cd = np.zeros(2)
+        self.theta = np.zeros(2)
+        self.rate = np.zeros(2)
+        self.dcm_error = 0.0
+        self._force = np.zeros(2)
+        self._cmp = self.c.copy()
+        self.left = np.r_[self.origin + (0, self.robot.pelvis_width / 2), 0.0]
+        self.right = np.r_[self.origin - (0, self.robot.pelvis_width / 2), 0.0]
+        self.sync_model()
+
+    def measure(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.c + self.cd / self.omega, self.theta.copy(), self.rate.copy()
+
+    def com(self) -> np.ndarray:
+        return np.r_[self.c, self.z]
+
+    def control(self, t: Targets, push: np.ndarray, dcm_error: float = 0.0) -> None:
+        self._cmp = np.asarray(t.cmp, dtype=float).copy()
+        self.rate += np.asarray(t.hip) * self.tick
+        self.theta += self.rate * self.tick
+        self.left, self.right = np.asarray(t.left, float).copy(), np.asarray(t.right, float).copy()
+        self._force = np.asarray(push, dtype=float)[:2] + self.external[self.root, :2]
+        self.dcm_error = dcm_error
+
+    def step(self) -> None:
+        acc = self.omega ** 2 * (self.c - self._cmp) + self._force / self.mass
+        self.cd += acc * self.tick  # semi-implicit Euler at the control tick
+        self.c += self.cd * self.tick
+
+    def fall_reason(self) -> Optional[str]:
+        if not np.all(np.isfinite(self.c)):
+            return "non-finite state"
+        if self.dcm_error > self.fall_dcm_error:
+            return f"DCM error above {self.fall_dcm_error:g} m (fall_dcm_error)"
+        return None
+
+    def feet(self) -> Tuple[np.ndarray, np.ndarray]:
+        return self.left[:2].copy(), self.right[:2].copy()
+
+    def sync_model(self) -> None:
+        """The MuJoCo scene from the LIPFM state (before drawing)."""
+        import mujoco
+
+        d = self.data
+        d.qpos[:3] = (self.c[0], self.c[1], self.z)
+        d.qpos[3:7] = (1, 0, 0, 0)
+        d.qvel[:] = 0.0
+        d.mocap_pos[self._mocap[0]] = (self.left[0], self.left[1], max(self.left[2], 0.0) + 0.01)
+        d.mocap_pos[self._mocap[1]] = (self.right[0], self.right[1], max(self.right[2], 0.0) + 0.01)
+        d.time = 0.0
+        mujoco.mj_forward(self.model, d)
+
+    @property
+    def robot_geoms(self):
+        return [self.model.geom("com").id]
+
+
+def _rot_x(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rot_y(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+class HumanoidPlant:
+    """G1 or Talos in MuJoCo under the whole-body torque QP (see the module docstring)."""
+
+    def __init__(self, robot: str, core, params, gains=None, qp_settings=None) -> None:
+        import mujoco
+        import pinocchio as pin
+
+        from ..fullbody.humanoid_model import Humanoid
+        from ..fullbody.humanoid_walk import SETTLE_TIME, WalkGains
+        from ..fullbody.torque_qp import TorqueQp
+
+        self.name = robot
+        self.gk = gains or WalkGains()
+        self.core = core
+        self.params = params
+        self.h = Humanoid(robot)
+        self.model, self.data = self.h.model, self.h.data
+        self.tick = core.settings.tick
+        self.model.opt.timestep = self.tick
+        self.omega = core.robot.omega()
+        self.J = (core.robot.inertia_roll, core.robot.inertia_pitch)
+        self.centre = np.array([params.zmp_centre[0], params.zmp_centre[1], 0.0])
+        self.centre_of = (self.centre, self.centre * (1, -1, 1))
+        self.ankle_height = -float(np.mean(self.h.sole_points[0][:, 2]))
+        self.root = self.model.body(self.h.spec.root).id
+        self._TorqueQp, self._qp_settings = TorqueQp, qp_settings
+        self.mg = self.h.mass * 9.81
+        self.external = np.zeros((self.model.nbody, 6))
+        self._settle_time = SETTLE_TIME
+        self._pin, self._mujoco = pin, mujoco
+        self.origin = np.array(core.gait.origin, dtype=float)
+        self.reset()
+
+    def reset(self, origin: Optional[np.ndarray] = None) -> None:
+        mujoco, pin = self._mujoco, self._pin
+        h, m, d = self.h, self.model, self.data
+        if origin is not None:
+            self.origin = np.asarray(origin, dtype=float)
+        mujoco.mj_resetData(m, d)
+        q0 = h.standing_configuration(self.origin[0] - self.centre[0], self.origin[1])
+        h.set_mujoco_state(q0)
+        mujoco.mj_forward(m, d)
+        self.qp = self._TorqueQp(self.h, self._qp_settings)  # cold (no warm start from before a fall)
+        self.z_com = pin.centerOfMass(h.pin_model, h.pin_data, q0)[2]
+        c_start = np.array([self.origin[0], self.origin[1], self.z_com])
+        self.theta, self.rate = np.zeros(2), np.zeros(2)
+        zero2 = np.zeros(2)
+        for _ in range(int(round(self._settle_time / self.tick))):
+            q, v = h.pin_state()
+            c = pin.centerOfMass(h.pin_model, h.pin_data, q, v)
+            cd = h.pin_data.vcom[0].copy()
+            pin.framesForwardKinematics(h.pin_model, h.pin_data, q)
+            acc_xy = 100.0 * (c_start[:2] - c[:2]) - 20.0 * cd[:2]
+            tau, _, _, _ = self.qp.solve(q, v, (True, True), self._targets(q, v, c, cd, acc_xy, zero2, (None, None)))
+            h.apply_torques(tau)
+            mujoco.mj_step(m, d)
+        from ..fullbody.humanoid_walk import foot_forces
+
+        self._foot_forces = foot_forces
+        self.forces = np.zeros((2, 3))
+        foot_forces(h, self.forces)
+        self.landed = [True, True]
+        self.foot_prev = [None, None]
+        self.foot_vel = [np.zeros(3), np.zeros(3)]
+        self.z_root0 = d.qpos[2]
+        self.qp_failures = 0
+        self.qp_time_us = 0.0
+        self.dcm_error = 0.0
+
+    def _targets(self, q, v, c, cd, acc_xy, hip, swing):
+        from ..fullbody.torque_qp import QpTargets
+
+        pin, h, gk = self._pin, self.h, self.gk
+        pm, pd = h.pin_model, h.pin_data
+        pin.computeCentroidalMomentum(pm, pd, q, v)
+        L = pd.hg.angular
+        acc = np.r_[acc_xy, gk.kp_z * (self.z_com - c[2]) - gk.kd_z * cd[2]]
+        Ldot = np.array([-self.J[0] * hip[0], self.J[1] * hip[1], 0.0]) - gk.k_angular * L
+        R_des = _rot_x(-self.theta[0]) @ _rot_y(self.theta[1])
+        w_des = np.array([-self.rate[0], self.rate[1], 0.0])
+        a_ff = np.array([-hip[0], hip[1], 0.0])
+        Rt = pd.oMf[h.torso_frame].rotation
+        wt = pin.getFrameVelocity(pm, pd, h.torso_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
+        torso = a_ff + gk.kp_torso * pin.log3(R_des @ Rt.T) + gk.kd_torso * (w_des - wt)
+        post = gk.kp_posture * (h.q_posture - q[7:]) - gk.kd_posture * v[6:]
+        return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
+                         posture_accel=post, swing_accel=swing)
+
+    def measure(self):
+        pin, h = self._pin, self.h
+        self._q, self._v = h.pin_state()
+        self._c = pin.centerOfMass(h.pin_model, h.pin_data, self._q, self._v)
+        self._cd = h.pin_data.vcom[0].copy()
+        return self._c[:2] + self._cd[:2] / self.omega, self.theta.copy(), self.rate.copy()
+
+    def com(self) -> np.ndarray:
+        return self._c.copy()
+
+    def control(self, t: Targets, push: np.ndarray, dcm_error: float = 0.0) -> None:
+        import time
+
+        pin, h, gk, d = self._pin, self.h, self.gk, self.data
+        pm, pd = h.pin_model, h.pin_data
+        q, v, c, cd = self._q, self._v, self._c, self._cd
+        self.dcm_error = dcm_error
+        walker_stance = (t.support != 2, t.support != 1)
+        for side in (0, 1):
+            if not walker_stance[side]:
+                self.landed[side] = False
+            elif not self.landed[side] and (gk.touchdown_force <= 0.0 or
+                                            self.forces[side, 0] >= gk.touchdown_force * self.mg):
+                self.landed[side] = True
+        stance = (walker_stance[0] and self.landed[0], walker_stance[1] and self.landed[1])
+        hip = np.asarray(t.hip, dtype=float)
+        self.rate += hip * self.tick
+        self.theta += self.rate * self.tick
+        pin.framesForwardKinematics(pm, pd, q)
+        swing = [None, None]
+        for side, foot in ((0, t.left), (1, t.right)):
+            p = np.asarray(foot, dtype=float) - self.centre_of[side]
+            p[2] = foot[2] + self.ankle_height
+            if self.foot_prev[side] is None:
+                self.foot_prev[side] = p.copy()
+            vel = (p - self.foot_prev[side]) / self.tick
+            accff = (vel - self.foot_vel[side]) / self.tick
+            self.foot_vel[side], self.foot_prev[side] = vel, p.copy()
+            fid = h.foot_frames[side]
+            if walker_stance[side] and not stance[side]:  # late touchdown: down at touchdown_speed
+                cur = pd.oMf[fid].translation
+                p = np.array((p[0], p[1], cur[2] - gk.touchdown_speed * self.tick))
+                vel, accff = np.array((0.0, 0.0, -gk.touchdown_speed)), np.zeros(3)
+            if not stance[side]:
+                vf = pin.getFrameVelocity(pm, pd, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                lin = np.clip(accff, -50, 50) + gk.kp_foot * (p - pd.oMf[fid].translation) + gk.kd_foot * (vel - vf.linear)
+                ang = -gk.kp_torso * pin.log3(pd.oMf[fid].rotation) - gk.kd_torso * vf.angular
+                swing[side] = np.r_[lin, ang]
+        acc_xy = self.omega ** 2 * (c[:2] - np.asarray(t.cmp, dtype=float))
+        t0 = time.perf_counter()
+        tau, _, _, ok = self.qp.solve(q, v, stance, self._targets(q, v, c, cd, acc_xy, hip, swing))
+        self.qp_time_us = 1e6 * (time.perf_counter() - t0)
+        self.qp_failures += int(not ok)
+        h.apply_torques(tau)
+        d.xfrc_applied[:] = self.external
+        d.xfrc_applied[self.root, :2] += np.asarray(push, dtype=float)[:2]
+
+    def step(self) -> None:
+        self._mujoco.mj_step(self.model, self.data)
+        self._foot_forces(self.h, self.forces)
+
+    def fall_reason(self) -> Optional[str]:
+        d, gk = self.data, self.gk
+        if d.qpos[2] < gk.fall_height * self.z_root0:
+            return "root link below %.0f %% of its standing height" % (100 * gk.fall_height)
+        if d.xmat[self.root][8] < np.cos(gk.fall_tilt):
+            return "root link tilted more than %.2f rad" % gk.fall_tilt
+        body = self.h.non_foot_ground_contact()
+        if body is not None:
+            return f"{body} touched the ground"
+        if not np.all(np.isfinite(d.qpos)):
+            return "non-finite state"
+        return None
+
+    def feet(self):
+        """The walker's foot points (ZMP-region centres) of the feet where they stand now [m]."""
+        pin, h = self._pin, self.h
+        pd = h.pin_data
+        out = []
+        for side in (0, 1):
+            p = pd.oMf[h.foot_frames[side]].act(self.centre_of[side])
+            out.append(np.array(p[:2]))
+        return out[0], out[1]
+
+    def sync_model(self) -> None:
+        pass
+
+    @property
+    def robot_geoms(self):
+        m = self.model
+        return [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0]
