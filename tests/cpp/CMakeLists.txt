@@ -20,6 +20,7 @@ set(DCMPC_TESTS
   test_nmpc_formulation
   test_nmpc_controller
   test_fault_injection
+  test_switching_controller
 )
 find_package(Threads REQUIRED)
 foreach(t ${DCMPC_TESTS})
