@@ -2,7 +2,8 @@
 overlay text (headless screenshots).
 
 Markers: the DCM (red sphere on the floor), the CMP (green), the planned footholds from the current phase
-on (orange discs; the next one, as adapted, larger), the push (magenta arrow at the COM, 2 mm per N) and,
+on (orange discs; the next one, as adapted, larger), the push (magenta arrow ending at the COM, 2 mm per N,
+at least 0.25 m) and,
 for the LIPFM, the pendulum (a line from the CMP to the COM).
 """
 from __future__ import annotations
@@ -54,9 +55,11 @@ def add_markers(scene, session) -> None:
     if session.robot == "lipfm":
         _connector(scene, G.mjGEOM_LINE, 4, (tg.cmp[0], tg.cmp[1], 0.0), com, (0.1, 0.1, 0.1, 1))
     push = session.push_force(session.time)
-    if np.any(push != 0):
-        tip = com + np.r_[push * PUSH_SCALE, 0.0]
-        _connector(scene, G.mjGEOM_ARROW, 0.02, com, tip, (0.9, 0.0, 0.9, 1))
+    if np.any(push != 0):  # the arrow ends at the COM, from where the push comes (at least 0.25 m long)
+        f = float(np.hypot(*push))
+        length = max(0.25, f * PUSH_SCALE)
+        tail = com - np.r_[push / f * length, 0.0]
+        _connector(scene, G.mjGEOM_ARROW, 0.03, tail, com, (0.9, 0.0, 0.9, 1))
 
 
 def follow_camera(cam, session, distance: Optional[float] = None) -> None:
@@ -65,7 +68,7 @@ def follow_camera(cam, session, distance: Optional[float] = None) -> None:
     com = session.plant.com()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.lookat[:] = (com[0], com[1], 0.5 * com[2])
-    cam.distance = distance if distance is not None else (3.2 if session.robot == "lipfm" else 2.8)
+    cam.distance = distance if distance is not None else (2.6 if session.robot == "lipfm" else 3.2)
     cam.azimuth = 135.0
     cam.elevation = -20.0
 
@@ -83,7 +86,7 @@ class OffscreenFrame:
         self.width, self.height = width, height
         self.gl = mujoco.GLContext(width, height)
         self.gl.make_current()
-        self.ctx = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        self.ctx = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.ctx)
         self.scene = mujoco.MjvScene(model, maxgeom=20000)
         self.opt = mujoco.MjvOption()

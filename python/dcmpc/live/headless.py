@@ -66,6 +66,7 @@ def run_headless(session: LiveSession, duration: float, script: Optional[Script]
         "fell": session.fallen is not None, "fall_reason": session.fallen,
         "pushes": len(pushes), "recovered_pushes": len(recovered),
         "recovered": bool(pushes) and len(recovered) == len(pushes) and session.fallen is None,
+        "recoveries": session.recoveries,
         "events": [{"time_s": round(e.time, 4), "kind": e.kind, "text": e.text} for e in session.events],
         "wall_time_s": wall,
         "real_time_factor": session.time / wall if wall > 0 else None,

@@ -36,6 +36,7 @@ LIPFM_XML = """
   <option timestep="0.001" gravity="0 0 0"/>
   <visual><headlight ambient="0.5 0.5 0.5" diffuse="0.5 0.5 0.5"/><global offwidth="1280" offheight="720"/></visual>
   <asset>
+    <texture type="skybox" builtin="gradient" rgb1="0.65 0.75 0.85" rgb2="0.25 0.3 0.35" width="256" height="256"/>
     <texture name="grid" type="2d" builtin="checker" width="512" height="512" rgb1="0.82 0.84 0.86" rgb2="0.72 0.74 0.76"/>
     <material name="grid" texture="grid" texrepeat="8 8" reflectance="0.1"/>
   </asset>
@@ -180,6 +181,10 @@ class HumanoidPlant:
         self.centre_of = (self.centre, self.centre * (1, -1, 1))
         self.ankle_height = -float(np.mean(self.h.sole_points[0][:, 2]))
         self.root = self.model.body(self.h.spec.root).id
+        # drawing only: a brighter headlight and floor than the model's defaults
+        self.model.vis.headlight.ambient[:] = (0.45, 0.45, 0.45)
+        self.model.vis.headlight.diffuse[:] = (0.6, 0.6, 0.6)
+        self.model.geom_rgba[self.h.floor] = (0.78, 0.8, 0.82, 1.0)
         self._TorqueQp, self._qp_settings = TorqueQp, qp_settings
         self.mg = self.h.mass * 9.81
         self.external = np.zeros((self.model.nbody, 6))

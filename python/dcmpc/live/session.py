@@ -116,6 +116,7 @@ class LiveSession:
         self.rerun = rerun
         self.events: List[Event] = []
         self.pushes: List[Push] = []
+        self.recoveries: List[dict] = []  # per recovered push: start, force, peak DCM error, recovery time
         self._stats: Deque[np.ndarray] = deque()
         self.reset(log=False)
 
@@ -205,6 +206,7 @@ class LiveSession:
         self.walking = True
         self.pushes = [p for p in self.pushes if p.start > self.time]  # scripted pushes still to come
         self._recovering: Optional[Push] = None
+        self._peak: Optional[float] = None  # the largest DCM error since the last push began [m]
         self._below_since: Optional[float] = None
         self._new_walker(origin + (0, half), origin - (0, half))
         if log:
@@ -295,6 +297,7 @@ class LiveSession:
         t = self.time
         for p in self.pushes:  # push start / end events
             if abs(t - p.start) < 0.5 * self.settings.tick:
+                self._peak = 0.0
                 self._event("push", f"push {math.hypot(*p.force):.0f} N toward {_direction(p.force)} "
                             f"({p.force[0]:+.0f}, {p.force[1]:+.0f}) N for {p.duration:.2f} s ({p.source})")
             if abs(t - (p.start + p.duration)) < 0.5 * self.settings.tick:
@@ -356,6 +359,8 @@ class LiveSession:
         return True
 
     def _check_recovery(self, err: float) -> None:
+        if self._peak is not None:
+            self._peak = max(self._peak, err)
         p = self._recovering
         if p is None:
             return
@@ -365,8 +370,11 @@ class LiveSession:
             elif self.time - self._below_since >= RECOVERY_HOLD:
                 self._event("recovered", f"recovered: DCM error below {self.recovery_error * 1000:.0f} mm for "
                             f"{RECOVERY_HOLD:.1f} s from {self._below_since - (p.start + p.duration):.2f} s after "
-                            "the push ended")
-                self._recovering = None
+                            f"the push ended (peak DCM error {1000 * self._peak:.0f} mm)")
+                self.recoveries.append({"push_start_s": p.start, "force_N": list(p.force),
+                                        "peak_dcm_error_m": self._peak,
+                                        "recovered_after_s": self._below_since - (p.start + p.duration)})
+                self._recovering, self._peak = None, None
         else:
             self._below_since = None
 
