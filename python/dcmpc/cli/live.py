@@ -139,8 +139,11 @@ def _run(args, script, velocity) -> int:
             from ..live.viewer import run_viewer
 
             pacing = run_viewer(session, script, args.duration, args.push_force, args.push_direction)
-            print(f"live: {pacing['frames']} frames, {pacing['lagging_frames']} behind real time, "
-                  f"worst 1-s real-time factor {pacing['worst_factor']:.2f}")
+            print(f"live: {pacing['sim_s']:.2f} s walked in {pacing['wall_s']:.2f} s (real-time factor "
+                  f"{pacing['real_time_factor']:.2f}, worst 1-s factor {pacing['worst_factor']:.2f}); "
+                  f"{pacing['frames']} frames, {pacing['lagging_frames']} behind real time; control ticks "
+                  f"{pacing['tick_ms_per_sim_ms']:.2f} ms wall per ms walked, viewer sync "
+                  f"{pacing['sync_ms_per_frame']:.1f} ms per frame")
     finally:
         if recorder is not None:
             print(f"wrote {recorder.close()} (open: rerun {args.rerun})")

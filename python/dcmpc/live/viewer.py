@@ -2,9 +2,9 @@
 wall clock. MuJoCo's own mouse perturbation (double-click a body, then Ctrl + right drag) pushes the robot
 (the LIPFM: its COM sphere); the keys of :data:`KEYS` (none of them bound by MuJoCo's viewer) drive the walk.
 
-Pacing: per frame (60 Hz) the loop runs the control ticks that bring simulated time to the wall clock. When
-a frame's ticks cannot keep up (the humanoids' whole-body QP in Python is slower than 1 ms per tick on a small
-machine), the overlay says ``NOT REAL TIME`` with the measured factor (simulated / wall time over the last
+Pacing: per frame (at most 60 Hz) the loop runs the control ticks that bring simulated time to the wall clock
+(for at most TICK_BUDGET of wall time, so that the window stays responsive). When they cannot keep up
+(the humanoids' whole-body QP in Python is slower than 1 ms per tick on a small machine), the overlay says ``NOT REAL TIME`` with the measured factor (simulated / wall time over the last
 second) and the walk goes on slower instead of skipping ticks: the dynamics are never stepped coarser.
 """
 from __future__ import annotations
@@ -20,7 +20,8 @@ from .headless import ScriptClock, apply_script
 from .script import Script
 from .session import LiveSession
 
-FRAME = 1.0 / 60.0  # [s]
+FRAME = 1.0 / 60.0  # [s] the frame period aimed at
+TICK_BUDGET = 0.1  # [s] most wall time of control ticks between two frames (the window stays responsive)
 VELOCITY_STEP = (0.05, 0.05, 0.1)  # vx [m/s], vy [m/s], yaw rate [rad/s] per key press
 PUSH_FORCE_STEP = 10.0  # [N]
 
@@ -108,6 +109,8 @@ def run_viewer(session: LiveSession, script: Optional[Script] = None, duration: 
     window: list = []  # (wall, sim) of the last second
     worst = math.inf
     lagging_frames = frames = 0
+    tick_wall = sync_wall = sim_total = 0.0
+    run_start = time.perf_counter()
     with mujoco.viewer.launch_passive(m, d, key_callback=pressed.put) as v:
         wall0, sim0 = time.perf_counter(), session.time
         while v.is_running() and (duration is None or session.time < duration):
@@ -119,11 +122,14 @@ def run_viewer(session: LiveSession, script: Optional[Script] = None, duration: 
                     if KEYS[key][0] == "reset":
                         wall0, sim0 = time.perf_counter(), session.time
             target = sim0 + (time.perf_counter() - wall0)
-            while session.time < target and time.perf_counter() - frame_start < FRAME:
+            sim_before = session.time
+            while session.time < target and time.perf_counter() - frame_start < TICK_BUDGET:
                 clock(session)
                 if not session.tick():
                     break
             now = time.perf_counter()
+            tick_wall += now - frame_start
+            sim_total += session.time - sim_before
             if session.time < target - 0.05 or session.fallen:  # behind: go on from here (slower, said on screen)
                 if not session.fallen:
                     lagging_frames += 1
@@ -133,7 +139,7 @@ def run_viewer(session: LiveSession, script: Optional[Script] = None, duration: 
                 window.pop(0)
             factor = ((window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0])
                       if len(window) > 1 and window[-1][0] > window[0][0] else 1.0)
-            if len(window) > 30:
+            if len(window) > 1 and window[-1][0] - window[0][0] > 0.9:  # a full second measured
                 worst = min(worst, factor)
             frames += 1
             left, right = session.overlay()
@@ -146,14 +152,20 @@ def run_viewer(session: LiveSession, script: Optional[Script] = None, duration: 
                 from .draw import add_markers
 
                 add_markers(v.user_scn, session)
-                v.set_texts([(mujoco.mjtFontScale.mjFONTSCALE_150, mujoco.mjtGridPos.mjGRID_TOPLEFT, left, right)]
-                            + ([(mujoco.mjtFontScale.mjFONTSCALE_200, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT,
-                                 "FALLEN", f"{session.fallen}: F12 (or 9) resets")] if session.fallen else []))
                 d.xfrc_applied[:] = 0.0
+            v.set_texts([(mujoco.mjtFontScale.mjFONTSCALE_150, mujoco.mjtGridPos.mjGRID_TOPLEFT, left, right)]
+                        + ([(mujoco.mjtFontScale.mjFONTSCALE_200, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT,
+                             "FALLEN", f"{session.fallen}: F12 (or 9) resets")] if session.fallen else []))  # locks itself
+            t_sync = time.perf_counter()
             v.sync()
             with v.lock():
                 plant.external[:] = d.xfrc_applied  # the viewer's mouse perturbation (zero without one)
+            sync_wall += time.perf_counter() - t_sync
             rest = FRAME - (time.perf_counter() - frame_start)
             if rest > 0:
                 time.sleep(rest)
-    return {"frames": frames, "lagging_frames": lagging_frames, "worst_factor": worst if worst < math.inf else 1.0}
+    wall = time.perf_counter() - run_start
+    return {"frames": frames, "lagging_frames": lagging_frames, "worst_factor": worst if worst < math.inf else 1.0,
+            "wall_s": wall, "sim_s": sim_total, "real_time_factor": sim_total / wall if wall > 0 else 0.0,
+            "tick_ms_per_sim_ms": tick_wall / sim_total if sim_total > 0 else 0.0,
+            "sync_ms_per_frame": 1e3 * sync_wall / frames if frames else 0.0}
