@@ -79,7 +79,7 @@ def test_lipfm_headless_push_recovery_screenshot_and_rerun(tmp_path):
 
 @needs_xvfb
 def test_g1_headless_scripted_push_recovers(tmp_path):
-    """The issue's CI test: G1 (example-robot-data, whole-body torque QP) walks on, is pushed, recovers."""
+    """The CI test of the live mode: G1 (example-robot-data, whole-body torque QP) walks on, is pushed, recovers."""
     pytest.importorskip("pinocchio")
     pytest.importorskip("proxsuite")
     out, s, shot = live(tmp_path, "g1", G1_DURATION, [G1_PUSH])
@@ -113,13 +113,15 @@ def test_controller_switch_takes_effect_at_the_next_touchdown():
         assert s.tick()
     assert s.controller_name == "ankle" and s.pending_controller is None
     assert [e.kind for e in s.events][-1] == "switch"
-    s.push((0.0, 60.0), 0.1, start=s.time + 0.5)
+    second = s.push((0.0, 60.0), 0.1, start=s.time + 0.5)
     du, pc = [], []
     while s.time < 5.0:
         assert s.tick()
         du.append(abs(s.row[s.ix["step_position_change_y"]]) + abs(s.row[s.ix["step_time_change"]]))
         pc.append(abs(s.row[s.ix["zmp_offset_y"]]))
     assert max(du) == 0.0 and max(pc) > 0.001  # the ankle strategy only
+    # each push is watched on its own (the second began before the first had recovered)
+    assert [r["push_start_s"] for r in s.recoveries] == [1.5, second.start], s.events
 
 
 def test_continuous_walk_follows_the_command_then_stops_and_starts_again():

@@ -205,9 +205,7 @@ class LiveSession:
         self.fallen: Optional[str] = None
         self.walking = True
         self.pushes = [p for p in self.pushes if p.start > self.time]  # scripted pushes still to come
-        self._recovering: Optional[Push] = None
-        self._peak: Optional[float] = None  # the largest DCM error since the last push began [m]
-        self._below_since: Optional[float] = None
+        self._watch: List[dict] = []  # pushes begun, not recovered yet: push, peak DCM error, below_since
         self._new_walker(origin + (0, half), origin - (0, half))
         if log:
             self._event("reset", "reset: standing at the start again")
@@ -297,12 +295,11 @@ class LiveSession:
         t = self.time
         for p in self.pushes:  # push start / end events
             if abs(t - p.start) < 0.5 * self.settings.tick:
-                self._peak = 0.0
+                self._watch.append({"push": p, "peak": 0.0, "below_since": None})
                 self._event("push", f"push {math.hypot(*p.force):.0f} N toward {_direction(p.force)} "
                             f"({p.force[0]:+.0f}, {p.force[1]:+.0f}) N for {p.duration:.2f} s ({p.source})")
             if abs(t - (p.start + p.duration)) < 0.5 * self.settings.tick:
                 self._event("push_end", "push ended")
-                self._recovering, self._below_since = p, None
         push = self.push_force(t)
         dcm, theta, rate = self.plant.measure()
         r, ix = self.row, self.ix
@@ -359,24 +356,27 @@ class LiveSession:
         return True
 
     def _check_recovery(self, err: float) -> None:
-        if self._peak is not None:
-            self._peak = max(self._peak, err)
-        p = self._recovering
-        if p is None:
-            return
-        if err < self.recovery_error:
-            if self._below_since is None:
-                self._below_since = self.time
-            elif self.time - self._below_since >= RECOVERY_HOLD:
+        """Per push begun and not yet recovered: its peak DCM error, and its recovery once it has ended."""
+        done = []
+        for item in self._watch:
+            p = item["push"]
+            item["peak"] = max(item["peak"], err)
+            if self.time < p.start + p.duration:
+                continue
+            if err >= self.recovery_error:
+                item["below_since"] = None
+            elif item["below_since"] is None:
+                item["below_since"] = self.time
+            elif self.time - item["below_since"] >= RECOVERY_HOLD:
+                after = item["below_since"] - (p.start + p.duration)
                 self._event("recovered", f"recovered: DCM error below {self.recovery_error * 1000:.0f} mm for "
-                            f"{RECOVERY_HOLD:.1f} s from {self._below_since - (p.start + p.duration):.2f} s after "
-                            f"the push ended (peak DCM error {1000 * self._peak:.0f} mm)")
+                            f"{RECOVERY_HOLD:.1f} s from {after:.2f} s after the push ended (peak DCM error "
+                            f"{1000 * item['peak']:.0f} mm)")
                 self.recoveries.append({"push_start_s": p.start, "force_N": list(p.force),
-                                        "peak_dcm_error_m": self._peak,
-                                        "recovered_after_s": self._below_since - (p.start + p.duration)})
-                self._recovering, self._peak = None, None
-        else:
-            self._below_since = None
+                                        "peak_dcm_error_m": item["peak"], "recovered_after_s": after})
+                done.append(item)
+        for item in done:
+            self._watch.remove(item)
 
     # -- what the overlay shows -------------------------------------------------------------------
     def shares(self) -> Tuple[float, float, float, float]:
