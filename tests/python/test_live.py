@@ -177,3 +177,12 @@ def test_help_lists_the_keys_and_headless_needs_a_duration(tmp_path):
         assert key in h.stdout, key
     r = subprocess.run([sys.executable, "-m", "dcmpc", "live", "--headless"], capture_output=True, text=True)
     assert r.returncode != 0 and "--duration" in r.stderr
+
+
+def test_gazelle_like_walks_on_and_recovers_a_push():
+    s = LiveSession("gazelle-like", "nmpc", (0.15, 0.0, 0.0))
+    s.push((0.0, -100.0), 0.1, start=1.6)
+    while s.time < 4.0:
+        assert s.tick(), s.fallen
+    assert len(s.recoveries) == 1 and s.recoveries[0]["peak_dcm_error_m"] > 0.03, s.recoveries
+    assert s.plant.com()[0] > 0.3  # it walked on

@@ -12,7 +12,7 @@ NAME = "live"
 ORDER = 75
 HELP = ("live mode: the robot walks on in MuJoCo's viewer and you push it (mouse: Ctrl + right drag; keys below); "
         "--headless for scripted, lockstep runs and screenshots (extra [live])")
-ROBOTS = ("g1", "talos", "lipfm")
+ROBOTS = ("g1", "talos", "gazelle-like", "lipfm")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -25,8 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "A controller switch takes effect at the next touchdown. --rerun FILE.rrd records the session "
         "(open: rerun FILE.rrd).")
     p.add_argument("--robot", choices=ROBOTS, default="lipfm",
-                   help="the robot: g1 or talos (example-robot-data, MuJoCo + whole-body torque QP) or lipfm "
-                   "(the pendulum with flywheel, drawn in MuJoCo); default: %(default)s")
+                   help="the robot: g1 or talos (example-robot-data, MuJoCo + whole-body torque QP), gazelle-like "
+                   "(the package's MJCF, position servos + IK; no turning) or lipfm (the pendulum with flywheel, drawn "
+                   "in MuJoCo); default: %(default)s")
     p.add_argument("--controller", choices=("nmpc", "baseline", "ankle"), default="nmpc",
                    help="the controller at the start (default: %(default)s)")
     p.add_argument("--walk-velocity", nargs=3, type=number, metavar=("VX", "VY", "WZ"), default=None,

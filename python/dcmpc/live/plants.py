@@ -1,5 +1,6 @@
-"""The plants of the live mode, one tick at a time: the LIPFM (``LipfmPlant``, drawn in MuJoCo) and the
-humanoids of example-robot-data under the whole-body torque QP (``HumanoidPlant``: G1, Talos).
+"""The plants of the live mode, one tick at a time: the LIPFM (``LipfmPlant``, drawn in MuJoCo), the
+humanoids of example-robot-data under the whole-body torque QP (``HumanoidPlant``: G1, Talos) and the
+Gazelle-like MJCF under its position-servo whole-body layer (``GazellePlant``).
 
 A plant measures (``measure() -> dcm, torso angle, torso rate``), turns the walker's targets of one tick
 into its own commands (``control(targets, push)``; ``targets``: a :class:`Targets`), advances one tick
@@ -7,9 +8,10 @@ into its own commands (``control(targets, push)``; ``targets``: a :class:`Target
 the viewer's mouse perturbation wrote, or zeros) is added to the scripted push every tick.
 
 The humanoid plant is the per-tick body of :func:`dcmpc.fullbody.humanoid_walk.walk_humanoid` (the same
-tasks, gains, late touchdown and fall tests, its public pieces reused), cut into calls so that the
-live loop can interleave the viewer, keys and a controller switch; the straight-walk function stays as
-it is (the batch runs and their tests use it).
+tasks, gains, late touchdown and fall tests, its public pieces reused), and the Gazelle-like plant that of
+:func:`dcmpc.fullbody.simulate.simulate_fullbody` (WholeBody's calls in the same order), cut into calls so
+that the live loop can interleave the viewer, keys and a controller switch; the batch functions stay as
+they are (the batch runs and their tests use them).
 """
 from __future__ import annotations
 
@@ -29,6 +31,9 @@ class Targets:
     hip: np.ndarray = field(default_factory=lambda: np.zeros(2))   # (roll, pitch) [rad/s^2]
     left: np.ndarray = field(default_factory=lambda: np.zeros(3))  # walker foot points [m]
     right: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    time_in_phase: float = 0.0   # [s]
+    step_duration: float = 0.0   # [s] this phase's duration as adapted (0: standing)
+    swing_target: np.ndarray = field(default_factory=lambda: np.zeros(2))  # where the swing foot lands [m]
 
 
 LIPFM_XML = """
@@ -38,10 +43,10 @@ LIPFM_XML = """
   <asset>
     <texture type="skybox" builtin="gradient" rgb1="0.65 0.75 0.85" rgb2="0.25 0.3 0.35" width="256" height="256"/>
     <texture name="grid" type="2d" builtin="checker" width="512" height="512" rgb1="0.82 0.84 0.86" rgb2="0.72 0.74 0.76"/>
-    <material name="grid" texture="grid" texrepeat="8 8" reflectance="0.1"/>
+    <material name="grid" texture="grid" texrepeat="8 8"/>
   </asset>
   <worldbody>
-    <light pos="0 0 4" dir="0 0 -1" diffuse="0.6 0.6 0.6"/>
+    <light pos="0 0 4" dir="0 0 -1" diffuse="0.6 0.6 0.6" castshadow="false"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="0" conaffinity="0"/>
     <body name="com" pos="0 0 0.8">
       <freejoint name="com"/>
@@ -331,6 +336,114 @@ class HumanoidPlant:
             p = pd.oMf[h.foot_frames[side]].act(self.centre_of[side])
             out.append(np.array(p[:2]))
         return out[0], out[1]
+
+    def sync_model(self) -> None:
+        pass
+
+    @property
+    def robot_geoms(self):
+        m = self.model
+        return [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0]
+
+
+class GazellePlant:
+    """The Gazelle-like MJCF (position servos + IK, fullbody/wholebody.py); feet keep heading 0 (no turning)."""
+
+    name = "gazelle-like"
+
+    def __init__(self, core, settings=None) -> None:
+        import mujoco
+
+        from ..fullbody.model import Biped
+        from ..fullbody.simulate import SETTLE_DROP, SETTLE_TIME, FullBodySettings
+        from ..fullbody.wholebody import WholeBody
+
+        self._mujoco = mujoco
+        self.core = core
+        self.settings = settings or FullBodySettings()
+        self.settings.validate()
+        self.tick = core.settings.tick
+        self.biped = Biped()
+        self.model, self.data = self.biped.model, self.biped.data
+        self.model.opt.timestep = self.tick
+        self.omega = core.robot.omega()
+        self.wb = WholeBody(self.biped, self.omega, self.tick, self.settings.wholebody)
+        self.root = self.biped.pelvis
+        self.external = np.zeros((self.model.nbody, 6))
+        self._settle = (SETTLE_TIME, SETTLE_DROP)
+        self.origin = np.array(core.gait.origin, dtype=float)
+        self.forces = np.zeros((2, 3))
+        self.reset()
+
+    def reset(self, origin: Optional[np.ndarray] = None) -> None:
+        mujoco, b, wb, d, m = self._mujoco, self.biped, self.wb, self.data, self.model
+        if origin is not None:
+            self.origin = np.asarray(origin, dtype=float)
+        mujoco.mj_resetData(m, d)
+        half = 0.5 * self.core.robot.pelvis_width
+        o = self.origin
+        feet0 = (np.array([o[0], o[1] + half, 0.0]), np.array([o[0], o[1] - half, 0.0]))
+        z_com = self.settings.wholebody.com_height or self.core.robot.com_height
+        pelvis = np.array([o[0], o[1], z_com + 0.06])
+        for _ in range(20):
+            wb.pose(pelvis, feet0[0], feet0[1], np.zeros(2))
+            mujoco.mj_forward(m, d)
+            err = np.array([o[0], o[1], z_com]) - b.com()
+            pelvis += err
+            if np.max(np.abs(err)) < 1e-7:
+                break
+        d.ctrl[b.leg_ctrl["l"]] = d.qpos[b.leg_qpos["l"]]
+        d.ctrl[b.leg_ctrl["r"]] = d.qpos[b.leg_qpos["r"]]
+        d.ctrl[b.waist_ctrl] = 0.0
+        d.qpos[2] += self._settle[1]
+        for _ in range(int(round(self._settle[0] / m.opt.timestep))):
+            mujoco.mj_step(m, d)
+        wb.start(b.com().copy(), float(pelvis[2]))
+        self.dcm_error = 0.0
+        self._left, self._right = feet0[0].copy(), feet0[1].copy()
+
+    def measure(self):
+        b = self.biped
+        self._com = b.com().copy()
+        self._vel = b.com_velocity().copy()
+        return self._com[:2] + self._vel[:2] / self.omega, self.wb.theta.copy(), self.wb.theta_rate.copy()
+
+    def com(self) -> np.ndarray:
+        return self._com.copy()
+
+    def control(self, t: Targets, push: np.ndarray, dcm_error: float = 0.0) -> None:
+        b, wb, d = self.biped, self.wb, self.data
+        self.dcm_error = dcm_error
+        left, right = np.asarray(t.left, dtype=float).copy(), np.asarray(t.right, dtype=float).copy()
+        if t.step_duration > 0.0:
+            wb.swing(t.support, t.time_in_phase, t.step_duration, np.asarray(t.swing_target, dtype=float), left, right)
+        b.foot_forces(self.forces)
+        zmp = np.asarray(t.zmp, dtype=float)
+        wb.stabilise(zmp, self.forces)
+        wb.ankle_control(t.support, zmp, self.forces)
+        wb.control(self._com, self._vel, d.xpos[b.pelvis], d.xmat[b.pelvis], np.asarray(t.cmp, dtype=float),
+                   np.asarray(t.hip, dtype=float), left, right, d.ctrl)
+        self._left, self._right = left, right
+        d.xfrc_applied[:] = self.external
+        d.xfrc_applied[b.pelvis, :2] += np.asarray(push, dtype=float)[:2]
+
+    def step(self) -> None:
+        self._mujoco.mj_step(self.model, self.data)
+
+    def fall_reason(self) -> Optional[str]:
+        d, b = self.data, self.biped
+        if d.xpos[b.pelvis][2] < self.settings.fall_pelvis_height:
+            return "pelvis below %.2f m" % self.settings.fall_pelvis_height
+        body = b.non_foot_ground_contact()
+        if body is not None:
+            return f"{body} touched the ground"
+        if not np.all(np.isfinite(d.qpos)):
+            return "non-finite state"
+        return None
+
+    def feet(self):
+        d, b = self.data, self.biped
+        return d.xpos[b.feet["l"]][:2].copy(), d.xpos[b.feet["r"]][:2].copy()
 
     def sync_model(self) -> None:
         pass

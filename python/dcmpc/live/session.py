@@ -32,7 +32,7 @@ from ..simulation import resolve
 from .plants import Targets
 
 CONTROLLERS = ("nmpc", "baseline", "ankle")
-ROBOTS = ("lipfm", "g1", "talos")
+ROBOTS = ("lipfm", "g1", "talos", "gazelle-like")
 HUMANOIDS = ("g1", "talos")
 RECOVERY_HOLD = 0.5  # [s]
 STATS_WINDOW = 1.0   # [s] strategy shares, max solve time
@@ -106,6 +106,10 @@ class LiveSession:
             from .plants import HumanoidPlant
 
             self.plant = HumanoidPlant(robot, self.core, self.params)
+        elif robot == "gazelle-like":
+            from .plants import GazellePlant
+
+            self.plant = GazellePlant(self.core)
         else:
             from .plants import LipfmPlant
 
@@ -314,6 +318,8 @@ class LiveSession:
                 tg.hip = r[[ix["hip_accel_roll"], ix["hip_accel_pitch"]]]
                 tg.left = r[[ix["left_foot_x"], ix["left_foot_y"], ix["left_foot_z"]]]
                 tg.right = r[[ix["right_foot_x"], ix["right_foot_y"], ix["right_foot_z"]]]
+                tg.time_in_phase, tg.step_duration = r[ix["time_in_phase"]], r[ix["step_duration"]]
+                tg.swing_target = r[[ix["swing_target_x"], ix["swing_target_y"]]]
                 err = float(math.hypot(r[ix["dcm_error_x"]], r[ix["dcm_error_y"]]))
                 if tg.support != self._prev_support and self._prev_support != 0 or \
                         (self._prev_support == 0 and tg.support != 0 and self.pending_controller):

@@ -110,9 +110,9 @@ def run_viewer(session: LiveSession, script: Optional[Script] = None, duration: 
     worst = math.inf
     lagging_frames = frames = 0
     tick_wall = sync_wall = sim_total = 0.0
-    run_start = time.perf_counter()
     with mujoco.viewer.launch_passive(m, d, key_callback=pressed.put) as v:
         wall0, sim0 = time.perf_counter(), session.time
+        run_start = wall0  # (the window's start-up not counted)
         while v.is_running() and (duration is None or session.time < duration):
             frame_start = time.perf_counter()
             while not pressed.empty():
