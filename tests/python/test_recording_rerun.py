@@ -61,3 +61,19 @@ def test_bad_rerun_path_is_a_usage_error(tmp_path):
                           "--rerun", str(tmp_path)], capture_output=True, text=True, env=ENV)
     assert run.returncode != 0
     assert "--rerun" in run.stderr and "folder" in run.stderr
+
+
+def test_fullbody_walk_recording_holds_its_own_channels(tmp_path):
+    pytest.importorskip("mujoco")
+    rrd, out = str(tmp_path / "fb.rrd"), str(tmp_path / "out")
+    cmd = [sys.executable, "-m", "dcmpc", "fullbody", "simulate", "--robot", "gazelle-like", "--push-force", "0", "80",
+           "--no-figure", "--out", out, "--rerun", rrd]
+    run = subprocess.run(cmd, capture_output=True, text=True, env=ENV, timeout=900)
+    assert run.returncode == 0, run.stderr
+    assert subprocess.run([RERUN, "rrd", "verify", rrd], capture_output=True, env=ENV).returncode == 0
+    with np.load(os.path.join(out, "log.npz")) as z:
+        ticks = len(z["t"])
+    rows, _ = rrd_entities(rrd)
+    for name in ("foot_force_left", "measured_zmp_x", "pelvis_z", "dcm_error_y"):  # the full body's and the LIPFM's
+        assert rows.get("/" + signal_entity(name)) == ticks, name
+    assert rows["/world/com"] > 0

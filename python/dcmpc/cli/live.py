@@ -41,6 +41,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="scripted pushes (and controller switches, velocity changes) at walk times; see "
                    "dcmpc.live.script")
     p.add_argument("--rerun", metavar="FILE.rrd", default=None, help="record the session for Rerun (rerun FILE.rrd)")
+    p.add_argument("--pretty", action="store_true",
+                   help="viewer: keep the model's shadows and reflections (off by default: without a GPU, software "
+                   "rendering of them costs more than the walk)")
     p.add_argument("--headless", action="store_true",
                    help="no window: lockstep simulated time for --duration seconds, then --screenshot")
     p.add_argument("--duration", type=number, default=None, metavar="S",
@@ -139,7 +142,7 @@ def _run(args, script, velocity) -> int:
         else:
             from ..live.viewer import run_viewer
 
-            pacing = run_viewer(session, script, args.duration, args.push_force, args.push_direction)
+            pacing = run_viewer(session, script, args.duration, args.push_force, args.push_direction, args.pretty)
             print(f"live: {pacing['sim_s']:.2f} s walked in {pacing['wall_s']:.2f} s (real-time factor "
                   f"{pacing['real_time_factor']:.2f}, worst 1-s factor {pacing['worst_factor']:.2f}); "
                   f"{pacing['frames']} frames, {pacing['lagging_frames']} behind real time; control ticks "

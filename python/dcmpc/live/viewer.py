@@ -95,7 +95,7 @@ def handle_key(session: LiveSession, ks: KeyState, action: str) -> None:
 
 
 def run_viewer(session: LiveSession, script: Optional[Script] = None, duration: Optional[float] = None,
-               push_force: float = 60.0, push_direction: float = 90.0) -> Dict[str, float]:
+               push_force: float = 60.0, push_direction: float = 90.0, pretty: bool = False) -> Dict[str, float]:
     """Run until the window closes (or ``duration`` [s] of walk time); returns the measured pacing."""
     import mujoco
     import mujoco.viewer
@@ -106,6 +106,9 @@ def run_viewer(session: LiveSession, script: Optional[Script] = None, duration: 
     pressed: "queue.Queue[int]" = queue.Queue()
     plant = session.plant
     m, d = plant.model, plant.data
+    if not pretty:  # no shadows, no reflections: software rendering (no GPU) stays fast enough to keep up
+        m.light_castshadow[:] = 0
+        m.mat_reflectance[:] = 0.0
     window: list = []  # (wall, sim) of the last second
     worst = math.inf
     lagging_frames = frames = 0
