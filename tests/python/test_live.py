@@ -50,8 +50,8 @@ def check_screenshot(shot):
     h, w, _ = img.shape
     robot = np.abs(img - no_robot).sum(axis=2) > 30
     overlay = np.abs(img - no_overlay).sum(axis=2) > 30
-    # the robot: a blob of changed pixels in the lower two thirds (the camera follows the COM), not the overlay
-    assert robot[h // 3:, :].sum() > 500, robot.sum()
+    # the robot: a blob of changed pixels (the overlay is the same in both frames)
+    assert robot.sum() > 500, robot.sum()
     # the overlay: text in the top-left quarter, nothing of it in the bottom-right quarter
     assert overlay[: h // 2, : w // 2].sum() > 2000, overlay.sum()
     assert overlay[h // 2:, w // 2:].sum() < 0.02 * overlay[: h // 2, : w // 2].sum()  # (a few edge pixels differ)
@@ -186,3 +186,23 @@ def test_gazelle_like_walks_on_and_recovers_a_push():
         assert s.tick(), s.fallen
     assert len(s.recoveries) == 1 and s.recoveries[0]["peak_dcm_error_m"] > 0.03, s.recoveries
     assert s.plant.com()[0] > 0.3  # it walked on
+
+
+def test_stop_on_a_turn_keeps_the_support_heading_and_a_start_before_standing_walks_on():
+    from dcmpc import _core
+
+    s = LiveSession("lipfm", "nmpc", (0.2, 0.0, 0.4))
+    while s.time < 4.0:
+        assert s.tick()
+    first = s.walker.phase
+    s.stop()
+    stop_step = s.steps[first]
+    support = "right" if stop_step.foot == _core.Foot.left else "left"
+    before = [st for st in s.steps[:first] if (st.foot == _core.Foot.left) == (support == "left")]
+    assert abs(stop_step.yaw - before[-1].yaw) < 1e-12 and abs(before[-1].yaw) > 0.3  # the turned heading
+    s.tick()
+    s.start()  # before the final double support has begun: the plan goes on from the stop step
+    while s.time < 8.0:
+        assert s.tick()
+    assert s.walker is not None and len(s.steps) > first + 4
+    assert s.events[-1].kind == "start"

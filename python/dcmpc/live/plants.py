@@ -148,7 +148,8 @@ class LipfmPlant:
 
     @property
     def robot_geoms(self):
-        return [self.model.geom("com").id]
+        m = self.model
+        return [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0]  # the COM sphere and the feet
 
 
 def _rot_x(a):

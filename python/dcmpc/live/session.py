@@ -178,15 +178,23 @@ class LiveSession:
         w = self.walker
         first = w.phase  # phase p runs step p - 1: step p is the next one not begun
         if first <= len(self.steps) - 1:
-            support_is_left = self._support_of_step(first) == "left"
+            support_name = self._support_of_step(first)
             fh = self._landing_positions()
-            support = fh["left"] if support_is_left else fh["right"]
-            yaw = self._yaw["left"] if support_is_left else self._yaw["right"]
-            swing = _core.Foot.right if support_is_left else _core.Foot.left
+            support = fh[support_name]
+            yaw = 0.0  # the support foot's heading: that of its last step before `first` (else the start's)
+            for k in range(first - 1, -1, -1):
+                if (self.steps[k].foot == _core.Foot.left) == (support_name == "left"):
+                    yaw = float(self.steps[k].yaw)
+                    break
+            swing = _core.Foot.right if support_name == "left" else _core.Foot.left
             s = self.generator.stop(swing, support, yaw)
             try:
                 w.replace_steps(first, [s])
                 self.steps[first:] = [s]
+                # the feet after the stop step (where a start before the walk ends goes on from)
+                swing_name = "right" if support_name == "left" else "left"
+                self._pos[support_name], self._yaw[support_name] = np.array(support, dtype=float), yaw
+                self._pos[swing_name], self._yaw[swing_name] = np.array(s.position, dtype=float), float(s.yaw)
             except ValueError:
                 pass
         self._event("stop", "stop: the next step lands beside the support foot, then stand")
