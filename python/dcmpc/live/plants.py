@@ -34,6 +34,9 @@ class Targets:
     time_in_phase: float = 0.0   # [s]
     step_duration: float = 0.0   # [s] this phase's duration as adapted (0: standing)
     swing_target: np.ndarray = field(default_factory=lambda: np.zeros(2))  # where the swing foot lands [m]
+    left_yaw: float = 0.0        # the walker's foot headings [rad]
+    right_yaw: float = 0.0
+    frame_yaw: float = 0.0       # heading of the controller's (stance) axes [rad]
 
 
 LIPFM_XML = """
@@ -231,11 +234,14 @@ class HumanoidPlant:
         self.foot_prev = [None, None]
         self.foot_vel = [np.zeros(3), np.zeros(3)]
         self.z_root0 = d.qpos[2]
+        self.heading_prev = 0.0
+        self.yaw_prev, self.yaw_rate, self.yaw_accel = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
         self.qp_failures = 0
         self.qp_time_us = 0.0
         self.dcm_error = 0.0
 
-    def _targets(self, q, v, c, cd, acc_xy, hip, swing):
+    def _targets(self, q, v, c, cd, acc_xy, hip, swing, frame_yaw=0.0, heading=0.0, heading_rate=0.0):
+        from ..fullbody.stance import rot_z
         from ..fullbody.torque_qp import QpTargets
 
         pin, h, gk = self._pin, self.h, self.gk
@@ -243,10 +249,17 @@ class HumanoidPlant:
         pin.computeCentroidalMomentum(pm, pd, q, v)
         L = pd.hg.angular
         acc = np.r_[acc_xy, gk.kp_z * (self.z_com - c[2]) - gk.kd_z * cd[2]]
-        Ldot = np.array([-self.J[0] * hip[0], self.J[1] * hip[1], 0.0]) - gk.k_angular * L
+        Ldot = np.array([-self.J[0] * hip[0], self.J[1] * hip[1], 0.0])
         R_des = _rot_x(-self.theta[0]) @ _rot_y(self.theta[1])
         w_des = np.array([-self.rate[0], self.rate[1], 0.0])
         a_ff = np.array([-hip[0], hip[1], 0.0])
+        if frame_yaw != 0.0 or heading != 0.0:  # turning: the hip strategy in the stance axes, the torso heading
+            Ldot = rot_z(frame_yaw) @ Ldot
+            Rz = rot_z(heading)
+            R_des = Rz @ R_des
+            w_des = Rz @ w_des + (0.0, 0.0, heading_rate)
+            a_ff = Rz @ a_ff
+        Ldot = Ldot - gk.k_angular * L
         Rt = pd.oMf[h.torso_frame].rotation
         wt = pin.getFrameVelocity(pm, pd, h.torso_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
         torso = a_ff + gk.kp_torso * pin.log3(R_des @ Rt.T) + gk.kd_torso * (w_des - wt)
@@ -282,10 +295,23 @@ class HumanoidPlant:
         hip = np.asarray(t.hip, dtype=float)
         self.rate += hip * self.tick
         self.theta += self.rate * self.tick
+        from ..fullbody.stance import mean_heading, rot_z
+
+        foot_yaw = (float(t.left_yaw), float(t.right_yaw))
+        heading = mean_heading(*foot_yaw)
+        heading_rate = np.arctan2(np.sin(heading - self.heading_prev), np.cos(heading - self.heading_prev)) / self.tick
+        self.heading_prev = heading
+        for side in (0, 1):  # the feet's commanded yaw rate and acceleration (finite differences)
+            w = np.arctan2(np.sin(foot_yaw[side] - self.yaw_prev[side]),
+                           np.cos(foot_yaw[side] - self.yaw_prev[side])) / self.tick
+            self.yaw_accel[side] = (w - self.yaw_rate[side]) / self.tick
+            self.yaw_rate[side] = w
+            self.yaw_prev[side] = foot_yaw[side]
         pin.framesForwardKinematics(pm, pd, q)
         swing = [None, None]
         for side, foot in ((0, t.left), (1, t.right)):
-            p = np.asarray(foot, dtype=float) - self.centre_of[side]
+            p = np.array(foot, dtype=float)
+            p -= self.centre_of[side] if foot_yaw[side] == 0.0 else rot_z(foot_yaw[side]) @ self.centre_of[side]
             p[2] = foot[2] + self.ankle_height
             if self.foot_prev[side] is None:
                 self.foot_prev[side] = p.copy()
@@ -300,11 +326,18 @@ class HumanoidPlant:
             if not stance[side]:
                 vf = pin.getFrameVelocity(pm, pd, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
                 lin = np.clip(accff, -50, 50) + gk.kp_foot * (p - pd.oMf[fid].translation) + gk.kd_foot * (vel - vf.linear)
-                ang = -gk.kp_torso * pin.log3(pd.oMf[fid].rotation) - gk.kd_torso * vf.angular
+                if foot_yaw[side] == 0.0:
+                    ang = -gk.kp_torso * pin.log3(pd.oMf[fid].rotation) - gk.kd_torso * vf.angular  # sole flat
+                else:  # sole flat at the walker's heading of this foot, its yaw rate/acceleration fed forward
+                    Rf = rot_z(foot_yaw[side])
+                    w_ff = np.array((0.0, 0.0, self.yaw_rate[side]))
+                    ang = (np.array((0.0, 0.0, np.clip(self.yaw_accel[side], -200.0, 200.0)))
+                           + gk.kp_torso * pin.log3(Rf @ pd.oMf[fid].rotation.T) + gk.kd_torso * (w_ff - vf.angular))
                 swing[side] = np.r_[lin, ang]
         acc_xy = self.omega ** 2 * (c[:2] - np.asarray(t.cmp, dtype=float))
         t0 = time.perf_counter()
-        tau, _, _, ok = self.qp.solve(q, v, stance, self._targets(q, v, c, cd, acc_xy, hip, swing))
+        tau, _, _, ok = self.qp.solve(q, v, stance, self._targets(q, v, c, cd, acc_xy, hip, swing,
+                                                                  float(t.frame_yaw), heading, heading_rate))
         self.qp_time_us = 1e6 * (time.perf_counter() - t0)
         self.qp_failures += int(not ok)
         h.apply_torques(tau)
@@ -333,7 +366,7 @@ class HumanoidPlant:
         pin, h = self._pin, self.h
         pd = h.pin_data
         out = []
-        for side in (0, 1):
+        for side in (0, 1):  # (centre_of is in the foot's axes: act() rotates it with the foot)
             p = pd.oMf[h.foot_frames[side]].act(self.centre_of[side])
             out.append(np.array(p[:2]))
         return out[0], out[1]
@@ -348,7 +381,7 @@ class HumanoidPlant:
 
 
 class GazellePlant:
-    """The Gazelle-like MJCF (position servos + IK, fullbody/wholebody.py); feet keep heading 0 (no turning)."""
+    """The Gazelle-like MJCF (position servos + IK, fullbody/wholebody.py); the feet follow the walker's headings."""
 
     name = "gazelle-like"
 
@@ -387,7 +420,7 @@ class GazellePlant:
         z_com = self.settings.wholebody.com_height or self.core.robot.com_height
         pelvis = np.array([o[0], o[1], z_com + 0.06])
         for _ in range(20):
-            wb.pose(pelvis, feet0[0], feet0[1], np.zeros(2))
+            wb.pose(pelvis, feet0[0], feet0[1], np.zeros(2), 0.0, 0.0)
             mujoco.mj_forward(m, d)
             err = np.array([o[0], o[1], z_com]) - b.com()
             pelvis += err
@@ -399,7 +432,8 @@ class GazellePlant:
         d.qpos[2] += self._settle[1]
         for _ in range(int(round(self._settle[0] / m.opt.timestep))):
             mujoco.mj_step(m, d)
-        wb.start(b.com().copy(), float(pelvis[2]))
+        wb.start(b.com().copy(), float(pelvis[2]), 0.0)
+        wb.set_foot_yaw(0.0, 0.0)
         self.dcm_error = 0.0
         self._left, self._right = feet0[0].copy(), feet0[1].copy()
 
@@ -418,6 +452,7 @@ class GazellePlant:
         left, right = np.asarray(t.left, dtype=float).copy(), np.asarray(t.right, dtype=float).copy()
         if t.step_duration > 0.0:
             wb.swing(t.support, t.time_in_phase, t.step_duration, np.asarray(t.swing_target, dtype=float), left, right)
+        wb.set_foot_yaw(float(t.left_yaw), float(t.right_yaw))
         b.foot_forces(self.forces)
         zmp = np.asarray(t.zmp, dtype=float)
         wb.stabilise(zmp, self.forces)

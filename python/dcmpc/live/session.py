@@ -205,7 +205,7 @@ class LiveSession:
         self.walking = True
         if self.walker is None:
             left, right = self.plant.feet()
-            self._new_walker(np.asarray(left), np.asarray(right))
+            self._new_walker(np.asarray(left), np.asarray(right), self._feet_yaw)
         self._event("start", "walk")
 
     def reset(self, log: bool = True) -> None:
@@ -223,12 +223,14 @@ class LiveSession:
             self._event("reset", "reset: standing at the start again")
 
     # -- the walk -------------------------------------------------------------------------------
-    def _new_walker(self, left: np.ndarray, right: np.ndarray) -> None:
+    def _new_walker(self, left: np.ndarray, right: np.ndarray, yaws: Tuple[float, float] = (0.0, 0.0)) -> None:
         plan = _core.FootstepPlanData()
         plan.left_foot, plan.right_foot = np.asarray(left, float), np.asarray(right, float)
+        plan.left_yaw, plan.right_yaw = float(yaws[0]), float(yaws[1])
         plan.origin = 0.5 * (plan.left_foot + plan.right_foot)
         plan.initial_double_support = plan.final_double_support = self.T
-        self._yaw = {"left": 0.0, "right": 0.0}
+        self._yaw = {"left": float(yaws[0]), "right": float(yaws[1])}
+        self._feet_yaw = (float(yaws[0]), float(yaws[1]))
         self._pos = {"left": plan.left_foot.copy(), "right": plan.right_foot.copy()}
         self._initial_pos = {"left": plan.left_foot.copy(), "right": plan.right_foot.copy()}
         swing = "left" if self.gait.first_swing_left else "right"
@@ -328,6 +330,9 @@ class LiveSession:
                 tg.right = r[[ix["right_foot_x"], ix["right_foot_y"], ix["right_foot_z"]]]
                 tg.time_in_phase, tg.step_duration = r[ix["time_in_phase"]], r[ix["step_duration"]]
                 tg.swing_target = r[[ix["swing_target_x"], ix["swing_target_y"]]]
+                tg.left_yaw, tg.right_yaw = r[ix["left_foot_yaw"]], r[ix["right_foot_yaw"]]
+                tg.frame_yaw = r[ix["frame_yaw"]]
+                self._feet_yaw = (float(tg.left_yaw), float(tg.right_yaw))
                 err = float(math.hypot(r[ix["dcm_error_x"]], r[ix["dcm_error_y"]]))
                 if tg.support != self._prev_support and self._prev_support != 0 or \
                         (self._prev_support == 0 and tg.support != 0 and self.pending_controller):
@@ -349,6 +354,9 @@ class LiveSession:
             hi = np.maximum(left, right) + 0.5 * np.array((self.robot_params.foot_length, self.robot_params.foot_width))
             tg.support, tg.cmp, tg.zmp = 0, np.clip(p, lo, hi), np.clip(p, lo, hi)
             tg.left, tg.right = np.r_[left, 0.0], np.r_[right, 0.0]
+            tg.left_yaw, tg.right_yaw = self._feet_yaw  # the feet keep the headings they landed with
+            tg.frame_yaw = math.atan2(math.sin(tg.left_yaw) + math.sin(tg.right_yaw),
+                                      math.cos(tg.left_yaw) + math.cos(tg.right_yaw))
             err = float(np.hypot(*(dcm - centre)))
             r[:] = np.nan
             r[ix["t"]] = t
