@@ -206,3 +206,30 @@ def test_stop_on_a_turn_keeps_the_support_heading_and_a_start_before_standing_wa
         assert s.tick()
     assert s.walker is not None and len(s.steps) > first + 4
     assert s.events[-1].kind == "start"
+
+
+def test_keys_drive_the_session():
+    """The viewer's key actions (without a window: the same handler the key callback feeds)."""
+    from dcmpc.live.viewer import KEYS, KeyState, handle_key
+
+    s = LiveSession("lipfm", "nmpc", (0.1, 0.0, 0.0))
+    ks = KeyState(60.0, 90.0)
+    act = {name: code for code, (name, _) in KEYS.items()}
+    for name in ("vx+", "vy+", "wz-"):
+        handle_key(s, ks, KEYS[act[name]][0])
+    assert s.velocity == pytest.approx((0.15, 0.05, -0.1))
+    for _ in range(30):  # beyond the generator's range: refused with the reason, the command kept
+        handle_key(s, ks, "vx+")
+    assert s.velocity[0] <= 1.0 and any(e.kind == "rejected" for e in s.events)
+    handle_key(s, ks, "v0")
+    assert s.velocity == (0.0, 0.0, 0.0)
+    handle_key(s, ks, "force+")
+    handle_key(s, ks, "dir-")
+    handle_key(s, ks, "push")
+    assert s.pushes[-1].force == pytest.approx((70.0 * np.cos(np.pi / 4), 70.0 * np.sin(np.pi / 4)))
+    handle_key(s, ks, "controller")
+    assert s.pending_controller == "baseline"
+    handle_key(s, ks, "walk")
+    assert not s.walking
+    handle_key(s, ks, "reset")
+    assert s.walking and s.events[-1].kind == "reset"
