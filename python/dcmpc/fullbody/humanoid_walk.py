@@ -81,18 +81,23 @@ def foot_forces(h, out: np.ndarray) -> np.ndarray:
 
     m, d = h.model, h.data
     out[:] = 0.0
-    f6 = np.zeros(6)
-    for i in range(d.ncon):
-        c = d.contact[i]
-        b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
-        body = b2 if b1 == 0 else (b1 if b2 == 0 else -1)
-        if body not in h.foot_bodies:
-            continue
-        k = h.foot_bodies.index(body)
-        mujoco.mj_contactForce(m, d, i, f6)
-        fr = c.frame
-        fz = abs(f6[0] * fr[2] + f6[1] * fr[5] + f6[2] * fr[8])
-        out[k] += (fz, fz * c.pos[0], fz * c.pos[1])
+    if d.ncon == 0:
+        return out
+    con = d.contact  # the arrays of all active contacts at once
+    b1, b2 = m.geom_bodyid[con.geom1], m.geom_bodyid[con.geom2]
+    body = np.where(b1 == 0, b2, np.where(b2 == 0, b1, -1))
+    idx = np.flatnonzero((body == h.foot_bodies[0]) | (body == h.foot_bodies[1]))
+    if idx.size == 0:
+        return out
+    f6 = np.zeros((idx.size, 6))
+    for j, i in enumerate(idx.tolist()):
+        mujoco.mj_contactForce(m, d, i, f6[j])
+    fr = con.frame[idx]
+    fz = np.abs(f6[:, 0] * fr[:, 2] + f6[:, 1] * fr[:, 5] + f6[:, 2] * fr[:, 8])  # world z of the contact force
+    pos = con.pos[idx]
+    for k, foot in enumerate(h.foot_bodies):
+        sel = body[idx] == foot
+        out[k] = (fz[sel].sum(), fz[sel] @ pos[sel, 0], fz[sel] @ pos[sel, 1])
     return out
 
 
@@ -161,7 +166,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     def targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing, frame_yaw=0.0, heading=0.0, heading_rate=0.0):
         pin.computeCentroidalMomentum(pm, pd, q, v)
         L = pd.hg.angular
-        acc = np.r_[acc_xy, gk.kp_z * (z_com - c[2]) - gk.kd_z * cd[2]]
+        acc = np.array((acc_xy[0], acc_xy[1], gk.kp_z * (z_com - c[2]) - gk.kd_z * cd[2]))
         Ldot = np.array([-J[0] * hip[0], J[1] * hip[1], 0.0])
         R_des = _rot_x(-theta[0]) @ _rot_y(theta[1])
         w_des = np.array([-rate[0], rate[1], 0.0])
@@ -198,6 +203,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     channels = lipfm_channels() + EXTRA_CHANNELS
     ch = {n: i for i, n in enumerate(channels)}
     log = np.full((walker.max_ticks, len(channels)), np.nan)
+    copy_dst = np.array([ch[n] for n in COPY_CHANNELS])
+    copy_src = np.array([ix[n] for n in COPY_CHANNELS])
     theta, rate = np.zeros(2), np.zeros(2)
     forces = np.zeros((2, 3))
     foot_forces(h, forces)
@@ -214,7 +221,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     rows, qp_fail = 0, 0
     qp_time = mj_time = 0.0
     z_root0 = d.qpos[2]
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     for k in range(walker.max_ticks):
         q, v = h.pin_state()
         c = pin.centerOfMass(pm, pd, q, v)
@@ -280,7 +287,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
                     w_ff = np.array((0.0, 0.0, yaw_rate[side]))
                     ang = (np.array((0.0, 0.0, np.clip(yaw_accel[side], -200.0, 200.0)))
                            + gk.kp_torso * pin.log3(Rf @ pd.oMf[fid].rotation.T) + gk.kd_torso * (w_ff - vf.angular))
-                swing[side] = np.r_[lin, ang]
+                swing[side] = np.concatenate((lin, ang))
         acc_xy = omega ** 2 * (c[:2] - cmp)
         t0 = time.perf_counter()
         tau, _, _, ok = qp.solve(q, v, stance, targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing,
@@ -297,8 +304,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         if support != 0 and fz > 1.0:
             zmp_err_ss.append(float(np.hypot(zmp_meas[0] - zmp_cmd[0], zmp_meas[1] - zmp_cmd[1])))
         r = log[rows]
-        for n in COPY_CHANNELS:
-            r[ch[n]] = out[ix[n]]
+        r[copy_dst] = out[copy_src]  # the walker's channels, one gather
         step = walker.push_phase(phase)  # the step numbering (an intermediate double support: the next step's)
         r[ch["step"]] = (step if step >= 0 else walker.push_phase(phase + 1)) - 1
         r[ch["push_force_x"]], r[ch["push_force_y"]] = push[0], push[1]
@@ -345,7 +351,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         if reason is not None:
             fell, fall_time, fall_reason = True, float(t + tick), reason
             break
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
     sim_time = rows * tick
     summary = walk_summary(
         walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason, max_dcm_error=max_err,
@@ -354,6 +360,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         **touchdowns.summary(),
         zmp_error_single_support_rms_m=float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
         real_time_factor=sim_time / wall if wall > 0 else None,
+        real_time_factor_cpu=sim_time / cpu if cpu > 0 else None,
         qp_to_mj_step_cost=qp_time / mj_time if mj_time > 0 else None,
         loop_to_mj_step_cost=wall / mj_time if mj_time > 0 else None)
     return Result(sc, controller.name, log[:rows].copy(), channels, walker.footholds(), walker.nominal_footholds(),
