@@ -123,6 +123,20 @@ nb::dict input_dict(const ControllerInput& in, const HorizonReference* h) {
     d["horizon_time_in_phase"] = tau;
     d["horizon_step_duration"] = T;
     d["horizon_double_support"] = ds;
+    if (h->phase_table_length > 0) {  // the phase table (the NMPC's multi-step lookahead)
+      const int m = std::clamp(h->phase_table_length, 0, kMaxPhaseTable);
+      Eigen::MatrixX2d pf(m, 2);
+      Eigen::VectorXd pT(m);
+      Eigen::Matrix<bool, Eigen::Dynamic, 1> pds(m);
+      for (int k = 0; k < m; ++k) {
+        pf.row(k) = h->phase_foothold[static_cast<size_t>(k)].transpose();
+        pT[k] = h->phase_duration[static_cast<size_t>(k)];
+        pds[k] = h->phase_double_support[static_cast<size_t>(k)];
+      }
+      d["horizon_phase_foothold"] = pf;
+      d["horizon_phase_duration"] = pT;
+      d["horizon_phase_double_support"] = pds;
+    }
   }
   return d;
 }
@@ -163,7 +177,8 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
                                   "hip_accel_max", "previous_step_position_change", "previous_step_time_change", "swing_yaw", "control_period",
                                   "step_position_change_min", "step_position_change_max", "horizon_stage_time", "horizon_dcm",
                                   "horizon_foothold", "horizon_phase", "horizon_time_in_phase", "horizon_step_duration",
-                                  "horizon_double_support"};
+                                  "horizon_double_support", "horizon_phase_foothold", "horizon_phase_duration",
+                                  "horizon_phase_double_support"};
     bool ok = false;
     for (const char* q : known) ok = ok || k == q;
     if (!ok) throw nb::value_error(("problem: unknown key '" + k + "'").c_str());
@@ -218,6 +233,26 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
       h.time_in_phase[static_cast<size_t>(j)] = tau[j];
       h.step_duration[static_cast<size_t>(j)] = T[j];
       h.double_support[static_cast<size_t>(j)] = ds[j];
+    }
+    // optional phase table (the NMPC's multi-step lookahead): foothold and duration together
+    h.phase_table_length = 0;
+    if (d.contains("horizon_phase_foothold") || d.contains("horizon_phase_duration")) {
+      const Eigen::MatrixX2d pf = cast_field<Eigen::MatrixX2d>(d, "horizon_phase_foothold");
+      const Eigen::VectorXd pT = cast_field<Eigen::VectorXd>(d, "horizon_phase_duration");
+      const int m = static_cast<int>(pT.size());
+      if (m > kMaxPhaseTable || pf.rows() != m)
+        throw nb::value_error("problem.horizon_phase_foothold/horizon_phase_duration: must have the same number of "
+                              "rows, at most 8");
+      const Bools pds = d.contains("horizon_phase_double_support")
+                            ? cast_field<Bools>(d, "horizon_phase_double_support") : Bools::Zero(m).eval();
+      if (pds.size() != m)
+        throw nb::value_error("problem.horizon_phase_double_support: must have one entry per phase-table row");
+      h.phase_table_length = m;
+      for (int k = 0; k < m; ++k) {
+        h.phase_foothold[static_cast<size_t>(k)] = pf.row(k).transpose();
+        h.phase_duration[static_cast<size_t>(k)] = pT[k];
+        h.phase_double_support[static_cast<size_t>(k)] = pds[k];
+      }
     }
     in.horizon = &h;
   }
@@ -707,6 +742,7 @@ NB_MODULE(_core, m) {
       .def_rw("terminal_capture_weight", &NmpcParameters::terminal_capture_weight)
       .def_rw("terminal_capture_steps", &NmpcParameters::terminal_capture_steps)
       .def_rw("terminal_capture_stages", &NmpcParameters::terminal_capture_stages)
+      .def_rw("lookahead_steps", &NmpcParameters::lookahead_steps)
       .def_rw("step_box_in_stance_axes", &NmpcParameters::step_box_in_stance_axes)
       .def("validate", [](const NmpcParameters& p) { return validate(p); });
   nb::class_<NmpcController, Controller>(m, "NmpcController")

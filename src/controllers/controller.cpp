@@ -84,6 +84,7 @@ constexpr const char* kStepMin[2] = DCMPC_XY("step_position_change_min");
 constexpr const char* kStepMax[2] = DCMPC_XY("step_position_change_max");
 constexpr const char* kHorizonDcm[2] = DCMPC_XY("horizon.dcm");
 constexpr const char* kHorizonFoothold[2] = DCMPC_XY("horizon.foothold");
+constexpr const char* kPhaseFoothold[2] = DCMPC_XY("horizon.phase_foothold");
 #undef DCMPC_XY
 #undef DCMPC_RP
 
@@ -146,6 +147,12 @@ InputCheck validate(const ControllerInput& in) noexcept {
     if (h.phase[i] < 0) return range("horizon.phase", "", h.phase[i], 0.0, 2147483647.0, j);
     if (fail(range("horizon.time_in_phase", "s", h.time_in_phase[i], 0.0, r::kMaxTimeInStep, j))) return c;
     if (fail(open_range("horizon.step_duration", "s", h.step_duration[i], 0.0, r::kMaxStepDuration, j))) return c;
+  }
+  if (fail(range("horizon.phase_table_length", "", h.phase_table_length, 0.0, kMaxPhaseTable))) return c;
+  for (int k = 0; k < h.phase_table_length; ++k) {
+    const size_t i = static_cast<size_t>(k);
+    if (fail(range2(kPhaseFoothold, "m", h.phase_foothold[i], r::kMaxPosition, k))) return c;
+    if (fail(open_range("horizon.phase_duration", "s", h.phase_duration[i], 0.0, r::kMaxStepDuration, k))) return c;
   }
   return c;
 }

@@ -39,6 +39,13 @@ void input_in_yawed_axes(const ControllerInput& world, double yaw, ControllerInp
       local_horizon.step_duration[i] = h.step_duration[i];
       local_horizon.double_support[i] = h.double_support[i];
     }
+    local_horizon.phase_table_length = h.phase_table_length;
+    for (int k = 0; k < kMaxPhaseTable; ++k) {
+      const size_t i = static_cast<size_t>(k);
+      local_horizon.phase_foothold[i] = to_yawed_axes(h.phase_foothold[i], yaw);
+      local_horizon.phase_duration[i] = h.phase_duration[i];
+      local_horizon.phase_double_support[i] = h.phase_double_support[i];
+    }
     local.horizon = &local_horizon;
   }
 }

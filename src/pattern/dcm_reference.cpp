@@ -12,6 +12,7 @@ HorizonReference::HorizonReference() {
     dcm[static_cast<size_t>(j)].setZero();
     foothold[static_cast<size_t>(j)].setZero();
   }
+  for (int k = 0; k < kMaxPhaseTable; ++k) phase_foothold[static_cast<size_t>(k)].setZero();
 }
 
 DcmReferenceWindow::DcmReferenceWindow(PreviewGains gains, double omega, double tick, double integrator_scale)
@@ -50,6 +51,15 @@ void DcmReferenceWindow::compute(const FootstepPlan& plan, int phase, double tim
     fill_zmp_window(plan, q, tau, delta, tick_, frame_origin, window_);
     preview_step(gains_, window_, s);
     tau += delta;
+  }
+  // the phase table from the first stage's phase on (the NMPC's multi-step lookahead)
+  out.phase_table_length = 0;
+  for (int k = 0; k < kMaxPhaseTable && out.phase[0] + k <= last; ++k) {
+    const int qk = out.phase[0] + k;
+    out.phase_foothold[static_cast<size_t>(k)] = plan.foothold(qk);
+    out.phase_duration[static_cast<size_t>(k)] = plan.duration(qk);
+    out.phase_double_support[static_cast<size_t>(k)] = qk > 0 && qk < last && plan.support(qk) == Support::kDouble;
+    out.phase_table_length = k + 1;
   }
 }
 

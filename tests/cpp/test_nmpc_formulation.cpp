@@ -776,3 +776,254 @@ TEST(NmpcFormulation, StepChangeBoxIsInTheLandingFootsAxes) {
 }
 
 }  // namespace
+
+// ------------------------------------------------------------------------------------------------
+// Multi-step lookahead (NmpcParameters::lookahead_steps, docs/formulation.md §10).
+
+namespace {
+NmpcParameters lookahead_params(int H, int N) {
+  NmpcParameters p = consistent_params(H);
+  p.lookahead_steps = N;
+  return p;
+}
+
+/// delta_b and delta_b^j of v made consistent with the relations (residual 0): the stage rows first,
+/// then the later steps in order (each is linear in its own delta_b with coefficient 1).
+void close_offsets(const NmpcFormulation& f, Eigen::VectorXd& v) {
+  Eigen::VectorXd F(f.equalities());
+  const int H = f.horizon(), N = f.lookahead();
+  for (int pass = 0; pass <= N; ++pass) {
+    f.residual(v, F);
+    for (int i = 0; i < H; ++i)
+      for (int a = 0; a < 2; ++a) {
+        if (pass == 0) v[kStageSize * i + kOffsetX + a] -= F[4 * i + 2 + a];
+        else v[f.lookahead_index(i, pass - 1, kLOffsetX + a)] -= F[4 * H + 2 * (N * i + pass - 1) + a];
+      }
+  }
+}
+}  // namespace
+
+// The chained relation is the closed-form LIPFM over the current step and the next two: stage 0's
+// CMP offset held to the (adapted) end of the current step, then each later step's CMP on its moved
+// foothold for its adapted duration; delta_u^j + delta_b^j equals the simulated DCM at the end of
+// later step j minus the reference's (the closed form with the CMP on the nominal footholds).
+TEST(NmpcFormulation, LookaheadChainIsTheClosedFormOverTheLaterSteps) {
+  std::mt19937 rng(131);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  NmpcFormulation f(lookahead_params(15, 2));
+  double worst = 0.0;
+  int checked = 0;
+  for (int rep = 0; rep < 200; ++rep) {
+    const double t_s = 0.05 + 0.6 * 0.5 * (U(rng) + 1.0);
+    RandomProblem pb = test::walk_problem(2 + rep % 3, t_s, 15, 0.025);
+    pb.in.dcm_error = Vec2(0.1 * U(rng), 0.1 * U(rng));
+    f.set_input(pb.in);
+    ASSERT_TRUE(f.lookahead_valid(0, 0) && f.lookahead_valid(0, 1));
+    Eigen::VectorXd v = test::random_point_lookahead(rng, f);
+    close_offsets(f, v);
+    const HorizonReference& h = pb.horizon;
+    const Vec2 c(v[kZmpX] + f.parameters().cmp_per_hip_accel[1] * v[kHipPitch],
+                 v[kZmpY] + f.parameters().cmp_per_hip_accel[0] * v[kHipRoll]);
+    const double T = h.step_duration[0], dT = v[kTime];
+    const Vec2 u0 = h.foothold[0];
+    const Vec2 xi_ref = h.dcm[0];
+    // current step: the CMP at u0 + c until T + dT
+    Vec2 xi = u0 + c + (xi_ref + pb.in.dcm_error - u0 - c) * std::exp(kOmega * (T + dT - t_s));
+    Vec2 xi_nominal = u0 + (xi_ref - u0) * std::exp(kOmega * (T - t_s));  // the reference at T
+    Vec2 du_prev = v.segment<2>(kStepX);
+    for (int j = 0; j < 2; ++j) {
+      const Vec2 foot = h.phase_foothold[static_cast<size_t>(j + 1)];
+      const double Tj = h.phase_duration[static_cast<size_t>(j + 1)], dTj = v[f.lookahead_index(0, j, kLTime)];
+      xi = foot + du_prev + (xi - foot - du_prev) * std::exp(kOmega * (Tj + dTj));
+      xi_nominal = foot + (xi_nominal - foot) * std::exp(kOmega * Tj);
+      const Vec2 du = v.segment<2>(f.lookahead_index(0, j, kLStepX));
+      const Vec2 db = v.segment<2>(f.lookahead_index(0, j, kLOffsetX));
+      worst = std::max(worst, (du + db - (xi - xi_nominal)).cwiseAbs().maxCoeff());
+      du_prev = du;
+      ++checked;
+    }
+  }
+  std::cout << "[ lookahead chain ] " << checked << " later steps: max |du + db - (xi - xi_ref)| " << worst << " m\n";
+  EXPECT_LT(worst, 1e-12);
+}
+
+// Jacobians of the chained rows (fill_equalities) against central differences of residual(), and
+// b = A(v) v - F(v).
+TEST(NmpcFormulation, LookaheadJacobiansMatchCentralDifferences) {
+  std::mt19937 rng(132);
+  for (const int N : {1, 2}) {
+    NmpcFormulation f(lookahead_params(15, N));
+    const int n = f.variables(), m = f.equalities(), H = f.horizon();
+    DenseQp qp(n, m, 0);
+    double worst = 0.0, worst_b = 0.0;
+    for (int rep = 0; rep < 4; ++rep) {
+      RandomProblem pb = rep % 2 == 0 ? test::random_problem(rng, H, 0.025) : test::walk_problem(3, 0.5, H, 0.025);
+      pb.in.swing_yaw = 0.2 * rep - 0.3;
+      f.set_input(pb.in);
+      const Eigen::VectorXd v = test::random_point_lookahead(rng, f, rep == 0 ? 0.0 : 1.0);
+      f.fill_equalities(v, qp);
+      Eigen::VectorXd F(m), Fp(m), Fm(m);
+      f.residual(v, F);
+      worst_b = std::max(worst_b, (qp.A * v - F - qp.b).cwiseAbs().maxCoeff() / (1.0 + qp.b.cwiseAbs().maxCoeff()));
+      for (int j = 0; j < n; ++j) {
+        const double hh = 1e-6 * std::max(1.0, std::abs(v[j]));
+        Eigen::VectorXd vp = v, vm = v;
+        vp[j] += hh;
+        vm[j] -= hh;
+        f.residual(vp, Fp);
+        f.residual(vm, Fm);
+        for (int r = 4 * H; r < m; ++r) {
+          const double fd = (Fp[r] - Fm[r]) / (2.0 * hh);
+          const double err = std::abs(fd - qp.A(r, j)) / std::max(1.0, std::abs(qp.A(r, j)));
+          worst = std::max(worst, err);
+        }
+      }
+    }
+    std::cout << "[ lookahead jacobian ] N " << N << ": max relative error " << worst << ", max |A v - F - b| " << worst_b
+              << "\n";
+    EXPECT_LT(worst, 1e-6);
+    EXPECT_LT(worst_b, 1e-13);
+  }
+}
+
+// Condensed = stage-wise = full with the lookahead: the condensed box QP (dense active set), the
+// stage-wise QP (Riccati, 13 inputs per stage) and the full QP (ProxQP, 1e-12) give the same iterate.
+TEST(NmpcFormulation, LookaheadCondensedAndStagewiseEqualFullSubQp) {
+  std::mt19937 rng(133);
+  // 1e-6 m, not the 1e-7 of the formulation without the lookahead: the full layout holds the later
+  // steps' delta_b^j, which carry the inputs' round-off amplified by E^j e^{omega dT} (up to 12.8 per
+  // step of 0.7 s); measured worst: 1.0e-7 (condensed), 1.5e-8 (stage-wise)
+  constexpr double kLaterTol = 1e-6;
+  double worst_condensed = 0.0, worst_stagewise = 0.0, worst_cs = 0.0;
+  int problems = 0, planned = 0, active_later = 0;
+  for (const int N : {1, 2})
+    for (const int variant : {0, 1, 2})  // plain, return PD + swing yaw, terminal capture on all stages
+      for (const int H : {15, 6}) {
+        NmpcParameters p = lookahead_params(H, N);
+        if (variant >= 1) {
+          p.return_kp = 6.0;
+          p.return_kd = 4.0;
+        }
+        if (variant == 2) {
+          p.terminal_capture = true;
+          p.terminal_capture_stages = H;
+        }
+        NmpcFormulation f(p);
+        DenseQp full(f.variables(), f.equalities(), 0), reduced(f.reduced_variables(), 0, 0);
+        NmpcStageQp base;
+        NmpcLookaheadStageQp stage;
+        RiccatiBoxQpSolver<2, kLookaheadStageSize, kMaxHorizon> riccati;
+        BoxQpSolver box(reduced.n);
+        QpSolution sb(reduced.n, 0, 0);
+        Eigen::VectorXd w_condensed(f.variables()), w_stagewise(f.variables()), z(f.reduced_variables());
+        for (int rep = 0; rep < 5; ++rep) {
+          RandomProblem pb = rep == 0 ? test::walk_problem(3, 0.55, H, p.stage_time)
+                                      : (rep == 1 ? test::walk_problem(2, 0.1, H, p.stage_time)
+                                                  : test::random_problem(rng, H, p.stage_time));
+          if (rep == 1) pb.in.dcm_error = Vec2(0.25, -0.15);  // a large push: many bounds active
+          if (variant >= 1) {
+            pb.in.swing_yaw = 0.15 * (rep % 3) - 0.1;
+            pb.in.torso_angle = Vec2(0.3, -0.2);
+            pb.in.torso_velocity = Vec2(0.5, 0.1);
+          }
+          f.set_input(pb.in);
+          for (int i = 0; i < H; ++i)
+            for (int j = 0; j < N; ++j) planned += f.lookahead_valid(i, j);
+          const Eigen::VectorXd v = rep == 0 ? Eigen::VectorXd::Zero(f.variables()) : test::random_point_lookahead(rng, f);
+          f.fill_cost(full);
+          f.fill_bounds(full);
+          f.fill_equalities(v, full);
+          f.fill_terminal_cost(v, full);
+          ProxQpBackend prox(full.n, full.n_eq, 0);
+          QpSolution sp(full.n, full.n_eq, 0);
+          QpSettings tight;
+          tight.tolerance = 1e-12;
+          tight.max_iterations = 1000;
+          const QpStatus ps = prox.solve(full, sp, tight);
+          ASSERT_TRUE(ps == QpStatus::kSolved || ps == QpStatus::kIterationCap) << to_string(ps);
+
+          CondensedQpBuilder(f).fill(f, v, reduced);
+          box.reset();
+          QpSettings many;
+          many.max_iterations = 5000;
+          ASSERT_EQ(box.solve(reduced, sb, many), QpStatus::kSolved);
+          f.expand(sb.x, v, w_condensed);
+
+          f.fill_stagewise(v, base);
+          stage.horizon = base.horizon;
+          stage.x0 = base.x0;
+          stage.QN = base.QN;
+          stage.qN = base.qN;
+          for (int i = 0; i < H; ++i) f.fill_stagewise_lookahead(v, i, base, stage);
+          riccati.reset();
+          ASSERT_EQ(riccati.solve(stage, 1000, false), StagewiseStatus::kSolved);
+          for (int i = 0; i < H; ++i) {
+            z.segment<kReducedStageSize>(kReducedStageSize * i) = riccati.u(i).head<kReducedStageSize>();
+            for (int j = 0; j < N; ++j)
+              for (int q = 0; q < kLookaheadReducedSize; ++q)
+                z[f.reduced_lookahead_index(i, j, q)] = riccati.u(i)[kReducedStageSize + kLookaheadReducedSize * j + q];
+          }
+          f.expand(z, v, w_stagewise);
+
+          const double dc = (w_condensed - sp.x).cwiseAbs().maxCoeff();
+          const double ds = (w_stagewise - sp.x).cwiseAbs().maxCoeff();
+          const double dcs = (w_condensed - w_stagewise).cwiseAbs().maxCoeff();
+          worst_cs = std::max(worst_cs, dcs);
+          EXPECT_LT(dcs, kLaterTol) << "N " << N << " variant " << variant << " H " << H << " rep " << rep;
+          worst_condensed = std::max(worst_condensed, dc);
+          worst_stagewise = std::max(worst_stagewise, ds);
+          EXPECT_LT(dc, kLaterTol) << "N " << N << " variant " << variant << " H " << H << " rep " << rep;
+          EXPECT_LT(ds, kLaterTol) << "N " << N << " variant " << variant << " H " << H << " rep " << rep;
+          EXPECT_LT(qp_constraint_violation(full, w_condensed), 1e-12);
+          for (int i = 0; i < H; ++i)
+            for (int j = 0; j < N; ++j)
+              for (int q = 0; q < kLookaheadReducedSize; ++q) {
+                const int k = f.reduced_lookahead_index(i, j, q);
+                if (reduced.lb[k] < reduced.ub[k] && (sb.x[k] == reduced.lb[k] || sb.x[k] == reduced.ub[k])) ++active_later;
+              }
+          ++problems;
+        }
+      }
+  std::cout << "[ lookahead condensed = full ] " << problems << " sub-QPs, " << planned << " planned later steps, "
+            << active_later << " active later-step bounds: max |condensed - full| " << worst_condensed
+            << ", max |stage-wise - full| " << worst_stagewise << ", max |condensed - stage-wise| " << worst_cs << "\n";
+  EXPECT_GT(planned, 100);
+  EXPECT_GT(active_later, 5);  // the later steps' bounds are part of the comparison
+}
+
+// Lookahead 0 is the formulation without it (same layout and sizes); later steps are planned only
+// where a single-support step before the final phase follows, and their bounds are the documented ones.
+TEST(NmpcFormulation, LookaheadStepsAndBounds) {
+  NmpcFormulation f0(consistent_params(15)), f2(lookahead_params(15, 2));
+  EXPECT_EQ(f0.variables(), kStageSize * 15);
+  EXPECT_EQ(f2.variables(), (kStageSize + 2 * kLookaheadSize) * 15);
+  EXPECT_EQ(f2.equalities(), (4 + 4) * 15);
+  NmpcParameters pr = reference_params(15);
+  pr.lookahead_steps = 1;
+  EXPECT_NE(validate(pr).find("controller.lookahead_steps"), std::string::npos);
+  NmpcParameters pbad = consistent_params(15);
+  pbad.lookahead_steps = 3;
+  EXPECT_EQ(validate(pbad), "controller.lookahead_steps: must be in [0, 2], got 3");
+  // an 11-phase walk (phase 10 the final double support): in phase 8 only one later step is planned
+  for (const int phase : {2, 8, 9}) {
+    RandomProblem pb = test::walk_problem(phase, 0.2, 15, 0.025);
+    f2.set_input(pb.in);
+    EXPECT_EQ(f2.lookahead_valid(0, 0), phase + 1 <= 9);
+    EXPECT_EQ(f2.lookahead_valid(0, 1), phase + 2 <= 9);
+    if (f2.lookahead_valid(0, 0)) {
+      // delta u^1 within +-du_max and the foot's reach over its shortest swing (0.7 - 0.2 s)
+      EXPECT_DOUBLE_EQ(f2.upper()[f2.lookahead_index(0, 0, kLStepX)], std::min(0.3, 0.7 * 0.5));
+      EXPECT_DOUBLE_EQ(f2.upper()[f2.lookahead_index(0, 0, kLStepY)], std::min(0.2, 0.6 * 0.5));
+      EXPECT_DOUBLE_EQ(f2.lower()[f2.lookahead_index(0, 0, kLTime)], -0.2);
+      EXPECT_DOUBLE_EQ(f2.upper()[f2.lookahead_index(0, 0, kLTime)], 0.0);
+    } else {
+      EXPECT_EQ(f2.upper()[f2.lookahead_index(0, 0, kLStepX)], 0.0);
+      EXPECT_EQ(f2.lower()[f2.lookahead_index(0, 0, kLTime)], 0.0);
+    }
+  }
+  // no phase table: nothing planned
+  RandomProblem pb = test::walk_problem(2, 0.2, 15, 0.025);
+  pb.horizon.phase_table_length = 0;
+  f2.set_input(pb.in);
+  EXPECT_FALSE(f2.lookahead_valid(0, 0));
+}

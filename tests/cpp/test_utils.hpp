@@ -181,6 +181,15 @@ inline RandomProblem random_problem(std::mt19937& rng, int H, double stage_time,
     h.foothold[static_cast<size_t>(i)] = foot;
     h.dcm[static_cast<size_t>(i)] = dcm;
   }
+  // the phase table (multi-step lookahead) from the first stage's phase on, by the same foothold rule
+  Vec2 table_foot = h.foothold[0];
+  for (int k = 0; k < kMaxPhaseTable && h.phase[0] + k < phase_count; ++k) {
+    const int q = h.phase[0] + k;
+    if (k > 0) table_foot = table_foot + Vec2(0.15, (q % 2 == 0 ? 1.0 : -1.0) * 0.22);
+    h.phase_foothold[static_cast<size_t>(k)] = table_foot;
+    h.phase_duration[static_cast<size_t>(k)] = k == 0 ? h.step_duration[0] : 0.7;
+    h.phase_table_length = k + 1;
+  }
   in.horizon = &r.horizon;
   return r;
 }
@@ -236,9 +245,18 @@ inline RandomProblem walk_problem(int phase, double t_s, int H, double stage_tim
     h.foothold[static_cast<size_t>(i)] = foot(p);
     h.dcm[static_cast<size_t>(i)] = dcm_ref(p, tau);
   }
+  for (int k = 0; k < kMaxPhaseTable && h.phase[0] + k < phase_count; ++k) {  // the phase table
+    h.phase_foothold[static_cast<size_t>(k)] = foot(h.phase[0] + k);
+    h.phase_duration[static_cast<size_t>(k)] = T;
+    h.phase_table_length = k + 1;
+  }
   in.horizon = &r.horizon;
   return r;
 }
+
+/// random_point() extended to f's full layout: the later steps' entries of the multi-step lookahead
+/// (delta u, delta T within reach, delta b) drawn after the stage entries.
+inline Eigen::VectorXd random_point_lookahead(std::mt19937& rng, const NmpcFormulation& f, double scale = 1.0);
 
 /// A random linearisation point of the full layout (states, inputs, delta_T within reach).
 inline Eigen::VectorXd random_point(std::mt19937& rng, int H, double scale = 1.0) {
@@ -258,6 +276,22 @@ inline Eigen::VectorXd random_point(std::mt19937& rng, int H, double scale = 1.0
     v[o + nmpc::kHipRoll] = 15.0 * scale * U(rng);
     v[o + nmpc::kHipPitch] = 15.0 * scale * U(rng);
   }
+  return v;
+}
+
+inline Eigen::VectorXd random_point_lookahead(std::mt19937& rng, const NmpcFormulation& f, double scale) {
+  const int H = f.horizon();
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(f.variables());
+  v.head(nmpc::kStageSize * H) = random_point(rng, H, scale);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  for (int i = 0; i < H; ++i)
+    for (int j = 0; j < f.lookahead(); ++j) {
+      v[f.lookahead_index(i, j, nmpc::kLStepX)] = 0.3 * scale * U(rng);
+      v[f.lookahead_index(i, j, nmpc::kLStepY)] = 0.2 * scale * U(rng);
+      v[f.lookahead_index(i, j, nmpc::kLTime)] = 0.1 * scale * (U(rng) - 1.0);
+      v[f.lookahead_index(i, j, nmpc::kLOffsetX)] = 0.05 * scale * U(rng);
+      v[f.lookahead_index(i, j, nmpc::kLOffsetY)] = 0.05 * scale * U(rng);
+    }
   return v;
 }
 

@@ -22,6 +22,8 @@
 namespace dcmpc {
 
 constexpr int kMaxHorizon = 64;
+/// Capacity of HorizonReference's phase table (the phases from the first stage's on).
+constexpr int kMaxPhaseTable = 8;
 
 /// Reference quantities of every horizon stage. Fixed capacity, no allocation.
 struct HorizonReference {
@@ -36,6 +38,14 @@ struct HorizonReference {
   /// That phase is an intermediate double support (a Footstep::double_support; not the initial or
   /// the final one): its end lands no foot, so the NMPC plans no step change for it. Default false.
   std::array<bool, kMaxHorizon> double_support{};
+  /// Phase table: the phases phase[0], phase[0] + 1, ... (up to kMaxPhaseTable, not past the last
+  /// phase), which the NMPC's multi-step lookahead (NmpcParameters::lookahead_steps) reads for the
+  /// steps after a stage's phase. phase_table_length = 0 (default): no table (the lookahead then
+  /// plans no later step).
+  int phase_table_length = 0;                         ///< [0, kMaxPhaseTable]
+  std::array<Vec2, kMaxPhaseTable> phase_foothold{};  ///< reference ZMP (foothold) of phase phase[0] + k [m, world]
+  std::array<double, kMaxPhaseTable> phase_duration{};///< nominal duration of phase phase[0] + k [s], (0, 10]
+  std::array<bool, kMaxPhaseTable> phase_double_support{};  ///< phase phase[0] + k is an intermediate double support
 };
 
 class DcmReferenceWindow {

@@ -9,7 +9,9 @@ using namespace nmpc;
 
 CondensedQpBuilder::CondensedQpBuilder(const NmpcFormulation& formulation)
     : H_(formulation.horizon()), alpha_(formulation.alpha()),
-      gamma_(Eigen::MatrixXd::Zero(H_ + 1, H_)), alpha_pow_(H_ + 1), row_(H_) {
+      gamma_(Eigen::MatrixXd::Zero(H_ + 1, H_)), alpha_pow_(H_ + 1), row_(H_),
+      zrow_(Eigen::VectorXd::Zero(formulation.reduced_variables())),
+      nonzero_(Eigen::VectorXi::Zero(formulation.reduced_variables())) {
   for (int a = 0; a < 2; ++a) {
     gram_[a] = Eigen::MatrixXd::Zero(H_, H_);
     cross_u_[a] = Eigen::MatrixXd::Zero(H_, H_);
@@ -165,7 +167,73 @@ void CondensedQpBuilder::fill(const NmpcFormulation& f, const Eigen::VectorXd& v
       qp.ub[ou + q] = ub[kStageSize * i + kReducedToFull[q]];
     }
   }
+  if (f.lookahead() > 0) fill_lookahead(f, v, qp);
   qp.hessian_changed = true;
+}
+
+// The later steps of every stage (docs/formulation.md §10): their diagonal weights and bounds, and per
+// stage, axis and planned later step the row w_db (delta_b^j)^2 with delta_b^j the StageRow of
+// lookahead_rows(), its xi_i expanded as in the state rows: xi_{i,b} = s_{i,b} + sum_{j<i} gamma(i,j) c_{j,b}.
+void CondensedQpBuilder::fill_lookahead(const NmpcFormulation& f, const Eigen::VectorXd& v, DenseQp& qp) {
+  const int H = H_, N = f.lookahead();
+  const NmpcParameters& p = f.parameters();
+  const NmpcWeights& W = p.weights;
+  const Vec2 k(p.cmp_per_hip_accel[1], p.cmp_per_hip_accel[0]);  // x: pitch, y: roll
+  const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
+  const Eigen::VectorXd& lb = f.lower();
+  const Eigen::VectorXd& ub = f.upper();
+  // free response per axis (no inputs): s_0 = xi_0, s_{k+1} = alpha s_k - beta d_k
+  double free[2][kMaxHorizon + 1];
+  for (int a = 0; a < 2; ++a) {
+    free[a][0] = f.initial_error()[a];
+    for (int kk = 0; kk < H; ++kk) free[a][kk + 1] = alpha_ * free[a][kk] - f.beta() * f.known_cmp_shift(kk)[a];
+  }
+  for (int i = 0; i < H; ++i)
+    for (int j = 0; j < N; ++j) {
+      const double w[kLookaheadReducedSize] = {W.step_position.x(), W.step_position.y(), W.step_time};
+      for (int q = 0; q < kLookaheadReducedSize; ++q) {
+        const int z = f.reduced_lookahead_index(i, j, q);
+        qp.H(z, z) += 2.0 * w[q];
+        qp.lb[z] = lb[f.lookahead_index(i, j, q)];
+        qp.ub[z] = ub[f.lookahead_index(i, j, q)];
+      }
+    }
+  StageRow offset, later[kMaxLookaheadSteps];
+  for (int i = 0; i < H; ++i)
+    for (int a = 0; a < 2; ++a) {
+      const int count = f.lookahead_rows(v, i, a, offset, later);
+      const double W2 = 2.0 * W.dcm_offset[a];
+      for (int j = 0; j < count; ++j) {
+        const StageRow& r = later[j];
+        int m = 0;
+        double c0 = r.c0;
+        auto add = [&](int z, double val) {
+          if (val == 0.0) return;
+          if (zrow_[z] == 0.0) nonzero_[m++] = z;
+          zrow_[z] += val;
+        };
+        for (int b = 0; b < 2; ++b) {
+          if (r.x[b] == 0.0) continue;
+          c0 += r.x[b] * free[b][i];
+          for (int l = 0; l < i; ++l) {
+            const double gl = r.x[b] * gamma_(i, l);
+            add(kReducedStageSize * l + kRZmpX + b, gl);
+            add(kReducedStageSize * l + hip_of_axis[b], gl * k[b]);
+          }
+        }
+        for (int q = 0; q < kReducedStageSize; ++q) add(kReducedStageSize * i + q, r.u[static_cast<size_t>(q)]);
+        for (int jj = 0; jj < N; ++jj)
+          for (int q = 0; q < kLookaheadReducedSize; ++q)
+            add(f.reduced_lookahead_index(i, jj, q), r.u[static_cast<size_t>(kReducedStageSize + kLookaheadReducedSize * jj + q)]);
+        for (int s1 = 0; s1 < m; ++s1) {
+          const int z1 = nonzero_[s1];
+          const double w1 = W2 * zrow_[z1];
+          qp.g[z1] += w1 * c0;
+          for (int s2 = 0; s2 < m; ++s2) qp.H(z1, nonzero_[s2]) += w1 * zrow_[nonzero_[s2]];
+        }
+        for (int s1 = 0; s1 < m; ++s1) zrow_[nonzero_[s1]] = 0.0;
+      }
+    }
 }
 
 }  // namespace dcmpc

@@ -33,8 +33,9 @@ Eigen::Matrix2d expm2(const Eigen::Matrix2d& M) {
 
 NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
     : p_(p), H_(std::clamp(p.horizon, 1, kMaxHorizon)),
-      lb_(Eigen::VectorXd::Zero(kStageSize * H_)), ub_(Eigen::VectorXd::Zero(kStageSize * H_)),
-      scale_(Eigen::VectorXd::Ones(kStageSize * H_)) {
+      N_(p.variant == NmpcVariant::kConsistent ? std::clamp(p.lookahead_steps, 0, kMaxLookaheadSteps) : 0),
+      lb_(Eigen::VectorXd::Zero(variables())), ub_(Eigen::VectorXd::Zero(variables())),
+      scale_(Eigen::VectorXd::Ones(variables())) {
   if (p.variant == NmpcVariant::kConsistent) {
     alpha_ = std::exp(p.omega * p.stage_time);
     beta_ = alpha_ - 1.0;
@@ -62,6 +63,12 @@ NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
     scale_[index(i, kTime)] = positive_or(L.step_time_change_max - L.step_time_change_min, 0.1);
     scale_[index(i, kHipRoll)] = positive_or(L.hip_accel_max[0], 1.0);
     scale_[index(i, kHipPitch)] = positive_or(L.hip_accel_max[1], 1.0);
+    for (int j = 0; j < N_; ++j) {
+      scale_[lookahead_index(i, j, kLStepX)] = positive_or(L.step_position_change_max.x(), 0.1);
+      scale_[lookahead_index(i, j, kLStepY)] = positive_or(L.step_position_change_max.y(), 0.1);
+      scale_[lookahead_index(i, j, kLTime)] = positive_or(L.step_time_change_max - L.step_time_change_min, 0.1);
+      scale_[lookahead_index(i, j, kLOffsetX)] = scale_[lookahead_index(i, j, kLOffsetY)] = 0.1;
+    }
   }
 }
 
@@ -106,6 +113,64 @@ void NmpcFormulation::residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::Vecto
                            linearise_relation(v, i, a).rhs;
     }
   }
+  // later steps: du^j + db^j = du^{j-1} + rho^j E^j (e^{omega dT^j} - 1) + db^{j-1} E^j e^{omega dT^j}
+  for (int i = 0; i < H_; ++i)
+    for (int j = 0; j < N_; ++j)
+      for (int a = 0; a < 2; ++a) {
+        const int row = 4 * H_ + 2 * (N_ * i + j) + a;
+        const double db = v[lookahead_index(i, j, kLOffsetX + a)];
+        if (!lookahead_valid(i, j)) {
+          out[row] = db;
+          continue;
+        }
+        const double du_prev = j == 0 ? step_in_input_axes(i, v.segment<2>(index(i, kStepX)))[a]
+                                      : v[lookahead_index(i, j - 1, kLStepX + a)];
+        const double db_prev = j == 0 ? v[index(i, kOffsetX + a)] : v[lookahead_index(i, j - 1, kLOffsetX + a)];
+        const double E = lookahead_growth(i, j), rho = lookahead_offset(i, j)[a];
+        const double G = E * std::exp(p_.omega * v[lookahead_index(i, j, kLTime)]);
+        out[row] = v[lookahead_index(i, j, kLStepX + a)] + db - du_prev - rho * (G - E) - db_prev * G;
+      }
+}
+
+void NmpcFormulation::lookahead_linearise(const Eigen::VectorXd& v, int i, int j, int a, double& G, double& gT,
+                                          double& dT_bar) const {
+  const double db_prev = j == 0 ? v[index(i, kOffsetX + a)] : v[lookahead_index(i, j - 1, kLOffsetX + a)];
+  dT_bar = v[lookahead_index(i, j, kLTime)];
+  G = lookahead_growth(i, j) * std::exp(p_.omega * dT_bar);
+  gT = p_.omega * G * (lookahead_offset(i, j)[a] + db_prev);
+}
+
+int NmpcFormulation::lookahead_rows(const Eigen::VectorXd& v, int i, int a, StageRow& offset, StageRow* later) const {
+  // the stage's own delta_b_{i,a} = e0 + gx xi_{i,a} + gT dT + gc (p_c + k hip) - (R du')_a
+  const LinearisedRelation L = linearise_relation(v, i, a);
+  const double k = a == 0 ? p_.cmp_per_hip_accel[1] : p_.cmp_per_hip_accel[0];  // x: pitch, y: roll
+  offset = StageRow{};
+  offset.c0 = L.rhs - L.gT * L.dT_bar - L.gc * (L.c_bar - L.c_known) - L.gx * L.xi_bar;
+  offset.x[a] = L.gx;
+  offset.u[kRTime] = L.gT;
+  offset.u[kRZmpX + a] = L.gc;
+  offset.u[a == 0 ? kRHipPitch : kRHipRoll] = L.gc * k;
+  for (int b = 0; b < 2; ++b) offset.u[kRStepX + b] = -step_axis(i, a, b);
+  // later step j: db^j = G db^{j-1} + du^{j-1}_a - du^j_a + gT (dT^j - dT_bar) + rho (G - E)
+  int count = 0;
+  const StageRow* prev = &offset;
+  for (int j = 0; j < N_ && lookahead_valid(i, j); ++j) {
+    double G, gT, dT_bar;
+    lookahead_linearise(v, i, j, a, G, gT, dT_bar);
+    StageRow& r = later[j];
+    r.c0 = G * prev->c0 + lookahead_offset(i, j)[a] * (G - lookahead_growth(i, j)) - gT * dT_bar;
+    r.x = G * prev->x;
+    for (int q = 0; q < kLookaheadStageSize; ++q) r.u[static_cast<size_t>(q)] = G * prev->u[static_cast<size_t>(q)];
+    if (j == 0)
+      for (int b = 0; b < 2; ++b) r.u[kRStepX + b] += step_axis(i, a, b);
+    else
+      r.u[kReducedStageSize + kLookaheadReducedSize * (j - 1) + kLStepX + a] += 1.0;
+    r.u[kReducedStageSize + kLookaheadReducedSize * j + kLStepX + a] -= 1.0;
+    r.u[kReducedStageSize + kLookaheadReducedSize * j + kLTime] += gT;
+    prev = &r;
+    ++count;
+  }
+  return count;
 }
 
 bool NmpcFormulation::terminal_target(const Eigen::VectorXd& v, int i, int a, double& target) const {
@@ -149,6 +214,11 @@ double NmpcFormulation::cost(const Eigen::VectorXd& v) const {
                                   W.step_position.x(), W.step_position.y(), W.dcm_offset.x(), W.dcm_offset.y(),
                                   W.step_time, W.hip[0], W.hip[1]};
     for (int k = 0; k < kStageSize; ++k) J += w[k] * v[o + k] * v[o + k];
+    for (int j = 0; j < N_; ++j) {
+      const double wl[kLookaheadSize] = {W.step_position.x(), W.step_position.y(), W.step_time, W.dcm_offset.x(),
+                                         W.dcm_offset.y()};
+      for (int k = 0; k < kLookaheadSize; ++k) J += wl[k] * v[lookahead_index(i, j, k)] * v[lookahead_index(i, j, k)];
+    }
   }
   return J;
 }
@@ -170,6 +240,24 @@ void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v,
     xi = alpha_ * xi - beta_ * c;
     out[o + kStateX] = xi.x();
     out[o + kStateY] = xi.y();
+    // later steps: the chained relation linearised at v, from the new delta_b and delta_u
+    for (int j = 0; j < N_; ++j) {
+      for (int q = 0; q < kLookaheadReducedSize; ++q) out[lookahead_index(i, j, q)] = z[reduced_lookahead_index(i, j, q)];
+      for (int a = 0; a < 2; ++a) {
+        double& db = out[lookahead_index(i, j, kLOffsetX + a)];
+        if (!lookahead_valid(i, j)) {
+          db = 0.0;
+          continue;
+        }
+        double G, gT, dT_bar;
+        lookahead_linearise(v, i, j, a, G, gT, dT_bar);
+        const double du_prev = j == 0 ? du[a] : out[lookahead_index(i, j - 1, kLStepX + a)];
+        const double db_prev = j == 0 ? out[o + kOffsetX + a] : out[lookahead_index(i, j - 1, kLOffsetX + a)];
+        db = G * db_prev + du_prev - out[lookahead_index(i, j, kLStepX + a)] +
+             gT * (out[lookahead_index(i, j, kLTime)] - dT_bar) +
+             lookahead_offset(i, j)[a] * (G - lookahead_growth(i, j));
+      }
+    }
   }
 }
 

@@ -19,6 +19,10 @@ void NmpcFormulation::fill_cost(DenseQp& qp) const {
                                   W.step_position.x(), W.step_position.y(), W.dcm_offset.x(), W.dcm_offset.y(),
                                   W.step_time, W.hip[0], W.hip[1]};
     for (int k = 0; k < kStageSize; ++k) qp.H(o + k, o + k) = 2.0 * w[k];
+    const double wl[kLookaheadSize] = {W.step_position.x(), W.step_position.y(), W.step_time, W.dcm_offset.x(),
+                                       W.dcm_offset.y()};
+    for (int j = 0; j < N_; ++j)
+      for (int k = 0; k < kLookaheadSize; ++k) qp.H(lookahead_index(i, j, k), lookahead_index(i, j, k)) = 2.0 * wl[k];
   }
   qp.hessian_changed = true;
 }
@@ -63,6 +67,30 @@ void NmpcFormulation::fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) con
       qp.b[rr] = lin - F;
     }
   }
+  // later steps (multi-step lookahead), linearised at v:
+  //   du^j + db^j - du^{j-1} - G db^{j-1} - gT dT^j = rho (G - E) - gT dT_bar;  a step not planned: db^j = 0
+  for (int i = 0; i < H_; ++i)
+    for (int j = 0; j < N_; ++j)
+      for (int a = 0; a < 2; ++a) {
+        const int row = 4 * H_ + 2 * (N_ * i + j) + a;
+        qp.A(row, lookahead_index(i, j, kLOffsetX + a)) = 1.0;
+        if (!lookahead_valid(i, j)) {
+          qp.b[row] = 0.0;
+          continue;
+        }
+        double G, gT, dT_bar;
+        lookahead_linearise(v, i, j, a, G, gT, dT_bar);
+        qp.A(row, lookahead_index(i, j, kLStepX + a)) = 1.0;
+        qp.A(row, lookahead_index(i, j, kLTime)) = -gT;
+        if (j == 0) {
+          for (int b = 0; b < 2; ++b) qp.A(row, index(i, kStepX + b)) = -step_axis(i, a, b);
+          qp.A(row, index(i, kOffsetX + a)) = -G;
+        } else {
+          qp.A(row, lookahead_index(i, j - 1, kLStepX + a)) = -1.0;
+          qp.A(row, lookahead_index(i, j - 1, kLOffsetX + a)) = -G;
+        }
+        qp.b[row] = lookahead_offset(i, j)[a] * (G - lookahead_growth(i, j)) - gT * dT_bar;
+      }
 }
 
 }  // namespace dcmpc

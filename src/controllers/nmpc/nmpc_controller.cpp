@@ -284,6 +284,13 @@ Status NmpcController::prepare_phase(const ControllerInput& in) noexcept {
     for (int i = 0; i + 1 < H; ++i)
       w.v.segment<kStageSize>(kStageSize * i) =
           (1.0 - s) * w.v.segment<kStageSize>(kStageSize * i) + s * w.v.segment<kStageSize>(kStageSize * (i + 1));
+    // the later steps' blocks (multi-step lookahead) shift with their stages
+    const int N = f.lookahead();
+    for (int i = 0; i + 1 < H; ++i)
+      for (int k = 0; k < kLookaheadSize * N; ++k) {
+        const int a = f.lookahead_index(i, 0, k), b = f.lookahead_index(i + 1, 0, k);
+        w.v[a] = (1.0 - s) * w.v[a] + s * w.v[b];
+      }
   } else {
     w.v.setZero();
     w.sub_qp->cold_start();

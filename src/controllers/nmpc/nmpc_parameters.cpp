@@ -61,6 +61,11 @@ std::string validate(const NmpcParameters& p) {
     s << "controller.terminal_capture_steps: must be in [0, 100], got " << p.terminal_capture_steps;
   if (s.str().empty() && (p.terminal_capture_stages < 1 || p.terminal_capture_stages > 64))
     s << "controller.terminal_capture_stages: must be in [1, 64], got " << p.terminal_capture_stages;
+  if (s.str().empty() && (p.lookahead_steps < 0 || p.lookahead_steps > kMaxLookaheadSteps))
+    s << "controller.lookahead_steps: must be in [0, " << kMaxLookaheadSteps << "], got " << p.lookahead_steps;
+  if (s.str().empty() && p.lookahead_steps > 0 && p.variant != NmpcVariant::kConsistent)
+    s << "controller.lookahead_steps: must be 0 with variant \"reference\" (the multi-step lookahead is an option of "
+         "the consistent variant), got " << p.lookahead_steps;
   return s.str();
 }
 

@@ -122,6 +122,57 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     lb_.segment<2>(o + kHipRoll) = hlo;
     ub_.segment<2>(o + kHipRoll) = hhi;
   }
+  // Multi-step lookahead (docs/formulation.md §10): stage i in phase p plans the steps q = p + 1 .. p + N
+  // while each is a single support before the final phase that the phase table covers. rho^1 is the
+  // nominal DCM offset at the start of phase p + 1 relative to its foothold, u_p + r_i E_i - u_{p+1}
+  // (the closed form of the stage's relation), rho^{j+1} = u_q + rho^j E^j - u_{q+1}, E^j = e^{omega T_q}.
+  for (int i = 0; i < H_; ++i) {
+    auto& steps = look_[static_cast<size_t>(i)];
+    for (auto& st : steps) st = LookaheadStep{};
+    if (N_ == 0) continue;
+    const bool have = ref && i < ref->length;
+    const int phase = have ? ref->phase[static_cast<size_t>(i)] : 0;
+    const int k0 = have ? phase - ref->phase[0] : -1;
+    const bool table = have && k0 >= 0 && k0 < ref->phase_table_length;
+    Vec2 rho = table ? Vec2(ref->foothold[static_cast<size_t>(i)] + r_[static_cast<size_t>(i)] * E_[static_cast<size_t>(i)])
+                     : Vec2::Zero();
+    for (int j = 0; table && j < N_; ++j) {
+      const int q = phase + j + 1, kq = k0 + j + 1;
+      if (kq >= ref->phase_table_length || q < 1 || q >= last_phase || ref->phase_double_support[static_cast<size_t>(kq)])
+        break;
+      LookaheadStep& st = steps[static_cast<size_t>(j)];
+      st.valid = true;
+      st.rho = rho - ref->phase_foothold[static_cast<size_t>(kq)];
+      st.E = std::exp(w * ref->phase_duration[static_cast<size_t>(kq)]);
+      rho = ref->phase_foothold[static_cast<size_t>(kq)] + st.rho * st.E;
+    }
+    // bounds: delta u^j within +-delta_u_max and the foot's reach over its shortest swing (the whole
+    // single support of step q, around its nominal foothold); delta T^j within the step-time range
+    const double shorten = p_.disable_step_timing ? 0.0 : L.step_time_change_min;
+    for (int j = 0; j < N_; ++j) {
+      const LookaheadStep& st = steps[static_cast<size_t>(j)];
+      const size_t kq = static_cast<size_t>(std::max(k0 + j + 1, 0));
+      Vec2 ulo = Vec2::Zero(), uhi = Vec2::Zero();
+      double tlo = 0.0, thi = 0.0;
+      if (st.valid) {
+        if (!p_.disable_step_position) {
+          const double swing = std::max(ref->phase_duration[kq] + shorten, 0.0);
+          uhi = L.step_position_change_max.cwiseMin(L.foot_speed_max * swing);
+          ulo = -uhi;
+        }
+        if (!p_.disable_step_timing) {
+          tlo = L.step_time_change_min;
+          thi = L.step_time_change_max;
+        }
+      }
+      lb_.segment<2>(lookahead_index(i, j, kLStepX)) = ulo;
+      ub_.segment<2>(lookahead_index(i, j, kLStepX)) = uhi;
+      lb_[lookahead_index(i, j, kLTime)] = tlo;
+      ub_[lookahead_index(i, j, kLTime)] = thi;
+      lb_.segment<2>(lookahead_index(i, j, kLOffsetX)).setConstant(-kFree);
+      ub_.segment<2>(lookahead_index(i, j, kLOffsetX)).setConstant(kFree);
+    }
+  }
   // Terminal capture bound (docs/formulation.md §8): delta_b_{H-1} is the DCM offset left at the
   // start of the step after the last stage's phase, relative to its (moved) foothold. Later steps of
   // nominal duration T (shortened by at most -step_time_change_min) each remove up to delta u_max,

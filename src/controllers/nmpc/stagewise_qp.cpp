@@ -85,3 +85,62 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
 }
 
 }  // namespace dcmpc
+
+namespace dcmpc {
+
+using namespace nmpc;
+
+// Stage i with the multi-step lookahead: the 7-input stage of fill_stagewise in the first block, the
+// later steps' inputs after it (weights w_du, w_dT; unused ones fixed at 0), and per axis and planned
+// later step the row w_db (delta_b^j)^2, delta_b^j an affine function of (xi_i, u_i) (lookahead_rows).
+void NmpcFormulation::fill_stagewise_lookahead(const Eigen::VectorXd& v, int i, const NmpcStageQp& base,
+                                               NmpcLookaheadStageQp& qp) const {
+  constexpr int n7 = kReducedStageSize, n = kLookaheadStageSize;
+  const NmpcWeights& W = p_.weights;
+  const auto& b = base.stage[static_cast<size_t>(i)];
+  auto& st = qp.stage[static_cast<size_t>(i)];
+  st.A = b.A;
+  st.c = b.c;
+  st.Q = b.Q;
+  st.q = b.q;
+  st.B.setZero();
+  st.B.leftCols<n7>() = b.B;
+  st.S.setZero();
+  st.S.topRows<n7>() = b.S;
+  st.R.setZero();
+  st.R.topLeftCorner<n7, n7>() = b.R;
+  st.r.setZero();
+  st.r.head<n7>() = b.r;
+  st.lb.head<n7>() = b.lb;
+  st.ub.head<n7>() = b.ub;
+  for (int j = 0; j < kMaxLookaheadSteps; ++j) {
+    const int o = n7 + kLookaheadReducedSize * j;
+    const double w[kLookaheadReducedSize] = {W.step_position.x(), W.step_position.y(), W.step_time};
+    for (int q = 0; q < kLookaheadReducedSize; ++q) {
+      st.R(o + q, o + q) = 2.0 * (j < N_ ? w[q] : 1.0);
+      const bool used = j < N_;
+      st.lb[o + q] = used ? lb_[lookahead_index(i, j, q)] : 0.0;
+      st.ub[o + q] = used ? ub_[lookahead_index(i, j, q)] : 0.0;
+    }
+  }
+  StageRow offset, later[kMaxLookaheadSteps];
+  for (int a = 0; a < 2; ++a) {
+    const int count = lookahead_rows(v, i, a, offset, later);
+    const double W2 = 2.0 * W.dcm_offset[a];
+    for (int j = 0; j < count; ++j) {
+      const StageRow& r = later[j];
+      for (int p = 0; p < n; ++p) {
+        const double wp = W2 * r.u[static_cast<size_t>(p)];
+        if (wp == 0.0) continue;
+        for (int q = 0; q < n; ++q) st.R(p, q) += wp * r.u[static_cast<size_t>(q)];
+        st.r[p] += wp * r.c0;
+        st.S(p, 0) += wp * r.x[0];
+        st.S(p, 1) += wp * r.x[1];
+      }
+      st.Q += W2 * r.x * r.x.transpose();
+      st.q += W2 * r.c0 * r.x;
+    }
+  }
+}
+
+}  // namespace dcmpc

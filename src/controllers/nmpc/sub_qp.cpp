@@ -67,6 +67,60 @@ class RiccatiSubQp final : public SubQp {
   Eigen::VectorXd z_;
 };
 
+/// The stage-wise sub-QP with the multi-step lookahead (fill_stagewise, then fill_stagewise_lookahead
+/// per stage: 7 + 3 kMaxLookaheadSteps inputs per stage), solved by the Riccati active set.
+class LookaheadRiccatiSubQp final : public SubQp {
+ public:
+  explicit LookaheadRiccatiSubQp(const NmpcFormulation& f) : z_(Eigen::VectorXd::Zero(f.reduced_variables())) {}
+  QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
+                 int max_iterations) noexcept override {
+    fill(f, v);
+    return finish(f, v, v_next, to_qp_status(solver_.solve(qp_, max_iterations, true, deadline_)));
+  }
+  QpStatus prepare(const NmpcFormulation& f, const Eigen::VectorXd& v) noexcept override {
+    fill(f, v);
+    return to_qp_status(solver_.prepare(qp_, true));
+  }
+  QpStatus solve_prepared(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
+                          int max_iterations) noexcept override {
+    qp_.x0 = f.initial_error();
+    base_.x0 = f.initial_error();
+    f.fill_stagewise_stage(v, 0, base_);
+    f.fill_stagewise_lookahead(v, 0, base_, qp_);
+    return finish(f, v, v_next, to_qp_status(solver_.solve_prepared(qp_, max_iterations, deadline_)));
+  }
+  int iterations() const noexcept override { return solver_.iterations(); }
+  void stage_entered_next_phase(int stage) noexcept override { solver_.copy_stage_working_set(stage, stage + 1); }
+  void reset() noexcept override { solver_.reset(); }
+
+ private:
+  void fill(const NmpcFormulation& f, const Eigen::VectorXd& v) noexcept {
+    f.fill_stagewise(v, base_);
+    qp_.horizon = base_.horizon;
+    qp_.x0 = base_.x0;
+    qp_.QN = base_.QN;
+    qp_.qN = base_.qN;
+    for (int i = 0; i < f.horizon(); ++i) f.fill_stagewise_lookahead(v, i, base_, qp_);
+  }
+  QpStatus finish(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next, QpStatus qs) noexcept {
+    const int N = f.lookahead();
+    for (int i = 0; i < f.horizon(); ++i) {
+      const auto& u = solver_.u(i);
+      z_.segment<kReducedStageSize>(kReducedStageSize * i) = u.head<kReducedStageSize>();
+      for (int j = 0; j < N; ++j)
+        for (int q = 0; q < kLookaheadReducedSize; ++q)
+          z_[f.reduced_lookahead_index(i, j, q)] = u[kReducedStageSize + kLookaheadReducedSize * j + q];
+    }
+    if (!z_.allFinite()) qs = QpStatus::kFailed;
+    if (usable(qs)) f.expand(z_, v, v_next);
+    return qs;
+  }
+  NmpcStageQp base_;
+  NmpcLookaheadStageQp qp_;
+  RiccatiBoxQpSolver<2, kLookaheadStageSize, kMaxHorizon> solver_;
+  Eigen::VectorXd z_;
+};
+
 /// Condensed sub-QP (CondensedQpBuilder) solved by the dense active set.
 class CondensedSubQp final : public SubQp {
  public:
@@ -144,7 +198,9 @@ class FullSubQp final : public SubQp {
 
 std::unique_ptr<SubQp> make_sub_qp(QpBackend backend, const NmpcFormulation& f, const QpSettings& settings) {
   switch (backend) {
-    case QpBackend::kRiccati: return std::make_unique<RiccatiSubQp>(f);
+    case QpBackend::kRiccati:
+      if (f.lookahead() > 0) return std::make_unique<LookaheadRiccatiSubQp>(f);
+      return std::make_unique<RiccatiSubQp>(f);
     case QpBackend::kActiveSet: return std::make_unique<CondensedSubQp>(f, settings);
     case QpBackend::kProxQp: return std::make_unique<FullSubQp>(f, settings);
   }

@@ -29,6 +29,10 @@ class CondensedQpBuilder {
   Eigen::MatrixXd cross_u_[2], cross_t_[2];  // per axis: c - delta_u_i, c - delta_T_i
   Eigen::VectorXd lin_c_[2];                 // per axis: gradient wrt c
   Eigen::VectorXd row_;                      // scratch row (c coefficients)
+  // multi-step lookahead: the later steps' weights, bounds and delta_b rows (f.lookahead() > 0)
+  void fill_lookahead(const NmpcFormulation& f, const Eigen::VectorXd& v, DenseQp& qp);
+  Eigen::VectorXd zrow_;                     // scratch row over z
+  Eigen::VectorXi nonzero_;                  // its nonzero entries
 };
 
 }  // namespace dcmpc

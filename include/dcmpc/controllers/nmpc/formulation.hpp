@@ -57,6 +57,15 @@ inline constexpr int kReducedStageSize = 7;
 inline constexpr int kRZmpX = 0, kRZmpY = 1, kRStepX = 2, kRStepY = 3, kRTime = 4, kRHipRoll = 5, kRHipPitch = 6;
 /// Full-layout index of each reduced variable.
 inline constexpr int kReducedToFull[kReducedStageSize] = {kZmpX, kZmpY, kStepX, kStepY, kTime, kHipRoll, kHipPitch};
+// multi-step lookahead (NmpcParameters::lookahead_steps = N > 0): after the H stage blocks, per stage i
+// and later step j = 0..N-1 one block, stage-major (block index N i + j):
+//   full layout    [ delta_u^j (2) | delta_T^j | delta_b^j (2) ]   (5 per step)
+//   reduced layout [ delta_u^j (2) | delta_T^j ]                   (3 per step)
+inline constexpr int kLookaheadSize = 5, kLookaheadReducedSize = 3;
+inline constexpr int kLStepX = 0, kLStepY = 1, kLTime = 2, kLOffsetX = 3, kLOffsetY = 4;
+/// Inputs per stage of the stage-wise QP with lookahead: the 7 reduced variables, then 3 per later step
+/// (padded to kMaxLookaheadSteps; unused inputs are fixed at 0).
+inline constexpr int kLookaheadStageSize = kReducedStageSize + kLookaheadReducedSize * kMaxLookaheadSteps;
 }  // namespace nmpc
 
 /// The end-of-step relation of stage i, axis a, linearised at an iterate v:
@@ -70,6 +79,16 @@ struct LinearisedRelation {
 
 /// The NMPC's sub-QP in stage-wise form: state = DCM error (2), input = the 7 reduced variables.
 using NmpcStageQp = StagewiseQp<2, nmpc::kReducedStageSize, kMaxHorizon>;
+/// The same with the multi-step lookahead: input = the 7 reduced variables and 3 per later step.
+using NmpcLookaheadStageQp = StagewiseQp<2, nmpc::kLookaheadStageSize, kMaxHorizon>;
+
+/// An affine function of stage i's own quantities (the multi-step lookahead's rows):
+///   c0 + x . xi_i + u . (the stage's 7 reduced variables, then its later steps' (delta_u^j, delta_T^j))
+struct StageRow {
+  double c0 = 0.0;
+  Vec2 x = Vec2::Zero();
+  std::array<double, nmpc::kLookaheadStageSize> u{};
+};
 
 /// The problem's constants (parameters, alpha, beta, scales) and the stage data of the current
 /// call (xi_0, r_i, E_i, the bounds), plus the three ways to write its sub-QP: full
@@ -80,8 +99,32 @@ class NmpcFormulation {
   explicit NmpcFormulation(const NmpcParameters& p);
 
   int horizon() const { return H_; }
-  int variables() const { return nmpc::kStageSize * H_; }
-  int equalities() const { return 4 * H_; }
+  int variables() const { return (nmpc::kStageSize + nmpc::kLookaheadSize * N_) * H_; }
+  int equalities() const { return (4 + 2 * N_) * H_; }
+  /// N = lookahead_steps (consistent variant), else 0.
+  int lookahead() const { return N_; }
+  /// Full-layout index of entry k (kLStepX .. kLOffsetY) of stage i's later step j.
+  int lookahead_index(int i, int j, int k) const {
+    return nmpc::kStageSize * H_ + nmpc::kLookaheadSize * (N_ * i + j) + k;
+  }
+  /// Reduced-layout index of entry k (kLStepX .. kLTime) of stage i's later step j.
+  int reduced_lookahead_index(int i, int j, int k) const {
+    return nmpc::kReducedStageSize * H_ + nmpc::kLookaheadReducedSize * (N_ * i + j) + k;
+  }
+  /// Whether stage i plans its later step j (a single-support step before the final phase, the
+  /// earlier ones planned too, and the phase table covers it); set_input().
+  bool lookahead_valid(int i, int j) const { return look_[static_cast<size_t>(i)][static_cast<size_t>(j)].valid; }
+  /// rho^j (x, y): the nominal DCM offset at the start of stage i's later step j relative to its
+  /// support foot [m]; E^j = e^{omega T^j} of its nominal duration.
+  const Vec2& lookahead_offset(int i, int j) const { return look_[static_cast<size_t>(i)][static_cast<size_t>(j)].rho; }
+  double lookahead_growth(int i, int j) const { return look_[static_cast<size_t>(i)][static_cast<size_t>(j)].E; }
+  /// delta_b_{i,a} (the stage's own end-of-step offset) and, for j = 0 .. count-1, delta_b^j_{i,a} of its
+  /// later steps, each linearised at v as a StageRow; returns count (the valid later steps).
+  int lookahead_rows(const Eigen::VectorXd& v, int i, int a, StageRow& offset, StageRow* later) const;
+  /// Stage i of the stage-wise sub-QP with the lookahead: `base` (fill_stagewise's stage i) extended
+  /// by the later steps' inputs, weights, bounds and delta_b rows.
+  void fill_stagewise_lookahead(const Eigen::VectorXd& v, int i, const NmpcStageQp& base,
+                                NmpcLookaheadStageQp& qp) const;
   static int index(int stage, int k) { return nmpc::kStageSize * stage + k; }
 
   /// Reads the controller input: xi_0, per-stage r_i, E_i and the bounds. No allocation.
@@ -95,7 +138,7 @@ class NmpcFormulation {
   /// Full-layout iterate from a reduced solution z (states by the dynamics, delta_b by the
   /// relation linearised at v).
   void expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out) const;
-  int reduced_variables() const { return nmpc::kReducedStageSize * H_; }
+  int reduced_variables() const { return (nmpc::kReducedStageSize + nmpc::kLookaheadReducedSize * N_) * H_; }
   /// The same condensed sub-QP in stage-wise (optimal-control) form for the Riccati solver:
   /// x_{i+1} = alpha x_i - beta c_i, stage cost from the state rows, the delta_b rows (which
   /// couple x_i and u_i) and the input weights.
@@ -171,8 +214,18 @@ class NmpcFormulation {
 
  private:
   Vec2 stage_cmp(const Eigen::VectorXd& v, int i) const;
+  /// Later step j of stage i linearised at v, axis a: growth G = E^j e^{omega dT_bar}, gT = d/d delta_T^j,
+  /// and the iterate's delta_T^j (dT_bar) and delta_b^{j-1} (db_prev).
+  void lookahead_linearise(const Eigen::VectorXd& v, int i, int j, int a, double& G, double& gT, double& dT_bar) const;
+  struct LookaheadStep {
+    bool valid = false;
+    Vec2 rho = Vec2::Zero();
+    double E = 1.0;
+  };
   NmpcParameters p_;
   int H_;
+  int N_ = 0;  // lookahead_steps (consistent variant), else 0
+  std::array<std::array<LookaheadStep, kMaxLookaheadSteps>, kMaxHorizon> look_{};
   double alpha_, beta_;
   Vec2 xi0_ = Vec2::Zero();
   std::array<Vec2, kMaxHorizon> r_{};

@@ -53,6 +53,11 @@
 // | parameter               | unit  | default | range       | meaning                                   |
 // |-------------------------|-------|---------|-------------|-------------------------------------------|
 // | step_box_in_stance_axes | -     | false   | bool        | ablation: the delta u box in the stance foot's axes instead of the landing foot's |
+//
+// Multi-step lookahead (consistent variant; docs/formulation.md §10):
+// | parameter               | unit  | default | range       | meaning                                   |
+// |-------------------------|-------|---------|-------------|-------------------------------------------|
+// | lookahead_steps         | -     | 0       | [0, 2]      | N: every stage also plans the N steps after its phase (their delta u (x, y) and delta T, the end-of-step relation chained analytically, delta b of each penalised); 0: off. The reference variant: 0 only |
 #include "dcmpc/model/vec2.hpp"
 
 #include <Eigen/Core>
@@ -61,6 +66,9 @@
 namespace dcmpc {
 
 enum class NmpcVariant : int { kConsistent = 0, kReference = 1 };
+
+/// Largest NmpcParameters::lookahead_steps.
+constexpr int kMaxLookaheadSteps = 2;
 
 struct NmpcWeights {
   Vec2 dcm_error{1.0, 1.0};
@@ -114,6 +122,9 @@ struct NmpcParameters {
   /// Ablation: the delta u box in the stance foot's axes, ignoring ControllerInput::swing_yaw
   /// (docs/formulation.md §9). Default false: the landing foot's axes.
   bool step_box_in_stance_axes = false;
+  /// Multi-step lookahead (consistent variant; docs/formulation.md §10): N in [0, kMaxLookaheadSteps]
+  /// later steps per stage, each with its delta u (x, y) [m], delta T [s] and delta b [m]; 0 = off.
+  int lookahead_steps = 0;
 
   /// The released code's settings (H = 20, cold start, ||dv|| < 1, at most 101 QPs).
   static NmpcParameters reference_defaults();

@@ -47,6 +47,12 @@ HORIZON_ARRAYS: Dict[str, str] = {"horizon_dcm": "rows", "horizon_foothold": "ro
 HORIZON_KEYS = ("horizon_stage_time", *HORIZON_ARRAYS)
 #: optional (default all false): the stage's phase is an intermediate double support (C++ HorizonReference)
 HORIZON_DOUBLE_SUPPORT = "horizon_double_support"
+#: optional phase table (the phases from the first stage's on, at most 8 rows; the NMPC's multi-step lookahead,
+#: ``lookahead_steps``, plans no later step without it): footholds [m, world] and nominal durations [s] together,
+#: the intermediate-double-support flags optional (default all false)
+PHASE_TABLE = ("horizon_phase_foothold", "horizon_phase_duration")
+PHASE_TABLE_DOUBLE_SUPPORT = "horizon_phase_double_support"
+MAX_PHASE_TABLE = 8
 MAX_ROWS = 64
 _INT32 = (-(2**31), 2**31 - 1)
 
@@ -116,7 +122,8 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
     if not isinstance(ctx, Mapping):
         raise ScenarioError("problem", f"must be a dict of ControllerInput fields, got {got(ctx)}")
     check_nesting(ctx, "problem", limit=3, needed="a problem is a dict of numbers, vectors and (n, 2) arrays")
-    valid = list(INPUT_KEYS) + list(OPTIONAL_KEYS) + list(HORIZON_KEYS) + [HORIZON_DOUBLE_SUPPORT]
+    valid = list(INPUT_KEYS) + list(OPTIONAL_KEYS) + list(HORIZON_KEYS) + [HORIZON_DOUBLE_SUPPORT, *PHASE_TABLE,
+                                                                             PHASE_TABLE_DOUBLE_SUPPORT]
     for k in ctx:
         if not isinstance(k, str) or k not in valid:
             raise unknown_key_error(f"problem.{k}", str(k), valid)
@@ -157,6 +164,21 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
             out[k] = arr
         if HORIZON_DOUBLE_SUPPORT in ctx:
             out[HORIZON_DOUBLE_SUPPORT] = _bools(HORIZON_DOUBLE_SUPPORT, ctx[HORIZON_DOUBLE_SUPPORT], rows)
+        if any(k in ctx for k in (*PHASE_TABLE, PHASE_TABLE_DOUBLE_SUPPORT)):
+            for k in PHASE_TABLE:
+                if k not in ctx:
+                    raise ScenarioError(f"problem.{k}", "required key missing (the phase-table keys go together)")
+            foot = _array(PHASE_TABLE[0], ctx[PHASE_TABLE[0]], (-1, 2), integer=False)
+            m = foot.shape[0]
+            if not 1 <= m <= MAX_PHASE_TABLE:
+                raise ScenarioError(f"problem.{PHASE_TABLE[0]}", f"must have 1 to {MAX_PHASE_TABLE} rows, got {m}")
+            dur = _array(PHASE_TABLE[1], ctx[PHASE_TABLE[1]], (-1,), integer=False)
+            if dur.shape[0] != m:
+                raise ScenarioError(f"problem.{PHASE_TABLE[1]}", f"must have as many rows as "
+                                    f"problem.{PHASE_TABLE[0]} ({m}), got {dur.shape[0]}")
+            out[PHASE_TABLE[0]], out[PHASE_TABLE[1]] = foot, dur
+            if PHASE_TABLE_DOUBLE_SUPPORT in ctx:
+                out[PHASE_TABLE_DOUBLE_SUPPORT] = _bools(PHASE_TABLE_DOUBLE_SUPPORT, ctx[PHASE_TABLE_DOUBLE_SUPPORT], m)
     elif HORIZON_DOUBLE_SUPPORT in ctx:
         raise ScenarioError(f"problem.{HORIZON_DOUBLE_SUPPORT}", "needs the other horizon keys (problem.horizon_dcm, ...)")
     return out
