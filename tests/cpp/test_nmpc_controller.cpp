@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdint>
 #include <functional>
 #include <iomanip>
@@ -494,6 +495,71 @@ TEST(NmpcController, ConsistentVariantWithTerminalCaptureIsTranslationInvariant)
             << ", max |difference| over the command channels " << worst << "\n";
 }
 
+// The same with the multi-step lookahead (its offsets rho^j and footholds are relative quantities).
+// N = 1: the tolerances above (1e-9; hip 1e-9 of its bound). N = 2: the later steps' delta_b^2 rows carry
+// the factor E^1 E^2 ~ 164 (two 0.7 s steps) under w_db = 1e3, which amplifies the translated footholds'
+// round-off in the least-weighted inputs: measured 5.8e-9 m (step_position_change_x) and 5.2e-8 rad/s^2
+// (hip roll); 3e-7 rad/s^2 with a converged SQP (50 iterations, tolerance 1e-12), so it is the sub-QP's
+// conditioning, not the SQP stop. Tolerances for N = 2: 2e-8 (positions, times), 2e-7 rad/s^2 (hip).
+TEST(NmpcController, ConsistentVariantWithLookaheadIsTranslationInvariant) {
+  for (const int N : {1, 2}) {
+    NmpcParameters p = consistent();
+    p.lookahead_steps = N;
+    const PushParameters push = test::push(0.0, 400.0, 2);
+    const Histories a = run_walk(p, Vec2(0.0, 0.0), QpBackend::kRiccati, GaitParameters{}, push);
+    const Histories b = run_walk(p, Vec2(1.0, 0.5), QpBackend::kRiccati, GaitParameters{}, push);
+    EXPECT_EQ(a.recovered, b.recovered);
+    const double worst = max_channel_difference(a, b, [&](const std::string& name) {
+      const bool hip = name.rfind("hip_accel", 0) == 0;
+      if (N == 1) return hip ? 1e-9 * p.limits.hip_accel_max[0] : 1e-9;
+      return hip ? 2e-7 : 2e-8;
+    });
+    std::cout << "[ translation (+1, +0.5) ] consistent + lookahead " << N << ": recovered " << a.recovered
+              << ", max |difference| over the command channels " << worst << "\n";
+  }
+}
+
+// Zero heap allocations per compute() with the lookahead, for the Riccati (13 inputs per stage) and
+// the dense active-set backends; a replay of the Riccati recording is bit-identical.
+TEST(NmpcController, LookaheadComputeDoesNotAllocate) {
+  for (const int N : {1, 2}) {
+    NmpcParameters p = consistent();
+    p.lookahead_steps = N;
+    RecordedWalk walk(kRobot, GaitParameters{}, {test::push(0.0, 400.0, 2)}, p);
+    walk.run();
+    const auto& records = walk.recorder.records();
+    const std::vector<ControllerInput> inputs = test::replay_inputs(records);
+    const size_t n = inputs.size();
+    for (const QpBackend backend : {QpBackend::kRiccati, QpBackend::kActiveSet}) {
+      NmpcController c(p, backend);
+      std::vector<ControllerOutput> outputs(n);
+      c.compute(inputs[0], outputs[0]);  // not counted
+      test::AllocationGuard guard;
+      for (size_t k = 1; k < n; ++k) c.compute(inputs[k], outputs[k]);
+      const std::int64_t allocations = guard.allocations();
+      double diff = 0.0;
+      long failures = 0;
+      for (size_t k = 0; k < n; ++k) {
+        const ControllerOutput& a = outputs[k];
+        const ControllerOutput& b = records[k].output;
+        diff = std::max({diff, (a.zmp_offset - b.zmp_offset).cwiseAbs().maxCoeff(),
+                         (a.hip_acceleration - b.hip_acceleration).cwiseAbs().maxCoeff(),
+                         (a.step_position_change - b.step_position_change).cwiseAbs().maxCoeff(),
+                         std::abs(a.step_time_change - b.step_time_change)});
+        failures += a.status == Status::kQpFailure || a.status == Status::kInvalidInput;
+      }
+      const char* name = backend == QpBackend::kRiccati ? "riccati" : "active-set";
+      std::cout << "[ allocations per compute ] lookahead " << N << ", " << name << ": " << allocations << " over "
+                << n - 1 << " calls; replay vs recording max |diff| " << diff << "\n";
+      EXPECT_EQ(allocations, 0) << name;
+      EXPECT_EQ(failures, 0) << name;
+      if (backend == QpBackend::kRiccati) {
+        EXPECT_EQ(diff, 0.0);
+      }
+    }
+  }
+}
+
 TEST(NmpcController, ReferenceVariantDependsOnTheWorldFrame) {
   const NmpcParameters p = test::reference_for(kRobot);
   const Histories a = run_walk(p, Vec2(0.0, 0.0));
@@ -886,6 +952,14 @@ TEST(NmpcPrepareFeedback, EqualsComputeWithTheTerminalCaptureTermOnEveryStage) {
   NmpcParameters p = consistent();
   p.terminal_capture = true;
   p.terminal_capture_stages = p.horizon;
+  expect_split_equals_compute(p, test::push(0.0, 400.0, 2));
+}
+
+// The multi-step lookahead: stage 0's later-step rows depend on the measured error too (through its
+// relation, linearised at xi_0) and are refilled in the feedback phase.
+TEST(NmpcPrepareFeedback, EqualsComputeWithTheLookahead) {
+  NmpcParameters p = consistent();
+  p.lookahead_steps = 2;
   expect_split_equals_compute(p, test::push(0.0, 400.0, 2));
 }
 

@@ -192,3 +192,103 @@ TEST(QpAgreement, RiccatiAndDenseActiveSetMatchProxQp) {
   EXPECT_LT(st.max_dense_vs_riccati, 1e-9);
   EXPECT_EQ(st.active_set_mismatches, 0);
 }
+
+// The multi-step lookahead (lookahead_steps = 1, 2): the stage-wise Riccati active set with the later
+// steps' inputs (13 per stage) and the dense condensed active set against ProxQP on the full sub-QP
+// (with the later steps' delta u, delta T, delta b and their chained relations), on sub-QPs recorded
+// from pushed walks of the controller with the option on. Compared: every variable of the full layout
+// except the states and delta_b (the sub-QP's inputs), to 1e-5.
+TEST(QpAgreement, LookaheadBackendsMatchProxQp) {
+  const int every = every_from_env(100);
+  int qps = 0, unsolved = 0, planned = 0;
+  double worst_riccati = 0.0, worst_dense = 0.0;
+  std::vector<double> diffs;
+  for (const int N : {1, 2})
+    for (const Vec2& force : {Vec2(0, 0), Vec2(500, 0), Vec2(0, 400), Vec2(0, -350)}) {
+      NmpcParameters p;
+      p.omega = RobotParameters{}.omega();
+      p.lookahead_steps = N;
+      NmpcController inner(p);
+      RecordingController rec(inner, 20000, every);
+      PushParameters push;
+      push.force = force;
+      WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push}, LoopSettings{}, rec);
+      sim.run();
+      NmpcController ctl(p);
+      NmpcFormulation f(p);
+      const int n = f.variables(), nr = f.reduced_variables(), H = f.horizon();
+      DenseQp full(n, f.equalities(), 0), dense(nr, 0, 0);
+      QpSolution full_sol(n, f.equalities(), 0), dense_sol(nr, 0, 0);
+      ProxQpBackend proxqp(n, f.equalities(), 0);
+      BoxQpSolver box(nr);
+      CondensedQpBuilder condenser(f);
+      auto riccati = std::make_unique<RiccatiBoxQpSolver<2, kLookaheadStageSize, kMaxHorizon>>();
+      auto base = std::make_unique<NmpcStageQp>();
+      auto stage = std::make_unique<NmpcLookaheadStageQp>();
+      QpSettings tight;
+      tight.tolerance = 1e-12;
+      tight.max_iterations = 10000;
+      f.fill_cost(full);
+      Eigen::VectorXd z(nr), ours(n), dense_full(n);
+      for (const RecordedProblem& r : rec.records()) {
+        ControllerInput in = r.input;
+        in.horizon = r.has_horizon ? &r.horizon : nullptr;
+        ControllerOutput out;
+        ctl.compute(in, out);
+        const Eigen::VectorXd v = ctl.solution();
+        f.set_input(in);
+        for (int i = 0; i < H; ++i)
+          for (int j = 0; j < N; ++j) planned += f.lookahead_valid(i, j);
+        f.fill_bounds(full);
+        f.fill_equalities(v, full);
+        full.hessian_changed = true;
+        if (proxqp.solve(full, full_sol, tight) != QpStatus::kSolved) {
+          ++unsolved;
+          continue;
+        }
+        f.fill_stagewise(v, *base);
+        stage->horizon = base->horizon;
+        stage->x0 = base->x0;
+        stage->QN = base->QN;
+        stage->qN = base->qN;
+        for (int i = 0; i < H; ++i) f.fill_stagewise_lookahead(v, i, *base, *stage);
+        ASSERT_EQ(riccati->solve(*stage, 1000, true), StagewiseStatus::kSolved);
+        for (int i = 0; i < H; ++i) {
+          z.segment<kReducedStageSize>(kReducedStageSize * i) = riccati->u(i).head<kReducedStageSize>();
+          for (int j = 0; j < N; ++j)
+            for (int q = 0; q < kLookaheadReducedSize; ++q)
+              z[f.reduced_lookahead_index(i, j, q)] = riccati->u(i)[kReducedStageSize + kLookaheadReducedSize * j + q];
+        }
+        f.expand(z, v, ours);
+        condenser.fill(f, v, dense);
+        QpSettings cold;
+        cold.max_iterations = 5000;
+        ASSERT_EQ(box.solve(dense, dense_sol, cold), QpStatus::kSolved);
+        f.expand(dense_sol.x, v, dense_full);
+        double d_r = 0.0, d_d = 0.0;
+        for (int k = 0; k < n; ++k) {
+          const bool state_or_offset =
+              k < kStageSize * H ? (k % kStageSize == kStateX || k % kStageSize == kStateY || k % kStageSize == kOffsetX ||
+                                    k % kStageSize == kOffsetY)
+                                 : ((k - kStageSize * H) % kLookaheadSize >= kLOffsetX);
+          if (state_or_offset) continue;
+          d_r = std::max(d_r, std::abs(ours[k] - full_sol.x[k]));
+          d_d = std::max(d_d, std::abs(dense_full[k] - full_sol.x[k]));
+        }
+        worst_riccati = std::max(worst_riccati, d_r);
+        worst_dense = std::max(worst_dense, d_d);
+        diffs.push_back(d_r);
+        ++qps;
+      }
+    }
+  std::sort(diffs.begin(), diffs.end());
+  std::cout << "[agreement lookahead] QPs " << qps << " (" << planned << " planned later steps), ProxQP unsolved "
+            << unsolved << ": max |riccati - proxqp| " << worst_riccati << " (median " << diffs[diffs.size() / 2]
+            << "), max |dense - proxqp| " << worst_dense << "\n";
+  RecordProperty("qps", qps);
+  EXPECT_GE(qps, 200);
+  EXPECT_GT(planned, qps);
+  EXPECT_LE(unsolved, qps / 50 + 1);
+  EXPECT_LT(worst_riccati, 1e-5);
+  EXPECT_LT(worst_dense, 1e-5);
+}

@@ -290,6 +290,16 @@ TEST(Turning, NmpcWithTerminalCaptureIsRotationInvariant) {
   }, "nmpc + terminal capture");
 }
 
+// lookahead_steps = 1 at 1e-9. (lookahead_steps = 2 measured 1.0e-8: the conditioning of its delta_b^2
+// rows, see NmpcController.ConsistentVariantWithLookaheadIsTranslationInvariant.)
+TEST(Turning, NmpcWithLookaheadIsRotationInvariant) {
+  expect_rotation_invariant([] {
+    NmpcParameters p = test::nmpc_for(kRobot);
+    p.lookahead_steps = 1;
+    return std::make_unique<NmpcController>(p);
+  }, "nmpc + lookahead 1");
+}
+
 TEST(Turning, NmpcRecoversAPushInsideATurn) {
   const FootstepPlanData plan = turning_walk(2, 10, 0.157, 2);  // 90 degrees over 10 steps
   NmpcController c(test::nmpc_for(kRobot));
