@@ -13,6 +13,8 @@ Written from the equations documented in ``include/dcmpc/controllers/nmpc/formul
   r_i = xi_ref,i, E_i = e^{omega (T_i - t_s)}.
 
 and the bounds of eqs. (8)-(12) as documented there and in docs/formulation.md §5 (:func:`bounds`).
+With the multi-step lookahead (``lookahead_steps`` = N, docs/formulation.md §10) :func:`nlp` takes N and
+:func:`lookahead` gives the later steps' data and bounds from the problem's phase table.
 Used by ``tests/python/test_nmpc_nlp.py`` (IPOPT agreement) and ``benchmarks/casadi_compare.py``.
 """
 from __future__ import annotations
@@ -28,12 +30,20 @@ STEP = 11                          #: variables per stage
 COMMAND = [2, 3, 4, 5, 8, 9, 10]   #: p_c, du, dT, hip (roll, pitch) within a stage
 
 
-def nlp(H: int, omega: float, w: Mapping[str, Any]) -> Dict[str, Any]:
-    """CasADi NLP dict over v (11 H) with parameters (xi_0, r (H x 2), E (H), alpha, beta, k_roll, k_pitch,
-    d (H x 2))."""
+LATER = 5                          #: variables per later step: du (2), dT, db (2)
+
+
+def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0) -> Dict[str, Any]:
+    """CasADi NLP dict over v (11 H, then 5 N H later-step variables) with parameters (xi_0, r (H x 2), E (H),
+    alpha, beta, k_roll, k_pitch, d (H x 2)[, rho (H N x 2), E_later (H N), planned (H N)]).
+
+    Later step j of stage i (block N i + j): du^j + db^j = du^{j-1} + rho^j E^j (e^{omega dT^j} - 1)
+    + db^{j-1} E^j e^{omega dT^j} (du^{-1}, db^{-1}: the stage's own, du in the input's axes), weights
+    w_du, w_dT, w_db; a step not planned: db^j = 0."""
     import casadi as ca
 
-    v = ca.SX.sym("v", STEP * H)
+    v = ca.SX.sym("v", (STEP + LATER * N) * H)
+    rho, EL, planned = ca.SX.sym("rho", H * N, 2), ca.SX.sym("EL", H * N), ca.SX.sym("planned", H * N)
     xi0, r, E = ca.SX.sym("xi0", 2), ca.SX.sym("r", H, 2), ca.SX.sym("E", H)
     alpha, beta, k, d = ca.SX.sym("alpha"), ca.SX.sym("beta"), ca.SX.sym("k", 2), ca.SX.sym("d", H, 2)
     cost, g, xi_prev = 0, [], xi0
@@ -49,8 +59,63 @@ def nlp(H: int, omega: float, w: Mapping[str, Any]) -> Dict[str, Any]:
         for weight, x in zip(q, (xi, pc, du, db)):
             cost += weight[0] * x[0] ** 2 + weight[1] * x[1] ** 2
         cost += w["step_time"] * dT ** 2 + w["hip"][0] * roll ** 2 + w["hip"][1] * pitch ** 2
+        du_prev, db_prev = du, db
+        for j in range(N):
+            b = STEP * H + LATER * (N * i + j)
+            duj, dTj, dbj = v[b:b + 2], v[b + 2], v[b + 3:b + 5]
+            q = N * i + j
+            ej = EL[q] * ca.exp(omega * dTj)
+            for a in range(2):
+                chain = duj[a] + dbj[a] - du_prev[a] - rho[q, a] * (ej - EL[q]) - db_prev[a] * ej
+                g.append(planned[q] * chain + (1 - planned[q]) * dbj[a])
+            cost += w["step_position"][0] * duj[0] ** 2 + w["step_position"][1] * duj[1] ** 2
+            cost += w["step_time"] * dTj ** 2 + w["dcm_offset"][0] * dbj[0] ** 2 + w["dcm_offset"][1] * dbj[1] ** 2
+            du_prev, db_prev = duj, dbj
         xi_prev = xi
-    return {"x": v, "p": ca.vertcat(xi0, ca.vec(r), E, alpha, beta, k, ca.vec(d)), "f": cost, "g": ca.vertcat(*g)}
+    p = [xi0, ca.vec(r), E, alpha, beta, k, ca.vec(d)] + ([ca.vec(rho), EL, planned] if N else [])
+    return {"x": v, "p": ca.vertcat(*p), "f": cost, "g": ca.vertcat(*g)}
+
+
+def lookahead(problem: Mapping[str, Any], limits: Mapping[str, Any], H: int, N: int, omega: float,
+              disabled: Tuple[str, ...] = ()) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(rho (H N, 2), E_later (H N,), planned (H N,), lower (5 N H,), upper (5 N H,)) of the later steps, from
+    the problem's phase table by the documented rules (docs/formulation.md §10): stage i in phase p plans the
+    steps q = p + 1 .. p + N while each is a single support (not an intermediate double support) before the
+    final phase and in the table; rho^1 = u_p + r_i E_i - u_{p+1} (r_i, E_i the consistent variant's),
+    rho^{j+1} = u_q + rho^j E^j - u_{q+1}, E^j = e^{omega T_q}; delta u^j within +-step_position_change_max and
+    foot_speed_max (T_q + step_time_change_min), delta T^j within [step_time_change_min, max]; not planned: 0."""
+    T, tau = np.asarray(problem["horizon_step_duration"]), np.asarray(problem["horizon_time_in_phase"])
+    E = np.exp(omega * np.maximum(T - tau, 0.0))
+    r = np.asarray(problem["horizon_dcm"]) - np.asarray(problem["horizon_foothold"])
+    foot_table = np.asarray(problem.get("horizon_phase_foothold", np.zeros((0, 2))), float)
+    dur_table = np.asarray(problem.get("horizon_phase_duration", np.zeros(0)), float)
+    ds_table = np.asarray(problem.get("horizon_phase_double_support", np.zeros(len(dur_table), bool)), bool)
+    phases = np.asarray(problem["horizon_phase"])
+    last = problem["phase_count"] - 1
+    shorten = 0.0 if "step-timing" in disabled else limits["step_time_change_min"]
+    du_max, speed = np.array(limits["step_position_change_max"], float), np.array(limits["foot_speed_max"], float)
+    rho, EL, planned = np.zeros((H * N, 2)), np.ones(H * N), np.zeros(H * N)
+    lo, hi = np.zeros(LATER * N * H), np.zeros(LATER * N * H)
+    for i in range(H):
+        k0 = int(phases[i] - phases[0])
+        start = np.asarray(problem["horizon_foothold"][i], float) + r[i] * E[i]
+        for j in range(N):
+            q, kq, b = int(phases[i]) + j + 1, k0 + j + 1, LATER * (N * i + j)
+            lo[b + 3:b + 5], hi[b + 3:b + 5] = -FREE, FREE
+            ok = 0 <= k0 and kq < len(dur_table) and 1 <= q < last and not ds_table[kq] and \
+                (j == 0 or planned[N * i + j - 1])
+            if not ok:
+                continue
+            planned[N * i + j] = 1.0
+            rho[N * i + j] = start - foot_table[kq]
+            EL[N * i + j] = math.exp(omega * dur_table[kq])
+            start = foot_table[kq] + rho[N * i + j] * EL[N * i + j]
+            if "step-position" not in disabled:
+                reach = np.minimum(du_max, speed * max(dur_table[kq] + shorten, 0.0))
+                lo[b:b + 2], hi[b:b + 2] = -reach, reach
+            if "step-timing" not in disabled:
+                lo[b + 2], hi[b + 2] = limits["step_time_change_min"], limits["step_time_change_max"]
+    return rho, EL, planned, lo, hi
 
 
 def known_cmp_shift(problem: Mapping[str, Any], H: int, delta: float, kp: float, kd: float,

@@ -82,7 +82,9 @@ class Solution:
         sqp_iterations, qp_iterations: iterations of this call.
         residual: max |equality residual| at the solution; last_step: size of the last SQP step.
         stages: every stage's values (:class:`Stages`); lower, upper: their bounds.
-        vector, lower_vector, upper_vector: the same as stage-wise 11H vectors.
+        vector, lower_vector, upper_vector: the same as stage-wise 11H vectors; with the multi-step lookahead
+            (``lookahead_steps`` = N > 0) followed by 5 N H entries, per stage i and later step j (block N i + j):
+            delta u^j (x, y) [m], delta T^j [s], delta b^j (x, y) [m] (formulation.hpp).
         time_lever: (H,) E_i; dcm_ref_lever: (H, 2) r_i [m]; alpha, beta: the stage map
             xi_{i+1} = alpha xi_i - beta c_i (formulation.hpp).
     """
@@ -112,10 +114,14 @@ class Solution:
     @classmethod
     def from_core(cls, d: Mapping[str, Any]) -> "Solution":
         vec = lambda k: np.asarray(d[k], dtype=float).copy()  # noqa: E731
+        H = len(d["time_lever"])
+        # the H stage blocks (with the multi-step lookahead the later steps' blocks follow them in ``vector``)
+        stages = lambda k: np.asarray(d[k], dtype=float)[:STAGE_SIZE * H]  # noqa: E731
         return cls(vec("zmp_offset"), vec("hip_acceleration"), vec("step_position_change"),
                    float(d["step_time_change"]), vec("dcm_offset_change"), str(d["status"]), int(d["sqp_iterations"]),
                    int(d["qp_iterations"]), float(d["residual"]), float(d["last_step"]),
-                   Stages.from_vector(d["solution"]), Stages.from_vector(d["lower"]), Stages.from_vector(d["upper"]),
+                   Stages.from_vector(stages("solution")), Stages.from_vector(stages("lower")),
+                   Stages.from_vector(stages("upper")),
                    vec("solution"), vec("lower"), vec("upper"), vec("time_lever"), vec("dcm_ref_lever"),
                    float(d["alpha"]), float(d["beta"]), str(d.get("input_error", "")))
 
