@@ -285,6 +285,7 @@ TEST(QpAgreement, LookaheadBackendsMatchProxQp) {
         ++qps;
       }
     }
+  }
   std::sort(diffs.begin(), diffs.end());
   std::cout << "[agreement lookahead] QPs " << qps << " (" << planned << " planned later steps), ProxQP unsolved "
             << unsolved << ": max |riccati - proxqp| " << worst_riccati << " (median " << diffs[diffs.size() / 2]
