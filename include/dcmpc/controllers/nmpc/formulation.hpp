@@ -32,6 +32,15 @@
 //   sub-QP as W_cap (delta_b_{H-1,a} - s_a)^2 with s_a = +-b_cap,a when delta_b_{H-1,a}(v) lies beyond
 //   that side at the linearisation point v, and no term when it lies inside (a Gauss-Newton model of
 //   the squared distance; terminal_target()).
+// Multi-step lookahead (NmpcParameters::lookahead_steps = N, consistent variant; docs/formulation.md §10):
+//   per stage i and later step j = 1..N (the single supports q = p_i + j before the final phase, from the
+//   horizon's phase table) the variables delta_u^j (2), delta_T^j, delta_b^j (2) after the H stage blocks,
+//   and the chained relation
+//     delta_u^j + delta_b^j = delta_u^{j-1} + rho^j E^j (e^{omega delta_T^j} - 1) + delta_b^{j-1} E^j e^{omega delta_T^j}
+//   (j - 1 = 0: the stage's own delta_u (input axes) and delta_b), E^j = e^{omega T_q},
+//   rho^1 = u_p + r_i E_i - u_{p+1}, rho^{j+1} = u_q + rho^j E^j - u_{q+1}; cost w_du, w_dT, w_db on them;
+//   bounds +-delta_u_max within the reach foot_speed_max (T_q + delta_T_min), delta_T in its range; a step not
+//   planned: all 0. Only stage 0's current-step command is applied.
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
 #include "dcmpc/solvers/qp.hpp"
