@@ -85,6 +85,10 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
 }
 
 bool NmpcFormulation::relinearised_optimum_unchanged(const Eigen::VectorXd& v_old, const Eigen::VectorXd& v_new) const {
+  // The test covers the current step's delta T and capture rows only; with the lookahead the later
+  // steps' delta T and chained relations are linearised too, so there it never claims convergence
+  // (the step test alone decides).
+  if (N_ > 0) return false;
   const NmpcWeights& W = p_.weights;
   for (int i = 0; i < H_; ++i) {
     const int k = index(i, kTime);
