@@ -104,3 +104,25 @@ def test_lipfm_max_push_with_the_robot_parameters():
     d_g1, d_own = json.loads(g1.stdout), json.loads(own.stdout)
     assert d_g1["robot"] == "g1" and d_own["robot"] == "gazelle-like"
     assert 0 < d_g1["max_force_N"] != d_own["max_force_N"]  # a lighter robot with a shorter foot
+
+
+def test_g1_torso_limits_keep_a_share_of_the_waist_range_and_its_gravity_torque():
+    from dcmpc.fullbody.robot_parameters import TORSO_RANGE_SHARE
+
+    p = robot_parameters("g1")
+    h = Humanoid("g1")
+    q0 = h.standing_configuration()
+    for k, joint in enumerate(("waist_roll_joint", "waist_pitch_joint")):
+        i = h.pin_joint_names.index(joint)
+        assert p.torso_angle_max[k] == pytest.approx(TORSO_RANGE_SHARE * (h.q_upper[i] - h.q_posture[i]))
+        assert p.torso_angle_min[k] == pytest.approx(TORSO_RANGE_SHARE * (h.q_lower[i] - h.q_posture[i]))
+        # the acceleration the waist torque gives after holding the upper body at either end (RNEA, v = a = 0)
+        hold = 0.0
+        for end in (p.torso_angle_min[k], p.torso_angle_max[k]):
+            q = q0.copy()
+            q[7 + i] += end
+            hold = max(hold, abs(pin.rnea(h.pin_model, h.pin_model.createData(), q, np.zeros(h.nv),
+                                          np.zeros(h.nv))[h.dof_index[joint]]))
+        inertia = (p.inertia_roll, p.inertia_pitch)[k]
+        assert 1.0 < hold < h.tau_max[i]  # the upper body's weight takes a visible part of the torque
+        assert p.torso_accel_max[k] == pytest.approx((h.tau_max[i] - hold) / inertia, rel=1e-9)

@@ -87,3 +87,21 @@ def test_standing_g1_holds_80_percent_of_the_capture_limit(g1):
     assert s["qp_failures"] == 0 and s["max_dynamics_residual"] < 1e-8
     assert s["max_dcm_error_m"] > 0.03  # the push did move it
     assert np.hypot(*(np.array(s["final_com"][:2]) - s["com_ref"][:2])) < 0.03  # and it came back
+
+
+def test_pelvis_task_tilts_the_root_link_as_asked(g1):
+    """The root link's roll/pitch task (humanoid_walk keeps the pelvis upright with it): with a target
+    the QP's root angular acceleration moves to it, without one it is free."""
+    h = g1
+    q = h.standing_configuration()
+    v = np.zeros(h.nv)
+    target = np.array([2.0, -1.5])  # rad/s^2 about world x, y
+    base = dict(com_accel=np.zeros(3), angular_momentum_rate=np.zeros(3), torso_angular_accel=np.zeros(3),
+                posture_accel=np.zeros(h.nv - 6))
+    err = []
+    for pelvis in (None, target):
+        qp = TorqueQp(h)
+        tau, vdot, f, ok = qp.solve(q, v, (True, True), QpTargets(**base, pelvis_angular_accel=pelvis))
+        assert ok and qp.dynamics_residual(vdot, f, tau) < 1e-8
+        err.append(np.linalg.norm(qp.J_root @ vdot + qp.drift_root - target))
+    assert err[1] < 0.1 * np.linalg.norm(target) < err[0]

@@ -11,7 +11,7 @@ with the walker's phases (support 0: both, 1: left, 2: right). The push acts on 
 Tasks built here: COM c'' = omega^2 (c - p_cmp) (the walker's CMP) with a DCM feedback k_dcm on the
 walker's DCM error left to the NMPC (0 by default), COM height PD; angular momentum rate from the
 hip strategy (L_x' = -J_roll theta''_roll, L_y' = J_pitch theta''_pitch) minus damping; torso to the
-flywheel angle (roll about -x, pitch about y); swing foot: PD to the walker's swing-foot point with
+flywheel angle (roll about -x, pitch about y); root link (pelvis) upright in roll and pitch; swing foot: PD to the walker's swing-foot point with
 its finite-difference velocity/acceleration as feed-forward, sole kept flat.
 """
 from __future__ import annotations
@@ -44,6 +44,11 @@ class WalkGains:
     kd_torso: float = 40.0     # [1/s]
     kp_foot: float = 2500.0    # [1/s^2] swing foot position
     kd_foot: float = 100.0     # [1/s]
+    # root link (pelvis) upright, roll and pitch (yaw free): without it the hip strategy's torso roll
+    # rolled the pelvis the other way (measured 0.5-0.7 rad after a 90 N +y push on G1) instead of
+    # pushing on the ground; None or 0 switches the task off
+    kp_pelvis: float = 400.0   # [1/s^2]
+    kd_pelvis: float = 40.0    # [1/s]
     kp_posture: float = 100.0  # [1/s^2]
     kd_posture: float = 20.0   # [1/s]
     fall_height: float = 0.6   # [-] fall when the root link is below this share of its standing height
@@ -155,8 +160,14 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         wt = pin.getFrameVelocity(pm, pd, h.torso_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
         torso = a_ff + gk.kp_torso * pin.log3(R_des @ Rt.T) + gk.kd_torso * (w_des - wt)
         post = gk.kp_posture * (h.q_posture - q[7:]) - gk.kd_posture * v[6:]
+        pelvis = None
+        if gk.kp_pelvis:
+            Rr = pd.oMf[h.root_frame].rotation
+            wr = pin.getFrameVelocity(pm, pd, h.root_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
+            tilt = np.cross(Rr[:, 2], (0.0, 0.0, 1.0))  # axis x sin(angle) that brings the root z axis up
+            pelvis = gk.kp_pelvis * tilt[:2] - gk.kd_pelvis * wr[:2]
         return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
-                         posture_accel=post, swing_accel=swing)
+                         posture_accel=post, swing_accel=swing, pelvis_angular_accel=pelvis)
 
     zero2 = np.zeros(2)
     for _ in range(int(round(SETTLE_TIME / tick))):

@@ -15,7 +15,7 @@ Everything is computed from the package's URDF in the walking posture (both sole
 | pelvis_width         | m        | lateral distance of the two region centres in the posture                     |
 | min_foot_distance    | m        | sole width (lateral extent of the contact spheres, radius included) + ``FOOT_CLEARANCE``: the landing foothold stays that far from the stance one on the swing side (the NMPC's delta u bound; the soles do not overlap, the legs do not cross) |
 | foot_speed_max       | m/s      | the largest swing-foot speed along x / y with the leg's joint speed limits (the unique joint rates of the 6-DoF leg moving the foot without rotation) |
-| torso limits         | rad, ... | waist joint range about the posture, joint speed limit, tau_max / inertia    |
+| torso limits         | rad, ... | ``TORSO_RANGE_SHARE`` of the waist joint range about the posture; joint speed limit; (tau_max - the gravity torque of the upper body at that angle) / inertia |
 
 The NMPC takes a symmetric foot about the foothold; the asymmetric bounds are kept exactly by
 making the foothold the centre of the ZMP region: the whole-body layer puts the ankle at
@@ -31,6 +31,11 @@ import numpy as np
 GRAVITY = 9.81  # [m/s^2]
 #: lateral gap kept between the two soles' edges (swing-foot tracking error, ankle roll) [m]
 FOOT_CLEARANCE = 0.02
+#: share of the waist joint range (about the walking posture) the LIPFM flywheel may use [-]. With the
+#: whole range (1.0) a lateral push on G1 drove the torso roll to the joint stop (0.52 rad), where the
+#: upper body's weight shifts the COM 3 cm sideways and takes 10 of the waist's 35 N m; measured with
+#: the full-body walk: 70 N +y at the 2nd step fell with 1.0 and was recovered with 0.5
+TORSO_RANGE_SHARE = 0.5
 
 
 @dataclass
@@ -148,10 +153,16 @@ def robot_parameters(name: str) -> HumanoidLipfm:
         if joint is None or inertia[k] <= 0.0:
             continue
         i = h.pin_joint_names.index(joint)
-        lo[k] = float(max(-np.pi / 2, min(0.0, h.q_lower[i] - post[joint])))
-        hi[k] = float(min(np.pi / 2, max(0.0, h.q_upper[i] - post[joint])))
+        lo[k] = TORSO_RANGE_SHARE * float(max(-np.pi / 2, min(0.0, h.q_lower[i] - post[joint])))
+        hi[k] = TORSO_RANGE_SHARE * float(min(np.pi / 2, max(0.0, h.q_upper[i] - post[joint])))
         vel[k] = float(min(100.0, h.v_max[i]))
-        acc[k] = float(min(1000.0, h.tau_max[i] / inertia[k]))
+        # the torque left after holding the upper body against gravity at either end of the range
+        hold = 0.0
+        for end in (lo[k], hi[k]):
+            qe = q.copy()
+            qe[7 + i] += end
+            hold = max(hold, abs(float(pin.computeGeneralizedGravity(pm, pd, qe)[h.dof_index[joint]])))
+        acc[k] = float(min(1000.0, max(0.0, h.tau_max[i] - hold) / inertia[k]))
     return HumanoidLipfm(
         robot=name, mass=h.mass, com_height=float(com[2]), inertia_roll=inertia[0], inertia_pitch=inertia[1],
         sole_x=sole_x, sole_y=sole_y, ankle_zmp_x=ankle_x, ankle_zmp_y=ankle_y, zmp_x=zmp_x, zmp_y=zmp_y,

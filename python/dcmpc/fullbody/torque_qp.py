@@ -13,7 +13,8 @@ the actuated rows of the dynamics, tau = M_a vdot + h_a - J_a^T f, so that
   c'' = omega^2 (c - p_cmp) plus the layer's feedback), centroidal angular momentum rate (the hip
   strategy: L_x' = -J_roll theta''_roll, L_y' = J_pitch theta''_pitch, so that
   p_cmp = p_zmp + (J_pitch theta''_pitch, J_roll theta''_roll)/(m g) as in the walker), swing-foot
-  acceleration, torso orientation, joint posture, and a small force regulariser.
+  acceleration, torso orientation, root link (pelvis) roll and pitch (optional: yaw is left free),
+  joint posture, and a small force regulariser.
 
 | weight / gain   | unit   | default | meaning                                       |
 |-----------------|--------|---------|-----------------------------------------------|
@@ -21,6 +22,7 @@ the actuated rows of the dynamics, tau = M_a vdot + h_a - J_a^T f, so that
 | w_angular       | -      | 10      | angular momentum rate task                    |
 | w_foot          | -      | 1e3     | swing foot acceleration task                  |
 | w_torso         | -      | 1e2     | torso orientation task                        |
+| w_pelvis        | -      | 1e2     | root link (pelvis) roll/pitch task, when the targets give one |
 | w_posture       | -      | 0.01    | joint posture task                            |
 | w_force         | -      | 1e-5    | force regulariser (1/N^2)                     |
 | mu              | -      | 0.7     | friction coefficient of the pyramid (floor 1.0)|
@@ -43,6 +45,7 @@ class TorqueQpSettings:
     w_angular: float = 10.0
     w_foot: float = 1e3
     w_torso: float = 1e2
+    w_pelvis: float = 1e2
     w_posture: float = 0.01
     w_force: float = 1e-5
     mu: float = 0.7
@@ -60,6 +63,7 @@ class QpTargets:
     torso_angular_accel: np.ndarray             # (3,) rad/s^2 of the torso link
     posture_accel: np.ndarray                   # (nv - 6,) rad/s^2
     swing_accel: Sequence[Optional[np.ndarray]] = (None, None)  # per foot: (6,) lin + ang, or None (stance)
+    pelvis_angular_accel: Optional[np.ndarray] = None  # (2,) rad/s^2 of the root link about world x, y (None: no task)
 
 
 def skew(r: np.ndarray) -> np.ndarray:
@@ -147,6 +151,8 @@ class TorqueQp:
                 k += 1
         self.J_torso = pin.getFrameJacobian(pm, pd, h.torso_frame, lwa)[3:]
         self.drift_torso = pin.getFrameClassicalAcceleration(pm, pd, h.torso_frame, lwa).angular.copy()
+        self.J_root = pin.getFrameJacobian(pm, pd, h.root_frame, lwa)[3:5]
+        self.drift_root = pin.getFrameClassicalAcceleration(pm, pd, h.root_frame, lwa).angular[:2].copy()
 
     def solve(self, q: np.ndarray, v: np.ndarray, stance: Sequence[bool], t: QpTargets):
         """One QP. ``stance[side]``: that foot is in contact. Returns (tau [na], vdot [nv], f [nf], ok)."""
@@ -164,6 +170,8 @@ class TorqueQp:
         task(self.Ag[:3] / m, t.com_accel - self.dAg_v[:3] / m, s.w_com)
         task(self.Ag[3:], t.angular_momentum_rate - self.dAg_v[3:], s.w_angular)
         task(self.J_torso, t.torso_angular_accel - self.drift_torso, s.w_torso)
+        if t.pelvis_angular_accel is not None:
+            task(self.J_root, t.pelvis_angular_accel - self.drift_root, s.w_pelvis)
         joints = self._joint_diag  # the posture task's Jacobian is the joint selection: add w on the diagonal
         H[joints, joints] += s.w_posture
         g[6:nv] -= s.w_posture * t.posture_accel
