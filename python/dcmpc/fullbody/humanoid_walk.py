@@ -46,9 +46,11 @@ class WalkGains:
     kd_foot: float = 100.0     # [1/s]
     # root link (pelvis) upright, roll and pitch (yaw free): without it the hip strategy's torso roll
     # rolled the pelvis the other way (measured 0.5-0.7 rad after a 90 N +y push on G1) instead of
-    # pushing on the ground; None or 0 switches the task off
-    kp_pelvis: float = 400.0   # [1/s^2]
-    kd_pelvis: float = 40.0    # [1/s]
+    # pushing on the ground; None or 0 switches the task off. Soft on purpose: with kp 400, kd 40 and
+    # w_pelvis 1e2 the stance sole of G1 chattered (2-4 of its 4 contact points, ankles at their torque
+    # limit) and a 40 N +y push fell; with 100 / 20 / 10 the 40 and 70 N pushes were recovered
+    kp_pelvis: float = 100.0   # [1/s^2]
+    kd_pelvis: float = 20.0    # [1/s]
     kp_posture: float = 100.0  # [1/s^2]
     kd_posture: float = 20.0   # [1/s]
     fall_height: float = 0.6   # [-] fall when the root link is below this share of its standing height

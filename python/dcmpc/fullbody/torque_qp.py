@@ -22,7 +22,7 @@ the actuated rows of the dynamics, tau = M_a vdot + h_a - J_a^T f, so that
 | w_angular       | -      | 10      | angular momentum rate task                    |
 | w_foot          | -      | 1e3     | swing foot acceleration task                  |
 | w_torso         | -      | 1e2     | torso orientation task                        |
-| w_pelvis        | -      | 1e2     | root link (pelvis) roll/pitch task, when the targets give one |
+| w_pelvis        | -      | 10      | root link (pelvis) roll/pitch task, when the targets give one |
 | w_posture       | -      | 0.01    | joint posture task                            |
 | w_force         | -      | 1e-5    | force regulariser (1/N^2)                     |
 | mu              | -      | 0.7     | friction coefficient of the pyramid (floor 1.0)|
@@ -45,7 +45,7 @@ class TorqueQpSettings:
     w_angular: float = 10.0
     w_foot: float = 1e3
     w_torso: float = 1e2
-    w_pelvis: float = 1e2
+    w_pelvis: float = 10.0
     w_posture: float = 0.01
     w_force: float = 1e-5
     mu: float = 0.7
