@@ -203,3 +203,59 @@ def main(argv=None):
 
 if __name__ == "__main__":
     main()
+
+
+def compare(out_png: str, runs, labels):
+    """One figure of the channels that tell the +y failure apart, for runs (OUT_DIRs of ``run``) side by side."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pinocchio as pin
+
+    from dcmpc.fullbody.humanoid_model import Humanoid
+
+    h = Humanoid("g1")
+    pm, pd = h.pin_model, h.pin_data
+    wr = h.pin_joint_names.index("waist_roll_joint")
+    fig, ax = plt.subplots(3, len(runs), figsize=(5 * len(runs), 7.5), sharex=True, squeeze=False)
+    for col, (run_dir, label) in enumerate(zip(runs, labels)):
+        d = np.load(os.path.join(run_dir, "diagnostics.npz"))
+        L, ch = d["log"], {n: i for i, n in enumerate(d["channels"])}
+        t = L[:, ch["t"]]
+        roll = np.zeros((len(t), 2))
+        for k, q in enumerate(d["q"]):
+            pin.framesForwardKinematics(pm, pd, q)
+            for j, f in enumerate((h.root_frame, h.torso_frame)):
+                R = pd.oMf[f].rotation
+                roll[k, j] = np.arctan2(R[2, 1], R[2, 2])
+        push = np.hypot(L[:, ch["push_force_x"]], L[:, ch["push_force_y"]]) > 0
+        for a in ax[:, col]:
+            a.axvspan(t[push][0], t[push][-1], color="orange", alpha=0.3)
+            for s in np.nonzero(np.diff(L[:, ch["support"]]))[0]:
+                a.axvline(t[s + 1], color="0.8", lw=0.7)
+        a = ax[0, col]
+        a.plot(t, L[:, ch["dcm_error_y"]], label="DCM error y [m]")
+        a.plot(t, L[:, ch["step_position_change_y"]], label="δu_y [m]")
+        a.plot(t, L[:, ch["step_time_change"]], label="δT [s]")
+        a.set_title(label, fontsize=9)
+        a = ax[1, col]
+        a.plot(t, roll[:, 0], label="pelvis roll")
+        a.plot(t, roll[:, 1], label="torso roll")
+        a.plot(t, d["q"][:, 7 + wr], label="waist roll joint")
+        a.axhline(h.q_upper[wr], color="r", lw=0.7, ls="--")
+        a.axhline(h.q_lower[wr], color="r", lw=0.7, ls="--", label="waist roll stop")
+        a.set_ylim(-0.8, 0.8)
+        a = ax[2, col]
+        sup = L[:, ch["support"]].astype(int)
+        stance_pts = np.where(sup == 1, d["contacts"][:, 0], np.where(sup == 2, d["contacts"][:, 1], np.nan))
+        a.plot(t, stance_pts, label="stance sole points in contact (of 4)")
+        a.plot(t, d["sat"].sum(axis=1), lw=0.6, label="joints at the torque limit")
+        a.set_xlabel("t [s]")
+        a.set_xlim(1.5, t[-1])
+        if col == 0:
+            for a, yl in zip(ax[:, 0], ("NMPC", "[rad]", "count")):
+                a.set_ylabel(yl)
+                a.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=80)
+    plt.close(fig)
