@@ -31,12 +31,16 @@ def test_short_g1_walk_with_the_nmpc():
     assert np.all(np.isfinite(r["com_z"])) and np.all(np.abs(r["com_z"] - r["com_z"][0]) < 0.05)
     # reproducible (numpy's BLAS on one thread), but for the wall-time channels: not always bit for bit
     # -- in one of five repeats in one process the second walk differed by 1.2e-8 (m, s), and one CI run
-    # failed an exact comparison -- so the walks are compared to 1e-6 in every channel
+    # failed an exact comparison -- so the walks are compared to 1e-6 in every channel. The walk ends
+    # when the DCM has come to rest after the last phase (a threshold on the DCM error), so such a
+    # difference may end it one tick earlier or later (measured once: 2997 against 2996 ticks): the
+    # lengths may differ by one tick, the common ticks are compared
     again = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 2, "push.force": [0.0, 0.0]})
     timing = {"solve_time_us", "qp_time_us", "mj_step_time_us"}
     keep = [i for i, n in enumerate(r.channels) if n not in timing]
-    assert r.log.shape == again.log.shape
-    np.testing.assert_allclose(r.log[:, keep], again.log[:, keep], rtol=0.0, atol=1e-6, equal_nan=True)
+    assert abs(len(r.log) - len(again.log)) <= 1 and r.log.shape[1] == again.log.shape[1]
+    n = min(len(r.log), len(again.log))
+    np.testing.assert_allclose(r.log[:n, keep], again.log[:n, keep], rtol=0.0, atol=1e-6, equal_nan=True)
 
 
 def test_cli_robot_flag_errors():
