@@ -45,11 +45,13 @@ class WalkGains:
     kp_foot: float = 2500.0    # [1/s^2] swing foot position
     kd_foot: float = 100.0     # [1/s]
     # root link (pelvis) upright, roll and pitch (yaw free): without it the hip strategy's torso roll
-    # rolled the pelvis the other way (measured 0.5-0.7 rad after a 90 N +y push on G1) instead of
-    # pushing on the ground; None or 0 switches the task off. Soft on purpose: with kp 400, kd 40 and
-    # w_pelvis 1e2 the stance sole of G1 chattered (2-4 of its 4 contact points, ankles at their torque
-    # limit) and a 40 N +y push fell; with 100 / 20 / 10 the 40 and 70 N pushes were recovered
-    kp_pelvis: float = 100.0   # [1/s^2]
+    # rolled G1's pelvis the other way (measured 0.5-0.7 rad after a 90 N +y push) instead of pushing on
+    # the ground. None: the robot's default (PELVIS_KP: G1 on, Talos off); 0 switches the task off.
+    # Soft on purpose: with kp 400, kd 40 and w_pelvis 1e2 G1's stance sole chattered (2-4 of its 4
+    # contact points, ankles at their torque limit) and a 40 N +y push fell; with 100 / 20 / 10 the 40
+    # and 70 N pushes were recovered. Talos (no waist roll) fell at the end of the unpushed 8-step walk
+    # with the task (max DCM error 0.78 m) and walks without it (12.8 mm)
+    kp_pelvis: Optional[float] = None  # [1/s^2]
     kd_pelvis: float = 20.0    # [1/s]
     kp_posture: float = 100.0  # [1/s^2]
     kd_posture: float = 20.0   # [1/s]
@@ -60,6 +62,10 @@ class WalkGains:
     # walker's phase)
     touchdown_force: float = 0.1   # [-] share of m g
     touchdown_speed: float = 0.3   # [m/s] descent of a foot that has not touched down yet
+
+
+#: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
+PELVIS_KP = {"g1": 100.0, "talos": 0.0}
 
 
 def _rot_x(a):
@@ -120,6 +126,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     from .robot_parameters import robot_parameters
 
     gk = gains or WalkGains()
+    kp_pelvis = gk.kp_pelvis if gk.kp_pelvis is not None else PELVIS_KP.get(robot, 0.0)
     params = robot_parameters(robot)
     sc = resolve(scenario, {**params.overrides(), **(overrides or {})})
     core = sc.core_parameters()
@@ -163,11 +170,11 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         torso = a_ff + gk.kp_torso * pin.log3(R_des @ Rt.T) + gk.kd_torso * (w_des - wt)
         post = gk.kp_posture * (h.q_posture - q[7:]) - gk.kd_posture * v[6:]
         pelvis = None
-        if gk.kp_pelvis:
+        if kp_pelvis:
             Rr = pd.oMf[h.root_frame].rotation
             wr = pin.getFrameVelocity(pm, pd, h.root_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
             tilt = np.cross(Rr[:, 2], (0.0, 0.0, 1.0))  # axis x sin(angle) that brings the root z axis up
-            pelvis = gk.kp_pelvis * tilt[:2] - gk.kd_pelvis * wr[:2]
+            pelvis = kp_pelvis * tilt[:2] - gk.kd_pelvis * wr[:2]
         return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
                          posture_accel=post, swing_accel=swing, pelvis_angular_accel=pelvis)
 
