@@ -56,7 +56,8 @@ class WalkGains:
     kd_foot: float = 100.0     # [1/s]
     # root link (pelvis) upright, roll and pitch (yaw free): without it the hip strategy's torso roll
     # rolled G1's pelvis the other way (measured 0.5-0.7 rad after a 90 N +y push) instead of pushing on
-    # the ground. None: the robot's default (PELVIS_KP: G1 on, Talos off); 0 switches the task off.
+    # the ground. None: the robot's default (PELVIS_KP: G1 on, Talos off) on a straight walk, off on a
+    # footstep plan (the G1 turning walk fell with it); 0 switches the task off.
     # Soft on purpose: with kp 400, kd 40 and w_pelvis 1e2 G1's stance sole chattered (2-4 of its 4
     # contact points, ankles at their torque limit) and a 40 N +y push fell; with 100 / 20 / 10 the 40
     # and 70 N pushes were recovered. Talos (no waist roll) fell at the end of the unpushed 8-step walk
@@ -136,12 +137,14 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     from .robot_parameters import robot_parameters
 
     gk = gains or WalkGains()
-    kp_pelvis = gk.kp_pelvis if gk.kp_pelvis is not None else PELVIS_KP.get(robot, 0.0)
     params = robot_parameters(robot)
     sc = resolve(scenario, {**params.overrides(), **(overrides or {})})
     core = sc.core_parameters()
     controller = sc.build_controller(core)
     walker = make_walker(core, controller)  # the straight walk of [gait] or the footstep plan (turning)
+    # the pelvis task: the robot's default on a straight walk, off on a footstep plan (measured: with it
+    # the G1 turning walk of tests/python/test_humanoid_walk.py fell; an explicit kp_pelvis wins)
+    kp_pelvis = gk.kp_pelvis if gk.kp_pelvis is not None else (PELVIS_KP.get(robot, 0.0) if core.plan is None else 0.0)
     try:
         dist = _core.Disturbance(core.pushes, core.settings.tick)
     except ValueError as exc:
