@@ -11,7 +11,7 @@ with the walker's phases (support 0: both, 1: left, 2: right). The push acts on 
 Tasks built here: COM c'' = omega^2 (c - p_cmp) (the walker's CMP) with a DCM feedback k_dcm on the
 walker's DCM error left to the NMPC (0 by default), COM height PD; angular momentum rate from the
 hip strategy (L_x' = -J_roll theta''_roll, L_y' = J_pitch theta''_pitch) minus damping; torso to the
-flywheel angle (roll about -x, pitch about y); swing foot: PD to the walker's swing-foot point with
+flywheel angle (roll about -x, pitch about y); root link (pelvis) upright in roll and pitch; swing foot: PD to the walker's swing-foot point with
 its finite-difference velocity/acceleration as feed-forward, sole kept flat.
 
 Turning (a footstep plan with headings): every foot follows the walker's heading (the swing foot
@@ -54,6 +54,16 @@ class WalkGains:
     kd_torso: float = 40.0     # [1/s]
     kp_foot: float = 2500.0    # [1/s^2] swing foot position
     kd_foot: float = 100.0     # [1/s]
+    # root link (pelvis) upright, roll and pitch (yaw free): without it the hip strategy's torso roll
+    # rolled G1's pelvis the other way (measured 0.5-0.7 rad after a 90 N +y push) instead of pushing on
+    # the ground. None: the robot's default (PELVIS_KP: G1 on, Talos off) on a straight walk, off on a
+    # footstep plan (the G1 turning walk fell with it); 0 switches the task off.
+    # Soft on purpose: with kp 400, kd 40 and w_pelvis 1e2 G1's stance sole chattered (2-4 of its 4
+    # contact points, ankles at their torque limit) and a 40 N +y push fell; with 100 / 20 / 10 the 40
+    # and 70 N pushes were recovered. Talos (no waist roll) fell at the end of the unpushed 8-step walk
+    # with the task (max DCM error 0.78 m) and walks without it (12.8 mm)
+    kp_pelvis: Optional[float] = None  # [1/s^2]
+    kd_pelvis: float = 20.0    # [1/s]
     kp_posture: float = 100.0  # [1/s^2]
     kd_posture: float = 20.0   # [1/s]
     fall_height: float = 0.6   # [-] fall when the root link is below this share of its standing height
@@ -63,6 +73,10 @@ class WalkGains:
     # walker's phase)
     touchdown_force: float = 0.1   # [-] share of m g
     touchdown_speed: float = 0.3   # [m/s] descent of a foot that has not touched down yet
+
+
+#: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
+PELVIS_KP = {"g1": 100.0, "talos": 0.0}
 
 
 def _rot_x(a):
@@ -133,6 +147,9 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     core = sc.core_parameters()
     controller = sc.build_controller(core)
     walker = make_walker(core, controller)  # the straight walk of [gait] or the footstep plan (turning)
+    # the pelvis task: the robot's default on a straight walk, off on a footstep plan (measured: with it
+    # the G1 turning walk of tests/python/test_humanoid_walk.py fell; an explicit kp_pelvis wins)
+    kp_pelvis = gk.kp_pelvis if gk.kp_pelvis is not None else (PELVIS_KP.get(robot, 0.0) if core.plan is None else 0.0)
     try:
         dist = _core.Disturbance(core.pushes, core.settings.tick)
     except ValueError as exc:
@@ -182,8 +199,14 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         wt = pin.getFrameVelocity(pm, pd, h.torso_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
         torso = a_ff + gk.kp_torso * pin.log3(R_des @ Rt.T) + gk.kd_torso * (w_des - wt)
         post = gk.kp_posture * (h.q_posture - q[7:]) - gk.kd_posture * v[6:]
+        pelvis = None
+        if kp_pelvis:
+            Rr = pd.oMf[h.root_frame].rotation
+            wr = pin.getFrameVelocity(pm, pd, h.root_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
+            tilt = np.cross(Rr[:, 2], (0.0, 0.0, 1.0))  # axis x sin(angle) that brings the root z axis up
+            pelvis = kp_pelvis * tilt[:2] - gk.kd_pelvis * wr[:2]
         return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
-                         posture_accel=post, swing_accel=swing)
+                         posture_accel=post, swing_accel=swing, pelvis_angular_accel=pelvis)
 
     zero2 = np.zeros(2)
     for _ in range(int(round(SETTLE_TIME / tick))):
