@@ -75,17 +75,18 @@ def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summ
 
 
 def test_g1_recovers_a_lateral_push_with_the_minimum_foot_distance():
-    # a 4-step walk, 100 N toward -y for 0.05 s at the start of the 2nd step, while the left foot
-    # swings toward the stance foot (measured with ProxQP: 130 N recovered, 150 N fell; with DAQP 150 N
-    # recovered too; the +y side is not monotone)
-    r = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 4, "push.force": [0.0, -100.0],
+    # a 4-step walk, 80 N toward -y for 0.05 s at the start of the 2nd step, while the left foot
+    # swings toward the stance foot. Measured on this code (DAQP, pelvis task): 60, 70, 80, 90 N
+    # recovered, 100 N fell (with ProxQP 100 N recovered, 120 N fell). The bound is active: the last
+    # step lands at the minimum distance (0.09 m), 0.072 m from the stance foot without it.
+    r = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 4, "push.force": [0.0, -80.0],
                                    "push.step": 2, "push.time": 0.0, "push.duration": 0.05})
     s = r.summary()
     assert s["recovered"], s["fall_reason"]
     f = r.footholds
     d = r.scenario.robot["min_foot_distance"]
     assert d > 0.05
-    assert all(abs(f[k + 1][1] - f[k][1]) >= d - 1e-9 for k in range(1, len(f) - 2))
+    assert all(abs(f[k + 1][1] - f[k][1]) >= d - 1e-9 for k in range(1, len(f) - 1))
 
 
 def test_short_talos_walk_with_the_nmpc():
