@@ -89,6 +89,45 @@ def _rot_y(a):
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
 
+def task_targets(h, gk: WalkGains, J, z_com: float, kp_pelvis: float, q, v, c, cd, acc_xy, hip, theta, rate, swing,
+                 frame_yaw: float = 0.0, heading: float = 0.0, heading_rate: float = 0.0) -> QpTargets:
+    """The torque QP's targets of one tick (the walk and the live mode share them): COM acceleration
+    (``acc_xy`` from the CMP, height PD to ``z_com``), the hip strategy's angular momentum rate
+    L' = (-J_roll hip_roll, J_pitch hip_pitch, 0) minus a damping of L, the torso at the flywheel
+    angle ``theta`` / rate (turning: the hip strategy in the stance axes ``frame_yaw``, the torso at
+    ``heading``), the posture PD, the swing feet ``swing``, and the pelvis upright when ``kp_pelvis``
+    > 0. Pinocchio's data must hold the tick's kinematics (frame placements)."""
+    import pinocchio as pin
+
+    pm, pd = h.pin_model, h.pin_data
+    pin.computeCentroidalMomentum(pm, pd, q, v)
+    L = pd.hg.angular
+    acc = np.array((acc_xy[0], acc_xy[1], gk.kp_z * (z_com - c[2]) - gk.kd_z * cd[2]))
+    Ldot = np.array([-J[0] * hip[0], J[1] * hip[1], 0.0])
+    R_des = _rot_x(-theta[0]) @ _rot_y(theta[1])
+    w_des = np.array([-rate[0], rate[1], 0.0])
+    a_ff = np.array([-hip[0], hip[1], 0.0])
+    if frame_yaw != 0.0 or heading != 0.0:  # turning: the hip strategy in the stance axes, the torso heading
+        Ldot = rot_z(frame_yaw) @ Ldot
+        Rz = rot_z(heading)
+        R_des = Rz @ R_des
+        w_des = Rz @ w_des + (0.0, 0.0, heading_rate)
+        a_ff = Rz @ a_ff
+    Ldot = Ldot - gk.k_angular * L
+    Rt = pd.oMf[h.torso_frame].rotation
+    wt = pin.getFrameVelocity(pm, pd, h.torso_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
+    torso = a_ff + gk.kp_torso * pin.log3(R_des @ Rt.T) + gk.kd_torso * (w_des - wt)
+    post = gk.kp_posture * (h.q_posture - q[7:]) - gk.kd_posture * v[6:]
+    pelvis = None
+    if kp_pelvis:
+        Rr = pd.oMf[h.root_frame].rotation
+        wr = pin.getFrameVelocity(pm, pd, h.root_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
+        tilt = np.cross(Rr[:, 2], (0.0, 0.0, 1.0))  # axis x sin(angle) that brings the root z axis up
+        pelvis = kp_pelvis * tilt[:2] - gk.kd_pelvis * wr[:2]
+    return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
+                     posture_accel=post, swing_accel=swing, pelvis_angular_accel=pelvis)
+
+
 def foot_forces(h, out: np.ndarray) -> np.ndarray:
     """Per foot (the foot force sensors): vertical force [N] and its moments fz*x, fz*y; out (2, 3)."""
     import mujoco
@@ -181,32 +220,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     root = m.body(h.spec.root).id
 
     def targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing, frame_yaw=0.0, heading=0.0, heading_rate=0.0):
-        pin.computeCentroidalMomentum(pm, pd, q, v)
-        L = pd.hg.angular
-        acc = np.array((acc_xy[0], acc_xy[1], gk.kp_z * (z_com - c[2]) - gk.kd_z * cd[2]))
-        Ldot = np.array([-J[0] * hip[0], J[1] * hip[1], 0.0])
-        R_des = _rot_x(-theta[0]) @ _rot_y(theta[1])
-        w_des = np.array([-rate[0], rate[1], 0.0])
-        a_ff = np.array([-hip[0], hip[1], 0.0])
-        if frame_yaw != 0.0 or heading != 0.0:  # turning: the hip strategy in the stance axes, the torso heading
-            Ldot = rot_z(frame_yaw) @ Ldot
-            Rz = rot_z(heading)
-            R_des = Rz @ R_des
-            w_des = Rz @ w_des + (0.0, 0.0, heading_rate)
-            a_ff = Rz @ a_ff
-        Ldot = Ldot - gk.k_angular * L
-        Rt = pd.oMf[h.torso_frame].rotation
-        wt = pin.getFrameVelocity(pm, pd, h.torso_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
-        torso = a_ff + gk.kp_torso * pin.log3(R_des @ Rt.T) + gk.kd_torso * (w_des - wt)
-        post = gk.kp_posture * (h.q_posture - q[7:]) - gk.kd_posture * v[6:]
-        pelvis = None
-        if kp_pelvis:
-            Rr = pd.oMf[h.root_frame].rotation
-            wr = pin.getFrameVelocity(pm, pd, h.root_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
-            tilt = np.cross(Rr[:, 2], (0.0, 0.0, 1.0))  # axis x sin(angle) that brings the root z axis up
-            pelvis = kp_pelvis * tilt[:2] - gk.kd_pelvis * wr[:2]
-        return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
-                         posture_accel=post, swing_accel=swing, pelvis_angular_accel=pelvis)
+        return task_targets(h, gk, J, z_com, kp_pelvis, q, v, c, cd, acc_xy, hip, theta, rate, swing,
+                            frame_yaw, heading, heading_rate)
 
     zero2 = np.zeros(2)
     for _ in range(int(round(SETTLE_TIME / tick))):

@@ -155,16 +155,6 @@ class LipfmPlant:
         return [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0]  # the COM sphere and the feet
 
 
-def _rot_x(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _rot_y(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
 class HumanoidPlant:
     """G1 or Talos in MuJoCo under the whole-body torque QP (see the module docstring)."""
 
@@ -241,31 +231,12 @@ class HumanoidPlant:
         self.dcm_error = 0.0
 
     def _targets(self, q, v, c, cd, acc_xy, hip, swing, frame_yaw=0.0, heading=0.0, heading_rate=0.0):
-        from ..fullbody.stance import rot_z
-        from ..fullbody.torque_qp import QpTargets
+        from ..fullbody.humanoid_walk import task_targets
 
-        pin, h, gk = self._pin, self.h, self.gk
-        pm, pd = h.pin_model, h.pin_data
-        pin.computeCentroidalMomentum(pm, pd, q, v)
-        L = pd.hg.angular
-        acc = np.r_[acc_xy, gk.kp_z * (self.z_com - c[2]) - gk.kd_z * cd[2]]
-        Ldot = np.array([-self.J[0] * hip[0], self.J[1] * hip[1], 0.0])
-        R_des = _rot_x(-self.theta[0]) @ _rot_y(self.theta[1])
-        w_des = np.array([-self.rate[0], self.rate[1], 0.0])
-        a_ff = np.array([-hip[0], hip[1], 0.0])
-        if frame_yaw != 0.0 or heading != 0.0:  # turning: the hip strategy in the stance axes, the torso heading
-            Ldot = rot_z(frame_yaw) @ Ldot
-            Rz = rot_z(heading)
-            R_des = Rz @ R_des
-            w_des = Rz @ w_des + (0.0, 0.0, heading_rate)
-            a_ff = Rz @ a_ff
-        Ldot = Ldot - gk.k_angular * L
-        Rt = pd.oMf[h.torso_frame].rotation
-        wt = pin.getFrameVelocity(pm, pd, h.torso_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
-        torso = a_ff + gk.kp_torso * pin.log3(R_des @ Rt.T) + gk.kd_torso * (w_des - wt)
-        post = gk.kp_posture * (h.q_posture - q[7:]) - gk.kd_posture * v[6:]
-        return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
-                         posture_accel=post, swing_accel=swing)
+        # the walk's targets; the pelvis task off, as on a footstep plan in walk_humanoid (the live
+        # walk is a plan from the velocity command; the G1 turning walk fell with the task)
+        return task_targets(self.h, self.gk, self.J, self.z_com, 0.0, q, v, c, cd, acc_xy, hip, self.theta,
+                            self.rate, swing, frame_yaw, heading, heading_rate)
 
     def measure(self):
         pin, h = self._pin, self.h
