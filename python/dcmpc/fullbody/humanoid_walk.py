@@ -128,6 +128,33 @@ def task_targets(h, gk: WalkGains, J, z_com: float, kp_pelvis: float, q, v, c, c
                      posture_accel=post, swing_accel=swing, pelvis_angular_accel=pelvis)
 
 
+def swing_foot_accel(h, gk: WalkGains, side: int, p, vel, accff, late: bool, foot_yaw: float, yaw_rate: float,
+                     yaw_accel: float, tick: float) -> np.ndarray:
+    """The swing sole's acceleration target (6: linear, angular; world) of one tick (the walk and the
+    live mode share it): feed-forward ``accff`` plus a PD to the ankle point ``p`` / velocity ``vel``;
+    the sole flat, at the walker's heading ``foot_yaw`` with its rate and acceleration fed forward.
+    ``late``: the walker has the foot down but the sensor has not (late touchdown): down at
+    touchdown_speed at the landing point. Pinocchio's data must hold the tick's frame placements."""
+    import pinocchio as pin
+
+    pm, pd = h.pin_model, h.pin_data
+    fid = h.foot_frames[side]
+    if late:
+        cur = pd.oMf[fid].translation
+        p = np.array((p[0], p[1], cur[2] - gk.touchdown_speed * tick))
+        vel, accff = np.array((0.0, 0.0, -gk.touchdown_speed)), np.zeros(3)
+    vf = pin.getFrameVelocity(pm, pd, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    lin = np.clip(accff, -50, 50) + gk.kp_foot * (p - pd.oMf[fid].translation) + gk.kd_foot * (vel - vf.linear)
+    if foot_yaw == 0.0:
+        ang = -gk.kp_torso * pin.log3(pd.oMf[fid].rotation) - gk.kd_torso * vf.angular  # sole flat
+    else:  # sole flat at the walker's heading of this foot, its yaw rate/acceleration fed forward
+        Rf = rot_z(foot_yaw)
+        w_ff = np.array((0.0, 0.0, yaw_rate))
+        ang = (np.array((0.0, 0.0, np.clip(yaw_accel, -200.0, 200.0)))
+               + gk.kp_torso * pin.log3(Rf @ pd.oMf[fid].rotation.T) + gk.kd_torso * (w_ff - vf.angular))
+    return np.concatenate((lin, ang))
+
+
 def foot_forces(h, out: np.ndarray) -> np.ndarray:
     """Per foot (the foot force sensors): vertical force [N] and its moments fz*x, fz*y; out (2, 3)."""
     import mujoco
@@ -309,23 +336,9 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
             vel = (p - foot_prev[side]) / tick
             accff = (vel - foot_vel[side]) / tick
             foot_vel[side], foot_prev[side] = vel, p.copy()
-            if walker_stance[side] and not stance[side]:  # late: down at touchdown_speed, at the landing point
-                fid = h.foot_frames[side]
-                cur = pd.oMf[fid].translation
-                p = np.array((p[0], p[1], cur[2] - gk.touchdown_speed * tick))
-                vel, accff = np.array((0.0, 0.0, -gk.touchdown_speed)), np.zeros(3)
             if not stance[side]:
-                fid = h.foot_frames[side]
-                vf = pin.getFrameVelocity(pm, pd, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                lin = np.clip(accff, -50, 50) + gk.kp_foot * (p - pd.oMf[fid].translation) + gk.kd_foot * (vel - vf.linear)
-                if foot_yaw[side] == 0.0:
-                    ang = -gk.kp_torso * pin.log3(pd.oMf[fid].rotation) - gk.kd_torso * vf.angular  # sole flat
-                else:  # sole flat at the walker's heading of this foot, its yaw rate/acceleration fed forward
-                    Rf = rot_z(foot_yaw[side])
-                    w_ff = np.array((0.0, 0.0, yaw_rate[side]))
-                    ang = (np.array((0.0, 0.0, np.clip(yaw_accel[side], -200.0, 200.0)))
-                           + gk.kp_torso * pin.log3(Rf @ pd.oMf[fid].rotation.T) + gk.kd_torso * (w_ff - vf.angular))
-                swing[side] = np.concatenate((lin, ang))
+                swing[side] = swing_foot_accel(h, gk, side, p, vel, accff, walker_stance[side], foot_yaw[side],
+                                               yaw_rate[side], yaw_accel[side], tick)
         acc_xy = omega ** 2 * (c[:2] - cmp)
         t0 = time.perf_counter()
         tau, _, _, ok = qp.solve(q, v, stance, targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing,

@@ -266,6 +266,7 @@ class HumanoidPlant:
         hip = np.asarray(t.hip, dtype=float)
         self.rate += hip * self.tick
         self.theta += self.rate * self.tick
+        from ..fullbody.humanoid_walk import swing_foot_accel
         from ..fullbody.stance import mean_heading, rot_z
 
         foot_yaw = (float(t.left_yaw), float(t.right_yaw))
@@ -289,22 +290,9 @@ class HumanoidPlant:
             vel = (p - self.foot_prev[side]) / self.tick
             accff = (vel - self.foot_vel[side]) / self.tick
             self.foot_vel[side], self.foot_prev[side] = vel, p.copy()
-            fid = h.foot_frames[side]
-            if walker_stance[side] and not stance[side]:  # late touchdown: down at touchdown_speed
-                cur = pd.oMf[fid].translation
-                p = np.array((p[0], p[1], cur[2] - gk.touchdown_speed * self.tick))
-                vel, accff = np.array((0.0, 0.0, -gk.touchdown_speed)), np.zeros(3)
             if not stance[side]:
-                vf = pin.getFrameVelocity(pm, pd, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                lin = np.clip(accff, -50, 50) + gk.kp_foot * (p - pd.oMf[fid].translation) + gk.kd_foot * (vel - vf.linear)
-                if foot_yaw[side] == 0.0:
-                    ang = -gk.kp_torso * pin.log3(pd.oMf[fid].rotation) - gk.kd_torso * vf.angular  # sole flat
-                else:  # sole flat at the walker's heading of this foot, its yaw rate/acceleration fed forward
-                    Rf = rot_z(foot_yaw[side])
-                    w_ff = np.array((0.0, 0.0, self.yaw_rate[side]))
-                    ang = (np.array((0.0, 0.0, np.clip(self.yaw_accel[side], -200.0, 200.0)))
-                           + gk.kp_torso * pin.log3(Rf @ pd.oMf[fid].rotation.T) + gk.kd_torso * (w_ff - vf.angular))
-                swing[side] = np.r_[lin, ang]
+                swing[side] = swing_foot_accel(h, gk, side, p, vel, accff, walker_stance[side], foot_yaw[side],
+                                               self.yaw_rate[side], self.yaw_accel[side], self.tick)
         acc_xy = self.omega ** 2 * (c[:2] - np.asarray(t.cmp, dtype=float))
         t0 = time.perf_counter()
         tau, _, _, ok = self.qp.solve(q, v, stance, self._targets(q, v, c, cd, acc_xy, hip, swing,
