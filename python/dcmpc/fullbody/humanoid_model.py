@@ -80,8 +80,25 @@ class Humanoid:
                                   contype=2, conaffinity=1)
         ms.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
                               contype=1, conaffinity=2, friction=[1.0, 0.005, 0.0001])
-        for blk in debris_xml or []:
-            ms.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, contype=1, conaffinity=2, **blk)
+        if debris_xml:  # blocks on the floor; each sole gets a box that touches the blocks only (debris.py)
+            from .debris import (BLOCK_CONAFFINITY, BLOCK_CONTYPE, SOLE_BOX_CONAFFINITY, SOLE_BOX_CONTYPE,
+                                 SOLE_BOX_THICKNESS)
+
+            for f in s.feet:
+                body = ms.body(f)
+                pts = np.array([np.asarray(g.pos) - (0, 0, g.size[0]) for g in body.geoms
+                                if g.type == mujoco.mjtGeom.mjGEOM_SPHERE and g.contype != 0])
+                r = max(float(g.size[0]) for g in body.geoms if g.type == mujoco.mjtGeom.mjGEOM_SPHERE)
+                lo, hi = pts.min(axis=0) - (r, r, 0), pts.max(axis=0) + (r, r, 0)
+                half = 0.5 * (hi - lo)
+                body.add_geom(name=f"{f}_sole_box", type=mujoco.mjtGeom.mjGEOM_BOX,
+                              size=[half[0], half[1], 0.5 * SOLE_BOX_THICKNESS],
+                              pos=[0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2] + 0.5 * SOLE_BOX_THICKNESS],
+                              contype=SOLE_BOX_CONTYPE, conaffinity=SOLE_BOX_CONAFFINITY, density=0.0,
+                              rgba=[0.3, 0.3, 0.3, 0.0])
+            for blk in debris_xml:
+                ms.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, contype=BLOCK_CONTYPE,
+                                      conaffinity=BLOCK_CONAFFINITY, **blk)
         self.joint_names = [j.name for j in ms.joints if j.name != "root"]
         for j in ms.joints:
             if j.name == "root":

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any, Dict, Mapping, Optional
+from typing import Any, Callable, Dict, Mapping, Optional
 
 import numpy as np
 
@@ -34,6 +34,7 @@ from .. import _core
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
+from .debris import Debris, humanoid_area, humanoid_blocks
 from .stance import initial_stance, make_walker, mean_heading, rot_z, rotate2
 from .walk_log import COPY_CHANNELS, TouchdownTracker, lipfm_channels, walk_summary
 from .torque_qp import QpTargets, TorqueQp, TorqueQpSettings
@@ -182,8 +183,14 @@ def foot_forces(h, out: np.ndarray) -> np.ndarray:
 
 
 def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[str, Any]] = None,
-                  gains: Optional[WalkGains] = None, qp_settings: Optional[TorqueQpSettings] = None) -> Result:
+                  gains: Optional[WalkGains] = None, qp_settings: Optional[TorqueQpSettings] = None,
+                  debris: Optional[Debris] = None, frame_callback: Optional[Callable[..., None]] = None,
+                  frame_every: int = 33) -> Result:
     """One walk of humanoid ``robot`` under the whole-body torque QP (see the module docstring).
+
+    ``debris``: seeded blocks on the robot's path (:mod:`dcmpc.fullbody.debris`; default none).
+    ``frame_callback(humanoid, t, push)`` is called every ``frame_every`` ticks after the physics
+    step (video rendering, :mod:`dcmpc.fullbody.video`).
 
     The walk runs with every BLAS and OpenMP pool of the process on one thread (threadpoolctl;
     numpy's and scipy's OpenBLAS, libgomp): with several threads their reductions are not bitwise
@@ -196,11 +203,12 @@ def walk_humanoid(robot: str = "g1", scenario=None, overrides: Optional[Mapping[
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1):
-        return _walk_humanoid(robot, scenario, overrides, gains, qp_settings)
+        return _walk_humanoid(robot, scenario, overrides, gains, qp_settings, debris, frame_callback, frame_every)
 
 
 def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]], gains: Optional[WalkGains],
-                   qp_settings: Optional[TorqueQpSettings]) -> Result:
+                   qp_settings: Optional[TorqueQpSettings], debris: Optional[Debris] = None,
+                   frame_callback: Optional[Callable[..., None]] = None, frame_every: int = 33) -> Result:
     import mujoco
     import pinocchio as pin
 
@@ -220,7 +228,15 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         dist = _core.Disturbance(core.pushes, core.settings.tick)
     except ValueError as exc:
         raise ScenarioError.from_message(str(exc)) from exc
-    h = Humanoid(robot)
+    debris = debris or Debris()
+    debris.validate()
+    blocks = None
+    if debris.count:  # on the robot's path: the plan's nominal footholds (ZMP-region centres)
+        l0_, _, r0_, _, _ = initial_stance(core)
+        sole_x = (params.sole_x[0] - params.zmp_centre[0], params.sole_x[1] - params.zmp_centre[0])
+        xr, yr = humanoid_area((l0_, r0_), walker.nominal_footholds(), sole_x, 0.5 * core.robot.pelvis_width)
+        blocks = humanoid_blocks(debris, xr, yr)
+    h = Humanoid(robot, debris_xml=blocks)
     m, d = h.model, h.data
     tick = core.settings.tick
     m.opt.timestep = tick
@@ -385,6 +401,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         t2 = time.perf_counter()
         mujoco.mj_step(m, d)
         t3 = time.perf_counter()
+        if frame_callback is not None and k % frame_every == 0:
+            frame_callback(h, t, push)
         r[ch["mj_step_time_us"]] = 1e6 * (t3 - t2)
         qp_time += t1 - t0
         mj_time += t3 - t2
@@ -408,6 +426,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason, max_dcm_error=max_err,
         zmp_outside_ticks=zmp_out, cmp_outside_ticks=cmp_out, first_cmp_outside_time=first_cmp_out,
         plant="mujoco whole body (torque QP)", model=robot, qp_failures=qp_fail,
+        debris_count=debris.count, debris_seed=debris.seed, debris_height_m=debris.height,
+        max_foot_force_N=float(np.nanmax(log[:rows, [ch["foot_force_left"], ch["foot_force_right"]]])) if rows else None,
         **touchdowns.summary(),
         zmp_error_single_support_rms_m=float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
         real_time_factor=sim_time / wall if wall > 0 else None,
