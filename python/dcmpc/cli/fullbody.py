@@ -1,8 +1,9 @@
-"""``dcmpc fullbody simulate|max-push``: the full-body (MuJoCo) walk.
+"""``dcmpc fullbody simulate|max-push|map|robot``: the full-body (MuJoCo) walk.
 
 The flags are those of ``dcmpc simulate`` / ``dcmpc max-push`` plus the full-body ones (--video,
 --debris, --debris-seed, --debris-height). Output of simulate: DIR/summary.json, DIR/log.npz,
-DIR/figure.png (unless --no-figure) and DIR/video.mp4 (with --video). The MuJoCo extra is
+DIR/figure.png (unless --no-figure) and DIR/video.mp4 + DIR/push_frame.png (with --video; also for
+--robot g1|talos). ``map``: the max-push map on the Dask sweep engine (dcmpc.fullbody.push_map). The MuJoCo extra is
 optional: :mod:`dcmpc.fullbody` is imported only when a full-body command runs.
 """
 from __future__ import annotations
@@ -11,8 +12,8 @@ import argparse
 import os
 
 from ..outdir import check_out_dir, check_out_file
-from .arguments import (EXIT_OK, SIMULATE_OVERRIDES, Parser, UsageError, check_push_flags, json_lines, number,
-                        overrides, summary_line, write_json_out)
+from .arguments import (EXIT_INTERNAL, EXIT_OK, SIMULATE_OVERRIDES, Parser, UsageError, add_repair_flag,
+                        check_push_flags, json_lines, number, overrides, repair_results, summary_line, write_json_out)
 from .max_push import add_arguments as add_max_push_arguments
 from .max_push import search
 from .presets import print_presets
@@ -21,12 +22,12 @@ from .simulate import add_walk_arguments, check_rerun_flag, save, write_rerun_fl
 ROBOT_CHOICES = ("g1", "talos")
 NAME = "fullbody"
 ORDER = 70
-HELP = ("full-body walk on a MuJoCo biped (extra [fullbody]): simulate one walk (summary, log, video) "
-        "or search the largest recovered push")
+HELP = ("full-body walk on a MuJoCo biped (extra [fullbody]): simulate one walk (summary, log, video), "
+        "search the largest recovered push, or map it (Dask sweep)")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    sub = p.add_subparsers(dest="fullbody_command", metavar="{simulate,max-push,robot}", parser_class=Parser)
+    sub = p.add_subparsers(dest="fullbody_command", metavar="{simulate,max-push,map,robot}", parser_class=Parser)
     s = sub.add_parser("simulate", help="one full-body walk: summary.json, log.npz, figure.png, video (--video)",
                        description="One walk of the MuJoCo biped with the chosen controller.")
     add_walk_arguments(s, os.path.join("out", "fullbody"))
@@ -38,12 +39,48 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_max_push_arguments(m)
     _add_fullbody_flags(m)
     m.set_defaults(fullbody_run=_run_max_push)
+    mp = sub.add_parser("map", help="the max-push map of the full body (directions x push timings) beside the "
+                        "LIPFM's with the same robot parameters, on the Dask sweep engine (resumable)",
+                        description="Per (direction, push time) the largest recovered push of the full-body walk "
+                        "and of the LIPFM walk with the robot's derived parameters, each a point of a Dask sweep: "
+                        "DIR/map.jsonl (one line per finished point, --resume skips them), DIR/map.json, "
+                        "DIR/map.md, DIR/map.png (both maps in one figure).")
+    mp.add_argument("--robot", choices=ROBOT_CHOICES + ("gazelle-like",), default="g1", help="the body (default g1)")
+    mp.add_argument("--out", default=os.path.join("out", "fullbody-map"), metavar="DIR",
+                    help="output folder (default: %(default)s)")
+    mp.add_argument("--directions", nargs="+", default=["+x", "+y", "-y"], metavar="D",
+                    help="push directions among +x -x +y -y (default: +x +y -y)")
+    mp.add_argument("--times", nargs="+", type=number, default=[0.0, 0.2, 0.4], metavar="T",
+                    help="push start times into the push step [s] (default: 0 0.2 0.4)")
+    mp.add_argument("--push-step", type=number, default=2, metavar="K", help="the pushed step (default 2)")
+    mp.add_argument("--steps", type=number, default=4, metavar="N",
+                    help="gait.number_of_steps of the walk (default 4: short full-body walks)")
+    mp.add_argument("--push-duration", type=number, default=0.05, metavar="S", help="push duration [s] (default 0.05)")
+    mp.add_argument("--resolution", type=number, default=10.0, metavar="N", help="force grid [N] (default 10)")
+    mp.add_argument("--start", type=number, default=80.0, metavar="N", help="first force of the search [N] (default 80)")
+    mp.add_argument("--cap", type=number, default=5000.0, metavar="N", help="largest force tried [N] (default 5000)")
+    mp.add_argument("--controller", default="nmpc", help="controller type (default nmpc)")
+    mp.add_argument("--no-monotone-check", action="store_true", help="skip the walk at max + 2 resolution")
+    mp.add_argument("--workers", type=number, default=None, metavar="N",
+                    help="local Dask worker processes (default: the CPU count; 0: in this process)")
+    mp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786)")
+    mp.add_argument("--resume", action="store_true", help="continue DIR/map.jsonl (skip finished points)")
+    add_repair_flag(mp, "map.jsonl")
+    mp.add_argument("--no-figure", action="store_true", help="do not draw DIR/map.png")
+    mp.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    mp.set_defaults(fullbody_run=_run_map,
+                    overrides={"workers": ("workers", "--workers"), "scheduler": ("scheduler", "--scheduler"),
+                               "push_step": ("push.step", "--push-step"), "steps": ("gait.number_of_steps", "--steps"),
+                               "times": ("map.times", "--times"), "directions": ("map.directions", "--directions"),
+                               "resolution": ("max_push.resolution", "--resolution"),
+                               "start": ("max_push.start", "--start"), "cap": ("max_push.cap", "--cap"),
+                               "push_duration": ("push.duration", "--push-duration")})
     r = sub.add_parser("robot", help="the LIPFM parameters and nominal gait derived from a humanoid model; prints JSON",
                        description="Loads the humanoid from the example-robot-data package (MuJoCo + Pinocchio) "
                        "and prints the derived LIPFM parameters (SI units) and the scenario overrides.")
     r.add_argument("--robot", choices=ROBOT_CHOICES, default="g1", help="the humanoid (default g1)")
     r.set_defaults(fullbody_run=_run_robot)
-    for q in (s, m, r):
+    for q in (s, m, mp, r):
         q.add_argument("--debug", action="store_true", help="show tracebacks on errors")
 
 
@@ -89,6 +126,12 @@ def _settings(args):
     return s
 
 
+def _debris(settings):
+    from ..fullbody.debris import Debris
+
+    return Debris(settings.debris_count, settings.debris_seed, settings.debris_height, settings.debris_size)
+
+
 def _run_simulate(args: argparse.Namespace) -> int:
     from ..fullbody.simulate import simulate_fullbody
 
@@ -111,16 +154,18 @@ def _run_simulate(args: argparse.Namespace) -> int:
         os.makedirs(args.out, exist_ok=True)
     args.robot = fullbody_robot(args)
     if args.robot != "gazelle-like":
-        if args.video or settings.debris_count:
-            raise UsageError(f"dcmpc fullbody simulate: error: --video and --debris are not available for --robot {args.robot}")
         from ..fullbody.humanoid_walk import walk_humanoid
 
-        result = walk_humanoid(args.robot, args.scenario, overrides(args, SIMULATE_OVERRIDES))
+        result = walk_humanoid(args.robot, args.scenario, overrides(args, SIMULATE_OVERRIDES),
+                               debris=_debris(settings), frame_callback=callback)
     else:
         result = simulate_fullbody(args.scenario, overrides(args, SIMULATE_OVERRIDES), settings, frame_callback=callback,
                                    robot="gazelle-like")
     paths = save(result, args.out, not args.no_figure, "dcmpc fullbody simulate")
     if "r" in recorder:
+        frame = recorder["r"].save_frame(os.path.join(args.out, "push_frame.png"))
+        if frame is not None:
+            paths["push_frame"] = frame
         paths["video"] = recorder["r"].close()
     write_rerun_flag(args, result, paths, "dcmpc fullbody simulate")
     s = result.core_summary
@@ -140,14 +185,14 @@ def _run_max_push(args: argparse.Namespace) -> int:
         check_out_file(args.out)
     args.robot = fullbody_robot(args)
     if args.robot != "gazelle-like":
-        if settings.debris_count:
-            raise UsageError(f"dcmpc fullbody max-push: error: --debris is not available for --robot {args.robot}")
         from ..fullbody.humanoid_walk import walk_humanoid
 
         robot, args.robot = args.robot, "gazelle-like"  # walk_humanoid applies the derived parameters itself
-        out = search(args, jobs=1, simulate_fn=lambda sc: walk_humanoid(robot, sc))
+        debris = _debris(settings)
+        out = search(args, jobs=1, simulate_fn=lambda sc: walk_humanoid(robot, sc, debris=debris))
         out["plant"] = "mujoco whole body (torque QP)"
         out["robot"] = robot
+        out["debris_count"] = settings.debris_count
         write_json_out(args.out, out, "dcmpc fullbody max-push")
         print(json_lines(out))
         return EXIT_OK
@@ -157,6 +202,21 @@ def _run_max_push(args: argparse.Namespace) -> int:
     write_json_out(args.out, out, "dcmpc fullbody max-push")
     print(json_lines(out))
     return EXIT_OK
+
+
+def _run_map(args: argparse.Namespace) -> int:
+    from ..fullbody.push_map import RESULTS_FILE, fullbody_map
+    from ..sweep.engine import progress_printer
+
+    if args.repair:
+        return repair_results(args, RESULTS_FILE)
+    out = fullbody_map(args.out, args.robot, args.directions, args.times, workers=args.workers,
+                       scheduler=args.scheduler, resume=args.resume, figure=not args.no_figure,
+                       progress=None if args.quiet else progress_printer(), step=args.push_step, steps=args.steps,
+                       duration=args.push_duration, resolution=args.resolution, start=args.start, cap=args.cap,
+                       controller=args.controller, check_monotone=not args.no_monotone_check)
+    print(json_lines(out))
+    return EXIT_INTERNAL if out["failed_points"] else EXIT_OK
 
 
 def _run_robot(args: argparse.Namespace) -> int:

@@ -55,6 +55,7 @@ class Humanoid:
         import pinocchio as pin
 
         self.spec: HumanoidSpec = spec(name)
+        self.debris_xml = list(debris_xml or [])
         s = self.spec
         text = urdf_text(s)
         limits = joint_limits(text)
@@ -235,3 +236,40 @@ class Humanoid:
 def model_summary(h: Humanoid) -> Dict[str, object]:
     return {"robot": h.spec.name, "licence": h.spec.licence, "nq_mujoco": int(h.model.nq), "nv": int(h.nv),
             "actuators": int(h.model.nu), "mass_kg": h.mass}
+
+
+def render_model(name: str, debris_xml: Optional[List[dict]] = None):
+    """A MuJoCo model of humanoid ``name`` **for rendering only**: the URDF's visual meshes kept (the
+    simulated model discards them), the same free joint and joints in the same order (so the simulated
+    qpos can be copied into it), the floor and the debris blocks; no actuators, nothing collides."""
+    import mujoco
+
+    s = spec(name)
+    text = urdf_text(s)
+    ms = mujoco.MjSpec.from_string(re.sub(r"(<robot[^>]*>)", r"\1" + _COMPILER.replace('discardvisual="true"',
+                                                                                        'discardvisual="false"'),
+                                          text, count=1))
+    ms.body(s.root).add_freejoint(name="root")
+    for g in ms.geoms:
+        g.contype, g.conaffinity = 0, 0
+        if g.group == 1:  # the visual meshes: shown in the default group 0, the collision ones hidden
+            g.group = 0
+        else:
+            g.group = 3
+    ms.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                   rgb1=[0.82, 0.84, 0.87], rgb2=[0.70, 0.73, 0.77], width=512, height=512)
+    ms.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                   rgb1=[0.75, 0.82, 0.9], rgb2=[0.25, 0.3, 0.38], width=256, height=256)
+    mat = ms.add_material(name="grid")
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    mat.texrepeat = [8, 8]
+    ms.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], contype=0,
+                          conaffinity=0, material="grid")
+    ms.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    ms.visual.headlight.diffuse = [0.55, 0.55, 0.55]
+    for blk in debris_xml or []:
+        ms.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, contype=0, conaffinity=0, **blk)
+    ms.visual.global_.offwidth, ms.visual.global_.offheight = 1280, 720
+    light = ms.worldbody.add_light()
+    light.pos, light.dir, light.type = [0.0, -1.0, 3.0], [0.0, 0.3, -1.0], mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    return ms.compile()

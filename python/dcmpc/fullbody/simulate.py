@@ -28,6 +28,7 @@ from .. import _core
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
+from .debris import block_layout
 from .model import DEFAULT_MODEL, Biped
 from .stance import initial_stance, make_walker, mean_heading
 from .walk_log import COPY_CHANNELS, TouchdownTracker, lipfm_channels, walk_summary
@@ -68,12 +69,9 @@ def model_xml(settings: FullBodySettings, x_range=(0.15, 1.0), y_range=(-0.25, 0
         return None
     with open(DEFAULT_MODEL, encoding="utf-8") as f:
         xml = f.read()
-    rng = np.random.default_rng(settings.debris_seed)
     half, hz = 0.5 * settings.debris_size, 0.5 * settings.debris_height
     blocks = []
-    for i in range(settings.debris_count):
-        x, y = rng.uniform(*x_range), rng.uniform(*y_range)
-        yaw = rng.uniform(0, np.pi)
+    for i, (x, y, yaw) in enumerate(block_layout(settings.debris_count, settings.debris_seed, x_range, y_range)):
         blocks.append(f'<geom name="debris{i}" type="box" size="{half:.4f} {half:.4f} {hz:.4f}" '
                       f'pos="{x:.4f} {y:.4f} {hz:.4f}" euler="0 0 {yaw:.4f}" rgba="0.55 0.35 0.2 1"/>')
     return xml.replace('<geom name="floor"', "\n    ".join(blocks) + '\n    <geom name="floor"', 1)
@@ -86,7 +84,8 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     """Run one full-body walk. ``scenario``/``overrides`` as for :func:`dcmpc.simulate`.
 
     ``robot``: the body ("gazelle-like", "g1", "talos"); default the scenario's ``[fullbody] robot``.
-    A humanoid walks through :func:`dcmpc.fullbody.humanoid_walk.walk_humanoid` (no debris, no video).
+    A humanoid walks through :func:`dcmpc.fullbody.humanoid_walk.walk_humanoid` (the debris settings
+    and the frame callback passed on; its blocks lie on its own path, :mod:`dcmpc.fullbody.debris`).
 
     ``frame_callback(biped, t, push)`` is called every ``frame_every`` ticks (video rendering).
     Returns a :class:`~dcmpc.result.Result` whose log has the LIPFM channels (com/dcm measured in
@@ -96,12 +95,12 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     settings.validate()
     sc = resolve(scenario, overrides)
     robot = robot or sc.fullbody_robot
-    if robot != "gazelle-like":
-        if settings.debris_count or frame_callback is not None:
-            raise ScenarioError("fullbody.robot", f"debris and video are not available for {robot!r} (gazelle-like only)")
+    if robot != "gazelle-like":  # the humanoid's blocks lie on its own path (debris.py)
+        from .debris import Debris
         from .humanoid_walk import walk_humanoid
 
-        return walk_humanoid(robot, sc)
+        debris = Debris(settings.debris_count, settings.debris_seed, settings.debris_height, settings.debris_size)
+        return walk_humanoid(robot, sc, debris=debris, frame_callback=frame_callback, frame_every=frame_every)
     core = sc.core_parameters()
     controller = sc.build_controller(core)
     walker = make_walker(core, controller)  # the straight walk of [gait] or the footstep plan (turning)

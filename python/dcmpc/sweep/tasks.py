@@ -11,6 +11,7 @@ returns a JSON-ready dict that depends on the params only (no wall times: :func:
 |             | preset, variant, disable, overrides, window_s             | shares (per strategy) |
 | walk        | controller, force, direction, overrides, ...              | the walk's summary    |
 | soak        | run, seed, controller, force, step, time_s, duration, ... | promise checks        |
+| fullbody_max_push | plant (fullbody, lipfm), robot, and max_push's      | max-push's dict + plant, robot |
 """
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ TASKS: Dict[str, str] = {
     "attribution": "dcmpc.sweep.tasks:attribution_point",
     "walk": "dcmpc.sweep.tasks:walk_point",
     "soak": "dcmpc.experiments.soak:soak_point",
+    "fullbody_max_push": "dcmpc.fullbody.push_map:map_point",
 }
 
 
