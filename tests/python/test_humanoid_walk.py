@@ -71,7 +71,8 @@ def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summ
     assert common <= set(g1) and common <= set(gz)
     assert {"qp_failures", "real_time_factor", "real_time_factor_cpu"} <= set(g1) - set(gz)
     assert {"foothold_error_rms_m", "foothold_yaw_error_max_rad"} <= set(g1) & set(gz)
-    assert {"debris_count", "debris_seed"} <= set(gz) - set(g1)
+    assert {"debris_count", "debris_seed"} <= set(gz) & set(g1)  # both bodies walk on debris
+    assert g1["debris_count"] == 0 and g1["max_foot_force_N"] > 0
 
 
 def test_g1_recovers_a_lateral_push_with_the_minimum_foot_distance():

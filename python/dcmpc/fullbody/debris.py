@@ -88,3 +88,84 @@ def humanoid_blocks(debris: Debris, x_range, y_range) -> List[Dict[str, object]]
                     "quat": [float(np.cos(0.5 * yaw)), 0.0, 0.0, float(np.sin(0.5 * yaw))],
                     "rgba": list(BLOCK_RGBA)})
     return out
+
+
+def _hull(p: np.ndarray) -> np.ndarray:
+    """Indices of the convex hull of planar points p (n, 2), counter-clockwise (monotone chain)."""
+    order = sorted(range(len(p)), key=lambda i: (p[i, 0], p[i, 1]))
+
+    def cross(o, a, b):
+        return (p[a, 0] - p[o, 0]) * (p[b, 1] - p[o, 1]) - (p[a, 1] - p[o, 1]) * (p[b, 0] - p[o, 0])
+
+    lower: List[int] = []
+    for i in order:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], i) <= 1e-12:
+            lower.pop()
+        lower.append(i)
+    upper: List[int] = []
+    for i in reversed(order):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], i) <= 1e-12:
+            upper.pop()
+        upper.append(i)
+    return np.array(lower[:-1] + upper[:-1] if len(order) > 1 else order, dtype=int)
+
+
+def support_points(points: np.ndarray, n: int = 4) -> np.ndarray:
+    """``n`` points (n, 3) spanning the support of a sole from its contact points (m, 3) in the foot
+    frame: the vertices of their convex hull in the sole plane (x, y), the ``n`` of largest area
+    when there are more, the first ones repeated when there are fewer. Forces at these points keep
+    the centre of pressure inside the hull of the real contacts (never outside it)."""
+    if len(points) == 0:
+        raise ValueError("support_points: no contact points")
+    idx = _hull(points[:, :2]) if len(points) > 2 else np.arange(len(points))
+    if len(idx) > n:  # the n hull vertices of largest area (few vertices: exhaustive)
+        from itertools import combinations
+
+        def area(c):
+            q = points[list(c), :2]
+            return 0.5 * abs(np.dot(q[:, 0], np.roll(q[:, 1], -1)) - np.dot(q[:, 1], np.roll(q[:, 0], -1)))
+
+        idx = np.array(max(combinations(idx.tolist(), n), key=area))
+    out = points[idx]
+    if len(out) < n:
+        out = np.vstack([out, np.repeat(out[-1:], n - len(out), axis=0)])
+    return out
+
+
+class UnevenSupport:
+    """Per tick, the stance soles' contact points for the torque QP on an uneven floor: a sole that
+    touches a block gets the :func:`support_points` of its MuJoCo contacts (floor and blocks, in the
+    foot frame) written into ``humanoid.sole_points[side]`` (in place; the QP reads them every tick),
+    any other sole its flat contact points. Declared: the contact points come from the simulator (a
+    perfect estimate of where the sole touches, as the floating-base estimate is), not from a sensor."""
+
+    def __init__(self, humanoid) -> None:
+        import mujoco  # noqa: F401
+
+        self.h = humanoid
+        m = humanoid.model
+        self.flat = [p.copy() for p in humanoid.sole_points]
+        self.floor = humanoid.floor
+        self.on_block = [False, False]
+        self.ticks_on_block = [0, 0]
+
+    def update(self, stance) -> None:
+        h = self.h
+        m, d = h.model, h.data
+        for side in (0, 1):
+            pts = None
+            if stance[side] and d.ncon:
+                con = d.contact
+                b1, b2 = m.geom_bodyid[con.geom1], m.geom_bodyid[con.geom2]
+                foot = h.foot_bodies[side]
+                sel = ((b1 == foot) & (b2 == 0)) | ((b2 == foot) & (b1 == 0))
+                other = np.where(b1 == foot, con.geom2, con.geom1)
+                if np.any(sel & (other != self.floor)):  # this sole touches a block
+                    R = d.xmat[foot].reshape(3, 3)
+                    pts = (con.pos[sel] - d.xpos[foot]) @ R
+            if pts is not None:
+                h.sole_points[side][:] = support_points(pts, len(self.flat[side]))
+                self.ticks_on_block[side] += 1
+            elif self.on_block[side]:
+                h.sole_points[side][:] = self.flat[side]
+            self.on_block[side] = pts is not None

@@ -34,7 +34,7 @@ from .. import _core
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
-from .debris import Debris, humanoid_area, humanoid_blocks
+from .debris import Debris, UnevenSupport, humanoid_area, humanoid_blocks
 from .stance import initial_stance, make_walker, mean_heading, rot_z, rotate2
 from .walk_log import COPY_CHANNELS, TouchdownTracker, lipfm_channels, walk_summary
 from .torque_qp import QpTargets, TorqueQp, TorqueQpSettings
@@ -74,6 +74,9 @@ class WalkGains:
     # walker's phase)
     touchdown_force: float = 0.1   # [-] share of m g
     touchdown_speed: float = 0.3   # [m/s] descent of a foot that has not touched down yet
+    # debris: a stance sole touching a block gets the QP's contact points where it touches
+    # (debris.UnevenSupport; False: the flat sole's points always)
+    uneven_support: bool = True
 
 
 #: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
@@ -258,6 +261,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     h.set_mujoco_state(q0)
     mujoco.mj_forward(m, d)
     qp = TorqueQp(h, qp_settings)
+    uneven = UnevenSupport(h) if debris.count and gk.uneven_support else None
     z_com = pin.centerOfMass(pm, pd, q0)[2]
     c_start = np.array([ox, oy, z_com])
     root = m.body(h.spec.root).id
@@ -356,6 +360,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
                 swing[side] = swing_foot_accel(h, gk, side, p, vel, accff, walker_stance[side], foot_yaw[side],
                                                yaw_rate[side], yaw_accel[side], tick)
         acc_xy = omega ** 2 * (c[:2] - cmp)
+        if uneven is not None:  # a stance sole on a block: the QP's contact points where it touches
+            uneven.update(stance)
         t0 = time.perf_counter()
         tau, _, _, ok = qp.solve(q, v, stance, targets_for(q, v, c, cd, acc_xy, hip, theta, rate, swing,
                                                            frame_yaw, heading, heading_rate))
