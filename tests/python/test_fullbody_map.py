@@ -1,8 +1,8 @@
 """``dcmpc fullbody map``: the full-body max-push map beside the LIPFM's on the Dask sweep engine.
 
-The settings checks, the summary/markdown/figure from records, and a tiny G1 map (2 map points = 4
-sweep points, a 2-step walk, one force per point) on one Dask worker, then resumed after one record
-was lost: only that point runs again and the results are the same. The tiny map needs mujoco, pin
+The settings checks, the summary/markdown/figure from records, and a tiny G1 map (one map point = 2
+sweep points, full body and LIPFM; a 2-step walk, one force per point) on one Dask worker, then
+resumed after one record was lost: only that point runs again and the results are the same. The tiny map needs mujoco, pin
 and example-robot-data (skipped without them)."""
 import json
 
@@ -21,7 +21,8 @@ def test_map_points_pair_the_full_body_with_the_lipfm_and_check_their_settings()
     for a, b in zip(pts[::2], pts[1::2]):  # the same search at the same point for both plants
         assert {k: v for k, v in a.params.items() if k != "plant"} == {k: v for k, v in b.params.items() if k != "plant"}
     assert pts[0].params["overrides"] == {"gait.number_of_steps": 3} and pts[0].task == push_map.TASK
-    assert push_map.map_points("g1", ["+x"], [0.0])[0].id == push_map.map_points("g1", ["+x"], [0.0])[0].id
+    assert push_map.map_points("g1", ["+x"], [0.0])[0].id == push_map.map_points("g1", ["forward"], [0.0])[0].id
+    assert push_map.direction_names(["+x,-y", "left", "right"]) == ["+x", "-y", "+y"]
     for kwargs, key in ((dict(directions=["up"]), "map.directions"), (dict(times=[3.0]), "map.times"),
                         (dict(times=[]), "map.times"), (dict(steps=0), "gait.number_of_steps"),
                         (dict(resolution=0), "max_push.resolution"), (dict(start=500, cap=100), "max_push.cap"),
@@ -79,19 +80,19 @@ def _humanoids_available():
 @pytest.mark.skipif(not _humanoids_available(), reason="needs mujoco, pin and example-robot-data ('.[fullbody]')")
 def test_tiny_g1_map_on_dask_is_written_per_point_and_resumes(tmp_path):
     out = tmp_path / "map"
-    args = ["fullbody", "map", "--robot", "g1", "--out", out, "--directions", "+x", "-y", "--times", "0.2",
+    args = ["fullbody", "map", "--robot", "g1", "--out", out, "--directions", "right", "--times", "0.2",
             "--steps", "2", "--push-step", "1", "--resolution", "50", "--start", "50", "--cap", "50",
             "--no-monotone-check", "--workers", "1"]
     p = run_cli(*args, timeout=900)
     assert p.returncode == 0, p.stderr
-    assert p.stderr.count("sweep: [") == 4  # progress: one line per finished point
+    assert p.stderr.count("sweep: [") == 2  # progress: one line per finished point
     lines = (out / "map.jsonl").read_text(encoding="utf-8").splitlines()
     recs = [json.loads(x) for x in lines]
-    assert len(recs) == 4 and {r["result"]["plant"] for r in recs} == {"fullbody", "lipfm"}
+    assert len(recs) == 2 and {r["result"]["plant"] for r in recs} == {"fullbody", "lipfm"}
     for r in recs:  # one force tried: 50 N recovered (capped) or fell (then the unpushed walk is run)
         assert r["result"]["trace"][0][0] == 50.0 and r["result"]["max_force_N"] in (0.0, 50.0)
     summary = json.loads((out / "map.json").read_text(encoding="utf-8"))
-    assert len(summary["cells"]) == 2 and summary["computed"] == 4 and summary["resumed"] == 0
+    assert len(summary["cells"]) == 1 and summary["computed"] == 2 and summary["resumed"] == 0
     assert (out / "map.png").stat().st_size > 10000 and "full body / LIPFM" in (out / "map.md").read_text()
     # a crash loses only the point in flight: drop one LIPFM record (as if killed before it was written)
     lipfm = next(i for i, r in enumerate(recs) if r["result"]["plant"] == "lipfm")
@@ -99,7 +100,7 @@ def test_tiny_g1_map_on_dask_is_written_per_point_and_resumes(tmp_path):
     p2 = run_cli(*args, "--resume", timeout=900)
     assert p2.returncode == 0, p2.stderr
     again = json.loads((out / "map.json").read_text(encoding="utf-8"))
-    assert again["computed"] == 1 and again["resumed"] == 3
+    assert again["computed"] == 1 and again["resumed"] == 1
     assert again["cells"] == summary["cells"]
     ids = [json.loads(x)["id"] for x in (out / "map.jsonl").read_text(encoding="utf-8").splitlines()]
     assert sorted(ids) == sorted(r["id"] for r in recs)  # every point exactly once

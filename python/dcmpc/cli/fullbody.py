@@ -49,7 +49,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     mp.add_argument("--out", default=os.path.join("out", "fullbody-map"), metavar="DIR",
                     help="output folder (default: %(default)s)")
     mp.add_argument("--directions", nargs="+", default=["+x", "+y", "-y"], metavar="D",
-                    help="push directions among +x -x +y -y (default: +x +y -y)")
+                    help="push directions: forward backward left right (= +x -x +y -y; a comma list as one "
+                    "argument also works: --directions=+x,-y); default: forward left right")
     mp.add_argument("--times", nargs="+", type=number, default=[0.0, 0.2, 0.4], metavar="T",
                     help="push start times into the push step [s] (default: 0 0.2 0.4)")
     mp.add_argument("--push-step", type=number, default=2, metavar="K", help="the pushed step (default 2)")

@@ -15,7 +15,7 @@ stderr. Then ``DIR/map.json`` (per map point: full body, LIPFM, ratio), ``DIR/ma
 | setting     | unit | default          | range | meaning |
 |-------------|------|------------------|-------|---------|
 | robot       | -    | g1               | g1, talos, gazelle-like | the body |
-| directions  | -    | +x, +y, -y       | names of DIRECTIONS | push directions |
+| directions  | -    | +x, +y, -y       | +x -x +y -y (forward backward left right) | push directions |
 | times       | s    | 0, 0.2, 0.4      | [0, 2] each | push start, s into the push step |
 | step        | -    | 2                | [1, 50] integer | push step (as ``--push-step``) |
 | steps       | -    | 4                | [1, 50] integer | ``gait.number_of_steps`` of the walk |
@@ -37,6 +37,8 @@ from ..errors import ScenarioError
 RESULTS_FILE = "map.jsonl"
 TASK = "fullbody_max_push"
 DIRECTIONS: Dict[str, List[float]] = {"+x": [1.0, 0.0], "-x": [-1.0, 0.0], "+y": [0.0, 1.0], "-y": [0.0, -1.0]}
+#: other names of the directions (the command line: an argument "-y" would read as a flag)
+ALIASES = {"forward": "+x", "backward": "-x", "left": "+y", "right": "-y"}
 DEFAULT_DIRECTIONS = ("+x", "+y", "-y")
 DEFAULT_TIMES = (0.0, 0.2, 0.4)
 ROBOTS = ("g1", "talos", "gazelle-like")
@@ -76,6 +78,18 @@ def map_point(params: Mapping[str, Any]) -> Dict[str, Any]:
     return {"plant": plant, "robot": robot, **out}
 
 
+def direction_names(items: Sequence[str]) -> List[str]:
+    """The directions' names from names, aliases (forward, backward, left, right) or comma lists
+    ("+x,-y"), in order, without repeats."""
+    out: List[str] = []
+    for item in items:
+        for part in str(item).split(","):
+            name = ALIASES.get(part.strip(), part.strip())
+            if name and name not in out:
+                out.append(name)
+    return out
+
+
 def _check(robot: str, directions: Sequence[str], times: Sequence[float], step: int, steps: int) -> None:
     if robot not in ROBOTS:
         raise ScenarioError("fullbody.robot", f"must be one of {', '.join(ROBOTS)}, got {robot!r}")
@@ -83,7 +97,8 @@ def _check(robot: str, directions: Sequence[str], times: Sequence[float], step: 
         raise ScenarioError("map.directions", "must name at least one direction")
     for d in directions:
         if d not in DIRECTIONS:
-            raise ScenarioError("map.directions", f"must be among {', '.join(DIRECTIONS)}, got {d!r}")
+            raise ScenarioError("map.directions", f"must be among {', '.join(DIRECTIONS)} (or "
+                                f"{', '.join(ALIASES)}), got {d!r}")
     if not times:
         raise ScenarioError("map.times", "must give at least one push time")
     for t in times:
@@ -104,6 +119,7 @@ def map_points(robot: str = "g1", directions: Sequence[str] = DEFAULT_DIRECTIONS
     from ..experiments.max_push import CAP, DURATION, RESOLUTION, START
     from ..scenario import load_scenario
 
+    directions = direction_names(directions)
     _check(robot, directions, times, step, steps)
     resolution = RESOLUTION.parse(resolution, "max_push.resolution")
     start = START.parse(start, "max_push.start")
