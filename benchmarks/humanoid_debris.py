@@ -58,6 +58,7 @@ def main(argv=None) -> int:
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
     out = {"robot": args.robot, "blocks": args.blocks, "height_m": args.height, "uneven_support": not args.flat_support,
+           "uneven_min_area_m2": gains.uneven_min_area,
            "finished": sum(r["finished"] for r in rows), "seeds": len(rows), "walks": rows,
            "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
            "load_average": os.getloadavg()[0] if hasattr(os, "getloadavg") else None}

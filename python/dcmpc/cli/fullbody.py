@@ -27,13 +27,25 @@ HELP = ("full-body walk on a MuJoCo biped (extra [fullbody]): simulate one walk 
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    sub = p.add_subparsers(dest="fullbody_command", metavar="{simulate,max-push,map,robot}", parser_class=Parser)
+    sub = p.add_subparsers(dest="fullbody_command", metavar="{simulate,video,max-push,map,robot}", parser_class=Parser)
     s = sub.add_parser("simulate", help="one full-body walk: summary.json, log.npz, figure.png, video (--video)",
                        description="One walk of the MuJoCo biped with the chosen controller.")
     add_walk_arguments(s, os.path.join("out", "fullbody"))
     _add_fullbody_flags(s)
     s.add_argument("--video", action="store_true", help="render DIR/video.mp4 offscreen (30 fps, real time)")
     s.set_defaults(fullbody_run=_run_simulate)
+    v = sub.add_parser("video", help="a push recovery video by one command (default: G1, 4 steps, 150 N forward "
+                       "at 0.2 s into the 2nd step): DIR/video.mp4, DIR/push_frame.png and simulate's files",
+                       description="fullbody simulate --video with defaults for a push recovery video: --robot g1, "
+                       "--steps 4, --controller nmpc, --push-force 150 0 --push-step 2 --push-time 0.2 "
+                       "--push-duration 0.05 (each flag overrides its default). Renders offscreen (MUJOCO_GL=egl "
+                       "without a display); the push is a red arrow at the pelvis, the torso red while it acts.")
+    add_walk_arguments(v, os.path.join("out", "fullbody-video"))
+    _add_fullbody_flags(v)
+    v.add_argument("--steps", type=number, default=4, metavar="N", help="gait.number_of_steps (default 4)")
+    v.set_defaults(fullbody_run=_run_video, robot="g1", controller="nmpc", push_force=[150.0, 0.0], push_step=2,
+                   push_time=0.2, push_duration=0.05,
+                   overrides={**SIMULATE_OVERRIDES, "steps": ("gait.number_of_steps", "--steps")})
     m = sub.add_parser("max-push", help="largest recovered push of the full-body walk (as dcmpc max-push); "
                        "prints JSON", description="As dcmpc max-push, on the MuJoCo biped (one walk ~5-15 s).")
     add_max_push_arguments(m)
@@ -81,7 +93,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                        "and prints the derived LIPFM parameters (SI units) and the scenario overrides.")
     r.add_argument("--robot", choices=ROBOT_CHOICES, default="g1", help="the humanoid (default g1)")
     r.set_defaults(fullbody_run=_run_robot)
-    for q in (s, m, mp, r):
+    for q in (s, v, m, mp, r):
         q.add_argument("--debug", action="store_true", help="show tracebacks on errors")
 
 
@@ -133,6 +145,18 @@ def _debris(settings):
     return Debris(settings.debris_count, settings.debris_seed, settings.debris_height, settings.debris_size)
 
 
+def _walk_overrides(args: argparse.Namespace) -> dict:
+    ov = overrides(args, SIMULATE_OVERRIDES)
+    if getattr(args, "steps", None) is not None:  # fullbody video --steps
+        ov["gait.number_of_steps"] = args.steps
+    return ov
+
+
+def _run_video(args: argparse.Namespace) -> int:
+    args.video = True
+    return _run_simulate(args)
+
+
 def _run_simulate(args: argparse.Namespace) -> int:
     from ..fullbody.simulate import simulate_fullbody
 
@@ -148,19 +172,19 @@ def _run_simulate(args: argparse.Namespace) -> int:
         from ..fullbody.video import VideoRecorder
 
         def callback(biped, t, push):
-            if "r" not in recorder:
+            if "r" not in recorder:  # the first frame: the walk's settings were accepted
+                os.makedirs(args.out, exist_ok=True)
                 recorder["r"] = VideoRecorder(os.path.join(args.out, "video.mp4"), biped)
             recorder["r"](biped, t, push)
 
-        os.makedirs(args.out, exist_ok=True)
     args.robot = fullbody_robot(args)
     if args.robot != "gazelle-like":
         from ..fullbody.humanoid_walk import walk_humanoid
 
-        result = walk_humanoid(args.robot, args.scenario, overrides(args, SIMULATE_OVERRIDES),
+        result = walk_humanoid(args.robot, args.scenario, _walk_overrides(args),
                                debris=_debris(settings), frame_callback=callback)
     else:
-        result = simulate_fullbody(args.scenario, overrides(args, SIMULATE_OVERRIDES), settings, frame_callback=callback,
+        result = simulate_fullbody(args.scenario, _walk_overrides(args), settings, frame_callback=callback,
                                    robot="gazelle-like")
     paths = save(result, args.out, not args.no_figure, "dcmpc fullbody simulate")
     if "r" in recorder:

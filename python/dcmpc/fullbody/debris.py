@@ -110,6 +110,11 @@ def _hull(p: np.ndarray) -> np.ndarray:
     return np.array(lower[:-1] + upper[:-1] if len(order) > 1 else order, dtype=int)
 
 
+def _area(p: np.ndarray) -> float:
+    """Area of the polygon p (n, >= 2) in its first two coordinates (vertices in order)."""
+    return 0.5 * abs(float(np.dot(p[:, 0], np.roll(p[:, 1], -1)) - np.dot(p[:, 1], np.roll(p[:, 0], -1))))
+
+
 def support_points(points: np.ndarray, n: int = 4) -> np.ndarray:
     """``n`` points (n, 3) spanning the support of a sole from its contact points (m, 3) in the foot
     frame: the vertices of their convex hull in the sole plane (x, y), the ``n`` of largest area
@@ -121,11 +126,7 @@ def support_points(points: np.ndarray, n: int = 4) -> np.ndarray:
     if len(idx) > n:  # the n hull vertices of largest area (few vertices: exhaustive)
         from itertools import combinations
 
-        def area(c):
-            q = points[list(c), :2]
-            return 0.5 * abs(np.dot(q[:, 0], np.roll(q[:, 1], -1)) - np.dot(q[:, 1], np.roll(q[:, 0], -1)))
-
-        idx = np.array(max(combinations(idx.tolist(), n), key=area))
+        idx = np.array(max(combinations(idx.tolist(), n), key=lambda c: _area(points[list(c)])))
     out = points[idx]
     if len(out) < n:
         out = np.vstack([out, np.repeat(out[-1:], n - len(out), axis=0)])
@@ -139,11 +140,9 @@ class UnevenSupport:
     any other sole its flat contact points. Declared: the contact points come from the simulator (a
     perfect estimate of where the sole touches, as the floating-base estimate is), not from a sensor."""
 
-    def __init__(self, humanoid) -> None:
-        import mujoco  # noqa: F401
-
+    def __init__(self, humanoid, min_area: float = 0.0) -> None:
         self.h = humanoid
-        m = humanoid.model
+        self.min_area = min_area  # [m^2] a smaller support hull (a sole on a block's edge) keeps the flat points
         self.flat = [p.copy() for p in humanoid.sole_points]
         self.floor = humanoid.floor
         self.on_block = [False, False]
@@ -164,7 +163,11 @@ class UnevenSupport:
                     R = d.xmat[foot].reshape(3, 3)
                     pts = (con.pos[sel] - d.xpos[foot]) @ R
             if pts is not None:
-                h.sole_points[side][:] = support_points(pts, len(self.flat[side]))
+                sp = support_points(pts, len(self.flat[side]))
+                if self.min_area > 0.0 and _area(sp) < self.min_area:
+                    pts = None
+            if pts is not None:
+                h.sole_points[side][:] = sp
                 self.ticks_on_block[side] += 1
             elif self.on_block[side]:
                 h.sole_points[side][:] = self.flat[side]

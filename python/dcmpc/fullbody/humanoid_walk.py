@@ -77,6 +77,10 @@ class WalkGains:
     # debris: a stance sole touching a block gets the QP's contact points where it touches
     # (debris.UnevenSupport; False: the flat sole's points always)
     uneven_support: bool = True
+    # [m^2] a smaller support hull (a sole balanced on a block edge: a line) keeps the flat sole's points
+    # (0: never). Measured on 40-block G1 walks: with 0 seeds 2 and 10 fell late (support hull area 0 over
+    # many ticks, failed QP ticks); with 0.002 (a fifth of the sole) they finished
+    uneven_min_area: float = 0.002
 
 
 #: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
@@ -261,7 +265,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     h.set_mujoco_state(q0)
     mujoco.mj_forward(m, d)
     qp = TorqueQp(h, qp_settings)
-    uneven = UnevenSupport(h) if debris.count and gk.uneven_support else None
+    uneven = UnevenSupport(h, gk.uneven_min_area) if debris.count and gk.uneven_support else None
     z_com = pin.centerOfMass(pm, pd, q0)[2]
     c_start = np.array([ox, oy, z_com])
     root = m.body(h.spec.root).id

@@ -4,7 +4,7 @@
 Gazelle-like ``Biped``) and for :func:`dcmpc.fullbody.humanoid_walk.walk_humanoid` (a ``Humanoid``:
 G1, Talos): every call renders one frame from a camera following the pelvis / root link (the torso
 turns red while a push acts) with the **push as a red arrow** at the pushed body, pointing along the
-force (length 1.5 mm per N, at most 0.6 m), and ``close()`` writes an MP4 (imageio-ffmpeg) or, if
+force (length 3 mm per N, at most 0.8 m), and ``close()`` writes an MP4 (imageio-ffmpeg) or, if
 ``path`` ends in .gif or ffmpeg is not installed, a GIF. The push lasts only a frame or two
 (0.05 s at 30 fps), so after it ends the arrow stays, translucent, for ``PUSH_AFTERGLOW`` s.
 ``first_push_frame`` is the first frame rendered while the push acts (``save_frame`` writes a PNG).
@@ -32,7 +32,7 @@ from ..atomic import atomic_open
 
 
 PUSH_AFTERGLOW = 0.3  # [s] the translucent arrow after a push
-ARROW_M_PER_N = 0.0015  # [m/N]
+ARROW_M_PER_N = 0.003  # [m/N]
 
 
 class VideoRecorder:
@@ -99,14 +99,14 @@ class VideoRecorder:
         n = float(np.hypot(force[0], force[1]))
         if n == 0.0 or scene.ngeom >= scene.maxgeom:
             return
-        length = min(0.6, ARROW_M_PER_N * n)
+        length = min(0.8, ARROW_M_PER_N * n)
         u = np.array((force[0] / n, force[1] / n, 0.0))
         to = np.asarray(at, dtype=float) - 0.05 * u
         frm = to - length * u
         g = scene.geoms[scene.ngeom]
         mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.zeros(9),
                             np.array((0.9, 0.1, 0.1, alpha), dtype=np.float32))
-        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, 0.025, frm, to)
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, 0.03, frm, to)
         scene.ngeom += 1
 
     def save_frame(self, path: str, index: Optional[int] = None) -> Optional[str]:
