@@ -143,3 +143,14 @@ def test_a_g1_video_frame_shows_the_push_arrow(tmp_path):
     assert v.save_frame(str(tmp_path / "push.png")) and (tmp_path / "push.png").stat().st_size > 1000
     path = v.close()
     assert os.path.getsize(path) > 1000
+
+
+def test_cli_video_checks_its_flags_before_writing(tmp_path):
+    from conftest import run_cli
+
+    out = tmp_path / "v"
+    p = run_cli("fullbody", "video", "--steps", "0", "--out", out)
+    assert p.returncode == 2 and "gait.number_of_steps" in p.stderr and "--steps" in p.stderr
+    assert not out.exists()
+    p = run_cli("fullbody", "simulate", "--robot", "g1", "--debris", "-2", "--out", out)
+    assert p.returncode == 2 and "fullbody.debris_count" in p.stderr and not out.exists()
