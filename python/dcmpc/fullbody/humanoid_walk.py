@@ -78,8 +78,9 @@ class WalkGains:
     # (debris.UnevenSupport; False: the flat sole's points always)
     uneven_support: bool = True
     # [m^2] a smaller support hull (a sole balanced on a block edge: a line) keeps the flat sole's points
-    # (0: never). Measured on 40-block G1 walks: with 0 seeds 2 and 10 fell late (support hull area 0 over
-    # many ticks, failed QP ticks); with 0.002 (a fifth of the sole) they finished
+    # (0: never). Measured on the 40-block G1 walks, seeds 1-10 (docs/fullbody.md): with 0, seeds 2 and 10
+    # fell late (support hull area 0 over many ticks, failed QP ticks); with 0.002 (a fifth of the sole)
+    # they finished but 7 and 9 fell: 8 of 10 either way (the flat points: 8 of 10, seeds 1 and 5 fell)
     uneven_min_area: float = 0.002
 
 
