@@ -43,9 +43,12 @@ def test_short_g1_walk_with_the_nmpc():
     np.testing.assert_allclose(r.log[:n, keep], again.log[:n, keep], rtol=0.0, atol=1e-6, equal_nan=True)
 
 
-def test_cli_robot_flag_errors():
-    out = run_cli("fullbody", "simulate", "--robot", "g1", "--video", "--out", "/nonexistent/x")
-    assert out.returncode == 2
+def test_cli_robot_flag_errors(tmp_path):
+    # --video and --debris work for the humanoids now (test_humanoid_debris_video.py): a bad value is
+    # refused before the walk, and nothing is written
+    out = run_cli("fullbody", "simulate", "--robot", "g1", "--video", "--debris-height", "0.5",
+                  "--out", tmp_path / "x")
+    assert out.returncode == 2 and "fullbody.debris_height" in out.stderr and not (tmp_path / "x").exists()
     out = run_cli("fullbody", "simulate", "--robot", "asimo")
     assert out.returncode == 2 and "--robot" in out.stderr
 
