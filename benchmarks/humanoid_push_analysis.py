@@ -6,7 +6,7 @@ Runs ``walk_humanoid`` (the whole-body torque QP) with the push at the 2nd step 
 the walk's own log, what the body does each tick: the QP's status, the joints at their torque limit,
 the number of sole contact points touching per foot, the stance soles' tilt, the measured CoP
 relative to the stance sole's edges, the swing foot's height and its lateral distance to the stance
-foot, the hip roll angles against their limits. Writes ``diagnostics.npz``, ``summary.json`` and
+foot, the hip roll angles against their limits (G1 or Talos). Writes ``diagnostics.npz``, ``summary.json`` and
 ``analysis.png`` into OUT_DIR. The recording wraps the QP and the foot force read-out (nothing of
 the walk changes).
 """
@@ -18,6 +18,11 @@ import os
 import sys
 
 import numpy as np
+
+
+#: per robot: the (left, right) hip roll joints and knee links
+LEG_NAMES = {"g1": (("left_hip_roll_joint", "right_hip_roll_joint"), ("left_knee_link", "right_knee_link")),
+             "talos": (("leg_left_2_joint", "leg_right_2_joint"), ("leg_left_4_link", "leg_right_4_link"))}
 
 
 def run(out_dir: str, robot: str, force, push_time: float, steps: int, duration: float = 0.05,
@@ -86,8 +91,9 @@ def run(out_dir: str, robot: str, force, push_time: float, steps: int, duration:
     knee_gap = np.full(rows, np.nan)  # lateral distance between the knees (left - right) [m]
     hip_roll = np.zeros((rows, 2))
     names = h.pin_joint_names
-    jr = [names.index("left_hip_roll_joint"), names.index("right_hip_roll_joint")]
-    knees = [pm.getFrameId("left_knee_link"), pm.getFrameId("right_knee_link")]
+    hip_joints, knee_links = LEG_NAMES[robot]
+    jr = [names.index(n) for n in hip_joints]
+    knees = [pm.getFrameId(n) for n in knee_links]
     for k in range(rows):
         q = qs[k]
         pin.framesForwardKinematics(pm, pd, q)
@@ -153,7 +159,9 @@ def figure(out_dir, res, v):
     ax[1].plot(t, L[:, ch["right_sole_y"]], ":", label="right sole y")
     ax[1].legend(fontsize=7, ncol=3); ax[1].set_ylabel("y [m]")
     ax[2].plot(t, v["cop_rel"][:, 1], label="CoP y in the stance sole frame")
-    ax[2].axhline(0.025, color="r", lw=0.7); ax[2].axhline(-0.025, color="r", lw=0.7)
+    half = {"g1": 0.025, "talos": 0.062}.get(v["robot"])
+    if half:
+        ax[2].axhline(half, color="r", lw=0.7); ax[2].axhline(-half, color="r", lw=0.7)
     ax[2].plot(t, v["tilt"][:, 0], label="left sole roll [rad]")
     ax[2].plot(t, v["tilt"][:, 1], label="right sole roll [rad]")
     ax[2].legend(fontsize=7); ax[2].set_ylabel("[m], [rad]")
