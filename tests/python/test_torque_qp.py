@@ -180,5 +180,5 @@ def test_pelvis_task_tilts_the_root_link_as_asked(g1):
         qp = TorqueQp(h)
         tau, vdot, f, ok = qp.solve(q, v, (True, True), QpTargets(**base, pelvis_angular_accel=pelvis))
         assert ok and qp.dynamics_residual(vdot, f, tau) < 1e-8
-        err.append(np.linalg.norm(qp.J_root @ vdot + qp.drift_root - target))
+        err.append(np.linalg.norm(qp.J_root[:2] @ vdot + qp.drift_root[:2] - target))
     assert err[1] < 0.1 * np.linalg.norm(target) < err[0]

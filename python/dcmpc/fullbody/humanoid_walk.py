@@ -64,6 +64,10 @@ class WalkGains:
     # with the task (max DCM error 0.78 m) and walks without it (12.8 mm)
     kp_pelvis: Optional[float] = None  # [1/s^2]
     kd_pelvis: float = 20.0    # [1/s]
+    # the pelvis task's yaw (to the mean heading of the feet) with the same gains, when the task is on:
+    # with roll/pitch only, G1's pelvis swung up to +-1 rad in yaw each step even unpushed (the waist yaw
+    # and the hip yaws taking it up, the legs twisted to their joint limits late in a pushed walk)
+    pelvis_yaw: bool = True
     kp_posture: float = 100.0  # [1/s^2]
     kd_posture: float = 20.0   # [1/s]
     fall_height: float = 0.6   # [-] fall when the root link is below this share of its standing height
@@ -124,6 +128,10 @@ def task_targets(h, gk: WalkGains, J, z_com: float, kp_pelvis: float, q, v, c, c
         wr = pin.getFrameVelocity(pm, pd, h.root_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
         tilt = np.cross(Rr[:, 2], (0.0, 0.0, 1.0))  # axis x sin(angle) that brings the root z axis up
         pelvis = kp_pelvis * tilt[:2] - gk.kd_pelvis * wr[:2]
+        if gk.pelvis_yaw:  # yaw to the feet's mean heading (the root's x axis projected on the floor)
+            e = heading - np.arctan2(Rr[1, 0], Rr[0, 0])
+            e = np.arctan2(np.sin(e), np.cos(e))
+            pelvis = np.append(pelvis, kp_pelvis * e + gk.kd_pelvis * (heading_rate - wr[2]))
     return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
                      posture_accel=post, swing_accel=swing, pelvis_angular_accel=pelvis)
 

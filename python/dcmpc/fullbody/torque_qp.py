@@ -15,7 +15,7 @@ torques follow from the actuated rows of the dynamics, tau = M_a vdot + h_a - J_
   c'' = omega^2 (c - p_cmp) plus the layer's feedback), centroidal angular momentum rate (the hip
   strategy: L_x' = -J_roll theta''_roll, L_y' = J_pitch theta''_pitch, so that
   p_cmp = p_zmp + (J_pitch theta''_pitch, J_roll theta''_roll)/(m g) as in the walker), swing-foot
-  acceleration, torso orientation, root link (pelvis) roll and pitch (optional: yaw is left free),
+  acceleration, torso orientation, root link (pelvis) roll and pitch, optionally also yaw,
   joint posture, and a small force regulariser.
 
 The centroidal map comes from the joint-space inertia: with the free-flyer velocity in the base
@@ -32,7 +32,7 @@ own outputs are the only per-tick allocations (vectors of the problem's size).
 | w_angular       | -      | 10      | angular momentum rate task                    |
 | w_foot          | -      | 1e3     | swing foot acceleration task                  |
 | w_torso         | -      | 1e2     | torso orientation task                        |
-| w_pelvis        | -      | 10      | root link (pelvis) roll/pitch task, when the targets give one |
+| w_pelvis        | -      | 10      | root link (pelvis) roll/pitch(/yaw) task, when the targets give one |
 | w_posture       | -      | 0.01    | joint posture task                            |
 | w_force         | -      | 1e-5    | force regulariser (1/N^2)                     |
 | mu              | -      | 0.7     | friction coefficient of the pyramid (floor 1.0)|
@@ -82,7 +82,8 @@ class QpTargets:
     torso_angular_accel: np.ndarray             # (3,) rad/s^2 of the torso link
     posture_accel: np.ndarray                   # (nv - 6,) rad/s^2
     swing_accel: Sequence[Optional[np.ndarray]] = (None, None)  # per foot: (6,) lin + ang, or None (stance)
-    pelvis_angular_accel: Optional[np.ndarray] = None  # (2,) rad/s^2 of the root link about world x, y (None: no task)
+    # (2,) rad/s^2 of the root link about world x, y (yaw free), or (3,) about x, y, z; None: no task
+    pelvis_angular_accel: Optional[np.ndarray] = None
 
 
 def skew(r: np.ndarray) -> np.ndarray:
@@ -177,14 +178,14 @@ class TorqueQp:
         self.drift_feet = [np.zeros(6), np.zeros(6)]
         self.J_torso = np.zeros((3, nv))
         self.drift_torso = np.zeros(3)
-        self.J_root = np.zeros((2, nv))     # root link (pelvis) roll/pitch rows
-        self.drift_root = np.zeros(2)
+        self.J_root = np.zeros((3, nv))     # root link (pelvis) angular rows (world x, y, z)
+        self.drift_root = np.zeros(3)
         self._Xs = np.zeros((6, 6))
         self._gravity_wrench = np.array([0.0, 0.0, -humanoid.mass * 9.81, 0.0, 0.0, 0.0])
         self._skews = [np.zeros((n, 3, 3)) for n in self.npts]
-        # stacked task rows (sqrt-weighted): com 3, angular 3, torso 3, swing feet 6 + 6, pelvis 2
-        self._Jt = np.zeros((23, nv))
-        self._rt = np.zeros(23)
+        # stacked task rows (sqrt-weighted): com 3, angular 3, torso 3, swing feet 6 + 6, pelvis 3
+        self._Jt = np.zeros((24, nv))
+        self._rt = np.zeros(24)
         self._Hvv = np.zeros((nv, nv))
         self._nJcT = np.zeros((nv, self.nf))
         self._sqrt_w = tuple(float(np.sqrt(w)) for w in (self.s.w_com, self.s.w_angular, self.s.w_torso, self.s.w_foot,
@@ -237,8 +238,8 @@ class TorqueQp:
                 np.subtract(J[:3], Jk, out=Jk)
         self.J_torso[:] = pin.getFrameJacobian(pm, pd, h.torso_frame, lwa)[3:]
         self.drift_torso[:] = pin.getFrameClassicalAcceleration(pm, pd, h.torso_frame, lwa).angular
-        self.J_root[:] = pin.getFrameJacobian(pm, pd, h.root_frame, lwa)[3:5]
-        self.drift_root[:] = pin.getFrameClassicalAcceleration(pm, pd, h.root_frame, lwa).angular[:2]
+        self.J_root[:] = pin.getFrameJacobian(pm, pd, h.root_frame, lwa)[3:6]
+        self.drift_root[:] = pin.getFrameClassicalAcceleration(pm, pd, h.root_frame, lwa).angular
 
     def _problem(self, stance) -> _Problem:
         p = self._problems.get(stance)
@@ -272,12 +273,12 @@ class TorqueQp:
             else:
                 Jt[rows] = 0.0
                 rt[rows] = 0.0
-        if t.pelvis_angular_accel is not None:
-            np.multiply(self.J_root, wp, out=Jt[21:23])
-            rt[21:23] = wp * (t.pelvis_angular_accel - self.drift_root)
-        else:
-            Jt[21:23] = 0.0
-            rt[21:23] = 0.0
+        Jt[21:24] = 0.0
+        rt[21:24] = 0.0
+        if t.pelvis_angular_accel is not None:  # roll, pitch (and yaw when given)
+            k = len(t.pelvis_angular_accel)
+            np.multiply(self.J_root[:k], wp, out=Jt[21:21 + k])
+            rt[21:21 + k] = wp * (t.pelvis_angular_accel - self.drift_root[:k])
         H, g = P.H, P.g
         np.matmul(Jt.T, Jt, out=self._Hvv)  # (a contiguous out: numpy buffers a strided one)
         H[:nv, :nv] = self._Hvv
