@@ -182,3 +182,50 @@ def test_pelvis_task_tilts_the_root_link_as_asked(g1):
         assert ok and qp.dynamics_residual(vdot, f, tau) < 1e-8
         err.append(np.linalg.norm(qp.J_root[:2] @ vdot + qp.drift_root[:2] - target))
     assert err[1] < 0.1 * np.linalg.norm(target) < err[0]
+
+
+def _recorded_infeasible_tick(h):
+    """A G1 state of a pushed walk whose QP is infeasible: the stance sole's acceleration rows conflict
+    with f_z >= 0 and the torque limits (tests/python/data/g1_infeasible_tick.json)."""
+    import json
+    import pathlib
+
+    d = json.loads((pathlib.Path(__file__).parent / "data" / "g1_infeasible_tick.json").read_text())
+    targets = QpTargets(com_accel=np.zeros(3), angular_momentum_rate=np.zeros(3), torso_angular_accel=np.zeros(3),
+                        posture_accel=np.zeros(h.nv - 6))
+    return np.array(d["q"]), np.array(d["v"]), tuple(d["stance"]), targets
+
+
+@pytest.mark.parametrize("solver", ["daqp", "proxqp"])
+def test_fallback_qp_solves_a_recorded_infeasible_tick(g1, solver):
+    """Without the fallback the recorded tick fails (the last torques would be kept); with it the QP
+    with the stance-sole rows in the cost is solved: the floating-base dynamics, the torque limits, the
+    unilateral forces and the friction pyramid still hold, the swing foot carries nothing."""
+    h = g1
+    q, v, stance, targets = _recorded_infeasible_tick(h)
+    hard = TorqueQp(h, TorqueQpSettings(solver=solver, w_contact_soft=0.0))
+    assert not hard.solve(q, v, stance, targets)[3] and hard.status == "failed"
+    qp = TorqueQp(h, TorqueQpSettings(solver=solver))
+    tau, vdot, f, ok = qp.solve(q, v, stance, targets)
+    assert ok and qp.status == "soft" and qp.soft_solves == 1
+    tol = 1e-8 if solver == "daqp" else 1e-5  # ProxQP solves the fallback to 1e-6 (torque_qp.py)
+    rnea = pin.rnea(h.pin_model, h.pin_model.createData(), q, v, vdot)
+    residual = rnea - qp.Jc.T @ f
+    residual[6:] -= tau
+    assert np.max(np.abs(residual)) < tol
+    assert np.all(np.abs(tau) <= h.tau_max + 1e-9)
+    fx, fy, fz = f[0::3], f[1::3], f[2::3]
+    assert np.all(fz >= -1e-6) and fz.sum() > 0.0
+    assert np.all(np.abs(fx) <= qp.s.mu * fz + 1e-6) and np.all(np.abs(fy) <= qp.s.mu * fz + 1e-6)
+    swing = 0 if not stance[0] else 1
+    assert not stance[swing]
+    n = len(h.sole_points[0])
+    assert np.all(f[3 * n * swing:3 * n * (swing + 1)] == 0.0)
+    # a feasible tick right after is solved by the hard QP again
+    q2, v2, targets2 = _random_tick(h)
+    assert qp.solve(q2, v2, (True, True), targets2)[3] and qp.status == "ok"
+
+
+def test_fallback_weight_is_checked(g1):
+    with pytest.raises(ValueError, match="w_contact_soft"):
+        TorqueQp(g1, TorqueQpSettings(w_contact_soft=-1.0))

@@ -291,7 +291,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     zmp_err_ss = []
     fell, fall_time, fall_reason = False, None, None
     max_err, zmp_out, cmp_out, first_cmp_out = 0.0, 0, 0, None
-    rows, qp_fail = 0, 0
+    rows, qp_fail, qp_soft = 0, 0, 0
     qp_time = mj_time = 0.0
     z_root0 = d.qpos[2]
     start, start_cpu = time.perf_counter(), time.process_time()
@@ -353,6 +353,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
                                                            frame_yaw, heading, heading_rate))
         t1 = time.perf_counter()
         qp_fail += int(not ok)
+        qp_soft += int(qp.status == "soft")
         h.apply_torques(tau)
         d.xfrc_applied[root, :] = 0.0
         d.xfrc_applied[root, :2] = push
@@ -415,7 +416,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     summary = walk_summary(
         walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason, max_dcm_error=max_err,
         zmp_outside_ticks=zmp_out, cmp_outside_ticks=cmp_out, first_cmp_outside_time=first_cmp_out,
-        plant="mujoco whole body (torque QP)", model=robot, qp_failures=qp_fail,
+        plant="mujoco whole body (torque QP)", model=robot, qp_failures=qp_fail, qp_soft_ticks=qp_soft,
         **touchdowns.summary(),
         zmp_error_single_support_rms_m=float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
         real_time_factor=sim_time / wall if wall > 0 else None,

@@ -41,11 +41,20 @@ own outputs are the only per-tick allocations (vectors of the problem's size).
 | solver          | -      | "daqp"  | "daqp" (PyPI ``daqp``, MIT) or "proxqp" (``proxsuite``) |
 | eps_abs         | -      | 1e-9    | ProxQP absolute tolerance; DAQP's primal tolerance |
 | max_iter        | -      | 300     | iteration cap per solve (ProxQP: iterations; DAQP: 10x this many active-set changes); a capped solve counts as failed |
+| w_contact_soft  | -      | 1e6     | weight of the stance-sole acceleration rows in the fallback QP (0: no fallback) |
 
 DAQP is warm-started with the last tick's active set (its multipliers) while the stance does not
 change; ProxQP keeps one problem per stance combination, ``update()`` + warm start from the last
 result while the stance is unchanged, ``init()`` (cold) after a switch. A failed warm solve is
-repeated cold; a failed cold solve keeps the last torques and reports ``ok = False``.
+repeated cold. When the cold solve fails too (the stance-sole rows conflict with the torque limits
+and the unilateral forces: e.g. a sole rolling over its edge that the contact rows ask to stop within
+one tick, measured on recorded G1 ticks), a **fallback QP** is solved: the same problem with the
+stance soles' acceleration rows moved from the equalities into the cost (weight ``w_contact_soft``),
+the floating-base dynamics, the friction pyramids, 0 <= f_z <= f_max and the torque limits kept hard.
+It cannot be infeasible: f = 0, tau = 0, vdot = -M^-1 h (free fall) satisfies every hard row. Its
+solution is returned with ``ok = True``; ``status`` says which one solved ("ok", "soft" or "failed"),
+``soft_solves`` counts the fallback ticks. Only if the fallback fails too (not observed) are the last
+torques kept (``ok = False``).
 """
 from __future__ import annotations
 
@@ -72,6 +81,7 @@ class TorqueQpSettings:
     solver: str = "daqp"
     eps_abs: float = 1e-9
     max_iter: int = 300
+    w_contact_soft: float = 1e6
 
 
 @dataclass
@@ -136,6 +146,17 @@ class _Problem:
         self.daqp = None           # DAQP's workspace of this combination (set up once)
         self.proxqp = None         # ProxQP's problem object of this combination
         self.proxqp_warm = False
+        # the fallback (module docstring): the stance-sole rows 6..n_eq in the cost, the rest as above
+        self.H_soft = np.zeros((n, n))
+        self.g_soft = np.zeros(n)
+        self.lo_soft = self.lo.copy()
+        self.up_soft = self.up.copy()
+        self.sense_soft = self.sense.copy()
+        self.sense_soft[6:self.n_eq] = 0          # DAQP: an inequality with infinite bounds (no row)
+        self.lo_soft[6:self.n_eq] = -np.inf
+        self.up_soft[6:self.n_eq] = np.inf
+        self.daqp_soft = None
+        self.proxqp_soft = None
 
 
 class TorqueQp:
@@ -150,6 +171,8 @@ class TorqueQp:
             raise ValueError(f"TorqueQpSettings.max_iter: must be >= 1, got {self.s.max_iter}")
         if not self.s.eps_abs > 0.0:
             raise ValueError(f"TorqueQpSettings.eps_abs: must be > 0, got {self.s.eps_abs}")
+        if not (0.0 <= self.s.w_contact_soft < np.inf):
+            raise ValueError(f"TorqueQpSettings.w_contact_soft: must be in [0, inf), got {self.s.w_contact_soft}")
         if self.s.solver == "daqp":
             try:
                 import daqp  # noqa: F401
@@ -165,6 +188,8 @@ class TorqueQp:
         self.nf = 3 * sum(self.npts)
         self.n = nv + self.nf
         self.cold_solves = 0
+        self.soft_solves = 0       # ticks solved by the fallback QP (soft stance-sole rows)
+        self.status = "ok"         # of the last solve: "ok", "soft" (fallback) or "failed" (last torques kept)
         self.f_max = self.s.f_max if self.s.f_max is not None else 2.0 * humanoid.mass * 9.81
         self._problems = {}
         self._stance = None
@@ -310,7 +335,14 @@ class TorqueQp:
         switched = stance != self._stance
         self._stance = stance
         x = self._solve_daqp(P, switched) if s.solver == "daqp" else self._solve_proxqp(P, switched)
+        self.status = "ok"
+        if x is None and s.w_contact_soft > 0.0:
+            x = self._solve_soft(P)
+            self.status = "soft"
+            self.soft_solves += int(x is not None)
         ok = x is not None
+        if not ok:
+            self.status = "failed"
         if ok:
             vdot, fp = x[:nv], x[nv:]
             tau = self._tau
@@ -372,6 +404,49 @@ class TorqueQp:
                 cold()
         P.proxqp_warm = self._proxqp_solved(qp)
         return qp.results.x if P.proxqp_warm else None
+
+    def _solve_soft(self, P: _Problem):
+        """The fallback QP (module docstring): the stance-sole rows 6..n_eq of P in the cost with weight
+        w_contact_soft, everything else of P hard. Solved cold (it is rare)."""
+        w = self.s.w_contact_soft
+        Af, bf = P.A[6:], P.b[6:]
+        np.matmul(Af.T, Af, out=P.H_soft)
+        P.H_soft *= w
+        P.H_soft += P.H
+        np.matmul(Af.T, bf, out=P.g_soft)
+        P.g_soft *= -w
+        P.g_soft += P.g
+        P.lo_soft[:6] = P.lo[:6]
+        P.up_soft[:6] = P.up[:6]
+        P.lo_soft[P.n_eq:] = P.lo[P.n_eq:]
+        P.up_soft[P.n_eq:] = P.up[P.n_eq:]
+        if self.s.solver == "daqp":
+            import daqp
+
+            if P.daqp_soft is None:
+                P.daqp_soft = daqp.Model()
+                P.daqp_soft.settings = {"primal_tol": self.s.eps_abs, "iter_limit": 10 * self.s.max_iter}
+                P.daqp_soft.setup(P.H_soft, P.g_soft, P.A_all, P.up_soft, P.lo_soft, P.sense_soft)
+            else:
+                P.daqp_soft.update(H=P.H_soft, f=P.g_soft, A=P.A_all, bupper=P.up_soft, blower=P.lo_soft,
+                                   sense=P.sense_soft)
+            x, _, flag, _ = P.daqp_soft.solve()
+            return x if flag == 1 and np.all(np.isfinite(x)) else None
+        import proxsuite
+
+        if P.proxqp_soft is None:
+            qp = P.proxqp_soft = proxsuite.proxqp.dense.QP(P.n, 6, P.n_in)
+            # measured on recorded G1 ticks: at 1e-9 ProxQP does not converge with the 1e6-weighted rows
+            # in the cost (max_iter), at 1e-6 it does (in 40-80 iterations) to DAQP's forces
+            qp.settings.eps_abs = max(self.s.eps_abs, 1e-6)
+            qp.settings.eps_rel = 0.0
+            qp.settings.max_iter = self.s.max_iter
+            qp.settings.verbose = False
+            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
+        qp = P.proxqp_soft
+        qp.init(P.H_soft, P.g_soft, P.A[:6], P.b[:6], P.C, P.l, P.u)
+        qp.solve()
+        return qp.results.x if self._proxqp_solved(qp) else None
 
     @staticmethod
     def _proxqp_solved(qp) -> bool:
