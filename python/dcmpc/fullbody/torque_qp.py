@@ -7,8 +7,12 @@ torques follow from the actuated rows of the dynamics, tau = M_a vdot + h_a - J_
 * equality: floating-base dynamics M_u vdot + h_u = J_u^T f (the 6 unactuated rows) and, for each
   stance foot, no sole acceleration J_foot vdot + Jdot_foot v = -k_v J_foot v (6 rows);
 * inequalities: per stance contact point 0 <= f_z <= f_max, friction pyramid |f_x|, |f_y| <= mu f_z
-  (so the CoP of each sole stays in the hull of its contact points, i.e. inside the sole), and
-  -tau_max <= tau <= tau_max;
+  (so the CoP of each sole stays in the hull of its contact points, i.e. inside the sole),
+  -tau_max <= tau <= tau_max, and the joint position limits as acceleration bounds: each joint's
+  position after ``joint_limit_horizon`` T at the tick's acceleration stays inside its URDF range,
+  2 (q_min - q - v T) / T^2 <= vdot_j <= 2 (q_max - q - v T) / T^2 (MuJoCo stops a joint at its
+  range; without the rows the QP did not know it: G1's trailing knee ran onto its stop, straight, and
+  the swing foot then lost its task at lift-off in pushed walks);
 * a swing foot carries no force: its contact points are not unknowns of the QP (the returned f holds
   zeros there), which is the same optimum as bounding them to zero, in a smaller problem;
 * tasks (weighted least squares): centroidal linear momentum (COM acceleration, from the NMPC's CMP
@@ -42,6 +46,7 @@ own outputs are the only per-tick allocations (vectors of the problem's size).
 | eps_abs         | -      | 1e-9    | ProxQP absolute tolerance; DAQP's primal tolerance |
 | max_iter        | -      | 300     | iteration cap per solve (ProxQP: iterations; DAQP: 10x this many active-set changes); a capped solve counts as failed |
 | w_contact_soft  | -      | 1e6     | weight of the stance-sole acceleration rows in the fallback QP (0: no fallback) |
+| joint_limit_horizon | s  | 0.05    | look-ahead T of the joint-limit acceleration bounds (0: no joint-limit rows) |
 
 DAQP is warm-started with the last tick's active set (its multipliers) while the stance does not
 change; ProxQP keeps one problem per stance combination, ``update()`` + warm start from the last
@@ -50,8 +55,9 @@ repeated cold. When the cold solve fails too (the stance-sole rows conflict with
 and the unilateral forces: e.g. a sole rolling over its edge that the contact rows ask to stop within
 one tick, measured on recorded G1 ticks), a **fallback QP** is solved: the same problem with the
 stance soles' acceleration rows moved from the equalities into the cost (weight ``w_contact_soft``),
-the floating-base dynamics, the friction pyramids, 0 <= f_z <= f_max and the torque limits kept hard.
-It cannot be infeasible: f = 0, tau = 0, vdot = -M^-1 h (free fall) satisfies every hard row. Its
+the floating-base dynamics, the friction pyramids, 0 <= f_z <= f_max and the torque limits kept hard,
+the joint-limit rows left out. It cannot be infeasible: f = 0, tau = 0, vdot = -M^-1 h (free fall)
+satisfies every hard row. Its
 solution is returned with ``ok = True``; ``status`` says which one solved ("ok", "soft" or "failed"),
 ``soft_solves`` counts the fallback ticks. Only if the fallback fails too (not observed) are the last
 torques kept (``ok = False``).
@@ -82,6 +88,7 @@ class TorqueQpSettings:
     eps_abs: float = 1e-9
     max_iter: int = 300
     w_contact_soft: float = 1e6
+    joint_limit_horizon: float = 0.05
 
 
 @dataclass
@@ -114,7 +121,8 @@ class _Problem:
         self.nf = 3 * self.npt
         self.n = n = nv + self.nf
         self.n_eq = 6 + 6 * len(self.sides)
-        self.n_in = 5 * self.npt + na
+        self.n_lim = na if qp.s.joint_limit_horizon > 0.0 else 0
+        self.n_in = 5 * self.npt + na + self.n_lim
         self.H = np.zeros((n, n))
         self.g = np.zeros(n)
         # constraints, equalities first: A_all = [A; C], lo <= A_all x <= up
@@ -138,6 +146,9 @@ class _Problem:
             self.l[r:r + 5] = (0.0, -np.inf, 0.0, -np.inf, 0.0)
             self.u[r:r + 5] = (qp.f_max, 0.0, np.inf, 0.0, np.inf)
         self.r_tau = 5 * self.npt
+        self.r_lim = self.r_tau + na   # the joint-limit rows (vdot_j, j actuated), bounds set per tick
+        for j in range(self.n_lim):
+            self.C[self.r_lim + j, 6 + j] = 1.0
         # constant regularisers on the diagonal of H: the force block is diagonal and constant
         self.reg_v = np.full(nv, 1e-9)
         self.reg_v[6:] += qp.s.w_posture
@@ -155,6 +166,8 @@ class _Problem:
         self.sense_soft[6:self.n_eq] = 0          # DAQP: an inequality with infinite bounds (no row)
         self.lo_soft[6:self.n_eq] = -np.inf
         self.up_soft[6:self.n_eq] = np.inf
+        self.lo_soft[self.n_eq + self.r_lim:] = -np.inf   # no joint-limit rows in the fallback
+        self.up_soft[self.n_eq + self.r_lim:] = np.inf
         self.daqp_soft = None
         self.proxqp_soft = None
 
@@ -173,6 +186,9 @@ class TorqueQp:
             raise ValueError(f"TorqueQpSettings.eps_abs: must be > 0, got {self.s.eps_abs}")
         if not (0.0 <= self.s.w_contact_soft < np.inf):
             raise ValueError(f"TorqueQpSettings.w_contact_soft: must be in [0, inf), got {self.s.w_contact_soft}")
+        if not (0.0 <= self.s.joint_limit_horizon <= 1.0):
+            raise ValueError("TorqueQpSettings.joint_limit_horizon: must be in [0, 1] s, got "
+                             f"{self.s.joint_limit_horizon}")
         if self.s.solver == "daqp":
             try:
                 import daqp  # noqa: F401
@@ -219,6 +235,8 @@ class TorqueQp:
         self.last_f = np.zeros(self.nf)
         self.last_vdot = np.zeros(nv)
         self._tau = np.zeros(self.na)
+        self._lim_lo = np.zeros(self.na)
+        self._lim_up = np.zeros(self.na)
 
     # -- kinematics --------------------------------------------------------------------------------
     def _kinematics(self, q, v):
@@ -328,10 +346,22 @@ class TorqueQp:
         # inequalities: torque limits (the friction and normal-force rows are constant)
         r0 = P.r_tau
         C = P.C
-        C[r0:, :nv] = self.M[6:]
-        C[r0:, nv:] = nJcT[6:]
-        np.subtract(-self.h.tau_max, self.nle[6:], out=P.l[r0:])
-        np.subtract(self.h.tau_max, self.nle[6:], out=P.u[r0:])
+        r1 = r0 + self.na
+        C[r0:r1, :nv] = self.M[6:]
+        C[r0:r1, nv:] = nJcT[6:]
+        np.subtract(-self.h.tau_max, self.nle[6:], out=P.l[r0:r1])
+        np.subtract(self.h.tau_max, self.nle[6:], out=P.u[r0:r1])
+        if P.n_lim:  # joint limits: 2 (q_lim - q - v T) / T^2
+            T = s.joint_limit_horizon
+            lo, up = self._lim_lo, self._lim_up
+            np.multiply(v[6:], T, out=lo)
+            lo += q[7:]
+            np.subtract(self.h.q_upper, lo, out=up)
+            np.subtract(self.h.q_lower, lo, out=lo)
+            lo *= 2.0 / T ** 2
+            up *= 2.0 / T ** 2
+            P.l[r1:] = lo
+            P.u[r1:] = up
         switched = stance != self._stance
         self._stance = stance
         x = self._solve_daqp(P, switched) if s.solver == "daqp" else self._solve_proxqp(P, switched)
@@ -418,8 +448,9 @@ class TorqueQp:
         P.g_soft += P.g
         P.lo_soft[:6] = P.lo[:6]
         P.up_soft[:6] = P.up[:6]
-        P.lo_soft[P.n_eq:] = P.lo[P.n_eq:]
-        P.up_soft[P.n_eq:] = P.up[P.n_eq:]
+        e = P.n_eq + P.r_lim  # the joint-limit rows stay out (infinite bounds)
+        P.lo_soft[P.n_eq:e] = P.lo[P.n_eq:e]
+        P.up_soft[P.n_eq:e] = P.up[P.n_eq:e]
         if self.s.solver == "daqp":
             import daqp
 
@@ -444,7 +475,7 @@ class TorqueQp:
             qp.settings.verbose = False
             qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
         qp = P.proxqp_soft
-        qp.init(P.H_soft, P.g_soft, P.A[:6], P.b[:6], P.C, P.l, P.u)
+        qp.init(P.H_soft, P.g_soft, P.A[:6], P.b[:6], P.C, P.lo_soft[P.n_eq:], P.up_soft[P.n_eq:])
         qp.solve()
         return qp.results.x if self._proxqp_solved(qp) else None
 
