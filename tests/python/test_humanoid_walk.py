@@ -29,6 +29,9 @@ def test_short_g1_walk_with_the_nmpc():
     assert s["qp_failures"] < 0.01 * s["ticks"]
     assert s["zmp_error_single_support_rms_m"] is not None and s["real_time_factor"] > 0 and s["real_time_factor_cpu"] > 0
     assert np.all(np.isfinite(r["com_z"])) and np.all(np.abs(r["com_z"] - r["com_z"][0]) < 0.05)
+    # the pelvis task holds the root link's yaw: with roll/pitch only (WalkGains(pelvis_yaw=False)) it
+    # swung to 0.70 rad in this walk (measured), with it 0.06 rad
+    assert np.max(np.abs(r["pelvis_yaw"])) < 0.1
     # reproducible (numpy's BLAS on one thread), but for the wall-time channels: not always bit for bit
     # -- in one of five repeats in one process the second walk differed by 1.2e-8 (m, s), and one CI run
     # failed an exact comparison -- so the walks are compared to 1e-6 in every channel. The walk ends

@@ -42,7 +42,7 @@ SETTLE_TIME = 0.5  # [s] standing (QP, COM to the plan's start) before the walk 
 EXTRA_CHANNELS = ["com_z", "measured_zmp_x", "measured_zmp_y", "foot_force_left", "foot_force_right",
                   "left_sole_x", "left_sole_y", "left_sole_z", "right_sole_x", "right_sole_y", "right_sole_z",
                   "qp_time_us", "mj_step_time_us", "left_sole_yaw", "right_sole_yaw", "torso_yaw",
-                  "left_foot_yaw", "right_foot_yaw", "frame_yaw"]
+                  "left_foot_yaw", "right_foot_yaw", "frame_yaw", "pelvis_yaw"]
 
 
 @dataclass
@@ -68,6 +68,8 @@ class WalkGains:
     # with roll/pitch only, G1's pelvis swung up to +-1 rad in yaw each step even unpushed (the waist yaw
     # and the hip yaws taking it up, the legs twisted to their joint limits late in a pushed walk)
     pelvis_yaw: bool = True
+    kp_pelvis_yaw: Optional[float] = None  # [1/s^2] None: kp_pelvis
+    kd_pelvis_yaw: Optional[float] = None  # [1/s] None: kd_pelvis
     kp_posture: float = 100.0  # [1/s^2]
     kd_posture: float = 20.0   # [1/s]
     fall_height: float = 0.6   # [-] fall when the root link is below this share of its standing height
@@ -131,7 +133,9 @@ def task_targets(h, gk: WalkGains, J, z_com: float, kp_pelvis: float, q, v, c, c
         if gk.pelvis_yaw:  # yaw to the feet's mean heading (the root's x axis projected on the floor)
             e = heading - np.arctan2(Rr[1, 0], Rr[0, 0])
             e = np.arctan2(np.sin(e), np.cos(e))
-            pelvis = np.append(pelvis, kp_pelvis * e + gk.kd_pelvis * (heading_rate - wr[2]))
+            kp_y = kp_pelvis if gk.kp_pelvis_yaw is None else gk.kp_pelvis_yaw
+            kd_y = gk.kd_pelvis if gk.kd_pelvis_yaw is None else gk.kd_pelvis_yaw
+            pelvis = np.append(pelvis, kp_y * e + kd_y * (heading_rate - wr[2]))
     return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
                      posture_accel=post, swing_accel=swing, pelvis_angular_accel=pelvis)
 
@@ -383,6 +387,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
             r[ch[f"{name}_foot_yaw"]] = foot_yaw[side]
         Rt = pd.oMf[h.torso_frame].rotation
         r[ch["torso_yaw"]] = float(np.arctan2(Rt[1, 0], Rt[0, 0]))
+        Rr = pd.oMf[h.root_frame].rotation
+        r[ch["pelvis_yaw"]] = float(np.arctan2(Rr[1, 0], Rr[0, 0]))
         r[ch["frame_yaw"]] = frame_yaw
         r[ch["qp_time_us"]] = 1e6 * (t1 - t0)
         rows += 1
