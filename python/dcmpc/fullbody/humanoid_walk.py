@@ -83,6 +83,10 @@ class WalkGains:
 
 #: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
 PELVIS_KP = {"g1": 100.0, "talos": 0.0}
+#: the torque QP's joint-limit rows per robot when no qp_settings are given (TorqueQpSettings.joint_limit_horizon,
+#: s; 0: off). Talos off: with them its unpushed 8-step walk tracked the ZMP worse (single-support error
+#: 31.6 against 24.7 mm RMS, max DCM error 17.7 against 12.8 mm; measured, not analysed)
+JOINT_LIMIT_HORIZON = {"g1": 0.05, "talos": 0.0}
 
 
 def _rot_x(a):
@@ -253,6 +257,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     q0 = h.standing_configuration(mid0[0], mid0[1], yaw0)
     h.set_mujoco_state(q0)
     mujoco.mj_forward(m, d)
+    if qp_settings is None:
+        qp_settings = TorqueQpSettings(joint_limit_horizon=JOINT_LIMIT_HORIZON.get(robot, 0.05))
     qp = TorqueQp(h, qp_settings)
     z_com = pin.centerOfMass(pm, pd, q0)[2]
     c_start = np.array([ox, oy, z_com])

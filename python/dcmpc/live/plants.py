@@ -163,8 +163,8 @@ class HumanoidPlant:
         import pinocchio as pin
 
         from ..fullbody.humanoid_model import Humanoid
-        from ..fullbody.humanoid_walk import SETTLE_TIME, WalkGains
-        from ..fullbody.torque_qp import TorqueQp
+        from ..fullbody.humanoid_walk import JOINT_LIMIT_HORIZON, SETTLE_TIME, WalkGains
+        from ..fullbody.torque_qp import TorqueQp, TorqueQpSettings
 
         self.name = robot
         self.gk = gains or WalkGains()
@@ -184,6 +184,8 @@ class HumanoidPlant:
         self.model.vis.headlight.ambient[:] = (0.45, 0.45, 0.45)
         self.model.vis.headlight.diffuse[:] = (0.6, 0.6, 0.6)
         self.model.geom_rgba[self.h.floor] = (0.78, 0.8, 0.82, 1.0)
+        if qp_settings is None:  # the walk's per-robot default (humanoid_walk.JOINT_LIMIT_HORIZON)
+            qp_settings = TorqueQpSettings(joint_limit_horizon=JOINT_LIMIT_HORIZON.get(robot, 0.05))
         self._TorqueQp, self._qp_settings = TorqueQp, qp_settings
         self.mg = self.h.mass * 9.81
         self.external = np.zeros((self.model.nbody, 6))
