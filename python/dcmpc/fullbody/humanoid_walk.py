@@ -11,7 +11,8 @@ with the walker's phases (support 0: both, 1: left, 2: right). The push acts on 
 Tasks built here: COM c'' = omega^2 (c - p_cmp) (the walker's CMP) with a DCM feedback k_dcm on the
 walker's DCM error left to the NMPC (0 by default), COM height PD; angular momentum rate from the
 hip strategy (L_x' = -J_roll theta''_roll, L_y' = J_pitch theta''_pitch) minus damping; torso to the
-flywheel angle (roll about -x, pitch about y); root link (pelvis) upright in roll and pitch; swing foot: PD to the walker's swing-foot point with
+flywheel angle (roll about -x, pitch about y); root link (pelvis) upright in roll and pitch and at the
+feet's mean heading in yaw (G1; the QP also holds G1's joint ranges); swing foot: PD to the walker's swing-foot point with
 its finite-difference velocity/acceleration as feed-forward, sole kept flat.
 
 Turning (a footstep plan with headings): every foot follows the walker's heading (the swing foot
@@ -54,7 +55,7 @@ class WalkGains:
     kd_torso: float = 40.0     # [1/s]
     kp_foot: float = 2500.0    # [1/s^2] swing foot position
     kd_foot: float = 100.0     # [1/s]
-    # root link (pelvis) upright, roll and pitch (yaw free): without it the hip strategy's torso roll
+    # root link (pelvis) upright, roll and pitch (yaw: pelvis_yaw below): without it the hip strategy's torso roll
     # rolled G1's pelvis the other way (measured 0.5-0.7 rad after a 90 N +y push) instead of pushing on
     # the ground. None: the robot's default (PELVIS_KP: G1 on, Talos off) on a straight walk, off on a
     # footstep plan (the G1 turning walk fell with it); 0 switches the task off.
