@@ -79,8 +79,9 @@ def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summ
 
 def test_g1_recovers_a_lateral_push_with_the_minimum_foot_distance():
     # a 4-step walk, 80 N toward -y for 0.05 s at the start of the 2nd step, while the left foot
-    # swings toward the stance foot. Measured on this code (DAQP, pelvis task): 60, 70, 80, 90 N
-    # recovered, 100 N fell (with ProxQP 100 N recovered, 120 N fell). The bound is active: the last
+    # swings toward the stance foot. Measured before the pelvis yaw task and the joint-limit rows (DAQP,
+    # pelvis task): 60, 70, 80, 90 N recovered, 100 N fell (with ProxQP 100 N recovered, 120 N fell); now 80 N
+    # recovered (this test), the search in docs/fullbody.md. The bound is active: the last
     # step lands at the minimum distance (0.09 m), 0.072 m from the stance foot without it.
     r = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 4, "push.force": [0.0, -80.0],
                                    "push.step": 2, "push.time": 0.0, "push.duration": 0.05})
