@@ -29,6 +29,9 @@ def test_short_g1_walk_with_the_nmpc():
     assert s["qp_failures"] < 0.01 * s["ticks"]
     assert s["zmp_error_single_support_rms_m"] is not None and s["real_time_factor"] > 0 and s["real_time_factor_cpu"] > 0
     assert np.all(np.isfinite(r["com_z"])) and np.all(np.abs(r["com_z"] - r["com_z"][0]) < 0.05)
+    # the pelvis task holds the root link's yaw: with roll/pitch only (WalkGains(pelvis_yaw=False)) it
+    # swung to 0.70 rad in this walk (measured), with it 0.06 rad
+    assert np.max(np.abs(r["pelvis_yaw"])) < 0.1
     # reproducible (numpy's BLAS on one thread), but for the wall-time channels: not always bit for bit
     # -- in one of five repeats in one process the second walk differed by 1.2e-8 (m, s), and one CI run
     # failed an exact comparison -- so the walks are compared to 1e-6 in every channel. The walk ends
@@ -80,8 +83,9 @@ def test_scenario_fullbody_robot_selects_the_body_and_both_bodies_share_the_summ
 
 def test_g1_recovers_a_lateral_push_with_the_minimum_foot_distance():
     # a 4-step walk, 80 N toward -y for 0.05 s at the start of the 2nd step, while the left foot
-    # swings toward the stance foot. Measured on this code (DAQP, pelvis task): 60, 70, 80, 90 N
-    # recovered, 100 N fell (with ProxQP 100 N recovered, 120 N fell). The bound is active: the last
+    # swings toward the stance foot. Measured before the pelvis yaw task and the joint-limit rows (DAQP,
+    # pelvis task): 60, 70, 80, 90 N recovered, 100 N fell (with ProxQP 100 N recovered, 120 N fell); now 80 N
+    # recovered (this test), the search in docs/fullbody.md. The bound is active: the last
     # step lands at the minimum distance (0.09 m), 0.072 m from the stance foot without it.
     r = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 4, "push.force": [0.0, -80.0],
                                    "push.step": 2, "push.time": 0.0, "push.duration": 0.05})

@@ -11,7 +11,8 @@ with the walker's phases (support 0: both, 1: left, 2: right). The push acts on 
 Tasks built here: COM c'' = omega^2 (c - p_cmp) (the walker's CMP) with a DCM feedback k_dcm on the
 walker's DCM error left to the NMPC (0 by default), COM height PD; angular momentum rate from the
 hip strategy (L_x' = -J_roll theta''_roll, L_y' = J_pitch theta''_pitch) minus damping; torso to the
-flywheel angle (roll about -x, pitch about y); root link (pelvis) upright in roll and pitch; swing foot: PD to the walker's swing-foot point with
+flywheel angle (roll about -x, pitch about y); root link (pelvis) upright in roll and pitch and at the
+feet's mean heading in yaw (G1; the QP also holds G1's joint ranges); swing foot: PD to the walker's swing-foot point with
 its finite-difference velocity/acceleration as feed-forward, sole kept flat.
 
 Turning (a footstep plan with headings): every foot follows the walker's heading (the swing foot
@@ -43,7 +44,7 @@ SETTLE_TIME = 0.5  # [s] standing (QP, COM to the plan's start) before the walk 
 EXTRA_CHANNELS = ["com_z", "measured_zmp_x", "measured_zmp_y", "foot_force_left", "foot_force_right",
                   "left_sole_x", "left_sole_y", "left_sole_z", "right_sole_x", "right_sole_y", "right_sole_z",
                   "qp_time_us", "mj_step_time_us", "left_sole_yaw", "right_sole_yaw", "torso_yaw",
-                  "left_foot_yaw", "right_foot_yaw", "frame_yaw"]
+                  "left_foot_yaw", "right_foot_yaw", "frame_yaw", "pelvis_yaw"]
 
 
 @dataclass
@@ -55,7 +56,7 @@ class WalkGains:
     kd_torso: float = 40.0     # [1/s]
     kp_foot: float = 2500.0    # [1/s^2] swing foot position
     kd_foot: float = 100.0     # [1/s]
-    # root link (pelvis) upright, roll and pitch (yaw free): without it the hip strategy's torso roll
+    # root link (pelvis) upright, roll and pitch (yaw: pelvis_yaw below): without it the hip strategy's torso roll
     # rolled G1's pelvis the other way (measured 0.5-0.7 rad after a 90 N +y push) instead of pushing on
     # the ground. None: the robot's default (PELVIS_KP: G1 on, Talos off) on a straight walk, off on a
     # footstep plan (the G1 turning walk fell with it); 0 switches the task off.
@@ -65,6 +66,12 @@ class WalkGains:
     # with the task (max DCM error 0.78 m) and walks without it (12.8 mm)
     kp_pelvis: Optional[float] = None  # [1/s^2]
     kd_pelvis: float = 20.0    # [1/s]
+    # the pelvis task's yaw (to the mean heading of the feet) with the same gains, when the task is on:
+    # with roll/pitch only, G1's pelvis swung up to +-1 rad in yaw each step even unpushed (the waist yaw
+    # and the hip yaws taking it up, the legs twisted to their joint limits late in a pushed walk)
+    pelvis_yaw: bool = True
+    kp_pelvis_yaw: Optional[float] = None  # [1/s^2] None: kp_pelvis
+    kd_pelvis_yaw: Optional[float] = None  # [1/s] None: kd_pelvis
     kp_posture: float = 100.0  # [1/s^2]
     kd_posture: float = 20.0   # [1/s]
     fall_height: float = 0.6   # [-] fall when the root link is below this share of its standing height
@@ -86,6 +93,10 @@ class WalkGains:
 
 #: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
 PELVIS_KP = {"g1": 100.0, "talos": 0.0}
+#: the torque QP's joint-limit rows per robot when no qp_settings are given (TorqueQpSettings.joint_limit_horizon,
+#: s; 0: off). Talos off: with them its unpushed 8-step walk tracked the ZMP worse (single-support error
+#: 31.6 against 24.7 mm RMS, max DCM error 17.7 against 12.8 mm; measured, not analysed)
+JOINT_LIMIT_HORIZON = {"g1": 0.05, "talos": 0.0}
 
 
 def _rot_x(a):
@@ -133,6 +144,12 @@ def task_targets(h, gk: WalkGains, J, z_com: float, kp_pelvis: float, q, v, c, c
         wr = pin.getFrameVelocity(pm, pd, h.root_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).angular
         tilt = np.cross(Rr[:, 2], (0.0, 0.0, 1.0))  # axis x sin(angle) that brings the root z axis up
         pelvis = kp_pelvis * tilt[:2] - gk.kd_pelvis * wr[:2]
+        if gk.pelvis_yaw:  # yaw to the feet's mean heading (the root's x axis projected on the floor)
+            e = heading - np.arctan2(Rr[1, 0], Rr[0, 0])
+            e = np.arctan2(np.sin(e), np.cos(e))
+            kp_y = kp_pelvis if gk.kp_pelvis_yaw is None else gk.kp_pelvis_yaw
+            kd_y = gk.kd_pelvis if gk.kd_pelvis_yaw is None else gk.kd_pelvis_yaw
+            pelvis = np.append(pelvis, kp_y * e + kd_y * (heading_rate - wr[2]))
     return QpTargets(com_accel=acc, angular_momentum_rate=Ldot, torso_angular_accel=torso,
                      posture_accel=post, swing_accel=swing, pelvis_angular_accel=pelvis)
 
@@ -265,6 +282,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     q0 = h.standing_configuration(mid0[0], mid0[1], yaw0)
     h.set_mujoco_state(q0)
     mujoco.mj_forward(m, d)
+    if qp_settings is None:
+        qp_settings = TorqueQpSettings(joint_limit_horizon=JOINT_LIMIT_HORIZON.get(robot, 0.05))
     qp = TorqueQp(h, qp_settings)
     uneven = UnevenSupport(h, gk.uneven_min_area) if debris.count and gk.uneven_support else None
     z_com = pin.centerOfMass(pm, pd, q0)[2]
@@ -308,7 +327,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     zmp_err_ss = []
     fell, fall_time, fall_reason = False, None, None
     max_err, zmp_out, cmp_out, first_cmp_out = 0.0, 0, 0, None
-    rows, qp_fail = 0, 0
+    rows, qp_fail, qp_soft = 0, 0, 0
     qp_time = mj_time = 0.0
     z_root0 = d.qpos[2]
     start, start_cpu = time.perf_counter(), time.process_time()
@@ -372,6 +391,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
                                                            frame_yaw, heading, heading_rate))
         t1 = time.perf_counter()
         qp_fail += int(not ok)
+        qp_soft += int(qp.status == "soft")
         h.apply_torques(tau)
         d.xfrc_applied[root, :] = 0.0
         d.xfrc_applied[root, :2] = push
@@ -401,6 +421,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
             r[ch[f"{name}_foot_yaw"]] = foot_yaw[side]
         Rt = pd.oMf[h.torso_frame].rotation
         r[ch["torso_yaw"]] = float(np.arctan2(Rt[1, 0], Rt[0, 0]))
+        Rr = pd.oMf[h.root_frame].rotation
+        r[ch["pelvis_yaw"]] = float(np.arctan2(Rr[1, 0], Rr[0, 0]))
         r[ch["frame_yaw"]] = frame_yaw
         r[ch["qp_time_us"]] = 1e6 * (t1 - t0)
         rows += 1
@@ -436,7 +458,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     summary = walk_summary(
         walker, dist, log, rows, fell=fell, fall_time=fall_time, fall_reason=fall_reason, max_dcm_error=max_err,
         zmp_outside_ticks=zmp_out, cmp_outside_ticks=cmp_out, first_cmp_outside_time=first_cmp_out,
-        plant="mujoco whole body (torque QP)", model=robot, qp_failures=qp_fail,
+        plant="mujoco whole body (torque QP)", model=robot, qp_failures=qp_fail, qp_soft_ticks=qp_soft,
         debris_count=debris.count, debris_seed=debris.seed, debris_height_m=debris.height,
         max_foot_force_N=float(np.nanmax(log[:rows, [ch["foot_force_left"], ch["foot_force_right"]]])) if rows else None,
         **touchdowns.summary(),

@@ -7,15 +7,19 @@ torques follow from the actuated rows of the dynamics, tau = M_a vdot + h_a - J_
 * equality: floating-base dynamics M_u vdot + h_u = J_u^T f (the 6 unactuated rows) and, for each
   stance foot, no sole acceleration J_foot vdot + Jdot_foot v = -k_v J_foot v (6 rows);
 * inequalities: per stance contact point 0 <= f_z <= f_max, friction pyramid |f_x|, |f_y| <= mu f_z
-  (so the CoP of each sole stays in the hull of its contact points, i.e. inside the sole), and
-  -tau_max <= tau <= tau_max;
+  (so the CoP of each sole stays in the hull of its contact points, i.e. inside the sole),
+  -tau_max <= tau <= tau_max, and the joint position limits as acceleration bounds: each joint's
+  position after ``joint_limit_horizon`` T at the tick's acceleration stays inside its URDF range,
+  2 (q_min - q - v T) / T^2 <= vdot_j <= 2 (q_max - q - v T) / T^2 (MuJoCo stops a joint at its
+  range; without the rows the QP did not know it: G1's trailing knee ran onto its stop, straight, and
+  the swing foot then lost its task at lift-off in pushed walks);
 * a swing foot carries no force: its contact points are not unknowns of the QP (the returned f holds
   zeros there), which is the same optimum as bounding them to zero, in a smaller problem;
 * tasks (weighted least squares): centroidal linear momentum (COM acceleration, from the NMPC's CMP
   c'' = omega^2 (c - p_cmp) plus the layer's feedback), centroidal angular momentum rate (the hip
   strategy: L_x' = -J_roll theta''_roll, L_y' = J_pitch theta''_pitch, so that
   p_cmp = p_zmp + (J_pitch theta''_pitch, J_roll theta''_roll)/(m g) as in the walker), swing-foot
-  acceleration, torso orientation, root link (pelvis) roll and pitch (optional: yaw is left free),
+  acceleration, torso orientation, root link (pelvis) roll and pitch, optionally also yaw,
   joint posture, and a small force regulariser.
 
 The centroidal map comes from the joint-space inertia: with the free-flyer velocity in the base
@@ -32,7 +36,7 @@ own outputs are the only per-tick allocations (vectors of the problem's size).
 | w_angular       | -      | 10      | angular momentum rate task                    |
 | w_foot          | -      | 1e3     | swing foot acceleration task                  |
 | w_torso         | -      | 1e2     | torso orientation task                        |
-| w_pelvis        | -      | 10      | root link (pelvis) roll/pitch task, when the targets give one |
+| w_pelvis        | -      | 10      | root link (pelvis) roll/pitch(/yaw) task, when the targets give one |
 | w_posture       | -      | 0.01    | joint posture task                            |
 | w_force         | -      | 1e-5    | force regulariser (1/N^2)                     |
 | mu              | -      | 0.7     | friction coefficient of the pyramid (floor 1.0)|
@@ -41,11 +45,22 @@ own outputs are the only per-tick allocations (vectors of the problem's size).
 | solver          | -      | "daqp"  | "daqp" (PyPI ``daqp``, MIT) or "proxqp" (``proxsuite``) |
 | eps_abs         | -      | 1e-9    | ProxQP absolute tolerance; DAQP's primal tolerance |
 | max_iter        | -      | 300     | iteration cap per solve (ProxQP: iterations; DAQP: 10x this many active-set changes); a capped solve counts as failed |
+| w_contact_soft  | -      | 1e6     | weight of the stance-sole acceleration rows in the fallback QP (0: no fallback) |
+| joint_limit_horizon | s  | 0.05    | look-ahead T of the joint-limit acceleration bounds (0: no joint-limit rows) |
 
 DAQP is warm-started with the last tick's active set (its multipliers) while the stance does not
 change; ProxQP keeps one problem per stance combination, ``update()`` + warm start from the last
 result while the stance is unchanged, ``init()`` (cold) after a switch. A failed warm solve is
-repeated cold; a failed cold solve keeps the last torques and reports ``ok = False``.
+repeated cold. When the cold solve fails too (the stance-sole rows conflict with the torque limits
+and the unilateral forces: e.g. a sole rolling over its edge that the contact rows ask to stop within
+one tick, measured on recorded G1 ticks), a **fallback QP** is solved: the same problem with the
+stance soles' acceleration rows moved from the equalities into the cost (weight ``w_contact_soft``),
+the floating-base dynamics, the friction pyramids, 0 <= f_z <= f_max and the torque limits kept hard,
+the joint-limit rows left out. It cannot be infeasible: f = 0, tau = 0, vdot = -M^-1 h (free fall)
+satisfies every hard row. Its
+solution is returned with ``ok = True``; ``status`` says which one solved ("ok", "soft" or "failed"),
+``soft_solves`` counts the fallback ticks. Only if the fallback fails too (not observed) are the last
+torques kept (``ok = False``).
 """
 from __future__ import annotations
 
@@ -72,6 +87,8 @@ class TorqueQpSettings:
     solver: str = "daqp"
     eps_abs: float = 1e-9
     max_iter: int = 300
+    w_contact_soft: float = 1e6
+    joint_limit_horizon: float = 0.05
 
 
 @dataclass
@@ -82,7 +99,8 @@ class QpTargets:
     torso_angular_accel: np.ndarray             # (3,) rad/s^2 of the torso link
     posture_accel: np.ndarray                   # (nv - 6,) rad/s^2
     swing_accel: Sequence[Optional[np.ndarray]] = (None, None)  # per foot: (6,) lin + ang, or None (stance)
-    pelvis_angular_accel: Optional[np.ndarray] = None  # (2,) rad/s^2 of the root link about world x, y (None: no task)
+    # (2,) rad/s^2 of the root link about world x, y (yaw free), or (3,) about x, y, z; None: no task
+    pelvis_angular_accel: Optional[np.ndarray] = None
 
 
 def skew(r: np.ndarray) -> np.ndarray:
@@ -103,7 +121,8 @@ class _Problem:
         self.nf = 3 * self.npt
         self.n = n = nv + self.nf
         self.n_eq = 6 + 6 * len(self.sides)
-        self.n_in = 5 * self.npt + na
+        self.n_lim = na if qp.s.joint_limit_horizon > 0.0 else 0
+        self.n_in = 5 * self.npt + na + self.n_lim
         self.H = np.zeros((n, n))
         self.g = np.zeros(n)
         # constraints, equalities first: A_all = [A; C], lo <= A_all x <= up
@@ -127,6 +146,9 @@ class _Problem:
             self.l[r:r + 5] = (0.0, -np.inf, 0.0, -np.inf, 0.0)
             self.u[r:r + 5] = (qp.f_max, 0.0, np.inf, 0.0, np.inf)
         self.r_tau = 5 * self.npt
+        self.r_lim = self.r_tau + na   # the joint-limit rows (vdot_j, j actuated), bounds set per tick
+        for j in range(self.n_lim):
+            self.C[self.r_lim + j, 6 + j] = 1.0
         # constant regularisers on the diagonal of H: the force block is diagonal and constant
         self.reg_v = np.full(nv, 1e-9)
         self.reg_v[6:] += qp.s.w_posture
@@ -135,6 +157,19 @@ class _Problem:
         self.daqp = None           # DAQP's workspace of this combination (set up once)
         self.proxqp = None         # ProxQP's problem object of this combination
         self.proxqp_warm = False
+        # the fallback (module docstring): the stance-sole rows 6..n_eq in the cost, the rest as above
+        self.H_soft = np.zeros((n, n))
+        self.g_soft = np.zeros(n)
+        self.lo_soft = self.lo.copy()
+        self.up_soft = self.up.copy()
+        self.sense_soft = self.sense.copy()
+        self.sense_soft[6:self.n_eq] = 0          # DAQP: an inequality with infinite bounds (no row)
+        self.lo_soft[6:self.n_eq] = -np.inf
+        self.up_soft[6:self.n_eq] = np.inf
+        self.lo_soft[self.n_eq + self.r_lim:] = -np.inf   # no joint-limit rows in the fallback
+        self.up_soft[self.n_eq + self.r_lim:] = np.inf
+        self.daqp_soft = None
+        self.proxqp_soft = None
 
 
 class TorqueQp:
@@ -149,6 +184,11 @@ class TorqueQp:
             raise ValueError(f"TorqueQpSettings.max_iter: must be >= 1, got {self.s.max_iter}")
         if not self.s.eps_abs > 0.0:
             raise ValueError(f"TorqueQpSettings.eps_abs: must be > 0, got {self.s.eps_abs}")
+        if not (0.0 <= self.s.w_contact_soft < np.inf):
+            raise ValueError(f"TorqueQpSettings.w_contact_soft: must be in [0, inf), got {self.s.w_contact_soft}")
+        if not (0.0 <= self.s.joint_limit_horizon <= 1.0):
+            raise ValueError("TorqueQpSettings.joint_limit_horizon: must be in [0, 1] s, got "
+                             f"{self.s.joint_limit_horizon}")
         if self.s.solver == "daqp":
             try:
                 import daqp  # noqa: F401
@@ -164,6 +204,8 @@ class TorqueQp:
         self.nf = 3 * sum(self.npts)
         self.n = nv + self.nf
         self.cold_solves = 0
+        self.soft_solves = 0       # ticks solved by the fallback QP (soft stance-sole rows)
+        self.status = "ok"         # of the last solve: "ok", "soft" (fallback) or "failed" (last torques kept)
         self.f_max = self.s.f_max if self.s.f_max is not None else 2.0 * humanoid.mass * 9.81
         self._problems = {}
         self._stance = None
@@ -177,14 +219,14 @@ class TorqueQp:
         self.drift_feet = [np.zeros(6), np.zeros(6)]
         self.J_torso = np.zeros((3, nv))
         self.drift_torso = np.zeros(3)
-        self.J_root = np.zeros((2, nv))     # root link (pelvis) roll/pitch rows
-        self.drift_root = np.zeros(2)
+        self.J_root = np.zeros((3, nv))     # root link (pelvis) angular rows (world x, y, z)
+        self.drift_root = np.zeros(3)
         self._Xs = np.zeros((6, 6))
         self._gravity_wrench = np.array([0.0, 0.0, -humanoid.mass * 9.81, 0.0, 0.0, 0.0])
         self._skews = [np.zeros((n, 3, 3)) for n in self.npts]
-        # stacked task rows (sqrt-weighted): com 3, angular 3, torso 3, swing feet 6 + 6, pelvis 2
-        self._Jt = np.zeros((23, nv))
-        self._rt = np.zeros(23)
+        # stacked task rows (sqrt-weighted): com 3, angular 3, torso 3, swing feet 6 + 6, pelvis 3
+        self._Jt = np.zeros((24, nv))
+        self._rt = np.zeros(24)
         self._Hvv = np.zeros((nv, nv))
         self._nJcT = np.zeros((nv, self.nf))
         self._sqrt_w = tuple(float(np.sqrt(w)) for w in (self.s.w_com, self.s.w_angular, self.s.w_torso, self.s.w_foot,
@@ -193,6 +235,8 @@ class TorqueQp:
         self.last_f = np.zeros(self.nf)
         self.last_vdot = np.zeros(nv)
         self._tau = np.zeros(self.na)
+        self._lim_lo = np.zeros(self.na)
+        self._lim_up = np.zeros(self.na)
 
     # -- kinematics --------------------------------------------------------------------------------
     def _kinematics(self, q, v):
@@ -237,8 +281,8 @@ class TorqueQp:
                 np.subtract(J[:3], Jk, out=Jk)
         self.J_torso[:] = pin.getFrameJacobian(pm, pd, h.torso_frame, lwa)[3:]
         self.drift_torso[:] = pin.getFrameClassicalAcceleration(pm, pd, h.torso_frame, lwa).angular
-        self.J_root[:] = pin.getFrameJacobian(pm, pd, h.root_frame, lwa)[3:5]
-        self.drift_root[:] = pin.getFrameClassicalAcceleration(pm, pd, h.root_frame, lwa).angular[:2]
+        self.J_root[:] = pin.getFrameJacobian(pm, pd, h.root_frame, lwa)[3:6]
+        self.drift_root[:] = pin.getFrameClassicalAcceleration(pm, pd, h.root_frame, lwa).angular
 
     def _problem(self, stance) -> _Problem:
         p = self._problems.get(stance)
@@ -272,12 +316,12 @@ class TorqueQp:
             else:
                 Jt[rows] = 0.0
                 rt[rows] = 0.0
-        if t.pelvis_angular_accel is not None:
-            np.multiply(self.J_root, wp, out=Jt[21:23])
-            rt[21:23] = wp * (t.pelvis_angular_accel - self.drift_root)
-        else:
-            Jt[21:23] = 0.0
-            rt[21:23] = 0.0
+        Jt[21:24] = 0.0
+        rt[21:24] = 0.0
+        if t.pelvis_angular_accel is not None:  # roll, pitch (and yaw when given)
+            k = len(t.pelvis_angular_accel)
+            np.multiply(self.J_root[:k], wp, out=Jt[21:21 + k])
+            rt[21:21 + k] = wp * (t.pelvis_angular_accel - self.drift_root[:k])
         H, g = P.H, P.g
         np.matmul(Jt.T, Jt, out=self._Hvv)  # (a contiguous out: numpy buffers a strided one)
         H[:nv, :nv] = self._Hvv
@@ -302,14 +346,33 @@ class TorqueQp:
         # inequalities: torque limits (the friction and normal-force rows are constant)
         r0 = P.r_tau
         C = P.C
-        C[r0:, :nv] = self.M[6:]
-        C[r0:, nv:] = nJcT[6:]
-        np.subtract(-self.h.tau_max, self.nle[6:], out=P.l[r0:])
-        np.subtract(self.h.tau_max, self.nle[6:], out=P.u[r0:])
+        r1 = r0 + self.na
+        C[r0:r1, :nv] = self.M[6:]
+        C[r0:r1, nv:] = nJcT[6:]
+        np.subtract(-self.h.tau_max, self.nle[6:], out=P.l[r0:r1])
+        np.subtract(self.h.tau_max, self.nle[6:], out=P.u[r0:r1])
+        if P.n_lim:  # joint limits: 2 (q_lim - q - v T) / T^2
+            T = s.joint_limit_horizon
+            lo, up = self._lim_lo, self._lim_up
+            np.multiply(v[6:], T, out=lo)
+            lo += q[7:]
+            np.subtract(self.h.q_upper, lo, out=up)
+            np.subtract(self.h.q_lower, lo, out=lo)
+            lo *= 2.0 / T ** 2
+            up *= 2.0 / T ** 2
+            P.l[r1:] = lo
+            P.u[r1:] = up
         switched = stance != self._stance
         self._stance = stance
         x = self._solve_daqp(P, switched) if s.solver == "daqp" else self._solve_proxqp(P, switched)
+        self.status = "ok"
+        if x is None and s.w_contact_soft > 0.0:
+            x = self._solve_soft(P)
+            self.status = "soft"
+            self.soft_solves += int(x is not None)
         ok = x is not None
+        if not ok:
+            self.status = "failed"
         if ok:
             vdot, fp = x[:nv], x[nv:]
             tau = self._tau
@@ -371,6 +434,50 @@ class TorqueQp:
                 cold()
         P.proxqp_warm = self._proxqp_solved(qp)
         return qp.results.x if P.proxqp_warm else None
+
+    def _solve_soft(self, P: _Problem):
+        """The fallback QP (module docstring): the stance-sole rows 6..n_eq of P in the cost with weight
+        w_contact_soft, everything else of P hard. Solved cold (it is rare)."""
+        w = self.s.w_contact_soft
+        Af, bf = P.A[6:], P.b[6:]
+        np.matmul(Af.T, Af, out=P.H_soft)
+        P.H_soft *= w
+        P.H_soft += P.H
+        np.matmul(Af.T, bf, out=P.g_soft)
+        P.g_soft *= -w
+        P.g_soft += P.g
+        P.lo_soft[:6] = P.lo[:6]
+        P.up_soft[:6] = P.up[:6]
+        e = P.n_eq + P.r_lim  # the joint-limit rows stay out (infinite bounds)
+        P.lo_soft[P.n_eq:e] = P.lo[P.n_eq:e]
+        P.up_soft[P.n_eq:e] = P.up[P.n_eq:e]
+        if self.s.solver == "daqp":
+            import daqp
+
+            if P.daqp_soft is None:
+                P.daqp_soft = daqp.Model()
+                P.daqp_soft.settings = {"primal_tol": self.s.eps_abs, "iter_limit": 10 * self.s.max_iter}
+                P.daqp_soft.setup(P.H_soft, P.g_soft, P.A_all, P.up_soft, P.lo_soft, P.sense_soft)
+            else:
+                P.daqp_soft.update(H=P.H_soft, f=P.g_soft, A=P.A_all, bupper=P.up_soft, blower=P.lo_soft,
+                                   sense=P.sense_soft)
+            x, _, flag, _ = P.daqp_soft.solve()
+            return x if flag == 1 and np.all(np.isfinite(x)) else None
+        import proxsuite
+
+        if P.proxqp_soft is None:
+            qp = P.proxqp_soft = proxsuite.proxqp.dense.QP(P.n, 6, P.n_in)
+            # measured on recorded G1 ticks: at 1e-9 ProxQP does not converge with the 1e6-weighted rows
+            # in the cost (max_iter), at 1e-6 it does (in 40-80 iterations) to DAQP's forces
+            qp.settings.eps_abs = max(self.s.eps_abs, 1e-6)
+            qp.settings.eps_rel = 0.0
+            qp.settings.max_iter = self.s.max_iter
+            qp.settings.verbose = False
+            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
+        qp = P.proxqp_soft
+        qp.init(P.H_soft, P.g_soft, P.A[:6], P.b[:6], P.C, P.lo_soft[P.n_eq:], P.up_soft[P.n_eq:])
+        qp.solve()
+        return qp.results.x if self._proxqp_solved(qp) else None
 
     @staticmethod
     def _proxqp_solved(qp) -> bool:
