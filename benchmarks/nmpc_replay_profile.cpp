@@ -6,9 +6,15 @@
 // what else runs on the machine. The profiling driver of docs/benchmarks.md ("Where the time goes").
 //
 //   nmpc_replay_profile [H=15] [repeats=3] [calls.csv|-] [kkt_stop=1] [backend=riccati|active-set]
+//                       [set=reference|ceiling]
 //     prints one JSON object (replay and walk: median/p90/p99/max of time [us] and instructions,
-//     SQP/QP iterations; replay also max_of_min_us = the largest over problems of each problem's
-//     fastest repeat, the worst case without preemption); with calls.csv, one line per replayed
+//     SQP/QP iterations per call, subqp_it_median/p99/max = per call the largest sub-QP's QP
+//     iterations (max: over all sub-QPs), subqp_capped = sub-QPs stopped by the QP iteration
+//     budget (-1: the core does not report these); replay also max_of_min_us = the largest over
+//     problems of each problem's fastest repeat, the worst case without preemption). set=ceiling
+//     records the second set instead: the same recording (every 20th call, 0.05 s pushes) of four
+//     walks pushed at the ceiling (the 21-point map's largest recovered pushes: 590 N +x at step 2,
+//     t = 0; 880 N +x at t = 0.4 s; 650 N +y at 0.4 s; 550 N -y at 0.5 s); with calls.csv, one line per replayed
 //     call of the first repeat: index, phase change, time_us, instructions, sqp, qp, status and
 //     the stage-0 command. kkt_stop=0 times the controller with
 //     NmpcParameters::kkt_stop off (ignored by a core without that parameter); backend: the QP
@@ -74,7 +80,18 @@ struct Call {
   double time_us;
   long long instructions;
   int sqp, qp, status;
+  int qp_max, qp_capped;  // the call's largest sub-QP (QP iterations), sub-QPs stopped by the QP budget
 };
+
+// ControllerOutput::qp_iterations_max / qp_capped where the core has them (-1 otherwise)
+template <class O>
+auto qp_max_of(const O& o, int) -> decltype(o.qp_iterations_max, int()) { return o.qp_iterations_max; }
+template <class O>
+int qp_max_of(const O&, long) { return -1; }
+template <class O>
+auto qp_capped_of(const O& o, int) -> decltype(o.qp_capped, int()) { return o.qp_capped; }
+template <class O>
+int qp_capped_of(const O&, long) { return -1; }
 
 /// Times (and counts) each compute() of the wrapped controller.
 class TimedController final : public Controller {
@@ -98,7 +115,8 @@ class TimedController final : public Controller {
 #endif
     const long long i1 = ic_.read_count();
     calls_.push_back({std::chrono::duration<double, std::micro>(t1 - t0).count(), i0 >= 0 ? i1 - i0 : -1,
-                      out.sqp_iterations, out.qp_iterations, static_cast<int>(s)});
+                      out.sqp_iterations, out.qp_iterations, static_cast<int>(s), qp_max_of(out, 0),
+                      qp_capped_of(out, 0)});
     return s;
   }
 
@@ -125,23 +143,29 @@ double percentile(std::vector<double> v, double q) {
 }
 
 void print_stats(const char* key, const std::vector<Call>& calls, double max_of_min = -1.0) {
-  std::vector<double> t, ins, sqp, qp;
+  std::vector<double> t, ins, sqp, qp, qpm;
+  long long capped = 0;
   for (const Call& c : calls) {
     t.push_back(c.time_us);
     ins.push_back(static_cast<double>(c.instructions));
     sqp.push_back(c.sqp);
     qp.push_back(c.qp);
+    qpm.push_back(c.qp_max);
+    capped += c.qp_capped;
   }
   std::printf("\"%s\": {\"calls\": %zu, \"median_us\": %.2f, \"p90_us\": %.2f, \"p99_us\": %.2f, \"max_us\": %.2f, "
               "\"instr_median\": %.0f, \"instr_p90\": %.0f, \"instr_p99\": %.0f, \"instr_max\": %.0f, "
               "\"instr_mean\": %.0f, \"sqp_median\": %.0f, \"sqp_max\": %.0f, \"qp_median\": %.0f, \"qp_p99\": %.0f, "
-              "\"qp_max\": %.0f%s",
+              "\"qp_max\": %.0f, \"subqp_it_median\": %.0f, \"subqp_it_p99\": %.0f, \"subqp_it_max\": %.0f, "
+              "\"subqp_capped\": %lld%s",
               key, calls.size(), percentile(t, 50), percentile(t, 90), percentile(t, 99),
               *std::max_element(t.begin(), t.end()), percentile(ins, 50), percentile(ins, 90), percentile(ins, 99),
               *std::max_element(ins.begin(), ins.end()),
               [&] { double s = 0; for (double x : ins) s += x; return s / static_cast<double>(ins.size()); }(),
               percentile(sqp, 50), *std::max_element(sqp.begin(), sqp.end()), percentile(qp, 50),
-              percentile(qp, 99), *std::max_element(qp.begin(), qp.end()), max_of_min >= 0.0 ? "" : "}");
+              percentile(qp, 99), *std::max_element(qp.begin(), qp.end()), percentile(qpm, 50), percentile(qpm, 99),
+              *std::max_element(qpm.begin(), qpm.end()), calls[0].qp_capped < 0 ? -1LL : capped,
+              max_of_min >= 0.0 ? "" : "}");
   if (max_of_min >= 0.0) std::printf(", \"max_of_min_us\": %.2f}", max_of_min);
 }
 
@@ -153,6 +177,11 @@ int main(int argc, char** argv) {
   const char* csv = argc > 3 && std::strcmp(argv[3], "-") != 0 ? argv[3] : nullptr;
   const bool kkt_stop = argc > 4 ? std::atoi(argv[4]) != 0 : true;
   const QpBackend backend = argc > 5 && std::strcmp(argv[5], "active-set") == 0 ? QpBackend::kActiveSet : QpBackend::kRiccati;
+  const bool ceiling = argc > 6 && std::strcmp(argv[6], "ceiling") == 0;
+  if (argc > 6 && !ceiling && std::strcmp(argv[6], "reference") != 0) {
+    std::fprintf(stderr, "set must be reference or ceiling, got %s\n", argv[6]);
+    return 2;
+  }
   RobotParameters robot;
   GaitParameters gait;
   LoopSettings settings;
@@ -165,9 +194,15 @@ int main(int argc, char** argv) {
 
   // the recorded set (as python/dcmpc/experiments/bench.py: RECORDED_WALKS, every = 20)
   struct Walk { Vec2 force; int step; double time; };
-  const Walk walks[] = {{Vec2(0, 0), 2, 0.0}, {Vec2(470, 0), 2, 0.0}, {Vec2(0, 320), 2, 0.1}, {Vec2(0, -320), 3, 0.2}};
+  const Walk reference[] = {{Vec2(0, 0), 2, 0.0}, {Vec2(470, 0), 2, 0.0}, {Vec2(0, 320), 2, 0.1}, {Vec2(0, -320), 3, 0.2}};
+  // pushes at the ceiling: the largest recovered pushes of the 21-point max-push map
+  // (benchmarks/straight_map.py, 2nd step, 0.05 s): +x at t = 0 and 0.4 s, +y at 0.4 s, -y at 0.5 s
+  const Walk ceiling_walks[] = {{Vec2(590, 0), 2, 0.0}, {Vec2(880, 0), 2, 0.4}, {Vec2(0, 650), 2, 0.4}, {Vec2(0, -550), 2, 0.5}};
+  const Walk* walks = ceiling ? ceiling_walks : reference;
   std::vector<RecordedProblem> problems;
-  for (const Walk& w : walks) {
+  int walks_recovered = 0;
+  for (int wi = 0; wi < 4; ++wi) {
+    const Walk& w = walks[wi];
     NmpcController inner(p);
     RecordingController rec(inner, 20000, 20);
     PushParameters push;
@@ -175,7 +210,7 @@ int main(int argc, char** argv) {
     push.step = w.step;
     push.time_in_phase = w.time;
     WalkingSimulation sim(robot, gait, {push}, settings, rec);
-    sim.run();
+    walks_recovered += sim.run().recovered() ? 1 : 0;
     problems.insert(problems.end(), rec.records().begin(), rec.records().end());
   }
   for (RecordedProblem& r : problems) r.input.horizon = r.has_horizon ? &r.horizon : nullptr;
@@ -205,8 +240,9 @@ int main(int argc, char** argv) {
     WalkingSimulation sim(robot, gait, {PushParameters{}}, settings, timed);
     recovered = recovered && sim.run().recovered();
   }
-  std::printf("{\"horizon\": %d, \"repeats\": %d, \"problems\": %zu, \"instructions_counted\": %s, ", H, repeats,
-              problems.size(), first.empty() || first[0].instructions < 0 ? "false" : "true");
+  std::printf("{\"horizon\": %d, \"repeats\": %d, \"set\": \"%s\", \"problems\": %zu, \"recorded_walks_recovered\": %d, "
+              "\"instructions_counted\": %s, ", H, repeats, ceiling ? "ceiling" : "reference", problems.size(),
+              walks_recovered, first.empty() || first[0].instructions < 0 ? "false" : "true");
   double max_of_min = 0.0;
   for (size_t k = 0; k < problems.size(); ++k) {
     double best = replay[k].time_us;

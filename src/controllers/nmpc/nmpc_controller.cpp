@@ -66,6 +66,8 @@ struct NmpcController::Workspace {
     bool solved_once = false;
     int sqp_iterations = 0;
     int qp_iterations = 0;
+    int qp_iterations_max = 0;  ///< the largest sub-QP's
+    int qp_capped = 0;          ///< sub-QPs stopped by max_qp_iterations
   };
   /// SQP iterations from the iterate v at the formulation's current xi_0, the first sub-QP
   /// already prepared (sub_qp->prepare()); v holds the last usable iterate afterwards.
@@ -92,6 +94,8 @@ struct NmpcController::Workspace {
   double last_step = 0.0;
   int prepared_sqp_iterations = 0;  ///< predictive_prepare: prepare()'s SQP, counted in the output
   int prepared_qp_iterations = 0;
+  int prepared_qp_iterations_max = 0;
+  int prepared_qp_capped = 0;
   SolverFault fault = SolverFault::kNone;
   // wall-clock budget (NmpcParameters::time_budget)
   NmpcController::Clock clock = steady_seconds;
@@ -153,10 +157,12 @@ void NmpcController::Workspace::write_output(ControllerOutput& out) const noexce
 }
 
 void NmpcController::Workspace::fallback(const ControllerInput& in, ControllerOutput& out, Status status) const noexcept {
-  const int sqp = out.sqp_iterations, qpi = out.qp_iterations;
+  const int sqp = out.sqp_iterations, qpi = out.qp_iterations, qpm = out.qp_iterations_max, qpc = out.qp_capped;
   out = ControllerOutput{};
   out.sqp_iterations = sqp;
   out.qp_iterations = qpi;
+  out.qp_iterations_max = qpm;
+  out.qp_capped = qpc;
   out.status = status;
   const Eigen::VectorXd& lb = formulation.lower();
   const Eigen::VectorXd& ub = formulation.upper();
@@ -247,7 +253,7 @@ Status NmpcController::prepare_phase(const ControllerInput& in) noexcept {
   Workspace& w = *w_;
   NmpcFormulation& f = w.formulation;
   w.prepared = false;
-  w.prepared_sqp_iterations = w.prepared_qp_iterations = 0;
+  w.prepared_sqp_iterations = w.prepared_qp_iterations = w.prepared_qp_iterations_max = w.prepared_qp_capped = 0;
   if (w.residual_pending) {  // the problem changes now: the last plan's residual is no longer asked for
     w.residual_pending = false;
     w.last_residual = std::numeric_limits<double>::quiet_NaN();
@@ -314,6 +320,8 @@ Status NmpcController::prepare_phase(const ControllerInput& in) noexcept {
     const Workspace::SqpRun run = w.sqp(w.p.max_sqp_iterations, w.p.max_qp_iterations);
     w.prepared_sqp_iterations = run.sqp_iterations;
     w.prepared_qp_iterations = run.qp_iterations;
+    w.prepared_qp_iterations_max = run.qp_iterations_max;
+    w.prepared_qp_capped = run.qp_capped;
     f.set_initial_error(in.dcm_error);
   }
   // the first sub-QP, as far as it does not need the measured DCM error (riccati: every stage
@@ -332,6 +340,8 @@ NmpcController::Workspace::SqpRun NmpcController::Workspace::sqp(int sqp_cap, in
     QpStatus qs = it == 0 ? w.sub_qp->solve_prepared(f, w.v, w.v_next, qp_cap) : w.sub_qp->solve(f, w.v, w.v_next, qp_cap);
     if (w.fault == SolverFault::kQpFailure) qs = QpStatus::kFailed;
     run.qp_iterations += w.sub_qp->iterations();
+    run.qp_iterations_max = std::max(run.qp_iterations_max, w.sub_qp->iterations());
+    if (qs == QpStatus::kIterationCap) ++run.qp_capped;
     run.sqp_iterations = it + 1;
     if (qs != QpStatus::kSolved && qs != QpStatus::kIterationCap && qs != QpStatus::kTimeLimit) {
       run.status = Status::kQpFailure;
@@ -397,6 +407,8 @@ Status NmpcController::Workspace::feedback(const Vec2& dcm_error, ControllerOutp
   const Status status = run.status;
   out.sqp_iterations = w.prepared_sqp_iterations + run.sqp_iterations;
   out.qp_iterations = w.prepared_qp_iterations + run.qp_iterations;
+  out.qp_iterations_max = std::max(w.prepared_qp_iterations_max, run.qp_iterations_max);
+  out.qp_capped = w.prepared_qp_capped + run.qp_capped;
   if (!run.solved_once || status == Status::kQpFailure) {
     w.have_plan = false;
     w.fallback(in, out, Status::kQpFailure);
