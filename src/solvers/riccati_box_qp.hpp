@@ -59,6 +59,10 @@ class RiccatiBoxQpSolver {
   }
 
   int iterations() const { return iterations_; }
+  /// Iterations of the last solve that added several bounds by the projected step (docs/solver.md).
+  int projected_steps() const { return projected_steps_; }
+  /// The projected step (default on); off: one blocking bound per iteration, as before.
+  void set_projected_add(bool on) noexcept { projected_add_ = on; }
   const VecU& u(int i) const { return u_[static_cast<size_t>(i)]; }
   const VecX& x(int i) const { return x_[static_cast<size_t>(i)]; }
   /// Working set of input j of stage i: 0 free, -1 lower, +1 upper.
@@ -72,11 +76,19 @@ class RiccatiBoxQpSolver {
   // The backward recursion over stages from .. to (descending); false when a factor fails.
   bool backward(const Problem& qp, int from, int to) noexcept;
   void forward(const Problem& qp) noexcept;
+  // The cost of the inputs u (states from the dynamics; constant terms left out).
+  double cost(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept;
+  // Several bounds in one iteration (docs/solver.md): the projection of the subproblem optimum
+  // us_ onto the box, taken when its cost is below that of the ratio-test step u_ + t (us_ - u_);
+  // every clamped input joins the working set. Returns false (nothing changed) otherwise.
+  bool projected_step(const Problem& qp, double t, int& dirty) noexcept;
+  bool projected_add_ = true;
+  int projected_steps_ = 0;
   StagewiseStatus prepared_ = StagewiseStatus::kFailed;  // prepare()'s outcome (kSolved: ready)
   std::array<std::array<signed char, NU>, MaxStages> state_{};
   bool have_state_ = false;
   int iterations_ = 0;
-  std::array<VecU, MaxStages> u_{}, us_{};
+  std::array<VecU, MaxStages> u_{}, us_{}, up_{};
   std::array<VecX, MaxStages + 1> x_{}, xs_{};
   std::array<Eigen::Matrix<double, NX, NX>, MaxStages + 1> P_{};
   std::array<VecX, MaxStages + 1> p_{};
@@ -214,6 +226,58 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept 
 }
 
 template <int NX, int NU, int MaxStages>
+double RiccatiBoxQpSolver<NX, NU, MaxStages>::cost(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept {
+  const int H = qp.horizon;
+  VecX x = qp.x0;
+  double J = 0.0;
+  for (int i = 0; i < H; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    const VecU& ui = u[static_cast<size_t>(i)];
+    J += 0.5 * x.dot(st.Q * x) + ui.dot(st.S * x) + 0.5 * ui.dot(st.R * ui) + st.q.dot(x) + st.r.dot(ui);
+    x = st.A * x + st.B * ui + st.c;
+  }
+  return J + 0.5 * x.dot(qp.QN * x) + qp.qN.dot(x);
+}
+
+template <int NX, int NU, int MaxStages>
+bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, double t, int& dirty) noexcept {
+  // u_ and us_ lie on the same face (the fixed inputs at the same bounds) and us_ minimises the
+  // cost there, so along the segment J(u + s d) = J(u) - (2 s - s^2) (J(u) - J(us)), d = us - u.
+  const int H = qp.horizon;
+  const double tol = 1e-12;
+  const double Ju = cost(qp, u_), Js = cost(qp, us_);
+  const double J_ratio = Ju - (2.0 * t - t * t) * (Ju - Js);
+  int last = -1;
+  for (int i = 0; i < H; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    for (int j = 0; j < NU; ++j) {
+      double v = u_[static_cast<size_t>(i)][j];
+      if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] == 0) {
+        v = us_[static_cast<size_t>(i)][j];
+        if (v < st.lb[j] - tol || v > st.ub[j] + tol) last = i;
+        v = std::min(std::max(v, st.lb[j]), st.ub[j]);
+      }
+      up_[static_cast<size_t>(i)][j] = v;
+    }
+  }
+  if (last < 0 || !(cost(qp, up_) < J_ratio)) return false;
+  for (int i = 0; i <= last; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    for (int j = 0; j < NU; ++j) {
+      signed char& s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+      if (s != 0) continue;
+      const double v = us_[static_cast<size_t>(i)][j];
+      if (v < st.lb[j] - tol) s = -1;
+      else if (v > st.ub[j] + tol) s = 1;
+    }
+  }
+  for (int i = 0; i < H; ++i) u_[static_cast<size_t>(i)] = up_[static_cast<size_t>(i)];
+  dirty = last;
+  ++projected_steps_;
+  return true;
+}
+
+template <int NX, int NU, int MaxStages>
 StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, int max_iterations,
                                                               bool warm_start, const Deadline* deadline) noexcept {
   const StagewiseStatus s = prepare(qp, warm_start);
@@ -256,6 +320,7 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
                                                                        const Deadline* deadline) noexcept {
   const int H = qp.horizon;
   iterations_ = 0;
+  projected_steps_ = 0;
   const StagewiseStatus ready = prepared_;
   prepared_ = StagewiseStatus::kFailed;  // one solve per prepare
   if (ready != StagewiseStatus::kSolved) return ready;
@@ -291,6 +356,7 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
       }
     }
     t = std::min(std::max(t, 0.0), 1.0);
+    if (bi >= 0 && projected_add_ && projected_step(qp, t, dirty)) continue;
     for (int i = 0; i < H; ++i) {
       const auto& st = qp.stage[static_cast<size_t>(i)];
       for (int j = 0; j < NU; ++j) {

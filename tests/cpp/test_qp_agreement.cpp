@@ -299,3 +299,62 @@ TEST(QpAgreement, LookaheadBackendsMatchProxQp) {
   EXPECT_LT(worst_riccati, 1e-5);
   EXPECT_LT(worst_dense, 1e-5);
 }
+
+// Several bounds per active-set iteration (the projected step, docs/solver.md) against one bound
+// per iteration, on sub-QPs recorded from walks pushed near the ceiling of the max-push map (the
+// hardest QPs) at H = 30: both warm-started along the walk as in the controller and both solved
+// to optimality; the optimum of the strictly convex QP is unique, so the solutions must agree to
+// round-off; the projected step must actually be taken (and is reported with the iteration counts).
+TEST(QpAgreement, ProjectedStepMatchesOneBoundPerIteration) {
+  const int every = every_from_env(20);
+  NmpcParameters p;
+  p.omega = RobotParameters{}.omega();
+  p.horizon = 30;
+  int qps = 0, projected = 0;
+  long long it_on = 0, it_off = 0;
+  int max_on = 0, max_off = 0;
+  double worst = 0.0;
+  struct Push { Vec2 force; int step; double time; };
+  for (const Push& w : {Push{Vec2(0, 0), 2, 0.0}, Push{Vec2(590, 0), 2, 0.0}, Push{Vec2(880, 0), 2, 0.4},
+                        Push{Vec2(0, 650), 2, 0.4}, Push{Vec2(0, -550), 2, 0.5}}) {
+    NmpcController inner(p);
+    RecordingController rec(inner, 20000, every);
+    PushParameters push;
+    push.force = w.force;
+    push.step = w.step;
+    push.time_in_phase = w.time;
+    WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push}, LoopSettings{}, rec);
+    sim.run();
+    NmpcController ctl(p);
+    NmpcFormulation f(p);
+    auto on = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();
+    auto off = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();
+    off->set_projected_add(false);
+    auto stage_qp = std::make_unique<NmpcStageQp>();
+    for (const RecordedProblem& r : rec.records()) {
+      ControllerInput in = r.input;
+      in.horizon = r.has_horizon ? &r.horizon : nullptr;
+      ControllerOutput out;
+      ctl.compute(in, out);
+      f.set_input(in);
+      f.fill_stagewise(ctl.solution(), *stage_qp);
+      ASSERT_EQ(on->solve(*stage_qp, 10000, true), StagewiseStatus::kSolved);
+      ASSERT_EQ(off->solve(*stage_qp, 10000, true), StagewiseStatus::kSolved);
+      double d = 0.0;
+      for (int i = 0; i < f.horizon(); ++i) d = std::max(d, (on->u(i) - off->u(i)).cwiseAbs().maxCoeff());
+      worst = std::max(worst, d);
+      it_on += on->iterations();
+      it_off += off->iterations();
+      max_on = std::max(max_on, on->iterations());
+      max_off = std::max(max_off, off->iterations());
+      projected += on->projected_steps();
+      ++qps;
+    }
+  }
+  std::cout << "[projected step] QPs " << qps << " at H = 30: max |on - off| " << worst << "; QP iterations total "
+            << it_on << " (off " << it_off << "), max per QP " << max_on << " (off " << max_off << "), projected steps "
+            << projected << "\n";
+  EXPECT_GT(qps, 200);
+  EXPECT_GT(projected, 0);
+  EXPECT_LT(worst, 1e-9);
+}
