@@ -243,38 +243,43 @@ template <int NX, int NU, int MaxStages>
 bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, double t, int& dirty) noexcept {
   // u_ and us_ lie on the same face (the fixed inputs at the same bounds) and us_ minimises the
   // cost there, so along the segment J(u + s d) = J(u) - (2 s - s^2) (J(u) - J(us)), d = us - u.
+  // Candidates: the projections P(u + s d) for s = 1, 1/2, 1/4 (while s > t), the first whose
+  // cost is below the ratio-test step's is taken.
   const int H = qp.horizon;
   const double tol = 1e-12;
   const double Ju = cost(qp, u_), Js = cost(qp, us_);
   const double J_ratio = Ju - (2.0 * t - t * t) * (Ju - Js);
-  int last = -1;
-  for (int i = 0; i < H; ++i) {
-    const auto& st = qp.stage[static_cast<size_t>(i)];
-    for (int j = 0; j < NU; ++j) {
-      double v = u_[static_cast<size_t>(i)][j];
-      if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] == 0) {
-        v = us_[static_cast<size_t>(i)][j];
-        if (v < st.lb[j] - tol || v > st.ub[j] + tol) last = i;
-        v = std::min(std::max(v, st.lb[j]), st.ub[j]);
+  for (double sv = 1.0; sv > t && sv >= 1.0 / 64; sv *= 0.5) {
+    int last = -1;
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        double v = u_[static_cast<size_t>(i)][j];
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] == 0) {
+          v += sv * (us_[static_cast<size_t>(i)][j] - v);
+          if (v < st.lb[j] - tol || v > st.ub[j] + tol) last = i;
+          v = std::min(std::max(v, st.lb[j]), st.ub[j]);
+        }
+        up_[static_cast<size_t>(i)][j] = v;
       }
-      up_[static_cast<size_t>(i)][j] = v;
     }
-  }
-  if (last < 0 || !(cost(qp, up_) < J_ratio)) return false;
-  for (int i = 0; i <= last; ++i) {
-    const auto& st = qp.stage[static_cast<size_t>(i)];
-    for (int j = 0; j < NU; ++j) {
-      signed char& s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
-      if (s != 0) continue;
-      const double v = us_[static_cast<size_t>(i)][j];
-      if (v < st.lb[j] - tol) s = -1;
-      else if (v > st.ub[j] + tol) s = 1;
+    if (last < 0 || !(cost(qp, up_) < J_ratio)) continue;
+    for (int i = 0; i <= last; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        signed char& s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        if (s != 0) continue;
+        const double u0 = u_[static_cast<size_t>(i)][j], v = u0 + sv * (us_[static_cast<size_t>(i)][j] - u0);
+        if (v < st.lb[j] - tol) s = -1;
+        else if (v > st.ub[j] + tol) s = 1;
+      }
     }
+    for (int i = 0; i < H; ++i) u_[static_cast<size_t>(i)] = up_[static_cast<size_t>(i)];
+    dirty = last;
+    ++projected_steps_;
+    return true;
   }
-  for (int i = 0; i < H; ++i) u_[static_cast<size_t>(i)] = up_[static_cast<size_t>(i)];
-  dirty = last;
-  ++projected_steps_;
-  return true;
+  return false;
 }
 
 template <int NX, int NU, int MaxStages>
