@@ -83,6 +83,8 @@ class RiccatiBoxQpSolver {
   // every clamped input joins the working set. Returns false (nothing changed) otherwise.
   bool projected_step(const Problem& qp, double t, int& dirty) noexcept;
   bool projected_add_ = true;
+  bool cost_valid_ = false;  // J_ holds the cost of u_ (within this solve)
+  double J_ = 0.0;
   int projected_steps_ = 0;
   StagewiseStatus prepared_ = StagewiseStatus::kFailed;  // prepare()'s outcome (kSolved: ready)
   std::array<std::array<signed char, NU>, MaxStages> state_{};
@@ -247,8 +249,10 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, do
   // cost is below the ratio-test step's is taken.
   const int H = qp.horizon;
   const double tol = 1e-12;
-  const double Ju = cost(qp, u_), Js = cost(qp, us_);
+  if (!cost_valid_) J_ = cost(qp, u_);  // the cost of the current iterate u_, kept across iterations
+  const double Ju = J_, Js = cost(qp, us_);
   const double J_ratio = Ju - (2.0 * t - t * t) * (Ju - Js);
+  cost_valid_ = true;
   for (double sv = 1.0; sv > t && sv >= 1.0 / 64; sv *= 0.5) {
     int last = -1;
     for (int i = 0; i < H; ++i) {
@@ -263,7 +267,8 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, do
         up_[static_cast<size_t>(i)][j] = v;
       }
     }
-    if (last < 0 || !(cost(qp, up_) < J_ratio)) continue;
+    const double Jp = last < 0 ? J_ratio : cost(qp, up_);
+    if (!(Jp < J_ratio)) continue;
     for (int i = 0; i <= last; ++i) {
       const auto& st = qp.stage[static_cast<size_t>(i)];
       for (int j = 0; j < NU; ++j) {
@@ -277,8 +282,10 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, do
     for (int i = 0; i < H; ++i) u_[static_cast<size_t>(i)] = up_[static_cast<size_t>(i)];
     dirty = last;
     ++projected_steps_;
+    J_ = Jp;
     return true;
   }
+  J_ = J_ratio;  // the ratio-test step follows
   return false;
 }
 
@@ -326,6 +333,7 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
   const int H = qp.horizon;
   iterations_ = 0;
   projected_steps_ = 0;
+  cost_valid_ = false;
   const StagewiseStatus ready = prepared_;
   prepared_ = StagewiseStatus::kFailed;  // one solve per prepare
   if (ready != StagewiseStatus::kSolved) return ready;
@@ -362,6 +370,7 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
     }
     t = std::min(std::max(t, 0.0), 1.0);
     if (bi >= 0 && projected_add_ && projected_step(qp, t, dirty)) continue;
+    if (bi < 0) cost_valid_ = false;  // the full step: u_ becomes us_
     for (int i = 0; i < H; ++i) {
       const auto& st = qp.stage[static_cast<size_t>(i)];
       for (int j = 0; j < NU; ++j) {
