@@ -352,7 +352,7 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
     }
     // largest step toward the subproblem optimum that keeps the bounds
     double t = 1.0;
-    int bi = -1, bj = -1;
+    int bi = -1, bj = -1, violated = 0;
     signed char bside = 0;
     for (int i = 0; i < H; ++i) {
       const auto& st = qp.stage[static_cast<size_t>(i)];
@@ -360,17 +360,24 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
         if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] != 0) continue;
         const double target = us_[static_cast<size_t>(i)][j], cur = u_[static_cast<size_t>(i)][j];
         if (target < st.lb[j] - tol) {
+          ++violated;
           const double ti = (st.lb[j] - cur) / (target - cur);
           if (ti < t) { t = ti; bi = i; bj = j; bside = -1; }
         } else if (target > st.ub[j] + tol) {
+          ++violated;
           const double ti = (st.ub[j] - cur) / (target - cur);
           if (ti < t) { t = ti; bi = i; bj = j; bside = 1; }
         }
       }
     }
     t = std::min(std::max(t, 0.0), 1.0);
-    if (bi >= 0 && projected_add_ && projected_step(qp, t, dirty)) continue;
-    if (bi < 0) cost_valid_ = false;  // the full step: u_ becomes us_
+    // several violated bounds: try the projected step (one violated bound: the ratio-test step
+    // adds it, as the projection would)
+    if (violated > 1 && projected_add_) {
+      if (projected_step(qp, t, dirty)) continue;  // else J_ = the ratio-test step's cost
+    } else {
+      cost_valid_ = false;
+    }
     for (int i = 0; i < H; ++i) {
       const auto& st = qp.stage[static_cast<size_t>(i)];
       for (int j = 0; j < NU; ++j) {
