@@ -13,8 +13,9 @@
 //     budget (-1: the core does not report these); replay also max_of_min_us = the largest over
 //     problems of each problem's fastest repeat, the worst case without preemption). set=ceiling
 //     records the second set instead: the same recording (every 20th call, 0.05 s pushes) of four
-//     walks pushed at the ceiling (the 21-point map's largest recovered pushes: 590 N +x at step 2,
-//     t = 0; 880 N +x at t = 0.4 s; 650 N +y at 0.4 s; 550 N -y at 0.5 s); with calls.csv, one line per replayed
+//     walks pushed near the ceiling (95 % of the 21-point map's largest recovered pushes: 560 N +x
+//     at step 2, t = 0; 840 N +x at t = 0.4 s; 620 N +y at 0.4 s; 520 N -y at 0.5 s;
+//     recorded_walk_recovered says which of them this loop recovers); with calls.csv, one line per replayed
 //     call of the first repeat: index, phase change, time_us, instructions, sqp, qp, status and
 //     the stage-0 command. kkt_stop=0 times the controller with
 //     NmpcParameters::kkt_stop off (ignored by a core without that parameter); backend: the QP
@@ -195,12 +196,15 @@ int main(int argc, char** argv) {
   // the recorded set (as python/dcmpc/experiments/bench.py: RECORDED_WALKS, every = 20)
   struct Walk { Vec2 force; int step; double time; };
   const Walk reference[] = {{Vec2(0, 0), 2, 0.0}, {Vec2(470, 0), 2, 0.0}, {Vec2(0, 320), 2, 0.1}, {Vec2(0, -320), 3, 0.2}};
-  // pushes at the ceiling: the largest recovered pushes of the 21-point max-push map
-  // (benchmarks/straight_map.py, 2nd step, 0.05 s): +x at t = 0 and 0.4 s, +y at 0.4 s, -y at 0.5 s
-  const Walk ceiling_walks[] = {{Vec2(590, 0), 2, 0.0}, {Vec2(880, 0), 2, 0.4}, {Vec2(0, 650), 2, 0.4}, {Vec2(0, -550), 2, 0.5}};
+  // pushes near the ceiling: 95 % of the 21-point max-push map's largest recovered pushes
+  // (benchmarks/straight_map.py, 2nd step, 0.05 s): +x at t = 0 and 0.4 s, +y at 0.4 s, -y at 0.5 s.
+  // In this loop some of these walks fall (recorded_walk_recovered); their problems up to the fall
+  // are part of the set.
+  const Walk ceiling_walks[] = {{Vec2(560, 0), 2, 0.0}, {Vec2(840, 0), 2, 0.4}, {Vec2(0, 620), 2, 0.4}, {Vec2(0, -520), 2, 0.5}};
   const Walk* walks = ceiling ? ceiling_walks : reference;
   std::vector<RecordedProblem> problems;
   int walks_recovered = 0;
+  char recovered_list[16] = "[";  // per recorded walk
   for (int wi = 0; wi < 4; ++wi) {
     const Walk& w = walks[wi];
     NmpcController inner(p);
@@ -210,7 +214,9 @@ int main(int argc, char** argv) {
     push.step = w.step;
     push.time_in_phase = w.time;
     WalkingSimulation sim(robot, gait, {push}, settings, rec);
-    walks_recovered += sim.run().recovered() ? 1 : 0;
+    const bool ok = sim.run().recovered();
+    walks_recovered += ok ? 1 : 0;
+    std::strcat(recovered_list, ok ? (wi ? ",1" : "1") : (wi ? ",0" : "0"));
     problems.insert(problems.end(), rec.records().begin(), rec.records().end());
   }
   for (RecordedProblem& r : problems) r.input.horizon = r.has_horizon ? &r.horizon : nullptr;
@@ -240,9 +246,10 @@ int main(int argc, char** argv) {
     WalkingSimulation sim(robot, gait, {PushParameters{}}, settings, timed);
     recovered = recovered && sim.run().recovered();
   }
+  std::strcat(recovered_list, "]");
   std::printf("{\"horizon\": %d, \"repeats\": %d, \"set\": \"%s\", \"problems\": %zu, \"recorded_walks_recovered\": %d, "
-              "\"instructions_counted\": %s, ", H, repeats, ceiling ? "ceiling" : "reference", problems.size(),
-              walks_recovered, first.empty() || first[0].instructions < 0 ? "false" : "true");
+              "\"recorded_walk_recovered\": %s, \"instructions_counted\": %s, ", H, repeats, ceiling ? "ceiling" : "reference",
+              problems.size(), walks_recovered, recovered_list, first.empty() || first[0].instructions < 0 ? "false" : "true");
   double max_of_min = 0.0;
   for (size_t k = 0; k < problems.size(); ++k) {
     double best = replay[k].time_us;
