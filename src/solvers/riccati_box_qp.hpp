@@ -12,7 +12,10 @@
 // inputs optimal, fixed inputs at their bounds) is solved by one backward Riccati recursion and
 // one forward pass: O(H (NU^3 + NU^2 NX)) per iteration instead of O((NU H)^3). After a
 // working-set change at stage k only stages k..0 are recomputed (the later stages' factors are
-// still valid). One blocking bound is added per iteration; at a subproblem optimum every bound
+// still valid). Adding bounds: the first blocking bound of the ratio test, or, when several free
+// inputs violate their bounds, all those clamped by a projection P(u + s d) onto the box whose
+// cost is below the ratio-test step's (the projected step; cost never increases, every iterate
+// feasible, so an iteration cap returns the best point found); at a subproblem optimum every bound
 // whose multiplier has the wrong sign is released at once. Multipliers of the fixed inputs come
 // from the costate lambda_{i+1} = P_{i+1} x_{i+1} + p_{i+1}:
 //   dJ/du_i = R_i u_i + S_i x_i + r_i + B_i' lambda_{i+1}.
