@@ -655,6 +655,10 @@ NB_MODULE(_core, m) {
       .def_rw("status", &ControllerOutput::status, "the call's Status")
       .def_rw("sqp_iterations", &ControllerOutput::sqp_iterations, "SQP iterations of the call")
       .def_rw("qp_iterations", &ControllerOutput::qp_iterations, "QP iterations of the call")
+      .def_rw("qp_iterations_max", &ControllerOutput::qp_iterations_max,
+              "the most QP iterations of one sub-QP in the call (nmpc)")
+      .def_rw("qp_capped", &ControllerOutput::qp_capped,
+              "sub-QPs of the call stopped by max_qp_iterations (their last feasible iterate used)")
       .def_rw("unsaturated_zmp_offset", &ControllerOutput::unsaturated_zmp_offset,
               "the ankle law's p_c before saturation (ankle; baseline stage 1) [m]")
       .def_rw("planned_step_duration", &ControllerOutput::planned_step_duration,
