@@ -61,6 +61,20 @@ def test_bench_predictive_prepare_flag_times_that_mode_without_allocating():
         assert row["allocations_per_solve"] == 0
 
 
+def test_bench_ceiling_set_is_a_different_set_of_pushed_walks():
+    # the second replay set (pushes near the ceiling): reported with its name, not the reference set
+    env = {k: v for k, v in os.environ.items() if k != bench.PRELOAD_FLAG}
+    proc = _run("bench", "--horizon", "5", "--json", "--repeats", "1", "--every", "80", "--no-walk",
+                "--replay-set", "ceiling", env=env)
+    assert proc.returncode == 0, proc.stderr
+    row = json.loads(proc.stdout)
+    assert row["replay_set"] == "ceiling" and "near the ceiling" in row["source"]
+    assert row["problems"] > 10
+    assert bench.CEILING_WALKS != bench.RECORDED_WALKS
+    with pytest.raises(ValueError, match="replay_set"):
+        bench.record_set(5, replay_set="hardest")
+
+
 @linux_counter
 def test_bench_reports_zero_allocations_for_riccati(bench_json):
     # dcmpc bench re-executed itself with the counter preloaded, so the count is real

@@ -32,6 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--every", type=number, default=20, metavar="K",
                    help="record every K-th call, in [1, 100000] (default: %(default)s)")
     p.add_argument("--no-walk", action="store_true", help="skip the closed-loop walk timing (replay only)")
+    p.add_argument("--replay-set", default="reference", choices=["reference", "ceiling"],
+                   help="recorded problems to replay: reference (1 nominal + 3 pushed walks) or ceiling "
+                        "(4 walks pushed at 95 %% of the max-push map's largest pushes) (default: %(default)s)")
     p.add_argument("--predictive-prepare", action="store_true",
                    help="time the NMPC with controller.predictive_prepare on (prepare() solves at the predicted DCM "
                         "error; the recorded problems are the default controller's)")
@@ -68,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:  # before the measurement: a bad --out fails at once
         check_out_file(args.out)
     argv = ["--horizon", *map(str, args.horizon), "--variant", args.variant, "--qp-backend", args.qp_backend,
-            "--repeats", str(args.repeats), "--every", str(args.every)] + ["--no-walk"] * args.no_walk \
+            "--repeats", str(args.repeats), "--every", str(args.every), "--replay-set", args.replay_set] \
+        + ["--no-walk"] * args.no_walk \
         + ["--json"] * args.json + (["--out", args.out] if args.out is not None else []) \
         + ["--predictive-prepare"] * args.predictive_prepare \
         + (["--preset", args.preset] if args.preset is not None else []) \
@@ -78,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         return code
     rows = bench.bench(args.horizon, args.variant, args.qp_backend, args.repeats, args.every, walk=not args.no_walk,
                        preset=args.preset, predictive_prepare=args.predictive_prepare,
-                       extra=_controller_keys(args.controller_keys))
+                       extra=_controller_keys(args.controller_keys), replay_set=args.replay_set)
     write_json_out(args.out, {"results": rows}, "dcmpc bench")
     if args.json:
         print(json.dumps(rows[0] if len(rows) == 1 else rows, indent=2))

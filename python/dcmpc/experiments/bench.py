@@ -35,6 +35,10 @@ COUNTER_LIBRARY = "libdcmpc_alloc_counter.so"
 DEFAULT_HORIZONS = (10, 15, 20)
 #: (push force [N], step, time in step [s]) of the recorded walks; (0, 0) = nominal walk
 RECORDED_WALKS = (((0.0, 0.0), 2, 0.0), ((470.0, 0.0), 2, 0.0), ((0.0, 320.0), 2, 0.1), ((0.0, -320.0), 3, 0.2))
+#: the second replay set, pushes near the ceiling: 95 % of the 21-point max-push map's largest
+#: pushes (benchmarks/straight_map.py; +x at t = 0 and 0.4 s, +y at 0.4 s, -y at 0.5 s of the 2nd step)
+CEILING_WALKS = (((560.0, 0.0), 2, 0.0), ((840.0, 0.0), 2, 0.4), ((0.0, 620.0), 2, 0.4), ((0.0, -520.0), 2, 0.5))
+REPLAY_SETS = {"reference": RECORDED_WALKS, "ceiling": CEILING_WALKS}
 WALK_PUSH = {"force": [200.0, 0.0], "duration": 0.05, "step": 2, "time": 0.0}
 STATUS_NAMES = {i: _core_name for i, _core_name in enumerate(("ok", "iteration_cap", "qp_failure", "invalid_input", "time_budget_exceeded"))}
 
@@ -100,12 +104,15 @@ def _controller_table(horizon: int, variant: str, backend: str, preset: Optional
 
 
 def record_set(horizon: int, variant: str = "consistent", backend: str = "riccati", every: int = 20,
-               preset: Optional[str] = None) -> List[dict]:
-    """The recorded problems of RECORDED_WALKS (nominal + pushed), in walk order."""
+               preset: Optional[str] = None, replay_set: str = "reference") -> List[dict]:
+    """The recorded problems of REPLAY_SETS[replay_set] (reference: RECORDED_WALKS, nominal +
+    pushed; ceiling: CEILING_WALKS), in walk order."""
     from ..recording import record_problems
 
+    if replay_set not in REPLAY_SETS:
+        raise ValueError(f"bench.replay_set must be one of {sorted(REPLAY_SETS)}, got {replay_set!r}")
     problems: List[dict] = []
-    for force, step, time_s in RECORDED_WALKS:
+    for force, step, time_s in REPLAY_SETS[replay_set]:
         scenario = {"controller": _controller_table(horizon, variant, backend, preset),
                     "push": {"force": list(force), "duration": 0.05, "step": step, "time": time_s}}
         problems.extend(record_problems(scenario, every=every).problems)
@@ -138,12 +145,13 @@ def bench_walk(horizon: int, variant: str, backend: str, repeats: int, preset: O
 
 
 def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: int = 20,
-                 preset: Optional[str] = None, predictive_prepare: bool = False) -> Dict[str, Any]:
+                 preset: Optional[str] = None, predictive_prepare: bool = False,
+                 replay_set: str = "reference") -> Dict[str, Any]:
     """(b) replay of the recorded set through _core.bench_controller (recorded with the default
     controller; ``predictive_prepare`` applies to the controller that is timed)."""
     from ..controllers.nmpc.solver import NMPC
 
-    problems = record_set(horizon, variant, backend, every, preset)
+    problems = record_set(horizon, variant, backend, every, preset, replay_set)
     args = () if preset is None else (preset,)
     controller = NMPC(*args, variant=variant, qp_backend=backend, horizon=horizon,
                       **{"predictive_prepare": predictive_prepare, **_EXTRA}).controller
@@ -174,21 +182,23 @@ def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: 
 def bench(horizons: Sequence[int] = DEFAULT_HORIZONS, variant: str = "consistent", backend: str = "riccati",
           repeats: int = 5, every: int = 20, walk: bool = True, preset: Optional[str] = None,
           predictive_prepare: bool = False,
-          extra: Optional[Mapping[str, Any]] = None) -> List[Dict[str, Any]]:
+          extra: Optional[Mapping[str, Any]] = None, replay_set: str = "reference") -> List[Dict[str, Any]]:
     """One row per horizon: the replay numbers at top level, the loop numbers under ``walk``
     (``preset``: the NMPC preset, default flat-foot; ``predictive_prepare``: the controller's
-    option of that name; ``extra``: further [controller] keys, e.g. ``{"terminal_capture": True}``)."""
+    option of that name; ``extra``: further [controller] keys, e.g. ``{"terminal_capture": True}``;
+    ``replay_set``: "reference" or "ceiling", the second set with pushes near the ceiling)."""
     _EXTRA.clear()
     _EXTRA.update(extra or {})
     reason = allocation_status()
     rows = []
     for H in horizons:
-        rep = bench_replay(H, variant, backend, repeats, every, preset, predictive_prepare)
+        rep = bench_replay(H, variant, backend, repeats, every, preset, predictive_prepare, replay_set)
         row: Dict[str, Any] = {"horizon": H, "variant": variant, "backend": backend, "repeats": repeats,
                                "preset": preset or "flat-foot", "predictive_prepare": predictive_prepare,
-                               "controller_keys": dict(_EXTRA),
+                               "controller_keys": dict(_EXTRA), "replay_set": replay_set,
                                "source": f"replay of {rep['problems']} recorded problems (every {every}th call of "
-                                         "1 nominal + 3 pushed walks)", **rep}
+                                         + ("1 nominal + 3 pushed walks)" if replay_set == "reference"
+                                            else "4 walks pushed near the ceiling)"), **rep}
         if reason is not None:
             row["allocations_reason"] = reason
         if walk:
