@@ -500,7 +500,10 @@ TEST(NmpcController, ConsistentVariantWithTerminalCaptureIsTranslationInvariant)
 // the factor E^1 E^2 ~ 164 (two 0.7 s steps) under w_db = 1e3, which amplifies the translated footholds'
 // round-off in the least-weighted inputs: measured 5.8e-9 m (step_position_change_x) and 5.2e-8 rad/s^2
 // (hip roll); 3e-7 rad/s^2 with a converged SQP (50 iterations, tolerance 1e-12), so it is the sub-QP's
-// conditioning, not the SQP stop. Tolerances for N = 2: 2e-8 (positions, times), 2e-7 rad/s^2 (hip).
+// conditioning, not the SQP stop. With several bounds per active-set iteration (the projected step,
+// docs/solver.md) the solver's path depends on a comparison of two costs, so the translated walk's
+// round-off can take a different path to the same optimum: measured 2.7e-8 (dcm_offset_change_y) and
+// 6.5e-7 rad/s^2 (hip roll). Tolerances for N = 2: 1e-7 (positions, times), 2e-6 rad/s^2 (hip).
 TEST(NmpcController, ConsistentVariantWithLookaheadIsTranslationInvariant) {
   for (const int N : {1, 2}) {
     NmpcParameters p = consistent();
@@ -512,7 +515,7 @@ TEST(NmpcController, ConsistentVariantWithLookaheadIsTranslationInvariant) {
     const double worst = max_channel_difference(a, b, [&](const std::string& name) {
       const bool hip = name.rfind("hip_accel", 0) == 0;
       if (N == 1) return hip ? 1e-9 * p.limits.hip_accel_max[0] : 1e-9;
-      return hip ? 2e-7 : 2e-8;
+      return hip ? 2e-6 : 1e-7;
     });
     std::cout << "[ translation (+1, +0.5) ] consistent + lookahead " << N << ": recovered " << a.recovered
               << ", max |difference| over the command channels " << worst << "\n";
