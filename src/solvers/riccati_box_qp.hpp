@@ -12,7 +12,10 @@
 // inputs optimal, fixed inputs at their bounds) is solved by one backward Riccati recursion and
 // one forward pass: O(H (NU^3 + NU^2 NX)) per iteration instead of O((NU H)^3). After a
 // working-set change at stage k only stages k..0 are recomputed (the later stages' factors are
-// still valid). One blocking bound is added per iteration; at a subproblem optimum every bound
+// still valid). Adding bounds: the first blocking bound of the ratio test, or, when several free
+// inputs violate their bounds, all those clamped by a projection P(u + s d) onto the box whose
+// cost is below the ratio-test step's (the projected step; cost never increases, every iterate
+// feasible, so an iteration cap returns the best point found); at a subproblem optimum every bound
 // whose multiplier has the wrong sign is released at once. Multipliers of the fixed inputs come
 // from the costate lambda_{i+1} = P_{i+1} x_{i+1} + p_{i+1}:
 //   dJ/du_i = R_i u_i + S_i x_i + r_i + B_i' lambda_{i+1}.
@@ -59,6 +62,10 @@ class RiccatiBoxQpSolver {
   }
 
   int iterations() const { return iterations_; }
+  /// Iterations of the last solve that added several bounds by the projected step (docs/solver.md).
+  int projected_steps() const { return projected_steps_; }
+  /// The projected step (default on); off: one blocking bound per iteration, as before.
+  void set_projected_add(bool on) noexcept { projected_add_ = on; }
   const VecU& u(int i) const { return u_[static_cast<size_t>(i)]; }
   const VecX& x(int i) const { return x_[static_cast<size_t>(i)]; }
   /// Working set of input j of stage i: 0 free, -1 lower, +1 upper.
@@ -72,11 +79,21 @@ class RiccatiBoxQpSolver {
   // The backward recursion over stages from .. to (descending); false when a factor fails.
   bool backward(const Problem& qp, int from, int to) noexcept;
   void forward(const Problem& qp) noexcept;
+  // The cost of the inputs u (states from the dynamics; constant terms left out).
+  double cost(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept;
+  // Several bounds in one iteration (docs/solver.md): the projection of the subproblem optimum
+  // us_ onto the box, taken when its cost is below that of the ratio-test step u_ + t (us_ - u_);
+  // every clamped input joins the working set. Returns false (nothing changed) otherwise.
+  bool projected_step(const Problem& qp, double t, int& dirty) noexcept;
+  bool projected_add_ = true;
+  bool cost_valid_ = false;  // J_ holds the cost of u_ (within this solve)
+  double J_ = 0.0;
+  int projected_steps_ = 0;
   StagewiseStatus prepared_ = StagewiseStatus::kFailed;  // prepare()'s outcome (kSolved: ready)
   std::array<std::array<signed char, NU>, MaxStages> state_{};
   bool have_state_ = false;
   int iterations_ = 0;
-  std::array<VecU, MaxStages> u_{}, us_{};
+  std::array<VecU, MaxStages> u_{}, us_{}, up_{};
   std::array<VecX, MaxStages + 1> x_{}, xs_{};
   std::array<Eigen::Matrix<double, NX, NX>, MaxStages + 1> P_{};
   std::array<VecX, MaxStages + 1> p_{};
@@ -214,6 +231,68 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept 
 }
 
 template <int NX, int NU, int MaxStages>
+double RiccatiBoxQpSolver<NX, NU, MaxStages>::cost(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept {
+  const int H = qp.horizon;
+  VecX x = qp.x0;
+  double J = 0.0;
+  for (int i = 0; i < H; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    const VecU& ui = u[static_cast<size_t>(i)];
+    J += 0.5 * x.dot(st.Q * x) + ui.dot(st.S * x) + 0.5 * ui.dot(st.R * ui) + st.q.dot(x) + st.r.dot(ui);
+    x = st.A * x + st.B * ui + st.c;
+  }
+  return J + 0.5 * x.dot(qp.QN * x) + qp.qN.dot(x);
+}
+
+template <int NX, int NU, int MaxStages>
+bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, double t, int& dirty) noexcept {
+  // u_ and us_ lie on the same face (the fixed inputs at the same bounds) and us_ minimises the
+  // cost there, so along the segment J(u + s d) = J(u) - (2 s - s^2) (J(u) - J(us)), d = us - u.
+  // Candidates: the projections P(u + s d) for s = 1, 1/2, 1/4 (while s > t), the first whose
+  // cost is below the ratio-test step's is taken.
+  const int H = qp.horizon;
+  const double tol = 1e-12;
+  if (!cost_valid_) J_ = cost(qp, u_);  // the cost of the current iterate u_, kept across iterations
+  const double Ju = J_, Js = cost(qp, us_);
+  const double J_ratio = Ju - (2.0 * t - t * t) * (Ju - Js);
+  cost_valid_ = true;
+  for (double sv = 1.0; sv > t && sv >= 1.0 / 64; sv *= 0.5) {
+    int last = -1;
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        double v = u_[static_cast<size_t>(i)][j];
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] == 0) {
+          v += sv * (us_[static_cast<size_t>(i)][j] - v);
+          if (v < st.lb[j] - tol || v > st.ub[j] + tol) last = i;
+          v = std::min(std::max(v, st.lb[j]), st.ub[j]);
+        }
+        up_[static_cast<size_t>(i)][j] = v;
+      }
+    }
+    const double Jp = last < 0 ? J_ratio : cost(qp, up_);
+    if (!(Jp < J_ratio)) continue;
+    for (int i = 0; i <= last; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        signed char& s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        if (s != 0) continue;
+        const double u0 = u_[static_cast<size_t>(i)][j], v = u0 + sv * (us_[static_cast<size_t>(i)][j] - u0);
+        if (v < st.lb[j] - tol) s = -1;
+        else if (v > st.ub[j] + tol) s = 1;
+      }
+    }
+    for (int i = 0; i < H; ++i) u_[static_cast<size_t>(i)] = up_[static_cast<size_t>(i)];
+    dirty = last;
+    ++projected_steps_;
+    J_ = Jp;
+    return true;
+  }
+  J_ = J_ratio;  // the ratio-test step follows
+  return false;
+}
+
+template <int NX, int NU, int MaxStages>
 StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, int max_iterations,
                                                               bool warm_start, const Deadline* deadline) noexcept {
   const StagewiseStatus s = prepare(qp, warm_start);
@@ -256,6 +335,8 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
                                                                        const Deadline* deadline) noexcept {
   const int H = qp.horizon;
   iterations_ = 0;
+  projected_steps_ = 0;
+  cost_valid_ = false;
   const StagewiseStatus ready = prepared_;
   prepared_ = StagewiseStatus::kFailed;  // one solve per prepare
   if (ready != StagewiseStatus::kSolved) return ready;
@@ -274,7 +355,7 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
     }
     // largest step toward the subproblem optimum that keeps the bounds
     double t = 1.0;
-    int bi = -1, bj = -1;
+    int bi = -1, bj = -1, violated = 0;
     signed char bside = 0;
     for (int i = 0; i < H; ++i) {
       const auto& st = qp.stage[static_cast<size_t>(i)];
@@ -282,15 +363,24 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
         if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] != 0) continue;
         const double target = us_[static_cast<size_t>(i)][j], cur = u_[static_cast<size_t>(i)][j];
         if (target < st.lb[j] - tol) {
+          ++violated;
           const double ti = (st.lb[j] - cur) / (target - cur);
           if (ti < t) { t = ti; bi = i; bj = j; bside = -1; }
         } else if (target > st.ub[j] + tol) {
+          ++violated;
           const double ti = (st.ub[j] - cur) / (target - cur);
           if (ti < t) { t = ti; bi = i; bj = j; bside = 1; }
         }
       }
     }
     t = std::min(std::max(t, 0.0), 1.0);
+    // several violated bounds: try the projected step (one violated bound: the ratio-test step
+    // adds it, as the projection would)
+    if (violated > 1 && projected_add_) {
+      if (projected_step(qp, t, dirty)) continue;  // else J_ = the ratio-test step's cost
+    } else {
+      cost_valid_ = false;
+    }
     for (int i = 0; i < H; ++i) {
       const auto& st = qp.stage[static_cast<size_t>(i)];
       for (int j = 0; j < NU; ++j) {
