@@ -747,6 +747,10 @@ NB_MODULE(_core, m) {
       .def_rw("terminal_capture_steps", &NmpcParameters::terminal_capture_steps)
       .def_rw("terminal_capture_stages", &NmpcParameters::terminal_capture_stages)
       .def_rw("lookahead_steps", &NmpcParameters::lookahead_steps)
+      .def_rw("lookahead_slack_at_end", &NmpcParameters::lookahead_slack_at_end)
+      .def_rw("lookahead_slack_normalised", &NmpcParameters::lookahead_slack_normalised)
+      .def_rw("lookahead_capture", &NmpcParameters::lookahead_capture)
+      .def_rw("lookahead_capture_ankles", &NmpcParameters::lookahead_capture_ankles)
       .def_rw("step_box_in_stance_axes", &NmpcParameters::step_box_in_stance_axes)
       .def("validate", [](const NmpcParameters& p) { return validate(p); });
   nb::class_<NmpcController, Controller>(m, "NmpcController")

@@ -502,9 +502,17 @@ TEST(NmpcController, ConsistentVariantWithTerminalCaptureIsTranslationInvariant)
 // (hip roll); 3e-7 rad/s^2 with a converged SQP (50 iterations, tolerance 1e-12), so it is the sub-QP's
 // conditioning, not the SQP stop. Tolerances for N = 2: 2e-8 (positions, times), 2e-7 rad/s^2 (hip).
 TEST(NmpcController, ConsistentVariantWithLookaheadIsTranslationInvariant) {
-  for (const int N : {1, 2}) {
+  // N = 1, 2 with w_db on every delta b; then N = 1 and 2 with the slack options (slack 1: at the chain's end,
+  // 3: at the end and normalised), the tolerances of their N
+  // (+ 4: the chain-end capture condition on every stage)
+  const std::pair<int, int> cases[] = {{1, 0}, {2, 0}, {1, 1}, {1, 3}, {2, 3}, {1, 7}};
+  for (const auto& [N, slack] : cases) {
     NmpcParameters p = consistent();
     p.lookahead_steps = N;
+    p.lookahead_slack_at_end = slack & 1;
+    p.lookahead_slack_normalised = slack & 2;
+    p.lookahead_capture = slack & 4;
+    if (p.lookahead_capture) p.terminal_capture_stages = p.horizon;
     const PushParameters push = test::push(0.0, 400.0, 2);
     const Histories a = run_walk(p, Vec2(0.0, 0.0), QpBackend::kRiccati, GaitParameters{}, push);
     const Histories b = run_walk(p, Vec2(1.0, 0.5), QpBackend::kRiccati, GaitParameters{}, push);
@@ -514,7 +522,8 @@ TEST(NmpcController, ConsistentVariantWithLookaheadIsTranslationInvariant) {
       if (N == 1) return hip ? 1e-9 * p.limits.hip_accel_max[0] : 1e-9;
       return hip ? 2e-7 : 2e-8;
     });
-    std::cout << "[ translation (+1, +0.5) ] consistent + lookahead " << N << ": recovered " << a.recovered
+    std::cout << "[ translation (+1, +0.5) ] consistent + lookahead " << N << " slack " << slack << ": recovered "
+              << a.recovered
               << ", max |difference| over the command channels " << worst << "\n";
   }
 }

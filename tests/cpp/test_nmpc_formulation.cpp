@@ -922,16 +922,28 @@ TEST(NmpcFormulation, LookaheadCondensedAndStagewiseEqualFullSubQp) {
   // step of 0.7 s); measured worst: 1.0e-7 (condensed), 1.5e-8 (stage-wise)
   constexpr double kLaterTol = 1e-6;
   double worst_condensed = 0.0, worst_stagewise = 0.0, worst_cs = 0.0;
-  int problems = 0, planned = 0, active_later = 0;
+  int problems = 0, planned = 0, active_later = 0, chain_active = 0, prox_capped = 0;
   for (const int N : {1, 2})
-    for (const int variant : {0, 1, 2})  // plain, return PD + swing yaw, terminal capture on all stages
+    // plain, return PD + swing yaw, terminal capture on all stages; the slack options: at the chain's end,
+    // normalised, both (with the return PD, swing yaw and the capture term); the chain-end capture condition
+    // on every stage (6: with the later steps' ankles in its bound, at the end and normalised; 7: without,
+    // a tight bound)
+    for (const int variant : {0, 1, 2, 3, 4, 5, 6, 7})
       for (const int H : {15, 6}) {
+        if (variant >= 3 && H == 15 && variant != 5 && variant != 6) continue;  // the options: H = 6 (and 15 for 5, 6)
         NmpcParameters p = lookahead_params(H, N);
+        p.lookahead_slack_at_end = variant == 3 || variant == 5 || variant == 6;
+        p.lookahead_slack_normalised = variant == 4 || variant == 5 || variant == 6;
+        if (variant >= 6) {
+          p.lookahead_capture = true;
+          p.lookahead_capture_ankles = variant == 6;
+          p.terminal_capture_stages = H;
+        }
         if (variant >= 1) {
           p.return_kp = 6.0;
           p.return_kd = 4.0;
         }
-        if (variant == 2) {
+        if (variant == 2 || variant == 5) {
           p.terminal_capture = true;
           p.terminal_capture_stages = H;
         }
@@ -957,6 +969,11 @@ TEST(NmpcFormulation, LookaheadCondensedAndStagewiseEqualFullSubQp) {
           for (int i = 0; i < H; ++i)
             for (int j = 0; j < N; ++j) planned += f.lookahead_valid(i, j);
           const Eigen::VectorXd v = rep == 0 ? Eigen::VectorXd::Zero(f.variables()) : test::random_point_lookahead(rng, f);
+          for (int i = 0; i < H; ++i)
+            for (int a = 0; a < 2; ++a) {
+              double s_cap = 0.0;
+              chain_active += f.chain_capture_target(v, i, a, s_cap);
+            }
           f.fill_cost(full);
           f.fill_bounds(full);
           f.fill_equalities(v, full);
@@ -996,12 +1013,29 @@ TEST(NmpcFormulation, LookaheadCondensedAndStagewiseEqualFullSubQp) {
           const double ds = (w_stagewise - sp.x).cwiseAbs().maxCoeff();
           const double dcs = (w_condensed - w_stagewise).cwiseAbs().maxCoeff();
           worst_cs = std::max(worst_cs, dcs);
-          EXPECT_LT(dcs, kLaterTol) << "N " << N << " variant " << variant << " H " << H << " rep " << rep;
-          worst_condensed = std::max(worst_condensed, dc);
-          worst_stagewise = std::max(worst_stagewise, ds);
-          EXPECT_LT(dc, kLaterTol) << "N " << N << " variant " << variant << " H " << H << " rep " << rep;
-          EXPECT_LT(ds, kLaterTol) << "N " << N << " variant " << variant << " H " << H << " rep " << rep;
+          // capture rows: 1e-5 (W_cap on delta b^n, whose entries carry E^1 E^2 ~ 164 times the inputs' round-off)
+          const double tol = variant >= 6 ? 1e-5 : kLaterTol;
+          EXPECT_LT(dcs, tol) << "N " << N << " variant " << variant << " H " << H << " rep " << rep;
           EXPECT_LT(qp_constraint_violation(full, w_condensed), 1e-12);
+          if (variant >= 6 && ps != QpStatus::kSolved) {
+            // The chain-end capture rows put W_cap = 1e5 on delta b^n (E^1 ... E^n times the stage's inputs):
+            // ProxQP at 1e-12 stops at its 1000-iteration cap on most of these random sub-QPs (measured 37 of 40,
+            // up to 0.05 infeasible). There the condensed solution (feasible to 1e-12, equal to the stage-wise
+            // one, checked above) must be at least as good in the full QP's objective to 1e-6 relative (ProxQP's
+            // capped iterate, 3e-9 infeasible, measured 1.4e-7 below it at most).
+            auto obj = [&](const Eigen::VectorXd& x) { return 0.5 * x.dot(full.H * x) + full.g.dot(x); };
+            const bool prox_infeasible = qp_constraint_violation(full, sp.x) > 1e-8;
+            EXPECT_TRUE(prox_infeasible || obj(w_condensed) <= obj(sp.x) + 1e-6 * std::abs(obj(sp.x)))
+                << "N " << N << " variant " << variant << " H " << H << " rep " << rep << ": objective "
+                << obj(w_condensed) << " vs ProxQP " << obj(sp.x) << " (violation " << qp_constraint_violation(full, sp.x)
+                << ")";
+            ++prox_capped;
+          } else {
+            worst_condensed = std::max(worst_condensed, dc);
+            worst_stagewise = std::max(worst_stagewise, ds);
+            EXPECT_LT(dc, tol) << "N " << N << " variant " << variant << " H " << H << " rep " << rep;
+            EXPECT_LT(ds, tol) << "N " << N << " variant " << variant << " H " << H << " rep " << rep;
+          }
           for (int i = 0; i < H; ++i)
             for (int j = 0; j < N; ++j)
               for (int q = 0; q < kLookaheadReducedSize; ++q) {
@@ -1013,9 +1047,77 @@ TEST(NmpcFormulation, LookaheadCondensedAndStagewiseEqualFullSubQp) {
       }
   std::cout << "[ lookahead condensed = full ] " << problems << " sub-QPs, " << planned << " planned later steps, "
             << active_later << " active later-step bounds: max |condensed - full| " << worst_condensed
-            << ", max |stage-wise - full| " << worst_stagewise << ", max |condensed - stage-wise| " << worst_cs << "\n";
+            << ", max |stage-wise - full| " << worst_stagewise << ", max |condensed - stage-wise| " << worst_cs
+            << ", chain-end capture rows active " << chain_active << " (ProxQP at its cap on " << prox_capped
+            << " of the capture sub-QPs)\n";
   EXPECT_GT(planned, 100);
+  EXPECT_GT(chain_active, 20);  // the chain-end capture condition is part of the comparison
   EXPECT_GT(active_later, 5);  // the later steps' bounds are part of the comparison
+}
+
+// The slack weights of the lookahead_slack_* options (docs/formulation.md §10): off, w_db everywhere; at the
+// chain's end, w_db only on the last planned delta b^j (the stage's own delta b keeps it where nothing is
+// planned); normalised, w_db / (E^1..E^j)^2. cost() uses them (checked against the weighted squares).
+TEST(NmpcFormulation, LookaheadSlackWeights) {
+  std::mt19937 rng(134);
+  for (const int N : {1, 2})
+    for (const int option : {0, 1, 2, 3}) {
+      NmpcParameters p = lookahead_params(15, N);
+      p.lookahead_slack_at_end = option & 1;
+      p.lookahead_slack_normalised = option & 2;
+      NmpcFormulation f(p);
+      int checked_end = 0, checked_unplanned = 0;
+      for (const int phase : {2, 7, 8, 9}) {  // phase 8: one later step planned, 9: none (11-phase walk)
+        RandomProblem pb = test::walk_problem(phase, 0.45, 15, 0.025);
+        f.set_input(pb.in);
+        const Eigen::VectorXd v = test::random_point_lookahead(rng, f);
+        double expected = 0.0;
+        for (int i = 0; i < 15; ++i) {
+          int count = 0;
+          while (count < N && f.lookahead_valid(i, count)) ++count;
+          for (int a = 0; a < 2; ++a) {
+            const double wdb = p.weights.dcm_offset[a];
+            const double own = (p.lookahead_slack_at_end && count > 0) ? 0.0 : wdb;
+            EXPECT_EQ(f.offset_weight(i, a), own);
+            checked_unplanned += count == 0;
+            double growth = 1.0;
+            for (int j = 0; j < N; ++j) {
+              double wj = wdb;
+              if (j < count) {
+                growth *= f.lookahead_growth(i, j);
+                if (p.lookahead_slack_normalised) wj /= growth * growth;
+                if (p.lookahead_slack_at_end && j < count - 1) wj = 0.0;
+                checked_end += p.lookahead_slack_at_end && j == count - 1;
+              }
+              EXPECT_NEAR(f.later_offset_weight(i, j, a), wj, 1e-15 * wdb);
+              const double db = v[f.lookahead_index(i, j, kLOffsetX + a)];
+              expected += wj * db * db;
+            }
+            const double db = v[kStageSize * i + kOffsetX + a];
+            expected += own * db * db;
+          }
+        }
+        // cost() = the other terms (the options off) + the delta b terms above
+        NmpcParameters q = p;
+        q.lookahead_slack_at_end = q.lookahead_slack_normalised = false;
+        NmpcFormulation g(q);
+        g.set_input(pb.in);
+        double plain_offsets = 0.0;
+        for (int i = 0; i < 15; ++i)
+          for (int a = 0; a < 2; ++a) {
+            plain_offsets += q.weights.dcm_offset[a] * v[kStageSize * i + kOffsetX + a] * v[kStageSize * i + kOffsetX + a];
+            for (int j = 0; j < N; ++j) {
+              const double db = v[g.lookahead_index(i, j, kLOffsetX + a)];
+              plain_offsets += q.weights.dcm_offset[a] * db * db;
+            }
+          }
+        EXPECT_NEAR(f.cost(v), g.cost(v) - plain_offsets + expected, 1e-9 * (1.0 + g.cost(v)));
+      }
+      if (p.lookahead_slack_at_end) {
+        EXPECT_GT(checked_end, 0);
+      }
+      EXPECT_GT(checked_unplanned, 0);
+    }
 }
 
 // Lookahead 0 is the formulation without it (same layout and sizes); later steps are planned only

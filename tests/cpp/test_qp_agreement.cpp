@@ -206,12 +206,25 @@ TEST(QpAgreement, LookaheadBackendsMatchProxQp) {
   int qps = 0, unsolved = 0, planned = 0;
   double worst_riccati = 0.0, worst_dense = 0.0;
   std::vector<double> diffs;
-  const std::pair<int, Vec2> walks[] = {{1, Vec2(0, 0)}, {1, Vec2(0, 400)}, {2, Vec2(500, 0)}, {2, Vec2(0, -350)}};
-  for (const auto& [N, force] : walks) {
+  // (N, push, slack options: 0 w_db on every delta b, 1 at the chain's end, 2 normalised, 3 both; + 4: the
+  // chain-end capture condition on every stage)
+  struct LookaheadWalk {
+    int N;
+    Vec2 force;
+    int slack;
+  };
+  const LookaheadWalk walks[] = {{1, Vec2(0, 0), 0},   {1, Vec2(0, 400), 0},  {2, Vec2(500, 0), 0},
+                                 {2, Vec2(0, -350), 0}, {1, Vec2(0, 420), 1},  {2, Vec2(520, 0), 3},
+                                 {1, Vec2(0, -380), 2}, {1, Vec2(0, 450), 7},  {2, Vec2(0, -400), 7}};
+  for (const auto& [N, force, slack] : walks) {
     {
       NmpcParameters p;
       p.omega = RobotParameters{}.omega();
       p.lookahead_steps = N;
+      p.lookahead_slack_at_end = slack & 1;
+      p.lookahead_slack_normalised = slack & 2;
+      p.lookahead_capture = slack & 4;
+      if (p.lookahead_capture) p.terminal_capture_stages = p.horizon;
       NmpcController inner(p);
       RecordingController rec(inner, 20000, every);
       PushParameters push;
@@ -245,6 +258,8 @@ TEST(QpAgreement, LookaheadBackendsMatchProxQp) {
           for (int j = 0; j < N; ++j) planned += f.lookahead_valid(i, j);
         f.fill_bounds(full);
         f.fill_equalities(v, full);
+        f.fill_offset_cost(full);  // the delta b weights of this call (the slack options)
+        if (f.chain_capture_on()) f.fill_terminal_cost(v, full);  // the chain-end capture rows active at v
         full.hessian_changed = true;
         if (proxqp.solve(full, full_sol, tight) != QpStatus::kSolved) {
           ++unsolved;

@@ -125,22 +125,25 @@ def test_stage0_command_matches_ipopt(recorded):
     print(f"{count} problems, worst stage-0 difference {worst:.2e}")
 
 
-LOOKAHEAD_WALKS = [  # (lookahead_steps, push force [N], push time in step 1 [s], keep every n-th call)
-    (1, [0.0, 0.0], 0.0, 120),
-    (1, [0.0, 300.0], 0.3, 40),
-    (2, [350.0, 0.0], 0.1, 40),
-    (2, [0.0, -250.0], 0.4, 40),
+LOOKAHEAD_WALKS = [  # (lookahead_steps, push force [N], push time in step 1 [s], keep every n-th call, slack options)
+    (1, [0.0, 0.0], 0.0, 120, {}),
+    (1, [0.0, 300.0], 0.3, 40, {}),
+    (2, [350.0, 0.0], 0.1, 40, {}),
+    (2, [0.0, -250.0], 0.4, 40, {}),
+    (1, [0.0, 320.0], 0.3, 80, {"lookahead_slack_at_end": True}),
+    (2, [380.0, 0.0], 0.1, 80, {"lookahead_slack_at_end": True, "lookahead_slack_normalised": True}),
+    (1, [0.0, -260.0], 0.4, 80, {"lookahead_slack_normalised": True}),
 ]
 
 
 @pytest.fixture(scope="module")
 def recorded_lookahead():
     out = []
-    for N, force, time_s, every in LOOKAHEAD_WALKS:
+    for N, force, time_s, every, slack in LOOKAHEAD_WALKS:
         scenario = {"gait": GAIT, "push": {"force": force, "step": 1, "time": time_s, "duration": 0.05},
-                    "controller": {"type": "nmpc", "lookahead_steps": N}}
+                    "controller": {"type": "nmpc", "lookahead_steps": N, **slack}}
         problems, _, _ = record_problems(scenario, every=every)
-        out.append((N, force, problems))
+        out.append((N, force, slack, problems))
     return out
 
 
@@ -148,12 +151,14 @@ def test_lookahead_stage0_command_and_later_steps_match_ipopt(recorded_lookahead
     """The multi-step lookahead (docs/formulation.md §10) against IPOPT on the NLP written from the documented
     equations: the stage-0 command and stage 0's later steps (delta u^j, delta T^j) to 1e-5, the later steps'
     data and bounds computed from the problem dict (casadi_nlp.lookahead) equal to the controller's."""
-    from dcmpc.controllers.nmpc.casadi_nlp import LATER, lookahead
-    count, worst, planned_total, later_active = 0, 0.0, 0, 0
-    for N, force, problems in recorded_lookahead:
-        mpc = NMPC("flat-foot", lookahead_steps=N, max_sqp_iterations=50, sqp_tolerance=1e-12)
+    from dcmpc.controllers.nmpc.casadi_nlp import LATER, lookahead, offset_weights
+    count, worst, planned_total, later_active, slack_count = 0, 0.0, 0, 0, 0
+    for N, force, slack, problems in recorded_lookahead:
+        mpc = NMPC("flat-foot", lookahead_steps=N, max_sqp_iterations=50, sqp_tolerance=1e-12, **slack)
         p = mpc.describe()
         assert p["lookahead_steps"] == N
+        assert p["lookahead_slack_at_end"] == slack.get("lookahead_slack_at_end", False)
+        assert p["lookahead_slack_normalised"] == slack.get("lookahead_slack_normalised", False)
         H, omega, delta = p["horizon"], p["omega_per_s"], p["stage_time_s"]
         opts = {"ipopt.tol": 1e-12, "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.bound_relax_factor": 0.0}
@@ -169,8 +174,10 @@ def test_lookahead_stage0_command_and_later_steps_match_ipopt(recorded_lookahead
             np.testing.assert_array_equal(sol.lower_vector, lower)
             np.testing.assert_array_equal(sol.upper_vector, upper)
             shift = known_cmp_shift(problem, H, delta, p["return_kp"], p["return_kd"], p["cmp_per_hip_accel"])
+            WB, WL = offset_weights(EL, planned, H, N, p["weights"]["dcm_offset"],
+                                    p["lookahead_slack_at_end"], p["lookahead_slack_normalised"])
             params = np.concatenate([parameters(problem, lev, p["cmp_per_hip_accel"], shift), rho.T.reshape(-1), EL,
-                                     planned])
+                                     planned, WB.T.reshape(-1), WL.T.reshape(-1)])
             ref = solver(x0=np.zeros(len(lower)), p=params, lbx=lower, ubx=upper, lbg=0, ubg=0)
             assert solver.stats()["return_status"] == "Solve_Succeeded", (N, problem["time"])
             v = np.asarray(ref["x"]).ravel()
@@ -183,7 +190,9 @@ def test_lookahead_stage0_command_and_later_steps_match_ipopt(recorded_lookahead
             at_bound = (np.abs(v[later0] - lower[later0]) < 1e-9) | (np.abs(v[later0] - upper[later0]) < 1e-9)
             later_active += int(np.sum(at_bound & (lower[later0] < upper[later0])))
             count += 1
-    print(f"{count} problems, worst difference (stage-0 command and later steps) {worst:.2e}, "
-          f"{planned_total} later steps planned at stage 0, {later_active} of their bounds active")
+            slack_count += bool(slack)
+    print(f"{count} problems ({slack_count} with a slack option), worst difference (stage-0 command and later "
+          f"steps) {worst:.2e}, {planned_total} later steps planned at stage 0, {later_active} of their bounds active")
+    assert slack_count >= 100, slack_count
     assert count >= 200, count
     assert planned_total >= count // 2  # the later steps are part of the comparison (not only unplanned ones)

@@ -107,7 +107,8 @@ void CondensedQpBuilder::fill(const NmpcFormulation& f, const Eigen::VectorXd& v
       tt_diag[i] += Wb * gT * gT;
       t_lin[i] += Wb * gT * c0;
     };
-    for (int i = 0; i < H; ++i) add_offset_row(i, W.dcm_offset[a], 0.0);
+    for (int i = 0; i < H; ++i)
+      if (f.offset_weight(i, a) > 0.0) add_offset_row(i, f.offset_weight(i, a), 0.0);
     for (int i = f.capture_first_stage(); i < H; ++i) {
       double s_cap = 0.0;
       if (f.terminal_target(v, i, a, s_cap)) add_offset_row(i, p.terminal_capture_weight, s_cap);
@@ -202,11 +203,16 @@ void CondensedQpBuilder::fill_lookahead(const NmpcFormulation& f, const Eigen::V
   for (int i = 0; i < H; ++i)
     for (int a = 0; a < 2; ++a) {
       const int count = f.lookahead_rows(v, i, a, offset, later);
-      const double W2 = 2.0 * W.dcm_offset[a];
-      for (int j = 0; j < count; ++j) {
+      double s_cap = 0.0;
+      const bool capture = f.chain_capture_target(v, i, a, s_cap);
+      // the weighted rows w (delta b^j)^2, then the chain end's capture row W_cap (delta b^n - s)^2 when active
+      for (int jr = 0; jr < count + (capture ? 1 : 0); ++jr) {
+        const int j = jr < count ? jr : count - 1;
+        const double W2 = jr < count ? 2.0 * f.later_offset_weight(i, j, a) : 2.0 * p.terminal_capture_weight;
+        if (W2 == 0.0) continue;
         const StageRow& r = later[j];
         int m = 0;
-        double c0 = r.c0;
+        double c0 = jr < count ? r.c0 : r.c0 - s_cap;
         auto add = [&](int z, double val) {
           if (val == 0.0) return;
           if (zrow_[z] == 0.0) nonzero_[m++] = z;

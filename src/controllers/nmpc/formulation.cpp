@@ -46,6 +46,12 @@ NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
   // The loop adds the return PD theta'' = -kp theta - kd theta' to the hip command; its CMP shift is
   // predicted along the torso's free motion under that PD: (theta, theta')' = [0 1; -kp -kd] (theta, theta').
   terminal_on_ = p.variant == NmpcVariant::kConsistent && p.terminal_capture;
+  slack_options_ = N_ > 0 && (p.lookahead_slack_at_end || p.lookahead_slack_normalised);
+  chain_capture_on_ = N_ > 0 && p.lookahead_capture;
+  for (int i = 0; i < kMaxHorizon; ++i) {
+    offset_w_[static_cast<size_t>(i)] = p.weights.dcm_offset;
+    for (auto& wj : later_w_[static_cast<size_t>(i)]) wj = p.weights.dcm_offset;
+  }
   capture_first_ = terminal_on_ ? std::max(H_ - std::clamp(p.terminal_capture_stages, 1, H_), 0) : H_;
   predict_return_pd_ = p.variant == NmpcVariant::kConsistent && (p.return_kp > 0.0 || p.return_kd > 0.0);
   Eigen::Matrix2d free_motion;
@@ -185,17 +191,70 @@ bool NmpcFormulation::terminal_target(const Eigen::VectorXd& v, int i, int a, do
   return true;
 }
 
+bool NmpcFormulation::chain_capture_target(const Eigen::VectorXd& v, int i, int a, double& target, int* last) const {
+  target = 0.0;
+  if (!chain_capture_on_ || i < 0 || i >= H_) return false;
+  const double b = chain_bound_[static_cast<size_t>(i)][a];
+  if (b <= 0.0) return false;
+  // the chain at v: delta b = rhs - du, then delta b^j = du^{j-1} + rho (G - E) + G delta b^{j-1} - du^j
+  double du_prev = step_in_input_axes(i, v.segment<2>(index(i, kStepX)))[a];
+  double db = linearise_relation(v, i, a).rhs - du_prev;
+  int n = 0;
+  for (; n < N_ && lookahead_valid(i, n); ++n) {
+    const double E = lookahead_growth(i, n), G = E * std::exp(p_.omega * v[lookahead_index(i, n, kLTime)]);
+    const double du = v[lookahead_index(i, n, kLStepX + a)];
+    db = du_prev + lookahead_offset(i, n)[a] * (G - E) + G * db - du;
+    du_prev = du;
+  }
+  if (n == 0) return false;
+  if (last) *last = n - 1;
+  if (db > b) target = b;
+  else if (db < -b) target = -b;
+  else return false;
+  return true;
+}
+
 void NmpcFormulation::fill_terminal_cost(const Eigen::VectorXd& v, DenseQp& qp) const {
+  // the chain-end capture condition: 2 (w + W_cap) on the chain's last delta b^n, gradient -2 W_cap s
+  if (chain_capture_on_)
+    for (int i = 0; i < H_; ++i)
+      for (int a = 0; a < 2; ++a) {
+        for (int j = 0; j < N_; ++j) {
+          const int k = lookahead_index(i, j, kLOffsetX + a);
+          if (qp.H(k, k) != 2.0 * later_offset_weight(i, j, a)) qp.hessian_changed = true;
+          qp.H(k, k) = 2.0 * later_offset_weight(i, j, a);
+          qp.g[k] = 0.0;
+        }
+        double s = 0.0;
+        int last = 0;
+        if (!chain_capture_target(v, i, a, s, &last)) continue;
+        const int k = lookahead_index(i, last, kLOffsetX + a);
+        qp.H(k, k) += 2.0 * p_.terminal_capture_weight;
+        qp.hessian_changed = true;
+        qp.g[k] = -2.0 * p_.terminal_capture_weight * s;
+      }
   for (int i = capture_first_; i < H_; ++i)
   for (int a = 0; a < 2; ++a) {
     const int k = index(i, kOffsetX + a);
     double s = 0.0;
     const bool active = terminal_target(v, i, a, s);
-    const double h = 2.0 * (p_.weights.dcm_offset[a] + (active ? p_.terminal_capture_weight : 0.0));
+    const double h = 2.0 * (offset_weight(i, a) + (active ? p_.terminal_capture_weight : 0.0));
     if (qp.H(k, k) != h) qp.hessian_changed = true;
     qp.H(k, k) = h;
     qp.g[k] = active ? -2.0 * p_.terminal_capture_weight * s : 0.0;
   }
+}
+
+void NmpcFormulation::fill_offset_cost(DenseQp& qp) const {
+  for (int i = 0; i < H_; ++i)
+    for (int a = 0; a < 2; ++a) {
+      auto set = [&](int k, double w) {
+        if (qp.H(k, k) != 2.0 * w) qp.hessian_changed = true;
+        qp.H(k, k) = 2.0 * w;
+      };
+      set(index(i, kOffsetX + a), offset_weight(i, a));
+      for (int j = 0; j < N_; ++j) set(lookahead_index(i, j, kLOffsetX + a), later_offset_weight(i, j, a));
+    }
 }
 
 double NmpcFormulation::cost(const Eigen::VectorXd& v) const {
@@ -208,15 +267,31 @@ double NmpcFormulation::cost(const Eigen::VectorXd& v) const {
       const double out = db > b ? db - b : (db < -b ? db + b : 0.0);
       J += p_.terminal_capture_weight * out * out;
     }
+  // the chain-end capture condition with the iterate's own delta b^n
+  if (chain_capture_on_)
+    for (int i = 0; i < H_; ++i) {
+      int n = 0;
+      while (n < N_ && lookahead_valid(i, n)) ++n;
+      if (n == 0) continue;
+      for (int a = 0; a < 2; ++a) {
+        const double db = v[lookahead_index(i, n - 1, kLOffsetX + a)], b = chain_bound_[static_cast<size_t>(i)][a];
+        if (b <= 0.0) continue;
+        const double out = db > b ? db - b : (db < -b ? db + b : 0.0);
+        J += p_.terminal_capture_weight * out * out;
+      }
+    }
   for (int i = 0; i < H_; ++i) {
     const int o = kStageSize * i;
     const double w[kStageSize] = {W.dcm_error.x(), W.dcm_error.y(), W.zmp_offset.x(), W.zmp_offset.y(),
                                   W.step_position.x(), W.step_position.y(), W.dcm_offset.x(), W.dcm_offset.y(),
                                   W.step_time, W.hip[0], W.hip[1]};
-    for (int k = 0; k < kStageSize; ++k) J += w[k] * v[o + k] * v[o + k];
+    for (int k = 0; k < kStageSize; ++k) {
+      const double wk = k == kOffsetX || k == kOffsetY ? offset_weight(i, k - kOffsetX) : w[k];
+      J += wk * v[o + k] * v[o + k];
+    }
     for (int j = 0; j < N_; ++j) {
-      const double wl[kLookaheadSize] = {W.step_position.x(), W.step_position.y(), W.step_time, W.dcm_offset.x(),
-                                         W.dcm_offset.y()};
+      const double wl[kLookaheadSize] = {W.step_position.x(), W.step_position.y(), W.step_time,
+                                         later_offset_weight(i, j, 0), later_offset_weight(i, j, 1)};
       for (int k = 0; k < kLookaheadSize; ++k) J += wl[k] * v[lookahead_index(i, j, k)] * v[lookahead_index(i, j, k)];
     }
   }

@@ -24,6 +24,7 @@ void NmpcFormulation::fill_cost(DenseQp& qp) const {
     for (int j = 0; j < N_; ++j)
       for (int k = 0; k < kLookaheadSize; ++k) qp.H(lookahead_index(i, j, k), lookahead_index(i, j, k)) = 2.0 * wl[k];
   }
+  fill_offset_cost(qp);  // the delta b weights of the current call (the lookahead_slack_* options)
   qp.hessian_changed = true;
 }
 

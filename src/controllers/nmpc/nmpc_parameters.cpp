@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 namespace dcmpc {
 
@@ -66,6 +67,13 @@ std::string validate(const NmpcParameters& p) {
   if (s.str().empty() && p.lookahead_steps > 0 && p.variant != NmpcVariant::kConsistent)
     s << "controller.lookahead_steps: must be 0 with variant \"reference\" (the multi-step lookahead is an option of "
          "the consistent variant), got " << p.lookahead_steps;
+  const std::pair<const char*, bool> needs_lookahead[] = {{"lookahead_slack_at_end", p.lookahead_slack_at_end},
+                                                          {"lookahead_slack_normalised", p.lookahead_slack_normalised},
+                                                          {"lookahead_capture", p.lookahead_capture}};
+  for (const auto& [name, on] : needs_lookahead)
+    if (s.str().empty() && on && p.lookahead_steps == 0)
+      s << "controller." << name << ": needs lookahead_steps in [1, " << kMaxLookaheadSteps
+        << "] (an option of the multi-step lookahead), got lookahead_steps = 0";
   return s.str();
 }
 

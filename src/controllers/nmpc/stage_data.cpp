@@ -173,6 +173,60 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
       ub_.segment<2>(lookahead_index(i, j, kLOffsetX)).setConstant(kFree);
     }
   }
+  // Slack weights (docs/formulation.md §10): w_db on every delta b, unless a lookahead_slack_* option is
+  // on: at_end puts it on the chain's last planned delta b^j only (the stage's own delta b keeps it when
+  // no later step is planned), normalised divides a later delta b^j's by (E^1 ... E^j)^2.
+  if (slack_options_)
+    for (int i = 0; i < H_; ++i) {
+      const auto& steps = look_[static_cast<size_t>(i)];
+      int count = 0;
+      while (count < N_ && steps[static_cast<size_t>(count)].valid) ++count;
+      offset_w_[static_cast<size_t>(i)] =
+          p_.lookahead_slack_at_end && count > 0 ? Vec2::Zero() : Vec2(p_.weights.dcm_offset);
+      double growth = 1.0;
+      for (int j = 0; j < N_; ++j) {
+        Vec2& wj = later_w_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        wj = p_.weights.dcm_offset;  // a step not planned: delta b^j = 0, its weight only keeps the full QP definite
+        if (j >= count) continue;
+        growth *= steps[static_cast<size_t>(j)].E;
+        if (p_.lookahead_slack_normalised) wj /= growth * growth;
+        if (p_.lookahead_slack_at_end && j < count - 1) wj.setZero();
+      }
+    }
+  // Chain-end capture bound (lookahead_capture, docs/formulation.md §10): delta b^n is the offset at the start
+  // of the step after the chain's last step q (n planned later steps), relative to its moved foothold; the
+  // steps after it can remove the N-step capture bound of §8 (with q's nominal duration), and the chain's
+  // own later steps j, planned with the CMP on the foot, could have held it up to zmp_offset_max off the
+  // foot, which moves delta b^n by up to zmp_offset_max (E^j - 1) E^{j+1} ... E^n.
+  if (chain_capture_on_) {
+    const int first = H_ - std::clamp(p_.terminal_capture_stages, 1, H_);
+    for (int i = 0; i < H_; ++i) {
+      Vec2& bound = chain_bound_[static_cast<size_t>(i)];
+      bound.setZero();
+      const auto& steps = look_[static_cast<size_t>(i)];
+      int n = 0;
+      while (n < N_ && steps[static_cast<size_t>(n)].valid) ++n;
+      if (i < first || n == 0) continue;
+      const bool have = ref && i < ref->length;
+      const int q = (have ? ref->phase[static_cast<size_t>(i)] : in.phase) + n;  // the chain's last step
+      const double Tq = std::log(steps[static_cast<size_t>(n - 1)].E) / w;
+      const Vec2 ankle = p_.disable_ankle ? Vec2::Zero() : Vec2(L.zmp_offset_max);
+      bound = ankle;
+      if (!p_.disable_step_position && q + 1 >= 1 && q + 1 < last_phase) {
+        const double shorten = p_.disable_step_timing ? 0.0 : L.step_time_change_min;
+        const double g = std::exp(w * std::max(Tq + shorten, p_.stage_time));
+        bound += L.step_position_change_max * ((1.0 - std::pow(g, -p_.terminal_capture_steps)) / (g - 1.0));
+      }
+      if (p_.lookahead_capture_ankles) {
+        double after = 1.0;  // E^{j+1} ... E^n
+        for (int j = n - 1; j >= 0; --j) {
+          const double E = steps[static_cast<size_t>(j)].E;
+          bound += ankle * ((E - 1.0) * after);
+          after *= E;
+        }
+      }
+    }
+  }
   // Terminal capture bound (docs/formulation.md §8): delta_b_{H-1} is the DCM offset left at the
   // start of the step after the last stage's phase, relative to its (moved) foothold. Later steps of
   // nominal duration T (shortened by at most -step_time_change_min) each remove up to delta u_max,

@@ -77,7 +77,7 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
         st.Q(a, a) += Wb2 * gx * gx;
         st.q[a] += Wb2 * off * gx;
       };
-      add_row(W.dcm_offset[a], 0.0);
+      if (offset_weight(i, a) > 0.0) add_row(offset_weight(i, a), 0.0);
       double s = 0.0;
       if (i >= capture_first_ && terminal_target(v, i, a, s)) add_row(p_.terminal_capture_weight, s);
     }
@@ -104,7 +104,7 @@ bool NmpcFormulation::relinearised_optimum_unchanged(const Eigen::VectorXd& v_ol
     for (int a = 0; a < 2; ++a) {
       const LinearisedRelation L = linearise_relation(v_new, i, a, EeT);
       const double db = L.rhs - du[a];  // delta_b(v_new)
-      double term = 2.0 * W.dcm_offset[a] * db * L.gT;
+      double term = 2.0 * offset_weight(i, a) * db * L.gT;
       if (i >= capture_first_) {
         double s_old = 0.0, s_new = 0.0;
         const bool was = terminal_target(v_old, i, a, s_old), is = terminal_target(v_new, i, a, s_new);
@@ -164,19 +164,25 @@ void NmpcFormulation::fill_stagewise_lookahead(const Eigen::VectorXd& v, int i, 
   StageRow offset, later[kMaxLookaheadSteps];
   for (int a = 0; a < 2; ++a) {
     const int count = lookahead_rows(v, i, a, offset, later);
-    const double W2 = 2.0 * W.dcm_offset[a];
-    for (int j = 0; j < count; ++j) {
+    double s_cap = 0.0;
+    const bool capture = chain_capture_target(v, i, a, s_cap);
+    // the weighted rows w (delta b^j)^2, then the chain end's capture row W_cap (delta b^n - s)^2 when active
+    for (int jr = 0; jr < count + (capture ? 1 : 0); ++jr) {
+      const int j = jr < count ? jr : count - 1;
+      const double W2 = jr < count ? 2.0 * later_offset_weight(i, j, a) : 2.0 * p_.terminal_capture_weight;
+      if (W2 == 0.0) continue;
       const StageRow& r = later[j];
+      const double c0 = jr < count ? r.c0 : r.c0 - s_cap;
       for (int p = 0; p < n; ++p) {
         const double wp = W2 * r.u[static_cast<size_t>(p)];
         if (wp == 0.0) continue;
         for (int q = 0; q < n; ++q) st.R(p, q) += wp * r.u[static_cast<size_t>(q)];
-        st.r[p] += wp * r.c0;
+        st.r[p] += wp * c0;
         st.S(p, 0) += wp * r.x[0];
         st.S(p, 1) += wp * r.x[1];
       }
       st.Q += W2 * r.x * r.x.transpose();
-      st.q += W2 * r.c0 * r.x;
+      st.q += W2 * c0 * r.x;
     }
   }
 }

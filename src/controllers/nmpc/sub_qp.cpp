@@ -167,7 +167,8 @@ class FullSubQp final : public SubQp {
                  int max_iterations) noexcept override {
     f.fill_bounds(qp_);
     f.fill_equalities(v, qp_);
-    if (f.terminal_weight() > 0.0) f.fill_terminal_cost(v, qp_);  // the Hessian changes only with the active side
+    if (f.offset_weights_vary()) f.fill_offset_cost(qp_);  // the delta b weights of this call
+    if (f.terminal_weight() > 0.0 || f.chain_capture_on()) f.fill_terminal_cost(v, qp_);  // the Hessian changes only with the active side
     if (!qp_.A.allFinite() || !qp_.b.allFinite()) {
       solution_.iterations = 0;
       return QpStatus::kFailed;

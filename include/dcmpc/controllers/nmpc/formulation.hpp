@@ -41,6 +41,9 @@
 //   rho^1 = u_p + r_i E_i - u_{p+1}, rho^{j+1} = u_q + rho^j E^j - u_{q+1}; cost w_du, w_dT, w_db on them;
 //   bounds +-delta_u_max within the reach foot_speed_max (T_q + delta_T_min), delta_T in its range; a step not
 //   planned: all 0. Only stage 0's current-step command is applied.
+//   Slack weights (offset_weight(), later_offset_weight()): w_db on every delta b by default;
+//   lookahead_slack_at_end: only on the chain's last planned delta b^j (the stage's own delta b too when
+//   no later step is planned); lookahead_slack_normalised: a later delta b^j weighted w_db / (E^1..E^j)^2.
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
 #include "dcmpc/solvers/qp.hpp"
@@ -135,6 +138,16 @@ class NmpcFormulation {
   void fill_stagewise_lookahead(const Eigen::VectorXd& v, int i, const NmpcStageQp& base,
                                 NmpcLookaheadStageQp& qp) const;
   static int index(int stage, int k) { return nmpc::kStageSize * stage + k; }
+  /// Weight of stage i's own delta b (axis a) in the current call [1/m^2]: w_db, or 0 with
+  /// lookahead_slack_at_end when the stage plans a later step (set_input()).
+  double offset_weight(int i, int a) const { return offset_w_[static_cast<size_t>(i)][a]; }
+  /// Weight of stage i's later delta b^j (axis a) in the current call [1/m^2] (see the header comment).
+  double later_offset_weight(int i, int j, int a) const {
+    return later_w_[static_cast<size_t>(i)][static_cast<size_t>(j)][a];
+  }
+  /// Whether the slack weights depend on the call (a lookahead_slack_* option with lookahead_steps > 0):
+  /// then the full QP's delta b diagonal is rewritten every call (fill_offset_cost()).
+  bool offset_weights_vary() const { return slack_options_; }
 
   /// Reads the controller input: xi_0, per-stage r_i, E_i and the bounds. No allocation.
   void set_input(const ControllerInput& in);
@@ -202,6 +215,18 @@ class NmpcFormulation {
   /// (2 (W_db + W_cap), -2 W_cap s when active, else 2 W_db and 0). Sets qp.hessian_changed when
   /// the diagonal changed. fill_cost() must have been called once before.
   void fill_terminal_cost(const Eigen::VectorXd& v, DenseQp& qp) const;
+  /// The chain-end capture condition (NmpcParameters::lookahead_capture) of stage i, axis a, at v: true
+  /// (and the target s = +-b_end) when the chain's last planned delta b^n(v) (the nonlinear chain at v's
+  /// inputs) lies outside [-b_end, b_end]; *last = n - 1 (the later step's index). False when off,
+  /// inside, or no later step planned.
+  bool chain_capture_target(const Eigen::VectorXd& v, int i, int a, double& target, int* last = nullptr) const;
+  /// Whether the chain-end capture condition is on (lookahead_capture with lookahead_steps > 0).
+  bool chain_capture_on() const { return chain_capture_on_; }
+  /// b_end of stage i (zero where the condition is not applied).
+  const Vec2& chain_capture_bound(int i) const { return chain_bound_[static_cast<size_t>(i)]; }
+  /// The full QP's delta b diagonal of the current call (2 offset_weight(), 2 later_offset_weight()); sets
+  /// qp.hessian_changed when it changed. fill_cost() writes the same; fill_terminal_cost() adds W_cap after.
+  void fill_offset_cost(DenseQp& qp) const;
   /// Replaces xi_0 = xi_err of the last set_input (the feedback phase of NmpcController).
   void set_initial_error(const Vec2& dcm_error) { xi0_ = dcm_error; }
 
@@ -245,6 +270,11 @@ class NmpcFormulation {
   int H_;
   int N_ = 0;  // lookahead_steps (consistent variant), else 0
   std::array<std::array<LookaheadStep, kMaxLookaheadSteps>, kMaxHorizon> look_{};
+  bool slack_options_ = false;  // a lookahead_slack_* option is on (with N_ > 0)
+  bool chain_capture_on_ = false;  // lookahead_capture with N_ > 0
+  std::array<Vec2, kMaxHorizon> chain_bound_{};  // b_end per stage (zero: no term)
+  std::array<Vec2, kMaxHorizon> offset_w_{};  // weight of each stage's own delta b (current call)
+  std::array<std::array<Vec2, kMaxLookaheadSteps>, kMaxHorizon> later_w_{};  // weight of delta b^j
   double alpha_, beta_;
   Vec2 xi0_ = Vec2::Zero();
   std::array<Vec2, kMaxHorizon> r_{};

@@ -59,6 +59,10 @@
 // | parameter               | unit  | default | range       | meaning                                   |
 // |-------------------------|-------|---------|-------------|-------------------------------------------|
 // | lookahead_steps         | -     | 0       | [0, 2]      | N: every stage also plans the N steps after its phase (their delta u (x, y) and delta T, the end-of-step relation chained analytically, delta b of each penalised); 0: off. The reference variant: 0 only |
+// | lookahead_slack_at_end  | -     | false   | bool        | the slack weight w_db only on the chain's last planned delta b^j of each stage (the stage's own delta b and the intermediate delta b^j unweighted); stages with no later step planned keep w_db on their own delta b |
+// | lookahead_capture       | -     | false   | bool        | the capture term W_cap dist(delta b^n, [-b_end, b_end])^2 on the chain's last planned delta b^n of the last terminal_capture_stages stages (W_cap = terminal_capture_weight, b_end: the capture bound of the steps after the chain (terminal_capture_steps of them) plus, with lookahead_capture_ankles, what the chain's own steps' ankles can remove) |
+// | lookahead_capture_ankles | -    | true    | bool        | b_end credits every later step's ankle: + zmp_offset_max (E^j - 1) E^{j+1} ... E^n |
+// | lookahead_slack_normalised | -  | false   | bool        | every weighted later delta b^j costs w_db / (E^1 ... E^j)^2 instead of w_db (E^l = e^{omega T_l} of the later steps' nominal durations): the offset counted back to the stage's own touchdown, so that the chain credits the later steps' delta u, delta T without a steeper terminal cost |
 #include "dcmpc/model/vec2.hpp"
 
 #include <Eigen/Core>
@@ -127,6 +131,21 @@ struct NmpcParameters {
   /// Multi-step lookahead (consistent variant; docs/formulation.md §10): N in [0, kMaxLookaheadSteps]
   /// later steps per stage, each with its delta u (x, y) [m], delta T [s] and delta b [m]; 0 = off.
   int lookahead_steps = 0;
+  /// With lookahead_steps > 0: w_db only on the last planned later step's delta b^j of each stage (the
+  /// stage's own delta b and the intermediate ones unweighted; stages without a planned later step keep
+  /// w_db on their own delta b). Default false: w_db on every delta b (docs/formulation.md §10).
+  bool lookahead_slack_at_end = false;
+  /// With lookahead_steps > 0: the weight of a later step's delta b^j is w_db / (E^1 ... E^j)^2 (E^l the
+  /// nominal growth e^{omega T_l} of the later steps) instead of w_db. Default false.
+  bool lookahead_slack_normalised = false;
+  /// With lookahead_steps > 0: a capture condition on each stage's chain end (the last planned delta b^n,
+  /// the last terminal_capture_stages stages): W_cap dist(delta b^n_a, [-b_end,a, b_end,a])^2, W_cap =
+  /// terminal_capture_weight, b_end,a = b_cap,a of the steps after the chain (terminal_capture's bound,
+  /// terminal_capture_steps, the chain's last step's nominal duration) + (lookahead_capture_ankles)
+  /// zmp_offset_max_a sum_j (E^j - 1) E^{j+1} ... E^n (the chain's later steps' ankles at their limit).
+  /// Independent of terminal_capture (which is on the stage's own delta b). Default false.
+  bool lookahead_capture = false;
+  bool lookahead_capture_ankles = true;  ///< see lookahead_capture
 
   /// The released code's settings (H = 20, cold start, ||dv|| < 1, at most 101 QPs).
   static NmpcParameters reference_defaults();

@@ -35,15 +35,18 @@ LATER = 5                          #: variables per later step: du (2), dT, db (
 
 def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0) -> Dict[str, Any]:
     """CasADi NLP dict over v (11 H, then 5 N H later-step variables) with parameters (xi_0, r (H x 2), E (H),
-    alpha, beta, k_roll, k_pitch, d (H x 2)[, rho (H N x 2), E_later (H N), planned (H N)]).
+    alpha, beta, k_roll, k_pitch, d (H x 2)[, rho (H N x 2), E_later (H N), planned (H N), W_b (H x 2),
+    W_later (H N x 2)]).
 
     Later step j of stage i (block N i + j): du^j + db^j = du^{j-1} + rho^j E^j (e^{omega dT^j} - 1)
     + db^{j-1} E^j e^{omega dT^j} (du^{-1}, db^{-1}: the stage's own, du in the input's axes), weights
-    w_du, w_dT, w_db; a step not planned: db^j = 0."""
+    w_du, w_dT; a step not planned: db^j = 0. With N > 0 the delta b weights are parameters (W_b for the
+    stages' own, W_later for the later steps'; :func:`offset_weights`), without the lookahead w_db."""
     import casadi as ca
 
     v = ca.SX.sym("v", (STEP + LATER * N) * H)
     rho, EL, planned = ca.SX.sym("rho", H * N, 2), ca.SX.sym("EL", H * N), ca.SX.sym("planned", H * N)
+    WB, WL = ca.SX.sym("WB", H, 2), ca.SX.sym("WL", H * N, 2)
     xi0, r, E = ca.SX.sym("xi0", 2), ca.SX.sym("r", H, 2), ca.SX.sym("E", H)
     alpha, beta, k, d = ca.SX.sym("alpha"), ca.SX.sym("beta"), ca.SX.sym("k", 2), ca.SX.sym("d", H, 2)
     cost, g, xi_prev = 0, [], xi0
@@ -55,7 +58,7 @@ def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0) -> Dict[str, Any
         e = ca.exp(omega * dT)
         for a in range(2):
             g.append(du[a] + db[a] - (r[i, a] * E[i] * (e - 1) + (xi_prev[a] - c[a]) * E[i] * e + c[a]))
-        q = [w["dcm_error"], w["zmp_offset"], w["step_position"], w["dcm_offset"]]
+        q = [w["dcm_error"], w["zmp_offset"], w["step_position"], [WB[i, 0], WB[i, 1]] if N else w["dcm_offset"]]
         for weight, x in zip(q, (xi, pc, du, db)):
             cost += weight[0] * x[0] ** 2 + weight[1] * x[1] ** 2
         cost += w["step_time"] * dT ** 2 + w["hip"][0] * roll ** 2 + w["hip"][1] * pitch ** 2
@@ -69,10 +72,11 @@ def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0) -> Dict[str, Any
                 chain = duj[a] + dbj[a] - du_prev[a] - rho[q, a] * (ej - EL[q]) - db_prev[a] * ej
                 g.append(planned[q] * chain + (1 - planned[q]) * dbj[a])
             cost += w["step_position"][0] * duj[0] ** 2 + w["step_position"][1] * duj[1] ** 2
-            cost += w["step_time"] * dTj ** 2 + w["dcm_offset"][0] * dbj[0] ** 2 + w["dcm_offset"][1] * dbj[1] ** 2
+            cost += w["step_time"] * dTj ** 2 + WL[q, 0] * dbj[0] ** 2 + WL[q, 1] * dbj[1] ** 2
             du_prev, db_prev = duj, dbj
         xi_prev = xi
-    p = [xi0, ca.vec(r), E, alpha, beta, k, ca.vec(d)] + ([ca.vec(rho), EL, planned] if N else [])
+    p = [xi0, ca.vec(r), E, alpha, beta, k, ca.vec(d)] + ([ca.vec(rho), EL, planned, ca.vec(WB), ca.vec(WL)]
+                                                         if N else [])
     return {"x": v, "p": ca.vertcat(*p), "f": cost, "g": ca.vertcat(*g)}
 
 
@@ -116,6 +120,30 @@ def lookahead(problem: Mapping[str, Any], limits: Mapping[str, Any], H: int, N: 
             if "step-timing" not in disabled:
                 lo[b + 2], hi[b + 2] = limits["step_time_change_min"], limits["step_time_change_max"]
     return rho, EL, planned, lo, hi
+
+
+def offset_weights(EL: np.ndarray, planned: np.ndarray, H: int, N: int, dcm_offset, at_end: bool = False,
+                   normalised: bool = False) -> Tuple[np.ndarray, np.ndarray]:
+    """(W_b (H, 2), W_later (H N, 2)): the delta b weights of the lookahead (docs/formulation.md §10) from
+    :func:`lookahead`'s E_later and planned: w_db everywhere; ``at_end`` (lookahead_slack_at_end): only on each
+    stage's last planned delta b^j (its own delta b keeps w_db when nothing is planned); ``normalised``
+    (lookahead_slack_normalised): a planned delta b^j weighted w_db / (E^1 ... E^j)^2."""
+    wdb = np.asarray(dcm_offset, float)
+    WB, WL = np.tile(wdb, (H, 1)), np.tile(wdb, (H * N, 1))
+    for i in range(H):
+        count = 0
+        while count < N and planned[N * i + count]:
+            count += 1
+        if at_end and count:
+            WB[i] = 0.0
+        growth = 1.0
+        for j in range(count):
+            growth *= EL[N * i + j]
+            if normalised:
+                WL[N * i + j] = wdb / growth ** 2
+            if at_end and j < count - 1:
+                WL[N * i + j] = 0.0
+    return WB, WL
 
 
 def known_cmp_shift(problem: Mapping[str, Any], H: int, delta: float, kp: float, kd: float,

@@ -19,6 +19,10 @@
     terminal_capture_stages = 1   # the term on the last K stages
     step_box_in_stance_axes = false  # ablation: the delta u box in the stance foot's axes
     lookahead_steps = 0         # multi-step lookahead: N later steps per stage (consistent variant)
+    lookahead_slack_at_end = false      # with the lookahead: w_db only on the chain's last delta b
+    lookahead_slack_normalised = false  # with the lookahead: later delta b^j weighted w_db / (E^1..E^j)^2
+    lookahead_capture = false   # with the lookahead: the capture term on the chain's last delta b
+    lookahead_capture_ankles = true  # its bound credits the later steps' ankles
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -127,6 +131,18 @@ KEYS = {
                                   lo=0, hi=100),
     "lookahead_steps": Int(0, "multi-step lookahead: every stage also plans the N steps after its phase (their "
                               "delta u and delta T; consistent variant; docs/formulation.md)", "", lo=0, hi=2),
+    "lookahead_slack_at_end": Bool(False, "with the lookahead: the slack weight w_db only on each stage's last "
+                                          "planned later-step delta b (the stage's own delta b unweighted where a "
+                                          "later step is planned; docs/formulation.md)"),
+    "lookahead_slack_normalised": Bool(False, "with the lookahead: a later step's delta b^j weighted w_db / "
+                                              "(E^1 ... E^j)^2, the offset counted back to the stage's touchdown "
+                                              "(docs/formulation.md)"),
+    "lookahead_capture": Bool(False, "with the lookahead: the capture term (terminal_capture_weight) on each stage's "
+                                     "chain end, the last planned later step's delta b, outside the capture bound of "
+                                     "the steps after it (terminal_capture_steps, terminal_capture_stages; "
+                                     "docs/formulation.md)"),
+    "lookahead_capture_ankles": Bool(True, "the chain-end capture bound credits the later steps' ankles "
+                                           "(zmp_offset_max held over each later step)"),
 }
 SUBTABLES = {"weights": WEIGHTS, "limits": LIMITS}
 
@@ -216,6 +232,10 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
         p.terminal_capture_steps = int(params["terminal_capture_steps"])
     if params.get("lookahead_steps") is not None:
         p.lookahead_steps = int(params["lookahead_steps"])
+    p.lookahead_slack_at_end = bool(params.get("lookahead_slack_at_end", False))
+    p.lookahead_slack_normalised = bool(params.get("lookahead_slack_normalised", False))
+    p.lookahead_capture = bool(params.get("lookahead_capture", False))
+    p.lookahead_capture_ankles = bool(params.get("lookahead_capture_ankles", True))
     return p
 
 
@@ -244,6 +264,9 @@ def describe(p: Any) -> Dict[str, Any]:
         "terminal_capture": p.terminal_capture, "terminal_capture_weight": p.terminal_capture_weight,
         "terminal_capture_steps": p.terminal_capture_steps, "terminal_capture_stages": p.terminal_capture_stages,
         "step_box_in_stance_axes": p.step_box_in_stance_axes, "lookahead_steps": p.lookahead_steps,
+        "lookahead_slack_at_end": p.lookahead_slack_at_end,
+        "lookahead_slack_normalised": p.lookahead_slack_normalised,
+        "lookahead_capture": p.lookahead_capture, "lookahead_capture_ankles": p.lookahead_capture_ankles,
     }
 
 
