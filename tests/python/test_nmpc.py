@@ -57,6 +57,23 @@ def test_terminal_capture_keys_reach_the_parameters_and_are_off_by_default():
     assert q.validate() == "controller.terminal_capture_stages: must be in [1, 64], got 65"
 
 
+def test_lookahead_slack_and_capture_keys_reach_the_parameters_and_are_off_by_default():
+    p = _params({"controller": {"type": "nmpc"}})
+    assert (p.lookahead_slack_at_end, p.lookahead_slack_normalised, p.lookahead_capture,
+            p.lookahead_capture_ankles) == (False, False, False, True)
+    p = _params({"controller": {"type": "nmpc", "lookahead_steps": 1, "lookahead_slack_at_end": True,
+                                "lookahead_slack_normalised": True, "lookahead_capture": True,
+                                "lookahead_capture_ankles": False}})
+    assert (p.lookahead_slack_at_end, p.lookahead_slack_normalised, p.lookahead_capture,
+            p.lookahead_capture_ankles) == (True, True, True, False)
+    assert p.validate() == ""
+    assert config.describe(p)["lookahead_capture"] is True
+    q = _core.NmpcParameters()
+    q.lookahead_slack_at_end = True  # without the lookahead: a clear error naming the field
+    assert q.validate() == ("controller.lookahead_slack_at_end: needs lookahead_steps in [1, 2] (an option of the "
+                            "multi-step lookahead), got lookahead_steps = 0")
+
+
 @pytest.mark.parametrize("raw, message", [
     ({"variant": "paper"}, "controller.variant: must be one of \"consistent\", \"reference\", got 'paper'"),
     ({"disable": ["hips"]}, "controller.disable[0]: must be one of \"ankle\", \"hip\", \"step-position\", "
