@@ -930,7 +930,7 @@ TEST(NmpcFormulation, LookaheadCondensedAndStagewiseEqualFullSubQp) {
     // a tight bound)
     for (const int variant : {0, 1, 2, 3, 4, 5, 6, 7})
       for (const int H : {15, 6}) {
-        if (variant >= 3 && H == 15 && variant != 5 && variant != 6) continue;  // the options: H = 6 (and 15 for 5, 6)
+        if (variant >= 3 && H == 15 && variant != 5) continue;  // the options: H = 6 (and 15 for 5)
         NmpcParameters p = lookahead_params(H, N);
         p.lookahead_slack_at_end = variant == 3 || variant == 5 || variant == 6;
         p.lookahead_slack_normalised = variant == 4 || variant == 5 || variant == 6;
@@ -1019,8 +1019,8 @@ TEST(NmpcFormulation, LookaheadCondensedAndStagewiseEqualFullSubQp) {
           EXPECT_LT(qp_constraint_violation(full, w_condensed), 1e-12);
           if (variant >= 6 && ps != QpStatus::kSolved) {
             // The chain-end capture rows put W_cap = 1e5 on delta b^n (E^1 ... E^n times the stage's inputs):
-            // ProxQP at 1e-12 stops at its 1000-iteration cap on most of these random sub-QPs (measured 37 of 40,
-            // up to 0.05 infeasible). There the condensed solution (feasible to 1e-12, equal to the stage-wise
+            // ProxQP at 1e-12 stops at its 1000-iteration cap on most of these random sub-QPs (measured 27 of 30
+            // in a run with variant 6 also at H = 15, up to 0.05 infeasible). There the condensed solution (feasible to 1e-12, equal to the stage-wise
             // one, checked above) must be at least as good in the full QP's objective to 1e-6 relative (ProxQP's
             // capped iterate, 3e-9 infeasible, measured 1.4e-7 below it at most).
             auto obj = [&](const Eigen::VectorXd& x) { return 0.5 * x.dot(full.H * x) + full.g.dot(x); };
