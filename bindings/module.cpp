@@ -748,6 +748,7 @@ NB_MODULE(_core, m) {
       .def_rw("terminal_capture_stages", &NmpcParameters::terminal_capture_stages)
       .def_rw("lookahead_steps", &NmpcParameters::lookahead_steps)
       .def_rw("step_box_in_stance_axes", &NmpcParameters::step_box_in_stance_axes)
+      .def_rw("disturbance_stages", &NmpcParameters::disturbance_stages)
       .def("validate", [](const NmpcParameters& p) { return validate(p); });
   nb::class_<NmpcController, Controller>(m, "NmpcController")
       .def(nb::init<const NmpcParameters&, QpBackend>(), "parameters"_a, "backend"_a = QpBackend::kRiccati)

@@ -495,6 +495,64 @@ TEST(NmpcController, ConsistentVariantWithTerminalCaptureIsTranslationInvariant)
             << ", max |difference| over the command channels " << worst << "\n";
 }
 
+// The same with the disturbance feedforward (its estimate is a difference of DCMs and CMPs).
+TEST(NmpcController, ConsistentVariantWithDisturbanceFeedforwardIsTranslationInvariant) {
+  for (const int K : {1, 15}) {
+    NmpcParameters p = consistent();
+    p.disturbance_stages = K;
+    const PushParameters push = test::push(0.0, 400.0, 2);
+    const Histories a = run_walk(p, Vec2(0.0, 0.0), QpBackend::kRiccati, GaitParameters{}, push);
+    const Histories b = run_walk(p, Vec2(1.0, 0.5), QpBackend::kRiccati, GaitParameters{}, push);
+    EXPECT_TRUE(a.recovered) << K;
+    EXPECT_EQ(a.recovered, b.recovered) << K;
+    // positions and times 1e-9 m / s; the hip 1e-9 of its bound (as with the capture term)
+    const double worst = max_channel_difference(a, b, [&](const std::string& name) {
+      return name.rfind("hip_accel", 0) == 0 ? 1e-9 * p.limits.hip_accel_max[0] : 1e-9;
+    });
+    std::cout << "[ translation (+1, +0.5) ] consistent + disturbance feedforward K = " << K << ": recovered "
+              << a.recovered << ", max |difference| over the command channels " << worst << "\n";
+  }
+}
+
+// The estimate is the CMP shift that explains the DCM: a DCM advanced over one control period by the
+// model of the NMPC's own command with an extra CMP shift s gives back s.
+TEST(NmpcController, DisturbanceEstimateIsTheShiftThatExplainsTheDcm) {
+  NmpcParameters p = consistent();
+  p.disturbance_stages = 1;
+  RecordedWalk walk(kRobot, GaitParameters{}, {test::push(470.0, 0.0, 2)}, consistent());
+  walk.run();
+  const std::vector<ControllerInput> inputs = test::replay_inputs(walk.recorder.records());
+  size_t k = 0;  // a tick in the middle of a single support
+  while (k < inputs.size() && !(inputs[k].phase == 3 && std::abs(inputs[k].time_in_phase - 0.3) < 1e-9)) ++k;
+  ASSERT_LT(k, inputs.size());
+  for (const Vec2& s : {Vec2(0.0, 0.0), Vec2(0.05, -0.3), Vec2(-0.8, 0.4)}) {
+    NmpcController c(p);
+    ControllerInput in = inputs[k];
+    ControllerOutput out;
+    c.compute(in, out);
+    EXPECT_EQ(c.disturbance_estimate(), Vec2(0.0, 0.0));  // no prediction before the first call
+    const double dt = in.control_period;
+    const Vec2 kh = p.cmp_per_hip_accel;
+    const Vec2 cmp = in.support_foot + out.zmp_offset +
+                     Vec2(kh[1] * out.hip_acceleration[1], kh[0] * out.hip_acceleration[0]) +
+                     c.formulation().known_cmp_shift(0) + s;
+    ControllerInput next = in;
+    next.time += dt;
+    next.time_in_phase += dt;
+    next.dcm = cmp + (in.dcm - cmp) * std::exp(p.omega * dt);
+    next.dcm_error = next.dcm - next.dcm_ref;
+    next.previous_step_position_change = out.step_position_change;
+    next.previous_step_time_change = out.step_time_change;
+    c.compute(next, out);
+    EXPECT_LT((c.disturbance_estimate() - s).cwiseAbs().maxCoeff(), 1e-9) << s.transpose();
+    // a new phase restarts it
+    ControllerInput other = next;
+    other.phase += 1;
+    c.compute(other, out);
+    EXPECT_EQ(c.formulation().disturbance_shift(), Vec2(0.0, 0.0));
+  }
+}
+
 // The same with the multi-step lookahead (its offsets rho^j and footholds are relative quantities).
 // N = 1: the tolerances above (1e-9; hip 1e-9 of its bound). N = 2: the later steps' delta_b^2 rows carry
 // the factor E^1 E^2 ~ 164 (two 0.7 s steps) under w_db = 1e3, which amplifies the translated footholds'
@@ -992,6 +1050,14 @@ TEST(NmpcPrepareFeedback, EqualsComputeWithTheTerminalCaptureTermOnEveryStage) {
   NmpcParameters p = consistent();
   p.terminal_capture = true;
   p.terminal_capture_stages = p.horizon;
+  expect_split_equals_compute(p, test::push(0.0, 400.0, 2));
+}
+
+// The disturbance feedforward: its estimate comes from the feedback phase's error, its shift enters the
+// next prepare.
+TEST(NmpcPrepareFeedback, EqualsComputeWithTheDisturbanceFeedforward) {
+  NmpcParameters p = consistent();
+  p.disturbance_stages = 1;
   expect_split_equals_compute(p, test::push(0.0, 400.0, 2));
 }
 

@@ -236,10 +236,12 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
   int terminal_active = 0;
   // consistent, reference, consistent predicting the return PD, consistent with the terminal capture
   // condition (and the return PD)
-  for (const int variant : {0, 1, 2, 3}) {
+  // (variant 4: consistent with the disturbance feedforward's shift on the first 4 stages)
+  for (const int variant : {0, 1, 2, 3, 4}) {
     const bool consistent = variant != 1;
     for (const int H : {15, 20, 6}) {
       NmpcParameters p = consistent ? consistent_params(H) : reference_params(H);
+      if (variant == 4) p.disturbance_stages = 4;
       if (variant >= 2) {
         p.return_kp = 6.0;
         p.return_kd = 4.0;
@@ -260,6 +262,7 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
         if (rep == 1) pb.in.dcm_error = Vec2(0.25, -0.15);  // a large push: many bounds active
         if (variant == 3 && rep == 0) pb.in.dcm_error = Vec2(0.3, 0.2);  // the terminal term active
         if (variant == 3) pb.in.swing_yaw = 0.15 * (rep % 3) - 0.1;  // delta u box in the landing foot's axes
+        if (variant == 4) f.set_disturbance_shift(Vec2(0.3 * (rep - 2), -0.2 * rep));
         if (variant >= 2) {  // a leaning torso: the return PD's CMP shift is part of the prediction
           pb.in.torso_angle = Vec2(0.3, -0.2);
           pb.in.torso_velocity = Vec2(0.5, 0.1);
@@ -318,6 +321,65 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
   EXPECT_GT(active_bounds, 20);
   std::cout << "[ condensed = full ] terminal capture term active on " << terminal_active << " axes\n";
   EXPECT_GT(terminal_active, 5);  // the comparison covers the terminal term, not only its inactive side
+}
+
+// The disturbance feedforward (NmpcParameters::disturbance_stages = K): a CMP shift s over the first
+// h = K Delta of stage 0, then none: the relation is the closed form of that piecewise-constant CMP (exact
+// while the touchdown is at least h away), and the dynamics row the closed form over one stage.
+TEST(NmpcFormulation, DisturbanceShiftEntersTheRelationOverItsHoldTime) {
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<double> U(-1.0, 1.0), P(0.0, 1.0);
+  double worst = 0.0;
+  for (const int K : {1, 3}) {
+    NmpcParameters p = consistent_params(1);
+    p.disturbance_stages = K;
+    NmpcFormulation f(p);
+    const double h = std::min(K, f.horizon()) * p.stage_time;  // one stage: h = Delta
+    for (int rep = 0; rep < 100; ++rep) {
+      const double T = 0.5 + 0.3 * P(rng), ts = 0.3 * T * P(rng);
+      const double dT = -0.1 * P(rng);  // T + dT - ts >= h
+      const Vec2 u(U(rng), U(rng)), xi_ref = u + Vec2(0.1 * U(rng), 0.1 * U(rng)), xi_err(0.1 * U(rng), 0.1 * U(rng));
+      const Vec2 c(0.05 * U(rng), 0.05 * U(rng)), s(0.5 * U(rng), 0.5 * U(rng));
+      RandomProblem pb;
+      pb.in.phase = 3;
+      pb.in.phase_count = 11;
+      pb.in.step_adjustable = true;
+      pb.in.time_in_phase = ts;
+      pb.in.step_duration_ref = T;
+      pb.in.dcm_error = xi_err;
+      pb.in.dcm_ref = xi_ref;
+      pb.in.support_foot = u;
+      pb.horizon.length = 1;
+      pb.horizon.phase[0] = 3;
+      pb.horizon.time_in_phase[0] = ts;
+      pb.horizon.step_duration[0] = T;
+      pb.horizon.dcm[0] = xi_ref;
+      pb.horizon.foothold[0] = u;
+      pb.in.horizon = &pb.horizon;
+      f.set_disturbance_shift(s);
+      f.set_input(pb.in);
+      Eigen::VectorXd v = Eigen::VectorXd::Zero(kStageSize);
+      v[kZmpX] = c.x();
+      v[kZmpY] = c.y();
+      v[kTime] = dT;
+      for (int a = 0; a < 2; ++a) {
+        // the DCM: CMP u + c + s for h (the shift covers the whole stage here: h >= Delta), then u + c
+        const double mid = propagate_dcm(xi_ref[a] + xi_err[a], u[a] + c[a] + s[a], kOmega, h);
+        const double end = propagate_dcm(mid, u[a] + c[a], kOmega, T + dT - ts - h);
+        const double ref_end = propagate_dcm(xi_ref[a], u[a], kOmega, T - ts);
+        const double rhs = f.linearise_relation(v, 0, a).rhs;  // du + db at v
+        worst = std::max(worst, std::abs(rhs - (end - ref_end)));
+        EXPECT_NEAR(rhs, end - ref_end, 1e-12) << "K " << K << " rep " << rep;
+      }
+      // the dynamics row: xi_1 = the closed form over Delta with the CMP offset c + s
+      Eigen::VectorXd res(4);
+      v[kStateX] = propagate_dcm(xi_err.x(), c.x() + s.x(), kOmega, p.stage_time);
+      v[kStateY] = propagate_dcm(xi_err.y(), c.y() + s.y(), kOmega, p.stage_time);
+      f.residual(v, res);
+      EXPECT_LT(res.head<2>().cwiseAbs().maxCoeff(), 1e-12) << "K " << K << " rep " << rep;
+    }
+  }
+  std::cout << "[ disturbance shift ] max |relation - piecewise closed form| " << worst << "\n";
 }
 
 // ------------------------------------------------------------------------------------------------

@@ -61,7 +61,7 @@ void CondensedQpBuilder::fill(const NmpcFormulation& f, const Eigen::VectorXd& v
     const double beta = f.beta();
     double free[kMaxHorizon + 1];
     free[0] = f.initial_error()[a];
-    for (int kk = 0; kk < H; ++kk) free[kk + 1] = alpha_ * free[kk] - beta * f.known_cmp_shift(kk)[a];
+    for (int kk = 0; kk < H; ++kk) free[kk + 1] = alpha_ * free[kk] - beta * f.dynamics_shift(kk)[a];
     // state rows k = 1..H
     for (int kk = 1; kk <= H; ++kk) {
       const double s0 = free[kk];
@@ -186,7 +186,7 @@ void CondensedQpBuilder::fill_lookahead(const NmpcFormulation& f, const Eigen::V
   double free[2][kMaxHorizon + 1];
   for (int a = 0; a < 2; ++a) {
     free[a][0] = f.initial_error()[a];
-    for (int kk = 0; kk < H; ++kk) free[a][kk + 1] = alpha_ * free[a][kk] - f.beta() * f.known_cmp_shift(kk)[a];
+    for (int kk = 0; kk < H; ++kk) free[a][kk + 1] = alpha_ * free[a][kk] - f.beta() * f.dynamics_shift(kk)[a];
   }
   for (int i = 0; i < H; ++i)
     for (int j = 0; j < N; ++j) {

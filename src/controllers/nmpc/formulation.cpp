@@ -95,8 +95,10 @@ LinearisedRelation NmpcFormulation::linearise_relation(const Eigen::VectorXd& v,
   L.c_bar = v[o + kZmpX + a] + k * v[o + (a == 0 ? kHipPitch : kHipRoll)] + L.c_known;
   L.xi_bar = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
   const double r = r_[static_cast<size_t>(i)][a];
-  L.rhs = r * (EeT - E_[static_cast<size_t>(i)]) + (L.xi_bar - L.c_bar) * EeT + L.c_bar;
-  L.gT = p_.omega * EeT * (r + L.xi_bar - L.c_bar);
+  // the disturbance feedforward's shift s over h_i: -s (1 - e^{-omega h_i}) E e^{omega dT} (0 without it)
+  const double ds = -dist_[static_cast<size_t>(i)][a] * dist_factor_[static_cast<size_t>(i)];
+  L.rhs = r * (EeT - E_[static_cast<size_t>(i)]) + (L.xi_bar - L.c_bar + ds) * EeT + L.c_bar;
+  L.gT = p_.omega * EeT * (r + L.xi_bar - L.c_bar + ds);
   L.gc = 1.0 - EeT;
   L.gx = EeT;
   return L;
@@ -108,7 +110,7 @@ void NmpcFormulation::residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::Vecto
     const Vec2 c = stage_cmp(v, i);
     for (int a = 0; a < 2; ++a) {
       const double xi_i = (i == 0) ? xi0_[a] : v[kStageSize * (i - 1) + kStateX + a];
-      out[4 * i + a] = v[o + kStateX + a] - alpha_ * xi_i + beta_ * c[a];
+      out[4 * i + a] = v[o + kStateX + a] - alpha_ * xi_i + beta_ * (c[a] + dist_[static_cast<size_t>(i)][a]);
       out[4 * i + 2 + a] = step_in_input_axes(i, v.segment<2>(o + kStepX))[a] + v[o + kOffsetX + a] -
                            linearise_relation(v, i, a).rhs;
     }
@@ -237,7 +239,7 @@ void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v,
       out[o + kOffsetX + a] = L.rhs + L.gT * (z[ou + kRTime] - L.dT_bar) + L.gc * (c[a] - L.c_bar) +
                               L.gx * (xi[a] - L.xi_bar) - du[a];
     }
-    xi = alpha_ * xi - beta_ * c;
+    xi = alpha_ * xi - beta_ * (c + dist_[static_cast<size_t>(i)]);
     out[o + kStateX] = xi.x();
     out[o + kStateY] = xi.y();
     // later steps: the chained relation linearised at v, from the new delta_b and delta_u

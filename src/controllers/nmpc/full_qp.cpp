@@ -46,7 +46,7 @@ void NmpcFormulation::fill_equalities(const Eigen::VectorXd& v, DenseQp& qp) con
       if (i > 0) qp.A(rd, kStageSize * (i - 1) + kStateX + a) = -alpha_;
       qp.A(rd, o + zmp) = beta_;
       qp.A(rd, o + hip) = beta_ * k[a];
-      qp.b[rd] = ((i == 0) ? alpha_ * xi0_[a] : 0.0) - beta_ * d_[static_cast<size_t>(i)][a];
+      qp.b[rd] = ((i == 0) ? alpha_ * xi0_[a] : 0.0) - beta_ * dynamics_shift(i)[a];
       // end of step: F = du + db - rhs(dT, c, xi_i) = 0 (the relation), linearised at v
       const int rr = 4 * i + 2 + a;
       const LinearisedRelation L = linearise_relation(v, i, a);

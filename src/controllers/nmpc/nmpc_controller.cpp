@@ -72,6 +72,29 @@ struct NmpcController::Workspace {
   SqpRun sqp(int sqp_cap, int qp_cap) noexcept;
 
   void fallback(const ControllerInput& in, ControllerOutput& out, Status status) const noexcept;
+  /// Disturbance feedforward (NmpcParameters::disturbance_stages): the mismatch between this call's
+  /// measured DCM error and the previous call's one-period prediction, as a CMP shift; then this
+  /// call's prediction of the next error under its command.
+  void update_disturbance(const Vec2& dcm_error, const ControllerOutput& out) noexcept {
+    // on the DCM itself (reference + error), not the error: the reference's own motion is no disturbance
+    const Vec2 dcm = in.dcm_ref + dcm_error;
+    const double g = std::exp(p.omega * in.control_period) - 1.0;  // d xi per unit CMP shift over a period
+    if (estimate_valid && g > 0.0) {
+      // xi_meas - xi_pred = -(shift_true - shift_used) g  =>  shift = shift_used - mismatch / g
+      const Vec2 est = prediction_shift - (dcm - prediction) / g;
+      const double lim = 10.0;  // [m]: a bounded shift
+      disturbance = est.cwiseMax(Vec2::Constant(-lim)).cwiseMin(Vec2::Constant(lim));
+    }
+    // this call's prediction of the next DCM: the CMP (foothold + command + known shift, incl. the
+    // disturbance) held over one control period
+    const Vec2 k = p.cmp_per_hip_accel;
+    const Vec2 c0 = in.support_foot + out.zmp_offset +
+                    Vec2(k[1] * out.hip_acceleration[1], k[0] * out.hip_acceleration[0]) + formulation.known_cmp_shift(0) +
+                    formulation.disturbance_shift();
+    prediction = c0 + (dcm - c0) * (g + 1.0);
+    prediction_shift = formulation.disturbance_shift();
+    have_prediction = std::isfinite(prediction.x()) && std::isfinite(prediction.y());
+  }
   void write_output(ControllerOutput& out) const noexcept;
 
   NmpcParameters p;
@@ -93,6 +116,12 @@ struct NmpcController::Workspace {
   int prepared_sqp_iterations = 0;  ///< predictive_prepare: prepare()'s SQP, counted in the output
   int prepared_qp_iterations = 0;
   SolverFault fault = SolverFault::kNone;
+  // disturbance feedforward (NmpcParameters::disturbance_stages)
+  Vec2 disturbance = Vec2::Zero();       ///< the estimated CMP shift [m]
+  Vec2 prediction = Vec2::Zero();        ///< the last call's prediction of this call's DCM error [m]
+  Vec2 prediction_shift = Vec2::Zero();  ///< the disturbance shift that prediction assumed [m]
+  bool have_prediction = false;
+  bool estimate_valid = false;           ///< this call continues the last one's phase and plan
   // wall-clock budget (NmpcParameters::time_budget)
   NmpcController::Clock clock = steady_seconds;
   void* clock_context = nullptr;
@@ -121,6 +150,7 @@ double NmpcController::last_residual() const {
   return w.last_residual;
 }
 double NmpcController::last_step() const { return w_->last_step; }
+const Vec2& NmpcController::disturbance_estimate() const { return w_->disturbance; }
 const NmpcParameters& NmpcController::parameters() const { return w_->p; }
 QpBackend NmpcController::backend() const { return w_->backend; }
 
@@ -128,6 +158,8 @@ void NmpcController::reset() noexcept {
   Workspace& w = *w_;
   w.v.setZero();
   w.have_plan = false;
+  w.disturbance.setZero();
+  w.have_prediction = false;
   w.plan_phase = -1;
   w.have_last_good = false;
   w.sub_qp->reset();
@@ -277,6 +309,11 @@ Status NmpcController::prepare_phase(const ControllerInput& in) noexcept {
     };
     predicted = (1.0 - frac) * state(j) + frac * state(j + 1);
   }
+  // disturbance feedforward: the estimate of the last feedback() within a phase (a touchdown restarts it:
+  // the reference and the footholds change there)
+  if (!continuing) w.disturbance.setZero();
+  f.set_disturbance_shift(w.p.disturbance_stages > 0 ? w.disturbance : Vec2::Zero());
+  w.estimate_valid = w.p.disturbance_stages > 0 && continuing && w.have_prediction;
   f.set_input(in);
   const int H = f.horizon();
   // Warm start: shift the previous solution by one control period (or cold start).
@@ -404,6 +441,7 @@ Status NmpcController::Workspace::feedback(const Vec2& dcm_error, ControllerOutp
   }
   w.residual_pending = true;  // last_residual() computes it when asked
   w.write_output(out);
+  if (w.p.disturbance_stages > 0 && w.p.variant == NmpcVariant::kConsistent) w.update_disturbance(dcm_error, out);
   out.status = status;
   w.have_plan = true;
   w.plan_phase = in.phase;

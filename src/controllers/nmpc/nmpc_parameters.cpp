@@ -66,6 +66,8 @@ std::string validate(const NmpcParameters& p) {
   if (s.str().empty() && p.lookahead_steps > 0 && p.variant != NmpcVariant::kConsistent)
     s << "controller.lookahead_steps: must be 0 with variant \"reference\" (the multi-step lookahead is an option of "
          "the consistent variant), got " << p.lookahead_steps;
+  if (s.str().empty() && (p.disturbance_stages < 0 || p.disturbance_stages > 64))
+    s << "controller.disturbance_stages: must be in [0, 64], got " << p.disturbance_stages;
   return s.str();
 }
 

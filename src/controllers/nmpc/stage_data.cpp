@@ -31,6 +31,16 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     d_[static_cast<size_t>(i)] = Vec2(p_.cmp_per_hip_accel[1] * pd[1], p_.cmp_per_hip_accel[0] * pd[0]);
     torso = torso_free_ * torso;
   }
+  // disturbance feedforward (docs/formulation.md §11): the estimated shift s over the first K stages, i.e.
+  // for h_i = (K - i) Delta from stage i's start: in its error map, and in its end-of-step relation as the
+  // term -s (1 - e^{-omega h_i}) E_i e^{omega dT} (the closed form with the CMP shifted by s for h_i, exact
+  // while the touchdown is at least h_i away)
+  const int dist_stages = consistent ? std::min(p_.disturbance_stages, H_) : 0;
+  for (int i = 0; i < H_; ++i) {
+    const bool on = i < dist_stages;
+    dist_[static_cast<size_t>(i)] = on ? disturbance_ : Vec2::Zero();
+    dist_factor_[static_cast<size_t>(i)] = on ? 1.0 - std::exp(-w * (dist_stages - i) * p_.stage_time) : 0.0;
+  }
   // the hip command interval of this tick: the robot's torso interval minus the return PD
   Vec2 hip_in_lo, hip_in_hi;
   hip_command_interval(in, p_.return_kp, p_.return_kd, hip_in_lo, hip_in_hi);

@@ -33,7 +33,7 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
     const int o = kStageSize * i;
     st.A = alpha_ * Eigen::Matrix2d::Identity();
     st.B.setZero();
-    st.c = -beta_ * d_[static_cast<size_t>(i)];
+    st.c = -beta_ * dynamics_shift(i);
     for (int a = 0; a < 2; ++a) {
       st.B(a, zmp_of_axis[a]) = -beta_;
       st.B(a, hip_of_axis[a]) = -beta_ * k[a];

@@ -202,6 +202,10 @@ class NmpcFormulation {
   /// (2 (W_db + W_cap), -2 W_cap s when active, else 2 W_db and 0). Sets qp.hessian_changed when
   /// the diagonal changed. fill_cost() must have been called once before.
   void fill_terminal_cost(const Eigen::VectorXd& v, DenseQp& qp) const;
+  /// The disturbance feedforward's CMP shift [m] (NmpcParameters::disturbance_stages), added to the known
+  /// CMP shift d_i of the first disturbance_stages stages by the next set_input().
+  void set_disturbance_shift(const Vec2& shift) { disturbance_ = shift; }
+  const Vec2& disturbance_shift() const { return disturbance_; }
   /// Replaces xi_0 = xi_err of the last set_input (the feedback phase of NmpcController).
   void set_initial_error(const Vec2& dcm_error) { xi0_ = dcm_error; }
 
@@ -227,6 +231,9 @@ class NmpcFormulation {
   double beta() const { return beta_; }
   /// Known CMP shift d_i of stage i (x, y) [m]: the loop's return PD along the torso's free motion.
   const Vec2& known_cmp_shift(int i) const { return d_[static_cast<size_t>(i)]; }
+  /// The known shift in stage i's DCM-error map (x, y) [m]: d_i plus the disturbance feedforward's shift
+  /// over its first disturbance_stages stages (NmpcParameters::disturbance_stages).
+  Vec2 dynamics_shift(int i) const { return d_[static_cast<size_t>(i)] + dist_[static_cast<size_t>(i)]; }
   const Eigen::VectorXd& lower() const { return lb_; }
   const Eigen::VectorXd& upper() const { return ub_; }
   const NmpcParameters& parameters() const { return p_; }
@@ -249,7 +256,10 @@ class NmpcFormulation {
   Vec2 xi0_ = Vec2::Zero();
   std::array<Vec2, kMaxHorizon> r_{};
   std::array<double, kMaxHorizon> E_{};
-  std::array<Vec2, kMaxHorizon> d_{};  // known CMP shift per stage (return PD), zero without it
+  std::array<Vec2, kMaxHorizon> d_{};
+  Vec2 disturbance_ = Vec2::Zero();   // disturbance feedforward's CMP shift (set_disturbance_shift)
+  std::array<Vec2, kMaxHorizon> dist_{};          // that shift on the stages it covers, else 0
+  std::array<double, kMaxHorizon> dist_factor_{}; // 1 - e^{-omega h_i}: its weight in stage i's relation  // known CMP shift per stage (return PD), zero without it
   Eigen::Matrix2d torso_free_;         // (theta, theta') over one stage under the return PD alone
   bool predict_return_pd_ = false;
   std::array<Vec2, kMaxHorizon> step_axes_{};  // (cos phi, sin phi) of each stage's delta u axes

@@ -110,6 +110,10 @@ class NmpcController final : public Controller, public SolverFaultTarget {
   /// feedback()/compute(); NaN once a later prepare() has replaced that problem.
   double last_residual() const;
   double last_step() const;
+  /// The disturbance feedforward's current estimate (NmpcParameters::disturbance_stages > 0): the CMP
+  /// shift [m] (x, y) that explains the last call's DCM against the call before's one-period prediction;
+  /// the next call's plan holds it over its first disturbance_stages stages. Zero when off.
+  const Vec2& disturbance_estimate() const;
   const NmpcParameters& parameters() const;
   QpBackend backend() const;
 

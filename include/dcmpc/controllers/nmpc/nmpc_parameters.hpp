@@ -59,6 +59,11 @@
 // | parameter               | unit  | default | range       | meaning                                   |
 // |-------------------------|-------|---------|-------------|-------------------------------------------|
 // | lookahead_steps         | -     | 0       | [0, 2]      | N: every stage also plans the N steps after its phase (their delta u (x, y) and delta T, the end-of-step relation chained analytically, delta b of each penalised); 0: off. The reference variant: 0 only |
+//
+// Disturbance feedforward (consistent variant; docs/formulation.md §11):
+// | parameter               | unit  | default | range       | meaning                                   |
+// |-------------------------|-------|---------|-------------|-------------------------------------------|
+// | disturbance_stages      | -     | 0       | [0, 64]     | K: the CMP shift s [m] that explains the last control period's DCM against the previous call's one-period prediction (on the DCM itself, not the error: the reference's own motion is no disturbance) is held over the first K stages (h_i = (K - i) Delta): in their error map and in their end-of-step relation as -s (1 - e^{-omega h_i}) E_i e^{omega dT}; restarted at every phase change; 0: off |
 #include "dcmpc/model/vec2.hpp"
 
 #include <Eigen/Core>
@@ -127,6 +132,10 @@ struct NmpcParameters {
   /// Multi-step lookahead (consistent variant; docs/formulation.md §10): N in [0, kMaxLookaheadSteps]
   /// later steps per stage, each with its delta u (x, y) [m], delta T [s] and delta b [m]; 0 = off.
   int lookahead_steps = 0;
+  /// Disturbance feedforward (consistent variant; docs/formulation.md §11; 0 = off, range [0, 64]): the
+  /// DCM's unexplained change over the last control period, as a CMP shift [m], held over the first K
+  /// stages of the next call's plan.
+  int disturbance_stages = 0;
 
   /// The released code's settings (H = 20, cold start, ||dv|| < 1, at most 101 QPs).
   static NmpcParameters reference_defaults();

@@ -19,6 +19,7 @@
     terminal_capture_stages = 1   # the term on the last K stages
     step_box_in_stance_axes = false  # ablation: the delta u box in the stance foot's axes
     lookahead_steps = 0         # multi-step lookahead: N later steps per stage (consistent variant)
+    disturbance_stages = 0      # disturbance feedforward over the first K stages (consistent variant)
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -125,6 +126,9 @@ KEYS = {
                                    lo=1, hi=64),
     "terminal_capture_steps": Int(100, "later steps counted in the capture bound (N-step capture region)", "",
                                   lo=0, hi=100),
+    "disturbance_stages": Int(0, "disturbance feedforward: the DCM error's unexplained change of the last control "
+                                 "period, as a CMP shift, held over the first K stages (0 = off; consistent variant; "
+                                 "docs/formulation.md)", "", lo=0, hi=64),
     "lookahead_steps": Int(0, "multi-step lookahead: every stage also plans the N steps after its phase (their "
                               "delta u and delta T; consistent variant; docs/formulation.md)", "", lo=0, hi=2),
 }
@@ -216,6 +220,8 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
         p.terminal_capture_steps = int(params["terminal_capture_steps"])
     if params.get("lookahead_steps") is not None:
         p.lookahead_steps = int(params["lookahead_steps"])
+    if params.get("disturbance_stages") is not None:
+        p.disturbance_stages = int(params["disturbance_stages"])
     return p
 
 
@@ -244,6 +250,7 @@ def describe(p: Any) -> Dict[str, Any]:
         "terminal_capture": p.terminal_capture, "terminal_capture_weight": p.terminal_capture_weight,
         "terminal_capture_steps": p.terminal_capture_steps, "terminal_capture_stages": p.terminal_capture_stages,
         "step_box_in_stance_axes": p.step_box_in_stance_axes, "lookahead_steps": p.lookahead_steps,
+        "disturbance_stages": p.disturbance_stages,
     }
 
 
