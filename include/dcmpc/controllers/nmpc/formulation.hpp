@@ -32,6 +32,9 @@
 //   sub-QP as W_cap (delta_b_{H-1,a} - s_a)^2 with s_a = +-b_cap,a when delta_b_{H-1,a}(v) lies beyond
 //   that side at the linearisation point v, and no term when it lies inside (a Gauss-Newton model of
 //   the squared distance; terminal_target()).
+// Disturbance feedforward (NmpcParameters::disturbance_stages = K, consistent variant; docs/formulation.md §11):
+//   the shift s (set_disturbance_shift) on stages i < K, held for h_i = (K - i) Delta: dynamics
+//   xi_{i+1} = alpha xi_i - beta (c_i + s), relation term -s (1 - e^{-omega h_i}) E_i e^{omega delta_T} (with xi_i - c_i).
 // Multi-step lookahead (NmpcParameters::lookahead_steps = N, consistent variant; docs/formulation.md §10):
 //   per stage i and later step j = 1..N (the single supports q = p_i + j before the final phase, from the
 //   horizon's phase table) the variables delta_u^j (2), delta_T^j, delta_b^j (2) after the H stage blocks,
