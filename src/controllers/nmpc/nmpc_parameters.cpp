@@ -74,6 +74,8 @@ std::string validate(const NmpcParameters& p) {
     if (s.str().empty() && on && p.lookahead_steps == 0)
       s << "controller." << name << ": needs lookahead_steps in [1, " << kMaxLookaheadSteps
         << "] (an option of the multi-step lookahead), got lookahead_steps = 0";
+  if (s.str().empty() && (p.disturbance_stages < 0 || p.disturbance_stages > 64))
+    s << "controller.disturbance_stages: must be in [0, 64], got " << p.disturbance_stages;
   return s.str();
 }
 

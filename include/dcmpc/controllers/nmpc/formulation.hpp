@@ -32,6 +32,9 @@
 //   sub-QP as W_cap (delta_b_{H-1,a} - s_a)^2 with s_a = +-b_cap,a when delta_b_{H-1,a}(v) lies beyond
 //   that side at the linearisation point v, and no term when it lies inside (a Gauss-Newton model of
 //   the squared distance; terminal_target()).
+// Disturbance feedforward (NmpcParameters::disturbance_stages = K, consistent variant; docs/formulation.md §11):
+//   the shift s (set_disturbance_shift) on stages i < K, held for h_i = (K - i) Delta: dynamics
+//   xi_{i+1} = alpha xi_i - beta (c_i + s), relation term -s (1 - e^{-omega h_i}) E_i e^{omega delta_T} (with xi_i - c_i).
 // Multi-step lookahead (NmpcParameters::lookahead_steps = N, consistent variant; docs/formulation.md §10):
 //   per stage i and later step j = 1..N (the single supports q = p_i + j before the final phase, from the
 //   horizon's phase table) the variables delta_u^j (2), delta_T^j, delta_b^j (2) after the H stage blocks,
@@ -227,6 +230,10 @@ class NmpcFormulation {
   /// The full QP's delta b diagonal of the current call (2 offset_weight(), 2 later_offset_weight()); sets
   /// qp.hessian_changed when it changed. fill_cost() writes the same; fill_terminal_cost() adds W_cap after.
   void fill_offset_cost(DenseQp& qp) const;
+  /// The disturbance feedforward's CMP shift [m] (NmpcParameters::disturbance_stages), added to the known
+  /// CMP shift d_i of the first disturbance_stages stages by the next set_input().
+  void set_disturbance_shift(const Vec2& shift) { disturbance_ = shift; }
+  const Vec2& disturbance_shift() const { return disturbance_; }
   /// Replaces xi_0 = xi_err of the last set_input (the feedback phase of NmpcController).
   void set_initial_error(const Vec2& dcm_error) { xi0_ = dcm_error; }
 
@@ -252,6 +259,9 @@ class NmpcFormulation {
   double beta() const { return beta_; }
   /// Known CMP shift d_i of stage i (x, y) [m]: the loop's return PD along the torso's free motion.
   const Vec2& known_cmp_shift(int i) const { return d_[static_cast<size_t>(i)]; }
+  /// The known shift in stage i's DCM-error map (x, y) [m]: d_i plus the disturbance feedforward's shift
+  /// over its first disturbance_stages stages (NmpcParameters::disturbance_stages).
+  Vec2 dynamics_shift(int i) const { return d_[static_cast<size_t>(i)] + dist_[static_cast<size_t>(i)]; }
   const Eigen::VectorXd& lower() const { return lb_; }
   const Eigen::VectorXd& upper() const { return ub_; }
   const NmpcParameters& parameters() const { return p_; }
@@ -279,7 +289,10 @@ class NmpcFormulation {
   Vec2 xi0_ = Vec2::Zero();
   std::array<Vec2, kMaxHorizon> r_{};
   std::array<double, kMaxHorizon> E_{};
-  std::array<Vec2, kMaxHorizon> d_{};  // known CMP shift per stage (return PD), zero without it
+  std::array<Vec2, kMaxHorizon> d_{};
+  Vec2 disturbance_ = Vec2::Zero();   // disturbance feedforward's CMP shift (set_disturbance_shift)
+  std::array<Vec2, kMaxHorizon> dist_{};          // that shift on the stages it covers, else 0
+  std::array<double, kMaxHorizon> dist_factor_{}; // 1 - e^{-omega h_i}: its weight in stage i's relation  // known CMP shift per stage (return PD), zero without it
   Eigen::Matrix2d torso_free_;         // (theta, theta') over one stage under the return PD alone
   bool predict_return_pd_ = false;
   std::array<Vec2, kMaxHorizon> step_axes_{};  // (cos phi, sin phi) of each stage's delta u axes

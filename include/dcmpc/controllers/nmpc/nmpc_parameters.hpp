@@ -63,6 +63,11 @@
 // | lookahead_capture       | -     | false   | bool        | the capture term W_cap dist(delta b^n, [-b_end, b_end])^2 on the chain's last planned delta b^n of the last terminal_capture_stages stages (W_cap = terminal_capture_weight, b_end: the capture bound of the steps after the chain (terminal_capture_steps of them) plus, with lookahead_capture_ankles, what the chain's own steps' ankles can remove) |
 // | lookahead_capture_ankles | -    | true    | bool        | b_end credits every later step's ankle: + zmp_offset_max (E^j - 1) E^{j+1} ... E^n |
 // | lookahead_slack_normalised | -  | false   | bool        | every weighted later delta b^j costs w_db / (E^1 ... E^j)^2 instead of w_db (E^l = e^{omega T_l} of the later steps' nominal durations): the offset counted back to the stage's own touchdown, so that the chain credits the later steps' delta u, delta T without a steeper terminal cost |
+//
+// Disturbance feedforward (consistent variant; docs/formulation.md §11):
+// | parameter               | unit  | default | range       | meaning                                   |
+// |-------------------------|-------|---------|-------------|-------------------------------------------|
+// | disturbance_stages      | -     | 0       | [0, 64]     | K: the CMP shift s [m] that explains the last control period's DCM against the previous call's one-period prediction (on the DCM itself, not the error: the reference's own motion is no disturbance) is held over the first K stages (h_i = (K - i) Delta): in their error map and in their end-of-step relation as -s (1 - e^{-omega h_i}) E_i e^{omega dT}; restarted at every phase change; 0: off |
 #include "dcmpc/model/vec2.hpp"
 
 #include <Eigen/Core>
@@ -146,6 +151,10 @@ struct NmpcParameters {
   /// Independent of terminal_capture (which is on the stage's own delta b). Default false.
   bool lookahead_capture = false;
   bool lookahead_capture_ankles = true;  ///< see lookahead_capture
+  /// Disturbance feedforward (consistent variant; docs/formulation.md §11; 0 = off, range [0, 64]): the
+  /// DCM's unexplained change over the last control period, as a CMP shift [m], held over the first K
+  /// stages of the next call's plan.
+  int disturbance_stages = 0;
 
   /// The released code's settings (H = 20, cold start, ||dv|| < 1, at most 101 QPs).
   static NmpcParameters reference_defaults();

@@ -23,6 +23,7 @@
     lookahead_slack_normalised = false  # with the lookahead: later delta b^j weighted w_db / (E^1..E^j)^2
     lookahead_capture = false   # with the lookahead: the capture term on the chain's last delta b
     lookahead_capture_ankles = true  # its bound credits the later steps' ankles
+    disturbance_stages = 0      # disturbance feedforward over the first K stages (consistent variant)
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -129,6 +130,9 @@ KEYS = {
                                    lo=1, hi=64),
     "terminal_capture_steps": Int(100, "later steps counted in the capture bound (N-step capture region)", "",
                                   lo=0, hi=100),
+    "disturbance_stages": Int(0, "disturbance feedforward: the DCM error's unexplained change of the last control "
+                                 "period, as a CMP shift, held over the first K stages (0 = off; consistent variant; "
+                                 "docs/formulation.md)", "", lo=0, hi=64),
     "lookahead_steps": Int(0, "multi-step lookahead: every stage also plans the N steps after its phase (their "
                               "delta u and delta T; consistent variant; docs/formulation.md)", "", lo=0, hi=2),
     "lookahead_slack_at_end": Bool(False, "with the lookahead: the slack weight w_db only on each stage's last "
@@ -236,6 +240,8 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     p.lookahead_slack_normalised = bool(params.get("lookahead_slack_normalised", False))
     p.lookahead_capture = bool(params.get("lookahead_capture", False))
     p.lookahead_capture_ankles = bool(params.get("lookahead_capture_ankles", True))
+    if params.get("disturbance_stages") is not None:
+        p.disturbance_stages = int(params["disturbance_stages"])
     return p
 
 
@@ -267,6 +273,7 @@ def describe(p: Any) -> Dict[str, Any]:
         "lookahead_slack_at_end": p.lookahead_slack_at_end,
         "lookahead_slack_normalised": p.lookahead_slack_normalised,
         "lookahead_capture": p.lookahead_capture, "lookahead_capture_ankles": p.lookahead_capture_ankles,
+        "disturbance_stages": p.disturbance_stages,
     }
 
 
