@@ -13,6 +13,9 @@
 //     the stage-0 command. kkt_stop=0 times the controller with
 //     NmpcParameters::kkt_stop off (ignored by a core without that parameter); backend: the QP
 //     backend of the replayed controller (the problems are recorded with the default one).
+//   With DCMPC_REPLAY_SOLUTIONS=FILE, the full plan (NmpcController::solution(), every stage) after
+//   each replayed call of the first repeat goes to FILE, one line per call (%.17g): the input of
+//   benchmarks/compare_replay_solutions.py, which compares two builds' plans.
 //   Instruction counts on machines without a PMU: under callgrind, compute() alone is collected
 //   (valgrind --tool=callgrind --collect-atstart=no ...); with DCMPC_CALLGRIND_PER_CALL=1 and
 //   --combine-dumps=yes every call is one dump ("totals:" line per call, in call order: replay
@@ -183,6 +186,8 @@ int main(int argc, char** argv) {
   std::vector<Call> replay, first;
   replay.reserve(problems.size() * static_cast<size_t>(repeats));
   std::vector<ControllerOutput> outs(problems.size());
+  const char* solutions_path = std::getenv("DCMPC_REPLAY_SOLUTIONS");
+  std::vector<std::vector<double>> solutions;
   {
     NmpcController controller(timed_p, backend);
     std::vector<Call> calls;
@@ -191,7 +196,13 @@ int main(int argc, char** argv) {
     for (int r = 0; r < repeats; ++r) {
       calls.clear();
       timed.reset();
-      for (size_t k = 0; k < problems.size(); ++k) timed.compute(problems[k].input, outs[k]);
+      for (size_t k = 0; k < problems.size(); ++k) {
+        timed.compute(problems[k].input, outs[k]);
+        if (r == 0 && solutions_path) {
+          const Eigen::VectorXd& v = controller.solution();
+          solutions.emplace_back(v.data(), v.data() + v.size());
+        }
+      }
       replay.insert(replay.end(), calls.begin(), calls.end());
       if (r == 0) first = calls;
     }
@@ -217,6 +228,15 @@ int main(int argc, char** argv) {
   std::printf(", ");
   print_stats("walk", walk);
   std::printf(", \"walk_recovered\": %s}\n", recovered ? "true" : "false");
+  if (solutions_path) {
+    FILE* f = std::fopen(solutions_path, "w");
+    if (!f) return 1;
+    for (const std::vector<double>& v : solutions) {
+      for (size_t q = 0; q < v.size(); ++q) std::fprintf(f, q ? " %.17g" : "%.17g", v[q]);
+      std::fprintf(f, "\n");
+    }
+    std::fclose(f);
+  }
   if (csv) {
     FILE* f = std::fopen(csv, "w");
     if (!f) return 1;

@@ -159,21 +159,27 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward(const Problem& qp, int from
         if (!(d > 1e-300)) return false;
         L[a][a] = std::sqrt(d);
         f.inv_diag[a] = 1.0 / L[a][a];
-        for (int col = 0; col <= NX; ++col) {
-          double v = Y[a][col];
-          for (int c = 0; c < a; ++c) v -= L[a][c] * Y[c][col];
-          Y[a][col] = v * f.inv_diag[a];
+        // row a of Y: the NX + 1 columns side by side (a fixed-size inner loop; per column the
+        // same subtractions in the same order as one column at a time)
+        double y[NX + 1];
+        for (int col = 0; col <= NX; ++col) y[col] = Y[a][col];
+        for (int c = 0; c < a; ++c) {
+          const double l = L[a][c];
+          for (int col = 0; col <= NX; ++col) y[col] -= l * Y[c][col];
         }
+        for (int col = 0; col <= NX; ++col) Y[a][col] = y[col] * f.inv_diag[a];
       }
-      for (int r = 0; r < NX; ++r) {
-        for (int c = 0; c <= r; ++c) {
-          double v = 0.0;
-          for (int a = 0; a < m; ++a) v += Y[a][r] * Y[a][c];
-          Pi(r, c) -= v;
+      // P -= Y_x' Y_x (lower triangle), p -= Y_x' y_u: every sum over the free inputs in one pass
+      // (each sum in the same order as on its own)
+      double acc[NX][NX + 1] = {};
+      for (int a = 0; a < m; ++a)
+        for (int r = 0; r < NX; ++r) {
+          for (int c = 0; c <= r; ++c) acc[r][c] += Y[a][r] * Y[a][c];
+          acc[r][NX] += Y[a][r] * Y[a][NX];
         }
-        double v = 0.0;
-        for (int a = 0; a < m; ++a) v += Y[a][r] * Y[a][NX];
-        pi[r] -= v;
+      for (int r = 0; r < NX; ++r) {
+        for (int c = 0; c <= r; ++c) Pi(r, c) -= acc[r][c];
+        pi[r] -= acc[r][NX];
       }
     }
     // symmetric: the lower triangle is the result, mirror it
