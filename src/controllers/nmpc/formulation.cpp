@@ -224,6 +224,16 @@ double NmpcFormulation::cost(const Eigen::VectorXd& v) const {
 }
 
 void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out) const {
+  expand_impl(z, v, out, nullptr);
+}
+
+void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out,
+                             const StageRelations& lin) const {
+  expand_impl(z, v, out, &lin);
+}
+
+void NmpcFormulation::expand_impl(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out,
+                                  const StageRelations* lin) const {
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);
   Vec2 xi = xi0_;
   for (int i = 0; i < H_; ++i) {
@@ -233,7 +243,7 @@ void NmpcFormulation::expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v,
                    d_[static_cast<size_t>(i)];
     const Vec2 du = step_in_input_axes(i, z.segment<2>(ou + kRStepX));
     for (int a = 0; a < 2; ++a) {
-      const LinearisedRelation L = linearise_relation(v, i, a);
+      const LinearisedRelation L = lin ? (*lin)[static_cast<size_t>(i)][static_cast<size_t>(a)] : linearise_relation(v, i, a);
       out[o + kOffsetX + a] = L.rhs + L.gT * (z[ou + kRTime] - L.dT_bar) + L.gc * (c[a] - L.c_bar) +
                               L.gx * (xi[a] - L.xi_bar) - du[a];
     }

@@ -10,17 +10,17 @@ namespace dcmpc {
 
 using namespace nmpc;
 
-void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) const {
+void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp, StageRelations* lin) const {
   const NmpcWeights& W = p_.weights;
   qp.horizon = H_;
   qp.x0 = xi0_;
-  for (int i = 0; i < H_; ++i) fill_stagewise_stage(v, i, qp);
+  for (int i = 0; i < H_; ++i) fill_stagewise_stage(v, i, qp, lin);
   qp.QN.setZero();
   qp.QN.diagonal() = 2.0 * W.dcm_error;
   qp.qN.setZero();
 }
 
-void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp) const {
+void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp, StageRelations* lin) const {
   const NmpcWeights& W = p_.weights;
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
   const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
@@ -56,6 +56,7 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
       // nonzeros (dT, p_c, hip, du of axis a; five in rotated delta u axes): the rank-one terms touch
       // only those entries
       const LinearisedRelation L = linearise_relation(v, i, a, EeT);
+      if (lin) (*lin)[static_cast<size_t>(i)][static_cast<size_t>(a)] = L;
       const double gT = L.gT, gc = L.gc, gx = L.gx;
       const double e0 = L.rhs - gT * L.dT_bar - gc * (L.c_bar - L.c_known) - gx * L.xi_bar;
       // (rotated delta u axes: the fifth entry, the other axis' delta u' variable)

@@ -36,19 +36,19 @@ class RiccatiSubQp final : public SubQp {
   explicit RiccatiSubQp(const NmpcFormulation& f) : z_(Eigen::VectorXd::Zero(f.reduced_variables())) {}
   QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                  int max_iterations) noexcept override {
-    f.fill_stagewise(v, qp_);
+    f.fill_stagewise(v, qp_, &lin_);
     return finish(f, v, v_next, to_qp_status(solver_.solve(qp_, max_iterations, true, deadline_)));
   }
   // The stages 1 .. H-1 and their backward Riccati recursion do not depend on xi_0; stage 0's
   // linearised relation does (xi_bar = xi_0), so it is filled again in solve_prepared().
   QpStatus prepare(const NmpcFormulation& f, const Eigen::VectorXd& v) noexcept override {
-    f.fill_stagewise(v, qp_);
+    f.fill_stagewise(v, qp_, &lin_);
     return to_qp_status(solver_.prepare(qp_, true));
   }
   QpStatus solve_prepared(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                           int max_iterations) noexcept override {
     qp_.x0 = f.initial_error();
-    f.fill_stagewise_stage(v, 0, qp_);
+    f.fill_stagewise_stage(v, 0, qp_, &lin_);
     return finish(f, v, v_next, to_qp_status(solver_.solve_prepared(qp_, max_iterations, deadline_)));
   }
   int iterations() const noexcept override { return solver_.iterations(); }
@@ -59,10 +59,11 @@ class RiccatiSubQp final : public SubQp {
   QpStatus finish(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next, QpStatus qs) noexcept {
     for (int i = 0; i < f.horizon(); ++i) z_.segment<kReducedStageSize>(kReducedStageSize * i) = solver_.u(i);
     if (!z_.allFinite()) qs = QpStatus::kFailed;
-    if (usable(qs)) f.expand(z_, v, v_next);
+    if (usable(qs)) f.expand(z_, v, v_next, lin_);
     return qs;
   }
   NmpcStageQp qp_;
+  StageRelations lin_{};  // the relations qp_ was linearised with (fill_stagewise), for expand()
   RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> solver_;
   Eigen::VectorXd z_;
 };

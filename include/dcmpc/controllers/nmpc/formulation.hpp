@@ -86,6 +86,10 @@ struct LinearisedRelation {
   double c_known;                ///< the known part d_i of c_bar (the return PD's CMP shift)
 };
 
+/// The relations of every stage and axis linearised at one iterate (fill_stagewise writes them,
+/// expand reads them: the same values, computed once per SQP iteration).
+using StageRelations = std::array<std::array<LinearisedRelation, 2>, kMaxHorizon>;
+
 /// The NMPC's sub-QP in stage-wise form: state = DCM error (2), input = the 7 reduced variables.
 using NmpcStageQp = StagewiseQp<2, nmpc::kReducedStageSize, kMaxHorizon>;
 /// The same with the multi-step lookahead: input = the 7 reduced variables and 3 per later step.
@@ -147,14 +151,20 @@ class NmpcFormulation {
   /// Full-layout iterate from a reduced solution z (states by the dynamics, delta_b by the
   /// relation linearised at v).
   void expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out) const;
+  /// The same with the relations at v given (`lin`: fill_stagewise's output for this v; bit-identical
+  /// to expand() without it, which computes them).
+  void expand(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out,
+              const StageRelations& lin) const;
   int reduced_variables() const { return (nmpc::kReducedStageSize + nmpc::kLookaheadReducedSize * N_) * H_; }
   /// The same condensed sub-QP in stage-wise (optimal-control) form for the Riccati solver:
   /// x_{i+1} = alpha x_i - beta c_i, stage cost from the state rows, the delta_b rows (which
   /// couple x_i and u_i) and the input weights.
-  void fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp) const;
+  /// With `lin` not null, the linearised relations of every stage and axis are also written there
+  /// (for expand()).
+  void fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp, StageRelations* lin = nullptr) const;
   /// Stage i of fill_stagewise alone (stage 0 is the only one that depends on xi_0; qp.x0 and
   /// the terminal cost are not touched).
-  void fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp) const;
+  void fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp, StageRelations* lin = nullptr) const;
   /// The SQP's KKT stop (docs/solver.md, "Stopping without the extra iteration"): v_new is the
   /// solution of the sub-QP linearised at v_old; true when it is also the solution of the sub-QP
   /// linearised at v_new, so that another SQP iteration would return v_new again. The sub-QP
@@ -233,6 +243,8 @@ class NmpcFormulation {
 
  private:
   Vec2 stage_cmp(const Eigen::VectorXd& v, int i) const;
+  void expand_impl(const Eigen::VectorXd& z, const Eigen::VectorXd& v, Eigen::VectorXd& out,
+                   const StageRelations* lin) const;
   /// Later step j of stage i linearised at v, axis a: growth G = E^j e^{omega dT_bar}, gT = d/d delta_T^j,
   /// and the iterate's delta_T^j (dT_bar) and delta_b^{j-1} (db_prev).
   void lookahead_linearise(const Eigen::VectorXd& v, int i, int j, int a, double& G, double& gT, double& dT_bar) const;
