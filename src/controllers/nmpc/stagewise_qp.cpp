@@ -5,10 +5,32 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 namespace dcmpc {
 
 using namespace nmpc;
+
+namespace {
+
+// The rank-one terms of the row W (delta_b_a - s)^2 of axis A: delta_b_a = e0 + gx x_a + ru . u over
+// the N inputs idx (kRTime, p_c, hip and delta u of axis A, then the other axis' delta u in
+// rotated axes); Wb2 = 2 W, off = e0 - s. Compile-time indices: straight-line code.
+template <int A, int N>
+inline void add_relation_row(NmpcStageQp::Stage& st, const double (&ru)[5], double Wb2, double off, double gx) {
+  constexpr int idx[5] = {kRTime, A == 0 ? kRZmpX : kRZmpY, A == 0 ? kRHipPitch : kRHipRoll,
+                          A == 0 ? kRStepX : kRStepY, A == 0 ? kRStepY : kRStepX};
+  for (int b = 0; b < N; ++b) {
+    const double wr = Wb2 * ru[b];
+    for (int c = 0; c < N; ++c) st.R(idx[b], idx[c]) += wr * ru[c];
+    st.r[idx[b]] += wr * off;
+    st.S(idx[b], A) += wr * gx;
+  }
+  st.Q(A, A) += Wb2 * gx * gx;
+  st.q[A] += Wb2 * off * gx;
+}
+
+}  // namespace
 
 void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp, StageRelations* lin) const {
   const NmpcWeights& W = p_.weights;
@@ -25,7 +47,6 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
   const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
   const int zmp_of_axis[2] = {kRZmpX, kRZmpY};
-  const int step_of_axis[2] = {kRStepX, kRStepY};
   const double wz[kReducedStageSize] = {W.zmp_offset.x(), W.zmp_offset.y(), W.step_position.x(), W.step_position.y(),
                                         W.step_time, W.hip[0], W.hip[1]};
   {
@@ -51,7 +72,10 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
       st.ub[q] = ub_[o + kReducedToFull[q]];
     }
     const double EeT = stage_growth(v, i);  // shared by both axes
-    for (int a = 0; a < 2; ++a) {
+    // both axes, each with compile-time indices (std::integral_constant: the axis a), in the order
+    // axis 0, then axis 1
+    auto axis = [&](auto tag) {
+      constexpr int a = decltype(tag)::value;
       // delta_b_{i,a} = e0 + gx x_{i,a} + rho_u . u_i   (the linearised relation); rho_u has four
       // nonzeros (dT, p_c, hip, du of axis a; five in rotated delta u axes): the rank-one terms touch
       // only those entries
@@ -60,28 +84,21 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
       const double gT = L.gT, gc = L.gc, gx = L.gx;
       const double e0 = L.rhs - gT * L.dT_bar - gc * (L.c_bar - L.c_known) - gx * L.xi_bar;
       // (rotated delta u axes: the fifth entry, the other axis' delta u' variable)
-      const int idx[5] = {kRTime, zmp_of_axis[a], hip_of_axis[a], step_of_axis[a], step_of_axis[1 - a]};
       const bool rotated = step_rotated(i);
       const double ru[5] = {gT, gc, gc * k[a], rotated ? -step_axis(i, a, a) : -1.0,
                             rotated ? -step_axis(i, a, 1 - a) : 0.0};
-      const int n = rotated ? 5 : 4;
       // the row W (delta_b - s)^2: the slack's weight (s = 0) and, on the last stage, the terminal
       // capture condition's term when it is active at v (s = +-b_cap)
       auto add_row = [&](double Wrow, double s) {
-        const double Wb2 = 2.0 * Wrow, off = e0 - s;
-        for (int b = 0; b < n; ++b) {
-          const double wr = Wb2 * ru[b];
-          for (int c = 0; c < n; ++c) st.R(idx[b], idx[c]) += wr * ru[c];
-          st.r[idx[b]] += wr * off;
-          st.S(idx[b], a) += wr * gx;
-        }
-        st.Q(a, a) += Wb2 * gx * gx;
-        st.q[a] += Wb2 * off * gx;
+        if (rotated) add_relation_row<a, 5>(st, ru, 2.0 * Wrow, e0 - s, gx);
+        else add_relation_row<a, 4>(st, ru, 2.0 * Wrow, e0 - s, gx);
       };
       add_row(W.dcm_offset[a], 0.0);
       double s = 0.0;
       if (i >= capture_first_ && terminal_target(v, i, a, s)) add_row(p_.terminal_capture_weight, s);
-    }
+    };
+    axis(std::integral_constant<int, 0>{});
+    axis(std::integral_constant<int, 1>{});
   }
 }
 
