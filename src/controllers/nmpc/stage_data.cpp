@@ -5,6 +5,7 @@
 #include "dcmpc/controllers/zmp_range.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 namespace dcmpc {
@@ -12,6 +13,8 @@ namespace dcmpc {
 using namespace nmpc;
 
 void NmpcFormulation::set_input(const ControllerInput& in) {
+  static std::atomic<unsigned long long> generations{0};
+  generation_ = ++generations;
   const bool consistent = p_.variant == NmpcVariant::kConsistent;
   const NmpcLimits& L = p_.limits;
   const double w = p_.omega;

@@ -32,17 +32,20 @@ inline void add_relation_row(NmpcStageQp::Stage& st, const double (&ru)[5], doub
 
 }  // namespace
 
-void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp, StageRelations* lin) const {
+void NmpcFormulation::fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp, StageRelations* lin,
+                                     bool constants_current) const {
   const NmpcWeights& W = p_.weights;
   qp.horizon = H_;
   qp.x0 = xi0_;
-  for (int i = 0; i < H_; ++i) fill_stagewise_stage(v, i, qp, lin);
+  for (int i = 0; i < H_; ++i) fill_stagewise_stage(v, i, qp, lin, constants_current);
+  if (constants_current) return;
   qp.QN.setZero();
   qp.QN.diagonal() = 2.0 * W.dcm_error;
   qp.qN.setZero();
 }
 
-void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp, StageRelations* lin) const {
+void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp, StageRelations* lin,
+                                           bool constants_current) const {
   const NmpcWeights& W = p_.weights;
   const Vec2 k(p_.cmp_per_hip_accel[1], p_.cmp_per_hip_accel[0]);  // x: pitch, y: roll
   const int hip_of_axis[2] = {kRHipPitch, kRHipRoll};
@@ -52,12 +55,18 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
   {
     auto& st = qp.stage[static_cast<size_t>(i)];
     const int o = kStageSize * i;
-    st.A = alpha_ * Eigen::Matrix2d::Identity();
-    st.B.setZero();
-    st.c = -beta_ * d_[static_cast<size_t>(i)];
-    for (int a = 0; a < 2; ++a) {
-      st.B(a, zmp_of_axis[a]) = -beta_;
-      st.B(a, hip_of_axis[a]) = -beta_ * k[a];
+    if (!constants_current) {  // the iterate-independent data of this call (fill_stagewise)
+      st.A = alpha_ * Eigen::Matrix2d::Identity();
+      st.B.setZero();
+      st.c = -beta_ * d_[static_cast<size_t>(i)];
+      for (int a = 0; a < 2; ++a) {
+        st.B(a, zmp_of_axis[a]) = -beta_;
+        st.B(a, hip_of_axis[a]) = -beta_ * k[a];
+      }
+      for (int q = 0; q < kReducedStageSize; ++q) {
+        st.lb[q] = lb_[o + kReducedToFull[q]];
+        st.ub[q] = ub_[o + kReducedToFull[q]];
+      }
     }
     // state cost of x_i (i >= 1; x_0 is given), 1/2 x'(2Q)x
     st.Q.setZero();
@@ -66,11 +75,7 @@ void NmpcFormulation::fill_stagewise_stage(const Eigen::VectorXd& v, int i, Nmpc
     st.R.setZero();
     st.q.setZero();
     st.r.setZero();
-    for (int q = 0; q < kReducedStageSize; ++q) {
-      st.R(q, q) = 2.0 * wz[q];
-      st.lb[q] = lb_[o + kReducedToFull[q]];
-      st.ub[q] = ub_[o + kReducedToFull[q]];
-    }
+    for (int q = 0; q < kReducedStageSize; ++q) st.R(q, q) = 2.0 * wz[q];
     const double EeT = stage_growth(v, i);  // shared by both axes
     // both axes, each with compile-time indices (std::integral_constant: the axis a), in the order
     // axis 0, then axis 1

@@ -36,19 +36,19 @@ class RiccatiSubQp final : public SubQp {
   explicit RiccatiSubQp(const NmpcFormulation& f) : z_(Eigen::VectorXd::Zero(f.reduced_variables())) {}
   QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                  int max_iterations) noexcept override {
-    f.fill_stagewise(v, qp_, &lin_);
+    fill(f, v);
     return finish(f, v, v_next, to_qp_status(solver_.solve(qp_, max_iterations, true, deadline_)));
   }
   // The stages 1 .. H-1 and their backward Riccati recursion do not depend on xi_0; stage 0's
   // linearised relation does (xi_bar = xi_0), so it is filled again in solve_prepared().
   QpStatus prepare(const NmpcFormulation& f, const Eigen::VectorXd& v) noexcept override {
-    f.fill_stagewise(v, qp_, &lin_);
+    fill(f, v);
     return to_qp_status(solver_.prepare(qp_, true));
   }
   QpStatus solve_prepared(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                           int max_iterations) noexcept override {
     qp_.x0 = f.initial_error();
-    f.fill_stagewise_stage(v, 0, qp_, &lin_);
+    f.fill_stagewise_stage(v, 0, qp_, &lin_, f.input_generation() == filled_generation_);  // (prepare() wrote them)
     return finish(f, v, v_next, to_qp_status(solver_.solve_prepared(qp_, max_iterations, deadline_)));
   }
   int iterations() const noexcept override { return solver_.iterations(); }
@@ -56,6 +56,12 @@ class RiccatiSubQp final : public SubQp {
   void reset() noexcept override { solver_.reset(); }
 
  private:
+  // fill_stagewise; the iterate-independent stage data once per call (set_input)
+  void fill(const NmpcFormulation& f, const Eigen::VectorXd& v) noexcept {
+    const bool current = f.input_generation() != 0 && f.input_generation() == filled_generation_;
+    f.fill_stagewise(v, qp_, &lin_, current);
+    filled_generation_ = f.input_generation();
+  }
   QpStatus finish(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next, QpStatus qs) noexcept {
     for (int i = 0; i < f.horizon(); ++i) z_.segment<kReducedStageSize>(kReducedStageSize * i) = solver_.u(i);
     if (!z_.allFinite()) qs = QpStatus::kFailed;
@@ -64,6 +70,7 @@ class RiccatiSubQp final : public SubQp {
   }
   NmpcStageQp qp_;
   StageRelations lin_{};  // the relations qp_ was linearised with (fill_stagewise), for expand()
+  unsigned long long filled_generation_ = 0;  // input_generation() of qp_'s constant stage data
   RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> solver_;
   Eigen::VectorXd z_;
 };

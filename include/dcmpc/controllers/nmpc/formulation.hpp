@@ -142,6 +142,9 @@ class NmpcFormulation {
 
   /// Reads the controller input: xi_0, per-stage r_i, E_i and the bounds. No allocation.
   void set_input(const ControllerInput& in);
+  /// A number unique to the last set_input() call (process-wide, never reused; 0 before the
+  /// first): the stage data a sub-QP was filled from are current while it is unchanged.
+  unsigned long long input_generation() const { return generation_; }
   /// Cost Hessian (2 diag(Q, R), constant) and gradient (0) into qp.
   void fill_cost(DenseQp& qp) const;
   /// Bounds lb/ub into qp.
@@ -161,10 +164,15 @@ class NmpcFormulation {
   /// couple x_i and u_i) and the input weights.
   /// With `lin` not null, the linearised relations of every stage and axis are also written there
   /// (for expand()).
-  void fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp, StageRelations* lin = nullptr) const;
+  /// With constants_current, qp already holds this call's iterate-independent stage data (the
+  /// dynamics A, B, c, the bounds and the terminal cost, written by a fill_stagewise since the last
+  /// set_input(): same input_generation()); only the linearised cost terms are written.
+  void fill_stagewise(const Eigen::VectorXd& v, NmpcStageQp& qp, StageRelations* lin = nullptr,
+                      bool constants_current = false) const;
   /// Stage i of fill_stagewise alone (stage 0 is the only one that depends on xi_0; qp.x0 and
   /// the terminal cost are not touched).
-  void fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp, StageRelations* lin = nullptr) const;
+  void fill_stagewise_stage(const Eigen::VectorXd& v, int i, NmpcStageQp& qp, StageRelations* lin = nullptr,
+                            bool constants_current = false) const;
   /// The SQP's KKT stop (docs/solver.md, "Stopping without the extra iteration"): v_new is the
   /// solution of the sub-QP linearised at v_old; true when it is also the solution of the sub-QP
   /// linearised at v_new, so that another SQP iteration would return v_new again. The sub-QP
@@ -269,6 +277,7 @@ class NmpcFormulation {
   int capture_first_ = 0;               // first stage with the capture term (H_ when off)
   std::array<Vec2, kMaxHorizon> terminal_bound_{};  // b_cap per stage of the current call
   Eigen::VectorXd lb_, ub_, scale_;
+  unsigned long long generation_ = 0;  // input_generation()
 };
 
 }  // namespace dcmpc
