@@ -1054,3 +1054,44 @@ TEST(NmpcFormulation, LookaheadStepsAndBounds) {
   f2.set_input(pb.in);
   EXPECT_FALSE(f2.lookahead_valid(0, 0));
 }
+
+// The per-call reuse in the Riccati sub-QP (docs/solver.md, "Second real-time pass"):
+// fill_stagewise with constants_current on a QP filled for the same set_input() writes the same
+// QP as a full fill at the new iterate, the relations it returns give expand() exactly the plan
+// expand() computes itself, and set_input() changes input_generation().
+TEST(NmpcFormulation, StageDataReuseAcrossSqpIterationsIsExact) {
+  const int H = 15;
+  for (bool capture : {false, true}) {
+    NmpcParameters p = consistent_params(H);
+    p.terminal_capture = capture;
+    NmpcFormulation f(p);
+    RandomProblem pb = test::walk_problem(3, 0.1, H, p.stage_time);
+    pb.in.dcm_error = Vec2(0.05, 0.12);
+    const unsigned long long g0 = f.input_generation();
+    f.set_input(pb.in);
+    EXPECT_NE(f.input_generation(), g0);
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(f.variables()), w(f.variables()), w_own(f.variables());
+    Eigen::VectorXd z(f.reduced_variables());
+    NmpcStageQp reused, full;
+    StageRelations lin{};
+    RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> riccati;
+    for (int it = 0; it < 4; ++it) {
+      f.fill_stagewise(v, reused, &lin, it > 0);
+      f.fill_stagewise(v, full);
+      for (int i = 0; i < H; ++i) {
+        const auto &a = reused.stage[static_cast<size_t>(i)], &b = full.stage[static_cast<size_t>(i)];
+        EXPECT_TRUE(a.A == b.A && a.B == b.B && a.c == b.c && a.Q == b.Q && a.S == b.S && a.R == b.R && a.q == b.q &&
+                    a.r == b.r && a.lb == b.lb && a.ub == b.ub)
+            << "SQP iteration " << it << ", stage " << i;
+      }
+      EXPECT_TRUE(reused.QN == full.QN && reused.qN == full.qN && reused.x0 == full.x0);
+      EXPECT_EQ(riccati.solve(full, 1000, it > 0), StagewiseStatus::kSolved);
+      for (int i = 0; i < H; ++i) z.segment<kReducedStageSize>(kReducedStageSize * i) = riccati.u(i);
+      f.expand(z, v, w, lin);
+      f.expand(z, v, w_own);
+      EXPECT_TRUE(w == w_own) << "SQP iteration " << it << ": max diff " << (w - w_own).cwiseAbs().maxCoeff();
+      if (it == 0) EXPECT_GT((w - v).cwiseAbs().maxCoeff(), 1e-6);  // the next fills are at a new iterate
+      v = w;
+    }
+  }
+}
