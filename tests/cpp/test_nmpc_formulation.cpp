@@ -1090,7 +1090,9 @@ TEST(NmpcFormulation, StageDataReuseAcrossSqpIterationsIsExact) {
       f.expand(z, v, w, lin);
       f.expand(z, v, w_own);
       EXPECT_TRUE(w == w_own) << "SQP iteration " << it << ": max diff " << (w - w_own).cwiseAbs().maxCoeff();
-      if (it == 0) EXPECT_GT((w - v).cwiseAbs().maxCoeff(), 1e-6);  // the next fills are at a new iterate
+      if (it == 0) {
+        EXPECT_GT((w - v).cwiseAbs().maxCoeff(), 1e-6);  // the next fills are at a new iterate
+      }
       v = w;
     }
   }
