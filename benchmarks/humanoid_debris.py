@@ -5,8 +5,8 @@ Per seed, the default straight walk of the robot's nominal gait (8 steps, NMPC, 
 ``--blocks`` seeded blocks of ``--height`` m on its path (``dcmpc.fullbody.debris``;
 ``walk_humanoid(robot, None, {...}, debris=Debris(N, seed, height))``), and reports per seed:
 finished / fell (time, reason), max DCM error, the largest foot force (the foot force sensors: every
-contact of a sole with the floor or a block), foothold error at touchdown, failed QP ticks, and the
-ticks each sole stood on a block; then the count of finished walks. ``--flat-support`` walks with the
+contact of a sole with the floor or a block), foothold error at touchdown and failed QP ticks; then
+the count of finished walks. ``--flat-support`` walks with the
 flat sole's contact points in the QP also on a block (``WalkGains(uneven_support=False)``), for the
 comparison.
 
