@@ -38,6 +38,28 @@ NmpcParameters reference_params(int H = 15) {
   return p;
 }
 
+// One single-support stage (phase 3 of 11, step adjustable) at time ts of a step of duration T,
+// DCM error xi_err, reference DCM xi_ref, support foot u; a horizon of length 1.
+RandomProblem one_stage_problem(double ts, double T, const Vec2& xi_err, const Vec2& xi_ref, const Vec2& u) {
+  RandomProblem pb;
+  pb.in.phase = 3;
+  pb.in.phase_count = 11;
+  pb.in.step_adjustable = true;
+  pb.in.time_in_phase = ts;
+  pb.in.step_duration_ref = T;
+  pb.in.dcm_error = xi_err;
+  pb.in.dcm_ref = xi_ref;
+  pb.in.support_foot = u;
+  pb.horizon.length = 1;
+  pb.horizon.phase[0] = 3;
+  pb.horizon.time_in_phase[0] = ts;
+  pb.horizon.step_duration[0] = T;
+  pb.horizon.dcm[0] = xi_ref;
+  pb.horizon.foothold[0] = u;
+  pb.in.horizon = &pb.horizon;
+  return pb;
+}
+
 // ------------------------------------------------------------------------------------------------
 // (a) The end-of-step relation is the exact LIPFM closed form.
 //
@@ -80,22 +102,7 @@ TEST(NmpcFormulation, EndOfStepRelationIsTheExactClosedForm) {
 
     // The formulation's residual vanishes at du + db = xi(T + dT) - xi_ref(T) (one stage, with
     // a hip share in c and the dynamics row satisfied).
-    RandomProblem pb;
-    pb.in.phase = 3;
-    pb.in.phase_count = 11;
-    pb.in.step_adjustable = true;
-    pb.in.time_in_phase = ts;
-    pb.in.step_duration_ref = T;
-    pb.in.dcm_error = xi_err;
-    pb.in.dcm_ref = xi_ref;
-    pb.in.support_foot = u;
-    pb.horizon.length = 1;
-    pb.horizon.phase[0] = 3;
-    pb.horizon.time_in_phase[0] = ts;
-    pb.horizon.step_duration[0] = T;
-    pb.horizon.dcm[0] = xi_ref;
-    pb.horizon.foothold[0] = u;
-    pb.in.horizon = &pb.horizon;
+    RandomProblem pb = one_stage_problem(ts, T, xi_err, xi_ref, u);
     fc.set_input(pb.in);
     EXPECT_NEAR(fc.time_lever(0), E, 1e-13 * E);
     EXPECT_LT((fc.dcm_ref_lever(0) - (xi_ref - u)).cwiseAbs().maxCoeff(), 1e-15);
@@ -340,22 +347,7 @@ TEST(NmpcFormulation, DisturbanceShiftEntersTheRelationOverItsHoldTime) {
       const double dT = -0.1 * P(rng);  // T + dT - ts >= h
       const Vec2 u(U(rng), U(rng)), xi_ref = u + Vec2(0.1 * U(rng), 0.1 * U(rng)), xi_err(0.1 * U(rng), 0.1 * U(rng));
       const Vec2 c(0.05 * U(rng), 0.05 * U(rng)), s(0.5 * U(rng), 0.5 * U(rng));
-      RandomProblem pb;
-      pb.in.phase = 3;
-      pb.in.phase_count = 11;
-      pb.in.step_adjustable = true;
-      pb.in.time_in_phase = ts;
-      pb.in.step_duration_ref = T;
-      pb.in.dcm_error = xi_err;
-      pb.in.dcm_ref = xi_ref;
-      pb.in.support_foot = u;
-      pb.horizon.length = 1;
-      pb.horizon.phase[0] = 3;
-      pb.horizon.time_in_phase[0] = ts;
-      pb.horizon.step_duration[0] = T;
-      pb.horizon.dcm[0] = xi_ref;
-      pb.horizon.foothold[0] = u;
-      pb.in.horizon = &pb.horizon;
+      RandomProblem pb = one_stage_problem(ts, T, xi_err, xi_ref, u);
       f.set_disturbance_shift(s);
       f.set_input(pb.in);
       Eigen::VectorXd v = Eigen::VectorXd::Zero(kStageSize);

@@ -223,6 +223,18 @@ def check_int(key: str, value, lo: int, hi: int) -> None:
         raise ScenarioError(key, f"must be an integer in [{lo}, {hi}], got {show(value)}")
 
 
+def add_sweep_engine_flags(p: argparse.ArgumentParser, results_file: str, items: str) -> dict:
+    """--workers, --scheduler, --resume and --repair of a sweep command whose records are
+    DIR/``results_file`` (one line per finished ``items``); returns the ``overrides`` entries of
+    --workers and --scheduler for ``set_defaults``."""
+    p.add_argument("--workers", type=number, default=None, metavar="N",
+                   help="local Dask worker processes (default: the CPU count; 0: in this process)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786)")
+    p.add_argument("--resume", action="store_true", help=f"continue DIR/{results_file} (skip finished {items})")
+    add_repair_flag(p, results_file)
+    return {"workers": ("workers", "--workers"), "scheduler": ("scheduler", "--scheduler")}
+
+
 def add_repair_flag(p: argparse.ArgumentParser, results_file: str) -> None:
     """``--repair`` of a sweep command whose records are DIR/``results_file``."""
     p.add_argument("--repair", action="store_true", help=f"keep the valid records of a damaged DIR/{results_file} "

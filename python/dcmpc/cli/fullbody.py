@@ -12,7 +12,7 @@ import argparse
 import os
 
 from ..outdir import check_out_dir, check_out_file
-from .arguments import (EXIT_INTERNAL, EXIT_OK, SIMULATE_OVERRIDES, Parser, UsageError, add_repair_flag,
+from .arguments import (EXIT_INTERNAL, EXIT_OK, SIMULATE_OVERRIDES, Parser, UsageError, add_sweep_engine_flags,
                         check_push_flags, json_lines, number, overrides, repair_results, summary_line, write_json_out)
 from .max_push import add_arguments as add_max_push_arguments
 from .max_push import search
@@ -74,15 +74,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     mp.add_argument("--cap", type=number, default=5000.0, metavar="N", help="largest force tried [N] (default 5000)")
     mp.add_argument("--controller", default="nmpc", help="controller type (default nmpc)")
     mp.add_argument("--no-monotone-check", action="store_true", help="skip the walk at max + 2 resolution")
-    mp.add_argument("--workers", type=number, default=None, metavar="N",
-                    help="local Dask worker processes (default: the CPU count; 0: in this process)")
-    mp.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786)")
-    mp.add_argument("--resume", action="store_true", help="continue DIR/map.jsonl (skip finished points)")
-    add_repair_flag(mp, "map.jsonl")
+    engine = add_sweep_engine_flags(mp, "map.jsonl", "points")
     mp.add_argument("--no-figure", action="store_true", help="do not draw DIR/map.png")
     mp.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     mp.set_defaults(fullbody_run=_run_map,
-                    overrides={"workers": ("workers", "--workers"), "scheduler": ("scheduler", "--scheduler"),
+                    overrides={**engine,
                                "push_step": ("push.step", "--push-step"), "steps": ("gait.number_of_steps", "--steps"),
                                "times": ("map.times", "--times"), "directions": ("map.directions", "--directions"),
                                "resolution": ("max_push.resolution", "--resolution"),

@@ -4,8 +4,8 @@ from __future__ import annotations
 import argparse
 import os
 
-from .arguments import EXIT_INTERNAL, EXIT_OK, add_repair_flag, check_int, every_nth_line, json_lines, number, \
-    repair_results
+from .arguments import EXIT_INTERNAL, EXIT_OK, add_sweep_engine_flags, check_int, every_nth_line, json_lines, \
+    number, repair_results
 
 NAME = "soak"
 ORDER = 60
@@ -17,14 +17,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs", type=number, default=10000, metavar="N", help="random pushed walks (default: %(default)s)")
     p.add_argument("--seed", type=number, default=0, metavar="S", help="random seed (default: %(default)s)")
     p.add_argument("--out", default=os.path.join("out", "soak"), metavar="DIR", help="output folder (default: %(default)s)")
-    p.add_argument("--workers", type=number, default=None, metavar="N",
-                   help="local Dask worker processes (default: the CPU count; 0: in this process)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler (tcp://host:8786)")
-    p.add_argument("--resume", action="store_true", help="continue DIR/soak.jsonl (skip finished runs)")
-    add_repair_flag(p, "soak.jsonl")
+    engine = add_sweep_engine_flags(p, "soak.jsonl", "runs")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-    p.set_defaults(overrides={"workers": ("workers", "--workers"), "scheduler": ("scheduler", "--scheduler"),
-                              "runs": ("soak.runs", "--runs"), "seed": ("soak.seed", "--seed")})
+    p.set_defaults(overrides={**engine, "runs": ("soak.runs", "--runs"), "seed": ("soak.seed", "--seed")})
 
 
 def run(args: argparse.Namespace) -> int:
