@@ -75,8 +75,8 @@ struct NmpcController::Workspace {
 
   void fallback(const ControllerInput& in, ControllerOutput& out, Status status) const noexcept;
   /// Disturbance feedforward (NmpcParameters::disturbance_stages): the mismatch between this call's
-  /// measured DCM error and the previous call's one-period prediction, as a CMP shift; then this
-  /// call's prediction of the next error under its command.
+  /// measured DCM (reference + error) and the previous call's one-period prediction, as a CMP shift;
+  /// then this call's prediction of the next DCM under its command.
   void update_disturbance(const Vec2& dcm_error, const ControllerOutput& out) noexcept {
     // on the DCM itself (reference + error), not the error: the reference's own motion is no disturbance
     const Vec2 dcm = in.dcm_ref + dcm_error;
@@ -122,7 +122,7 @@ struct NmpcController::Workspace {
   SolverFault fault = SolverFault::kNone;
   // disturbance feedforward (NmpcParameters::disturbance_stages)
   Vec2 disturbance = Vec2::Zero();       ///< the estimated CMP shift [m]
-  Vec2 prediction = Vec2::Zero();        ///< the last call's prediction of this call's DCM error [m]
+  Vec2 prediction = Vec2::Zero();        ///< the last call's prediction of this call's DCM [m]
   Vec2 prediction_shift = Vec2::Zero();  ///< the disturbance shift that prediction assumed [m]
   bool have_prediction = false;
   bool estimate_valid = false;           ///< this call continues the last one's phase and plan
