@@ -18,6 +18,7 @@ SETTINGS = {
     "force": ("gap.force", "--force"),
     "resolution": ("max_push.resolution", "--resolution"),
     "out": ("out", "--out"),
+    "reaction_delay": ("ceiling.reaction_delay", "--reaction-delay"),
 }
 
 
@@ -36,6 +37,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "force, its max push + resolution)")
     p.add_argument("--resolution", type=number, default=10.0, metavar="NEWTONS",
                    help="force grid step of the controller's max-push search [N] (default: %(default)s N)")
+    p.add_argument("--reaction-delay", type=number, metavar="SECONDS",
+                   help="also the reaction-delay (information-limited) bound: the ceiling with every input of the "
+                        "first SECONDS after the push start fixed to the unpushed walk's, in [0, 0.5] s, and the "
+                        "controller's equivalent reaction delay (docs/ceiling.md §8; default: not computed)")
     p.add_argument("--out", metavar="DIR", default="out/gap", help="output directory (default: %(default)s)")
     p.add_argument("--no-figure", action="store_true", help="do not draw gap.png")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -48,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_out_dir(args.out)  # before the search and the ceiling: a bad --out fails at once
     out = gap(args.scenario, overrides(args, MAX_PUSH_OVERRIDES), direction=args.push_direction, force=args.force,
-              resolution=args.resolution, progress=progress_printer(args.quiet))
+              resolution=args.resolution, progress=progress_printer(args.quiet), reaction_delay=args.reaction_delay)
     try:
         paths = write(out, args.out, figure=not args.no_figure)
     except OSError as exc:  # a full disk, a folder that vanished: nothing of this run is left in it
@@ -61,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
     for who in ("controller", "ceiling_plan", "controller_at_max", "ceiling_at_max"):
         if who in absorbed:
             brief["absorbed_m_" + who] = {k: round(v, 5) for k, v in absorbed[who].items() if k != "by_window"}
+    if "causal_bound" in s:
+        brief["causal_bound"] = s["causal_bound"]
     brief["files"] = paths
     print(json_lines(brief))
     return EXIT_OK

@@ -87,6 +87,12 @@ class Axis:
     v0: float             # torso rate at the push tick [rad/s]
     refs: np.ndarray      # reference ZMP (support foot / DS centre) per phase at the push time [m]
     direction: float      # push direction component
+    # the unpushed walk from the push tick on (row k: tick k), for the reaction-delay bound
+    # (dcmpc.experiments.ceiling_bound.causal_ceiling): CMP [m], step change [m], torso angle [rad], rate [rad/s]
+    walk_cmp: Optional[np.ndarray] = None
+    walk_step_change: Optional[np.ndarray] = None
+    walk_torso_angle: Optional[np.ndarray] = None
+    walk_torso_rate: Optional[np.ndarray] = None
 
 
 @dataclass
@@ -157,6 +163,9 @@ def _build_problem(base, unit: Tuple[float, float], duration: float, terminal_ma
                            torso["return_kd"] * torso["velocity_max"][a])
     axes = []
     disable = lambda flag: bool(getattr(params, flag, False))  # noqa: E731 (baseline has no disable flags)
+    # the unpushed walk from the push tick to its pushed phase's end (the reaction-delay bound fixes the
+    # first ticks' inputs to these)
+    rows_after = slice(i0, int(in_phase[-1]) + 1)
     for i, (name, hip) in enumerate((("x", 1), ("y", 0))):  # x <- pitch (index 1), y <- roll (index 0)
         cmd_max = 0.0 if disable("disable_hip") else float(lims.hip_accel_max[hip])
         accel = 0.0 if cmd_max == 0.0 else min(torso["accel_max"][hip], cmd_max + pd_bound[hip])
@@ -172,7 +181,11 @@ def _build_problem(base, unit: Tuple[float, float], duration: float, terminal_ma
             angle_max=torso["angle_max"][hip],
             q0=float(walk["torso_" + ("pitch" if hip else "roll")][i0]),
             v0=float(walk["torso_rate_" + ("pitch" if hip else "roll")][i0]),
-            refs=refs[:, i].copy(), direction=unit[i]))
+            refs=refs[:, i].copy(), direction=unit[i],
+            walk_cmp=np.asarray(walk["cmp_" + name][rows_after], dtype=float),
+            walk_step_change=np.asarray(walk["step_position_change_" + name][rows_after], dtype=float),
+            walk_torso_angle=np.asarray(walk["torso_" + ("pitch" if hip else "roll")][rows_after], dtype=float),
+            walk_torso_rate=np.asarray(walk["torso_rate_" + ("pitch" if hip else "roll")][rows_after], dtype=float)))
     timing = (0.0, 0.0) if disable("disable_step_timing") else (lims.step_time_change_min,
                                                                  lims.step_time_change_max)
     prob = Problem(omega=omega, tick=dt, mass=mass, p0=p0, last=last, elapsed_ticks=elapsed,

@@ -29,14 +29,16 @@ with the exact (unrelaxed) torso model (:func:`dcmpc.experiments.ceiling_plan.pl
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..errors import ScenarioError
 from ..scenario import Source
-from .ceiling import Axis, Setup, ceiling_max_push, evaluate_timing, setup
+from .ceiling import Axis, Setup, ceiling_max_push, evaluate_timing, hip_range, hip_samples, hip_tail_bound, setup
 from .ceiling_plan import plan
 
 
@@ -56,11 +58,47 @@ def _step_bound(ax: Axis, pushed: bool, ticks_in: np.ndarray, dt: float, carry: 
     return ub if sign > 0 else -lb
 
 
-def axis_maximum(st: Setup, a: int) -> Tuple[float, List[int]]:
-    """Exact max over every whole-tick timing in the box of the force that axis ``a`` alone allows
-    (its gain must be nonzero), and the phase ticks (p0..last, the pushed one from its start) attaining it."""
+def _delayed_hip(st: Setup, a: int, delay: int):
+    """The hip's range from tick ``delay`` on (the torso in the unpushed walk's state there), discounted to
+    the push tick: ``hip(total_ticks) -> (lo, hi)``, as :func:`dcmpc.experiments.ceiling.setup`'s ``hip``
+    (same LP horizon and tail bound), cached."""
     prob = st.prob
     ax = prob.axes[a]
+    shifted = dataclasses.replace(ax, q0=float(ax.walk_torso_angle[delay]), v0=float(ax.walk_torso_rate[delay]))
+    scale = math.exp(-prob.omega * prob.tick * delay)
+    fine = int(round(st.options["hip_fine_window"] / prob.tick))  # the fine samples from tick D on
+    horizon = int(round(st.options["hip_horizon"] / prob.tick))
+    cache: Dict[int, Tuple[float, float]] = {}
+
+    def hip(total: int) -> Tuple[float, float]:
+        rest = total - delay
+        ticks = min(rest, horizon)
+        ticks -= ticks % (5 * prob.sample_ticks)
+        if ticks not in cache:
+            cache[ticks] = (hip_range(shifted, prob.omega, prob.tick, hip_samples(ticks, prob.sample_ticks, fine))[:2]
+                            if ticks > 0 else (0.0, 0.0))
+        lo_h, hi_h = cache[ticks]
+        tail = hip_tail_bound(shifted, prob.omega, prob.tick, ticks, rest) if rest > ticks else 0.0
+        return scale * (lo_h - tail), scale * (hi_h + tail)
+
+    return hip
+
+
+def axis_maximum(st: Setup, a: int, delay_ticks: int = 0) -> Tuple[float, List[int]]:
+    """Exact max over every whole-tick timing in the box of the force that axis ``a`` alone allows
+    (its gain must be nonzero), and the phase ticks (p0..last, the pushed one from its start) attaining it.
+
+    ``delay_ticks`` = D > 0: the reaction-delay bound (docs/ceiling.md, §8): every input of the ticks
+    k < D (CMP, hence ankle and hip; the step change; no touchdown) is the unpushed walk's; the pushed step
+    ends D + 1 ticks after the push tick at the earliest, its step change moves from the walk's at tick D - 1,
+    and the torso starts from the walk's state at tick D. D = 0 is the clairvoyant ceiling."""
+    prob = st.prob
+    ax = prob.axes[a]
+    delay = int(delay_ticks)
+    avail = 0 if ax.walk_cmp is None else len(ax.walk_cmp)
+    if delay < 0 or (delay > 0 and delay >= avail):
+        raise ScenarioError("ceiling.reaction_delay", f"must be in [0, {avail - 1}] ticks: the unpushed walk's "
+                            f"pushed step ends {avail} ticks after the push start")
     dt, w = prob.tick, prob.omega
     kk = np.arange(prob.push_ticks)
     push_unit = float(np.sum(np.exp(-w * dt * kk))) * (1.5 * dt * dt + dt / w) / prob.mass
@@ -82,6 +120,18 @@ def axis_maximum(st: Setup, a: int) -> Tuple[float, List[int]]:
             choices.append(np.array([st.nominal[s]]))
     # ticks after the push tick of each step (the pushed step counts from the push tick)
     ins = [c - (el if s == 0 else 0) for s, c in enumerate(choices)]
+    fixed, hip_d, ax_step = 0.0, None, ax
+    if delay > 0:
+        # the first input that may react is tick D's, so the pushed step ends one tick after it at the
+        # earliest (as the clairvoyant's ends one tick after the push tick); the walk's inputs before it
+        ins[0] = ins[0][ins[0] >= delay + 1]
+        if ins[0].size == 0:  # the step-time box ends the pushed step before the delay is over
+            raise ScenarioError("ceiling.reaction_delay", "leaves no allowed end of the pushed step")
+        k = np.arange(delay)
+        wk = np.exp(-w * dt * k) - np.exp(-w * dt * (k + 1))
+        fixed = float(np.sum(wk * (ax.walk_cmp[:delay] - refs[p0])))  # what the walk's CMP absorbed
+        hip_d = _delayed_hip(st, a, delay)
+        ax_step = dataclasses.replace(ax, du_prev=float(ax.walk_step_change[delay - 1]))
     e_max = int(sum(int(np.max(c)) for c in ins))
     disc = np.exp(-w * dt * np.arange(e_max + 1))
     V = np.full(e_max + 1, -math.inf)
@@ -89,7 +139,8 @@ def axis_maximum(st: Setup, a: int) -> Tuple[float, List[int]]:
     back: List[np.ndarray] = []
     for s in range(steps):
         j = p0 + s
-        bound = _step_bound(ax, s == 0, ins[s].astype(float), dt, prob.carry_step_change, sg)
+        reach_ticks = ins[s].astype(float) - (delay if s == 0 else 0)
+        bound = _step_bound(ax_step if s == 0 else ax, s == 0, reach_ticks, dt, prob.carry_step_change, sg)
         dr = sg * (refs[j + 1] - refs[j])
         new = np.full(e_max + 1, -math.inf)
         arg = np.full(e_max + 1, -1, dtype=np.int64)
@@ -110,13 +161,14 @@ def axis_maximum(st: Setup, a: int) -> Tuple[float, List[int]]:
         e = int(e)
         total = e + d_final
         t_f, T = e * dt, total * dt
-        ankle = ax.zb * (1.0 - math.exp(-w * t_f)) + ax.z_final * (math.exp(-w * t_f) - math.exp(-w * T))
-        lo_h, hi_h = st.hip(a, total)
+        ankle = (ax.zb * (math.exp(-w * dt * delay) - math.exp(-w * t_f)) +
+                 ax.z_final * (math.exp(-w * t_f) - math.exp(-w * T)))
+        lo_h, hi_h = st.hip(a, total) if hip_d is None else hip_d(total)
         region = (ax.z_final + prob.terminal_margin) * math.exp(-w * T)
         val = V[e] + ankle + (hi_h if sg > 0 else -lo_h) + region
         if val > best:
             best, best_e = val, e
-    const = -sg * (ax.xi0 - refs[p0])
+    const = -sg * (ax.xi0 - refs[p0]) + sg * fixed
     ticks_in: List[int] = []
     e = best_e
     for s in range(steps - 1, -1, -1):
@@ -184,4 +236,101 @@ def certified_ceiling(scenario: Source = None, overrides: Optional[Mapping[str, 
         "duration_s": st.duration, "wall_time_s": time.perf_counter() - t0, "search_wall_time_s": t_search,
         "method": "exact dynamic programme over every whole-tick step timing per axis (upper bound) + the "
                   "attaining timing evaluated with every constraint (lower value)",
+    }
+
+
+#: the reaction delay's range [s]: up to the pushed step's rest in the unpushed walk (checked per point)
+REACTION_DELAY_MAX = 0.5
+
+
+def _delay_ticks(st: Setup, reaction_delay: float) -> int:
+    if not (isinstance(reaction_delay, (int, float)) and math.isfinite(reaction_delay)
+            and 0.0 <= reaction_delay <= REACTION_DELAY_MAX):
+        raise ScenarioError("ceiling.reaction_delay", f"must be a number of seconds in [0, {REACTION_DELAY_MAX}], "
+                            f"got {reaction_delay!r}")
+    return int(round(reaction_delay / st.prob.tick))
+
+
+def delayed_upper_bound(st: Setup, delay_ticks: int) -> Dict[str, Any]:
+    """The reaction-delay bound for a prepared problem: min over the pushing axes of
+    :func:`axis_maximum` with ``delay_ticks``; returns ``upper_bound_N``, ``per_axis_upper_bound_N``,
+    ``step_durations_s`` (the binding axis's argmax timing, the pushed step from its start)."""
+    uppers: Dict[str, float] = {}
+    timings: Dict[str, List[int]] = {}
+    for a, name in enumerate("xy"):
+        if st.prob.axes[a].direction != 0.0:
+            uppers[name], timings[name] = axis_maximum(st, a, delay_ticks)
+    binding = min(uppers, key=uppers.get)
+    return {"upper_bound_N": float(max(uppers[binding], 0.0)), "per_axis_upper_bound_N": uppers,
+            "step_durations_s": [t * st.prob.tick for t in timings[binding][:-1]]}
+
+
+def causal_ceiling(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
+                   direction: Sequence[float] = (1.0, 0.0), step: Optional[int] = None,
+                   time_s: Optional[float] = None, duration: Optional[float] = None,
+                   reaction_delay: float = 0.0, force: Optional[float] = None,
+                   **method_options: Any) -> Dict[str, Any]:
+    """The reaction-delay (information-limited) bound of docs/ceiling.md §8 beside the clairvoyant one.
+
+    Args:
+        scenario, overrides, direction, step, time_s, duration, method_options: as :func:`certified_ceiling`.
+        reaction_delay: D [s] in [0, 0.5], whole ticks (rounded): every input of the first D after the push
+            start is the unpushed walk's (a controller that has not yet reacted to the push). D = 0 is the
+            clairvoyant ceiling; in our loop the push's first increment is measured on its own tick, so
+            D = 0 is also the only delay that bounds every causal controller there (§8).
+        force: optional [N] >= 0, e.g. a controller's max push + the grid: also return
+            ``equivalent_delay_s``, the largest whole-tick delay whose bound is still >= ``force`` (bisection;
+            the bound does not increase with the delay), i.e. the controller recovers no more than an ideal
+            controller reacting that late could.
+
+    Returns:
+        JSON-ready dict: ``upper_bound_N`` (the delayed bound), ``clairvoyant_upper_bound_N`` (D = 0),
+        ``per_axis_upper_bound_N``, ``step_durations_s``, ``reaction_delay_s``, ``delay_ticks``,
+        ``equivalent_delay_s`` (None without ``force``), ``direction``, ``step``, ``time_s``, ``duration_s``,
+        ``wall_time_s``.
+
+    Raises:
+        ScenarioError: as :func:`certified_ceiling`; ``ceiling.reaction_delay`` outside [0, 0.5] s or not
+            below the unpushed walk's rest of the pushed step; ``ceiling.force`` negative or not finite.
+    """
+    t0 = time.perf_counter()
+    st = setup(scenario, overrides, direction=direction, step=step, time_s=time_s, duration=duration,
+               **method_options)
+    d = _delay_ticks(st, reaction_delay)
+    if force is not None and not (isinstance(force, (int, float)) and math.isfinite(force) and force >= 0.0):
+        raise ScenarioError("ceiling.force", f"must be a finite force >= 0 N, got {force!r}")
+    clair = delayed_upper_bound(st, 0)
+    out = delayed_upper_bound(st, d) if d > 0 else clair
+    equivalent = None
+    if force is not None:
+        avail = len(st.prob.axes[0].walk_cmp) - 1
+        bounds: Dict[int, float] = {0: clair["upper_bound_N"]}
+
+        def bound(k: int) -> float:
+            if k not in bounds:
+                bounds[k] = delayed_upper_bound(st, k)["upper_bound_N"]
+            return bounds[k]
+
+        if bound(0) < force:
+            equivalent = None  # above even the clairvoyant bound
+        elif bound(avail) >= force:
+            equivalent = avail * st.prob.tick
+        else:
+            lo, hi = 0, avail  # bound(lo) >= force > bound(hi)
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if bound(mid) >= force:
+                    lo = mid
+                else:
+                    hi = mid
+            equivalent = lo * st.prob.tick
+    return {
+        "upper_bound_N": out["upper_bound_N"], "clairvoyant_upper_bound_N": clair["upper_bound_N"],
+        "per_axis_upper_bound_N": out["per_axis_upper_bound_N"], "step_durations_s": out["step_durations_s"],
+        "reaction_delay_s": d * st.prob.tick, "delay_ticks": d, "force_N": force,
+        "equivalent_delay_s": equivalent,
+        "direction": list(st.unit), "step": st.scenario.push["step"], "time_s": st.scenario.push["time"],
+        "duration_s": st.duration, "wall_time_s": time.perf_counter() - t0,
+        "method": "the certified ceiling's dynamic programme with the first reaction_delay of inputs fixed to the "
+                  "unpushed walk's (upper bound)",
     }

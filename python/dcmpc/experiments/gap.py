@@ -87,7 +87,8 @@ def _walk_steps(result, i0: int, p0: int, refs: np.ndarray, dt: float):
 def gap(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
         direction: Sequence[float] = (1.0, 0.0), step: Optional[int] = None, time_s: Optional[float] = None,
         duration: Optional[float] = None, force: Optional[float] = None, resolution: float = 10.0,
-        search_max: bool = True, progress: Optional[Callable[[str], None]] = None, **ceiling_options: Any) -> Dict[str, Any]:
+        search_max: bool = True, progress: Optional[Callable[[str], None]] = None,
+        reaction_delay: Optional[float] = None, **ceiling_options: Any) -> Dict[str, Any]:
     """The controller's walk and the ceiling's plan at one map point, and what each strategy absorbed.
 
     Args:
@@ -101,6 +102,10 @@ def gap(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, 
         search_max: run the controller's max-push search (needs no ``force`` when True; False: only the walk
             and the plan at ``force``, no ``controller_max_force_N``/``share_of_ceiling``).
         progress: called with one line per stage.
+        reaction_delay: optional D [s] in [0, 0.5]: also the reaction-delay bound of docs/ceiling.md §8
+            (:func:`dcmpc.experiments.ceiling_bound.causal_ceiling`, inputs of the first D fixed to the unpushed
+            walk's) in ``summary["causal_bound"]``, with the controller's share of it and its equivalent
+            reaction delay (the largest delay whose bound is still >= its max push + ``resolution``).
         ceiling_options: method options of :func:`ceiling_max_push`.
 
     Returns:
@@ -230,6 +235,19 @@ def gap(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, 
     summary["controller_footholds_m"] = w_feet.tolist()
     summary["ceiling_footholds_m"] = pl["footholds"].tolist()
     summary["nominal_footholds_m"] = unpushed.nominal_footholds[prob.p0:].tolist()
+    if reaction_delay is not None:
+        from .ceiling_bound import causal_ceiling
+        say("reaction-delay bound ...")
+        reached = None if mp.get("max_force_N") is None else float(mp["max_force_N"]) + resolution
+        cb = causal_ceiling(scenario, ov, direction=direction, reaction_delay=reaction_delay, force=reached,
+                            **ceiling_options)
+        summary["causal_bound"] = {
+            "reaction_delay_s": cb["reaction_delay_s"], "upper_bound_N": cb["upper_bound_N"],
+            "clairvoyant_upper_bound_N": cb["clairvoyant_upper_bound_N"],
+            "step_durations_s": cb["step_durations_s"],
+            "share_with_resolution": None if reached is None or cb["upper_bound_N"] <= 0.0
+            else reached / cb["upper_bound_N"],
+            "equivalent_reaction_delay_s": cb["equivalent_delay_s"]}
     summary["wall_time_s"] = time.perf_counter() - t0
     return {"summary": summary, "series": series}
 
