@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import sys
 import time
 
@@ -31,6 +32,7 @@ def main(argv=None) -> int:
     p.add_argument("--delays", nargs="+", type=float, default=[0.001, 0.005, 0.01, 0.02])
     p.add_argument("--times", nargs="+", type=float, default=[0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
     p.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "causal_ceiling"))
+    p.add_argument("--table-only", action="store_true", help="rewrite OUT.md from OUT.json (no computation)")
     args = p.parse_args(argv)
     cmap = {}
     if args.map:
@@ -38,6 +40,10 @@ def main(argv=None) -> int:
             cmap = json.load(f)
     rows = []
     t0 = time.perf_counter()
+    if args.table_only:
+        with open(args.out + ".json") as f:
+            rows = json.load(f)
+        args.times = []
     for name, (d, key) in DIRECTIONS.items():
         for t in args.times:
             mx = cmap.get(f"{key} t={t}")
@@ -52,11 +58,13 @@ def main(argv=None) -> int:
             rows.append(row)
             print(name, t, round(row["clairvoyant_N"], 2), {k: round(v, 2) for k, v in row["bounds_N"].items()},
                   row["equivalent_delay_s"], f"{time.perf_counter() - t0:.0f}s", file=sys.stderr, flush=True)
-    with open(args.out + ".json", "w") as f:
-        json.dump(rows, f, indent=1)
+    if not args.table_only:
+        with open(args.out + ".json", "w") as f:
+            json.dump(rows, f, indent=1)
     head = ["push", "t [s]", "clairvoyant [N]"] + [f"D = {1000 * dl:g} ms [N]" for dl in args.delays]
     if cmap:
-        head += [f"{args.label} max [N]", "share clairvoyant", "equivalent delay [ms]"]
+        head += [f"{args.label} max [N]", "share clairvoyant", f"share D = {1000 * args.delays[0]:g} ms",
+                 "equivalent delay [ms]"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [r["label"], f"{r['time_s']:g}", f"{r['clairvoyant_N']:.1f}"]
@@ -64,12 +72,14 @@ def main(argv=None) -> int:
         if cmap:
             mx = r["max_push_N"]
             share = "" if mx is None else f"{100 * (mx + args.resolution) / r['clairvoyant_N']:.1f} %"
+            share1 = "" if mx is None else f"{100 * (mx + args.resolution) / r['bounds_N'][str(args.delays[0])]:.1f} %"
             eq = r["equivalent_delay_s"]
-            cells += ["" if mx is None else f"{mx:g}", share, "" if eq is None else f"{1000 * eq:.0f}"]
+            cells += ["" if mx is None else f"{mx:g}", share, share1,
+                      "> clairvoyant" if eq is None else f"{1000 * eq:.0f}"]
         lines.append("| " + " | ".join(cells) + " |")
     with open(args.out + ".md", "w") as f:
         f.write(f"# The reaction-delay bound at the map's points (`python benchmarks/causal_ceiling.py "
-                f"{' '.join(argv if argv is not None else sys.argv[1:])}`)\n\n" + "\n".join(lines) + "\n")
+                f"{shlex.join(argv if argv is not None else sys.argv[1:])}`)\n\n" + "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 
