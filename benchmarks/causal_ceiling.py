@@ -32,6 +32,8 @@ def main(argv=None) -> int:
     p.add_argument("--delays", nargs="+", type=float, default=[0.001, 0.005, 0.01, 0.02])
     p.add_argument("--times", nargs="+", type=float, default=[0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
     p.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "causal_ceiling"))
+    p.add_argument("--push-future", action="store_true",
+                   help="also the interval of the ceiling without knowing the push's duration (push_future)")
     p.add_argument("--table-only", action="store_true", help="rewrite OUT.md from OUT.json (no computation)")
     args = p.parse_args(argv)
     cmap = {}
@@ -49,9 +51,11 @@ def main(argv=None) -> int:
             mx = cmap.get(f"{key} t={t}")
             force = None if mx is None else float(mx) + args.resolution
             base = dict(direction=d, step=2, time_s=t, duration=0.05)
-            r0 = causal_ceiling({"controller": {"type": "nmpc"}}, **base, reaction_delay=0.0, force=force)
+            r0 = causal_ceiling({"controller": {"type": "nmpc"}}, **base, reaction_delay=0.0, force=force,
+                                push_future=args.push_future)
             row = {"label": name, "time_s": t, "clairvoyant_N": r0["clairvoyant_upper_bound_N"],
-                   "max_push_N": mx, "equivalent_delay_s": r0["equivalent_delay_s"], "bounds_N": {}}
+                   "max_push_N": mx, "equivalent_delay_s": r0["equivalent_delay_s"], "bounds_N": {},
+                   "nonanticipative": r0["nonanticipative"]}
             for dl in args.delays:
                 r = causal_ceiling({"controller": {"type": "nmpc"}}, **base, reaction_delay=dl)
                 row["bounds_N"][str(dl)] = r["upper_bound_N"]
@@ -61,7 +65,10 @@ def main(argv=None) -> int:
     if not args.table_only:
         with open(args.out + ".json", "w") as f:
             json.dump(rows, f, indent=1)
+    future = any(r.get("nonanticipative") for r in rows)
     head = ["push", "t [s]", "clairvoyant [N]"] + [f"D = {1000 * dl:g} ms [N]" for dl in args.delays]
+    if future:
+        head += ["push's duration unknown: lower value [N] (its pushed step's end, ticks after the push)", "upper bound [N]"]
     if cmap:
         head += [f"{args.label} max [N]", "share clairvoyant", f"share D = {1000 * args.delays[0]:g} ms",
                  "equivalent delay [ms]"]
@@ -69,6 +76,11 @@ def main(argv=None) -> int:
     for r in rows:
         cells = [r["label"], f"{r['time_s']:g}", f"{r['clairvoyant_N']:.1f}"]
         cells += [f"{r['bounds_N'][str(dl)]:.1f}" for dl in args.delays]
+        if future:
+            na = r.get("nonanticipative") or {}
+            low = na.get("lower_value_N")
+            cells += ["" if low is None else f"{low:.1f} ({na['lower_end_ticks']})",
+                      "" if not na else f"{na['upper_bound_N']:.1f}"]
         if cmap:
             mx = r["max_push_N"]
             share = "" if mx is None else f"{100 * (mx + args.resolution) / r['clairvoyant_N']:.1f} %"
@@ -79,7 +91,7 @@ def main(argv=None) -> int:
         lines.append("| " + " | ".join(cells) + " |")
     with open(args.out + ".md", "w") as f:
         f.write(f"# The reaction-delay bound at the map's points (`python benchmarks/causal_ceiling.py "
-                f"{shlex.join(argv if argv is not None else sys.argv[1:])}`)\n\n" + "\n".join(lines) + "\n")
+                f"{shlex.join(a for a in (argv if argv is not None else sys.argv[1:]) if a != '--table-only')}`)\n\n" + "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

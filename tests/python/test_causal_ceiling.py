@@ -122,3 +122,32 @@ def test_bad_reaction_delay_and_force_name_the_field():
         causal_ceiling(NMPC, **kw, reaction_delay=0.3)
     with pytest.raises(ScenarioError, match="ceiling.force"):
         causal_ceiling(NMPC, **kw, force=-1.0)
+
+
+def test_not_knowing_the_push_duration_costs_at_most_what_the_interval_says():
+    # +y at 0.5 s: the clairvoyant plan ends the pushed step one tick after the push; the interval of the
+    # controllers that do not know when the push stops lies below it; at 0.6 s an explicit causal policy
+    # (the clairvoyant plan, corrected once the push stops) attains the clairvoyant value
+    out = {}
+    for t in (0.5, 0.6):
+        r = causal_ceiling(NMPC, direction=(0.0, 1.0), step=2, time_s=t, duration=0.05, push_future=True)
+        na = r["nonanticipative"]
+        assert na["clairvoyant_N"] == pytest.approx(r["clairvoyant_upper_bound_N"], abs=1e-9)
+        assert na["lower_value_N"] is not None
+        assert na["lower_value_N"] <= na["upper_bound_N"] + 1e-9 <= na["clairvoyant_N"] + 2e-9
+        out[t] = na
+    assert out[0.5]["lower_value_N"] < out[0.5]["clairvoyant_N"] and out[0.5]["lower_end_ticks"] > 1
+    assert out[0.6]["lower_value_N"] == pytest.approx(out[0.6]["clairvoyant_N"], abs=1e-9)
+
+
+def test_the_truncation_check_covers_every_stop_tick_of_the_pushing_axis_only():
+    from dcmpc.experiments.ceiling_bound import truncation_slack
+    st = ceiling.setup(NMPC, direction=(0.0, 1.0), step=2, time_s=0.6, duration=0.05)
+    f, ticks = axis_maximum(st, 1)
+    r = truncation_slack(st, ticks)
+    assert set(r["per_axis"]) == {"y"} and 1 <= r["worst_tau_ticks"] < st.prob.push_ticks
+    assert r["force_N"] == pytest.approx(f, abs=1e-9) and r["min_slack_m"] == min(r["per_axis"].values())
+    # ending the pushed step later keeps more to take back when the push stops early
+    later = list(ticks)
+    later[0] += 20
+    assert truncation_slack(st, later)["min_slack_m"] > r["min_slack_m"]

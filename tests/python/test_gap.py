@@ -132,3 +132,16 @@ def test_bad_force_names_the_key_and_the_flag():
         gap(NMPC, search_max=False, **QUICK)
     proc = run_cli("gap", "--force", "-5", "--out", "unused")
     assert proc.returncode == 2 and "--force" in proc.stderr and proc.stderr.count("\n") == 1
+
+
+def test_the_reaction_delay_bound_in_gap_json_and_its_flag():
+    out = gap(NMPC, direction=(0.0, 1.0), step=2, time_s=0.5, force=500.0, search_max=False, reaction_delay=0.005,
+              **QUICK)
+    cb = out["summary"]["causal_bound"]
+    assert cb["reaction_delay_s"] == pytest.approx(0.005)
+    assert 0.0 < cb["upper_bound_N"] < cb["clairvoyant_upper_bound_N"]
+    assert cb["share_with_resolution"] is None and cb["equivalent_reaction_delay_s"] is None  # no max push
+    with pytest.raises(ScenarioError, match="ceiling.reaction_delay"):
+        gap(NMPC, force=500.0, search_max=False, reaction_delay=0.7)
+    proc = run_cli("gap", "--reaction-delay", "-0.01", "--out", "unused")
+    assert proc.returncode == 2 and "--reaction-delay" in proc.stderr and proc.stderr.count("\n") == 1

@@ -268,7 +268,7 @@ def delayed_upper_bound(st: Setup, delay_ticks: int) -> Dict[str, Any]:
 def causal_ceiling(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, *,
                    direction: Sequence[float] = (1.0, 0.0), step: Optional[int] = None,
                    time_s: Optional[float] = None, duration: Optional[float] = None,
-                   reaction_delay: float = 0.0, force: Optional[float] = None,
+                   reaction_delay: float = 0.0, force: Optional[float] = None, push_future: bool = False,
                    **method_options: Any) -> Dict[str, Any]:
     """The reaction-delay (information-limited) bound of docs/ceiling.md §8 beside the clairvoyant one.
 
@@ -282,12 +282,14 @@ def causal_ceiling(scenario: Source = None, overrides: Optional[Mapping[str, Any
             ``equivalent_delay_s``, the largest whole-tick delay whose bound is still >= ``force`` (bisection;
             the bound does not increase with the delay), i.e. the controller recovers no more than an ideal
             controller reacting that late could.
+        push_future: also bound what knowing the push's duration in advance is worth (the push measured at
+            once, D = 0): ``nonanticipative`` = :func:`push_future_interval` (about 15 s more per point).
 
     Returns:
         JSON-ready dict: ``upper_bound_N`` (the delayed bound), ``clairvoyant_upper_bound_N`` (D = 0),
         ``per_axis_upper_bound_N``, ``step_durations_s``, ``reaction_delay_s``, ``delay_ticks``,
-        ``equivalent_delay_s`` (None without ``force``), ``direction``, ``step``, ``time_s``, ``duration_s``,
-        ``wall_time_s``.
+        ``equivalent_delay_s`` (None without ``force``), ``nonanticipative`` (None without ``push_future``),
+        ``direction``, ``step``, ``time_s``, ``duration_s``, ``wall_time_s``.
 
     Raises:
         ScenarioError: as :func:`certified_ceiling`; ``ceiling.reaction_delay`` outside [0, 0.5] s or not
@@ -324,7 +326,13 @@ def causal_ceiling(scenario: Source = None, overrides: Optional[Mapping[str, Any
                 else:
                     hi = mid
             equivalent = lo * st.prob.tick
+    na = None
+    if push_future:
+        flipped = setup(scenario, overrides, direction=(-st.unit[0], -st.unit[1]), step=step, time_s=time_s,
+                        duration=duration, **method_options)
+        na = push_future_interval(st, flipped)
     return {
+        "nonanticipative": na,
         "upper_bound_N": out["upper_bound_N"], "clairvoyant_upper_bound_N": clair["upper_bound_N"],
         "per_axis_upper_bound_N": out["per_axis_upper_bound_N"], "step_durations_s": out["step_durations_s"],
         "reaction_delay_s": d * st.prob.tick, "delay_ticks": d, "force_N": force,
@@ -334,3 +342,148 @@ def causal_ceiling(scenario: Source = None, overrides: Optional[Mapping[str, Any
         "method": "the certified ceiling's dynamic programme with the first reaction_delay of inputs fixed to the "
                   "unpushed walk's (upper bound)",
     }
+
+
+def truncation_slack(st: Setup, phase_ticks: Sequence[int]) -> Optional[Dict[str, Any]]:
+    """Whether one causal policy recovers the push at the timing's largest force (:func:`evaluate_timing`)
+    **and every truncation of it** (the same force,
+    stopping after tau = 1 .. push_ticks - 1 ticks, unknown in advance) for the timing ``phase_ticks``
+    (docs/ceiling.md §8, "The push's future"). The policy: the clairvoyant plan's inputs at that force (every
+    input at its pushing-side limit, the pushed step's change moving at full foot speed towards its landing
+    value) until the push stops; then the same timing and hip motion, and the ankle and the step changes not
+    yet landed re-chosen within their ranges. Per pushing axis and tau, the slack [m, discounted to the push
+    tick] = (what those inputs can still take back) - (what the missing push ticks would have put in); all
+    slacks >= 0 means the policy recovers every truncation. The other axes' inputs do not depend on the push.
+
+    Returns None with ``simulation.carry_step_change_over_touchdown`` (not modelled), else
+    ``{"min_slack_m", "worst_tau_ticks", "per_axis": {name: min slack}, "force_N"}``; raises ValueError
+    if the timing recovers no push."""
+    prob = st.prob
+    if prob.carry_step_change:
+        return None
+    r = evaluate_timing(prob, phase_ticks, st.hip)
+    if r["F"] is None:
+        raise ValueError("the timing recovers no push")
+    force = float(r["F"])
+    dt, w = prob.tick, prob.omega
+    p0, last = prob.p0, prob.last
+    ticks_in = [n - (prob.elapsed_ticks if j == p0 else 0) for j, n in zip(range(p0, last + 1), phase_ticks)]
+    ends = np.cumsum(ticks_in)            # touchdown ticks (since the push tick) of steps p0..last-1, then T
+    starts = ends - np.array(ticks_in)
+    t_f, total = int(starts[-1]), int(ends[-1])
+    unit = (1.5 * dt * dt + dt / w) / prob.mass
+    disc = np.exp(-w * dt * np.arange(prob.push_ticks + 1))
+    per_axis: Dict[str, float] = {}
+    worst, worst_tau = math.inf, None
+    for a, (name, ax) in enumerate(zip("xy", prob.axes)):
+        if ax.direction == 0.0:
+            continue
+        sg = 1.0 if ax.direction > 0 else -1.0
+        du_range = r["per_axis"][a]["du_range"]
+        best_a = math.inf
+        for tau in range(1, prob.push_ticks):
+            missing = abs(ax.direction) * unit * force * float(np.sum(disc[tau:prob.push_ticks]))
+            t0 = min(tau, t_f)
+            back = 2.0 * ax.zb * (math.exp(-w * dt * t0) - math.exp(-w * dt * t_f))  # ankle, single support
+            back += 2.0 * ax.z_final * (math.exp(-w * dt * max(tau, t_f)) - math.exp(-w * dt * total))
+            back += 2.0 * (ax.z_final + prob.terminal_margin) * math.exp(-w * dt * total)  # the end region
+            for s in range(last - p0):
+                e, b = int(ends[s]), int(starts[s])
+                if e <= tau:
+                    continue  # landed: its change is spent
+                lb, ub = du_range[s]
+                land = ub if sg > 0 else lb  # the plan's landing value (its pushing-side limit)
+                # where the plan's foot is at tau: moving at full speed from the step's start value
+                start = (ax.du_prev if s == 0 else 0.0)
+                moved = ax.foot_speed * dt * max(0, tau - b)
+                now = min(land, start + moved) if sg > 0 else max(land, start - moved)
+                reach = ax.foot_speed * dt * (e - max(tau, b))
+                box = ax.du_max if s == 0 else min(ax.du_max, ax.foot_speed * dt * (e - b))
+                other = max(-box, now - reach) if sg > 0 else min(box, now + reach)
+                back += abs(land - other) * math.exp(-w * dt * e)
+            slack = back - missing
+            if slack < best_a:
+                best_a = slack
+            if slack < worst:
+                worst, worst_tau = slack, tau
+        per_axis[name] = best_a
+    return {"min_slack_m": worst, "worst_tau_ticks": worst_tau, "per_axis": per_axis, "force_N": float(force)}
+
+
+def _forced_end(st: Setup, end_ticks: int, push_ticks: Optional[int] = None) -> Setup:
+    """A copy of ``st`` whose pushed step ends exactly ``end_ticks`` after the push tick (and, with
+    ``push_ticks``, whose push lasts that many ticks)."""
+    prob = st.prob if push_ticks is None else dataclasses.replace(st.prob, push_ticks=int(push_ticks))
+    ranges = list(st.ranges)
+    e = st.prob.elapsed_ticks + int(end_ticks)
+    ranges[0] = (e, e)
+    return dataclasses.replace(st, prob=prob, ranges=ranges)
+
+
+def nonanticipative_bound(st: Setup, flipped: Setup, a: int) -> Dict[str, Any]:
+    """Upper bound on the ceiling of controllers that know the push only as it has acted (docs/ceiling.md
+    §8, "The push's future"), along axis ``a`` (its gain nonzero), for the family of pushes of force F that
+    stop after an unknown number tau of ticks (1 .. push_ticks). ``flipped``: the same problem set up for the
+    opposite push direction.
+
+    A controller that ends the pushed step at tick e < push_ticks decided so at tick e - 1, having seen the
+    push's first e ticks, so it has ended it at e also in the push that stops after e ticks. For the bound,
+    only that touchdown is shared and only those two pushes are asked for (a relaxation): with B_e the
+    ceiling with the pushed step ending at e (the full push) and F_min,e the least force at which the
+    e-tick push is recoverable with the step ending at e (the opposite direction's maximum, negated),
+    NA = max(max over e < push_ticks with B_e >= F_min,e of B_e, max over e >= push_ticks of B_e).
+    Each B_e and F_min,e is the dynamic programme of :func:`axis_maximum` with the end forced."""
+    prob = st.prob
+    lo, hi = st.ranges[0]
+    el, n = prob.elapsed_ticks, prob.push_ticks
+    per_end = []
+    best, best_e = -math.inf, None
+    for e in range(max(1, lo - el), min(hi - el, n - 1) + 1):
+        b_e = axis_maximum(_forced_end(st, e), a)[0]
+        f_flip = axis_maximum(_forced_end(flipped, e, push_ticks=e), a)[0]
+        # the e-tick push of force F is recoverable only if F >= -f_flip (its lower side, the timing free)
+        # (the e-tick push's gain equals the flipped problem's: both use push_ticks = e)
+        f_min = max(0.0, -f_flip)
+        ok = b_e >= f_min
+        per_end.append({"end_ticks": e, "full_push_bound_N": b_e, "truncated_min_force_N": f_min, "allowed": ok})
+        if ok and b_e > best:
+            best, best_e = b_e, e
+    late = None
+    if hi - el >= n:  # ending at or after the push's last tick: nothing is committed before the push is known
+        st_late = dataclasses.replace(st, ranges=[(max(lo, el + n), hi)] + list(st.ranges[1:]))
+        late = axis_maximum(st_late, a)[0]
+        if late > best:
+            best, best_e = late, None
+    return {"upper_bound_N": float(max(best, 0.0)), "end_ticks": best_e, "late_end_bound_N": late,
+            "per_end": per_end}
+
+
+def push_future_interval(st: Setup, flipped: Setup) -> Dict[str, Any]:
+    """Where the ceiling of controllers that measure the push at once but do not know how long it lasts lies
+    (docs/ceiling.md §8): ``upper_bound_N`` = min over the pushing axes of :func:`nonanticipative_bound`
+    (a relaxation: only the touchdown shared, only the full and the e-tick push asked for); ``lower_value_N``
+    = the ceiling B_e with the pushed step ending at e, for the first e from the clairvoyant optimum's on
+    whose plan passes :func:`truncation_slack` (one causal policy that recovers the push and every
+    truncation; at most 50 ends tried), None if none does; ``lower_end_ticks`` that e."""
+    prob = st.prob
+    uppers, lower, lower_e = [], None, None
+    for a in range(2):
+        if prob.axes[a].direction != 0.0:
+            uppers.append(nonanticipative_bound(st, flipped, a)["upper_bound_N"])
+    best = delayed_upper_bound(st, 0)
+    lo, hi = st.ranges[0]
+    e0 = int(round(best["step_durations_s"][0] / prob.tick)) - prob.elapsed_ticks
+    for e in range(e0, min(hi - prob.elapsed_ticks, e0 + 50) + 1):
+        forced = _forced_end(st, e)
+        cands = [axis_maximum(forced, a)[1] for a in range(2) if prob.axes[a].direction != 0.0]
+        vals = [(evaluate_timing(prob, c, st.hip)["F"], c) for c in cands]
+        vals = [(f, c) for f, c in vals if f is not None]
+        if not vals:
+            continue
+        f, ticks = max(vals, key=lambda v: v[0])
+        chk = truncation_slack(st, ticks)
+        if chk is not None and chk["min_slack_m"] >= 0.0:
+            lower, lower_e = float(f), e
+            break
+    return {"upper_bound_N": float(min(uppers)), "lower_value_N": lower, "lower_end_ticks": lower_e,
+            "clairvoyant_N": best["upper_bound_N"]}

@@ -35,6 +35,7 @@ from .ceiling_plan import plan as ceiling_plan
 from .max_push import max_push
 
 FORCE = Float(None, "push force of the compared walk and plan", "N", lo=0.0, hi=1e5, lo_open=True)
+REACTION_DELAY = Float(None, "reaction delay of the information-limited bound", "s", lo=0.0, hi=0.5)
 STRATEGIES = ("ankle", "hip", "step_position", "step_timing")
 
 
@@ -120,6 +121,8 @@ def gap(scenario: Source = None, overrides: Optional[Mapping[str, Any]] = None, 
     say = progress or (lambda _line: None)
     if force is not None:
         force = FORCE.parse(force, "gap.force")
+    if reaction_delay is not None:  # before the search: a bad delay fails at once
+        reaction_delay = REACTION_DELAY.parse(reaction_delay, "ceiling.reaction_delay")
     ov: Dict[str, Any] = dict(overrides or {})
     for key, value in (("push.step", step), ("push.time", time_s), ("push.duration", duration)):
         if value is not None:
