@@ -406,8 +406,8 @@ def truncation_slack(st: Setup, phase_ticks: Sequence[int]) -> Optional[Dict[str
                 best_a = slack
             if slack < worst:
                 worst, worst_tau = slack, tau
-        per_axis[name] = best_a
-    return {"min_slack_m": worst, "worst_tau_ticks": worst_tau, "per_axis": per_axis, "force_N": float(force)}
+        per_axis[name] = float(best_a)
+    return {"min_slack_m": float(worst), "worst_tau_ticks": worst_tau, "per_axis": per_axis, "force_N": force}
 
 
 def _forced_end(st: Setup, end_ticks: int, push_ticks: Optional[int] = None) -> Setup:
@@ -445,7 +445,8 @@ def nonanticipative_bound(st: Setup, flipped: Setup, a: int) -> Dict[str, Any]:
         # (the e-tick push's gain equals the flipped problem's: both use push_ticks = e)
         f_min = max(0.0, -f_flip)
         ok = b_e >= f_min
-        per_end.append({"end_ticks": e, "full_push_bound_N": b_e, "truncated_min_force_N": f_min, "allowed": ok})
+        per_end.append({"end_ticks": e, "full_push_bound_N": float(b_e), "truncated_min_force_N": float(f_min),
+                        "allowed": bool(ok)})
         if ok and b_e > best:
             best, best_e = b_e, e
     late = None
@@ -454,7 +455,8 @@ def nonanticipative_bound(st: Setup, flipped: Setup, a: int) -> Dict[str, Any]:
         late = axis_maximum(st_late, a)[0]
         if late > best:
             best, best_e = late, None
-    return {"upper_bound_N": float(max(best, 0.0)), "end_ticks": best_e, "late_end_bound_N": late,
+    return {"upper_bound_N": float(max(best, 0.0)), "end_ticks": best_e,
+            "late_end_bound_N": None if late is None else float(late),
             "per_end": per_end}
 
 
