@@ -66,6 +66,16 @@ LIPFM_XML = """
 """
 
 
+def _contact_or_non_finite(body: Optional[str], qpos: np.ndarray) -> Optional[str]:
+    """The fall tests the two MuJoCo bodies share: a link other than a sole on the ground (``body``, the
+    name ``non_foot_ground_contact()`` returned, or None), a non-finite joint state."""
+    if body is not None:
+        return f"{body} touched the ground"
+    if not np.all(np.isfinite(qpos)):
+        return "non-finite state"
+    return None
+
+
 class LipfmPlant:
     """The linear inverted pendulum with flywheel: c'' = omega^2 (c - p_cmp) + F / m (p_cmp: the walker's CMP,
     which holds the hip strategy), the torso angle integrated from the applied hip acceleration. Drawn as a
@@ -315,12 +325,7 @@ class HumanoidPlant:
             return "root link below %.0f %% of its standing height" % (100 * gk.fall_height)
         if d.xmat[self.root][8] < np.cos(gk.fall_tilt):
             return "root link tilted more than %.2f rad" % gk.fall_tilt
-        body = self.h.non_foot_ground_contact()
-        if body is not None:
-            return f"{body} touched the ground"
-        if not np.all(np.isfinite(d.qpos)):
-            return "non-finite state"
-        return None
+        return _contact_or_non_finite(self.h.non_foot_ground_contact(), d.qpos)
 
     def feet(self):
         """The walker's foot points (ZMP-region centres) of the feet where they stand now [m]."""
@@ -431,12 +436,7 @@ class GazellePlant:
         d, b = self.data, self.biped
         if d.xpos[b.pelvis][2] < self.settings.fall_pelvis_height:
             return "pelvis below %.2f m" % self.settings.fall_pelvis_height
-        body = b.non_foot_ground_contact()
-        if body is not None:
-            return f"{body} touched the ground"
-        if not np.all(np.isfinite(d.qpos)):
-            return "non-finite state"
-        return None
+        return _contact_or_non_finite(b.non_foot_ground_contact(), d.qpos)
 
     def feet(self):
         d, b = self.data, self.biped
