@@ -497,6 +497,7 @@ NB_MODULE(_core, m) {
       .def_rw("fall_dcm_error", &LoopSettings::fall_dcm_error)
       .def_rw("standing_time_max", &LoopSettings::standing_time_max)
       .def_rw("rest_dcm_error", &LoopSettings::rest_dcm_error)
+      .def_rw("final_stance_over_feet", &LoopSettings::final_stance_over_feet)
       .def("validate", [](const LoopSettings& s) { return validate(s); });
 
   nb::class_<PreviewGains>(m, "PreviewGains")

@@ -37,7 +37,7 @@ KEYS = {
     "gait": {"number_of_steps", "step_length", "step_width", "step_duration", "first_swing", "origin"},
     "simulation": {"tick", "control_period", "horizon_stage_time", "preview_time", "preview_error_weight",
                    "preview_jerk_weight", "integrator_scale", "carry_step_change_over_touchdown", "torso_return_pd",
-                   "fall_dcm_error", "standing_time_max", "rest_dcm_error"},
+                   "fall_dcm_error", "standing_time_max", "rest_dcm_error", "final_stance_over_feet"},
     "controller": {"horizon", "max_sqp_iterations", "sqp_tolerance", "terminal_capture", "terminal_capture_weight",
                    "terminal_capture_steps", "terminal_capture_stages"},
     "controller.weights": {"dcm_error", "zmp_offset", "step_position", "dcm_offset", "step_time", "hip"},

@@ -150,6 +150,9 @@ SIMULATION = Table(
                                    "s", lo=0.0, hi=10.0),
         "rest_dcm_error": Float(0.005, "at rest: |DCM error| at most this, and the DCM this close to the final "
                                 "support region", "m", lo=1e-4, hi=0.1),
+        "final_stance_over_feet": Bool(True, "the final double support's reference ZMP at the centre between the "
+                                       "feet where they landed (false: the plan's centre shifted by every applied "
+                                       "step change, the last step's included)"),
     },
     doc="loop settings",
 )

@@ -318,6 +318,13 @@ void FootstepPlan::shift_from(int first_phase, const Vec2& delta) {
   for (int j = std::max(first_phase - 1, 1); j < phase_count_; ++j) landing_[static_cast<size_t>(j)] += delta;
 }
 
+void FootstepPlan::set_double_support_centre(int phase, const Vec2& centre) {
+  const size_t j = static_cast<size_t>(clamp_phase(phase));
+  if (support_[j] != Support::kDouble) return;
+  foothold_[j] = centre;
+  landing_[j] = centre;
+}
+
 void FootstepPlan::feet_before(int first_step, Vec2& left, double& left_yaw, Vec2& right, double& right_yaw) const {
   left = initial_left_;
   right = initial_right_;

@@ -199,6 +199,9 @@ bool Walker::begin_tick() {
       stats_.finished = true;
       return false;
     }
+    // the final double support ends over the feet as placed (LoopSettings::final_stance_over_feet)
+    if (settings_.final_stance_over_feet && phase_ == plan_.phase_count() - 1 && s != Support::kDouble)
+      plan_.set_double_support_centre(phase_, 0.5 * (left_foot_.head<2>() + right_foot_.head<2>()));
     if (stats_.phase_start_times.size() < stats_.phase_start_times.capacity())  // capacity: no allocation
       stats_.phase_start_times.push_back(time());
     step_duration_ = plan_.duration(phase_);

@@ -169,3 +169,27 @@ TEST(Walker, MinFootDistanceIsValidated) {
     EXPECT_NE(std::string(e.what()).find("robot.min_foot_distance: must be in [0, 2] m"), std::string::npos) << e.what();
   }
 }
+
+// LoopSettings::final_stance_over_feet: a lateral push in the last step makes the NMPC move that step
+// (delta u); the final double support's reference ZMP is then the centre between the feet where they
+// landed (on), or the planned centre shifted by every delta u, the last step's included (off: delta u / 2
+// of the last step away from the feet's centre). Both walks come to rest over their reference.
+TEST(Walker, FinalStanceIsCentredOnThePlacedFeet) {
+  for (bool on : {true, false}) {
+    LoopSettings settings;
+    settings.final_stance_over_feet = on;
+    NmpcController nmpc(test::nmpc_for(RobotParameters{}));
+    WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {test::push(0.0, 150.0, 8, 0.2)}, settings, nmpc);
+    sim.run();
+    const FootstepPlan& plan = sim.plan();
+    const int last = plan.phase_count() - 1;
+    const Vec2 centre = 0.5 * (plan.foothold(last - 1) + plan.swing_target(last - 1));  // the feet as placed
+    const Vec2 off_centre = plan.foothold(last) - centre;
+    ASSERT_TRUE(sim.summary().came_to_rest) << on;
+    if (on) {
+      EXPECT_LT(off_centre.norm(), 1e-12);
+    } else {
+      EXPECT_GT(std::abs(off_centre.y()), 0.003);  // measured 7.1 mm: half the last step's lateral change
+    }
+  }
+}

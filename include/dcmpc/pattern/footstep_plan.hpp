@@ -170,6 +170,9 @@ class FootstepPlan {
 
   /// Add delta to the footholds of all phases >= first_phase (touchdown pattern shift).
   void shift_from(int first_phase, const Vec2& delta);
+  /// Put the reference ZMP of double-support phase `phase` at `centre` [m, world] (the centre between
+  /// the feet as they were placed; LoopSettings::final_stance_over_feet). Ignored for a single-support phase.
+  void set_double_support_centre(int phase, const Vec2& centre);
   /// Replace the steps first_step.. by `count` new ones (count >= 1; first_step <= step_count()
   /// appends). The feet before first_step stay where the plan (with its shifts) has them. Empty
   /// when done, else the reason (validation, capacity) and the plan is unchanged. No allocation.

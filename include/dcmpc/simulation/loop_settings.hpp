@@ -15,10 +15,16 @@
 // | fall_dcm_error                   | m    | 1.0     | (0, 100]       | fall when |xi_err| exceeds it (WalkingSimulation) |
 // | standing_time_max                | s    | 2.0     | [0, 10]        | the final double support is extended by up to this until the walk is at rest |
 // | rest_dcm_error                   | m    | 0.005   | [1e-4, 0.1]    | at rest: |xi_err| <= it and xi within it of the final support region |
+// | final_stance_over_feet           | -    | true    | bool           | the final double support's reference ZMP at the centre between the feet as placed (false: the plan's centre shifted by the last step's delta u) |
 //
 // The walk ends at the end of its final double support once it is at rest (the DCM settled and
 // capturable: the ZMP can be put on it), else when the standing time is used up; a push still
-// acting extends it too (walker.hpp).
+// acting extends it too (walker.hpp). final_stance_over_feet: at the touchdown that begins the final
+// double support the walker puts its reference ZMP (the foothold the preview COM and the DCM reference
+// end over) at the centre between the feet where they landed. Without it that reference is the
+// planned final centre shifted by every applied delta u, the last step's included, which puts it
+// delta u / 2 of the last step away from the centre of the feet (after a large last step
+// correction: near or beyond the last-landed foot, where a legged body may not reach).
 #include <string>
 
 namespace dcmpc {
@@ -36,6 +42,7 @@ struct LoopSettings {
   double fall_dcm_error = 1.0;
   double standing_time_max = 2.0;
   double rest_dcm_error = 0.005;
+  bool final_stance_over_feet = true;
 };
 
 /// Empty if valid, else a message naming the field and its allowed range.
