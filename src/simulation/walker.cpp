@@ -192,16 +192,22 @@ bool Walker::begin_tick() {
     }
     if (s != Support::kDouble) (s == Support::kLeft ? right_yaw_ : left_yaw_) = plan_.swing_target_yaw(phase_);
     plan_.shift_from(phase_ + 1, delta);
-    reference_.s.row(0) += delta.transpose();
+    Vec2 shift = delta;
+    // the final double support ends over the feet as placed (LoopSettings::final_stance_over_feet);
+    // it is all that is left of the plan, so the COM reference moves with its foothold as a whole
+    // (as every later foothold moves with delta u at any other touchdown)
+    if (settings_.final_stance_over_feet && phase_ + 1 == plan_.phase_count() - 1 && s != Support::kDouble) {
+      const Vec2 centre = 0.5 * (left_foot_.head<2>() + right_foot_.head<2>());
+      shift += centre - plan_.foothold(phase_ + 1);
+      plan_.set_double_support_centre(phase_ + 1, centre);
+    }
+    reference_.s.row(0) += shift.transpose();
     ++phase_;
     time_in_phase_ = 0.0;
     if (phase_ > plan_.phase_count() - 1) {
       stats_.finished = true;
       return false;
     }
-    // the final double support ends over the feet as placed (LoopSettings::final_stance_over_feet)
-    if (settings_.final_stance_over_feet && phase_ == plan_.phase_count() - 1 && s != Support::kDouble)
-      plan_.set_double_support_centre(phase_, 0.5 * (left_foot_.head<2>() + right_foot_.head<2>()));
     if (stats_.phase_start_times.size() < stats_.phase_start_times.capacity())  // capacity: no allocation
       stats_.phase_start_times.push_back(time());
     step_duration_ = plan_.duration(phase_);

@@ -174,6 +174,7 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
         cmp = np.array((out[ix["cmp_x"]], out[ix["cmp_y"]]))
         wb.swing(int(out[ix["support"]]), tis, out[ix["step_duration"]],
                  out[[ix["swing_target_x"], ix["swing_target_y"]]], left, right)
+        wb.touchdown(int(out[ix["support"]]), forces, left, right)  # forces: the last tick's
         hip = np.array((out[ix["hip_accel_roll"]], out[ix["hip_accel_pitch"]]))
         foot_yaws = (out[ix["left_foot_yaw"]], out[ix["right_foot_yaw"]])
         wb.set_foot_yaw(*foot_yaws)

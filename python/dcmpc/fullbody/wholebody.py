@@ -46,6 +46,15 @@
 | zmp_error_clip     | m     | 0.1     | [0, 0.2]  | per-sample clip of the ZMP error             |
 | soft_landing       | -     | true    | bool      | minimum-jerk swing foot landing at zero velocity (false: the walker's Bezier curve) |
 | swing_height       | m     | 0.06    | [0, 0.3]  | peak swing height with soft_landing          |
+| touchdown_force    | -     | 0.1     | [0, 1]    | late touchdown: a foot the walker has landed keeps moving down until its force sensor carries this share of m g (0: off) |
+| touchdown_speed    | m/s   | 0.3     | (0, 2]    | descent of such a foot below the floor target    |
+| touchdown_depth    | m     | 0.03    | [0, 0.1]  | deepest target of that descent                   |
+
+Late touchdown (``touchdown()``): the position servos lag the IK targets, so a swing foot can be
+still in the air at the walker's (adapted) touchdown time (measured: 13 mm above the floor after a
+step the NMPC shortened and lengthened again); the walker then commands the ZMP on that foot while
+the body still stands on the other one. Such a foot keeps descending (its target below the floor)
+until it carries load; as the humanoids' late touchdown (humanoid_walk.WalkGains.touchdown_force).
 """
 from __future__ import annotations
 
@@ -80,6 +89,9 @@ class WholeBodySettings:
     zmp_error_clip: float = 0.1
     soft_landing: bool = True
     swing_height: float = 0.06
+    touchdown_force: float = 0.1
+    touchdown_speed: float = 0.3
+    touchdown_depth: float = 0.03
 
     def validate(self) -> None:
         """Raises ScenarioError naming the field (``fullbody.wholebody.<name>``) and its range."""
@@ -97,7 +109,10 @@ class WholeBodySettings:
                   ("zmp_integral_max", 0.0 <= self.zmp_integral_max <= 0.1, "in [0, 0.1] m"),
                   ("zmp_error_clip", 0.0 <= self.zmp_error_clip <= 0.2, "in [0, 0.2] m"),
                   ("soft_landing", isinstance(self.soft_landing, bool), "a bool"),
-                  ("swing_height", 0.0 <= self.swing_height <= 0.3, "in [0, 0.3] m")]
+                  ("swing_height", 0.0 <= self.swing_height <= 0.3, "in [0, 0.3] m"),
+                  ("touchdown_force", 0.0 <= self.touchdown_force <= 1.0, "in [0, 1] (share of m g)"),
+                  ("touchdown_speed", 0.0 < self.touchdown_speed <= 2.0, "in (0, 2] m/s"),
+                  ("touchdown_depth", 0.0 <= self.touchdown_depth <= 0.1, "in [0, 0.1] m")]
         for name, ok, rng in checks:
             if not ok:
                 raise ScenarioError(f"fullbody.wholebody.{name}", f"must be {rng}, got {getattr(self, name)!r}")
@@ -136,6 +151,8 @@ class WholeBody:
         self._foot_rot = {"l": np.eye(3), "r": np.eye(3)}
         self._yaw_rot = np.eye(3)
         self._pelvis_rot = np.eye(3)
+        self.landed = [True, True]  # per foot (left, right): carries load since the walker landed it
+        self._descent = [0.0, 0.0]  # [m] how far a foot not landed yet is commanded below the floor
 
     def pose(self, pelvis: np.ndarray, left: np.ndarray, right: np.ndarray, theta: np.ndarray,
              left_yaw: float = 0.0, right_yaw: float = 0.0) -> None:
@@ -173,6 +190,28 @@ class WholeBody:
         self.zmp_err[:] = 0.0
         self.zmp_int[:] = 0.0
         self._swing_phase = None
+        self.landed = [True, True]
+        self._descent = [0.0, 0.0]
+
+    def touchdown(self, support: int, forces: np.ndarray, left: np.ndarray, right: np.ndarray) -> None:
+        """Late touchdown (support: 0 double, 1 left, 2 right; forces: the last tick's foot_forces()):
+        a foot the walker has put in stance that does not carry ``touchdown_force`` m g yet keeps
+        moving down at ``touchdown_speed`` (target z below the floor, at most ``touchdown_depth``).
+        Edits left/right z in place."""
+        s = self.s
+        threshold = s.touchdown_force * self.b.mass * 9.81
+        for k, foot in enumerate((left, right)):
+            stance = support == 0 or support == k + 1
+            if not stance:
+                self.landed[k] = False
+                self._descent[k] = 0.0
+                continue
+            if self.landed[k] or s.touchdown_force <= 0.0 or forces[k, 0] >= threshold:
+                self.landed[k] = True
+                self._descent[k] = 0.0
+                continue
+            self._descent[k] = min(s.touchdown_depth, self._descent[k] + s.touchdown_speed * self.tick)
+            foot[2] -= self._descent[k]
 
     def swing(self, support: int, time_in_phase: float, step_duration: float, target: np.ndarray,
               left: np.ndarray, right: np.ndarray) -> None:
