@@ -32,18 +32,39 @@ def test_short_g1_walk_with_the_nmpc():
     # the pelvis task holds the root link's yaw: with roll/pitch only (WalkGains(pelvis_yaw=False)) it
     # swung to 0.70 rad in this walk (measured), with it 0.06 rad
     assert np.max(np.abs(r["pelvis_yaw"])) < 0.1
-    # reproducible (numpy's BLAS on one thread), but for the wall-time channels: not always bit for bit
-    # -- in one of five repeats in one process the second walk differed by 1.2e-8 (m, s), and one CI run
-    # failed an exact comparison -- so the walks are compared to 1e-6 in every channel. The walk ends
-    # when the DCM has come to rest after the last phase (a threshold on the DCM error), so such a
-    # difference may end it one tick earlier or later (measured once: 2997 against 2996 ticks): the
-    # lengths may differ by one tick, the common ticks are compared
-    again = walk_humanoid("g1", None, {"controller.type": "nmpc", "gait.number_of_steps": 2, "push.force": [0.0, 0.0]})
+    # the same walk twice in one process: bit for bit (test_pushed_walk_repeats_bit_for_bit_in_one_process)
+
+
+def _heap_noise(seed):
+    """Allocations of seeded random sizes kept alive: the next walk's arrays land at other addresses."""
+    rng = np.random.default_rng(seed)
+    return [np.zeros(int(n)) for n in rng.integers(1, 5000, 40)] + [bytearray(int(n)) for n in rng.integers(1, 300, 40)]
+
+
+@pytest.mark.parametrize("robot", ["g1", "gazelle-like"])
+def test_pushed_walk_repeats_bit_for_bit_in_one_process(robot):
+    # The same pushed walk twice in one process, the heap disturbed in between, gives the same log bit for
+    # bit (every channel but the wall-time ones) and the same length. What broke this before: numpy's
+    # threaded BLAS (now one thread during a walk) and the ProxQP torque QP, whose solutions of the same
+    # problem differ by ~4e-16 with the heap state (measured: 12 identical dense QPs, 59 unknowns, built
+    # after random allocations, 4 of them differed), which the pushed walk amplifies to millimetres (its
+    # G1 walks left each other from the settling on); DAQP, the default, gives the same bits.
+    from dcmpc.fullbody.simulate import simulate_fullbody
+
+    push = {"controller.type": "nmpc", "gait.number_of_steps": 2, "push.step": 2, "push.time": 0.0,
+            "push.duration": 0.05, "push.force": [0.0, 60.0] if robot == "g1" else [150.0, 0.0]}
+
+    def walk():
+        return walk_humanoid(robot, None, push) if robot == "g1" else simulate_fullbody(None, push, robot=robot)
+
+    a = walk()
+    noise = _heap_noise(1)
+    b = walk()
+    assert a.summary()["recovered"] and b.summary()["recovered"]
     timing = {"solve_time_us", "qp_time_us", "mj_step_time_us"}
-    keep = [i for i, n in enumerate(r.channels) if n not in timing]
-    assert abs(len(r.log) - len(again.log)) <= 1 and r.log.shape[1] == again.log.shape[1]
-    n = min(len(r.log), len(again.log))
-    np.testing.assert_allclose(r.log[:n, keep], again.log[:n, keep], rtol=0.0, atol=1e-6, equal_nan=True)
+    keep = [i for i, n in enumerate(a.channels) if n not in timing]
+    assert a.channels == b.channels and a.log.shape == b.log.shape and len(noise) == 80
+    assert np.array_equal(a.log[:, keep], b.log[:, keep], equal_nan=True)
 
 
 def test_cli_robot_flag_errors(tmp_path):
