@@ -112,6 +112,36 @@ def test_bad_wholebody_settings_name_the_field():
         WholeBodySettings(zmp_integral=-1.0).validate()
 
 
+def test_late_touchdown_lowers_a_landed_foot_until_it_carries_load():
+    # the walker has landed the right foot (support 0: both stand) but its force sensor reads nothing: its
+    # target keeps descending at touchdown_speed (to at most touchdown_depth below the floor); once it
+    # carries touchdown_force m g it stays on the walker's target; a swing foot is never touched
+    from dcmpc.errors import ScenarioError
+    from dcmpc.fullbody.wholebody import WholeBody, WholeBodySettings
+
+    b = Biped()
+    s = WholeBodySettings(touchdown_force=0.1, touchdown_speed=0.3, touchdown_depth=0.03)
+    wb = WholeBody(b, 3.6, 0.001, s)
+    wb.start(np.array([0.0, 0.0, 0.74]), 0.8)
+    loaded = np.array([[0.5 * b.mass * 9.81, 0.0, 0.0], [0.0, 0.0, 0.0]])  # left carries, right does not
+    left, right = np.zeros(3), np.zeros(3)
+    wb.touchdown(1, loaded, left, right)  # left stance, right swings: the right foot lifts off
+    assert not wb.landed[1] and right[2] == 0.0
+    depths = []
+    for _ in range(200):  # the walker lands it (double support), the sensor still reads 0
+        left[2] = right[2] = 0.0
+        wb.touchdown(0, loaded, left, right)
+        depths.append(-right[2])
+    assert left[2] == 0.0 and depths[0] == pytest.approx(0.3e-3) and depths[50] == pytest.approx(0.3 * 0.051)
+    assert max(depths) == pytest.approx(0.03) and not wb.landed[1]
+    loaded[1, 0] = 0.1 * b.mass * 9.81 + 1.0
+    left[2] = right[2] = 0.0
+    wb.touchdown(0, loaded, left, right)
+    assert wb.landed[1] and right[2] == 0.0
+    with pytest.raises(ScenarioError, match=r"fullbody\.wholebody\.touchdown_speed: must be in \(0, 2\] m/s"):
+        WholeBodySettings(touchdown_speed=0.0).validate()
+
+
 def test_zmp_stabiliser_moves_the_cmp_against_a_zmp_running_ahead():
     """A measured centre of pressure 1 cm ahead (+x) and 1 cm left (+y) of the command: after
     0.5 s the integral shifts the CMP the desired COM is integrated under backward and right
