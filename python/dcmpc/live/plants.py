@@ -418,6 +418,7 @@ class GazellePlant:
         left, right = np.asarray(t.left, dtype=float).copy(), np.asarray(t.right, dtype=float).copy()
         if t.step_duration > 0.0:
             wb.swing(t.support, t.time_in_phase, t.step_duration, np.asarray(t.swing_target, dtype=float), left, right)
+        wb.touchdown(t.support, self.forces, left, right)  # the late touchdown (self.forces: the last tick's)
         wb.set_foot_yaw(float(t.left_yaw), float(t.right_yaw))
         b.foot_forces(self.forces)
         zmp = np.asarray(t.zmp, dtype=float)
