@@ -24,7 +24,10 @@
 // end over) at the centre between the feet where they landed. Without it that reference is the
 // planned final centre shifted by every applied delta u, the last step's included, which puts it
 // delta u / 2 of the last step away from the centre of the feet (after a large last step
-// correction: near or beyond the last-landed foot, where a legged body may not reach).
+// correction: near or beyond the last-landed foot, where a legged body may not reach). The COM
+// reference moves with that foothold as a whole (it is all that is left of the plan). The NMPC's horizon
+// still predicts the full delta u shift during the last step: the final double support then begins with
+// delta u / 2 of the last step more DCM error than predicted.
 #include <string>
 
 namespace dcmpc {
