@@ -89,6 +89,14 @@ class WalkGains:
     # fell late (support hull area 0 over many ticks, failed QP ticks); with 0.002 (a fifth of the sole)
     # they finished but 7 and 9 fell: 8 of 10 either way (the flat points: 8 of 10, seeds 1 and 5 fell)
     uneven_min_area: float = 0.002
+    # the swing foot's trajectory: the walker's (a cubic Bezier, paper's released code) lands the foot with
+    # 1.5 D / T horizontally and 3 lift_height / T vertically (D the swing travel, T the adapted step
+    # duration): measured on G1, a 0.35 m step shortened to 0.4 s hit the floor at 2 m/s forward and
+    # 0.9 m/s down, 3.5 m g on the landing sole for 20 ms, and the body bounced off it (both feet unloaded
+    # in the next single support). True: SoftSwing below (lands at rest); None: the robot's default
+    # (SOFT_SWING: G1 on, Talos off)
+    soft_swing: Optional[bool] = None
+    soft_swing_height: float = 0.09  # [m] apex above the floor (the walker's Bezier peak: 0.75 x 0.12 m)
 
 
 #: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
@@ -97,6 +105,58 @@ PELVIS_KP = {"g1": 100.0, "talos": 0.0}
 #: s; 0: off). Talos off: with them its unpushed 8-step walk tracked the ZMP worse (single-support error
 #: 31.6 against 24.7 mm RMS, max DCM error 17.7 against 12.8 mm; measured, not analysed)
 JOINT_LIMIT_HORIZON = {"g1": 0.05, "talos": 0.0}
+#: WalkGains.soft_swing per robot when it is None
+SOFT_SWING = {"g1": True, "talos": False}
+
+
+def _quintic_step(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, pf: np.ndarray, tau: float, dt: float):
+    """Position, velocity, acceleration after dt of the quintic from (p0, v0, a0) to (pf, 0, 0) in tau."""
+    if tau <= dt:
+        return pf.copy(), np.zeros_like(pf), np.zeros_like(pf)
+    d = pf - p0
+    c3 = (20.0 * d - 12.0 * v0 * tau - 3.0 * a0 * tau ** 2) / (2.0 * tau ** 3)
+    c4 = (-30.0 * d + 16.0 * v0 * tau + 3.0 * a0 * tau ** 2) / (2.0 * tau ** 4)
+    c5 = (12.0 * d - 6.0 * v0 * tau - a0 * tau ** 2) / (2.0 * tau ** 5)
+    t = dt
+    p = p0 + v0 * t + 0.5 * a0 * t ** 2 + c3 * t ** 3 + c4 * t ** 4 + c5 * t ** 5
+    v = v0 + a0 * t + 3.0 * c3 * t ** 2 + 4.0 * c4 * t ** 3 + 5.0 * c5 * t ** 4
+    a = a0 + 6.0 * c3 * t + 12.0 * c4 * t ** 2 + 20.0 * c5 * t ** 3
+    return p, v, a
+
+
+class SoftSwing:
+    """A swing-foot trajectory that lands at rest, re-planned every tick toward the walker's (adapted)
+    landing point and touchdown time: horizontally a quintic from the last tick's commanded position,
+    velocity and acceleration to the landing point with zero velocity and acceleration at the walker's
+    last swing tick; vertically a quintic up to ``height`` (at rest) at half the adapted step duration,
+    then one down to the floor, at rest at the same tick. Re-planning from the commanded state keeps
+    position, velocity and acceleration continuous when the NMPC moves the foothold or the touchdown
+    time (the walker's Bezier jumps then); with the target fixed it is the plain quintic."""
+
+    def __init__(self, height: float) -> None:
+        self.height = height
+        self.state = [None, None]  # per foot: (p, v, a) of the last tick, 3 each (ankle point)
+
+    def reset(self, side: int) -> None:
+        self.state[side] = None
+
+    def update(self, side: int, start: np.ndarray, target: np.ndarray, floor_z: float, time_in_phase: float,
+               step_duration: float, tick: float):
+        """start: the walker's swing point at lift-off (ankle, 3); target: the landing ankle point (3, z
+        ignored); floor_z: the ankle's height on the floor. Returns the tick's (p, v, a)."""
+        if self.state[side] is None:
+            self.state[side] = (np.array(start, float), np.zeros(3), np.zeros(3))
+        p0, v0, a0 = self.state[side]
+        land = step_duration - tick  # the walker's last swing tick
+        tau = land - time_in_phase
+        p, v, a = np.empty(3), np.empty(3), np.empty(3)
+        p[:2], v[:2], a[:2] = _quintic_step(p0[:2], v0[:2], a0[:2], np.asarray(target[:2], float), tau, tick)
+        apex = 0.5 * land - time_in_phase
+        zf, tz = (floor_z + self.height, apex) if apex > tick else (floor_z, tau)
+        pz, vz, az = _quintic_step(p0[2:], v0[2:], a0[2:], np.array([zf]), tz, tick)
+        p[2], v[2], a[2] = pz[0], vz[0], az[0]
+        self.state[side] = (p, v, a)
+        return p.copy(), v.copy(), a.copy()
 
 
 def _rot_x(a):
@@ -321,6 +381,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     mg = h.mass * 9.81
     foot_prev = [None, None]
     foot_vel = [np.zeros(3), np.zeros(3)]
+    soft = gk.soft_swing if gk.soft_swing is not None else SOFT_SWING.get(robot, False)
+    soft_swing = SoftSwing(gk.soft_swing_height) if soft else None
     touchdowns = TouchdownTracker()
     heading_prev = yaw0
     yaw_prev, yaw_rate, yaw_accel = [lyaw0, ryaw0], [0.0, 0.0], [0.0, 0.0]
@@ -380,6 +442,14 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
             vel = (p - foot_prev[side]) / tick
             accff = (vel - foot_vel[side]) / tick
             foot_vel[side], foot_prev[side] = vel, p.copy()
+            if soft_swing is not None:
+                if walker_stance[side]:
+                    soft_swing.reset(side)
+                else:  # the landing ankle point: the walker's adapted foothold minus the ZMP-region centre
+                    tgt = np.array((out[ix["swing_target_x"]], out[ix["swing_target_y"]], 0.0))
+                    tgt -= centre_of[side] if foot_yaw[side] == 0.0 else rot_z(foot_yaw[side]) @ centre_of[side]
+                    p, vel, accff = soft_swing.update(side, p, tgt, ankle_height, tis, out[ix["step_duration"]],
+                                                      tick)
             if not stance[side]:
                 swing[side] = swing_foot_accel(h, gk, side, p, vel, accff, walker_stance[side], foot_yaw[side],
                                                yaw_rate[side], yaw_accel[side], tick)
