@@ -1,0 +1,56 @@
+"""The humanoids' swing-foot trajectory that lands at rest (dcmpc.fullbody.humanoid_walk.SoftSwing): numpy only."""
+import numpy as np
+
+from dcmpc.fullbody.humanoid_walk import SoftSwing
+
+TICK = 0.001
+
+
+def fly(swing, start, targets, duration, floor=0.035):
+    """One swing: targets(k) is the landing point at tick k, duration(k) the adapted step duration."""
+    rows, k = [], 0
+    while k * TICK < duration(k) - TICK + 1e-12:
+        p, v, a = swing.update(0, start, targets(k), floor, k * TICK, duration(k), TICK)
+        rows.append(np.concatenate((p, v, a)))
+        k += 1
+    return np.array(rows)
+
+
+def test_lands_on_the_target_at_rest_at_the_walkers_last_swing_tick():
+    s = SoftSwing(0.09)
+    start, target = np.array((0.0, 0.1, 0.035)), np.array((0.4, 0.05, 0.0))
+    r = fly(s, start, lambda k: target, lambda k: 0.4)
+    assert len(r) == 400  # ticks 0 .. T - tick (the walker's swing ticks)
+    np.testing.assert_allclose(r[-1, :2], target[:2], atol=1e-12)
+    assert abs(r[-1, 2] - 0.035) < 1e-12
+    np.testing.assert_allclose(r[-1, 3:], 0.0, atol=1e-9)  # velocity and acceleration 0 at touchdown
+    assert abs(r[:, 2].max() - (0.035 + 0.09)) < 1e-6  # the apex, at rest, at half the swing
+    assert abs(np.argmax(r[:, 2]) - 199) <= 1
+    # a plain quintic: peak speed 1.875 D / T (the walker's Bezier lands at 1.5 D / T)
+    d = np.hypot(0.4, 0.05)
+    assert abs(np.hypot(r[:, 3], r[:, 4]).max() - 1.875 * d / 0.399) < 0.01
+
+
+def test_stays_continuous_when_the_foothold_and_the_touchdown_time_move():
+    s = SoftSwing(0.09)
+    start = np.array((0.0, 0.1, 0.035))
+    # at 50 ms the NMPC moves the foothold 0.25 m forward and shortens the step from 0.6 to 0.4 s
+    tgt = lambda k: np.array((0.2, 0.1, 0.0)) if k < 50 else np.array((0.45, 0.06, 0.0))
+    dur = lambda k: 0.6 if k < 50 else 0.4
+    r = fly(s, start, tgt, dur)
+    assert len(r) == 400
+    np.testing.assert_allclose(r[-1, :2], (0.45, 0.06), atol=1e-12)
+    np.testing.assert_allclose(r[-1, 3:], 0.0, atol=1e-9)
+    # position and velocity continuous (no jump of the commanded point when the target moves)
+    dp = np.abs(np.diff(r[:, :3], axis=0)).max()
+    dv = np.abs(np.diff(r[:, 3:6], axis=0)).max()
+    assert dp < 3.0 * TICK and dv < 0.1, (dp, dv)
+    assert r[:, 2].min() >= 0.035 - 1e-9  # never below the floor
+
+
+def test_reset_starts_the_next_swing_from_its_lift_off_point():
+    s = SoftSwing(0.09)
+    fly(s, np.zeros(3), lambda k: np.array((0.3, 0.0, 0.0)), lambda k: 0.4, floor=0.0)
+    s.reset(0)
+    p, v, a = s.update(0, np.array((0.3, 0.0, 0.0)), np.array((0.6, 0.0, 0.0)), 0.0, 0.0, 0.4, TICK)
+    assert abs(p[0] - 0.3) < 1e-6 and abs(v[0]) < 0.01
