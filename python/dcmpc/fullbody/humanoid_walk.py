@@ -109,54 +109,56 @@ JOINT_LIMIT_HORIZON = {"g1": 0.05, "talos": 0.0}
 SOFT_SWING = {"g1": True, "talos": False}
 
 
-def _quintic_step(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, pf: np.ndarray, tau: float, dt: float):
-    """Position, velocity, acceleration after dt of the quintic from (p0, v0, a0) to (pf, 0, 0) in tau."""
-    if tau <= dt:
-        return pf.copy(), np.zeros_like(pf), np.zeros_like(pf)
-    d = pf - p0
-    c3 = (20.0 * d - 12.0 * v0 * tau - 3.0 * a0 * tau ** 2) / (2.0 * tau ** 3)
-    c4 = (-30.0 * d + 16.0 * v0 * tau + 3.0 * a0 * tau ** 2) / (2.0 * tau ** 4)
-    c5 = (12.0 * d - 6.0 * v0 * tau - a0 * tau ** 2) / (2.0 * tau ** 5)
-    t = dt
-    p = p0 + v0 * t + 0.5 * a0 * t ** 2 + c3 * t ** 3 + c4 * t ** 4 + c5 * t ** 5
-    v = v0 + a0 * t + 3.0 * c3 * t ** 2 + 4.0 * c4 * t ** 3 + 5.0 * c5 * t ** 4
-    a = a0 + 6.0 * c3 * t + 12.0 * c4 * t ** 2 + 20.0 * c5 * t ** 3
-    return p, v, a
+def _min_jerk(s: float):
+    """The min-jerk profile m(s) = 10 s^3 - 15 s^4 + 6 s^5 and its first two derivatives (0 at s = 0, 1)."""
+    return (s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) ** 2, 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s))
+
+
+def _bump(s: float):
+    """64 s^3 (1 - s)^3 (peak 1 at s = 0.5, at rest at both ends) and its first two derivatives."""
+    u = 1.0 - s
+    return (64.0 * s ** 3 * u ** 3, 192.0 * s * s * u * u * (u - s), 384.0 * s * u * (u * u - 3.0 * s * u + s * s))
 
 
 class SoftSwing:
-    """A swing-foot trajectory that lands at rest, re-planned every tick toward the walker's (adapted)
-    landing point and touchdown time: horizontally a quintic from the last tick's commanded position,
-    velocity and acceleration to the landing point with zero velocity and acceleration at the walker's
-    last swing tick; vertically a quintic up to ``height`` (at rest) at half the adapted step duration,
-    then one down to the floor, at rest at the same tick. Re-planning from the commanded state keeps
-    position, velocity and acceleration continuous when the NMPC moves the foothold or the touchdown
-    time (the walker's Bezier jumps then); with the target fixed it is the plain quintic."""
+    """A swing-foot trajectory that lifts off and lands at rest: the ankle point moves from its lift-off
+    point P0 to the walker's (adapted) landing point P3 along the min-jerk profile,
+    P0 + (P3 - P0) (10 s^3 - 15 s^4 + 6 s^5), and up and down by ``height`` 64 s^3 (1 - s)^3, in a phase s
+    that runs from 0 at lift-off to 1 at the walker's last swing tick of the adapted step duration:
+    s' = (1 - s) / tau, tau the time left to that tick. With the step duration unchanged s = t / (T - tick),
+    the walker's own phase; when the NMPC shortens the step s speeds up instead of jumping (the walker's
+    Bezier jumps with s = t / (T - tick)). A moved foothold moves the point by m(s) times the change, as
+    the walker's Bezier does (the NMPC's foot_speed_max bounds that rate). The velocity and acceleration
+    fed forward are those of the profile at the current phase rate (the rate's own change not included)."""
 
     def __init__(self, height: float) -> None:
         self.height = height
-        self.state = [None, None]  # per foot: (p, v, a) of the last tick, 3 each (ankle point)
+        self.phase = [0.0, 0.0]
+        self.start = [None, None]
 
     def reset(self, side: int) -> None:
-        self.state[side] = None
+        self.start[side] = None
 
     def update(self, side: int, start: np.ndarray, target: np.ndarray, floor_z: float, time_in_phase: float,
                step_duration: float, tick: float):
-        """start: the walker's swing point at lift-off (ankle, 3); target: the landing ankle point (3, z
-        ignored); floor_z: the ankle's height on the floor. Returns the tick's (p, v, a)."""
-        if self.state[side] is None:
-            self.state[side] = (np.array(start, float), np.zeros(3), np.zeros(3))
-        p0, v0, a0 = self.state[side]
-        land = step_duration - tick  # the walker's last swing tick
-        tau = land - time_in_phase
-        p, v, a = np.empty(3), np.empty(3), np.empty(3)
-        p[:2], v[:2], a[:2] = _quintic_step(p0[:2], v0[:2], a0[:2], np.asarray(target[:2], float), tau, tick)
-        apex = 0.5 * land - time_in_phase
-        zf, tz = (floor_z + self.height, apex) if apex > tick else (floor_z, tau)
-        pz, vz, az = _quintic_step(p0[2:], v0[2:], a0[2:], np.array([zf]), tz, tick)
-        p[2], v[2], a[2] = pz[0], vz[0], az[0]
-        self.state[side] = (p, v, a)
-        return p.copy(), v.copy(), a.copy()
+        """start: the walker's swing point at lift-off (ankle, 3; taken on the first call after a reset);
+        target: the landing ankle point (3, z ignored); floor_z: the ankle's height on the floor.
+        Returns the tick's (p, v, a)."""
+        if self.start[side] is None:
+            self.start[side] = np.array(start, float)
+            self.phase[side] = 0.0
+        tau = step_duration - tick - time_in_phase  # time left to the walker's last swing tick
+        s = self.phase[side]
+        rate = (1.0 - s) / tau if tau > 0.5 * tick else 0.0
+        m, dm, ddm = _min_jerk(s)
+        b, db, ddb = _bump(s)
+        p0 = self.start[side]
+        d = np.array((target[0] - p0[0], target[1] - p0[1]))
+        p = np.array((p0[0] + d[0] * m, p0[1] + d[1] * m, floor_z + self.height * b))
+        v = np.array((d[0] * dm * rate, d[1] * dm * rate, self.height * db * rate))
+        a = np.array((d[0] * ddm, d[1] * ddm, self.height * ddb)) * rate * rate
+        self.phase[side] = min(1.0, s + rate * tick) if tau > 0.5 * tick else 1.0
+        return p, v, a
 
 
 def _rot_x(a):
