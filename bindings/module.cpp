@@ -412,6 +412,7 @@ NB_MODULE(_core, m) {
       .def_rw("foot_width", &RobotParameters::foot_width)
       .def_rw("pelvis_width", &RobotParameters::pelvis_width)
       .def_rw("min_foot_distance", &RobotParameters::min_foot_distance)
+      .def_rw("step_change_hold_time", &RobotParameters::step_change_hold_time)
       .def_rw("torso", &RobotParameters::torso)
       .def("omega", &RobotParameters::omega)
       .def("validate", [](const RobotParameters& p) { return validate(p); });

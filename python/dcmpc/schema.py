@@ -52,6 +52,9 @@ ROBOT = Table(
         "pelvis_width": Float(0.22, "lateral distance between the feet at rest", "m", lo=0.01, hi=2.0),
         "min_foot_distance": Float(0.0, "least lateral distance of the landing foothold from the stance foothold "
                                    "on the swing side (bounds delta u; 0 = none)", "m", lo=0.0, hi=2.0),
+        "step_change_hold_time": Float(0.0, "the last part of a single support in which the walker keeps the "
+                                       "foothold change delta u it applied (the swing foot is landing; 0 = none)",
+                                       "s", lo=0.0, hi=1.0),
     },
     subtables={"torso": TORSO},
     doc="LIPFM robot model",

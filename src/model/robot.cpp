@@ -36,6 +36,7 @@ std::string validate(const RobotParameters& p) {
       {"robot.foot_width", p.foot_width, 0, 1, false, "m"},
       {"robot.pelvis_width", p.pelvis_width, 0, 2, true, "m"},
       {"robot.min_foot_distance", p.min_foot_distance, 0, 2, false, "m"},
+      {"robot.step_change_hold_time", p.step_change_hold_time, 0, 1, false, "s"},
       {"robot.torso.return_kp", p.torso.return_kp, 0, 1e4, false, "1/s^2"},
       {"robot.torso.return_kd", p.torso.return_kd, 0, 1e3, false, "1/s"},
   };

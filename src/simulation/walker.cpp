@@ -311,6 +311,11 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
             std::max(stats_.max_step_interval_correction, (kept - local).cwiseAbs().maxCoeff());
       }
     }
+    // the landing swing foot cannot take a moved foothold any more (RobotParameters::step_change_hold_time):
+    // keep the delta u applied when the window began (step_duration_: the last applied adapted duration)
+    if (adjustable && robot_.step_change_hold_time > 0.0 &&
+        step_duration_ - time_in_phase_ <= robot_.step_change_hold_time + 0.5 * tick)
+      c.step_position_change = previous_step_change_;
     command_ = c;
     const int st = static_cast<int>(c.status);
     if (st >= 0 && st < kStatusCount) ++stats_.status_counts[st];

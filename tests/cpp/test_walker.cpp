@@ -14,6 +14,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -156,6 +157,50 @@ TEST(Walker, MinFootDistanceKeepsTheLandingFootAwayFromTheStanceFoot) {
   EXPECT_GE(min_lateral_gap(0.15, 400.0), 0.15 - 1e-9);
   // inactive where the walk never comes that close: the same walk as without it
   EXPECT_EQ(min_lateral_gap(0.05, -200.0), min_lateral_gap(0.0, -200.0));
+}
+
+// RobotParameters::step_change_hold_time: in the last hold time of each single support the applied
+// delta u does not move (the landing swing foot cannot follow it); a +x push at the 2nd step makes the
+// NMPC move the foothold until the last tick without it. Returns the largest delta u change inside
+// those windows [m] and the largest anywhere.
+std::pair<double, double> step_change_moves(double hold) {
+  RobotParameters robot;
+  robot.step_change_hold_time = hold;
+  NmpcController nmpc(test::nmpc_for(robot));
+  WalkingSimulation sim(robot, GaitParameters{}, {test::push(300.0, 0.0)}, LoopSettings{}, nmpc);
+  sim.run();
+  const auto ux = channel(sim.log(), "step_position_change_x"), uy = channel(sim.log(), "step_position_change_y");
+  const auto tis = channel(sim.log(), "time_in_phase"), dur = channel(sim.log(), "step_duration");
+  const auto phase = channel(sim.log(), "phase");
+  double inside = 0.0, any = 0.0;
+  for (size_t k = 1; k < ux.size(); ++k) {
+    if (phase[k] != phase[k - 1]) continue;  // a touchdown resets delta u
+    const double move = std::max(std::abs(ux[k] - ux[k - 1]), std::abs(uy[k] - uy[k - 1]));
+    any = std::max(any, move);
+    // the window as the walker sees it: the previous tick's adapted duration (0.1 ms margin)
+    if (dur[k - 1] - tis[k] < 0.05 - 1e-4) inside = std::max(inside, move);
+  }
+  return {inside, any};
+}
+
+TEST(Walker, StepChangeHoldTimeKeepsTheFootholdInTheLandingWindow) {
+  const auto free = step_change_moves(0.0);
+  EXPECT_GT(free.first, 1e-4);  // without it the NMPC moves the foothold in the last 50 ms (measured below)
+  const auto held = step_change_moves(0.05);
+  EXPECT_EQ(held.first, 0.0);
+  EXPECT_GT(held.second, 1e-4);  // and still adjusts the step before the window
+}
+
+TEST(Walker, StepChangeHoldTimeIsValidated) {
+  RobotParameters robot;
+  robot.step_change_hold_time = 1.5;
+  NmpcController nmpc(test::nmpc_for(RobotParameters{}));
+  try {
+    Walker w(robot, GaitParameters{}, LoopSettings{}, nmpc);
+    FAIL() << "accepted step_change_hold_time 1.5 s";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("robot.step_change_hold_time: must be in [0, 1] s"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Walker, MinFootDistanceIsValidated) {

@@ -17,12 +17,22 @@
 // |                       |          |         |                 | axis) of the landing foothold from the   |
 // |                       |          |         |                 | stance foothold on the swing side; 0: no |
 // |                       |          |         |                 | limit (the LIPFM's feet do not collide)  |
+// | step_change_hold_time | s        | 0       | [0, 1]          | in the last step_change_hold_time of a   |
+// |                       |          |         |                 | single support (of its adapted duration) |
+// |                       |          |         |                 | the Walker keeps the foothold change     |
+// |                       |          |         |                 | delta u it applied when that window      |
+// |                       |          |         |                 | began; 0: none (the LIPFM's point foot   |
+// |                       |          |         |                 | can take a moved foothold at any tick)   |
 //
 // min_foot_distance: the Walker bounds delta u in y (ControllerInput::step_position_change_min/max)
 // so that the NMPC (and the baseline) cannot cross the legs: with the stance foothold s and the
 // nominal next foothold n in the stance foot's axes, a left stance foot (right foot swinging to
 // -y) gets delta u_y <= max(0, (s_y - d) - n_y), a right one delta u_y >= min(0, (s_y + d) - n_y).
 // A nominal step narrower than d is left as planned (delta u = 0 always allowed), only not narrowed.
+// step_change_hold_time: a body's swing foot is on its way down at the end of a swing (a foot that lands
+// at rest is within millimetres of the floor before the touchdown time) and cannot follow a foothold
+// that still moves; the controller's delta u is replaced by the held one (delta T stays free), and the
+// controller is given it as the previous step change, as always.
 // | torso.*               | see TorsoLimits in torso.hpp                                               |
 #include "dcmpc/model/torso.hpp"
 
@@ -40,6 +50,7 @@ struct RobotParameters {
   double foot_width = 0.13;
   double pelvis_width = 0.22;
   double min_foot_distance = 0.0;
+  double step_change_hold_time = 0.0;  ///< [s] see the table above
   TorsoLimits torso{};
 
   /// Natural frequency omega = sqrt(g / z_c) [1/s].

@@ -37,6 +37,7 @@ from ..result import Result
 from ..simulation import resolve
 from .debris import Debris, UnevenSupport, humanoid_area, humanoid_blocks
 from .stance import initial_stance, make_walker, mean_heading, rot_z, rotate2
+from .robot_parameters import SOFT_SWING_ROBOTS, SWING_HEIGHT
 from .walk_log import COPY_CHANNELS, TouchdownTracker, lipfm_channels, walk_summary
 from .torque_qp import QpTargets, TorqueQp, TorqueQpSettings
 
@@ -96,7 +97,7 @@ class WalkGains:
     # in the next single support). True: SoftSwing below (lands at rest); None: the robot's default
     # (SOFT_SWING: G1 on, Talos off)
     soft_swing: Optional[bool] = None
-    soft_swing_height: float = 0.09  # [m] apex above the floor (the walker's Bezier peak: 0.75 x 0.12 m)
+    soft_swing_height: float = SWING_HEIGHT  # [m] apex above the floor (the walker's Bezier peak: 0.75 x 0.12 m)
 
 
 #: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
@@ -106,7 +107,7 @@ PELVIS_KP = {"g1": 100.0, "talos": 0.0}
 #: 31.6 against 24.7 mm RMS, max DCM error 17.7 against 12.8 mm; measured, not analysed)
 JOINT_LIMIT_HORIZON = {"g1": 0.05, "talos": 0.0}
 #: WalkGains.soft_swing per robot when it is None
-SOFT_SWING = {"g1": True, "talos": False}
+SOFT_SWING = {"g1": "g1" in SOFT_SWING_ROBOTS, "talos": "talos" in SOFT_SWING_ROBOTS}
 
 
 def _min_jerk(s: float):

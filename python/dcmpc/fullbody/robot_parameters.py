@@ -15,6 +15,7 @@ Everything is computed from the package's URDF in the walking posture (both sole
 | pelvis_width         | m        | lateral distance of the two region centres in the posture                     |
 | min_foot_distance    | m        | sole width (lateral extent of the contact spheres, radius included) + ``FOOT_CLEARANCE``: the landing foothold stays that far from the stance one on the swing side (the NMPC's delta u bound; the soles do not overlap, the legs do not cross) |
 | foot_speed_max       | m/s      | the largest swing-foot speed along x / y with the leg's joint speed limits (the unique joint rates of the 6-DoF leg moving the foot without rotation) |
+| step_change_hold_time | s       | 0 for both (off); ``landing_window`` gives what it would be for a robot in ``HOLD_ROBOTS``: the time the SoftSwing foot spends within ``LANDING_CLEARANCE`` of the floor at the end of the shortest step (nominal duration + the NMPC's step_time_change_min). Off because the NMPC does not model the hold: with G1's 0.056 s the LIPFM's forward max push fell 9-30 % (docs/fullbody.md) |
 | torso limits         | rad, ... | ``TORSO_RANGE_SHARE`` of the waist joint range about the posture; joint speed limit; (tau_max - the gravity torque of the upper body at that angle) / inertia |
 
 The NMPC takes a symmetric foot about the foothold; the asymmetric bounds are kept exactly by
@@ -28,6 +29,8 @@ from typing import Any, Dict, Tuple
 
 import numpy as np
 
+from .. import _core
+
 GRAVITY = 9.81  # [m/s^2]
 #: lateral gap kept between the two soles' edges (swing-foot tracking error, ankle roll) [m]
 FOOT_CLEARANCE = 0.02
@@ -36,6 +39,27 @@ FOOT_CLEARANCE = 0.02
 #: upper body's weight shifts the COM 3 cm sideways and takes 10 of the waist's 35 N m; measured with
 #: the full-body walk: 70 N +y at the 2nd step fell with 1.0 and was recovered with 0.5
 TORSO_RANGE_SHARE = 0.5
+#: the swing foot's apex above the floor in ``humanoid_walk.SoftSwing`` (the walker's Bezier peak 0.75 x 0.12) [m]
+SWING_HEIGHT = 0.09
+#: below this height above the floor the landing swing foot no longer moves sideways freely (its sole
+#: spheres touch the floor first on a tilted sole; 1 cm = twice the contact spheres' 5 mm radius) [m]
+LANDING_CLEARANCE = 0.01
+#: robots whose whole-body walk lands the swing foot at rest (humanoid_walk.SOFT_SWING)
+SOFT_SWING_ROBOTS = ("g1",)
+#: robots that get the walker's step_change_hold_time = landing_window(shortest step); none: the NMPC does not
+#: model the hold (it plans later foothold moves that are then not applied), and with G1's 0.056 s the LIPFM's
+#: forward max push at the 2nd step of the 6-step walk fell from 450 / 560 / 570 N to 410 / 440 / 400 N
+#: (t = 0 / 0.2 / 0.4 s) while the full body's 390 N forward walk at t = 0 still fell
+HOLD_ROBOTS: tuple = ()
+
+
+def landing_window(step_duration: float, tick: float = 0.001) -> float:
+    """[s] the time the SoftSwing foot (lift SWING_HEIGHT 64 s^3 (1 - s)^3) is below LANDING_CLEARANCE at the
+    end of a swing of ``step_duration``: (1 - s*) (T - tick), s* > 0.5 where the lift equals the clearance."""
+    r = LANDING_CLEARANCE / SWING_HEIGHT  # 64 (s (1 - s))^3 = r
+    x = (r / 64.0) ** (1.0 / 3.0)          # s (1 - s)
+    s_star = 0.5 * (1.0 + np.sqrt(1.0 - 4.0 * x))
+    return float((1.0 - s_star) * (step_duration - tick))
 
 
 @dataclass
@@ -56,6 +80,7 @@ class HumanoidLipfm:
     zmp_centre: Tuple[float, float]
     pelvis_width: float
     min_foot_distance: float
+    step_change_hold_time: float
     foot_speed_max: Tuple[float, float]
     torso_angle_min: Tuple[float, float]
     torso_angle_max: Tuple[float, float]
@@ -75,6 +100,7 @@ class HumanoidLipfm:
                 "robot.inertia_roll": self.inertia_roll, "robot.inertia_pitch": self.inertia_pitch,
                 "robot.foot_length": self.foot_length, "robot.foot_width": self.foot_width,
                 "robot.pelvis_width": self.pelvis_width, "robot.min_foot_distance": self.min_foot_distance,
+                "robot.step_change_hold_time": self.step_change_hold_time,
                 "robot.torso.angle_min": list(self.torso_angle_min), "robot.torso.angle_max": list(self.torso_angle_max),
                 "robot.torso.velocity_max": list(self.torso_velocity_max),
                 "robot.torso.accel_max": list(self.torso_accel_max),
@@ -169,6 +195,8 @@ def robot_parameters(name: str) -> HumanoidLipfm:
         foot_length=zmp_x[1] - zmp_x[0], foot_width=zmp_y[1] - zmp_y[0], zmp_centre=centre,
         pelvis_width=float(yl - yr),
         min_foot_distance=float(ys.max() - ys.min() + 2.0 * SOLE_SPHERE_RADIUS + FOOT_CLEARANCE),
+        step_change_hold_time=(landing_window(s.step_duration + _core.NmpcLimits().step_time_change_min)
+                               if name in HOLD_ROBOTS else 0.0),
         foot_speed_max=_foot_speed(h, q, 0),
         torso_angle_min=tuple(lo), torso_angle_max=tuple(hi), torso_velocity_max=tuple(vel),
         torso_accel_max=tuple(acc), lateral_hip_strategy=inertia[0] > 0.0,
