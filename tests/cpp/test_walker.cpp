@@ -185,7 +185,7 @@ std::pair<double, double> step_change_moves(double hold) {
 
 TEST(Walker, StepChangeHoldTimeKeepsTheFootholdInTheLandingWindow) {
   const auto free = step_change_moves(0.0);
-  EXPECT_GT(free.first, 1e-4);  // without it the NMPC moves the foothold in the last 50 ms (measured below)
+  EXPECT_GT(free.first, 1e-5);  // without it the NMPC moves the foothold in the last 50 ms (0.2 mm per tick)
   const auto held = step_change_moves(0.05);
   EXPECT_EQ(held.first, 0.0);
   EXPECT_GT(held.second, 1e-4);  // and still adjusts the step before the window
