@@ -37,6 +37,7 @@ from ..result import Result
 from ..simulation import resolve
 from .debris import Debris, UnevenSupport, humanoid_area, humanoid_blocks
 from .stance import initial_stance, make_walker, mean_heading, rot_z, rotate2
+from .robot_parameters import SOFT_SWING_ROBOTS, SWING_HEIGHT
 from .walk_log import COPY_CHANNELS, TouchdownTracker, lipfm_channels, walk_summary
 from .torque_qp import QpTargets, TorqueQp, TorqueQpSettings
 
@@ -89,6 +90,14 @@ class WalkGains:
     # fell late (support hull area 0 over many ticks, failed QP ticks); with 0.002 (a fifth of the sole)
     # they finished but 7 and 9 fell: 8 of 10 either way (the flat points: 8 of 10, seeds 1 and 5 fell)
     uneven_min_area: float = 0.002
+    # the swing foot's trajectory: the walker's (a cubic Bezier, paper's released code) lands the foot with
+    # 1.5 D / T horizontally and 3 lift_height / T vertically (D the swing travel, T the adapted step
+    # duration): measured on G1, a 0.35 m step shortened to 0.4 s hit the floor at 2 m/s forward and
+    # 0.9 m/s down, 3.5 m g on the landing sole for 20 ms, and the body bounced off it (both feet unloaded
+    # in the next single support). True: SoftSwing below (lands at rest); None: the robot's default
+    # (SOFT_SWING: G1 on, Talos off)
+    soft_swing: Optional[bool] = None
+    soft_swing_height: float = SWING_HEIGHT  # [m] apex above the floor (the walker's Bezier peak: 0.75 x 0.12 m)
 
 
 #: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
@@ -97,6 +106,60 @@ PELVIS_KP = {"g1": 100.0, "talos": 0.0}
 #: s; 0: off). Talos off: with them its unpushed 8-step walk tracked the ZMP worse (single-support error
 #: 31.6 against 24.7 mm RMS, max DCM error 17.7 against 12.8 mm; measured, not analysed)
 JOINT_LIMIT_HORIZON = {"g1": 0.05, "talos": 0.0}
+#: WalkGains.soft_swing per robot when it is None
+SOFT_SWING = {"g1": "g1" in SOFT_SWING_ROBOTS, "talos": "talos" in SOFT_SWING_ROBOTS}
+
+
+def _min_jerk(s: float):
+    """The min-jerk profile m(s) = 10 s^3 - 15 s^4 + 6 s^5 and its first two derivatives (0 at s = 0, 1)."""
+    return (s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) ** 2, 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s))
+
+
+def _bump(s: float):
+    """64 s^3 (1 - s)^3 (peak 1 at s = 0.5, at rest at both ends) and its first two derivatives."""
+    u = 1.0 - s
+    return (64.0 * s ** 3 * u ** 3, 192.0 * s * s * u * u * (u - s), 384.0 * s * u * (u * u - 3.0 * s * u + s * s))
+
+
+class SoftSwing:
+    """A swing-foot trajectory that lifts off and lands at rest: the ankle point moves from its lift-off
+    point P0 to the walker's (adapted) landing point P3 along the min-jerk profile,
+    P0 + (P3 - P0) (10 s^3 - 15 s^4 + 6 s^5), and up and down by ``height`` 64 s^3 (1 - s)^3, in a phase s
+    that runs from 0 at lift-off to 1 at the walker's last swing tick of the adapted step duration:
+    s' = (1 - s) / tau, tau the time left to that tick. With the step duration unchanged s = t / (T - tick),
+    the walker's own phase; when the NMPC shortens the step s speeds up instead of jumping (the walker's
+    Bezier jumps with s = t / (T - tick)). A moved foothold moves the point by m(s) times the change, as
+    the walker's Bezier does (the NMPC's foot_speed_max bounds that rate). The velocity and acceleration
+    fed forward are those of the profile at the current phase rate (the rate's own change not included)."""
+
+    def __init__(self, height: float) -> None:
+        self.height = height
+        self.phase = [0.0, 0.0]
+        self.start = [None, None]
+
+    def reset(self, side: int) -> None:
+        self.start[side] = None
+
+    def update(self, side: int, start: np.ndarray, target: np.ndarray, floor_z: float, time_in_phase: float,
+               step_duration: float, tick: float):
+        """start: the walker's swing point at lift-off (ankle, 3; taken on the first call after a reset);
+        target: the landing ankle point (3, z ignored); floor_z: the ankle's height on the floor.
+        Returns the tick's (p, v, a)."""
+        if self.start[side] is None:
+            self.start[side] = np.array(start, float)
+            self.phase[side] = 0.0
+        tau = step_duration - tick - time_in_phase  # time left to the walker's last swing tick
+        s = self.phase[side]
+        rate = (1.0 - s) / tau if tau > 0.5 * tick else 0.0
+        m, dm, ddm = _min_jerk(s)
+        b, db, ddb = _bump(s)
+        p0 = self.start[side]
+        d = np.array((target[0] - p0[0], target[1] - p0[1]))
+        p = np.array((p0[0] + d[0] * m, p0[1] + d[1] * m, floor_z + self.height * b))
+        v = np.array((d[0] * dm * rate, d[1] * dm * rate, self.height * db * rate))
+        a = np.array((d[0] * ddm, d[1] * ddm, self.height * ddb)) * rate * rate
+        self.phase[side] = min(1.0, s + rate * tick) if tau > 0.5 * tick else 1.0
+        return p, v, a
 
 
 def _rot_x(a):
@@ -321,6 +384,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     mg = h.mass * 9.81
     foot_prev = [None, None]
     foot_vel = [np.zeros(3), np.zeros(3)]
+    soft = gk.soft_swing if gk.soft_swing is not None else SOFT_SWING.get(robot, False)
+    soft_swing = SoftSwing(gk.soft_swing_height) if soft else None
     touchdowns = TouchdownTracker()
     heading_prev = yaw0
     yaw_prev, yaw_rate, yaw_accel = [lyaw0, ryaw0], [0.0, 0.0], [0.0, 0.0]
@@ -380,6 +445,14 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
             vel = (p - foot_prev[side]) / tick
             accff = (vel - foot_vel[side]) / tick
             foot_vel[side], foot_prev[side] = vel, p.copy()
+            if soft_swing is not None:
+                if walker_stance[side]:
+                    soft_swing.reset(side)
+                else:  # the landing ankle point: the walker's adapted foothold minus the ZMP-region centre
+                    tgt = np.array((out[ix["swing_target_x"]], out[ix["swing_target_y"]], 0.0))
+                    tgt -= centre_of[side] if foot_yaw[side] == 0.0 else rot_z(foot_yaw[side]) @ centre_of[side]
+                    p, vel, accff = soft_swing.update(side, p, tgt, ankle_height, tis, out[ix["step_duration"]],
+                                                      tick)
             if not stance[side]:
                 swing[side] = swing_foot_accel(h, gk, side, p, vel, accff, walker_stance[side], foot_yaw[side],
                                                yaw_rate[side], yaw_accel[side], tick)
