@@ -6,7 +6,7 @@
 // what else runs on the machine. The profiling driver of docs/benchmarks.md ("Where the time goes").
 //
 //   nmpc_replay_profile [H=15] [repeats=3] [calls.csv|-] [kkt_stop=1] [backend=riccati|active-set]
-//                       [set=reference|ceiling]
+//                       [set=reference|ceiling] [disturbance_stages=default]
 //     prints one JSON object (replay and walk: median/p90/p99/max of time [us] and instructions,
 //     SQP/QP iterations per call, subqp_it_median/p99/max = per call the largest sub-QP's QP
 //     iterations (max: over all sub-QPs), subqp_capped = sub-QPs stopped by the QP iteration
@@ -20,6 +20,11 @@
 //     the stage-0 command. kkt_stop=0 times the controller with
 //     NmpcParameters::kkt_stop off (ignored by a core without that parameter); backend: the QP
 //     backend of the replayed controller (the problems are recorded with the default one).
+//     disturbance_stages: NmpcParameters::disturbance_stages of the recording and the timed
+//     controller (default: the parameter's default). With K > 0 every replayed call first gets the
+//     recording controller's disturbance estimate of that call (RecordedProblem::disturbance_estimate,
+//     NmpcController::set_disturbance_estimate), as dcmpc bench does: the replayed problems are 20
+//     control periods apart, and the estimator would read their DCM jump as a disturbance.
 //   With DCMPC_REPLAY_SOLUTIONS=FILE, the full plan (NmpcController::solution(), every stage) after
 //   each replayed call of the first repeat goes to FILE, one line per call (%.17g): the input of
 //   benchmarks/compare_replay_solutions.py, which compares two builds' plans.
@@ -191,6 +196,13 @@ int main(int argc, char** argv) {
   LoopSettings settings;
   NmpcParameters p;
   p.horizon = H;
+  if (argc > 7) {
+    p.disturbance_stages = std::atoi(argv[7]);
+    if (p.disturbance_stages < 0 || p.disturbance_stages > kMaxHorizon) {
+      std::fprintf(stderr, "disturbance_stages must be in [0, %d], got %s\n", kMaxHorizon, argv[7]);
+      return 2;
+    }
+  }
   p.omega = robot.omega();
   InstructionCounter ic;
   NmpcParameters timed_p = p;  // the recorded set comes from the default controller
@@ -238,6 +250,7 @@ int main(int argc, char** argv) {
       calls.clear();
       timed.reset();
       for (size_t k = 0; k < problems.size(); ++k) {
+        if (problems[k].has_disturbance_estimate) controller.set_disturbance_estimate(problems[k].disturbance_estimate);
         timed.compute(problems[k].input, outs[k]);
         if (r == 0 && solutions_path) {
           const Eigen::VectorXd& v = controller.solution();

@@ -8,6 +8,7 @@
 // allocations per call are counted when libdcmpc_alloc_counter.so is preloaded
 // (bindings/alloc_counter.cpp; found with dlsym at run time), else reported as -1.
 #include <nanobind/nanobind.h>
+#include <nanobind/eigen/dense.h>
 #include <nanobind/ndarray.h>
 
 #include "dcmpc/controllers/controller.hpp"
@@ -51,6 +52,19 @@ void dcmpc_register_bench(nb::module_& m, ReadProblem read_problem) {
         std::vector<dcmpc::ControllerInput> inputs(n);
         std::vector<dcmpc::HorizonReference> horizons(n);  // inputs[k].horizon points into this
         for (size_t k = 0; k < n; ++k) read_problem(nb::object(problems[k]), inputs[k], horizons[k]);
+        // the recording NMPC's disturbance estimate per problem (key "disturbance_estimate" of a problem
+        // dict, RecordedProblem::disturbance_estimate): given back before each replayed call, since the
+        // replayed problems are not one control period apart (the estimator would read their DCM jump
+        // as a disturbance)
+        std::vector<dcmpc::Vec2> estimates(n, dcmpc::Vec2::Zero());
+        std::vector<char> has_estimate(n, 0);
+        for (size_t k = 0; k < n; ++k) {
+          nb::handle pk = problems[k];
+          if (nb::isinstance<nb::dict>(pk) && nb::borrow<nb::dict>(pk).contains("disturbance_estimate")) {
+            estimates[k] = nb::cast<Eigen::Vector2d>(nb::borrow<nb::dict>(pk)["disturbance_estimate"]);
+            has_estimate[k] = 1;
+          }
+        }
         const size_t total = n * static_cast<size_t>(repeats);
         std::vector<double> time_us(total), prepare_us(total, 0.0), feedback_us(total, 0.0);
         auto* nmpc = dynamic_cast<dcmpc::NmpcController*>(&controller);
@@ -68,6 +82,7 @@ void dcmpc_register_bench(nb::module_& m, ReadProblem read_problem) {
               if (nmpc) {
                 staged = inputs[k];
                 staged.dcm_error = inputs[k > 0 ? k - 1 : 0].dcm_error;  // known before the measurement
+                if (has_estimate[k]) nmpc->set_disturbance_estimate(estimates[k]);
               }
               const long c0 = count ? count() : 0;
               const auto t0 = std::chrono::steady_clock::now();

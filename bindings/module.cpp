@@ -179,7 +179,10 @@ void input_from_dict(const nb::dict& d, ControllerInput& in, HorizonReference& h
                                   "step_position_change_min", "step_position_change_max", "horizon_stage_time", "horizon_dcm",
                                   "horizon_foothold", "horizon_phase", "horizon_time_in_phase", "horizon_step_duration",
                                   "horizon_double_support", "horizon_phase_foothold", "horizon_phase_duration",
-                                  "horizon_phase_double_support"};
+                                  "horizon_phase_double_support",
+                                  // not an input field: the recording NMPC's disturbance estimate
+                                  // (RecordedProblem), given back by _core.bench_controller
+                                  "disturbance_estimate"};
     bool ok = false;
     for (const char* q : known) ok = ok || k == q;
     if (!ok) throw nb::value_error(("problem: unknown key '" + k + "'").c_str());
@@ -761,12 +764,20 @@ NB_MODULE(_core, m) {
   nb::class_<NmpcController, Controller>(m, "NmpcController")
       .def(nb::init<const NmpcParameters&, QpBackend>(), "parameters"_a, "backend"_a = QpBackend::kRiccati)
       .def("reset", &NmpcController::reset)
+      .def_prop_ro("disturbance_estimate", [](const NmpcController& c) { return Eigen::Vector2d(c.disturbance_estimate()); },
+                   "The disturbance feedforward's current estimate (CMP shift [m], x, y; zero with disturbance_stages = 0).")
+      .def("set_disturbance_estimate", [](NmpcController& c, const Eigen::Vector2d& s) { c.set_disturbance_estimate(s); },
+           "shift"_a, "The next call plans with this disturbance estimate [m] (a replayed problem; the C++ "
+           "NmpcController::set_disturbance_estimate).")
       .def(
           "solve",
           [](NmpcController& c, nb::handle problem) {
             ControllerInput in;
             HorizonReference h;
             read_problem(problem, in, h);
+            // a recorded problem's disturbance estimate (disturbance_stages > 0): this call plans with it
+            if (nb::isinstance<nb::dict>(problem) && nb::borrow<nb::dict>(problem).contains("disturbance_estimate"))
+              c.set_disturbance_estimate(nb::cast<Eigen::Vector2d>(nb::borrow<nb::dict>(problem)["disturbance_estimate"]));
             ControllerOutput out;
             c.compute(in, out);
             nb::dict d = output_dict(out);
@@ -841,6 +852,7 @@ NB_MODULE(_core, m) {
         nb::list out;
         for (const auto& rec : r.records()) {
           nb::dict d = input_dict(rec.input, rec.has_horizon ? &rec.horizon : nullptr);
+          if (rec.has_disturbance_estimate) d["disturbance_estimate"] = Eigen::Vector2d(rec.disturbance_estimate);
           out.append(d);
         }
         return out;

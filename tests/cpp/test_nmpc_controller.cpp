@@ -511,7 +511,72 @@ TEST(NmpcController, ConsistentVariantWithDisturbanceFeedforwardIsTranslationInv
     });
     std::cout << "[ translation (+1, +0.5) ] consistent + disturbance feedforward K = " << K << ": recovered "
               << a.recovered << ", max |difference| over the command channels " << worst << "\n";
+    // the estimate itself (the CMP shift each call's plan held) is translation-invariant, and not zero
+    GaitParameters ga, gb;
+    gb.origin = Vec2(1.0, 0.5);
+    RecordedWalk ra(kRobot, ga, {push}, p), rb(kRobot, gb, {push}, p);
+    ra.run();
+    rb.run();
+    ASSERT_EQ(ra.recorder.records().size(), rb.recorder.records().size()) << K;
+    double largest = 0.0, diff = 0.0;
+    int nonzero = 0;
+    for (size_t k = 0; k < ra.recorder.records().size(); ++k) {
+      const RecordedProblem& x = ra.recorder.records()[k];
+      const RecordedProblem& y = rb.recorder.records()[k];
+      ASSERT_TRUE(x.has_disturbance_estimate && y.has_disturbance_estimate);
+      largest = std::max(largest, x.disturbance_estimate.cwiseAbs().maxCoeff());
+      diff = std::max(diff, (x.disturbance_estimate - y.disturbance_estimate).cwiseAbs().maxCoeff());
+      nonzero += x.disturbance_estimate.cwiseAbs().maxCoeff() > 1e-3;
+    }
+    EXPECT_LT(diff, 1e-9) << K;
+    EXPECT_GT(largest, 0.01) << K;  // the push makes the estimate non-zero (a CMP shift of cm)
+    EXPECT_GT(nonzero, 20) << K;
+    std::cout << "    disturbance estimate: largest |s| " << largest << " m, " << nonzero
+              << " calls with |s| > 1 mm, max |difference| " << diff << " m\n";
   }
+}
+
+// Replaying recorded problems (dcmpc bench, benchmarks/nmpc_replay_profile.cpp): with the recording's
+// estimate given back (set_disturbance_estimate) a replay of every call reproduces the walk's commands
+// bit for bit, and a replay of every 20th call plans with the recorded estimate, where the estimator
+// alone would read the 20-period DCM jumps as a disturbance.
+TEST(NmpcController, ReplayWithTheRecordedDisturbanceEstimate) {
+  NmpcParameters p = consistent();
+  p.disturbance_stages = 1;
+  RecordedWalk walk(kRobot, GaitParameters{}, {test::push(0.0, 320.0, 2, 0.1)}, p);
+  ASSERT_TRUE(walk.run().recovered());
+  const std::vector<RecordedProblem>& recs = walk.recorder.records();
+  const std::vector<ControllerInput> inputs = test::replay_inputs(recs);
+  NmpcController c(p);
+  ControllerOutput out;
+  int nonzero = 0;
+  for (size_t k = 0; k < inputs.size(); ++k) {
+    ASSERT_TRUE(recs[k].has_disturbance_estimate);
+    c.set_disturbance_estimate(recs[k].disturbance_estimate);
+    c.compute(inputs[k], out);
+    ASSERT_EQ(c.formulation().disturbance_shift(), recs[k].disturbance_estimate) << k;
+    ASSERT_EQ(out.step_position_change, recs[k].output.step_position_change) << k;
+    ASSERT_EQ(out.zmp_offset, recs[k].output.zmp_offset) << k;
+    ASSERT_EQ(out.hip_acceleration, recs[k].output.hip_acceleration) << k;
+    ASSERT_EQ(out.step_time_change, recs[k].output.step_time_change) << k;
+    nonzero += recs[k].disturbance_estimate.cwiseAbs().maxCoeff() > 1e-3;
+  }
+  EXPECT_GT(nonzero, 20);
+  // every 20th call: with the estimate given, each plan holds the recorded one (a phase change does not
+  // zero it); without, the estimator's values move away from the recording's
+  NmpcController given(p), alone(p);
+  double off_given = 0.0, off_alone = 0.0;
+  for (size_t k = 0; k < inputs.size(); k += 20) {
+    given.set_disturbance_estimate(recs[k].disturbance_estimate);
+    given.compute(inputs[k], out);
+    off_given = std::max(off_given, (given.formulation().disturbance_shift() - recs[k].disturbance_estimate).cwiseAbs().maxCoeff());
+    alone.compute(inputs[k], out);
+    off_alone = std::max(off_alone, (alone.formulation().disturbance_shift() - recs[k].disturbance_estimate).cwiseAbs().maxCoeff());
+  }
+  EXPECT_EQ(off_given, 0.0);
+  EXPECT_GT(off_alone, 0.05);
+  std::cout << "[ replay every 20th call ] max |plan's estimate - recorded| with the estimate given " << off_given
+            << " m, by the estimator alone " << off_alone << " m\n";
 }
 
 // The estimate is the CMP shift that explains the DCM: a DCM advanced over one control period by the

@@ -2,6 +2,7 @@
 // A controller wrapper that records the inputs (and outputs) of every `every`-th call into
 // storage sized at construction, for regression tests, solver comparisons and benchmarks.
 #include "dcmpc/controllers/controller.hpp"
+#include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 
 #include <vector>
 
@@ -12,6 +13,12 @@ struct RecordedProblem {
   HorizonReference horizon;  ///< copy of *input.horizon (input.horizon is null in the record)
   bool has_horizon = false;
   ControllerOutput output;
+  /// An NmpcController with disturbance feedforward (NmpcParameters::disturbance_stages > 0): the
+  /// disturbance estimate (CMP shift [m]) its plan of this call held, which comes from the call one
+  /// control period before (not recorded when every > 1). A replay gives it back with
+  /// NmpcController::set_disturbance_estimate(), so that the replayed problem is the one solved.
+  Vec2 disturbance_estimate = Vec2::Zero();
+  bool has_disturbance_estimate = false;
 };
 
 class RecordingController final : public Controller {
@@ -27,6 +34,7 @@ class RecordingController final : public Controller {
 
  private:
   Controller& inner_;
+  const NmpcController* nmpc_ = nullptr;  ///< inner_ when it is an NMPC with disturbance feedforward
   int every_;
   long calls_ = 0;
   std::vector<RecordedProblem> records_;

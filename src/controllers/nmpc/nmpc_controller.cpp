@@ -126,6 +126,7 @@ struct NmpcController::Workspace {
   Vec2 prediction_shift = Vec2::Zero();  ///< the disturbance shift that prediction assumed [m]
   bool have_prediction = false;
   bool estimate_valid = false;           ///< this call continues the last one's phase and plan
+  bool estimate_given = false;           ///< set_disturbance_estimate(): the next prepare() uses it as is
   // wall-clock budget (NmpcParameters::time_budget)
   NmpcController::Clock clock = steady_seconds;
   void* clock_context = nullptr;
@@ -155,6 +156,13 @@ double NmpcController::last_residual() const {
 }
 double NmpcController::last_step() const { return w_->last_step; }
 const Vec2& NmpcController::disturbance_estimate() const { return w_->disturbance; }
+void NmpcController::set_disturbance_estimate(const Vec2& shift) noexcept {
+  Workspace& w = *w_;
+  const double lim = 10.0;  // [m], as the estimate (update_disturbance)
+  const bool finite = std::isfinite(shift.x()) && std::isfinite(shift.y());
+  w.disturbance = finite ? shift.cwiseMax(Vec2::Constant(-lim)).cwiseMin(Vec2::Constant(lim)).eval() : Vec2::Zero().eval();
+  w.estimate_given = true;
+}
 const NmpcParameters& NmpcController::parameters() const { return w_->p; }
 QpBackend NmpcController::backend() const { return w_->backend; }
 
@@ -164,6 +172,7 @@ void NmpcController::reset() noexcept {
   w.have_plan = false;
   w.disturbance.setZero();
   w.have_prediction = false;
+  w.estimate_given = false;
   w.plan_phase = -1;
   w.have_last_good = false;
   w.sub_qp->reset();
@@ -316,10 +325,12 @@ Status NmpcController::prepare_phase(const ControllerInput& in) noexcept {
     predicted = (1.0 - frac) * state(j) + frac * state(j + 1);
   }
   // disturbance feedforward: the estimate of the last feedback() within a phase (a touchdown restarts it:
-  // the reference and the footholds change there)
-  if (!continuing) w.disturbance.setZero();
+  // the reference and the footholds change there); set_disturbance_estimate() gives it for this call
+  // (a replayed problem: the previous call was not one control period earlier)
+  if (!continuing && !w.estimate_given) w.disturbance.setZero();
   f.set_disturbance_shift(w.p.disturbance_stages > 0 ? w.disturbance : Vec2::Zero());
-  w.estimate_valid = w.p.disturbance_stages > 0 && continuing && w.have_prediction;
+  w.estimate_valid = w.p.disturbance_stages > 0 && continuing && w.have_prediction && !w.estimate_given;
+  w.estimate_given = false;
   f.set_input(in);
   const int H = f.horizon();
   // Warm start: shift the previous solution by one control period (or cold start).

@@ -114,6 +114,15 @@ class NmpcController final : public Controller, public SolverFaultTarget {
   /// shift [m] (x, y) that explains the last call's DCM against the call before's one-period prediction;
   /// the next call's plan holds it over its first disturbance_stages stages. Zero when off.
   const Vec2& disturbance_estimate() const;
+  /// For replaying recorded problems that are not consecutive control periods (dcmpc bench,
+  /// benchmarks/nmpc_replay_profile.cpp): the next prepare()/compute() plans with shift [m] (x, y)
+  /// as the disturbance estimate, as the recording controller did at that call
+  /// (RecordedProblem::disturbance_estimate), in place of the estimator's own value, and its
+  /// feedback phase does not compare the DCM with the previous call's prediction (that call was not
+  /// one control period earlier); the estimator continues from this call's prediction. Any finite
+  /// value, clamped to +-10 m like the estimate; no effect when disturbance_stages = 0. Real-time
+  /// safe (no allocation).
+  void set_disturbance_estimate(const Vec2& shift) noexcept;
   const NmpcParameters& parameters() const;
   QpBackend backend() const;
 

@@ -33,7 +33,7 @@ COMMAND = [2, 3, 4, 5, 8, 9, 10]   #: p_c, du, dT, hip (roll, pitch) within a st
 LATER = 5                          #: variables per later step: du (2), dT, db (2)
 
 
-def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0) -> Dict[str, Any]:
+def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0, disturbance: bool = False) -> Dict[str, Any]:
     """CasADi NLP dict over v (11 H, then 5 N H later-step variables) with parameters (xi_0, r (H x 2), E (H),
     alpha, beta, k_roll, k_pitch, d (H x 2)[, rho (H N x 2), E_later (H N), planned (H N), W_b (H x 2),
     W_later (H N x 2)]).
@@ -41,7 +41,11 @@ def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0) -> Dict[str, Any
     Later step j of stage i (block N i + j): du^j + db^j = du^{j-1} + rho^j E^j (e^{omega dT^j} - 1)
     + db^{j-1} E^j e^{omega dT^j} (du^{-1}, db^{-1}: the stage's own, du in the input's axes), weights
     w_du, w_dT; a step not planned: db^j = 0. With N > 0 the delta b weights are parameters (W_b for the
-    stages' own, W_later for the later steps'; :func:`offset_weights`), without the lookahead w_db."""
+    stages' own, W_later for the later steps'; :func:`offset_weights`), without the lookahead w_db.
+
+    ``disturbance`` (the disturbance feedforward, ``disturbance_stages`` = K, docs/formulation.md §11): two
+    more parameters last, S (H x 2) and S_rel (H x 2) (:func:`disturbance_terms`): the dynamics
+    xi_{i+1} = alpha xi_i - beta (c_i + S_i) and the relation's (xi_i - c_i - S_rel,i) E_i e^{omega dT}."""
     import casadi as ca
 
     v = ca.SX.sym("v", (STEP + LATER * N) * H)
@@ -49,15 +53,18 @@ def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0) -> Dict[str, Any
     WB, WL = ca.SX.sym("WB", H, 2), ca.SX.sym("WL", H * N, 2)
     xi0, r, E = ca.SX.sym("xi0", 2), ca.SX.sym("r", H, 2), ca.SX.sym("E", H)
     alpha, beta, k, d = ca.SX.sym("alpha"), ca.SX.sym("beta"), ca.SX.sym("k", 2), ca.SX.sym("d", H, 2)
+    S, SR = ca.SX.sym("S", H, 2), ca.SX.sym("SR", H, 2)
     cost, g, xi_prev = 0, [], xi0
     for i in range(H):
         s = v[STEP * i: STEP * (i + 1)]
         xi, pc, du, db, dT, roll, pitch = s[0:2], s[2:4], s[4:6], s[6:8], s[8], s[9], s[10]
         c = ca.vertcat(pc[0] + k[1] * pitch + d[i, 0], pc[1] + k[0] * roll + d[i, 1])
-        g.append(xi - (alpha * xi_prev - beta * c))
+        sd = ca.vertcat(S[i, 0], S[i, 1]) if disturbance else 0
+        g.append(xi - (alpha * xi_prev - beta * (c + sd)))
         e = ca.exp(omega * dT)
         for a in range(2):
-            g.append(du[a] + db[a] - (r[i, a] * E[i] * (e - 1) + (xi_prev[a] - c[a]) * E[i] * e + c[a]))
+            sr = SR[i, a] if disturbance else 0
+            g.append(du[a] + db[a] - (r[i, a] * E[i] * (e - 1) + (xi_prev[a] - c[a] - sr) * E[i] * e + c[a]))
         q = [w["dcm_error"], w["zmp_offset"], w["step_position"], [WB[i, 0], WB[i, 1]] if N else w["dcm_offset"]]
         for weight, x in zip(q, (xi, pc, du, db)):
             cost += weight[0] * x[0] ** 2 + weight[1] * x[1] ** 2
@@ -76,7 +83,7 @@ def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0) -> Dict[str, Any
             du_prev, db_prev = duj, dbj
         xi_prev = xi
     p = [xi0, ca.vec(r), E, alpha, beta, k, ca.vec(d)] + ([ca.vec(rho), EL, planned, ca.vec(WB), ca.vec(WL)]
-                                                         if N else [])
+                                                         if N else []) + ([ca.vec(S), ca.vec(SR)] if disturbance else [])
     return {"x": v, "p": ca.vertcat(*p), "f": cost, "g": ca.vertcat(*g)}
 
 
@@ -160,6 +167,19 @@ def known_cmp_shift(problem: Mapping[str, Any], H: int, delta: float, kp: float,
         out[i] = (cmp_per_hip_accel[1] * pd[1], cmp_per_hip_accel[0] * pd[0])
         state = step @ state
     return out
+
+
+def disturbance_terms(shift, K: int, H: int, omega: float, delta: float) -> Tuple[np.ndarray, np.ndarray]:
+    """(S, S_rel), each (H, 2), of the disturbance feedforward with estimate ``shift`` [m] (x, y) held over
+    the first K stages (docs/formulation.md §11): stage i < K holds it for h_i = (K - i) Delta, so
+    S_i = shift in its dynamics and S_rel,i = shift (1 - e^{-omega h_i}) in its end-of-step relation;
+    zero on the later stages. Append ``S.T.reshape(-1), S_rel.T.reshape(-1)`` to the parameters of
+    :func:`nlp` (``disturbance=True``)."""
+    S, SR = np.zeros((H, 2)), np.zeros((H, 2))
+    for i in range(min(K, H)):
+        S[i] = shift
+        SR[i] = np.asarray(shift, dtype=float) * (1.0 - math.exp(-omega * (K - i) * delta))
+    return S, SR
 
 
 def levers(problem: Mapping[str, Any], variant: str, omega: float, delta: float

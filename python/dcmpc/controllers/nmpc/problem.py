@@ -52,6 +52,11 @@ HORIZON_DOUBLE_SUPPORT = "horizon_double_support"
 #: the intermediate-double-support flags optional (default all false)
 PHASE_TABLE = ("horizon_phase_foothold", "horizon_phase_duration")
 PHASE_TABLE_DOUBLE_SUPPORT = "horizon_phase_double_support"
+#: optional, not a ControllerInput field: the recording NMPC's disturbance estimate at that call (CMP shift [m],
+#: x, y; ``record_problems`` adds it when the controller has ``disturbance_stages`` > 0). ``NMPC.solve`` and
+#: the bench's replay plan with it (NmpcController::set_disturbance_estimate) instead of the estimator's own
+#: value, which needs the call one control period before.
+DISTURBANCE_ESTIMATE = "disturbance_estimate"
 MAX_PHASE_TABLE = 8
 MAX_ROWS = 64
 _INT32 = (-(2**31), 2**31 - 1)
@@ -123,7 +128,8 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
         raise ScenarioError("problem", f"must be a dict of ControllerInput fields, got {got(ctx)}")
     check_nesting(ctx, "problem", limit=3, needed="a problem is a dict of numbers, vectors and (n, 2) arrays")
     valid = list(INPUT_KEYS) + list(OPTIONAL_KEYS) + list(HORIZON_KEYS) + [HORIZON_DOUBLE_SUPPORT, *PHASE_TABLE,
-                                                                             PHASE_TABLE_DOUBLE_SUPPORT]
+                                                                             PHASE_TABLE_DOUBLE_SUPPORT,
+                                                                             DISTURBANCE_ESTIMATE]
     for k in ctx:
         if not isinstance(k, str) or k not in valid:
             raise unknown_key_error(f"problem.{k}", str(k), valid)
@@ -149,6 +155,8 @@ def core_problem(ctx: Any, *, need_horizon: bool = True) -> Dict[str, Any]:
             out[k] = _array(k, v, (2,), integer=False)
     for k, default in OPTIONAL_KEYS.items():
         out[k] = _array(k, ctx[k], (2,), integer=False) if k in ctx else np.array(default, dtype=float)
+    if DISTURBANCE_ESTIMATE in ctx:
+        out[DISTURBANCE_ESTIMATE] = _array(DISTURBANCE_ESTIMATE, ctx[DISTURBANCE_ESTIMATE], (2,), integer=False)
     if "horizon_dcm" in required:
         out["horizon_stage_time"] = _number("horizon_stage_time", ctx["horizon_stage_time"])
         rows = None
