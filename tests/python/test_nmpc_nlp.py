@@ -196,3 +196,87 @@ def test_lookahead_stage0_command_and_later_steps_match_ipopt(recorded_lookahead
     assert slack_count >= 100, slack_count
     assert count >= 200, count
     assert planned_total >= count // 2  # the later steps are part of the comparison (not only unplanned ones)
+
+
+DISTURBANCE_WALKS = [  # (disturbance_stages K, push force [N], push time in step 1 [s])
+    (1, [300.0, 0.0], 0.1),
+    (1, [0.0, -220.0], 0.3),
+    (1, [0.0, 300.0], 0.2),
+]
+
+
+@pytest.fixture(scope="module")
+def recorded_disturbance():
+    """Every call of each walk recorded; kept: every 3rd call with a non-zero disturbance estimate (the
+    pushed ticks) and every 60th of the others."""
+    out = []
+    for K, force, time_s in DISTURBANCE_WALKS:
+        scenario = {"gait": GAIT, "push": {"force": force, "step": 1, "time": time_s, "duration": 0.05},
+                    "controller": {"type": "nmpc", "disturbance_stages": K}}
+        problems, result, _ = record_problems(scenario, every=1)
+        assert result.recovered
+        pushed = [p for p in problems if np.abs(p["disturbance_estimate"]).max() > 1e-4]
+        others = [p for p in problems if np.abs(p["disturbance_estimate"]).max() <= 1e-4]
+        out.append((K, force, pushed[::3] + others[::60]))
+    return out
+
+
+def test_disturbance_feedforward_stage0_command_matches_ipopt(recorded_disturbance):
+    """The disturbance feedforward (docs/formulation.md §11) against IPOPT on the NLP written from the documented
+    equations (casadi_nlp.nlp(disturbance=True), casadi_nlp.disturbance_terms): each recorded problem solved with
+    the recording controller's disturbance estimate (the problem's ``disturbance_estimate``), the stage-0 command
+    to 1e-5."""
+    from dcmpc.controllers.nmpc.casadi_nlp import disturbance_terms
+    count, worst, nonzero, nonlinear = 0, 0.0, 0, 0
+    for K, force, problems in recorded_disturbance:
+        mpc = NMPC("flat-foot", disturbance_stages=K, max_sqp_iterations=50, sqp_tolerance=1e-12)
+        p = mpc.describe()
+        assert p["disturbance_stages"] == K
+        H, omega, delta = p["horizon"], p["omega_per_s"], p["stage_time_s"]
+        opts = {"ipopt.tol": 1e-12, "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                "ipopt.bound_relax_factor": 0.0}
+        solver = ca.nlpsol("nmpc_nlp_disturbance", "ipopt", nlp(H, omega, p["weights"], disturbance=True), opts)
+        for problem in problems:
+            mpc.reset()
+            sol = mpc.solve(problem)  # plans with problem["disturbance_estimate"]
+            lev = levers(problem, "consistent", omega, delta)
+            lower, upper = bounds(problem, "consistent", p["limits"], H, delta, return_pd=(p["return_kp"], p["return_kd"]))
+            np.testing.assert_array_equal(sol.lower_vector, lower)
+            np.testing.assert_array_equal(sol.upper_vector, upper)
+            shift = known_cmp_shift(problem, H, delta, p["return_kp"], p["return_kd"], p["cmp_per_hip_accel"])
+            S, SR = disturbance_terms(problem["disturbance_estimate"], K, H, omega, delta)
+            params = np.concatenate([parameters(problem, lev, p["cmp_per_hip_accel"], shift), S.T.reshape(-1),
+                                     SR.T.reshape(-1)])
+            ref = solver(x0=np.zeros(STEP * H), p=params, lbx=lower, ubx=upper, lbg=0, ubg=0)
+            assert solver.stats()["return_status"] == "Solve_Succeeded", (K, problem["time"])
+            v = np.asarray(ref["x"]).ravel()
+            diff = np.abs(v[COMMAND] - sol.vector[COMMAND]).max()
+            assert diff < 1e-5, (K, force, problem["time"], problem["disturbance_estimate"], v[COMMAND],
+                                 sol.vector[COMMAND])
+            worst = max(worst, diff)
+            nonzero += np.abs(problem["disturbance_estimate"]).max() > 1e-2
+            nonlinear += abs(sol.step_time_change) > 1e-3
+            count += 1
+    print(f"{count} problems ({nonzero} with |disturbance estimate| > 1 cm), worst stage-0 difference {worst:.2e}")
+    assert count >= 200 and nonzero >= 45 and nonlinear >= 10, (count, nonzero, nonlinear)
+
+
+def test_disturbance_terms_change_the_nlp_solution(recorded_disturbance):
+    """The comparison above can fail: the same problem solved by IPOPT without the disturbance terms differs from
+    the controller's plan by more than the tolerance (the estimate matters)."""
+    K, _, problems = recorded_disturbance[0]
+    problem = max(problems, key=lambda q: np.abs(q["disturbance_estimate"]).max())
+    mpc = NMPC("flat-foot", disturbance_stages=K, max_sqp_iterations=50, sqp_tolerance=1e-12)
+    p = mpc.describe()
+    H, omega, delta = p["horizon"], p["omega_per_s"], p["stage_time_s"]
+    opts = {"ipopt.tol": 1e-12, "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.bound_relax_factor": 0.0}
+    solver = ca.nlpsol("nmpc_nlp_disturbance0", "ipopt", nlp(H, omega, p["weights"], disturbance=True), opts)
+    sol = mpc.solve(problem)
+    lev = levers(problem, "consistent", omega, delta)
+    lower, upper = bounds(problem, "consistent", p["limits"], H, delta, return_pd=(p["return_kp"], p["return_kd"]))
+    shift = known_cmp_shift(problem, H, delta, p["return_kp"], p["return_kd"], p["cmp_per_hip_accel"])
+    zero = np.zeros(4 * H)
+    ref = solver(x0=np.zeros(STEP * H), p=np.concatenate([parameters(problem, lev, p["cmp_per_hip_accel"], shift), zero]),
+                 lbx=lower, ubx=upper, lbg=0, ubg=0)
+    assert np.abs(np.asarray(ref["x"]).ravel()[COMMAND] - sol.vector[COMMAND]).max() > 1e-3
