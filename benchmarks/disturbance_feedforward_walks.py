@@ -10,8 +10,9 @@ max push (10 N grid, 0.05 s) for each K given
 * with the point-foot preset (stride 0.1 m, 0.6 s phases: the reproduce's Fig. 6 walk), +x at the 2nd
   step, t = 0, 0.2, 0.4 s.
 
-Usage: python benchmarks/disturbance_feedforward_walks.py OUT.json [K ...]   (default K = 0 1;
-prints one line per point; about 1 min per K and part on 2 cores)
+Usage: python benchmarks/disturbance_feedforward_walks.py OUT.json [K[:TAU] ...] [--point-foot-only]
+(default K = 0 1; K:TAU also sets disturbance_filter_time = TAU [s]; prints one line per point; about
+6 min per K on the loaded 2 cores, the point-foot part about 30 s)
 """
 import json
 import math
@@ -21,7 +22,8 @@ import time
 from dcmpc import footsteps
 from dcmpc.experiments.max_push import max_push
 
-Ks = [int(k) for k in sys.argv[2:]] or [0, 1]
+POINT_FOOT_ONLY = "--point-foot-only" in sys.argv
+Ks = [a for a in sys.argv[2:] if not a.startswith("--")] or ["0", "1"]
 TIMES = (0.0, 0.3)
 DIRS = {"forward": 0.0, "left": math.pi / 2, "right": -math.pi / 2}
 steps = footsteps.turn_steps(math.pi / 2, 1.0)
@@ -39,22 +41,26 @@ def record(name, r):
     print(name, r["max_force_N"], f"{time.time() - t0:.0f}s", flush=True)
 
 
-for K in Ks:
-    ctl = {"type": "nmpc", "disturbance_stages": K}
-    for t in TIMES:
+for arg in Ks:
+    K = arg
+    k, _, tau = arg.partition(":")
+    ctl = {"type": "nmpc", "disturbance_stages": int(k)}
+    if tau:
+        ctl["disturbance_filter_time"] = float(tau)
+    for t in () if POINT_FOOT_ONLY else TIMES:
         for name, a in DIRS.items():
             d = (math.cos(turn_heading + a), math.sin(turn_heading + a))
             record(f"K={K} turn {name} t={t}",
                    max_push({"gait": {"steps": steps}, "controller": dict(ctl),
                              "push": {"step": k_turn, "time": t, "duration": 0.05}}, direction=d, resolution=10.0))
-    for t in TIMES:
+    for t in () if POINT_FOOT_ONLY else TIMES:
         for name, a in DIRS.items():
             heading = 0.2 * 0.7 * K_WALK  # the walk's heading at that step (as benchmarks/walking_results.py)
             d = (math.cos(heading + a), math.sin(heading + a))
             record(f"K={K} continuous {name} t={t}",
                    max_push({"gait": dict(WALK), "controller": dict(ctl),
                              "push": {"at": 0.7 * (K_WALK + 1) + t, "duration": 0.05}}, direction=d, resolution=10.0))
-    for t in (0.0, 0.2, 0.4):
+    for t in (0.0, 0.2, 0.4, 0.5):
         record(f"K={K} point-foot +x t={t}",
                max_push({"controller": {**ctl, "preset": "point-foot"}, "push": {"step": 2, "time": t, "duration": 0.05}},
                         {"gait.step_length": 0.1, "gait.step_duration": 0.6}, direction=(1.0, 0.0), resolution=10.0))

@@ -610,6 +610,25 @@ TEST(NmpcController, DisturbanceEstimateIsTheShiftThatExplainsTheDcm) {
     next.previous_step_time_change = out.step_time_change;
     c.compute(next, out);
     EXPECT_LT((c.disturbance_estimate() - s).cwiseAbs().maxCoeff(), 1e-9) << s.transpose();
+    // with the low-pass (disturbance_filter_time tau) the first estimate is the fraction 1 - e^{-dt/tau} of s
+    {
+      NmpcParameters pf = p;
+      pf.disturbance_filter_time = 0.02;
+      NmpcController cf(pf);
+      ControllerOutput of;
+      cf.compute(in, of);
+      const Vec2 cmp_f = in.support_foot + of.zmp_offset +
+                         Vec2(kh[1] * of.hip_acceleration[1], kh[0] * of.hip_acceleration[0]) +
+                         cf.formulation().known_cmp_shift(0) + s;
+      ControllerInput nf = next;
+      nf.dcm = cmp_f + (in.dcm - cmp_f) * std::exp(p.omega * dt);
+      nf.dcm_error = nf.dcm - nf.dcm_ref;
+      nf.previous_step_position_change = of.step_position_change;
+      nf.previous_step_time_change = of.step_time_change;
+      cf.compute(nf, of);
+      const double a = 1.0 - std::exp(-dt / pf.disturbance_filter_time);
+      EXPECT_LT((cf.disturbance_estimate() - a * s).cwiseAbs().maxCoeff(), 1e-9) << s.transpose();
+    }
     // a new phase restarts it
     ControllerInput other = next;
     other.phase += 1;

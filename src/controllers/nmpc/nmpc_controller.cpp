@@ -83,7 +83,10 @@ struct NmpcController::Workspace {
     const double g = std::exp(p.omega * in.control_period) - 1.0;  // d xi per unit CMP shift over a period
     if (estimate_valid && g > 0.0) {
       // xi_meas - xi_pred = -(shift_true - shift_used) g  =>  shift = shift_used - mismatch / g
-      const Vec2 est = prediction_shift - (dcm - prediction) / g;
+      Vec2 est = prediction_shift - (dcm - prediction) / g;
+      // optional first-order low-pass (NmpcParameters::disturbance_filter_time)
+      if (p.disturbance_filter_time > 0.0)
+        est = disturbance + (1.0 - std::exp(-in.control_period / p.disturbance_filter_time)) * (est - disturbance);
       const double lim = 10.0;  // [m]: a bounded shift
       disturbance = est.cwiseMax(Vec2::Constant(-lim)).cwiseMin(Vec2::Constant(lim));
     }

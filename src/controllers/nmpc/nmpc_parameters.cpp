@@ -76,6 +76,8 @@ std::string validate(const NmpcParameters& p) {
         << "] (an option of the multi-step lookahead), got lookahead_steps = 0";
   if (s.str().empty() && (p.disturbance_stages < 0 || p.disturbance_stages > 64))
     s << "controller.disturbance_stages: must be in [0, 64], got " << p.disturbance_stages;
+  if (s.str().empty() && !(p.disturbance_filter_time >= 0.0 && p.disturbance_filter_time <= 1.0))
+    s << "controller.disturbance_filter_time: must be in [0, 1] s, got " << p.disturbance_filter_time;
   return s.str();
 }
 

@@ -24,6 +24,7 @@
     lookahead_capture = false   # with the lookahead: the capture term on the chain's last delta b
     lookahead_capture_ankles = true  # its bound credits the later steps' ankles
     disturbance_stages = 0      # disturbance feedforward over the first K stages (consistent variant)
+    disturbance_filter_time = 0.0  # with it: low-pass time constant of the estimate [s]
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -133,6 +134,8 @@ KEYS = {
     "disturbance_stages": Int(0, "disturbance feedforward: the DCM error's unexplained change of the last control "
                                  "period, as a CMP shift, held over the first K stages (0 = off; consistent variant; "
                                  "docs/formulation.md)", "", lo=0, hi=64),
+    "disturbance_filter_time": Float(0.0, "disturbance feedforward: time constant of a first-order low-pass on its "
+                                          "estimate (0 = none)", "s", lo=0.0, hi=1.0),
     "lookahead_steps": Int(0, "multi-step lookahead: every stage also plans the N steps after its phase (their "
                               "delta u and delta T; consistent variant; docs/formulation.md)", "", lo=0, hi=2),
     "lookahead_slack_at_end": Bool(False, "with the lookahead: the slack weight w_db only on each stage's last "
@@ -242,6 +245,8 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     p.lookahead_capture_ankles = bool(params.get("lookahead_capture_ankles", True))
     if params.get("disturbance_stages") is not None:
         p.disturbance_stages = int(params["disturbance_stages"])
+    if params.get("disturbance_filter_time") is not None:
+        p.disturbance_filter_time = float(params["disturbance_filter_time"])
     return p
 
 
@@ -274,6 +279,7 @@ def describe(p: Any) -> Dict[str, Any]:
         "lookahead_slack_normalised": p.lookahead_slack_normalised,
         "lookahead_capture": p.lookahead_capture, "lookahead_capture_ankles": p.lookahead_capture_ankles,
         "disturbance_stages": p.disturbance_stages,
+        "disturbance_filter_time": p.disturbance_filter_time,
     }
 
 
