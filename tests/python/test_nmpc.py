@@ -320,3 +320,36 @@ def test_predictive_prepare_key_walks_and_recovers():
     r = simulate({**SHORT, "controller": {"type": "nmpc", "predictive_prepare": True}})
     assert r.recovered
     assert NMPC(predictive_prepare=True).describe()["predictive_prepare"] is True
+
+
+def test_disturbance_feedforward_keys_reach_the_parameters_and_are_off_by_default():
+    p = _params({"controller": {"type": "nmpc"}})
+    assert (p.disturbance_stages, p.disturbance_filter_time) == (0, 0.0)
+    p = _params({"controller": {"type": "nmpc", "disturbance_stages": 1, "disturbance_filter_time": 0.02}})
+    assert (p.disturbance_stages, p.disturbance_filter_time) == (1, 0.02)
+    assert p.validate() == ""
+    assert config.describe(p)["disturbance_filter_time"] == 0.02
+    q = _core.NmpcParameters()
+    q.disturbance_filter_time = 1.5
+    assert q.validate() == "controller.disturbance_filter_time: must be in [0, 1] s, got 1.5"
+    with pytest.raises(dcmpc.ScenarioError, match="disturbance_filter_time"):
+        _params({"controller": {"type": "nmpc", "disturbance_filter_time": -0.1}})
+
+
+def test_recorded_problems_carry_the_disturbance_estimate_and_solve_plans_with_it():
+    """record_problems keeps the NMPC's disturbance estimate (disturbance_stages > 0) with each problem;
+    NMPC.solve plans with it (the plan's first-stage command differs from the same problem without it)."""
+    from dcmpc import NMPC, record_problems
+    scenario = {"controller": {"type": "nmpc", "disturbance_stages": 1},
+                "push": {"force": [0.0, 320.0], "step": 2, "time": 0.1, "duration": 0.05}}
+    problems = record_problems(scenario, every=1).problems
+    assert all("disturbance_estimate" in q for q in problems)
+    pushed = [q for q in problems if np.abs(q["disturbance_estimate"]).max() > 1e-2]
+    assert len(pushed) >= 40  # the pushed ticks
+    mpc = NMPC("flat-foot", disturbance_stages=1)
+    q = pushed[len(pushed) // 2]
+    with_estimate = mpc.solve(q)
+    mpc.reset()
+    without = mpc.solve({k: v for k, v in q.items() if k != "disturbance_estimate"})
+    assert np.abs(with_estimate.vector[:11] - without.vector[:11]).max() > 1e-3
+    assert "disturbance_estimate" not in record_problems({"controller": {"type": "nmpc"}}, every=500).problems[0]
