@@ -21,7 +21,9 @@ class Recording(NamedTuple):
     """``problems, result, outputs = record_problems(...)``.
 
     Attributes:
-        problems: problem dicts (ControllerInput fields and ``horizon_*`` arrays, numpy values).
+        problems: problem dicts (ControllerInput fields and ``horizon_*`` arrays, numpy values); with an
+            NMPC that has ``disturbance_stages`` > 0 also ``disturbance_estimate``, the estimate that
+            call's plan held (``NMPC.solve`` and ``dcmpc bench`` plan with it).
         result: the walk's :class:`~dcmpc.result.Result`.
         outputs: the command of each recorded call (dicts: zmp_offset, hip_acceleration (roll,
             pitch), step_position_change, step_time_change, dcm_offset_change, status, iterations).
