@@ -29,6 +29,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 namespace dcmpc {
 
@@ -62,6 +63,28 @@ class RiccatiBoxQpSolver {
   }
 
   int iterations() const { return iterations_; }
+  /// The fallback with an a-priori iteration count (docs/solver.md, "The fallback"): when the
+  /// active set reaches max_iterations, `k` primal-dual interior-point iterations (Mehrotra
+  /// predictor-corrector on the same Riccati structure: each one factorisation sweep with the
+  /// barrier's diagonal added to R, one right-hand-side sweep and two forward passes), then one
+  /// crossover sweep on the working set read off the interior-point result, verified like the
+  /// active set's own stop (feasible, every multiplier's sign right). k in [0, 100] (clamped),
+  /// 0 = off (the default here; the NMPC sets NmpcParameters::qp_fallback_iterations).
+  void set_fallback_iterations(int k) noexcept { fallback_iterations_ = std::min(std::max(k, 0), 100); }
+  int fallback_iterations() const noexcept { return fallback_iterations_; }
+  /// Which path answered the last solve (stagewise_qp.hpp).
+  StagewisePath path() const noexcept { return path_; }
+  /// The KKT residual of the returned inputs when the fallback answered: the natural residual
+  /// max_ij |u_ij - clamp(u_ij - dJ/du_ij, lb_ij, ub_ij)| (0 at the optimum; in the units of u);
+  /// -1 when the active set answered (kkt_residual() computes it on request).
+  double fallback_residual() const noexcept { return fallback_residual_; }
+  /// The natural residual above of the current inputs u(i) for `qp` (O(H NU NX), no allocation).
+  double kkt_residual(const Problem& qp) noexcept {
+    gradient(qp, u_);
+    return natural_residual(qp, u_);
+  }
+  /// Interior-point iterations run by the last solve's fallback (0: it did not run).
+  int fallback_iterations_run() const noexcept { return ip_iterations_; }
   /// Iterations of the last solve that added several bounds by the projected step (docs/solver.md).
   int projected_steps() const { return projected_steps_; }
   /// The projected step (default on); off: one blocking bound per iteration, as before.
@@ -85,6 +108,22 @@ class RiccatiBoxQpSolver {
   // us_ onto the box, taken when its cost is below that of the ratio-test step u_ + t (us_ - u_);
   // every clamped input joins the working set. Returns false (nothing changed) otherwise.
   bool projected_step(const Problem& qp, double t, int& dirty) noexcept;
+  // The right-hand side of the last backward recursion over all stages again (the y_u column of
+  // Y and p), for new linear terms r with the same R, working set and factors.
+  void backward_rhs(const Problem& qp) noexcept;
+  // dJ/du at the inputs u (states from the dynamics, costates backwards) into gu_.
+  void gradient(const Problem& qp, const std::array<VecU, MaxStages>& u) noexcept;
+  double natural_residual(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept;
+  // The fallback: interior-point pass and crossover (set_fallback_iterations); u_ holds the active
+  // set's last (feasible) iterate on entry.
+  StagewiseStatus fallback(const Problem& qp) noexcept;
+  int fallback_iterations_ = 0;
+  int ip_iterations_ = 0;
+  StagewisePath path_ = StagewisePath::kActiveSet;
+  double fallback_residual_ = -1.0;
+  Problem ip_{};  // the barrier-modified copy of the problem (R + Sigma, r)
+  std::array<VecU, MaxStages> ui_{}, zl_{}, zu_{}, du_{}, gu_{};
+  std::array<VecX, MaxStages + 1> xg_{};
   bool projected_add_ = true;
   bool cost_valid_ = false;  // J_ holds the cost of u_ (within this solve)
   double J_ = 0.0;
@@ -299,6 +338,294 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, do
 }
 
 template <int NX, int NU, int MaxStages>
+void RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_rhs(const Problem& qp) noexcept {
+  const int H = qp.horizon;
+  p_[static_cast<size_t>(H)] = qp.qN;
+  for (int i = H - 1; i >= 0; --i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    StageFactor& f = factor_[static_cast<size_t>(i)];
+    const VecX cw = st.c + st.B * f.ufix;
+    const VecX lam = P_[static_cast<size_t>(i + 1)] * cw + p_[static_cast<size_t>(i + 1)];
+    VecX pi = st.q + st.S.transpose() * f.ufix + st.A.transpose() * lam;
+    for (int a = 0; a < f.m; ++a) {
+      const int ja = f.free_idx[a];
+      double v = st.r[ja] + st.R.row(ja).dot(f.ufix);
+      for (int r = 0; r < NX; ++r) v += st.B(r, ja) * lam[r];
+      for (int c = 0; c < a; ++c) v -= f.L[a][c] * f.Y[c][NX];
+      f.Y[a][NX] = v * f.inv_diag[a];
+      for (int r = 0; r < NX; ++r) pi[r] -= f.Y[a][r] * f.Y[a][NX];
+    }
+    p_[static_cast<size_t>(i)] = pi;
+  }
+}
+
+template <int NX, int NU, int MaxStages>
+void RiccatiBoxQpSolver<NX, NU, MaxStages>::gradient(const Problem& qp, const std::array<VecU, MaxStages>& u) noexcept {
+  const int H = qp.horizon;
+  xg_[0] = qp.x0;
+  for (int i = 0; i < H; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    xg_[static_cast<size_t>(i + 1)] = st.A * xg_[static_cast<size_t>(i)] + st.B * u[static_cast<size_t>(i)] + st.c;
+  }
+  VecX lam = qp.QN * xg_[static_cast<size_t>(H)] + qp.qN;  // costate lambda_{i+1}
+  for (int i = H - 1; i >= 0; --i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    const VecU& ui = u[static_cast<size_t>(i)];
+    const VecX& xi = xg_[static_cast<size_t>(i)];
+    gu_[static_cast<size_t>(i)] = st.R * ui + st.S * xi + st.r + st.B.transpose() * lam;
+    lam = st.Q * xi + st.S.transpose() * ui + st.q + st.A.transpose() * lam;
+  }
+}
+
+template <int NX, int NU, int MaxStages>
+double RiccatiBoxQpSolver<NX, NU, MaxStages>::natural_residual(const Problem& qp,
+                                                                const std::array<VecU, MaxStages>& u) const noexcept {
+  double r = 0.0;
+  for (int i = 0; i < qp.horizon; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    for (int j = 0; j < NU; ++j) {
+      const double v = u[static_cast<size_t>(i)][j];
+      const double proj = std::min(std::max(v - gu_[static_cast<size_t>(i)][j], st.lb[j]), st.ub[j]);
+      r = std::max(r, std::abs(v - proj));
+    }
+  }
+  return std::isfinite(r) ? r : std::numeric_limits<double>::infinity();
+}
+
+template <int NX, int NU, int MaxStages>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::fallback(const Problem& qp) noexcept {
+  // Primal-dual interior point on  min J(u)  s.t.  lb <= u <= ub  (the inputs with lb = ub stay
+  // fixed), slacks sl = u - lb, su = ub - u kept positive by the fraction-to-boundary rule, so
+  // every iterate is strictly feasible. The Newton step of the perturbed KKT conditions
+  //   dJ/du - zl + zu = 0,  sl zl = sigma mu,  su zu = sigma mu
+  // is the optimum u+ of the same LQ problem with R + Sigma (Sigma = zl / sl + zu / su, diagonal)
+  // and r - Sigma u - Tl + Tu (Tl = (sigma mu - du_a dzl_a) / sl, Tu = (sigma mu + du_a dzu_a) / su;
+  // predictor: Tl = Tu = 0): one Riccati factorisation for both the predictor and the corrector
+  // (backward_rhs for the second), as many iterations as set, no test that could extend them.
+  const int H = qp.horizon;
+  const double J_as = cost(qp, u_);  // the active set's last iterate (feasible)
+  const auto finite = [](double b) { return std::abs(b) < 1e19; };
+  ip_.horizon = H;
+  ip_.x0 = qp.x0;
+  ip_.QN = qp.QN;
+  ip_.qN = qp.qN;
+  for (int i = 0; i < H; ++i) ip_.stage[static_cast<size_t>(i)] = qp.stage[static_cast<size_t>(i)];
+  // start: the active set's iterate pushed into the interior, duals from the gradient there
+  gradient(qp, u_);
+  double gscale = 0.0;
+  for (int i = 0; i < H; ++i) gscale = std::max(gscale, gu_[static_cast<size_t>(i)].cwiseAbs().maxCoeff());
+  if (!std::isfinite(gscale)) gscale = 1.0;
+  const double z0 = 1e-2 * (1.0 + gscale);
+  int m = 0;  // bound terms
+  for (int i = 0; i < H; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    for (int j = 0; j < NU; ++j) {
+      signed char& s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+      double& z_l = zl_[static_cast<size_t>(i)][j];
+      double& z_u = zu_[static_cast<size_t>(i)][j];
+      double& v = ui_[static_cast<size_t>(i)][j];
+      z_l = z_u = 0.0;
+      if (st.lb[j] == st.ub[j]) {
+        s = -1;
+        v = st.lb[j];
+        continue;
+      }
+      s = 0;
+      const bool hl = finite(st.lb[j]), hu = finite(st.ub[j]);
+      const double w = hl && hu ? st.ub[j] - st.lb[j] : 1.0;
+      v = u_[static_cast<size_t>(i)][j];
+      if (hl) v = std::max(v, st.lb[j] + 0.05 * w);
+      if (hu) v = std::min(v, st.ub[j] - 0.05 * w);
+      if (hl && hu && !(v > st.lb[j] && v < st.ub[j])) v = 0.5 * (st.lb[j] + st.ub[j]);
+      const double g = gu_[static_cast<size_t>(i)][j];
+      if (hl) { z_l = std::max(g, 0.0) + z0; ++m; }
+      if (hu) { z_u = std::max(-g, 0.0) + z0; ++m; }
+    }
+  }
+  const double frac = 0.995;
+  for (int k = 0; k < fallback_iterations_ && m > 0; ++k) {
+    double mu = 0.0;
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      auto& is = ip_.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] != 0) continue;
+        const double v = ui_[static_cast<size_t>(i)][j], z_l = zl_[static_cast<size_t>(i)][j], z_u = zu_[static_cast<size_t>(i)][j];
+        double sig = 0.0;
+        if (z_l > 0.0) { sig += z_l / (v - st.lb[j]); mu += (v - st.lb[j]) * z_l; }
+        if (z_u > 0.0) { sig += z_u / (st.ub[j] - v); mu += (st.ub[j] - v) * z_u; }
+        is.R(j, j) = st.R(j, j) + sig;
+        is.r[j] = st.r[j] - sig * v;
+      }
+    }
+    mu /= m;
+    if (!backward(ip_, H - 1, 0)) break;
+    forward(ip_);
+    ip_iterations_ = k + 1;
+    // predictor (affine) step and its fraction to the boundary
+    double ap = 1.0, ad = 1.0;
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] != 0) continue;
+        const double v = ui_[static_cast<size_t>(i)][j], d = us_[static_cast<size_t>(i)][j] - v;
+        du_[static_cast<size_t>(i)][j] = d;
+        const double z_l = zl_[static_cast<size_t>(i)][j], z_u = zu_[static_cast<size_t>(i)][j];
+        if (z_l > 0.0) {
+          const double sl = v - st.lb[j], dz = -z_l - z_l * d / sl;
+          if (d < 0.0) ap = std::min(ap, -sl / d);
+          if (dz < 0.0) ad = std::min(ad, -z_l / dz);
+        }
+        if (z_u > 0.0) {
+          const double su = st.ub[j] - v, dz = -z_u + z_u * d / su;
+          if (d > 0.0) ap = std::min(ap, su / d);
+          if (dz < 0.0) ad = std::min(ad, -z_u / dz);
+        }
+      }
+    }
+    double mu_aff = 0.0;
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] != 0) continue;
+        const double v = ui_[static_cast<size_t>(i)][j], d = du_[static_cast<size_t>(i)][j];
+        const double z_l = zl_[static_cast<size_t>(i)][j], z_u = zu_[static_cast<size_t>(i)][j];
+        if (z_l > 0.0) {
+          const double sl = v - st.lb[j];
+          mu_aff += (sl + ap * d) * (z_l + ad * (-z_l - z_l * d / sl));
+        }
+        if (z_u > 0.0) {
+          const double su = st.ub[j] - v;
+          mu_aff += (su - ap * d) * (z_u + ad * (-z_u + z_u * d / su));
+        }
+      }
+    }
+    mu_aff /= m;
+    const double ratio = mu > 0.0 ? std::min(std::max(mu_aff / mu, 0.0), 1.0) : 0.0;
+    const double smu = ratio * ratio * ratio * mu;
+    // corrector: the same factors, new linear terms
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      auto& is = ip_.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] != 0) continue;
+        const double v = ui_[static_cast<size_t>(i)][j], d = du_[static_cast<size_t>(i)][j];
+        const double z_l = zl_[static_cast<size_t>(i)][j], z_u = zu_[static_cast<size_t>(i)][j];
+        double t = 0.0;
+        if (z_l > 0.0) {
+          const double sl = v - st.lb[j], dz = -z_l - z_l * d / sl;
+          t -= (smu - d * dz) / sl;
+        }
+        if (z_u > 0.0) {
+          const double su = st.ub[j] - v, dz = -z_u + z_u * d / su;
+          t += (smu + d * dz) / su;
+        }
+        is.r[j] = st.r[j] - (is.R(j, j) - st.R(j, j)) * v + t;
+      }
+    }
+    backward_rhs(ip_);
+    forward(ip_);
+    ap = 1.0;
+    ad = 1.0;
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] != 0) continue;
+        const double v = ui_[static_cast<size_t>(i)][j], da = du_[static_cast<size_t>(i)][j];
+        const double d = us_[static_cast<size_t>(i)][j] - v;
+        const double z_l = zl_[static_cast<size_t>(i)][j], z_u = zu_[static_cast<size_t>(i)][j];
+        double dzl = 0.0, dzu = 0.0;
+        if (z_l > 0.0) {
+          const double sl = v - st.lb[j], dza = -z_l - z_l * da / sl;
+          dzl = (smu - da * dza - sl * z_l - z_l * d) / sl;
+          if (d < 0.0) ap = std::min(ap, -frac * sl / d);
+          if (dzl < 0.0) ad = std::min(ad, -frac * z_l / dzl);
+        }
+        if (z_u > 0.0) {
+          const double su = st.ub[j] - v, dza = -z_u + z_u * da / su;
+          dzu = (smu + da * dza - su * z_u + z_u * d) / su;
+          if (d > 0.0) ap = std::min(ap, frac * su / d);
+          if (dzu < 0.0) ad = std::min(ad, -frac * z_u / dzu);
+        }
+        du_[static_cast<size_t>(i)][j] = d;
+        g_[static_cast<size_t>(i)][j] = dzl;  // (scratch: the dual steps)
+        up_[static_cast<size_t>(i)][j] = dzu;
+      }
+    }
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] != 0) continue;
+        double& v = ui_[static_cast<size_t>(i)][j];
+        v += ap * du_[static_cast<size_t>(i)][j];
+        // strictly inside (round-off near a bound)
+        if (zl_[static_cast<size_t>(i)][j] > 0.0) {
+          zl_[static_cast<size_t>(i)][j] = std::max(zl_[static_cast<size_t>(i)][j] + ad * g_[static_cast<size_t>(i)][j], 1e-300);
+          if (!(v > st.lb[j])) v = std::nextafter(st.lb[j], st.ub[j]);
+        }
+        if (zu_[static_cast<size_t>(i)][j] > 0.0) {
+          zu_[static_cast<size_t>(i)][j] = std::max(zu_[static_cast<size_t>(i)][j] + ad * up_[static_cast<size_t>(i)][j], 1e-300);
+          if (!(v < st.ub[j])) v = std::nextafter(st.ub[j], st.lb[j]);
+        }
+      }
+    }
+  }
+  // crossover: the working set read off the interior-point result (a bound whose multiplier
+  // exceeds its slack), one subproblem, verified as the active set's stop
+  for (int i = 0; i < H; ++i) {
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    for (int j = 0; j < NU; ++j) {
+      signed char& s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+      if (s != 0) continue;
+      const double v = ui_[static_cast<size_t>(i)][j];
+      if (zl_[static_cast<size_t>(i)][j] > v - st.lb[j]) s = -1;
+      else if (zu_[static_cast<size_t>(i)][j] > st.ub[j] - v) s = 1;
+    }
+  }
+  const double tol = 1e-12;
+  bool optimal = subproblem(qp, H - 1);
+  if (optimal) {
+    double worst = 0.0, scale = 0.0;
+    for (int i = 0; i < H && optimal; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      const VecX lam = P_[static_cast<size_t>(i + 1)] * xs_[static_cast<size_t>(i + 1)] + p_[static_cast<size_t>(i + 1)];
+      const VecU& u = us_[static_cast<size_t>(i)];
+      const VecX& x = xs_[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        const signed char s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        if (s == 0) {
+          if (!(u[j] >= st.lb[j] - tol && u[j] <= st.ub[j] + tol)) optimal = false;
+          continue;
+        }
+        const double gj = st.R.row(j).dot(u) + st.S.row(j).dot(x) + st.r[j] + st.B.col(j).dot(lam);
+        scale = std::max(scale, std::abs(gj));
+        if (st.lb[j] == st.ub[j]) continue;
+        worst = std::max(worst, s < 0 ? -gj : gj);
+      }
+    }
+    if (!(worst <= 1e-12 * (1.0 + scale))) optimal = false;
+  }
+  StagewiseStatus status = StagewiseStatus::kIterationCap;
+  if (optimal) {
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      u_[static_cast<size_t>(i)] = us_[static_cast<size_t>(i)].cwiseMax(st.lb).cwiseMin(st.ub);
+    }
+    path_ = StagewisePath::kCrossover;
+    status = StagewiseStatus::kSolved;
+  } else {
+    path_ = StagewisePath::kInteriorPoint;
+    bool finite_ip = true;
+    for (int i = 0; i < H; ++i) finite_ip = finite_ip && ui_[static_cast<size_t>(i)].allFinite();
+    if (finite_ip && cost(qp, ui_) < J_as)
+      for (int i = 0; i < H; ++i) u_[static_cast<size_t>(i)] = ui_[static_cast<size_t>(i)];
+  }
+  gradient(qp, u_);
+  fallback_residual_ = natural_residual(qp, u_);
+  return status;
+}
+
+template <int NX, int NU, int MaxStages>
 StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, int max_iterations,
                                                               bool warm_start, const Deadline* deadline) noexcept {
   const StagewiseStatus s = prepare(qp, warm_start);
@@ -448,6 +775,10 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
       }
     }
   }
+  path_ = StagewisePath::kActiveSet;
+  fallback_residual_ = -1.0;
+  ip_iterations_ = 0;
+  if (status == StagewiseStatus::kIterationCap && fallback_iterations_ > 0) status = fallback(qp);
   // states of the returned (feasible) inputs
   x_[0] = qp.x0;
   for (int i = 0; i < H; ++i) {

@@ -373,3 +373,142 @@ TEST(QpAgreement, ProjectedStepMatchesOneBoundPerIteration) {
   EXPECT_GT(projected, 0);
   EXPECT_LT(worst, 1e-9);
 }
+
+// The fallback with an a-priori iteration count (docs/solver.md, "The fallback"): sub-QPs recorded
+// from walks pushed near the ceiling, solved with a small active-set budget (cold start, so that
+// most of them reach it) and the fixed-count interior-point pass + crossover, against ProxQP on
+// the full sub-QP (H = 15) and against the same solver without a budget (H = 15 and 30). Every answer must be feasible; a
+// crossover answer (status solved) must be the optimum; an interior-point answer (iteration_cap)
+// no worse than the active set's last iterate, with the residual it reports.
+TEST(QpAgreement, FallbackAfterTheBudgetMatchesProxQp) {
+  const int every = every_from_env(80);
+  const int budget = std::getenv("DCMPC_FALLBACK_BUDGET") ? std::atoi(std::getenv("DCMPC_FALLBACK_BUDGET")) : 1;
+  const int ip_iterations = std::getenv("DCMPC_FALLBACK_K") ? std::atoi(std::getenv("DCMPC_FALLBACK_K")) : 20;
+  int qps = 0, fallbacks = 0, crossover = 0, interior = 0, proxqp_unsolved = 0;
+  double worst_crossover = 0.0, worst_ip = 0.0, worst_residual_ip = 0.0, worst_residual_crossover = 0.0, worst_vs_exact = 0.0;
+  struct Walk { int H; Vec2 force; int step; double time; };
+  for (const Walk& w : {Walk{15, Vec2(560, 0), 2, 0.0}, Walk{15, Vec2(0, 620), 2, 0.4}, Walk{30, Vec2(840, 0), 2, 0.4},
+                        Walk{30, Vec2(0, -520), 2, 0.5}}) {
+    NmpcParameters p;
+    p.omega = RobotParameters{}.omega();
+    p.horizon = w.H;
+    NmpcController inner(p);
+    RecordingController rec(inner, 20000, every);
+    PushParameters push;
+    push.force = w.force;
+    push.step = w.step;
+    push.time_in_phase = w.time;
+    WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push}, LoopSettings{}, rec);
+    sim.run();
+    NmpcController ctl(p);
+    NmpcFormulation f(p);
+    const int n = f.variables();
+    DenseQp full(n, f.equalities(), 0);
+    QpSolution full_sol(n, f.equalities(), 0);
+    ProxQpBackend proxqp(n, f.equalities(), 0);
+    QpSettings tight;
+    tight.tolerance = 1e-12;
+    tight.max_iterations = 10000;
+    f.fill_cost(full);
+    auto capped = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();
+    auto exact = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();
+    auto plain = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();  // the budget without the fallback
+    capped->set_fallback_iterations(ip_iterations);
+    auto stage_qp = std::make_unique<NmpcStageQp>();
+    for (const RecordedProblem& r : rec.records()) {
+      ControllerInput in = r.input;
+      in.horizon = r.has_horizon ? &r.horizon : nullptr;
+      ControllerOutput out;
+      ctl.compute(in, out);
+      const Eigen::VectorXd v = ctl.solution();
+      f.set_input(in);
+      f.fill_stagewise(v, *stage_qp);
+      ASSERT_EQ(exact->solve(*stage_qp, 10000, false), StagewiseStatus::kSolved);
+      const StagewiseStatus s = capped->solve(*stage_qp, budget, false);
+      const StagewiseStatus s_plain = plain->solve(*stage_qp, budget, false);
+      ++qps;
+      if (capped->path() == StagewisePath::kActiveSet) {  // solved within the budget: as without the fallback
+        ASSERT_EQ(s, StagewiseStatus::kSolved);
+        ASSERT_EQ(s_plain, StagewiseStatus::kSolved);
+        continue;
+      }
+      ASSERT_EQ(s_plain, StagewiseStatus::kIterationCap);
+      ++fallbacks;
+      EXPECT_EQ(capped->fallback_iterations_run(), ip_iterations);
+      // feasible, and the residual it reports is that of the returned point
+      double d_exact = 0.0;
+      for (int i = 0; i < f.horizon(); ++i) {
+        const auto& st = stage_qp->stage[static_cast<size_t>(i)];
+        ASSERT_TRUE(((capped->u(i) - st.lb).array() >= 0.0).all() && ((st.ub - capped->u(i)).array() >= 0.0).all());
+        d_exact = std::max(d_exact, (capped->u(i) - exact->u(i)).cwiseAbs().maxCoeff());
+      }
+      const double reported = capped->fallback_residual();
+      EXPECT_NEAR(capped->kkt_residual(*stage_qp), reported, 1e-15 + 1e-12 * reported);
+      if (w.H > 15) {  // ProxQP on the 330-variable full QP is slow: H = 30 against the unbudgeted solver only
+        if (capped->path() == StagewisePath::kCrossover) {
+          EXPECT_EQ(s, StagewiseStatus::kSolved);
+          ++crossover;
+          worst_vs_exact = std::max(worst_vs_exact, d_exact);
+          worst_residual_crossover = std::max(worst_residual_crossover, reported);
+        } else {
+          EXPECT_EQ(s, StagewiseStatus::kIterationCap);
+          ++interior;
+          worst_residual_ip = std::max(worst_residual_ip, reported);
+        }
+        continue;
+      }
+      f.fill_bounds(full);
+      f.fill_equalities(v, full);
+      full.hessian_changed = true;
+      if (proxqp.solve(full, full_sol, tight) != QpStatus::kSolved) {
+        ++proxqp_unsolved;
+        continue;
+      }
+      double d = 0.0;
+      for (int i = 0; i < f.horizon(); ++i)
+        for (int q = 0; q < kReducedStageSize; ++q)
+          d = std::max(d, std::abs(capped->u(i)[q] - full_sol.x[NmpcFormulation::index(i, kReducedToFull[q])]));
+      if (capped->path() == StagewisePath::kCrossover) {
+        EXPECT_EQ(s, StagewiseStatus::kSolved);
+        ++crossover;
+        worst_crossover = std::max(worst_crossover, d);
+        worst_vs_exact = std::max(worst_vs_exact, d_exact);
+        worst_residual_crossover = std::max(worst_residual_crossover, reported);
+      } else {
+        EXPECT_EQ(s, StagewiseStatus::kIterationCap);
+        ++interior;
+        worst_ip = std::max(worst_ip, d);
+        worst_residual_ip = std::max(worst_residual_ip, reported);
+        // no worse than the active set's last iterate (the budget without the fallback)
+        double J_capped = 0.0, J_plain = 0.0;
+        {
+          for (int pass = 0; pass < 2; ++pass) {
+            auto& solver = pass == 0 ? *capped : *plain;
+            Eigen::Vector2d x = stage_qp->x0;
+            double J = 0.0;
+            for (int i = 0; i < f.horizon(); ++i) {
+              const auto& st = stage_qp->stage[static_cast<size_t>(i)];
+              const auto& u = solver.u(i);
+              J += 0.5 * x.dot(st.Q * x) + u.dot(st.S * x) + 0.5 * u.dot(st.R * u) + st.q.dot(x) + st.r.dot(u);
+              x = st.A * x + st.B * u + st.c;
+            }
+            J += 0.5 * x.dot(stage_qp->QN * x) + stage_qp->qN.dot(x);
+            (pass == 0 ? J_capped : J_plain) = J;
+          }
+        }
+        EXPECT_LE(J_capped, J_plain + 1e-12 * (1.0 + std::abs(J_plain)));
+      }
+    }
+  }
+  std::cout << "[fallback] QPs " << qps << ", active-set budget " << budget << ", interior-point iterations "
+            << ip_iterations << ": fallback on " << fallbacks << " (crossover verified " << crossover
+            << ", interior-point answer " << interior << ", ProxQP unsolved " << proxqp_unsolved
+            << "); at H = 15: max |crossover - proxqp| " << worst_crossover << ", max |crossover - exact| " << worst_vs_exact
+            << ", max residual crossover " << worst_residual_crossover << "; max |interior point - proxqp| (H = 15) " << worst_ip
+            << ", max residual " << worst_residual_ip << "\n";
+  EXPECT_GT(qps, 100);
+  EXPECT_GT(fallbacks, qps / 2);  // the small budget forces the fallback on most of them
+  EXPECT_LT(worst_crossover, 1e-8);
+  EXPECT_LT(worst_vs_exact, 1e-9);
+  EXPECT_GE(crossover, (fallbacks - proxqp_unsolved) * 9 / 10);
+}

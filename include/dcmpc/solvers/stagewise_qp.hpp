@@ -35,4 +35,13 @@ struct StagewiseQp {
 /// kTimeLimit: the deadline passed; the inputs are the last (feasible) iterate.
 enum class StagewiseStatus : int { kSolved = 0, kIterationCap = 1, kInfeasible = 2, kFailed = 3, kTimeLimit = 4 };
 
+/// Which path of RiccatiBoxQpSolver answered the last solve (docs/solver.md, "The fallback"):
+/// kActiveSet: the active set (solved, or stopped by the deadline or, with the fallback off, by
+/// its iteration budget); kCrossover: the budget was reached, the fixed-count interior-point pass
+/// ran and the working set read off its result was verified optimal (KKT to round-off, status
+/// kSolved); kInteriorPoint: as kCrossover but the verification failed, the answer is the better
+/// (lower cost) of the interior-point point and the active set's last iterate, both feasible
+/// (status kIterationCap).
+enum class StagewisePath : int { kActiveSet = 0, kCrossover = 1, kInteriorPoint = 2 };
+
 }  // namespace dcmpc
