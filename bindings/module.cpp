@@ -659,6 +659,8 @@ NB_MODULE(_core, m) {
               "the most QP iterations of one sub-QP in the call (nmpc)")
       .def_rw("qp_capped", &ControllerOutput::qp_capped,
               "sub-QPs of the call stopped by max_qp_iterations (their last feasible iterate used)")
+      .def_rw("qp_fallback", &ControllerOutput::qp_fallback,
+              "sub-QPs of the call that reached max_qp_iterations and were finished by the fallback (riccati)")
       .def_rw("unsaturated_zmp_offset", &ControllerOutput::unsaturated_zmp_offset,
               "the ankle law's p_c before saturation (ankle; baseline stage 1) [m]")
       .def_rw("planned_step_duration", &ControllerOutput::planned_step_duration,
@@ -738,6 +740,7 @@ NB_MODULE(_core, m) {
       .def_rw("time_budget", &NmpcParameters::time_budget)
       .def_rw("predictive_prepare", &NmpcParameters::predictive_prepare)
       .def_rw("kkt_stop", &NmpcParameters::kkt_stop)
+      .def_rw("qp_fallback_iterations", &NmpcParameters::qp_fallback_iterations)
       .def_rw("omega", &NmpcParameters::omega)
       .def_rw("cmp_per_hip_accel", &NmpcParameters::cmp_per_hip_accel)
       .def_rw("return_kp", &NmpcParameters::return_kp)

@@ -1352,3 +1352,50 @@ TEST(NmpcPredictivePrepare, EqualsComputeRecoversThePushAndDoesNotAllocate) {
 }
 
 }  // namespace
+
+// The QP fallback (docs/solver.md, "The fallback"): with a QP budget far below what the sub-QPs
+// need (2 active-set iterations, each problem from a fresh controller), the fixed-count
+// interior-point pass + crossover finishes the sub-QPs that reach it, counted in qp_fallback; the
+// ones it verifies optimal are solved, so those calls give the unbudgeted controller's command,
+// while without the fallback (qp_fallback_iterations = 0) the capped iterates change it.
+TEST(NmpcController, QpFallbackFinishesSubQpsThatReachTheBudget) {
+  std::vector<RecordedProblem> storage;
+  const std::vector<ControllerInput> inputs = recorded_problems(storage);
+  NmpcParameters base = consistent();
+  NmpcParameters with = base, without = base;
+  with.max_qp_iterations = without.max_qp_iterations = 2;
+  without.qp_fallback_iterations = 0;
+  ASSERT_EQ(with.qp_fallback_iterations, 20);  // the default
+  long fallbacks = 0, capped_with = 0, capped_without = 0, same_with = 0, same_without = 0, compared = 0;
+  auto cmd_diff = [](const ControllerOutput& a, const ControllerOutput& b) {
+    return std::max({(a.zmp_offset - b.zmp_offset).cwiseAbs().maxCoeff(), (a.hip_acceleration - b.hip_acceleration).cwiseAbs().maxCoeff(),
+                     (a.step_position_change - b.step_position_change).cwiseAbs().maxCoeff(),
+                     std::abs(a.step_time_change - b.step_time_change)});
+  };
+  for (size_t k = 0; k < inputs.size(); ++k) {
+    NmpcController c0(base), c1(with), c2(without);
+    ControllerOutput o0, o1, o2;
+    c0.compute(inputs[k], o0);
+    const Status s1 = c1.compute(inputs[k], o1);
+    c2.compute(inputs[k], o2);
+    EXPECT_EQ(o0.qp_fallback, 0);
+    EXPECT_EQ(o2.qp_fallback, 0);
+    EXPECT_TRUE(within_limits(o1, with)) << "problem " << k;
+    EXPECT_TRUE(within_stage0_bounds(o1, c1.formulation())) << "problem " << k;
+    EXPECT_TRUE(s1 == Status::kOk || s1 == Status::kIterationCap) << to_string(s1);
+    fallbacks += o1.qp_fallback;
+    capped_with += o1.qp_capped;
+    capped_without += o2.qp_capped;
+    ++compared;
+    same_with += cmd_diff(o0, o1) < 1e-9;
+    same_without += cmd_diff(o0, o2) < 1e-9;
+  }
+  std::cout << "[ qp fallback ] " << inputs.size() << " calls at a QP budget of 2: fallback on " << fallbacks
+            << " sub-QPs, capped sub-QPs " << capped_with << " (without the fallback " << capped_without
+            << "); command of the unbudgeted controller to 1e-9 on " << same_with << " of " << compared
+            << " calls (without the fallback " << same_without << ")\n";
+  EXPECT_GT(fallbacks, 0);
+  EXPECT_LT(capped_with, capped_without);
+  EXPECT_GT(same_with, same_without);
+  EXPECT_GE(same_with, compared * 9 / 10);
+}

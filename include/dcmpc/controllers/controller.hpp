@@ -94,6 +94,9 @@ struct ControllerOutput {
   int qp_iterations_max = 0;  ///< the most QP iterations of one sub-QP in this call (nmpc) [-]
   int qp_capped = 0;          ///< sub-QPs of this call stopped by their iteration budget
                               ///< (max_qp_iterations; their last feasible iterate is used) [-]
+  int qp_fallback = 0;        ///< sub-QPs of this call that reached max_qp_iterations and were
+                              ///< finished by the fallback (nmpc, riccati; docs/solver.md): those
+                              ///< verified optimal are not in qp_capped, the others are [-]
   // Internal signals a controller may report (logged as-is; zero where a controller has none):
   Vec2 unsaturated_zmp_offset = Vec2::Zero();  ///< the ankle law's p_c before saturation (ankle;
                                                ///< baseline stage 1) [m]

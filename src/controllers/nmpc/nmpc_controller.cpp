@@ -49,6 +49,7 @@ struct NmpcController::Workspace {
         residual(Eigen::VectorXd::Zero(formulation.equalities())) {
     ankle.omega = p.omega;
     sub_qp->set_deadline(budget_on() ? &deadline : nullptr);
+    sub_qp->set_fallback_iterations(p.qp_fallback_iterations);
   }
 
   bool budget_on() const noexcept { return p.time_budget > 0.0; }
@@ -68,6 +69,7 @@ struct NmpcController::Workspace {
     int qp_iterations = 0;
     int qp_iterations_max = 0;  ///< the largest sub-QP's
     int qp_capped = 0;          ///< sub-QPs stopped by max_qp_iterations
+    int qp_fallback = 0;        ///< sub-QPs finished by the fallback after max_qp_iterations
   };
   /// SQP iterations from the iterate v at the formulation's current xi_0, the first sub-QP
   /// already prepared (sub_qp->prepare()); v holds the last usable iterate afterwards.
@@ -119,6 +121,7 @@ struct NmpcController::Workspace {
   int prepared_qp_iterations = 0;
   int prepared_qp_iterations_max = 0;
   int prepared_qp_capped = 0;
+  int prepared_qp_fallback = 0;
   SolverFault fault = SolverFault::kNone;
   // disturbance feedforward (NmpcParameters::disturbance_stages)
   Vec2 disturbance = Vec2::Zero();       ///< the estimated CMP shift [m]
@@ -169,7 +172,11 @@ void NmpcController::reset() noexcept {
   w.sub_qp->reset();
 }
 
-void NmpcController::set_solver_fault(SolverFault fault) noexcept { w_->fault = fault; }
+void NmpcController::set_solver_fault(SolverFault fault) noexcept {
+  w_->fault = fault;
+  // an injected iteration cap is the capped path itself: no fallback behind it
+  w_->sub_qp->set_fallback_iterations(fault == SolverFault::kIterationCap ? 0 : w_->p.qp_fallback_iterations);
+}
 
 void NmpcController::set_clock(Clock clock, void* context) noexcept {
   w_->clock = clock ? clock : steady_seconds;
@@ -189,8 +196,10 @@ void NmpcController::Workspace::write_output(ControllerOutput& out) const noexce
 }
 
 void NmpcController::Workspace::fallback(const ControllerInput& in, ControllerOutput& out, Status status) const noexcept {
-  const int sqp = out.sqp_iterations, qpi = out.qp_iterations, qpm = out.qp_iterations_max, qpc = out.qp_capped;
+  const int sqp = out.sqp_iterations, qpi = out.qp_iterations, qpm = out.qp_iterations_max, qpc = out.qp_capped,
+            qpf = out.qp_fallback;
   out = ControllerOutput{};
+  out.qp_fallback = qpf;
   out.sqp_iterations = sqp;
   out.qp_iterations = qpi;
   out.qp_iterations_max = qpm;
@@ -285,7 +294,7 @@ Status NmpcController::prepare_phase(const ControllerInput& in) noexcept {
   Workspace& w = *w_;
   NmpcFormulation& f = w.formulation;
   w.prepared = false;
-  w.prepared_sqp_iterations = w.prepared_qp_iterations = w.prepared_qp_iterations_max = w.prepared_qp_capped = 0;
+  w.prepared_sqp_iterations = w.prepared_qp_iterations = w.prepared_qp_iterations_max = w.prepared_qp_capped = w.prepared_qp_fallback = 0;
   if (w.residual_pending) {  // the problem changes now: the last plan's residual is no longer asked for
     w.residual_pending = false;
     w.last_residual = std::numeric_limits<double>::quiet_NaN();
@@ -359,6 +368,7 @@ Status NmpcController::prepare_phase(const ControllerInput& in) noexcept {
     w.prepared_qp_iterations = run.qp_iterations;
     w.prepared_qp_iterations_max = run.qp_iterations_max;
     w.prepared_qp_capped = run.qp_capped;
+    w.prepared_qp_fallback = run.qp_fallback;
     f.set_initial_error(in.dcm_error);
   }
   // the first sub-QP, as far as it does not need the measured DCM error (riccati: every stage
@@ -379,6 +389,7 @@ NmpcController::Workspace::SqpRun NmpcController::Workspace::sqp(int sqp_cap, in
     run.qp_iterations += w.sub_qp->iterations();
     run.qp_iterations_max = std::max(run.qp_iterations_max, w.sub_qp->iterations());
     if (qs == QpStatus::kIterationCap) ++run.qp_capped;
+    if (w.sub_qp->answered_by_fallback()) ++run.qp_fallback;
     run.sqp_iterations = it + 1;
     if (qs != QpStatus::kSolved && qs != QpStatus::kIterationCap && qs != QpStatus::kTimeLimit) {
       run.status = Status::kQpFailure;
@@ -446,6 +457,7 @@ Status NmpcController::Workspace::feedback(const Vec2& dcm_error, ControllerOutp
   out.qp_iterations = w.prepared_qp_iterations + run.qp_iterations;
   out.qp_iterations_max = std::max(w.prepared_qp_iterations_max, run.qp_iterations_max);
   out.qp_capped = w.prepared_qp_capped + run.qp_capped;
+  out.qp_fallback = w.prepared_qp_fallback + run.qp_fallback;
   if (!run.solved_once || status == Status::kQpFailure) {
     w.have_plan = false;
     w.fallback(in, out, Status::kQpFailure);

@@ -53,6 +53,8 @@ std::string validate(const NmpcParameters& p) {
   if (s.str().empty() && (p.max_qp_iterations < 1 || p.max_qp_iterations > 100000))
     s << "controller.max_qp_iterations: must be in [1, 100000], got " << p.max_qp_iterations;
   check("qp_tolerance", p.qp_tolerance, 0, 1e-2, true, "");
+  if (s.str().empty() && (p.qp_fallback_iterations < 0 || p.qp_fallback_iterations > 100))
+    s << "controller.qp_fallback_iterations: must be in [0, 100], got " << p.qp_fallback_iterations;
   check("time_budget", p.time_budget, 0, 1, false, "s");
   check("omega", p.omega, 0, 100, true, "1/s");
   check("return_kp", p.return_kp, 0, 1e4, false, "1/s^2");

@@ -52,6 +52,8 @@ class RiccatiSubQp final : public SubQp {
     return finish(f, v, v_next, to_qp_status(solver_.solve_prepared(qp_, max_iterations, deadline_)));
   }
   int iterations() const noexcept override { return solver_.iterations(); }
+  bool answered_by_fallback() const noexcept override { return solver_.path() != StagewisePath::kActiveSet; }
+  void set_fallback_iterations(int k) noexcept override { solver_.set_fallback_iterations(k); }
   void stage_entered_next_phase(int stage) noexcept override { solver_.copy_stage_working_set(stage, stage + 1); }
   void reset() noexcept override { solver_.reset(); }
 
@@ -98,6 +100,8 @@ class LookaheadRiccatiSubQp final : public SubQp {
     return finish(f, v, v_next, to_qp_status(solver_.solve_prepared(qp_, max_iterations, deadline_)));
   }
   int iterations() const noexcept override { return solver_.iterations(); }
+  bool answered_by_fallback() const noexcept override { return solver_.path() != StagewisePath::kActiveSet; }
+  void set_fallback_iterations(int k) noexcept override { solver_.set_fallback_iterations(k); }
   void stage_entered_next_phase(int stage) noexcept override { solver_.copy_stage_working_set(stage, stage + 1); }
   void reset() noexcept override { solver_.reset(); }
 

@@ -33,6 +33,10 @@ class SubQp {
   }
   /// QP iterations of the last solve.
   virtual int iterations() const noexcept = 0;
+  /// The last solve reached its iteration budget and the fallback answered (riccati backend).
+  virtual bool answered_by_fallback() const noexcept { return false; }
+  /// Interior-point iterations of the fallback (riccati backend, docs/solver.md; 0 = off).
+  virtual void set_fallback_iterations(int k) noexcept { (void)k; }
   /// The SQP starts from scratch (cold start): the QP's warm-start point is no longer valid.
   virtual void cold_start() noexcept {}
   /// Stage `stage` has just moved into the phase stage `stage + 1` was in at the previous call:

@@ -32,6 +32,7 @@
 // | sqp_tolerance        | -    | 1e-5        | (0, 10]       | stop when the scaled step's inf-norm is below (reference: 2-norm of the raw step < 1) |
 // | max_qp_iterations    | -    | 200         | [1, 1e5]      | cap per QP                              |
 // | qp_tolerance         | -    | 1e-10       | (0, 1e-2]     | QP residual tolerance                   |
+// | qp_fallback_iterations | -  | 20          | [0, 100]      | riccati backend: when a sub-QP reaches max_qp_iterations, this many interior-point iterations + one crossover sweep finish it (docs/solver.md, "The fallback"); 0 = off (the capped active-set iterate is returned) |
 // | warm_start           | -    | true        | bool          | shift the previous solution (reference: cold start) |
 // | time_budget          | s    | 0 (off)     | [0, 1]        | wall-clock budget per compute()/feedback() call: when spent, the last feasible SQP/QP iterate is returned with Status::kTimeBudgetExceeded (nmpc_controller.hpp) |
 // | predictive_prepare   | -    | false       | bool          | prepare() also runs the SQP at the previous plan's predicted DCM error for this tick, so that feedback() starts from that plan (opt-in: changes the commands; nmpc_controller.hpp) |
@@ -108,6 +109,7 @@ struct NmpcParameters {
   double sqp_tolerance = 1e-5;
   int max_qp_iterations = 200;
   double qp_tolerance = 1e-10;
+  int qp_fallback_iterations = 20;  ///< riccati: interior-point iterations after the QP budget (0 = off)
   bool warm_start = true;
   double time_budget = 0.0;  ///< [s] wall-clock budget per call, 0 = off (nmpc_controller.hpp)
   bool predictive_prepare = false;  ///< prepare() solves at the predicted error (nmpc_controller.hpp)

@@ -13,6 +13,7 @@
     time_budget = 0.0           # wall-clock budget per call [s], 0 = off
     predictive_prepare = false  # prepare() solves at the predicted DCM error (opt-in)
     kkt_stop = true             # stop the SQP when the relinearised sub-QP keeps the iterate (docs/solver.md)
+    qp_fallback_iterations = 20  # riccati: interior-point iterations after a sub-QP's budget (0 = off)
     terminal_capture = false    # the terminal capture condition (consistent variant; docs/formulation.md)
     terminal_capture_weight = 1e5
     terminal_capture_steps = 100  # N of the N-step capture bound
@@ -121,6 +122,9 @@ KEYS = {
     "kkt_stop": Bool(True, "stop the SQP as soon as the sub-QP relinearised at the new iterate provably has it as "
                      "its solution (no delta T moved, each at a bound with its multiplier's sign kept), "
                      "instead of one more iteration that would return it again (consistent variant)"),
+    "qp_fallback_iterations": Int(20, "riccati backend: when a sub-QP reaches its iteration budget, this many "
+                                  "interior-point iterations and one crossover sweep finish it (docs/solver.md); "
+                                  "0 = off", "", lo=0, hi=100),
     "terminal_capture": Bool(False, "penalise the horizon's last end-of-step DCM offset outside the capture bound "
                                     "(consistent variant)"),
     "terminal_capture_weight": Float(1e5, "weight of the terminal capture condition", "1/m^2", lo=1e-8, hi=1e8),
@@ -222,6 +226,7 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     p.time_budget = float(params.get("time_budget") or 0.0)
     p.predictive_prepare = bool(params.get("predictive_prepare", False))
     p.kkt_stop = bool(params.get("kkt_stop", True))
+    p.qp_fallback_iterations = int(params.get("qp_fallback_iterations", 20))
     apply_robot_and_tables(p, robot, params)
     apply_return_pd(p, robot, settings)
     for name in params.get("disable", ()):
@@ -256,7 +261,7 @@ def describe(p: Any) -> Dict[str, Any]:
         "max_sqp_iterations": p.max_sqp_iterations, "sqp_tolerance": p.sqp_tolerance,
         "max_qp_iterations": p.max_qp_iterations, "qp_tolerance": p.qp_tolerance, "warm_start": p.warm_start,
         "time_budget_s": p.time_budget, "predictive_prepare": p.predictive_prepare,
-        "kkt_stop": p.kkt_stop,
+        "kkt_stop": p.kkt_stop, "qp_fallback_iterations": p.qp_fallback_iterations,
         "omega_per_s": p.omega, "cmp_per_hip_accel": vec(p.cmp_per_hip_accel),
         "return_kp": p.return_kp, "return_kd": p.return_kd,
         "weights": {"dcm_error": vec(w.dcm_error), "zmp_offset": vec(w.zmp_offset),
