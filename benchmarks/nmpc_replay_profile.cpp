@@ -30,6 +30,7 @@
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/simulation/recording_controller.hpp"
 #include "dcmpc/simulation/walking_loop.hpp"
+#include "replay_sets.hpp"
 
 #include <linux/perf_event.h>
 #include <sys/ioctl.h>
@@ -157,12 +158,12 @@ void print_stats(const char* key, const std::vector<Call>& calls, double max_of_
     qpm.push_back(c.qp_max);
     capped += c.qp_capped;
   }
-  std::printf("\"%s\": {\"calls\": %zu, \"median_us\": %.2f, \"p90_us\": %.2f, \"p99_us\": %.2f, \"max_us\": %.2f, "
+  std::printf("\"%s\": {\"calls\": %zu, \"median_us\": %.2f, \"p90_us\": %.2f, \"p99_us\": %.2f, \"p999_us\": %.2f, \"max_us\": %.2f, "
               "\"instr_median\": %.0f, \"instr_p90\": %.0f, \"instr_p99\": %.0f, \"instr_max\": %.0f, "
               "\"instr_mean\": %.0f, \"sqp_median\": %.0f, \"sqp_max\": %.0f, \"qp_median\": %.0f, \"qp_p99\": %.0f, "
               "\"qp_max\": %.0f, \"subqp_it_median\": %.0f, \"subqp_it_p99\": %.0f, \"subqp_it_max\": %.0f, "
               "\"subqp_capped\": %lld%s",
-              key, calls.size(), percentile(t, 50), percentile(t, 90), percentile(t, 99),
+              key, calls.size(), percentile(t, 50), percentile(t, 90), percentile(t, 99), percentile(t, 99.9),
               *std::max_element(t.begin(), t.end()), percentile(ins, 50), percentile(ins, 90), percentile(ins, 99),
               *std::max_element(ins.begin(), ins.end()),
               [&] { double s = 0; for (double x : ins) s += x; return s / static_cast<double>(ins.size()); }(),
@@ -172,6 +173,21 @@ void print_stats(const char* key, const std::vector<Call>& calls, double max_of_
               max_of_min >= 0.0 ? "" : "}");
   if (max_of_min >= 0.0) std::printf(", \"max_of_min_us\": %.2f}", max_of_min);
 }
+
+#ifdef DCMPC_HAVE_SUB_QP_OBSERVER
+/// Per sub-QP of the replay (NmpcController::set_sub_qp_observer): the solver time and counts.
+struct SubQpLog {
+  size_t call = 0;  // the replayed problem the next sub-QPs belong to
+  int index = 0;    // sub-QP index within that call
+  struct Entry { size_t call; int index; double us; int iterations, path, projected, rejected, costs; };
+  std::vector<Entry> entries;
+  static void observe(void* ctx, const SubQpReport& r) {
+    auto& log = *static_cast<SubQpLog*>(ctx);
+    log.entries.push_back({log.call, log.index++, r.solve_us, r.iterations, r.path, r.projected_steps,
+                           r.projected_rejected, r.cost_evaluations});
+  }
+};
+#endif
 
 }  // namespace
 
@@ -196,39 +212,22 @@ int main(int argc, char** argv) {
   NmpcParameters timed_p = p;  // the recorded set comes from the default controller
   set_kkt_stop(timed_p, kkt_stop, 0);
 
-  // the recorded set (as python/dcmpc/experiments/bench.py: RECORDED_WALKS, every = 20)
-  struct Walk { Vec2 force; int step; double time; };
-  const Walk reference[] = {{Vec2(0, 0), 2, 0.0}, {Vec2(470, 0), 2, 0.0}, {Vec2(0, 320), 2, 0.1}, {Vec2(0, -320), 3, 0.2}};
-  // pushes near the ceiling: 95 % of the 21-point max-push map's largest recovered pushes
-  // (benchmarks/straight_map.py, 2nd step, 0.05 s): +x at t = 0 and 0.4 s, +y at 0.4 s, -y at 0.5 s.
-  // In this loop some of these walks fall (recorded_walk_recovered); their problems up to the fall
-  // are part of the set.
-  const Walk ceiling_walks[] = {{Vec2(560, 0), 2, 0.0}, {Vec2(840, 0), 2, 0.4}, {Vec2(0, 620), 2, 0.4}, {Vec2(0, -520), 2, 0.5}};
-  const Walk* walks = ceiling ? ceiling_walks : reference;
-  std::vector<RecordedProblem> problems;
-  int walks_recovered = 0;
+  // the recorded set (benchmarks/replay_sets.hpp)
+  dcmpc_bench::RecordedSet set = dcmpc_bench::record_set(H, ceiling);
+  std::vector<RecordedProblem>& problems = set.problems;
+  const int walks_recovered = set.walks_recovered;
   char recovered_list[16] = "[";  // per recorded walk
-  for (int wi = 0; wi < 4; ++wi) {
-    const Walk& w = walks[wi];
-    NmpcController inner(p);
-    RecordingController rec(inner, 20000, 20);
-    PushParameters push;
-    push.force = w.force;
-    push.step = w.step;
-    push.time_in_phase = w.time;
-    WalkingSimulation sim(robot, gait, {push}, settings, rec);
-    const bool ok = sim.run().recovered();
-    walks_recovered += ok ? 1 : 0;
-    std::strcat(recovered_list, ok ? (wi ? ",1" : "1") : (wi ? ",0" : "0"));
-    problems.insert(problems.end(), rec.records().begin(), rec.records().end());
-  }
-  for (RecordedProblem& r : problems) r.input.horizon = r.has_horizon ? &r.horizon : nullptr;
+  for (int wi = 0; wi < 4; ++wi) std::strcat(recovered_list, set.recovered[wi] ? (wi ? ",1" : "1") : (wi ? ",0" : "0"));
 
   std::vector<Call> replay, first;
   replay.reserve(problems.size() * static_cast<size_t>(repeats));
   std::vector<ControllerOutput> outs(problems.size());
   const char* solutions_path = std::getenv("DCMPC_REPLAY_SOLUTIONS");
   std::vector<std::vector<double>> solutions;
+#ifdef DCMPC_HAVE_SUB_QP_OBSERVER
+  std::vector<SubQpLog> subqp(static_cast<size_t>(repeats));
+  for (SubQpLog& l : subqp) l.entries.reserve(problems.size() * 4);
+#endif
   {
     NmpcController controller(timed_p, backend);
     std::vector<Call> calls;
@@ -237,7 +236,15 @@ int main(int argc, char** argv) {
     for (int r = 0; r < repeats; ++r) {
       calls.clear();
       timed.reset();
+#ifdef DCMPC_HAVE_SUB_QP_OBSERVER
+      // the per-sub-QP times (two clock reads per sub-QP; off with DCMPC_NO_SUBQP_TIMES=1)
+      if (!std::getenv("DCMPC_NO_SUBQP_TIMES")) controller.set_sub_qp_observer(&SubQpLog::observe, &subqp[static_cast<size_t>(r)]);
+#endif
       for (size_t k = 0; k < problems.size(); ++k) {
+#ifdef DCMPC_HAVE_SUB_QP_OBSERVER
+        subqp[static_cast<size_t>(r)].call = k;
+        subqp[static_cast<size_t>(r)].index = 0;
+#endif
         timed.compute(problems[k].input, outs[k]);
         if (r == 0 && solutions_path) {
           const Eigen::VectorXd& v = controller.solution();
@@ -262,12 +269,52 @@ int main(int argc, char** argv) {
               "\"recorded_walk_recovered\": %s, \"instructions_counted\": %s, ", H, repeats, ceiling ? "ceiling" : "reference",
               problems.size(), walks_recovered, recovered_list, first.empty() || first[0].instructions < 0 ? "false" : "true");
   double max_of_min = 0.0;
+  size_t worst_call = 0;
   for (size_t k = 0; k < problems.size(); ++k) {
     double best = replay[k].time_us;
     for (int r = 1; r < repeats; ++r) best = std::min(best, replay[static_cast<size_t>(r) * problems.size() + k].time_us);
+    if (best > max_of_min) worst_call = k;
     max_of_min = std::max(max_of_min, best);
   }
   print_stats("replay", replay, max_of_min);
+  std::printf(", \"worst_call\": {\"problem\": %zu, \"min_us\": %.2f, \"sqp\": %d, \"qp\": %d, \"qp_max\": %d}", worst_call,
+              max_of_min, first[worst_call].sqp, first[worst_call].qp, first[worst_call].qp_max);
+#ifdef DCMPC_HAVE_SUB_QP_OBSERVER
+  if (!subqp[0].entries.empty()) {
+    // per sub-QP over all repeats; max_of_min over sub-QPs (call, index) of the fastest repeat
+    std::vector<double> t;
+    long long fallback = 0;
+    for (const SubQpLog& l : subqp)
+      for (const auto& e : l.entries) {
+        t.push_back(e.us);
+        fallback += e.path != 0;
+      }
+    const auto& e0 = subqp[0].entries;
+    double mom = 0.0;
+    size_t worst = 0;
+    bool aligned = true;
+    for (size_t q = 0; q < e0.size(); ++q) {
+      double best = e0[q].us;
+      for (size_t r = 1; r < subqp.size(); ++r) {
+        const auto& er = subqp[r].entries;
+        if (er.size() != e0.size() || er[q].call != e0[q].call || er[q].index != e0[q].index) { aligned = false; continue; }
+        best = std::min(best, er[q].us);
+      }
+      if (best > mom) worst = q;
+      mom = std::max(mom, best);
+    }
+    int it_max = 0;
+    for (const auto& e : e0) it_max = std::max(it_max, e.iterations);
+    const auto& w = e0[worst];
+    std::printf(", \"subqp\": {\"count\": %zu, \"median_us\": %.2f, \"p90_us\": %.2f, \"p99_us\": %.2f, \"p999_us\": %.2f, "
+                "\"max_us\": %.2f, \"max_of_min_us\": %.2f, \"repeats_aligned\": %s, \"iterations_max\": %d, "
+                "\"fallback\": %lld, \"worst\": {\"problem\": %zu, \"index\": %d, \"iterations\": %d, \"projected\": %d, "
+                "\"rejected\": %d, \"cost_evaluations\": %d, \"path\": %d}}",
+                e0.size(), percentile(t, 50), percentile(t, 90), percentile(t, 99), percentile(t, 99.9),
+                *std::max_element(t.begin(), t.end()), mom, aligned ? "true" : "false", it_max, fallback, w.call, w.index,
+                w.iterations, w.projected, w.rejected, w.costs, w.path);
+  }
+#endif
   std::printf(", ");
   print_stats("walk", walk);
   std::printf(", \"walk_recovered\": %s}\n", recovered ? "true" : "false");

@@ -26,7 +26,7 @@ target_link_libraries(nmpc_replay_profile PRIVATE dcmpc::core)
 CMK
 cmake -S "$TMP" -B "$TMP/build" "${GEN[@]}" -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE="$PY" >/dev/null
 cmake --build "$TMP/build" --target nmpc_replay_profile >/dev/null
-DCMPC_CALLGRIND_PER_CALL=1 valgrind --tool=callgrind --collect-atstart=no --combine-dumps=yes \
+DCMPC_NO_SUBQP_TIMES=1 DCMPC_CALLGRIND_PER_CALL=1 valgrind --tool=callgrind --collect-atstart=no --combine-dumps=yes \
   --callgrind-out-file="$TMP/cg.out" "$TMP/build/nmpc_replay_profile" "$H" 1 >"$TMP/run.json" 2>"$TMP/valgrind.log"
 "$PY" - "$TMP/cg.out" "$TMP/run.json" "$ROOT" <<'PYEOF'
 import json, subprocess, sys

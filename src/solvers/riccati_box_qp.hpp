@@ -87,6 +87,10 @@ class RiccatiBoxQpSolver {
   int fallback_iterations_run() const noexcept { return ip_iterations_; }
   /// Iterations of the last solve that added several bounds by the projected step (docs/solver.md).
   int projected_steps() const { return projected_steps_; }
+  /// Iterations of the last solve whose projected-step candidates were all rejected (the
+  /// ratio-test step followed), and the cost evaluations the projected step made (diagnostics).
+  int projected_rejected() const { return projected_rejected_; }
+  int cost_evaluations() const { return cost_evaluations_; }
   /// The projected step (default on); off: one blocking bound per iteration, as before.
   void set_projected_add(bool on) noexcept { projected_add_ = on; }
   const VecU& u(int i) const { return u_[static_cast<size_t>(i)]; }
@@ -128,6 +132,7 @@ class RiccatiBoxQpSolver {
   bool cost_valid_ = false;  // J_ holds the cost of u_ (within this solve)
   double J_ = 0.0;
   int projected_steps_ = 0;
+  mutable int projected_rejected_ = 0, cost_evaluations_ = 0;
   StagewiseStatus prepared_ = StagewiseStatus::kFailed;  // prepare()'s outcome (kSolved: ready)
   std::array<std::array<signed char, NU>, MaxStages> state_{};
   bool have_state_ = false;
@@ -278,6 +283,7 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept 
 template <int NX, int NU, int MaxStages>
 double RiccatiBoxQpSolver<NX, NU, MaxStages>::cost(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept {
   const int H = qp.horizon;
+  ++cost_evaluations_;
   VecX x = qp.x0;
   double J = 0.0;
   for (int i = 0; i < H; ++i) {
@@ -334,6 +340,7 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, do
     return true;
   }
   J_ = J_ratio;  // the ratio-test step follows
+  ++projected_rejected_;
   return false;
 }
 
@@ -669,6 +676,7 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
   const int H = qp.horizon;
   iterations_ = 0;
   projected_steps_ = 0;
+  projected_rejected_ = cost_evaluations_ = 0;
   cost_valid_ = false;
   const StagewiseStatus ready = prepared_;
   prepared_ = StagewiseStatus::kFailed;  // one solve per prepare

@@ -178,6 +178,10 @@ void NmpcController::set_solver_fault(SolverFault fault) noexcept {
   w_->sub_qp->set_fallback_iterations(fault == SolverFault::kIterationCap ? 0 : w_->p.qp_fallback_iterations);
 }
 
+void NmpcController::set_sub_qp_observer(SubQpObserver observer, void* context) noexcept {
+  w_->sub_qp->set_observer(observer, context);
+}
+
 void NmpcController::set_clock(Clock clock, void* context) noexcept {
   w_->clock = clock ? clock : steady_seconds;
   w_->clock_context = clock ? context : nullptr;

@@ -7,6 +7,7 @@
 #include "dcmpc/solvers/proxqp_backend.hpp"
 #include "../../solvers/riccati_box_qp.hpp"
 
+#include <chrono>
 #include <stdexcept>
 
 namespace dcmpc {
@@ -29,6 +30,10 @@ QpStatus to_qp_status(StagewiseStatus s) {
   return QpStatus::kFailed;
 }
 
+double now_us() noexcept {
+  return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
 /// Stage-wise sub-QP (fill_stagewise) solved by the Riccati active set, warm-started from the
 /// previous working set.
 class RiccatiSubQp final : public SubQp {
@@ -37,19 +42,28 @@ class RiccatiSubQp final : public SubQp {
   QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                  int max_iterations) noexcept override {
     fill(f, v);
-    return finish(f, v, v_next, to_qp_status(solver_.solve(qp_, max_iterations, true, deadline_)));
+    const double t0 = observer_ ? now_us() : 0.0;
+    const QpStatus qs = to_qp_status(solver_.solve(qp_, max_iterations, true, deadline_));
+    solve_us_ = observer_ ? now_us() - t0 : 0.0;
+    return finish(f, v, v_next, qs);
   }
   // The stages 1 .. H-1 and their backward Riccati recursion do not depend on xi_0; stage 0's
   // linearised relation does (xi_bar = xi_0), so it is filled again in solve_prepared().
   QpStatus prepare(const NmpcFormulation& f, const Eigen::VectorXd& v) noexcept override {
     fill(f, v);
-    return to_qp_status(solver_.prepare(qp_, true));
+    const double t0 = observer_ ? now_us() : 0.0;
+    const QpStatus qs = to_qp_status(solver_.prepare(qp_, true));
+    prepare_us_ = observer_ ? now_us() - t0 : 0.0;
+    return qs;
   }
   QpStatus solve_prepared(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                           int max_iterations) noexcept override {
     qp_.x0 = f.initial_error();
     f.fill_stagewise_stage(v, 0, qp_, &lin_, f.input_generation() == filled_generation_);  // (prepare() wrote them)
-    return finish(f, v, v_next, to_qp_status(solver_.solve_prepared(qp_, max_iterations, deadline_)));
+    const double t0 = observer_ ? now_us() : 0.0;
+    const QpStatus qs = to_qp_status(solver_.solve_prepared(qp_, max_iterations, deadline_));
+    solve_us_ = observer_ ? now_us() - t0 + prepare_us_ : 0.0;
+    return finish(f, v, v_next, qs);
   }
   int iterations() const noexcept override { return solver_.iterations(); }
   bool answered_by_fallback() const noexcept override { return solver_.path() != StagewisePath::kActiveSet; }
@@ -68,8 +82,22 @@ class RiccatiSubQp final : public SubQp {
     for (int i = 0; i < f.horizon(); ++i) z_.segment<kReducedStageSize>(kReducedStageSize * i) = solver_.u(i);
     if (!z_.allFinite()) qs = QpStatus::kFailed;
     if (usable(qs)) f.expand(z_, v, v_next, lin_);
+    if (observer_) {
+      SubQpReport r;
+      r.qp = &qp_;
+      r.z = &z_;
+      r.status = static_cast<int>(qs);
+      r.iterations = solver_.iterations();
+      r.path = static_cast<int>(solver_.path());
+      r.projected_steps = solver_.projected_steps();
+      r.projected_rejected = solver_.projected_rejected();
+      r.cost_evaluations = solver_.cost_evaluations();
+      r.solve_us = solve_us_;
+      observer_(observer_context_, r);
+    }
     return qs;
   }
+  double solve_us_ = 0.0, prepare_us_ = 0.0;
   NmpcStageQp qp_;
   StageRelations lin_{};  // the relations qp_ was linearised with (fill_stagewise), for expand()
   unsigned long long filled_generation_ = 0;  // input_generation() of qp_'s constant stage data

@@ -48,9 +48,16 @@ class SubQp {
   /// first (null: none; ProxQP never checks it). The pointee must outlive the sub-QP; its `at`
   /// may change between solves.
   void set_deadline(const Deadline* deadline) noexcept { deadline_ = deadline; }
+  /// Diagnostics (NmpcController::set_sub_qp_observer): riccati backend only.
+  void set_observer(NmpcController::SubQpObserver observer, void* context) noexcept {
+    observer_ = observer;
+    observer_context_ = context;
+  }
 
  protected:
   const Deadline* deadline_ = nullptr;
+  NmpcController::SubQpObserver observer_ = nullptr;
+  void* observer_context_ = nullptr;
 };
 
 /// The backend's sub-QP for `f`. Throws std::invalid_argument on an unknown backend.

@@ -51,6 +51,21 @@ namespace dcmpc {
 
 class NmpcFormulation;
 
+#define DCMPC_HAVE_SUB_QP_OBSERVER 1
+/// One sub-QP as the Riccati backend solved it (NmpcController::set_sub_qp_observer; diagnostics
+/// for benchmarks and agreement runs, not for the real-time path).
+struct SubQpReport {
+  const void* qp = nullptr;         ///< the stage-wise sub-QP (NmpcStageQp, formulation.hpp); null for the lookahead form
+  const Eigen::VectorXd* z = nullptr;  ///< its solution (the reduced inputs, 7 per stage)
+  int status = 0;                   ///< QpStatus of the solve
+  int iterations = 0;               ///< active-set iterations
+  int path = 0;                     ///< StagewisePath (0 active set, 1 crossover, 2 interior point)
+  int projected_steps = 0;          ///< active-set iterations that added several bounds (the projected step)
+  int projected_rejected = 0;       ///< iterations whose projected-step candidates were all rejected
+  int cost_evaluations = 0;         ///< cost evaluations of the projected step (each O(H NU^2))
+  double solve_us = 0.0;            ///< steady_clock time of the solver calls (prepare + solve, not filling or expanding) [us]
+};
+
 /// kRiccati (default): our stage-wise active-set solver with Riccati subproblems (O(H) per
 /// iteration; docs/solver.md); kActiveSet: our active-set solver on the dense condensed box QP
 /// (O(H^3)); kProxQp: ProxQP on the full (multiple-shooting) sub-QP. All three solve the same
@@ -99,6 +114,11 @@ class NmpcController final : public Controller, public SolverFaultTarget {
   /// clock) and for integrators with their own clock (e.g. simulated time).
   using Clock = double (*)(void* context) noexcept;
   void set_clock(Clock clock, void* context = nullptr) noexcept;
+  /// Diagnostics: `observer(context, report)` after every sub-QP (riccati backend only; null: off,
+  /// the default). With an observer two clock reads per sub-QP are added; the observer runs inside
+  /// compute() and may do anything (benchmarks copy the sub-QP), so it is not for the real-time path.
+  using SubQpObserver = void (*)(void* context, const SubQpReport& report);
+  void set_sub_qp_observer(SubQpObserver observer, void* context = nullptr) noexcept;
 
   /// The last iterate, all stages in the formulation's full layout (formulation.hpp).
   const Eigen::VectorXd& solution() const;
