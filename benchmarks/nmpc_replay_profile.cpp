@@ -304,14 +304,20 @@ int main(int argc, char** argv) {
       mom = std::max(mom, best);
     }
     int it_max = 0;
-    for (const auto& e : e0) it_max = std::max(it_max, e.iterations);
+    long long it_total = 0, rejected_total = 0, costs_total = 0;
+    for (const auto& e : e0) {
+      it_max = std::max(it_max, e.iterations);
+      it_total += e.iterations;
+      rejected_total += e.rejected;
+      costs_total += e.costs;
+    }
     const auto& w = e0[worst];
     std::printf(", \"subqp\": {\"count\": %zu, \"median_us\": %.2f, \"p90_us\": %.2f, \"p99_us\": %.2f, \"p999_us\": %.2f, "
                 "\"max_us\": %.2f, \"max_of_min_us\": %.2f, \"repeats_aligned\": %s, \"iterations_max\": %d, "
-                "\"fallback\": %lld, \"worst\": {\"problem\": %zu, \"index\": %d, \"iterations\": %d, \"projected\": %d, "
+                "\"fallback\": %lld, \"iterations_total\": %lld, \"rejected_total\": %lld, \"cost_evaluations_total\": %lld, \"worst\": {\"problem\": %zu, \"index\": %d, \"iterations\": %d, \"projected\": %d, "
                 "\"rejected\": %d, \"cost_evaluations\": %d, \"path\": %d}}",
                 e0.size(), percentile(t, 50), percentile(t, 90), percentile(t, 99), percentile(t, 99.9),
-                *std::max_element(t.begin(), t.end()), mom, aligned ? "true" : "false", it_max, fallback, w.call, w.index,
+                *std::max_element(t.begin(), t.end()), mom, aligned ? "true" : "false", it_max, fallback, it_total, rejected_total, costs_total, w.call, w.index,
                 w.iterations, w.projected, w.rejected, w.costs, w.path);
   }
 #endif

@@ -93,6 +93,9 @@ class RiccatiBoxQpSolver {
   int cost_evaluations() const { return cost_evaluations_; }
   /// The projected step (default on); off: one blocking bound per iteration, as before.
   void set_projected_add(bool on) noexcept { projected_add_ = on; }
+  /// The projected step's smallest candidate s (candidates s = 1, 1/2, ... down to it; default
+  /// 1/64; clamped to [1/1024, 1]).
+  void set_projected_min_step(double s) noexcept { projected_min_s_ = std::min(std::max(s, 1.0 / 1024), 1.0); }
   const VecU& u(int i) const { return u_[static_cast<size_t>(i)]; }
   const VecX& x(int i) const { return x_[static_cast<size_t>(i)]; }
   /// Working set of input j of stage i: 0 free, -1 lower, +1 upper.
@@ -129,6 +132,7 @@ class RiccatiBoxQpSolver {
   std::array<VecU, MaxStages> ui_{}, zl_{}, zu_{}, du_{}, gu_{};
   std::array<VecX, MaxStages + 1> xg_{};
   bool projected_add_ = true;
+  double projected_min_s_ = 1.0 / 1024;
   bool cost_valid_ = false;  // J_ holds the cost of u_ (within this solve)
   double J_ = 0.0;
   int projected_steps_ = 0;
@@ -307,7 +311,7 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, do
   const double Ju = J_, Js = cost(qp, us_);
   const double J_ratio = Ju - (2.0 * t - t * t) * (Ju - Js);
   cost_valid_ = true;
-  for (double sv = 1.0; sv > t && sv >= 1.0 / 64; sv *= 0.5) {
+  for (double sv = 1.0; sv > t && sv >= projected_min_s_; sv *= 0.5) {
     int last = -1;
     for (int i = 0; i < H; ++i) {
       const auto& st = qp.stage[static_cast<size_t>(i)];

@@ -326,7 +326,7 @@ TEST(QpAgreement, ProjectedStepMatchesOneBoundPerIteration) {
   p.omega = RobotParameters{}.omega();
   p.horizon = 30;
   int qps = 0, projected = 0;
-  long long it_on = 0, it_off = 0;
+  long long it_on = 0, it_off = 0, rejected = 0, cost_evaluations = 0;
   int max_on = 0, max_off = 0;
   double worst = 0.0;
   struct Push { Vec2 force; int step; double time; };
@@ -345,6 +345,7 @@ TEST(QpAgreement, ProjectedStepMatchesOneBoundPerIteration) {
     auto on = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();
     auto off = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();
     off->set_projected_add(false);
+    if (const char* e = std::getenv("DCMPC_PROJECTED_MIN_STEP")) on->set_projected_min_step(std::atof(e));
     auto stage_qp = std::make_unique<NmpcStageQp>();
     for (const RecordedProblem& r : rec.records()) {
       ControllerInput in = r.input;
@@ -363,12 +364,15 @@ TEST(QpAgreement, ProjectedStepMatchesOneBoundPerIteration) {
       max_on = std::max(max_on, on->iterations());
       max_off = std::max(max_off, off->iterations());
       projected += on->projected_steps();
+      rejected += on->projected_rejected();
+      cost_evaluations += on->cost_evaluations();
       ++qps;
     }
   }
   std::cout << "[projected step] QPs " << qps << " at H = 30: max |on - off| " << worst << "; QP iterations total "
             << it_on << " (off " << it_off << "), max per QP " << max_on << " (off " << max_off << "), projected steps "
-            << projected << "\n";
+            << projected << " (iterations whose candidates were all rejected " << rejected << ", cost evaluations "
+            << cost_evaluations << ")\n";
   EXPECT_GT(qps, 200);
   EXPECT_GT(projected, 0);
   EXPECT_LT(worst, 1e-9);
