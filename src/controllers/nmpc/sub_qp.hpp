@@ -33,6 +33,10 @@ class SubQp {
   }
   /// QP iterations of the last solve.
   virtual int iterations() const noexcept = 0;
+  /// The last solve reached its iteration budget and the fallback answered (riccati backend).
+  virtual bool answered_by_fallback() const noexcept { return false; }
+  /// Interior-point iterations of the fallback (riccati backend, docs/solver.md; 0 = off).
+  virtual void set_fallback_iterations(int k) noexcept { (void)k; }
   /// The SQP starts from scratch (cold start): the QP's warm-start point is no longer valid.
   virtual void cold_start() noexcept {}
   /// Stage `stage` has just moved into the phase stage `stage + 1` was in at the previous call:
@@ -44,9 +48,16 @@ class SubQp {
   /// first (null: none; ProxQP never checks it). The pointee must outlive the sub-QP; its `at`
   /// may change between solves.
   void set_deadline(const Deadline* deadline) noexcept { deadline_ = deadline; }
+  /// Diagnostics (NmpcController::set_sub_qp_observer): riccati backend only.
+  void set_observer(NmpcController::SubQpObserver observer, void* context) noexcept {
+    observer_ = observer;
+    observer_context_ = context;
+  }
 
  protected:
   const Deadline* deadline_ = nullptr;
+  NmpcController::SubQpObserver observer_ = nullptr;
+  void* observer_context_ = nullptr;
 };
 
 /// The backend's sub-QP for `f`. Throws std::invalid_argument on an unknown backend.
