@@ -738,6 +738,7 @@ NB_MODULE(_core, m) {
       .def_rw("time_budget", &NmpcParameters::time_budget)
       .def_rw("predictive_prepare", &NmpcParameters::predictive_prepare)
       .def_rw("kkt_stop", &NmpcParameters::kkt_stop)
+      .def_rw("predicted_stop", &NmpcParameters::predicted_stop)
       .def_rw("omega", &NmpcParameters::omega)
       .def_rw("cmp_per_hip_accel", &NmpcParameters::cmp_per_hip_accel)
       .def_rw("return_kp", &NmpcParameters::return_kp)

@@ -373,6 +373,7 @@ NmpcController::Workspace::SqpRun NmpcController::Workspace::sqp(int sqp_cap, in
   const NmpcFormulation& f = w.formulation;
   const bool consistent = w.p.variant == NmpcVariant::kConsistent;
   SqpRun run;
+  double prev_step = 0.0;  // the previous SQP iteration's step (0: none yet)
   for (int it = 0; it < sqp_cap; ++it) {
     QpStatus qs = it == 0 ? w.sub_qp->solve_prepared(f, w.v, w.v_next, qp_cap) : w.sub_qp->solve(f, w.v, w.v_next, qp_cap);
     if (w.fault == SolverFault::kQpFailure) qs = QpStatus::kFailed;
@@ -410,6 +411,17 @@ NmpcController::Workspace::SqpRun NmpcController::Workspace::sqp(int sqp_cap, in
       run.status = Status::kOk;
       break;
     }
+    // Predicted stop (NmpcParameters::predicted_stop, docs/solver.md): from the second iteration
+    // on, a step below 3 tol that shrank so fast that the next one, extrapolated at the rate
+    // s_k / s_{k-1} with a margin of 30, is below tol: the next iteration would move the plan by
+    // less than the tolerance and then stop; stop now (an empirical test, measured on the replay
+    // set: the step not taken stays below tol). Only after a solved QP, as the KKT stop.
+    if (w.p.predicted_stop && consistent && qs == QpStatus::kSolved && it + 1 < sqp_cap && prev_step > 0.0 &&
+        step < 3.0 * w.p.sqp_tolerance && 30.0 * step * step < w.p.sqp_tolerance * prev_step) {
+      run.status = Status::kOk;
+      break;
+    }
+    prev_step = step;
     // one clock read per SQP iteration, before starting another one
     if (w.budget_on() && it + 1 < sqp_cap && w.deadline.passed()) {
       run.status = Status::kTimeBudgetExceeded;

@@ -36,6 +36,7 @@
 // | time_budget          | s    | 0 (off)     | [0, 1]        | wall-clock budget per compute()/feedback() call: when spent, the last feasible SQP/QP iterate is returned with Status::kTimeBudgetExceeded (nmpc_controller.hpp) |
 // | predictive_prepare   | -    | false       | bool          | prepare() also runs the SQP at the previous plan's predicted DCM error for this tick, so that feedback() starts from that plan (opt-in: changes the commands; nmpc_controller.hpp) |
 // | kkt_stop             | -    | true        | bool          | consistent variant: stop the SQP as soon as the sub-QP relinearised at the new iterate provably has that iterate as its solution (no delta T moved, each at a bound with its multiplier's sign kept; NmpcFormulation::relinearised_optimum_unchanged; not with lookahead_steps > 0), instead of one more iteration that would return it again (docs/solver.md); false: the step test alone |
+// | predicted_stop       | -    | true        | bool          | consistent variant: stop the SQP one iteration early when the step is small and shrinking fast enough that the next one is predicted below sqp_tolerance: after SQP iteration k >= 2 whose QP was solved, with scaled steps s_k < 3 sqp_tolerance and 30 s_k^2 / s_{k-1} < sqp_tolerance (an empirical rate test, not a proof; changes the plan by the step not taken, measured < sqp_tolerance; docs/solver.md); false: the step test (and kkt_stop) alone |
 // | omega                | 1/s  | 3.641       | (0, 100]      | sqrt(g / z_c)                           |
 // | cmp_per_hip_accel    | m s^2/rad | (J_x, J_y)/(m g) = 4.629e-3 | [0, 1] | CMP shift per (roll, pitch) accel |
 // | return_kp            | 1/s^2| 0           | [0, 1e4]      | the loop's return-to-upright PD on the torso, which it adds |
@@ -112,6 +113,7 @@ struct NmpcParameters {
   double time_budget = 0.0;  ///< [s] wall-clock budget per call, 0 = off (nmpc_controller.hpp)
   bool predictive_prepare = false;  ///< prepare() solves at the predicted error (nmpc_controller.hpp)
   bool kkt_stop = true;  ///< stop the SQP when the relinearised sub-QP keeps the iterate (docs/solver.md)
+  bool predicted_stop = true;  ///< stop one SQP iteration early when the next step is predicted below sqp_tolerance (docs/solver.md)
   double omega = 3.6410;
   Vec2 cmp_per_hip_accel{2.0 / (44.04 * 9.81), 2.0 / (44.04 * 9.81)};  ///< (roll -> y, pitch -> x)
   double return_kp = 0.0;  ///< [1/s^2] the loop's return PD stiffness (adds -kp theta - kd theta' to the hip)

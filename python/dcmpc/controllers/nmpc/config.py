@@ -13,6 +13,7 @@
     time_budget = 0.0           # wall-clock budget per call [s], 0 = off
     predictive_prepare = false  # prepare() solves at the predicted DCM error (opt-in)
     kkt_stop = true             # stop the SQP when the relinearised sub-QP keeps the iterate (docs/solver.md)
+    predicted_stop = true       # stop one SQP iteration early when the next step is predicted below the tolerance
     terminal_capture = false    # the terminal capture condition (consistent variant; docs/formulation.md)
     terminal_capture_weight = 1e5
     terminal_capture_steps = 100  # N of the N-step capture bound
@@ -121,6 +122,9 @@ KEYS = {
     "kkt_stop": Bool(True, "stop the SQP as soon as the sub-QP relinearised at the new iterate provably has it as "
                      "its solution (no delta T moved, each at a bound with its multiplier's sign kept), "
                      "instead of one more iteration that would return it again (consistent variant)"),
+    "predicted_stop": Bool(True, "stop the SQP one iteration early when its step is below 3 sqp_tolerance and "
+                           "shrinks so fast (30 s_k^2 / s_(k-1) below sqp_tolerance) that the next step is predicted "
+                           "below the tolerance (consistent variant; false: the step test alone)"),
     "terminal_capture": Bool(False, "penalise the horizon's last end-of-step DCM offset outside the capture bound "
                                     "(consistent variant)"),
     "terminal_capture_weight": Float(1e5, "weight of the terminal capture condition", "1/m^2", lo=1e-8, hi=1e8),
@@ -222,6 +226,7 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
     p.time_budget = float(params.get("time_budget") or 0.0)
     p.predictive_prepare = bool(params.get("predictive_prepare", False))
     p.kkt_stop = bool(params.get("kkt_stop", True))
+    p.predicted_stop = bool(params.get("predicted_stop", True))
     apply_robot_and_tables(p, robot, params)
     apply_return_pd(p, robot, settings)
     for name in params.get("disable", ()):
@@ -256,7 +261,7 @@ def describe(p: Any) -> Dict[str, Any]:
         "max_sqp_iterations": p.max_sqp_iterations, "sqp_tolerance": p.sqp_tolerance,
         "max_qp_iterations": p.max_qp_iterations, "qp_tolerance": p.qp_tolerance, "warm_start": p.warm_start,
         "time_budget_s": p.time_budget, "predictive_prepare": p.predictive_prepare,
-        "kkt_stop": p.kkt_stop,
+        "kkt_stop": p.kkt_stop, "predicted_stop": p.predicted_stop,
         "omega_per_s": p.omega, "cmp_per_hip_accel": vec(p.cmp_per_hip_accel),
         "return_kp": p.return_kp, "return_kd": p.return_kd,
         "weights": {"dcm_error": vec(w.dcm_error), "zmp_offset": vec(w.zmp_offset),
