@@ -774,6 +774,7 @@ TEST(NmpcController, KktStopChangesNoCommandAndSavesIterations) {
   NmpcParameters on = consistent(), off = consistent();
   off.kkt_stop = false;
   ASSERT_TRUE(on.kkt_stop);  // the default
+  on.predicted_stop = off.predicted_stop = false;  // (its own test below)
   long sqp_on = 0, sqp_off = 0, stopped_early = 0;
   double worst = 0.0;
   for (const bool warm_sequence : {false, true}) {
@@ -803,6 +804,45 @@ TEST(NmpcController, KktStopChangesNoCommandAndSavesIterations) {
             << " (" << stopped_early << " calls stopped earlier), max |command difference| " << worst << "\n";
   EXPECT_LT(worst, 1e-12);
   EXPECT_GT(stopped_early, 0);
+}
+
+// The predicted stop (NmpcParameters::predicted_stop, docs/solver.md) ends the SQP one iteration
+// early only when the next step is predicted below sqp_tolerance: the same statuses as without it,
+// never more SQP iterations, fewer in total, and every plan within sqp_tolerance (scaled, all
+// stages) of the plan with one more iteration, cold and warm-started as in the loop.
+TEST(NmpcController, PredictedStopKeepsPlansWithinToleranceAndSavesIterations) {
+  std::vector<RecordedProblem> storage;
+  const std::vector<ControllerInput> inputs = recorded_problems(storage);
+  NmpcParameters on = consistent(), off = consistent();
+  off.predicted_stop = false;
+  ASSERT_TRUE(on.predicted_stop);  // the default
+  long sqp_on = 0, sqp_off = 0, stopped_early = 0;
+  double worst = 0.0;
+  for (const bool warm_sequence : {false, true}) {
+    NmpcController seq_on(on), seq_off(off);
+    for (size_t k = 0; k < inputs.size(); ++k) {
+      NmpcController fresh_on(on), fresh_off(off);
+      NmpcController& a = warm_sequence ? seq_on : fresh_on;
+      NmpcController& b = warm_sequence ? seq_off : fresh_off;
+      ControllerOutput oa, ob;
+      const Status sa = a.compute(inputs[k], oa), sb = b.compute(inputs[k], ob);
+      EXPECT_EQ(sa, sb) << "problem " << k;
+      EXPECT_LE(oa.sqp_iterations, ob.sqp_iterations) << "problem " << k;
+      const Eigen::VectorXd d = (a.solution() - b.solution()).cwiseQuotient(a.formulation().scale());
+      worst = std::max(worst, d.cwiseAbs().maxCoeff());
+      sqp_on += oa.sqp_iterations;
+      sqp_off += ob.sqp_iterations;
+      stopped_early += oa.sqp_iterations < ob.sqp_iterations;
+      if (sa == Status::kOk) {
+        EXPECT_LT(a.last_step(), on.sqp_tolerance) << "problem " << k;
+      }
+    }
+  }
+  std::cout << "[ predicted stop ] " << 2 * inputs.size() << " solves: SQP iterations " << sqp_off << " -> " << sqp_on
+            << " (" << stopped_early << " calls stopped earlier), max scaled plan difference " << worst << "\n";
+  EXPECT_LT(worst, on.sqp_tolerance);
+  EXPECT_GT(stopped_early, 0);
+  EXPECT_LT(sqp_on, sqp_off);
 }
 
 TEST(NmpcController, SingleSqpIterationReportsIterationCapAndStaysBounded) {

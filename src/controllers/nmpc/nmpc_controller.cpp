@@ -418,6 +418,7 @@ NmpcController::Workspace::SqpRun NmpcController::Workspace::sqp(int sqp_cap, in
     // set: the step not taken stays below tol). Only after a solved QP, as the KKT stop.
     if (w.p.predicted_stop && consistent && qs == QpStatus::kSolved && it + 1 < sqp_cap && prev_step > 0.0 &&
         step < 3.0 * w.p.sqp_tolerance && 30.0 * step * step < w.p.sqp_tolerance * prev_step) {
+      w.last_step = 30.0 * step * step / prev_step;  // the predicted next step (< sqp_tolerance)
       run.status = Status::kOk;
       break;
     }

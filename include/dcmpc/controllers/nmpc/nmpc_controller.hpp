@@ -14,7 +14,9 @@
 //     linearising eq. (7) at the current iterate and solved for the new iterate; stop when the
 //     step is small (scaled inf-norm < sqp_tolerance; reference: raw 2-norm < 1), or, consistent
 //     variant with NmpcParameters::kkt_stop, as soon as the sub-QP relinearised at the new
-//     iterate provably has that iterate as its solution (the next step would be 0; docs/solver.md);
+//     iterate provably has that iterate as its solution (the next step would be 0; docs/solver.md),
+//     or, with NmpcParameters::predicted_stop, when the step is below 3 sqp_tolerance and shrinks
+//     so fast that the next one is predicted below sqp_tolerance (an empirical rate test);
 //     a QP stopped by its iteration cap makes the call's status kIterationCap;
 // (4) output stage 0, projected onto its bounds (removes QP tolerance-level violations).
 // On a QP failure: the previous plan's stage-0 command projected onto the current bounds, or,
@@ -105,7 +107,8 @@ class NmpcController final : public Controller, public SolverFaultTarget {
   /// The problem of the last call (stage data, bounds) the solution belongs to.
   const NmpcFormulation& formulation() const;
   /// Max |equality residual| and the scaled size of the last SQP step of the last call (0 when
-  /// the KKT stop ended the SQP: the next step would have been 0). The
+  /// the KKT stop ended the SQP: the next step would have been 0; the predicted next step,
+  /// 30 s_k^2 / s_{k-1} < sqp_tolerance, when the predicted stop ended it). The
   /// residual is computed when asked (not in the real-time path), from the plan of the last
   /// feedback()/compute(); NaN once a later prepare() has replaced that problem.
   double last_residual() const;
