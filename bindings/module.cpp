@@ -746,6 +746,7 @@ NB_MODULE(_core, m) {
       .def_rw("predictive_prepare", &NmpcParameters::predictive_prepare)
       .def_rw("kkt_stop", &NmpcParameters::kkt_stop)
       .def_rw("qp_fallback_iterations", &NmpcParameters::qp_fallback_iterations)
+      .def_rw("predicted_stop", &NmpcParameters::predicted_stop)
       .def_rw("omega", &NmpcParameters::omega)
       .def_rw("cmp_per_hip_accel", &NmpcParameters::cmp_per_hip_accel)
       .def_rw("return_kp", &NmpcParameters::return_kp)
