@@ -849,18 +849,20 @@ TEST(NmpcController, SqpConvergesWithALargeIterationCap) {
             << worst_residual << ", not converged " << not_ok << "\n";
 }
 
-// The KKT stop (NmpcParameters::kkt_stop, docs/solver.md) ends the SQP only where one more
-// iteration would return the same iterate: the same commands (to round-off) and statuses as the
-// step test alone, with fewer SQP iterations, warm-started as in the loop and cold.
-TEST(NmpcController, KktStopChangesNoCommandAndSavesIterations) {
-  std::vector<RecordedProblem> storage;
-  const std::vector<ControllerInput> inputs = recorded_problems(storage);
-  NmpcParameters on = consistent(), off = consistent();
-  off.kkt_stop = false;
-  ASSERT_TRUE(on.kkt_stop);  // the default
-  on.predicted_stop = off.predicted_stop = false;  // (its own test below)
+// One SQP stop test against another on the recorded problems, each solved cold (a fresh controller
+// per problem) and warm-started as in the loop: the same statuses, never more SQP iterations with
+// `on`, a converged stop (last step below sqp_tolerance) wherever it is ok; `difference(a, oa, b, ob)`
+// measures one pair of solves (the largest is kept).
+struct StopComparison {
+  size_t solves = 0;
   long sqp_on = 0, sqp_off = 0, stopped_early = 0;
   double worst = 0.0;
+};
+template <class Difference>
+StopComparison compare_stops(const NmpcParameters& on, const NmpcParameters& off, Difference difference) {
+  std::vector<RecordedProblem> storage;
+  const std::vector<ControllerInput> inputs = recorded_problems(storage);
+  StopComparison c;
   for (const bool warm_sequence : {false, true}) {
     NmpcController seq_on(on), seq_off(off);
     for (size_t k = 0; k < inputs.size(); ++k) {
@@ -871,23 +873,39 @@ TEST(NmpcController, KktStopChangesNoCommandAndSavesIterations) {
       const Status sa = a.compute(inputs[k], oa), sb = b.compute(inputs[k], ob);
       EXPECT_EQ(sa, sb) << "problem " << k;
       EXPECT_LE(oa.sqp_iterations, ob.sqp_iterations) << "problem " << k;
-      worst = std::max({worst, (oa.zmp_offset - ob.zmp_offset).cwiseAbs().maxCoeff(),
-                        (oa.hip_acceleration - ob.hip_acceleration).cwiseAbs().maxCoeff(),
-                        (oa.step_position_change - ob.step_position_change).cwiseAbs().maxCoeff(),
-                        (oa.dcm_offset_change - ob.dcm_offset_change).cwiseAbs().maxCoeff(),
-                        std::abs(oa.step_time_change - ob.step_time_change)});
-      sqp_on += oa.sqp_iterations;
-      sqp_off += ob.sqp_iterations;
-      stopped_early += oa.sqp_iterations < ob.sqp_iterations;
+      c.worst = std::max(c.worst, difference(a, oa, b, ob));
+      c.sqp_on += oa.sqp_iterations;
+      c.sqp_off += ob.sqp_iterations;
+      c.stopped_early += oa.sqp_iterations < ob.sqp_iterations;
+      ++c.solves;
       if (sa == Status::kOk) {
         EXPECT_LT(a.last_step(), on.sqp_tolerance) << "problem " << k;
       }
     }
   }
-  std::cout << "[ kkt stop ] " << 2 * inputs.size() << " solves: SQP iterations " << sqp_off << " -> " << sqp_on
-            << " (" << stopped_early << " calls stopped earlier), max |command difference| " << worst << "\n";
-  EXPECT_LT(worst, 1e-12);
-  EXPECT_GT(stopped_early, 0);
+  return c;
+}
+
+// The KKT stop (NmpcParameters::kkt_stop, docs/solver.md) ends the SQP only where one more
+// iteration would return the same iterate: the same commands (to round-off) and statuses as the
+// step test alone, with fewer SQP iterations, warm-started as in the loop and cold.
+TEST(NmpcController, KktStopChangesNoCommandAndSavesIterations) {
+  NmpcParameters on = consistent(), off = consistent();
+  off.kkt_stop = false;
+  ASSERT_TRUE(on.kkt_stop);  // the default
+  on.predicted_stop = off.predicted_stop = false;  // (its own test below)
+  const StopComparison c = compare_stops(on, off, [](const NmpcController&, const ControllerOutput& oa,
+                                                     const NmpcController&, const ControllerOutput& ob) {
+    return std::max({(oa.zmp_offset - ob.zmp_offset).cwiseAbs().maxCoeff(),
+                     (oa.hip_acceleration - ob.hip_acceleration).cwiseAbs().maxCoeff(),
+                     (oa.step_position_change - ob.step_position_change).cwiseAbs().maxCoeff(),
+                     (oa.dcm_offset_change - ob.dcm_offset_change).cwiseAbs().maxCoeff(),
+                     std::abs(oa.step_time_change - ob.step_time_change)});
+  });
+  std::cout << "[ kkt stop ] " << c.solves << " solves: SQP iterations " << c.sqp_off << " -> " << c.sqp_on << " ("
+            << c.stopped_early << " calls stopped earlier), max |command difference| " << c.worst << "\n";
+  EXPECT_LT(c.worst, 1e-12);
+  EXPECT_GT(c.stopped_early, 0);
 }
 
 // The predicted stop (NmpcParameters::predicted_stop, docs/solver.md) ends the SQP one iteration
@@ -895,38 +913,18 @@ TEST(NmpcController, KktStopChangesNoCommandAndSavesIterations) {
 // never more SQP iterations, fewer in total, and every plan within sqp_tolerance (scaled, all
 // stages) of the plan with one more iteration, cold and warm-started as in the loop.
 TEST(NmpcController, PredictedStopKeepsPlansWithinToleranceAndSavesIterations) {
-  std::vector<RecordedProblem> storage;
-  const std::vector<ControllerInput> inputs = recorded_problems(storage);
   NmpcParameters on = consistent(), off = consistent();
   off.predicted_stop = false;
   ASSERT_TRUE(on.predicted_stop);  // the default
-  long sqp_on = 0, sqp_off = 0, stopped_early = 0;
-  double worst = 0.0;
-  for (const bool warm_sequence : {false, true}) {
-    NmpcController seq_on(on), seq_off(off);
-    for (size_t k = 0; k < inputs.size(); ++k) {
-      NmpcController fresh_on(on), fresh_off(off);
-      NmpcController& a = warm_sequence ? seq_on : fresh_on;
-      NmpcController& b = warm_sequence ? seq_off : fresh_off;
-      ControllerOutput oa, ob;
-      const Status sa = a.compute(inputs[k], oa), sb = b.compute(inputs[k], ob);
-      EXPECT_EQ(sa, sb) << "problem " << k;
-      EXPECT_LE(oa.sqp_iterations, ob.sqp_iterations) << "problem " << k;
-      const Eigen::VectorXd d = (a.solution() - b.solution()).cwiseQuotient(a.formulation().scale());
-      worst = std::max(worst, d.cwiseAbs().maxCoeff());
-      sqp_on += oa.sqp_iterations;
-      sqp_off += ob.sqp_iterations;
-      stopped_early += oa.sqp_iterations < ob.sqp_iterations;
-      if (sa == Status::kOk) {
-        EXPECT_LT(a.last_step(), on.sqp_tolerance) << "problem " << k;
-      }
-    }
-  }
-  std::cout << "[ predicted stop ] " << 2 * inputs.size() << " solves: SQP iterations " << sqp_off << " -> " << sqp_on
-            << " (" << stopped_early << " calls stopped earlier), max scaled plan difference " << worst << "\n";
-  EXPECT_LT(worst, on.sqp_tolerance);
-  EXPECT_GT(stopped_early, 0);
-  EXPECT_LT(sqp_on, sqp_off);
+  const StopComparison c = compare_stops(on, off, [](const NmpcController& a, const ControllerOutput&,
+                                                     const NmpcController& b, const ControllerOutput&) {
+    return (a.solution() - b.solution()).cwiseQuotient(a.formulation().scale()).cwiseAbs().maxCoeff();
+  });
+  std::cout << "[ predicted stop ] " << c.solves << " solves: SQP iterations " << c.sqp_off << " -> " << c.sqp_on
+            << " (" << c.stopped_early << " calls stopped earlier), max scaled plan difference " << c.worst << "\n";
+  EXPECT_LT(c.worst, on.sqp_tolerance);
+  EXPECT_GT(c.stopped_early, 0);
+  EXPECT_LT(c.sqp_on, c.sqp_off);
 }
 
 TEST(NmpcController, SingleSqpIterationReportsIterationCapAndStaysBounded) {

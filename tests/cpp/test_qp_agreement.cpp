@@ -39,6 +39,22 @@ struct Stats {
 };
 
 void compare_walk_inner(NmpcParameters p, const Vec2& force, LoopSettings loop, int every, Stats& st);
+// The problems an NMPC with parameters p solved in the default walk pushed by `force` `time` s into step
+// `step` (the push's default duration); every `every`-th call recorded.
+std::vector<RecordedProblem> pushed_walk_problems(const NmpcParameters& p, const Vec2& force, int every,
+                                                  double time = 0.0, int step = 2,
+                                                  const LoopSettings& loop = LoopSettings{}) {
+  NmpcController inner(p);
+  RecordingController rec(inner, 20000, every);
+  PushParameters push;
+  push.force = force;
+  push.step = step;
+  push.time_in_phase = time;
+  WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push}, loop, rec);
+  sim.run();
+  return rec.records();
+}
+
 void compare_walk(NmpcParameters p, const Vec2& force, LoopSettings loop, int every, Stats& st) {
   const int before = st.proxqp_unsolved, qps = st.qps;
   compare_walk_inner(p, force, loop, every, st);
@@ -47,12 +63,7 @@ void compare_walk(NmpcParameters p, const Vec2& force, LoopSettings loop, int ev
             << st.proxqp_unsolved - before << "\n";
 }
 void compare_walk_inner(NmpcParameters p, const Vec2& force, LoopSettings loop, int every, Stats& st) {
-  NmpcController inner(p);
-  RecordingController rec(inner, 20000, every);
-  PushParameters push;
-  push.force = force;
-  WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push}, loop, rec);
-  sim.run();
+  const std::vector<RecordedProblem> records = pushed_walk_problems(p, force, every, 0.0, 2, loop);
   // Replay: the linearisation point of each compared QP is the controller's own iterate.
   NmpcController ctl(p);
   NmpcFormulation f(p);
@@ -68,7 +79,7 @@ void compare_walk_inner(NmpcParameters p, const Vec2& force, LoopSettings loop, 
   tight.tolerance = 1e-12;
   tight.max_iterations = 10000;  // (was 2000; the ProxQP reference solves skipped as unsolved are not iteration caps here)
   f.fill_cost(full);
-  for (const RecordedProblem& r : rec.records()) {
+  for (const RecordedProblem& r : records) {
     ControllerInput in = r.input;
     in.horizon = r.has_horizon ? &r.horizon : nullptr;
     ControllerOutput out;
@@ -225,12 +236,7 @@ TEST(QpAgreement, LookaheadBackendsMatchProxQp) {
       p.lookahead_slack_normalised = slack & 2;
       p.lookahead_capture = slack & 4;
       if (p.lookahead_capture) p.terminal_capture_stages = p.horizon;
-      NmpcController inner(p);
-      RecordingController rec(inner, 20000, every);
-      PushParameters push;
-      push.force = force;
-      WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push}, LoopSettings{}, rec);
-      sim.run();
+      const std::vector<RecordedProblem> records = pushed_walk_problems(p, force, every);
       NmpcController ctl(p);
       NmpcFormulation f(p);
       const int n = f.variables(), nr = f.reduced_variables(), H = f.horizon();
@@ -247,7 +253,7 @@ TEST(QpAgreement, LookaheadBackendsMatchProxQp) {
       tight.max_iterations = 3000;
       f.fill_cost(full);
       Eigen::VectorXd z(nr), ours(n), dense_full(n);
-      for (const RecordedProblem& r : rec.records()) {
+      for (const RecordedProblem& r : records) {
         ControllerInput in = r.input;
         in.horizon = r.has_horizon ? &r.horizon : nullptr;
         ControllerOutput out;
@@ -332,14 +338,7 @@ TEST(QpAgreement, ProjectedStepMatchesOneBoundPerIteration) {
   struct Push { Vec2 force; int step; double time; };
   for (const Push& w : {Push{Vec2(0, 0), 2, 0.0}, Push{Vec2(590, 0), 2, 0.0}, Push{Vec2(880, 0), 2, 0.4},
                         Push{Vec2(0, 650), 2, 0.4}, Push{Vec2(0, -550), 2, 0.5}}) {
-    NmpcController inner(p);
-    RecordingController rec(inner, 20000, every);
-    PushParameters push;
-    push.force = w.force;
-    push.step = w.step;
-    push.time_in_phase = w.time;
-    WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push}, LoopSettings{}, rec);
-    sim.run();
+    const std::vector<RecordedProblem> records = pushed_walk_problems(p, w.force, every, w.time, w.step);
     NmpcController ctl(p);
     NmpcFormulation f(p);
     auto on = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();
@@ -347,7 +346,7 @@ TEST(QpAgreement, ProjectedStepMatchesOneBoundPerIteration) {
     off->set_projected_add(false);
     if (const char* e = std::getenv("DCMPC_PROJECTED_MIN_STEP")) on->set_projected_min_step(std::atof(e));
     auto stage_qp = std::make_unique<NmpcStageQp>();
-    for (const RecordedProblem& r : rec.records()) {
+    for (const RecordedProblem& r : records) {
       ControllerInput in = r.input;
       in.horizon = r.has_horizon ? &r.horizon : nullptr;
       ControllerOutput out;
@@ -396,14 +395,7 @@ TEST(QpAgreement, FallbackAfterTheBudgetMatchesProxQp) {
     NmpcParameters p;
     p.omega = RobotParameters{}.omega();
     p.horizon = w.H;
-    NmpcController inner(p);
-    RecordingController rec(inner, 20000, every);
-    PushParameters push;
-    push.force = w.force;
-    push.step = w.step;
-    push.time_in_phase = w.time;
-    WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {push}, LoopSettings{}, rec);
-    sim.run();
+    const std::vector<RecordedProblem> records = pushed_walk_problems(p, w.force, every, w.time, w.step);
     NmpcController ctl(p);
     NmpcFormulation f(p);
     const int n = f.variables();
@@ -419,7 +411,7 @@ TEST(QpAgreement, FallbackAfterTheBudgetMatchesProxQp) {
     auto plain = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>>();  // the budget without the fallback
     capped->set_fallback_iterations(ip_iterations);
     auto stage_qp = std::make_unique<NmpcStageQp>();
-    for (const RecordedProblem& r : rec.records()) {
+    for (const RecordedProblem& r : records) {
       ControllerInput in = r.input;
       in.horizon = r.has_horizon ? &r.horizon : nullptr;
       ControllerOutput out;
