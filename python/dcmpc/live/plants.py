@@ -173,7 +173,7 @@ class HumanoidPlant:
         import pinocchio as pin
 
         from ..fullbody.humanoid_model import Humanoid
-        from ..fullbody.humanoid_walk import JOINT_LIMIT_HORIZON, SETTLE_TIME, WalkGains
+        from ..fullbody.humanoid_walk import JOINT_LIMIT_HORIZON, SETTLE_TIME, SOFT_SWING, SoftSwing, WalkGains
         from ..fullbody.torque_qp import TorqueQp, TorqueQpSettings
 
         self.name = robot
@@ -197,6 +197,8 @@ class HumanoidPlant:
         if qp_settings is None:  # the walk's per-robot default (humanoid_walk.JOINT_LIMIT_HORIZON)
             qp_settings = TorqueQpSettings(joint_limit_horizon=JOINT_LIMIT_HORIZON.get(robot, 0.05))
         self._TorqueQp, self._qp_settings = TorqueQp, qp_settings
+        soft = self.gk.soft_swing if self.gk.soft_swing is not None else SOFT_SWING.get(robot, False)
+        self._soft_swing = (lambda: SoftSwing(self.gk.soft_swing_height)) if soft else (lambda: None)
         self.mg = self.h.mass * 9.81
         self.external = np.zeros((self.model.nbody, 6))
         self._settle_time = SETTLE_TIME
@@ -214,6 +216,7 @@ class HumanoidPlant:
         h.set_mujoco_state(q0)
         mujoco.mj_forward(m, d)
         self.qp = self._TorqueQp(self.h, self._qp_settings)  # cold (no warm start from before a fall)
+        self.soft_swing = self._soft_swing()  # the walk's swing-foot path (humanoid_walk.SoftSwing), or None
         self.z_com = pin.centerOfMass(h.pin_model, h.pin_data, q0)[2]
         c_start = np.array([self.origin[0], self.origin[1], self.z_com])
         self.theta, self.rate = np.zeros(2), np.zeros(2)
@@ -302,6 +305,14 @@ class HumanoidPlant:
             vel = (p - self.foot_prev[side]) / self.tick
             accff = (vel - self.foot_vel[side]) / self.tick
             self.foot_vel[side], self.foot_prev[side] = vel, p.copy()
+            if self.soft_swing is not None:  # as in walk_humanoid: the landing ankle point, lands at rest
+                if walker_stance[side]:
+                    self.soft_swing.reset(side)
+                else:
+                    tgt = np.array((t.swing_target[0], t.swing_target[1], 0.0))
+                    tgt -= self.centre_of[side] if foot_yaw[side] == 0.0 else rot_z(foot_yaw[side]) @ self.centre_of[side]
+                    p, vel, accff = self.soft_swing.update(side, p, tgt, self.ankle_height, float(t.time_in_phase),
+                                                           float(t.step_duration), self.tick)
             if not stance[side]:
                 swing[side] = swing_foot_accel(h, gk, side, p, vel, accff, walker_stance[side], foot_yaw[side],
                                                self.yaw_rate[side], self.yaw_accel[side], self.tick)
