@@ -1273,6 +1273,7 @@ TEST(NmpcTimeBudget, ABudgetSmallerThanOneQpGivesTheFirstFeasibleIterateAndItsSt
   NmpcParameters capped = consistent();
   capped.max_sqp_iterations = 1;
   capped.max_qp_iterations = 1;
+  capped.qp_fallback_iterations = 0;  // the active set's first iterate, not the fallback's answer at its budget
   for (const QpBackend backend : {QpBackend::kRiccati, QpBackend::kActiveSet}) {
     long exceeded = 0, ok = 0, max_reads = 0;
     for (const bool warm_sequence : {false, true}) {
