@@ -91,6 +91,28 @@ struct Group {
   std::vector<Record> rec;
 };
 
+double max_of(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
+
+// The per-record columns of one group and its count beyond 1e-8 (printed and written to the JSON).
+struct GroupStats {
+  std::vector<double> du, dobj, dobj_rel, ro, rp, vp;
+  int beyond = 0, beyond_ours_smaller = 0;
+  explicit GroupStats(const Group& g) {
+    for (const Record& r : g.rec) {
+      du.push_back(r.du);
+      dobj.push_back(r.dobj);
+      dobj_rel.push_back(r.dobj_rel);
+      ro.push_back(r.res_ours);
+      rp.push_back(r.res_prox);
+      vp.push_back(r.viol_prox);
+      if (r.du > 1e-8) {
+        ++beyond;
+        beyond_ours_smaller += r.res_ours <= r.res_prox;
+      }
+    }
+  }
+};
+
 struct Context {
   int every = 1, H = 15;
   size_t call = 0;
@@ -235,29 +257,15 @@ int main(int argc, char** argv) {
         ControllerOutput o;
         ctl.compute(set.problems[k].input, o);
       }
-      std::vector<double> du, dobj, dobj_rel, ro, rp;
-      int beyond = 0, beyond_ours_smaller = 0;
-      for (const Record& r : g.rec) {
-        du.push_back(r.du);
-        dobj.push_back(r.dobj);
-        dobj_rel.push_back(r.dobj_rel);
-        ro.push_back(r.res_ours);
-        rp.push_back(r.res_prox);
-        if (r.du > 1e-8) {
-          ++beyond;
-          beyond_ours_smaller += r.res_ours <= r.res_prox;
-        }
-      }
+      const GroupStats st(g);
       std::printf("[agreement] %s H = %d: %d problems, %d sub-QPs observed, %d compared (ProxQP unsolved %d, ours not "
                   "solved %d), ProxQP %.1f s: |u - u_proxqp| max %.3g p99 %.3g median %.3g; |J - J_proxqp| max %.3g p99 %.3g "
                   "(relative max %.3g); KKT residual ours max %.3g p99 %.3g, ProxQP max %.3g p99 %.3g; beyond 1e-8: %d (ours "
                   "the smaller residual on %d)\n",
                   g.set.c_str(), H, g.problems, g.observed, g.compared, g.prox_unsolved, g.ours_unsolved, g.prox_seconds,
-                  du.empty() ? 0.0 : *std::max_element(du.begin(), du.end()), percentile(du, 99), percentile(du, 50),
-                  dobj.empty() ? 0.0 : *std::max_element(dobj.begin(), dobj.end()), percentile(dobj, 99),
-                  dobj_rel.empty() ? 0.0 : *std::max_element(dobj_rel.begin(), dobj_rel.end()),
-                  ro.empty() ? 0.0 : *std::max_element(ro.begin(), ro.end()), percentile(ro, 99),
-                  rp.empty() ? 0.0 : *std::max_element(rp.begin(), rp.end()), percentile(rp, 99), beyond, beyond_ours_smaller);
+                  max_of(st.du), percentile(st.du, 99), percentile(st.du, 50), max_of(st.dobj), percentile(st.dobj, 99),
+                  max_of(st.dobj_rel), max_of(st.ro), percentile(st.ro, 99), max_of(st.rp), percentile(st.rp, 99),
+                  st.beyond, st.beyond_ours_smaller);
       std::fflush(stdout);
       groups.push_back(std::move(g));
     }
@@ -269,24 +277,10 @@ int main(int argc, char** argv) {
   std::vector<double> all_du, all_dobj;
   for (size_t gi = 0; gi < groups.size(); ++gi) {
     const Group& g = groups[gi];
-    std::vector<double> du, dobj, dobj_rel, ro, rp, vp;
-    int beyond = 0, beyond_ours_smaller = 0;
-    for (const Record& r : g.rec) {
-      du.push_back(r.du);
-      dobj.push_back(r.dobj);
-      dobj_rel.push_back(r.dobj_rel);
-      ro.push_back(r.res_ours);
-      rp.push_back(r.res_prox);
-      vp.push_back(r.viol_prox);
-      all_du.push_back(r.du);
-      all_dobj.push_back(r.dobj);
-      if (r.du > 1e-8) {
-        ++beyond;
-        beyond_ours_smaller += r.res_ours <= r.res_prox;
-      }
-    }
+    const GroupStats st(g);
+    all_du.insert(all_du.end(), st.du.begin(), st.du.end());
+    all_dobj.insert(all_dobj.end(), st.dobj.begin(), st.dobj.end());
     total += g.compared;
-    auto mx = [](const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); };
     std::fprintf(f, "%s{\"set\": \"%s\", \"horizon\": %d, \"problems\": %d, \"subqps_observed\": %d, \"compared\": %d, "
                  "\"proxqp_unsolved\": %d, \"ours_not_solved\": %d, \"proxqp_seconds\": %.2f, "
                  "\"du_max\": %.3e, \"du_p99\": %.3e, \"du_median\": %.3e, \"dobj_max\": %.3e, \"dobj_p99\": %.3e, "
@@ -294,8 +288,9 @@ int main(int argc, char** argv) {
                  "\"residual_proxqp_max\": %.3e, \"residual_proxqp_p99\": %.3e, \"proxqp_bound_violation_max\": %.3e, "
                  "\"beyond_1e8\": %d, \"beyond_1e8_ours_smaller_residual\": %d, \"largest\": [",
                  gi ? ", " : "", g.set.c_str(), g.H, g.problems, g.observed, g.compared, g.prox_unsolved, g.ours_unsolved,
-                 g.prox_seconds, mx(du), percentile(du, 99), percentile(du, 50), mx(dobj), percentile(dobj, 99), mx(dobj_rel),
-                 mx(ro), percentile(ro, 99), mx(rp), percentile(rp, 99), mx(vp), beyond, beyond_ours_smaller);
+                 g.prox_seconds, max_of(st.du), percentile(st.du, 99), percentile(st.du, 50), max_of(st.dobj),
+                 percentile(st.dobj, 99), max_of(st.dobj_rel), max_of(st.ro), percentile(st.ro, 99), max_of(st.rp),
+                 percentile(st.rp, 99), max_of(st.vp), st.beyond, st.beyond_ours_smaller);
     std::vector<Record> top = g.rec;
     std::sort(top.begin(), top.end(), [](const Record& a, const Record& b) { return a.du > b.du; });
     for (size_t q = 0; q < std::min<size_t>(20, top.size()); ++q)
@@ -306,11 +301,9 @@ int main(int argc, char** argv) {
     std::fprintf(f, "]}");
   }
   std::fprintf(f, "], \"compared\": %lld, \"du_max\": %.3e, \"du_p99\": %.3e, \"dobj_max\": %.3e, \"dobj_p99\": %.3e}\n", total,
-               all_du.empty() ? 0.0 : *std::max_element(all_du.begin(), all_du.end()), percentile(all_du, 99),
-               all_dobj.empty() ? 0.0 : *std::max_element(all_dobj.begin(), all_dobj.end()), percentile(all_dobj, 99));
+               max_of(all_du), percentile(all_du, 99), max_of(all_dobj), percentile(all_dobj, 99));
   std::fclose(f);
   std::printf("[agreement] total: %lld sub-QPs compared; |u - u_proxqp| max %.3g p99 %.3g; |J - J_proxqp| max %.3g p99 %.3g -> %s\n",
-              total, all_du.empty() ? 0.0 : *std::max_element(all_du.begin(), all_du.end()), percentile(all_du, 99),
-              all_dobj.empty() ? 0.0 : *std::max_element(all_dobj.begin(), all_dobj.end()), percentile(all_dobj, 99), out);
+              total, max_of(all_du), percentile(all_du, 99), max_of(all_dobj), percentile(all_dobj, 99), out);
   return 0;
 }

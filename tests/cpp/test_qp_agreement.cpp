@@ -55,6 +55,16 @@ std::vector<RecordedProblem> pushed_walk_problems(const NmpcParameters& p, const
   return rec.records();
 }
 
+// One recorded problem replayed: the controller solves it (its iterate, ctl.solution(), is the
+// linearisation point of the compared QPs) and the formulation is set to its input.
+void replay(const RecordedProblem& r, NmpcController& ctl, NmpcFormulation& f) {
+  ControllerInput in = r.input;
+  in.horizon = r.has_horizon ? &r.horizon : nullptr;
+  ControllerOutput out;
+  ctl.compute(in, out);
+  f.set_input(in);
+}
+
 void compare_walk(NmpcParameters p, const Vec2& force, LoopSettings loop, int every, Stats& st) {
   const int before = st.proxqp_unsolved, qps = st.qps;
   compare_walk_inner(p, force, loop, every, st);
@@ -80,12 +90,8 @@ void compare_walk_inner(NmpcParameters p, const Vec2& force, LoopSettings loop, 
   tight.max_iterations = 10000;  // (was 2000; the ProxQP reference solves skipped as unsolved are not iteration caps here)
   f.fill_cost(full);
   for (const RecordedProblem& r : records) {
-    ControllerInput in = r.input;
-    in.horizon = r.has_horizon ? &r.horizon : nullptr;
-    ControllerOutput out;
-    ctl.compute(in, out);
+    replay(r, ctl, f);
     const Eigen::VectorXd v = ctl.solution();
-    f.set_input(in);
     // full QP by ProxQP
     f.fill_bounds(full);
     f.fill_equalities(v, full);
@@ -254,12 +260,8 @@ TEST(QpAgreement, LookaheadBackendsMatchProxQp) {
       f.fill_cost(full);
       Eigen::VectorXd z(nr), ours(n), dense_full(n);
       for (const RecordedProblem& r : records) {
-        ControllerInput in = r.input;
-        in.horizon = r.has_horizon ? &r.horizon : nullptr;
-        ControllerOutput out;
-        ctl.compute(in, out);
+        replay(r, ctl, f);
         const Eigen::VectorXd v = ctl.solution();
-        f.set_input(in);
         for (int i = 0; i < H; ++i)
           for (int j = 0; j < N; ++j) planned += f.lookahead_valid(i, j);
         f.fill_bounds(full);
@@ -347,11 +349,7 @@ TEST(QpAgreement, ProjectedStepMatchesOneBoundPerIteration) {
     if (const char* e = std::getenv("DCMPC_PROJECTED_MIN_STEP")) on->set_projected_min_step(std::atof(e));
     auto stage_qp = std::make_unique<NmpcStageQp>();
     for (const RecordedProblem& r : records) {
-      ControllerInput in = r.input;
-      in.horizon = r.has_horizon ? &r.horizon : nullptr;
-      ControllerOutput out;
-      ctl.compute(in, out);
-      f.set_input(in);
+      replay(r, ctl, f);
       f.fill_stagewise(ctl.solution(), *stage_qp);
       ASSERT_EQ(on->solve(*stage_qp, 10000, true), StagewiseStatus::kSolved);
       ASSERT_EQ(off->solve(*stage_qp, 10000, true), StagewiseStatus::kSolved);
@@ -412,12 +410,8 @@ TEST(QpAgreement, FallbackAfterTheBudgetMatchesProxQp) {
     capped->set_fallback_iterations(ip_iterations);
     auto stage_qp = std::make_unique<NmpcStageQp>();
     for (const RecordedProblem& r : records) {
-      ControllerInput in = r.input;
-      in.horizon = r.has_horizon ? &r.horizon : nullptr;
-      ControllerOutput out;
-      ctl.compute(in, out);
+      replay(r, ctl, f);
       const Eigen::VectorXd v = ctl.solution();
-      f.set_input(in);
       f.fill_stagewise(v, *stage_qp);
       ASSERT_EQ(exact->solve(*stage_qp, 10000, false), StagewiseStatus::kSolved);
       const StagewiseStatus s = capped->solve(*stage_qp, budget, false);
