@@ -502,6 +502,7 @@ NB_MODULE(_core, m) {
       .def_rw("standing_time_max", &LoopSettings::standing_time_max)
       .def_rw("rest_dcm_error", &LoopSettings::rest_dcm_error)
       .def_rw("final_stance_over_feet", &LoopSettings::final_stance_over_feet)
+      .def_rw("retimed_reference", &LoopSettings::retimed_reference)
       .def("validate", [](const LoopSettings& s) { return validate(s); });
 
   nb::class_<PreviewGains>(m, "PreviewGains")

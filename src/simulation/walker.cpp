@@ -69,7 +69,37 @@ Walker::Walker(const RobotParameters& robot, const FootstepPlanData& plan, const
           "controller.horizon: must be in [0, 64] (0: no horizon needed)");
   control_every_ = std::max(1, static_cast<int>(std::lround(settings.control_period / settings.tick)));
   stats_.phase_start_times.reserve(static_cast<size_t>(initial_plan_.step_capacity()) + 3);
+  if (settings_.retimed_reference) {
+    // every phase a plan within the capacity can have: initial + (double support + single support) per step + final
+    nominal_start_.resize(2 * static_cast<size_t>(initial_plan_.step_capacity()) + 3);
+    compute_nominal_starts(0, CartTableState{});
+    initial_nominal_start_ = nominal_start_;
+  }
   reset();
+}
+
+void Walker::compute_nominal_starts(int first_phase, const CartTableState& start) {
+  // the walker's own loop (begin_tick's half-tick phase-end test, update's window and preview step)
+  // with delta u = 0 and delta T = 0
+  const double tick = settings_.tick;
+  const int last = plan_.phase_count() - 1;
+  const Vec2 origin = plan_.origin();
+  CartTableState s = start;
+  int q = first_phase;
+  double tau = 0.0;
+  nominal_start_[static_cast<size_t>(q)] = s;
+  while (q < last) {
+    if (tau + 0.5 * tick - plan_.duration(q) > 0.0) {
+      ++q;
+      tau = 0.0;
+      nominal_start_[static_cast<size_t>(q)] = s;
+      continue;
+    }
+    fill_zmp_window(plan_, q, tau, tick, tick, origin, zmp_window_);
+    preview_step(gains_tick_, zmp_window_, s);
+    tau += tick;
+  }
+  anchor_shift_.setZero();
 }
 
 void Walker::update_max_ticks() {
@@ -86,6 +116,12 @@ std::string Walker::replace_steps(int first_step, const Footstep* steps, int cou
            "); replace only steps not begun yet";
   const std::string err = plan_.replace_steps(first_step, steps, count);
   if (err.empty()) update_max_ticks();
+  if (err.empty() && settings_.retimed_reference) {
+    // the nominal pattern of the new plan from the current phase's start (its state there: as anchored)
+    CartTableState start = nominal_start_[static_cast<size_t>(phase_)];
+    start.s.row(0) += anchor_shift_.transpose();
+    compute_nominal_starts(phase_, start);
+  }
   return err;
 }
 
@@ -112,6 +148,9 @@ void Walker::reset() {
   swing_start_yaw_ = left_yaw_;
   hold_ = false;
   at_rest_ = false;
+  if (settings_.retimed_reference) nominal_start_ = initial_nominal_start_;  // same size: no allocation
+  anchor_shift_.setZero();
+  extended_ = false;
   auto starts = std::move(stats_.phase_start_times);  // keep the reserved capacity
   stats_ = WalkerStats{};
   stats_.phase_start_times = std::move(starts);
@@ -202,11 +241,20 @@ bool Walker::begin_tick() {
       plan_.set_double_support_centre(phase_ + 1, centre);
     }
     reference_.s.row(0) += shift.transpose();
+    anchor_shift_ += shift;
+    // retimed_reference: a touchdown away from the phase's nominal end tick (delta T) re-anchors the
+    // reference to the nominal pattern's state at the next phase's start, translated by the shifts so far
+    const bool retimed = extended_ || time_in_phase_ + 0.5 * tick - plan_.duration(phase_) <= 0.0;
     ++phase_;
     time_in_phase_ = 0.0;
+    extended_ = false;
     if (phase_ > plan_.phase_count() - 1) {
       stats_.finished = true;
       return false;
+    }
+    if (settings_.retimed_reference && retimed) {
+      reference_ = nominal_start_[static_cast<size_t>(phase_)];
+      reference_.s.row(0) += anchor_shift_.transpose();
     }
     if (stats_.phase_start_times.size() < stats_.phase_start_times.capacity())  // capacity: no allocation
       stats_.phase_start_times.push_back(time());
@@ -240,8 +288,22 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   const CartTableState ref_now = reference_;
   const Vec2 com_ref = origin + ref_now.s.row(0).transpose();
   const Vec2 xi_ref = com_ref + ref_now.s.row(1).transpose() / omega;
-  fill_zmp_window(plan_, phase_, time_in_phase_, tick, tick, origin, zmp_window_);
-  preview_step(gains_tick_, zmp_window_, reference_);
+  if (settings_.retimed_reference && phase_ < last_phase && time_in_phase_ + 0.5 * tick > plan_.duration(phase_)) {
+    // past the nominal end (delta T > 0): the reference CMP stays on the foothold (LIP, integrator held)
+    extended_ = true;
+    const Vec2 u = plan_.foothold(phase_) - origin;
+    const double ch = std::cosh(omega * tick), sh = std::sinh(omega * tick);
+    for (int a = 0; a < 2; ++a) {
+      const double x = reference_.s(0, a) - u[a], v = reference_.s(1, a);
+      const double x1 = x * ch + v / omega * sh;
+      reference_.s(0, a) = u[a] + x1;
+      reference_.s(1, a) = x * omega * sh + v * ch;
+      reference_.s(2, a) = omega * omega * x1;
+    }
+  } else {
+    fill_zmp_window(plan_, phase_, time_in_phase_, tick, tick, origin, zmp_window_);
+    preview_step(gains_tick_, zmp_window_, reference_);
+  }
   const Vec2 xi_err = xi - xi_ref;
   const bool adjustable = plan_.support(phase_) != Support::kDouble && phase_ < last_phase;
   // the next foothold: where this step lands (past an intermediate double support, the next support)

@@ -6,6 +6,7 @@
 
 #include "dcmpc/controllers/ankle.hpp"
 #include "dcmpc/controllers/no_reaction.hpp"
+#include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/model/robot.hpp"
 #include "dcmpc/pattern/dcm_reference.hpp"
 #include "dcmpc/pattern/footstep_plan.hpp"
@@ -381,6 +382,35 @@ TEST(Allocations, WalkingSimulationRunDoesNotAllocatePerTick) {
   EXPECT_EQ(long_walk.ticks_second, 0);
   EXPECT_EQ(long_walk.first_run, 0);
   EXPECT_EQ(long_walk.second_run, 0);
+}
+
+// LoopSettings::retimed_reference: the nominal pattern's phase-start table is computed at construction;
+// the ticks (re-anchoring at a re-timed touchdown, the held CMP past a nominal end) allocate nothing. The
+// NMPC shortens the pushed step here (checked), so the re-anchoring path runs.
+TEST(Allocations, RetimedReferenceDoesNotAllocatePerTick) {
+  dcmpc::NmpcParameters p;
+  p.omega = kOmega;
+  p.cmp_per_hip_accel = Vec2(kRobot.cmp_per_roll_accel(), kRobot.cmp_per_pitch_accel());
+  p.limits.zmp_offset_max = Vec2(0.5 * kRobot.foot_length, 0.5 * kRobot.foot_width);
+  dcmpc::NmpcController nmpc(p);
+  dcmpc::LoopSettings settings;
+  settings.retimed_reference = true;
+  dcmpc::PushParameters push;
+  push.force = Vec2(400.0, 0.0);
+  push.step = 2;
+  dcmpc::WalkingSimulation sim(kRobot, dcmpc::GaitParameters{}, {push}, settings, nmpc);
+  sim.run();  // first run: warm-up
+  AllocationGuard g;
+  sim.run();
+  const std::int64_t allocations = g.allocations();
+  ASSERT_TRUE(sim.summary().recovered());
+  const auto& starts = sim.summary().phase_start_times;
+  const dcmpc::FootstepPlan nominal(dcmpc::GaitParameters{}, kRobot.pelvis_width);
+  bool retimed = false;
+  for (size_t q = 1; q < starts.size(); ++q)
+    retimed = retimed || std::abs(starts[q] - nominal.nominal_start_time(static_cast<int>(q))) > 0.0015;
+  EXPECT_TRUE(retimed) << "the NMPC did not change a step time";
+  EXPECT_EQ(allocations, 0) << "allocations in a whole run";
 }
 
 }  // namespace

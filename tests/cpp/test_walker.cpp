@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -237,4 +238,142 @@ TEST(Walker, FinalStanceIsCentredOnThePlacedFeet) {
       EXPECT_GT(std::abs(off_centre.y()), 0.003);  // measured 7.1 mm: half the last step's lateral change
     }
   }
+}
+
+// LoopSettings::retimed_reference: a scripted controller changes one step's duration (and its foothold);
+// the walker's reference (COM, DCM, reference CMP = cart-table ZMP c - c''/omega^2) is compared with the
+// nominal walk (the same script with delta T = 0).
+class ScriptedController : public Controller {
+ public:
+  ScriptedController(int phase, double step_time_change, Vec2 step_change)
+      : phase_(phase), dT_(step_time_change), du_(std::move(step_change)) {}
+  const char* name() const noexcept override { return "scripted"; }
+  Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override {
+    out = ControllerOutput{};
+    if (in.phase == phase_) {
+      out.step_time_change = dT_;
+      out.step_position_change = du_;
+    }
+    return out.status;
+  }
+
+ private:
+  int phase_;
+  double dT_;
+  Vec2 du_;
+};
+
+struct ReferenceRun {
+  std::vector<int> phase;
+  std::vector<double> time_in_phase;
+  std::vector<Vec2> com, dcm_ref, zmp_ref_rel;  // zmp_ref_rel: reference CMP minus the phase's foothold
+  std::vector<double> phase_starts;
+};
+
+ReferenceRun run_reference(bool retimed, double step_time_change, const Vec2& step_change, int phase = 3) {
+  const RobotParameters robot;
+  const GaitParameters gait;
+  LoopSettings settings;
+  settings.retimed_reference = retimed;
+  ScriptedController ctl(phase, step_time_change, step_change);
+  Walker walker(robot, gait, settings, ctl);
+  const double w2 = robot.omega() * robot.omega();
+  ReferenceRun out;
+  Vec2 dcm = Vec2::Zero();
+  while (walker.begin_tick()) {
+    const WalkerTargets& w = walker.update(dcm, Vec2::Zero(), Vec2::Zero());
+    dcm = w.dcm_ref;  // a perfect plant (the reference does not depend on the measurement)
+    out.phase.push_back(w.phase);
+    out.time_in_phase.push_back(w.time_in_phase);
+    out.com.push_back(w.com_ref);
+    out.dcm_ref.push_back(w.dcm_ref);
+    out.zmp_ref_rel.push_back(w.com_ref - w.com_ref_acceleration / w2 - w.support_foothold);
+    if (static_cast<long>(out.phase.size()) > walker.max_ticks()) break;
+  }
+  out.phase_starts = walker.stats().phase_start_times;
+  return out;
+}
+
+/// The first tick of `phase` in a run.
+long first_tick_of(const ReferenceRun& r, int phase) {
+  return static_cast<long>(std::find(r.phase.begin(), r.phase.end(), phase) - r.phase.begin());
+}
+
+TEST(Walker, RetimedReferenceIsTodaysWithoutStepTimeChange) {
+  // delta T = 0 everywhere (a step change delta u only): the option changes nothing, bit for bit
+  for (const Vec2& du : {Vec2(0.0, 0.0), Vec2(0.04, -0.03)}) {
+    const ReferenceRun off = run_reference(false, 0.0, du);
+    const ReferenceRun on = run_reference(true, 0.0, du);
+    ASSERT_EQ(off.phase.size(), on.phase.size());
+    EXPECT_EQ(off.phase_starts, on.phase_starts);
+    for (size_t k = 0; k < off.phase.size(); ++k) {
+      ASSERT_EQ(off.com[k], on.com[k]) << k;
+      ASSERT_EQ(off.dcm_ref[k], on.dcm_ref[k]) << k;
+    }
+  }
+  // and with the NMPC in a pushed walk that does not change its step times (timing disabled)
+  NmpcParameters p = test::nmpc_for(RobotParameters{});
+  p.disable_step_timing = true;
+  std::vector<double> ref[2];
+  for (int on = 0; on < 2; ++on) {
+    LoopSettings s;
+    s.retimed_reference = on == 1;
+    NmpcController nmpc(p);
+    WalkingSimulation sim(RobotParameters{}, GaitParameters{}, {test::push(300.0, 120.0)}, s, nmpc);
+    sim.run();
+    ref[on] = channel(sim.log(), "dcm_ref_y");
+  }
+  EXPECT_EQ(ref[0], ref[1]);
+}
+
+TEST(Walker, RetimedReferenceKeepsTheReferenceCmpOnTheFootholdAfterAShortenedStep) {
+  const int phase = 3;  // the 3rd step's single support
+  const Vec2 du(0.05, 0.04);
+  const double dT = -0.15;
+  const ReferenceRun nominal = run_reference(true, 0.0, du, phase);  // the same foothold change, on time
+  const ReferenceRun on = run_reference(true, dT, du, phase);
+  const ReferenceRun off = run_reference(false, dT, du, phase);
+  const long n0 = first_tick_of(nominal, phase + 1), k0 = first_tick_of(on, phase + 1);
+  ASSERT_EQ(k0, first_tick_of(off, phase + 1));
+  ASSERT_EQ(n0 - k0, 150);  // the step ended 0.15 s early
+  // after the re-timed touchdown the reference is the nominal one at the same phase time: the
+  // reference CMP relative to the foothold and the DCM reference (nominal + d, d = delta u here) agree
+  const long span = 700;  // the whole next phase (0.7 s)
+  double max_on = 0.0, max_off = 0.0, max_nominal_100ms = 0.0;
+  for (long j = 0; j < span; ++j) {
+    ASSERT_EQ(on.phase[static_cast<size_t>(k0 + j)], phase + 1);
+    const Vec2 a = on.zmp_ref_rel[static_cast<size_t>(k0 + j)], b = nominal.zmp_ref_rel[static_cast<size_t>(n0 + j)];
+    EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-9) << j;
+    EXPECT_LT((on.dcm_ref[static_cast<size_t>(k0 + j)] - nominal.dcm_ref[static_cast<size_t>(n0 + j)]).cwiseAbs().maxCoeff(),
+              1e-9)
+        << j;
+    if (j < 100) {
+      max_on = std::max(max_on, a.cwiseAbs().maxCoeff());
+      max_off = std::max(max_off, off.zmp_ref_rel[static_cast<size_t>(k0 + j)].cwiseAbs().maxCoeff());
+      max_nominal_100ms = std::max(max_nominal_100ms, b.cwiseAbs().maxCoeff());
+    }
+  }
+  // the stated tolerance: in the 100 ms after the touchdown the reference CMP is as close to the
+  // foothold as the nominal pattern's at a phase start (measured 0.110 m: preview control moves its ZMP
+  // across the foothold switch smoothly, in the unpushed walk too); without the option the preview
+  // controller's transient after the early touchdown is ten times that (measured 1.084 m)
+  EXPECT_LE(max_on, max_nominal_100ms + 1e-9);
+  EXPECT_LT(max_on, 0.15);
+  EXPECT_GT(max_off, 0.5) << "without the option the reference CMP leaves the foothold";
+  std::printf("reference CMP - foothold, 100 ms after the touchdown: on %.4f m, off %.4f m, nominal %.4f m\n", max_on,
+              max_off, max_nominal_100ms);
+}
+
+TEST(Walker, RetimedReferenceHoldsTheCmpOnTheFootholdPastTheNominalEnd) {
+  // a lengthened step (delta T > 0): from the nominal end to the touchdown the reference CMP is the foothold
+  const int phase = 3;
+  const ReferenceRun on = run_reference(true, 0.1, Vec2::Zero(), phase);
+  const ReferenceRun nominal = run_reference(true, 0.0, Vec2::Zero(), phase);
+  const long k0 = first_tick_of(on, phase + 1), n0 = first_tick_of(nominal, phase + 1);
+  ASSERT_EQ(k0 - n0, 100);
+  for (long k = n0 + 1; k < k0; ++k) EXPECT_LT(on.zmp_ref_rel[static_cast<size_t>(k)].cwiseAbs().maxCoeff(), 1e-9) << k;
+  for (long j = 0; j < 700; ++j)
+    EXPECT_LT((on.dcm_ref[static_cast<size_t>(k0 + j)] - nominal.dcm_ref[static_cast<size_t>(n0 + j)]).cwiseAbs().maxCoeff(),
+              1e-9)
+        << j;
 }
