@@ -27,9 +27,17 @@ def test_defaults_match_the_cpp_structs():
     assert (push.step, push.time_in_phase, push.duration) == (ref_push.step, ref_push.time_in_phase, ref_push.duration)
     for k in ("tick", "control_period", "horizon_stage_time", "preview_time", "preview_error_weight",
               "preview_jerk_weight", "integrator_scale", "carry_step_change_over_touchdown", "torso_return_pd",
-              "fall_dcm_error"):
+              "fall_dcm_error", "final_stance_over_feet", "retimed_reference"):
         assert getattr(core.settings, k) == getattr(ref_settings, k), k
     assert core.robot.validate() == "" and core.gait.validate() == "" and core.settings.validate() == ""
+
+
+def test_retimed_reference_reaches_the_loop_settings():
+    assert load_scenario().core_parameters().settings.retimed_reference is False
+    core = load_scenario({"simulation": {"retimed_reference": True}}).core_parameters()
+    assert core.settings.retimed_reference is True
+    with pytest.raises(ScenarioError, match="retimed_reference"):
+        load_scenario({"simulation": {"retimed_reference": 1.5}})
 
 
 def test_default_controller_is_the_nmpc_with_the_flat_foot_preset():
