@@ -48,9 +48,11 @@
 // step_time_change_max is 0) keeps its reference CMP on its foothold until the touchdown: the cart-table
 // state follows the LIP, c'' = omega^2 (c - u) (closed form per tick), the integrator is held. With
 // delta T = 0 at every touchdown (the touchdown at the nominal end tick) the reference is exactly the
-// one without the option. Cost: no allocation per tick; the nominal run costs O(plan time / tick x
-// preview length) operations at construction and at each replace_steps/append_steps (≈ 10-40 ms for a
-// walk of a few seconds; not a 1 kHz operation).
+// one without the option. Cost: no allocation per tick (the table is sized at construction for the plan's
+// step capacity); the nominal run costs O(remaining plan time / tick x preview length) operations at
+// construction and at each replace_steps/append_steps (measured 0.10-0.13 s to construct a Walker for the
+// default walk, 8 s of plan, on a loaded 2-core machine; a continuous walk that appends its steps ran 1.8 s
+// instead of 1.2 s): not an operation for a 1 kHz replanning loop (live sessions) in this form.
 #include <string>
 
 namespace dcmpc {
