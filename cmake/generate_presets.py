@@ -40,7 +40,7 @@ KEYS = {
                    "fall_dcm_error", "standing_time_max", "rest_dcm_error", "final_stance_over_feet",
                    "retimed_reference"},
     "controller": {"horizon", "max_sqp_iterations", "sqp_tolerance", "terminal_capture", "terminal_capture_weight",
-                   "terminal_capture_steps", "terminal_capture_stages"},
+                   "terminal_capture_steps", "terminal_capture_stages", "disturbance_stages"},
     "controller.weights": {"dcm_error", "zmp_offset", "step_position", "dcm_offset", "step_time", "hip"},
     "controller.limits": {"zmp_offset_max", "step_position_change_max", "hip_accel_max", "step_time_change_min",
                           "step_time_change_max", "foot_speed_max"},

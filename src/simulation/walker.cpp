@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -69,37 +70,30 @@ Walker::Walker(const RobotParameters& robot, const FootstepPlanData& plan, const
           "controller.horizon: must be in [0, 64] (0: no horizon needed)");
   control_every_ = std::max(1, static_cast<int>(std::lround(settings.control_period / settings.tick)));
   stats_.phase_start_times.reserve(static_cast<size_t>(initial_plan_.step_capacity()) + 3);
-  if (settings_.retimed_reference) {
-    // every phase a plan within the capacity can have: initial + (double support + single support) per step + final
-    nominal_start_.resize(2 * static_cast<size_t>(initial_plan_.step_capacity()) + 3);
-    compute_nominal_starts(0, CartTableState{});
-    initial_nominal_start_ = nominal_start_;
-  }
   reset();
 }
 
-void Walker::compute_nominal_starts(int first_phase, const CartTableState& start) {
-  // the walker's own loop (begin_tick's half-tick phase-end test, update's window and preview step)
-  // with delta u = 0 and delta T = 0
+void Walker::restart_continuation() {
+  continuation_ = reference_;
+  continuation_tau_ = time_in_phase_;
+  continuation_steps_ = phase_steps_;
+  continuation_done_ = false;
+}
+
+void Walker::advance_continuation(long steps) {
+  // update()'s own preview steps over the phase's nominal duration (begin_tick's half-tick end test),
+  // so that the continuation is bit for bit what the reference would be with delta T = 0
   const double tick = settings_.tick;
-  const int last = plan_.phase_count() - 1;
-  const Vec2 origin = plan_.origin();
-  CartTableState s = start;
-  int q = first_phase;
-  double tau = 0.0;
-  nominal_start_[static_cast<size_t>(q)] = s;
-  while (q < last) {
-    if (tau + 0.5 * tick - plan_.duration(q) > 0.0) {
-      ++q;
-      tau = 0.0;
-      nominal_start_[static_cast<size_t>(q)] = s;
-      continue;
+  for (long i = 0; i < steps && !continuation_done_; ++i) {
+    if (continuation_tau_ + 0.5 * tick - plan_.duration(phase_) > 0.0) {
+      continuation_done_ = true;
+      break;
     }
-    fill_zmp_window(plan_, q, tau, tick, tick, origin, zmp_window_);
-    preview_step(gains_tick_, zmp_window_, s);
-    tau += tick;
+    fill_zmp_window(plan_, phase_, continuation_tau_, tick, tick, plan_.origin(), zmp_window_);
+    preview_step(gains_tick_, zmp_window_, continuation_);
+    continuation_tau_ += tick;
+    ++continuation_steps_;
   }
-  anchor_shift_.setZero();
 }
 
 void Walker::update_max_ticks() {
@@ -116,11 +110,12 @@ std::string Walker::replace_steps(int first_step, const Footstep* steps, int cou
            "); replace only steps not begun yet";
   const std::string err = plan_.replace_steps(first_step, steps, count);
   if (err.empty()) update_max_ticks();
-  if (err.empty() && settings_.retimed_reference) {
-    // the nominal pattern of the new plan from the current phase's start (its state there: as anchored)
-    CartTableState start = nominal_start_[static_cast<size_t>(phase_)];
-    start.s.row(0) += anchor_shift_.transpose();
-    compute_nominal_starts(phase_, start);
+  if (err.empty() && settings_.retimed_reference && first_step < plan_.step_count()) {
+    // the continuation's windows reach preview_time past its last sample (this phase's nominal end):
+    // restart it from the reference when the new steps begin within that reach
+    double begins = plan_.duration(phase_);  // the first changed phase's start, from this phase's start
+    for (int q = phase_ + 1; q < plan_.first_phase_of_step(first_step); ++q) begins += plan_.duration(q);
+    if (begins - settings_.preview_time - settings_.tick < plan_.duration(phase_)) restart_continuation();
   }
   return err;
 }
@@ -148,9 +143,9 @@ void Walker::reset() {
   swing_start_yaw_ = left_yaw_;
   hold_ = false;
   at_rest_ = false;
-  if (settings_.retimed_reference) nominal_start_ = initial_nominal_start_;  // same size: no allocation
-  anchor_shift_.setZero();
+  phase_steps_ = 0;
   extended_ = false;
+  restart_continuation();
   auto starts = std::move(stats_.phase_start_times);  // keep the reserved capacity
   stats_ = WalkerStats{};
   stats_.phase_start_times = std::move(starts);
@@ -223,6 +218,12 @@ bool Walker::begin_tick() {
     stats_.standing_time = time_in_phase_ + tick - step_duration_;  // standing on: one more tick
   } else if (over > 0.0) {
     if (last) stats_.came_to_rest = at_rest_ && !hold_;
+    // retimed_reference: a touchdown away from the phase's nominal end tick (delta T) re-anchors the
+    // reference to the phase's nominal continuation at its nominal end (loop_settings.hpp); the rest
+    // of that continuation, if any, with the plan as it was during the phase
+    const bool retimed = settings_.retimed_reference && !last &&
+                         (extended_ || time_in_phase_ + 0.5 * tick - plan_.duration(phase_) <= 0.0);
+    if (retimed) advance_continuation(std::numeric_limits<long>::max());
     const Vec2 delta = applied_step_change_;
     const Support s = plan_.support(phase_);
     if (s != Support::kDouble) {  // the swing foot lands on the adapted foothold
@@ -240,22 +241,17 @@ bool Walker::begin_tick() {
       shift += centre - plan_.foothold(phase_ + 1);
       plan_.set_double_support_centre(phase_ + 1, centre);
     }
+    if (retimed) reference_ = continuation_;
     reference_.s.row(0) += shift.transpose();
-    anchor_shift_ += shift;
-    // retimed_reference: a touchdown away from the phase's nominal end tick (delta T) re-anchors the
-    // reference to the nominal pattern's state at the next phase's start, translated by the shifts so far
-    const bool retimed = extended_ || time_in_phase_ + 0.5 * tick - plan_.duration(phase_) <= 0.0;
     ++phase_;
     time_in_phase_ = 0.0;
+    phase_steps_ = 0;
     extended_ = false;
     if (phase_ > plan_.phase_count() - 1) {
       stats_.finished = true;
       return false;
     }
-    if (settings_.retimed_reference && retimed) {
-      reference_ = nominal_start_[static_cast<size_t>(phase_)];
-      reference_.s.row(0) += anchor_shift_.transpose();
-    }
+    restart_continuation();
     if (stats_.phase_start_times.size() < stats_.phase_start_times.capacity())  // capacity: no allocation
       stats_.phase_start_times.push_back(time());
     step_duration_ = plan_.duration(phase_);
@@ -303,6 +299,16 @@ const WalkerTargets& Walker::update(const Vec2& xi, const Vec2& torso_angle, con
   } else {
     fill_zmp_window(plan_, phase_, time_in_phase_, tick, tick, origin, zmp_window_);
     preview_step(gains_tick_, zmp_window_, reference_);
+    ++phase_steps_;
+  }
+  if (settings_.retimed_reference && phase_ < last_phase && !continuation_done_) {
+    // the continuation runs one preview step per tick ahead of the reference (from it while it is not ahead)
+    if (continuation_steps_ <= phase_steps_) {
+      continuation_ = reference_;
+      continuation_tau_ = time_in_phase_ + tick;
+      continuation_steps_ = phase_steps_;
+    }
+    advance_continuation(1);
   }
   const Vec2 xi_err = xi - xi_ref;
   const bool adjustable = plan_.support(phase_) != Support::kDouble && phase_ < last_phase;

@@ -270,7 +270,9 @@ struct ReferenceRun {
   std::vector<double> phase_starts;
 };
 
-ReferenceRun run_reference(bool retimed, double step_time_change, const Vec2& step_change, int phase = 3) {
+// replace_at >= 0: at that time into `phase`, the next step not begun is replaced by itself moved 2 cm to +y
+ReferenceRun run_reference(bool retimed, double step_time_change, const Vec2& step_change, int phase = 3,
+                           double replace_at = -1.0) {
   const RobotParameters robot;
   const GaitParameters gait;
   LoopSettings settings;
@@ -289,6 +291,18 @@ ReferenceRun run_reference(bool retimed, double step_time_change, const Vec2& st
     out.dcm_ref.push_back(w.dcm_ref);
     out.zmp_ref_rel.push_back(w.com_ref - w.com_ref_acceleration / w2 - w.support_foothold);
     if (static_cast<long>(out.phase.size()) > walker.max_ticks()) break;
+    if (replace_at >= 0.0 && w.phase == phase && std::abs(w.time_in_phase - replace_at) < 0.25e-3) {
+      const FootstepPlan& plan = walker.plan();
+      int k = 0;
+      while (plan.first_phase_of_step(k) <= phase) ++k;
+      const int q = plan.first_phase_of_step(k);
+      Footstep st;
+      st.foot = plan.support(q) == Support::kLeft ? Foot::kRight : Foot::kLeft;
+      st.position = plan.swing_target(q) + Vec2(0.0, 0.02);
+      st.yaw = plan.swing_target_yaw(q);
+      st.duration = plan.duration(q);
+      EXPECT_EQ(walker.replace_steps(k, &st, 1), "");
+    }
   }
   out.phase_starts = walker.stats().phase_start_times;
   return out;
@@ -376,4 +390,26 @@ TEST(Walker, RetimedReferenceHoldsTheCmpOnTheFootholdPastTheNominalEnd) {
     EXPECT_LT((on.dcm_ref[static_cast<size_t>(k0 + j)] - nominal.dcm_ref[static_cast<size_t>(n0 + j)]).cwiseAbs().maxCoeff(),
               1e-9)
         << j;
+}
+
+TEST(Walker, RetimedReferenceAfterAReplacedStepIsStillTheOnTimeWalks) {
+  // replace_steps 50 ms before a touchdown 0.15 s early: the phase's continuation restarts from the
+  // reference (the new step is within the windows' reach), catches up one preview step per tick and is
+  // finished at the touchdown; the reference after it equals the on-time walk's with the same replace
+  const int phase = 3;
+  const Vec2 du(0.03, -0.02);
+  const ReferenceRun nominal = run_reference(true, 0.0, du, phase, 0.5);
+  const ReferenceRun on = run_reference(true, -0.15, du, phase, 0.5);
+  const ReferenceRun unreplaced = run_reference(true, 0.0, du, phase);
+  const long n0 = first_tick_of(nominal, phase + 1), k0 = first_tick_of(on, phase + 1);
+  ASSERT_EQ(n0 - k0, 150);
+  double moved = 0.0;
+  for (long j = 0; j < 700; ++j) {
+    const size_t a = static_cast<size_t>(k0 + j), b = static_cast<size_t>(n0 + j);
+    ASSERT_EQ(on.phase[a], phase + 1);
+    EXPECT_LT((on.dcm_ref[a] - nominal.dcm_ref[b]).cwiseAbs().maxCoeff(), 1e-9) << j;
+    EXPECT_LT((on.zmp_ref_rel[a] - nominal.zmp_ref_rel[b]).cwiseAbs().maxCoeff(), 1e-9) << j;
+    moved = std::max(moved, (nominal.dcm_ref[b] - unreplaced.dcm_ref[b]).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(moved, 1e-3) << "the replaced step must change the reference, or the test shows nothing";
 }

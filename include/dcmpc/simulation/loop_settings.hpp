@@ -16,7 +16,7 @@
 // | standing_time_max                | s    | 2.0     | [0, 10]        | the final double support is extended by up to this until the walk is at rest |
 // | rest_dcm_error                   | m    | 0.005   | [1e-4, 0.1]    | at rest: |xi_err| <= it and xi within it of the final support region |
 // | final_stance_over_feet           | -    | true    | bool           | the final double support's reference ZMP at the centre between the feet as placed (false: the plan's centre shifted by the last step's delta u) |
-// | retimed_reference                | -    | false   | bool           | true: the reference stays consistent with a changed step time (below; false: the preview pattern as it is) |
+// | retimed_reference                | -    | true    | bool           | true: the reference stays consistent with a changed step time (below; false: the preview pattern as it is) |
 //
 // The walk ends at the end of its final double support once it is at rest (the DCM settled and
 // capturable: the ZMP can be put on it), else when the standing time is used up; a push still
@@ -37,20 +37,20 @@
 // uses the nominal durations, so after a touchdown at T + delta T != T its next phase starts |delta T|
 // early or late for the preview controller, which answers with a transient (reference CMP up to ~1 m
 // from the foothold). With the option, at a touchdown that is not at the phase's nominal end tick
-//     s(t_touchdown+) = s_nom(q + 1) + d,     e(t_touchdown+) = e_nom(q + 1)
-// (s = (c, c', c'') per axis, e the preview integrator; s_nom(q + 1), e_nom(q + 1): the nominal pattern's
-// state at the start of phase q + 1, from one run of the same 1 kHz preview controller over the plan
-// with nominal durations, at construction and in replace_steps/append_steps; d: the sum of every
-// pattern shift applied at the touchdowns so far (delta u, final_stance_over_feet)). The preview
-// controller is linear and translation-equivariant (the integrator is translation-invariant), so the
-// reference is then the nominal pattern translated by d: xi_ref(t+) = xi_ref,nom(T) + d, as the
-// relation assumes. A phase lengthened past its nominal end (delta T > 0; the NMPC's default
-// step_time_change_max is 0) keeps its reference CMP on its foothold until the touchdown: the cart-table
-// state follows the LIP, c'' = omega^2 (c - u) (closed form per tick), the integrator is held. With
-// delta T = 0 at every touchdown (the touchdown at the nominal end tick) the reference is exactly the
-// one without the option. Cost: no allocation per tick; the nominal run costs O(plan time / tick x
-// preview length) operations at construction and at each replace_steps/append_steps (≈ 10-40 ms for a
-// walk of a few seconds; not a 1 kHz operation).
+//     s(t_touchdown+) = s_cont(T) + delta u,     e(t_touchdown+) = e_cont(T)
+// (s = (c, c', c'') per axis, e the preview integrator; s_cont, e_cont: the phase's nominal
+// continuation, i.e. the same 1 kHz preview steps the reference takes, continued from the reference to
+// the phase's nominal end T with the plan as it is; delta u: the pattern shift every touchdown applies,
+// final_stance_over_feet's included). That is the reference the walk would have had with delta T = 0, so
+// xi_ref(t+) = xi_ref,nominal(T) + delta u, as the relation assumes. A phase lengthened past its nominal
+// end (delta T > 0; the NMPC's default step_time_change_max is 0) keeps its reference CMP on its
+// foothold until the touchdown: the cart-table state follows the LIP, c'' = omega^2 (c - u) (closed form
+// per tick), the integrator is held. With delta T = 0 at every touchdown the reference is bit for bit
+// the one without the option. Cost: the continuation runs one preview step per tick ahead of the
+// reference (at most two preview steps per tick, no allocation), so that at an early touchdown it is
+// usually at T already; else (a touchdown earlier than twice the time since the phase start or since a
+// replace_steps/append_steps whose new steps the phase's windows reach) the rest is computed at the
+// touchdown: at most |delta T| / tick preview steps. replace_steps/append_steps cost nothing more.
 #include <string>
 
 namespace dcmpc {
@@ -69,7 +69,7 @@ struct LoopSettings {
   double standing_time_max = 2.0;
   double rest_dcm_error = 0.005;
   bool final_stance_over_feet = true;
-  bool retimed_reference = false;
+  bool retimed_reference = true;
 };
 
 /// Empty if valid, else a message naming the field and its allowed range.

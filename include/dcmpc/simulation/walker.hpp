@@ -26,9 +26,10 @@
 // CMP shift J theta''/(m g) is rotated by psi too. The swing foot turns from its lift-off heading
 // to the landing heading (smoothstep in the swing's phase).
 // Settings: LoopSettings (walking_loop.hpp; the fall check is the caller's). With
-// LoopSettings::retimed_reference (loop_settings.hpp) a touchdown that is not at the phase's nominal end
-// tick re-anchors the reference to the nominal pattern's state at the next phase's start (translated by
-// the pattern shifts so far), and a phase past its nominal end holds the reference CMP on its foothold.
+// LoopSettings::retimed_reference (loop_settings.hpp; default on) a touchdown that is not at the phase's
+// nominal end tick re-anchors the reference to the phase's nominal continuation at its nominal end (the
+// reference the walk would have had with delta T = 0, shifted by delta u), and a phase past its nominal
+// end holds the reference CMP on its foothold.
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/model/robot.hpp"
 #include "dcmpc/pattern/dcm_reference.hpp"
@@ -151,10 +152,10 @@ class Walker {
   void update_max_ticks();
   /// The delta u interval of this tick in the controller's axes (RobotParameters::min_foot_distance).
   void step_change_interval(double yaw, Vec2& lo, Vec2& hi) const;
-  /// retimed_reference: the nominal pattern's cart-table state at the start of every phase from
-  /// first_phase on (the plan as it is, nominal durations, no shift), starting from `start`, the state
-  /// at first_phase's start. No allocation (the table is sized at construction).
-  void compute_nominal_starts(int first_phase, const CartTableState& start);
+  /// retimed_reference: the phase's nominal continuation starts again from the reference as it is now.
+  void restart_continuation();
+  /// retimed_reference: up to `steps` preview steps of the continuation (none past the nominal end).
+  void advance_continuation(long steps);
 
   RobotParameters robot_;
   LoopSettings settings_;
@@ -190,11 +191,14 @@ class Walker {
   ControllerOutput last_output_;
   bool hold_ = false;
   bool at_rest_ = false;
-  // retimed_reference
-  std::vector<CartTableState> nominal_start_;          // per phase, in the walk's frame of the table's plan
-  std::vector<CartTableState> initial_nominal_start_;  // for the initial plan (reset())
-  Vec2 anchor_shift_ = Vec2::Zero();  // pattern shifts applied since nominal_start_ was computed
-  bool extended_ = false;             // this phase ran past its nominal end
+  // retimed_reference: the phase's nominal continuation (the reference's own preview steps over the
+  // phase's nominal duration), kept one preview step per tick ahead of the reference
+  CartTableState continuation_;
+  double continuation_tau_ = 0.0;   // [s] its time in the phase
+  long continuation_steps_ = 0;     // preview steps of this phase it has taken
+  long phase_steps_ = 0;            // preview steps of this phase the reference has taken
+  bool continuation_done_ = false;  // continuation_ is the state at the phase's nominal end
+  bool extended_ = false;           // this phase ran past its nominal end
 };
 
 }  // namespace dcmpc

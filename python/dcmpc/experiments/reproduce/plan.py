@@ -17,9 +17,16 @@ DIRECTIONS: Dict[str, Tuple[float, float]] = {"+x": (1.0, 0.0), "+y": (0.0, 1.0)
 PUSH_STEP = 2
 
 #: map controllers: label -> max_push params
+#: The paper's walker: the preview pattern as it is after a re-timed step (the library default re-anchors it).
+PAPER_LOOP = {"simulation.retimed_reference": False}
+
 CONTROLLERS: Dict[str, Dict[str, Any]] = {
+    # the default configuration: Table I flat-foot weights + disturbance feedforward (K = 1) + retimed reference
     "nmpc": {"controller": "nmpc", "variant": "consistent"},
-    "nmpc-reference": {"controller": "nmpc", "variant": "reference"},
+    # Table I flat foot as in the paper: no feedforward, the paper's walker (the preset pins both)
+    "nmpc-table-i": {"controller": "nmpc", "variant": "consistent", "preset": "flat-foot"},
+    # the authors' released code: its formulation in its walker
+    "nmpc-reference": {"controller": "nmpc", "variant": "reference", "overrides": dict(PAPER_LOOP)},
     "baseline": {"controller": "baseline"},
     "ankle": {"controller": "ankle"},
 }
@@ -65,7 +72,7 @@ class Plan:
 
     def ablation_points(self) -> List[Point]:
         pts = []
-        for label in ("nmpc", "nmpc-reference"):
+        for label in ("nmpc-table-i", "nmpc-reference"):  # the paper's claim: Table I and the released code
             for t in self.ablation_times:
                 pts.append(self._max_push(label, "+x", t, disable=["step-timing"]))
         return pts
@@ -107,7 +114,7 @@ class Plan:
 def make_plan(quick: bool) -> Plan:
     if quick:  # four timings (a curve, not a line), every map controller on the same ones
         times = (0.0, 0.2, 0.4, 0.6)
-        return Plan(quick=True, times=times, map_controllers=("nmpc", "baseline", "ankle", "nmpc-reference"),
+        return Plan(quick=True, times=times, map_controllers=("nmpc", "nmpc-table-i", "baseline", "ankle", "nmpc-reference"),
                     reference_times=times, ablation_times=(0.0,), point_foot_times=(0.4,),
                     attribution_controllers=("nmpc",))
     times = tuple(round(0.1 * k, 1) for k in range(7))

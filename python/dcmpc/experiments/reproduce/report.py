@@ -30,7 +30,7 @@ def _row(quantity: str, paper_key: Optional[str], ours: Optional[float], unit: s
 def comparisons(results: Dict[str, Any]) -> List[Dict[str, Any]]:
     """Rows: quantity, paper, ours, difference (ours - paper), percent, unit, source, note."""
     rows = []
-    for variant, label in (("nmpc", "consistent"), ("nmpc-reference", "reference")):
+    for variant, label in (("nmpc-table-i", "consistent, Table I"), ("nmpc-reference", "reference")):
         fwd = _max(results, variant, "+x", 0.0)
         rows.append(_row(f"max forward push, 2nd step start ({label})", "forward_push_Ns",
                          fwd and fwd["nominal_impulse_Ns"], "N s", "paper: the Fig. 3(a) push, used as the maximum in Sec. IV-B"))
