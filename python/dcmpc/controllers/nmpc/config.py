@@ -109,7 +109,7 @@ LIMITS = Table(
 )
 
 KEYS = {
-    "preset": presets.PresetChoice(DEFAULT_PRESET, "Table I preset (see dcmpc presets)", choices=presets.names("nmpc"),
+    "preset": presets.PresetChoice(DEFAULT_PRESET, "preset (default: the Table I flat-foot weights + disturbance feedforward + retimed reference; see dcmpc presets)", choices=presets.names("nmpc"),
                                    controller_type="nmpc"),
     "variant": Choice("consistent", "consistent (default) or reference (the released MATLAB code)", choices=VARIANTS),
     "disable": ChoiceSet((), "strategies whose bounds are set to zero", choices=STRATEGIES),

@@ -27,7 +27,9 @@ CONTROLLERS: Dict[str, Dict[str, Any]] = {
     "nmpc-table-i": {"controller": "nmpc", "variant": "consistent", "preset": "flat-foot"},
     # the authors' released code: its formulation in its walker
     "nmpc-reference": {"controller": "nmpc", "variant": "reference", "overrides": dict(PAPER_LOOP)},
-    "baseline": {"controller": "baseline"},
+    "baseline": {"controller": "baseline"},  # in the default walker, as the default NMPC
+    # in the paper's walker, as the Table I NMPC (the paper's comparison)
+    "baseline-paper-loop": {"controller": "baseline", "overrides": dict(PAPER_LOOP)},
     "ankle": {"controller": "ankle"},
 }
 
@@ -114,7 +116,8 @@ class Plan:
 def make_plan(quick: bool) -> Plan:
     if quick:  # four timings (a curve, not a line), every map controller on the same ones
         times = (0.0, 0.2, 0.4, 0.6)
-        return Plan(quick=True, times=times, map_controllers=("nmpc", "nmpc-table-i", "baseline", "ankle", "nmpc-reference"),
+        return Plan(quick=True, times=times, map_controllers=("nmpc", "nmpc-table-i", "baseline", "baseline-paper-loop", "ankle",
+                                                                "nmpc-reference"),
                     reference_times=times, ablation_times=(0.0,), point_foot_times=(0.4,),
                     attribution_controllers=("nmpc",))
     times = tuple(round(0.1 * k, 1) for k in range(7))

@@ -101,6 +101,7 @@ def markdown(results: Dict[str, Any]) -> str:
     for c in results["paper_force_checks"]:
         w(f"| {c['check']} | {_fmt(c['recovered'])} | {c['max_dcm_error_m']:.3f} |")
     w(_map_tables(results))
+    w(_per_point_table(results))
     w(_attribution_tables(results))
     w(_walk_tables(results))
     if results.get("figures"):
@@ -158,6 +159,58 @@ def _map_tables(results: Dict[str, Any]) -> str:
                  and (d, r["time_s"]) in ceil and r["nominal_impulse_Ns"] > ceil[(d, r["time_s"])]["nominal_impulse_Ns"] + 1e-9]
         if above:
             out.append(f"\n**Above the ceiling** (the ceiling's assumptions are violated there): {above}")
+    return "\n".join(out)
+
+
+#: the controllers the per-point table judges, and what each is compared with at every point
+PER_POINT = (("nmpc", "the default", "baseline"), ("nmpc-table-i", "Table I flat foot", "baseline-paper-loop"))
+REFERENCE = "nmpc-reference"
+
+
+def _per_point_table(results: Dict[str, Any]) -> str:
+    """Per map point: (max + grid) / ceiling of the default and the Table I NMPC, and whether each is
+    >= the baseline and the reference variant there (the criterion of docs/gap.md)."""
+    ctrls = results["fig4"]["controllers"]
+    ceil = {(r["direction"], r["time_s"]): r["max_force_N"] for r in results["fig4"]["ceiling"]}
+    grid = results["plan"]["resolution_N"]
+
+    def force(label: str, d: str, t: float) -> Optional[float]:
+        rec = next((r for r in ctrls if r["controller"] == label and r["direction"] == d
+                    and abs(r["time_s"] - t) < 1e-9), None)
+        return None if rec is None else rec["max_force_N"]
+
+    out = ["\n## Per point: share of the ceiling (max push + grid) / ceiling, and the other controllers\n",
+           "A cell: the share, then `≥ b` / `< b` against the baseline in the same walker (the default NMPC: "
+           "`baseline`; the Table I NMPC: `baseline-paper-loop`) and `≥ r` / `< r` against the reference "
+           "variant (the released code in its walker) at the same point.\n"]
+    for label, name, baseline in PER_POINT:
+        rows, worst, below = [], None, []
+        for d in ("+x", "+y", "-y"):
+            cells = []
+            for t in results["plan"]["times_s"]:
+                f, c = force(label, d, t), ceil.get((d, t))
+                if f is None or not c:
+                    cells.append("—")
+                    continue
+                share = (f + grid) / c
+                worst = share if worst is None else min(worst, share)
+                marks = []
+                for other, tag in ((baseline, "b"), (REFERENCE, "r")):
+                    g = force(other, d, t)
+                    if g is not None:
+                        marks.append(f"≥ {tag}" if f >= g else f"< {tag}")
+                        if f < g:
+                            below.append(f"{other} at {d} t = {t:g} s")
+                cells.append(f"{100 * share:.1f} % " + " ".join(marks))
+            rows.append(f"| {d} | " + " | ".join(cells) + " |")
+        if worst is None:
+            continue
+        out.append(f"\n### {label} ({name}): worst point {100 * worst:.1f} %"
+                   + (f"; below {', '.join(below)}" if below else "; ≥ the baseline and the reference variant everywhere")
+                   + "\n")
+        out.append("| push | " + " | ".join(f"t = {t:.1f} s" for t in results["plan"]["times_s"]) + " |")
+        out.append("|---|" + "---|" * len(results["plan"]["times_s"]))
+        out.extend(rows)
     return "\n".join(out)
 
 
