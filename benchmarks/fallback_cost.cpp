@@ -54,7 +54,6 @@ int main(int argc, char** argv) {
   {
     NmpcParameters p;
     p.horizon = H;
-    p.disturbance_stages = 0;  // the recording's (replay_sets.hpp)
     p.omega = RobotParameters{}.omega();
     NmpcController ctl(p);
     ctl.set_sub_qp_observer(&Collect::observe, &col);

@@ -6,7 +6,7 @@
 // what else runs on the machine. The profiling driver of docs/benchmarks.md ("Where the time goes").
 //
 //   nmpc_replay_profile [H=15] [repeats=3] [calls.csv|-] [kkt_stop=1] [backend=riccati|active-set]
-//                       [set=reference|ceiling] [disturbance_stages=0]
+//                       [set=reference|ceiling] [disturbance_stages=default]
 //     prints one JSON object (replay and walk: median/p90/p99/max of time [us] and instructions,
 //     SQP/QP iterations per call, subqp_it_median/p99/max = per call the largest sub-QP's QP
 //     iterations (max: over all sub-QPs), subqp_capped = sub-QPs stopped by the QP iteration
@@ -21,7 +21,7 @@
 //     NmpcParameters::kkt_stop off (ignored by a core without that parameter); backend: the QP
 //     backend of the replayed controller (the problems are recorded with the default one).
 //     disturbance_stages: NmpcParameters::disturbance_stages of the recording and the timed
-//     controller (default 0: the reference set's). With K > 0 every replayed call first gets the
+//     controller (default: the parameter's default). With K > 0 every replayed call first gets the
 //     recording controller's disturbance estimate of that call (RecordedProblem::disturbance_estimate,
 //     NmpcController::set_disturbance_estimate), as dcmpc bench does: the replayed problems are 20
 //     control periods apart, and the estimator would read their DCM jump as a disturbance.
@@ -212,7 +212,6 @@ int main(int argc, char** argv) {
   LoopSettings settings;
   NmpcParameters p;
   p.horizon = H;
-  p.disturbance_stages = 0;  // the reference set's (replay_sets.hpp)
   if (argc > 7) {
     p.disturbance_stages = std::atoi(argv[7]);
     if (p.disturbance_stages < 0 || p.disturbance_stages > kMaxHorizon) {
@@ -226,7 +225,7 @@ int main(int argc, char** argv) {
   set_kkt_stop(timed_p, kkt_stop, 0);
 
   // the recorded set (benchmarks/replay_sets.hpp)
-  dcmpc_bench::RecordedSet set = dcmpc_bench::record_set(H, ceiling, p.disturbance_stages);
+  dcmpc_bench::RecordedSet set = dcmpc_bench::record_set(H, ceiling);
   std::vector<RecordedProblem>& problems = set.problems;
   const int walks_recovered = set.walks_recovered;
   char recovered_list[16] = "[";  // per recorded walk

@@ -8,9 +8,7 @@
 //     max-push map's largest recovered pushes, benchmarks/straight_map.py, 2nd step, 0.05 s: 560 N +x
 //     at t = 0; 840 N +x at t = 0.4 s; 620 N +y at 0.4 s; 520 N -y at 0.5 s). Some of these walks fall
 //     in this loop; their problems up to the fall are part of the set.
-// Recorded with the NmpcController of the Table I flat-foot preset as the paper ran it (the default
-// parameters without the disturbance feedforward, the walker without the retimed reference: the set
-// the real-time targets were set on) at horizon H, or with disturbance_stages = K.
+// Recorded with the default NmpcController at horizon H.
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/simulation/recording_controller.hpp"
 #include "dcmpc/simulation/walking_loop.hpp"
@@ -25,7 +23,7 @@ struct RecordedSet {
   bool recovered[4] = {};
 };
 
-inline RecordedSet record_set(int H, bool ceiling, int disturbance_stages = 0) {
+inline RecordedSet record_set(int H, bool ceiling) {
   using namespace dcmpc;
   struct Walk { Vec2 force; int step; double time; };
   const Walk reference[] = {{Vec2(0, 0), 2, 0.0}, {Vec2(470, 0), 2, 0.0}, {Vec2(0, 320), 2, 0.1}, {Vec2(0, -320), 3, 0.2}};
@@ -34,9 +32,7 @@ inline RecordedSet record_set(int H, bool ceiling, int disturbance_stages = 0) {
   RobotParameters robot;
   GaitParameters gait;
   LoopSettings settings;
-  settings.retimed_reference = false;
   NmpcParameters p;
-  p.disturbance_stages = disturbance_stages;
   p.horizon = H;
   p.omega = robot.omega();
   RecordedSet set;

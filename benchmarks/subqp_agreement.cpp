@@ -248,7 +248,6 @@ int main(int argc, char** argv) {
       c.prox = std::make_unique<ProxQpBackend>(n, NX * H, 0);
       NmpcParameters p;
       p.horizon = H;
-      p.disturbance_stages = 0;  // the recording's (replay_sets.hpp)
       p.omega = RobotParameters{}.omega();
       NmpcController ctl(p);
       ctl.set_sub_qp_observer(&observe, &c);

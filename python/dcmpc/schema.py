@@ -156,7 +156,7 @@ SIMULATION = Table(
         "final_stance_over_feet": Bool(True, "the final double support's reference ZMP at the centre between the "
                                        "feet where they landed (false: the plan's centre shifted by every applied "
                                        "step change, the last step's included)"),
-        "retimed_reference": Bool(True, "after a touchdown at a changed step time, the reference restarts from "
+        "retimed_reference": Bool(False, "after a touchdown at a changed step time, the reference restarts from "
                                   "the nominal pattern's state at the next phase's start (translated by the "
                                   "step changes so far); past a phase's nominal end its reference CMP stays on "
                                   "the foothold"),

@@ -49,19 +49,16 @@ def test_the_table_shows_the_sweep_results_it_is_built_from(quick):
     records = [json.loads(line) for line in (out / "sweep.jsonl").read_text().splitlines()]
 
     def max_force(variant, direction):
-        # the paper's numbers are compared with the Table I preset (consistent) and the released code
-        preset = "flat-foot" if variant == "consistent" else None
         found = [r["result"]["max_force_N"] for r in records
                  if r["task"] == "max_push" and r["params"].get("controller") == "nmpc"
                  and r["params"].get("variant") == variant and r["params"].get("direction") == direction
-                 and r["params"].get("preset") == preset
                  and r["params"].get("time_s") == 0.0 and not r["params"].get("disable")]
         assert len(found) == 1, (variant, direction)
         return found[0]
 
     md = (out / "results.md").read_text()
     rows = {r["quantity"]: r for r in res["comparisons"]}
-    for variant, label in (("consistent", "consistent, Table I"), ("reference", "reference")):
+    for variant, label in (("consistent", "consistent"), ("reference", "reference")):
         for direction, quantity in (([1.0, 0.0], f"max forward push, 2nd step start ({label})"),
                                     ([0.0, 1.0], f"max side push +y, 2nd step start ({label})"),
                                     ([0.0, -1.0], f"max side push -y, 2nd step start ({label})")):

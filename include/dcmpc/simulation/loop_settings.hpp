@@ -16,7 +16,7 @@
 // | standing_time_max                | s    | 2.0     | [0, 10]        | the final double support is extended by up to this until the walk is at rest |
 // | rest_dcm_error                   | m    | 0.005   | [1e-4, 0.1]    | at rest: |xi_err| <= it and xi within it of the final support region |
 // | final_stance_over_feet           | -    | true    | bool           | the final double support's reference ZMP at the centre between the feet as placed (false: the plan's centre shifted by the last step's delta u) |
-// | retimed_reference                | -    | true    | bool           | true: the reference stays consistent with a changed step time (below; false: the preview pattern as it is) |
+// | retimed_reference                | -    | false   | bool           | true: the reference stays consistent with a changed step time (below; false: the preview pattern as it is) |
 //
 // The walk ends at the end of its final double support once it is at rest (the DCM settled and
 // capturable: the ZMP can be put on it), else when the standing time is used up; a push still
@@ -69,7 +69,7 @@ struct LoopSettings {
   double standing_time_max = 2.0;
   double rest_dcm_error = 0.005;
   bool final_stance_over_feet = true;
-  bool retimed_reference = true;
+  bool retimed_reference = false;
 };
 
 /// Empty if valid, else a message naming the field and its allowed range.

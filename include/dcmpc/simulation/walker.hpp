@@ -26,7 +26,7 @@
 // CMP shift J theta''/(m g) is rotated by psi too. The swing foot turns from its lift-off heading
 // to the landing heading (smoothstep in the swing's phase).
 // Settings: LoopSettings (walking_loop.hpp; the fall check is the caller's). With
-// LoopSettings::retimed_reference (loop_settings.hpp; default on) a touchdown that is not at the phase's
+// LoopSettings::retimed_reference (loop_settings.hpp; default off) a touchdown that is not at the phase's
 // nominal end tick re-anchors the reference to the phase's nominal continuation at its nominal end (the
 // reference the walk would have had with delta T = 0, shifted by delta u), and a phase past its nominal
 // end holds the reference CMP on its foothold.

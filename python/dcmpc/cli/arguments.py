@@ -131,8 +131,7 @@ def add_scenario_and_controller(p: argparse.ArgumentParser) -> None:
 def add_nmpc_flags(p: argparse.ArgumentParser) -> None:
     from ..controllers.nmpc import config
 
-    p.add_argument("--preset", metavar="P", help="nmpc: preset (default: 'default', the Table I flat-foot weights with the disturbance "
-                   "feedforward and the retimed reference; 'flat-foot': Table I as the paper ran it; see dcmpc presets): "
+    p.add_argument("--preset", metavar="P", help="nmpc: Table I preset (default flat-foot; see dcmpc presets): "
                    + ", ".join(config.KEYS["preset"].choices))
     p.add_argument("--variant", metavar="V", help="nmpc: consistent (default) or reference (the released code)")
     p.add_argument("--disable", nargs="+", metavar="S",

@@ -24,8 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--qp-backend", default="riccati", choices=["riccati", "active-set", "proxqp"],
                    help="sub-QP solver (default: %(default)s)")
     alias(p, "--backend", "--qp-backend", choices=["riccati", "active-set", "proxqp"])
-    p.add_argument("--preset", metavar="P", help="nmpc preset the replay sets are recorded and timed with (default: flat-foot, the set of the "
-                   "real-time targets; 'default' times the default preset's own problems; see dcmpc presets)")
+    p.add_argument("--preset", metavar="P", help="nmpc preset (default: flat-foot; see dcmpc presets)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="controller_keys",
                    help="a further [controller] key (TOML value), e.g. --set terminal_capture=true; repeatable")
     p.add_argument("--repeats", type=number, default=5, metavar="N",

@@ -33,23 +33,12 @@ def robot_overrides(args: argparse.Namespace) -> dict:
     return robot_parameters(args.robot).overrides()
 
 
-def robot_search_overrides(args: argparse.Namespace, ov: dict) -> dict:
-    """With --robot NAME (a full-body comparison): the whole-body plants' controller defaults too
-    (fullbody/controller_defaults.py: the NMPC without the disturbance feedforward)."""
-    if getattr(args, "robot", None) is None:
-        return ov
-    from ..fullbody.controller_defaults import whole_body_overrides
-
-    return whole_body_overrides(args.scenario, ov)
-
-
 def search(args: argparse.Namespace, **kwargs) -> dict:
     """max_push with the flags of :func:`add_max_push_search` (kwargs: jobs, simulate_fn)."""
     from ..experiments.max_push import max_push
 
     kwargs.setdefault("jobs", args.jobs)
-    ov = robot_search_overrides(args, {**robot_overrides(args), **overrides(args, MAX_PUSH_OVERRIDES)})
-    return max_push(args.scenario, ov, direction=args.push_direction,
+    return max_push(args.scenario, {**robot_overrides(args), **overrides(args, MAX_PUSH_OVERRIDES)}, direction=args.push_direction,
                     resolution=args.resolution, start=args.start, cap=args.cap,
                     check_monotone=not args.no_monotone_check, progress=progress_printer(args.quiet), **kwargs)
 

@@ -179,29 +179,22 @@ def bench_replay(horizon: int, variant: str, backend: str, repeats: int, every: 
     return out
 
 
-#: The preset the replay sets are recorded and replayed with when none is given: the Table I flat-foot
-#: preset, so that the reference set stays the 1522 problems the real-time targets were set on
-#: (docs/benchmarks.md); ``--preset default`` measures the default preset's own problems.
-BENCH_PRESET = "flat-foot"
-
-
 def bench(horizons: Sequence[int] = DEFAULT_HORIZONS, variant: str = "consistent", backend: str = "riccati",
           repeats: int = 5, every: int = 20, walk: bool = True, preset: Optional[str] = None,
           predictive_prepare: bool = False,
           extra: Optional[Mapping[str, Any]] = None, replay_set: str = "reference") -> List[Dict[str, Any]]:
     """One row per horizon: the replay numbers at top level, the loop numbers under ``walk``
-    (``preset``: the NMPC preset, default BENCH_PRESET; ``predictive_prepare``: the controller's
+    (``preset``: the NMPC preset, default flat-foot; ``predictive_prepare``: the controller's
     option of that name; ``extra``: further [controller] keys, e.g. ``{"terminal_capture": True}``;
     ``replay_set``: "reference" or "ceiling", the second set with pushes near the ceiling)."""
     _EXTRA.clear()
     _EXTRA.update(extra or {})
-    preset = preset or BENCH_PRESET
     reason = allocation_status()
     rows = []
     for H in horizons:
         rep = bench_replay(H, variant, backend, repeats, every, preset, predictive_prepare, replay_set)
         row: Dict[str, Any] = {"horizon": H, "variant": variant, "backend": backend, "repeats": repeats,
-                               "preset": preset, "predictive_prepare": predictive_prepare,
+                               "preset": preset or "flat-foot", "predictive_prepare": predictive_prepare,
                                "controller_keys": dict(_EXTRA), "replay_set": replay_set,
                                "source": f"replay of {rep['problems']} recorded problems (every {every}th call of "
                                          + ("1 nominal + 3 pushed walks)" if replay_set == "reference"

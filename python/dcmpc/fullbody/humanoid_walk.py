@@ -300,13 +300,12 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     import mujoco
     import pinocchio as pin
 
-    from .controller_defaults import whole_body_overrides
     from .humanoid_model import Humanoid
     from .robot_parameters import robot_parameters
 
     gk = gains or WalkGains()
     params = robot_parameters(robot)
-    sc = resolve(scenario, whole_body_overrides(scenario, {**params.overrides(), **(overrides or {})}))
+    sc = resolve(scenario, {**params.overrides(), **(overrides or {})})
     core = sc.core_parameters()
     controller = sc.build_controller(core)
     walker = make_walker(core, controller)  # the straight walk of [gait] or the footstep plan (turning)

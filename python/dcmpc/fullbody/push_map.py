@@ -58,9 +58,7 @@ def map_point(params: Mapping[str, Any]) -> Dict[str, Any]:
             from .robot_parameters import robot_parameters
 
             ov = {**robot_parameters(robot).overrides(), **ov}
-        from .controller_defaults import whole_body_overrides
-
-        out = max_push(None, whole_body_overrides(None, ov), jobs=1, **kwargs)
+        out = max_push(None, ov, jobs=1, **kwargs)
     elif plant == "fullbody":
         if robot == "gazelle-like":
             from .simulate import simulate_fullbody

@@ -28,7 +28,6 @@ from .. import _core
 from ..errors import ScenarioError
 from ..result import Result
 from ..simulation import resolve
-from .controller_defaults import whole_body_overrides
 from .debris import block_layout
 from .model import DEFAULT_MODEL, Biped
 from .stance import initial_stance, make_walker, mean_heading
@@ -94,7 +93,7 @@ def simulate_fullbody(scenario=None, overrides: Optional[Mapping[str, Any]] = No
     """
     settings = settings or FullBodySettings()
     settings.validate()
-    sc = resolve(scenario, whole_body_overrides(scenario, overrides))
+    sc = resolve(scenario, overrides)
     robot = robot or sc.fullbody_robot
     if robot != "gazelle-like":  # the humanoid's blocks lie on its own path (debris.py)
         from .debris import Debris

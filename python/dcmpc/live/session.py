@@ -85,12 +85,7 @@ class LiveSession:
         self.core = self.scenario.core_parameters()
         self.controllers = []
         for name in CONTROLLERS:
-            ov = {**base, "controller.type": name}
-            if robot in HUMANOIDS:  # the whole body's controller defaults (fullbody/controller_defaults.py)
-                from ..fullbody.controller_defaults import whole_body_overrides
-
-                ov = whole_body_overrides(None, ov)
-            sc = resolve(None, ov)
+            sc = resolve(None, {**base, "controller.type": name})
             self.controllers.append(sc.build_controller(sc.core_parameters()))
         self.switch = _core.SwitchingController(self.controllers, CONTROLLERS.index(controller))
         self.pending_controller: Optional[str] = None

@@ -69,7 +69,7 @@
 // Disturbance feedforward (consistent variant; docs/formulation.md §11):
 // | parameter               | unit  | default | range       | meaning                                   |
 // |-------------------------|-------|---------|-------------|-------------------------------------------|
-// | disturbance_stages      | -     | 1       | [0, 64]     | K: the CMP shift s [m] that explains the last control period's DCM against the previous call's one-period prediction (on the DCM itself, not the error: the reference's own motion is no disturbance) is held over the first K stages (h_i = (K - i) Delta): in their error map and in their end-of-step relation as -s (1 - e^{-omega h_i}) E_i e^{omega dT}; restarted at every phase change; 0: off |
+// | disturbance_stages      | -     | 0       | [0, 64]     | K: the CMP shift s [m] that explains the last control period's DCM against the previous call's one-period prediction (on the DCM itself, not the error: the reference's own motion is no disturbance) is held over the first K stages (h_i = (K - i) Delta): in their error map and in their end-of-step relation as -s (1 - e^{-omega h_i}) E_i e^{omega dT}; restarted at every phase change; 0: off |
 // | disturbance_filter_time | s     | 0       | [0, 1]      | first-order low-pass of that estimate: each call moves it by 1 - e^{-dt/tau} of the way to the last period's shift (0: no filter, the last period's shift as is) |
 #include "dcmpc/model/vec2.hpp"
 
@@ -159,7 +159,7 @@ struct NmpcParameters {
   /// Disturbance feedforward (consistent variant; docs/formulation.md §11; 0 = off, range [0, 64]): the
   /// DCM's unexplained change over the last control period, as a CMP shift [m], held over the first K
   /// stages of the next call's plan.
-  int disturbance_stages = 1;
+  int disturbance_stages = 0;
   /// Time constant tau [s] of a first-order low-pass on the disturbance estimate (default 0 = none,
   /// range [0, 1]): each call moves the estimate by 1 - e^{-dt/tau} towards the shift that explains
   /// the last control period (dt = the input's control_period).

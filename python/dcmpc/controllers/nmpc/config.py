@@ -25,7 +25,7 @@
     lookahead_slack_normalised = false  # with the lookahead: later delta b^j weighted w_db / (E^1..E^j)^2
     lookahead_capture = false   # with the lookahead: the capture term on the chain's last delta b
     lookahead_capture_ankles = true  # its bound credits the later steps' ankles
-    disturbance_stages = 1      # disturbance feedforward over the first K stages (consistent variant)
+    disturbance_stages = 0      # disturbance feedforward over the first K stages (consistent variant)
     disturbance_filter_time = 0.0  # with it: low-pass time constant of the estimate [s]
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
@@ -59,7 +59,7 @@ from ...fields import Bool, Choice, ChoiceSet, Float, Int, Table, Vec2
 from ...schema import GAIT, ROBOT, SIMULATION
 from ..registry import BuildContext, ControllerType, register
 
-DEFAULT_PRESET = "default"
+DEFAULT_PRESET = "flat-foot"
 VARIANTS = ("consistent", "reference")
 STRATEGIES = ("ankle", "hip", "step-position", "step-timing")
 #: sub-QP solvers: the stage-wise Riccati active set (default), the condensed dense active set,
@@ -109,7 +109,7 @@ LIMITS = Table(
 )
 
 KEYS = {
-    "preset": presets.PresetChoice(DEFAULT_PRESET, "preset (default: the Table I flat-foot weights + disturbance feedforward + retimed reference; see dcmpc presets)", choices=presets.names("nmpc"),
+    "preset": presets.PresetChoice(DEFAULT_PRESET, "Table I preset (see dcmpc presets)", choices=presets.names("nmpc"),
                                    controller_type="nmpc"),
     "variant": Choice("consistent", "consistent (default) or reference (the released MATLAB code)", choices=VARIANTS),
     "disable": ChoiceSet((), "strategies whose bounds are set to zero", choices=STRATEGIES),
@@ -139,7 +139,7 @@ KEYS = {
                                    lo=1, hi=64),
     "terminal_capture_steps": Int(100, "later steps counted in the capture bound (N-step capture region)", "",
                                   lo=0, hi=100),
-    "disturbance_stages": Int(1, "disturbance feedforward: the DCM error's unexplained change of the last control "
+    "disturbance_stages": Int(0, "disturbance feedforward: the DCM error's unexplained change of the last control "
                                  "period, as a CMP shift, held over the first K stages (0 = off; consistent variant; "
                                  "docs/formulation.md)", "", lo=0, hi=64),
     "disturbance_filter_time": Float(0.0, "disturbance feedforward: time constant of a first-order low-pass on its "

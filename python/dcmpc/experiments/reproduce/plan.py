@@ -17,19 +17,17 @@ DIRECTIONS: Dict[str, Tuple[float, float]] = {"+x": (1.0, 0.0), "+y": (0.0, 1.0)
 PUSH_STEP = 2
 
 #: map controllers: label -> max_push params
-#: The paper's walker: the preview pattern as it is after a re-timed step (the library default re-anchors it).
-PAPER_LOOP = {"simulation.retimed_reference": False}
+#: The walker's reference retimed at a changed step time (simulation.retimed_reference; the dominant preset's).
+RETIMED = {"simulation.retimed_reference": True}
 
 CONTROLLERS: Dict[str, Dict[str, Any]] = {
-    # the default configuration: Table I flat-foot weights + disturbance feedforward (K = 1) + retimed reference
-    "nmpc": {"controller": "nmpc", "variant": "consistent"},
-    # Table I flat foot as in the paper: no feedforward, the paper's walker (the preset pins both)
-    "nmpc-table-i": {"controller": "nmpc", "variant": "consistent", "preset": "flat-foot"},
-    # the authors' released code: its formulation in its walker
-    "nmpc-reference": {"controller": "nmpc", "variant": "reference", "overrides": dict(PAPER_LOOP)},
-    "baseline": {"controller": "baseline"},  # in the default walker, as the default NMPC
-    # in the paper's walker, as the Table I NMPC (the paper's comparison)
-    "baseline-paper-loop": {"controller": "baseline", "overrides": dict(PAPER_LOOP)},
+    "nmpc": {"controller": "nmpc", "variant": "consistent"},  # Table I flat foot (the default), as the paper
+    # not Table I: flat foot + disturbance feedforward + retimed reference (docs/gap.md)
+    "nmpc-dominant": {"controller": "nmpc", "variant": "consistent", "preset": "flat-foot-dominant"},
+    "nmpc-reference": {"controller": "nmpc", "variant": "reference"},
+    "baseline": {"controller": "baseline"},
+    # the baseline in the dominant preset's walker: the comparison in the same walker
+    "baseline-retimed": {"controller": "baseline", "overrides": dict(RETIMED)},
     "ankle": {"controller": "ankle"},
 }
 
@@ -74,7 +72,7 @@ class Plan:
 
     def ablation_points(self) -> List[Point]:
         pts = []
-        for label in ("nmpc-table-i", "nmpc-reference"):  # the paper's claim: Table I and the released code
+        for label in ("nmpc", "nmpc-reference"):
             for t in self.ablation_times:
                 pts.append(self._max_push(label, "+x", t, disable=["step-timing"]))
         return pts
@@ -116,7 +114,7 @@ class Plan:
 def make_plan(quick: bool) -> Plan:
     if quick:  # four timings (a curve, not a line), every map controller on the same ones
         times = (0.0, 0.2, 0.4, 0.6)
-        return Plan(quick=True, times=times, map_controllers=("nmpc", "nmpc-table-i", "baseline", "baseline-paper-loop", "ankle",
+        return Plan(quick=True, times=times, map_controllers=("nmpc", "nmpc-dominant", "baseline", "baseline-retimed", "ankle",
                                                                 "nmpc-reference"),
                     reference_times=times, ablation_times=(0.0,), point_foot_times=(0.4,),
                     attribution_controllers=("nmpc",))

@@ -30,7 +30,7 @@ def _row(quantity: str, paper_key: Optional[str], ours: Optional[float], unit: s
 def comparisons(results: Dict[str, Any]) -> List[Dict[str, Any]]:
     """Rows: quantity, paper, ours, difference (ours - paper), percent, unit, source, note."""
     rows = []
-    for variant, label in (("nmpc-table-i", "consistent, Table I"), ("nmpc-reference", "reference")):
+    for variant, label in (("nmpc", "consistent"), ("nmpc-reference", "reference")):
         fwd = _max(results, variant, "+x", 0.0)
         rows.append(_row(f"max forward push, 2nd step start ({label})", "forward_push_Ns",
                          fwd and fwd["nominal_impulse_Ns"], "N s", "paper: the Fig. 3(a) push, used as the maximum in Sec. IV-B"))
@@ -163,7 +163,7 @@ def _map_tables(results: Dict[str, Any]) -> str:
 
 
 #: the controllers the per-point table judges, and what each is compared with at every point
-PER_POINT = (("nmpc", "the default", "baseline"), ("nmpc-table-i", "Table I flat foot", "baseline-paper-loop"))
+PER_POINT = (("nmpc-dominant", "flat-foot-dominant, not Table I", "baseline-retimed"), ("nmpc", "Table I flat foot", "baseline"))
 REFERENCE = "nmpc-reference"
 
 
@@ -180,9 +180,9 @@ def _per_point_table(results: Dict[str, Any]) -> str:
         return None if rec is None else rec["max_force_N"]
 
     out = ["\n## Per point: share of the ceiling (max push + grid) / ceiling, and the other controllers\n",
-           "A cell: the share, then `≥ b` / `< b` against the baseline in the same walker (the default NMPC: "
-           "`baseline`; the Table I NMPC: `baseline-paper-loop`) and `≥ r` / `< r` against the reference "
-           "variant (the released code in its walker) at the same point.\n"]
+           "A cell: the share, then `≥ b` / `< b` against the baseline in the same walker (flat-foot-dominant: "
+           "`baseline-retimed`; Table I: `baseline`) and `≥ r` / `< r` against the reference variant (the released "
+           "code) at the same point.\n"]
     for label, name, baseline in PER_POINT:
         rows, worst, below = [], None, []
         for d in ("+x", "+y", "-y"):

@@ -4,7 +4,7 @@ from __future__ import annotations
 from typing import Any, Dict, List, Tuple
 
 from .paper import PUSH_DURATION_S
-from .plan import IN_PLACE_GAIT, PAPER_LOOP, POINT_FOOT_GAIT, PUSH_STEP
+from .plan import IN_PLACE_GAIT, POINT_FOOT_GAIT, PUSH_STEP
 
 
 def _push(fx: float, fy: float, step: int = PUSH_STEP, time_s: float = 0.0,
@@ -13,9 +13,8 @@ def _push(fx: float, fy: float, step: int = PUSH_STEP, time_s: float = 0.0,
 
 
 def fig3_runs() -> Dict[str, Dict[str, Any]]:
-    """Fig. 3: 470 N forward and 320 N side (+y) at the start of the 2nd step, the Table I flat-foot NMPC
-    (the preset: the paper's formulation and walker)."""
-    nmpc = {"controller.type": "nmpc", "controller.preset": "flat-foot"}
+    """Fig. 3: 470 N forward and 320 N side (+y) at the start of the 2nd step, flat-foot NMPC."""
+    nmpc = {"controller.type": "nmpc"}
     return {"fig3a": {**nmpc, **_push(470.0, 0.0)}, "fig3b": {**nmpc, **_push(0.0, 320.0)}}
 
 
@@ -49,8 +48,8 @@ def fig8_run(profile_path: str) -> Dict[str, Any]:
 def paper_force_checks() -> List[Tuple[str, Dict[str, Any]]]:
     """Is the paper's own push recovered? (both NMPC variants, Figs. 3 and 6, and δT off at 410 N)"""
     out = []
-    for variant, paper_setup in (("consistent", {"controller.preset": "flat-foot"}), ("reference", PAPER_LOOP)):
-        base = {"controller.type": "nmpc", "controller.variant": variant, **paper_setup}
+    for variant in ("consistent", "reference"):
+        base = {"controller.type": "nmpc", "controller.variant": variant}
         out.append((f"forward 470 N ({variant})", {**base, **_push(470.0, 0.0)}))
         out.append((f"side +y 320 N ({variant})", {**base, **_push(0.0, 320.0)}))
         out.append((f"side -y 320 N ({variant})", {**base, **_push(0.0, -320.0)}))
