@@ -30,7 +30,7 @@ def _nmpc(preset, **extra):
 def test_every_table_i_row_is_a_packaged_file():
     assert presets.names()[:len(TABLE_I)] == tuple(TABLE_I)
     # not Table I rows (docs/gap.md)
-    assert presets.names()[len(TABLE_I):] == ("flat-foot-capture", "flat-foot-tuned")
+    assert presets.names()[len(TABLE_I):] == ("flat-foot-capture", "flat-foot-dominant", "flat-foot-tuned")
     for name in TABLE_I:  # the tests import the installed package, so this checks the wheel
         assert os.path.isfile(presets.path(name)), presets.path(name)
         assert config.load_preset(name).description
@@ -199,3 +199,17 @@ def test_the_tuned_preset_changes_only_two_weights_of_flat_foot():
     changed = {k for k in flat["weights"] if flat["weights"][k] != tuned["weights"][k]}
     assert changed == {"step_position", "dcm_offset"}
     assert tuned["weights"]["step_position"] == (1.0, 1.0) and tuned["weights"]["dcm_offset"] == (1e4, 1e4)
+
+
+def test_the_dominant_preset_is_flat_foot_with_the_feedforward_and_the_retimed_reference():
+    """flat-foot-dominant (docs/gap.md) differs from the Table I flat-foot preset in exactly two keys;
+    flat-foot states the paper's values of both, so the Table I preset does not follow the defaults."""
+    flat, dominant = _nmpc("flat-foot"), _nmpc("flat-foot-dominant")
+    a, b = dict(flat.controller), dict(dominant.controller)
+    assert a.pop("preset") == "flat-foot" and b.pop("preset") == "flat-foot-dominant"
+    assert (a.pop("disturbance_stages"), b.pop("disturbance_stages")) == (0, 1)
+    assert a == b
+    assert flat.robot == dominant.robot and flat.gait == dominant.gait
+    sa, sb = dict(flat.simulation), dict(dominant.simulation)
+    assert (sa.pop("retimed_reference"), sb.pop("retimed_reference")) == (False, True)
+    assert sa == sb
