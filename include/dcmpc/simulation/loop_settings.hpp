@@ -37,22 +37,20 @@
 // uses the nominal durations, so after a touchdown at T + delta T != T its next phase starts |delta T|
 // early or late for the preview controller, which answers with a transient (reference CMP up to ~1 m
 // from the foothold). With the option, at a touchdown that is not at the phase's nominal end tick
-//     s(t_touchdown+) = s_nom(q + 1) + d,     e(t_touchdown+) = e_nom(q + 1)
-// (s = (c, c', c'') per axis, e the preview integrator; s_nom(q + 1), e_nom(q + 1): the nominal pattern's
-// state at the start of phase q + 1, from one run of the same 1 kHz preview controller over the plan
-// with nominal durations, at construction and in replace_steps/append_steps; d: the sum of every
-// pattern shift applied at the touchdowns so far (delta u, final_stance_over_feet)). The preview
-// controller is linear and translation-equivariant (the integrator is translation-invariant), so the
-// reference is then the nominal pattern translated by d: xi_ref(t+) = xi_ref,nom(T) + d, as the
-// relation assumes. A phase lengthened past its nominal end (delta T > 0; the NMPC's default
-// step_time_change_max is 0) keeps its reference CMP on its foothold until the touchdown: the cart-table
-// state follows the LIP, c'' = omega^2 (c - u) (closed form per tick), the integrator is held. With
-// delta T = 0 at every touchdown (the touchdown at the nominal end tick) the reference is exactly the
-// one without the option. Cost: no allocation per tick (the table is sized at construction for the plan's
-// step capacity); the nominal run costs O(remaining plan time / tick x preview length) operations at
-// construction and at each replace_steps/append_steps (measured 0.10-0.13 s to construct a Walker for the
-// default walk, 8 s of plan, on a loaded 2-core machine; a continuous walk that appends its steps ran 1.8 s
-// instead of 1.2 s): not an operation for a 1 kHz replanning loop (live sessions) in this form.
+//     s(t_touchdown+) = s_cont(T) + delta u,     e(t_touchdown+) = e_cont(T)
+// (s = (c, c', c'') per axis, e the preview integrator; s_cont, e_cont: the phase's nominal
+// continuation, i.e. the same 1 kHz preview steps the reference takes, continued from the reference to
+// the phase's nominal end T with the plan as it is; delta u: the pattern shift every touchdown applies,
+// final_stance_over_feet's included). That is the reference the walk would have had with delta T = 0, so
+// xi_ref(t+) = xi_ref,nominal(T) + delta u, as the relation assumes. A phase lengthened past its nominal
+// end (delta T > 0; the NMPC's default step_time_change_max is 0) keeps its reference CMP on its
+// foothold until the touchdown: the cart-table state follows the LIP, c'' = omega^2 (c - u) (closed form
+// per tick), the integrator is held. With delta T = 0 at every touchdown the reference is bit for bit
+// the one without the option. Cost: the continuation runs one preview step per tick ahead of the
+// reference (at most two preview steps per tick, no allocation), so that at an early touchdown it is
+// usually at T already; else (a touchdown earlier than twice the time since the phase start or since a
+// replace_steps/append_steps whose new steps the phase's windows reach) the rest is computed at the
+// touchdown: at most |delta T| / tick preview steps. replace_steps/append_steps cost nothing more.
 #include <string>
 
 namespace dcmpc {

@@ -17,10 +17,17 @@ DIRECTIONS: Dict[str, Tuple[float, float]] = {"+x": (1.0, 0.0), "+y": (0.0, 1.0)
 PUSH_STEP = 2
 
 #: map controllers: label -> max_push params
+#: The walker's reference retimed at a changed step time (simulation.retimed_reference; the dominant preset's).
+RETIMED = {"simulation.retimed_reference": True}
+
 CONTROLLERS: Dict[str, Dict[str, Any]] = {
-    "nmpc": {"controller": "nmpc", "variant": "consistent"},
+    "nmpc": {"controller": "nmpc", "variant": "consistent"},  # Table I flat foot (the default), as the paper
+    # not Table I: flat foot + disturbance feedforward + retimed reference (docs/gap.md)
+    "nmpc-dominant": {"controller": "nmpc", "variant": "consistent", "preset": "flat-foot-dominant"},
     "nmpc-reference": {"controller": "nmpc", "variant": "reference"},
     "baseline": {"controller": "baseline"},
+    # the baseline in the dominant preset's walker: the comparison in the same walker
+    "baseline-retimed": {"controller": "baseline", "overrides": dict(RETIMED)},
     "ankle": {"controller": "ankle"},
 }
 
@@ -107,7 +114,8 @@ class Plan:
 def make_plan(quick: bool) -> Plan:
     if quick:  # four timings (a curve, not a line), every map controller on the same ones
         times = (0.0, 0.2, 0.4, 0.6)
-        return Plan(quick=True, times=times, map_controllers=("nmpc", "baseline", "ankle", "nmpc-reference"),
+        return Plan(quick=True, times=times, map_controllers=("nmpc", "nmpc-dominant", "baseline", "baseline-retimed", "ankle",
+                                                                "nmpc-reference"),
                     reference_times=times, ablation_times=(0.0,), point_foot_times=(0.4,),
                     attribution_controllers=("nmpc",))
     times = tuple(round(0.1 * k, 1) for k in range(7))
