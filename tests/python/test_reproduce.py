@@ -52,6 +52,7 @@ def test_the_table_shows_the_sweep_results_it_is_built_from(quick):
         found = [r["result"]["max_force_N"] for r in records
                  if r["task"] == "max_push" and r["params"].get("controller") == "nmpc"
                  and r["params"].get("variant") == variant and r["params"].get("direction") == direction
+                 and r["params"].get("preset") is None  # the paper's numbers: the Table I default, not nmpc-dominant
                  and r["params"].get("time_s") == 0.0 and not r["params"].get("disable")]
         assert len(found) == 1, (variant, direction)
         return found[0]
