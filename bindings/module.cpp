@@ -767,6 +767,7 @@ NB_MODULE(_core, m) {
       .def_rw("step_box_in_stance_axes", &NmpcParameters::step_box_in_stance_axes)
       .def_rw("disturbance_stages", &NmpcParameters::disturbance_stages)
       .def_rw("disturbance_filter_time", &NmpcParameters::disturbance_filter_time)
+      .def_rw("adapted_offset", &NmpcParameters::adapted_offset)
       .def("validate", [](const NmpcParameters& p) { return validate(p); });
   nb::class_<NmpcController, Controller>(m, "NmpcController")
       .def(nb::init<const NmpcParameters&, QpBackend>(), "parameters"_a, "backend"_a = QpBackend::kRiccati)

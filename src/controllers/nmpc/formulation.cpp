@@ -46,6 +46,7 @@ NmpcFormulation::NmpcFormulation(const NmpcParameters& p)
   // The loop adds the return PD theta'' = -kp theta - kd theta' to the hip command; its CMP shift is
   // predicted along the torso's free motion under that PD: (theta, theta')' = [0 1; -kp -kd] (theta, theta').
   terminal_on_ = p.variant == NmpcVariant::kConsistent && p.terminal_capture;
+  adapted_ = p.variant == NmpcVariant::kConsistent && N_ == 0 ? std::clamp(p.adapted_offset, 0, 2) : 0;
   slack_options_ = N_ > 0 && (p.lookahead_slack_at_end || p.lookahead_slack_normalised);
   chain_capture_on_ = N_ > 0 && p.lookahead_capture;
   for (int i = 0; i < kMaxHorizon; ++i) {
@@ -105,9 +106,37 @@ LinearisedRelation NmpcFormulation::linearise_relation(const Eigen::VectorXd& v,
   const double ds = -dist_[static_cast<size_t>(i)][a] * dist_factor_[static_cast<size_t>(i)];
   L.rhs = r * (EeT - E_[static_cast<size_t>(i)]) + (L.xi_bar - L.c_bar + ds) * EeT + L.c_bar;
   L.gT = p_.omega * EeT * (r + L.xi_bar - L.c_bar + ds);
+  if (adapted_ != 0) {  // delta b against the periodic gait's offset at T + delta T (docs/formulation.md §12)
+    double value, slope;
+    adapted_offset_term(i, a, L.dT_bar, value, slope);
+    L.rhs -= value;
+    L.gT -= slope;
+  }
   L.gc = 1.0 - EeT;
   L.gx = EeT;
   return L;
+}
+
+void NmpcFormulation::adapted_offset_term(int i, int a, double dT, double& value, double& slope) const {
+  value = slope = 0.0;
+  const double Lw = stride_[static_cast<size_t>(i)][a];
+  if (adapted_ == 0 || Lw == 0.0) return;
+  const double w = p_.omega, T = T_[static_cast<size_t>(i)];
+  // T' >= one stage: the step-time bounds keep T + delta T >= T + step_time_change_min > 0; the floor only
+  // keeps the term finite for an iterate outside them
+  const double Tp = std::max(T + dT, p_.stage_time);
+  const double E0 = std::exp(w * T), Ep = std::exp(w * Tp);
+  if (a == 1) {  // alternating lateral stride: b = -L_y / (1 + e^{omega T})
+    value = -Lw / (1.0 + Ep) + Lw / (1.0 + E0);
+    slope = Lw * w * Ep / ((1.0 + Ep) * (1.0 + Ep));
+  } else if (adapted_ == 1) {  // forward, the stride kept: b = L_x / (e^{omega T} - 1)
+    value = Lw / (Ep - 1.0) - Lw / (E0 - 1.0);
+    slope = -Lw * w * Ep / ((Ep - 1.0) * (Ep - 1.0));
+  } else {  // forward, the speed kept: stride L_x T'/T, the foothold L_x delta T / T nearer
+    const double s = Lw / T;
+    value = s * (Tp - T) + s * Tp / (Ep - 1.0) - Lw / (E0 - 1.0);
+    slope = s * (1.0 + 1.0 / (Ep - 1.0) - Tp * w * Ep / ((Ep - 1.0) * (Ep - 1.0)));
+  }
 }
 
 void NmpcFormulation::residual(const Eigen::VectorXd& v, Eigen::Ref<Eigen::VectorXd> out) const {

@@ -80,6 +80,15 @@ std::string validate(const NmpcParameters& p) {
     s << "controller.disturbance_stages: must be in [0, 64], got " << p.disturbance_stages;
   if (s.str().empty() && !(p.disturbance_filter_time >= 0.0 && p.disturbance_filter_time <= 1.0))
     s << "controller.disturbance_filter_time: must be in [0, 1] s, got " << p.disturbance_filter_time;
+  if (s.str().empty() && (p.adapted_offset < 0 || p.adapted_offset > 2))
+    s << "controller.adapted_offset: must be in [0, 2] (0 = off, 1 = nominal stride, 2 = nominal speed), got "
+      << p.adapted_offset;
+  if (s.str().empty() && p.adapted_offset != 0 && p.lookahead_steps != 0)
+    s << "controller.adapted_offset: needs lookahead_steps = 0 (the lookahead's chain starts from the stage's "
+         "own delta b), got lookahead_steps = " << p.lookahead_steps;
+  if (s.str().empty() && p.adapted_offset != 0 && p.variant != NmpcVariant::kConsistent)
+    s << "controller.adapted_offset: must be 0 with variant \"reference\" (an option of the consistent variant), got "
+      << p.adapted_offset;
   return s.str();
 }
 

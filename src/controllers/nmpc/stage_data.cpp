@@ -55,6 +55,7 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     const double T = have ? ref->step_duration[static_cast<size_t>(i)] : in.step_duration_ref;
     const Vec2 xi_ref = have ? ref->dcm[static_cast<size_t>(i)] : in.dcm_ref;
     const Vec2 foot = have ? ref->foothold[static_cast<size_t>(i)] : in.support_foot;
+    T_[static_cast<size_t>(i)] = T;
     if (consistent) {
       r_[static_cast<size_t>(i)] = xi_ref - foot;
       E_[static_cast<size_t>(i)] = std::exp(w * std::max(T - tau, 0.0));
@@ -134,6 +135,25 @@ void NmpcFormulation::set_input(const ControllerInput& in) {
     }
     lb_.segment<2>(o + kHipRoll) = hlo;
     ub_.segment<2>(o + kHipRoll) = hhi;
+  }
+  // Nominal offset of the adapted duration (docs/formulation.md §12): stage i's nominal stride u_next - u_i
+  // when its phase is a single support (not an intermediate double support) followed by one before the
+  // final phase, from the phase table (without one: the input's next foothold, current phase only)
+  for (int i = 0; i < H_; ++i) {
+    Vec2& L_i = stride_[static_cast<size_t>(i)];
+    L_i.setZero();
+    if (adapted_ == 0) continue;
+    const bool have = ref && i < ref->length;
+    const int phase = have ? ref->phase[static_cast<size_t>(i)] : in.phase;
+    if (phase < 1 || phase + 1 >= last_phase || (have && ref->double_support[static_cast<size_t>(i)])) continue;
+    const Vec2 foot = have ? ref->foothold[static_cast<size_t>(i)] : in.support_foot;
+    const int k = have ? phase - ref->phase[0] + 1 : -1;
+    if (have && ref->phase_table_length > 0) {
+      if (k < 1 || k >= ref->phase_table_length || ref->phase_double_support[static_cast<size_t>(k)]) continue;
+      L_i = ref->phase_foothold[static_cast<size_t>(k)] - foot;
+    } else if (phase == in.phase && !in.double_support) {
+      L_i = in.next_foothold - in.support_foot;
+    }
   }
   // Multi-step lookahead (docs/formulation.md §10): stage i in phase p plans the steps q = p + 1 .. p + N
   // while each is a single support before the final phase that the phase table covers. rho^1 is the

@@ -47,6 +47,12 @@
 //   Slack weights (offset_weight(), later_offset_weight()): w_db on every delta b by default;
 //   lookahead_slack_at_end: only on the chain's last planned delta b^j (the stage's own delta b too when
 //   no later step is planned); lookahead_slack_normalised: a later delta b^j weighted w_db / (E^1..E^j)^2.
+// Nominal offset of the adapted duration (NmpcParameters::adapted_offset, consistent variant, no lookahead;
+//   docs/formulation.md §12): the relation's right-hand side less Delta_a(delta_T) = b_a(T_i + delta_T) - b_a(T_i)
+//   of the periodic gait with stage i's nominal stride L_i = u_next - u_i (T_i its phase's nominal duration):
+//     1: x  L_x / (e^{omega T'} - 1),                     y  -L_y / (1 + e^{omega T'})
+//     2: x  L_x delta_T / T + (L_x T'/T) / (e^{omega T'} - 1),  y as 1     (T' = T_i + delta_T)
+//   so that delta b is the offset against the gait of the adapted duration (adapted_offset_term()).
 #include "dcmpc/controllers/controller.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_parameters.hpp"
 #include "dcmpc/solvers/qp.hpp"
@@ -255,6 +261,15 @@ class NmpcFormulation {
   /// Replaces xi_0 = xi_err of the last set_input (the feedback phase of NmpcController).
   void set_initial_error(const Vec2& dcm_error) { xi0_ = dcm_error; }
 
+  /// The adapted-offset term of stage i, axis a at delta_T = dT (NmpcParameters::adapted_offset): value
+  /// Delta_a(dT) [m] (subtracted from the relation's right-hand side) and its slope d Delta_a / d dT [m/s];
+  /// both 0 when the option is off or the stage has no stride (no single support followed by one).
+  void adapted_offset_term(int i, int a, double dT, double& value, double& slope) const;
+  /// Stage i's nominal stride L_i = u_next - u_i [m] used by adapted_offset (zero: no term).
+  const Vec2& adapted_stride(int i) const { return stride_[static_cast<size_t>(i)]; }
+  /// Nominal duration T_i of stage i's phase [s] (set_input).
+  double phase_duration(int i) const { return T_[static_cast<size_t>(i)]; }
+
   /// The relation of stage i, axis a (0 = x, 1 = y) linearised at v.
   LinearisedRelation linearise_relation(const Eigen::VectorXd& v, int i, int a) const;
   /// The same with E_i e^{omega dT_bar} given (it is shared by both axes of a stage).
@@ -309,6 +324,9 @@ class NmpcFormulation {
   Vec2 xi0_ = Vec2::Zero();
   std::array<Vec2, kMaxHorizon> r_{};
   std::array<double, kMaxHorizon> E_{};
+  std::array<double, kMaxHorizon> T_{};        // nominal duration of each stage's phase
+  std::array<Vec2, kMaxHorizon> stride_{};     // adapted_offset: nominal stride u_next - u_i (zero: no term)
+  int adapted_ = 0;                            // NmpcParameters::adapted_offset (consistent, no lookahead), else 0
   std::array<Vec2, kMaxHorizon> d_{};
   Vec2 disturbance_ = Vec2::Zero();   // disturbance feedforward's CMP shift (set_disturbance_shift)
   std::array<Vec2, kMaxHorizon> dist_{};          // that shift on the stages it covers, else 0

@@ -71,6 +71,11 @@
 // |-------------------------|-------|---------|-------------|-------------------------------------------|
 // | disturbance_stages      | -     | 0       | [0, 64]     | K: the CMP shift s [m] that explains the last control period's DCM against the previous call's one-period prediction (on the DCM itself, not the error: the reference's own motion is no disturbance) is held over the first K stages (h_i = (K - i) Delta): in their error map and in their end-of-step relation as -s (1 - e^{-omega h_i}) E_i e^{omega dT}; restarted at every phase change; 0: off |
 // | disturbance_filter_time | s     | 0       | [0, 1]      | first-order low-pass of that estimate: each call moves it by 1 - e^{-dt/tau} of the way to the last period's shift (0: no filter, the last period's shift as is) |
+//
+// Nominal offset of the adapted step duration (consistent variant; docs/formulation.md §12):
+// | parameter               | unit  | default | range       | meaning                                   |
+// |-------------------------|-------|---------|-------------|-------------------------------------------|
+// | adapted_offset          | -     | 0       | [0, 2]      | delta b measured against the periodic gait's end-of-step DCM offset at the adapted duration T + delta T instead of at T (Khadiv et al. 2016): 1 = at the nominal stride L (x: L_x / (e^{omega T'} - 1); y: -L_y / (1 + e^{omega T'}), the alternating lateral stride); 2 = x at the nominal walking speed (stride L_x T'/T, the foothold L_x delta T / T nearer), y as 1; 0: off. With lookahead_steps = 0 only |
 #include "dcmpc/model/vec2.hpp"
 
 #include <Eigen/Core>
@@ -164,6 +169,12 @@ struct NmpcParameters {
   /// range [0, 1]): each call moves the estimate by 1 - e^{-dt/tau} towards the shift that explains
   /// the last control period (dt = the input's control_period).
   double disturbance_filter_time = 0.0;
+  /// Nominal end-of-step DCM offset of the adapted step duration (consistent variant; docs/formulation.md §12;
+  /// range [0, 2], 0 = off): every stage's delta b is taken against b_nom(T + delta T) - b_nom(T) of the
+  /// periodic gait with the stage's nominal stride L = u_next - u (1: the stride kept; 2: the forward stride
+  /// scaled to keep the walking speed, L_x (T + delta T) / T, its foothold change L_x delta T / T included),
+  /// b_nom,x = L_x / (e^{omega T} - 1), b_nom,y = -L_y / (1 + e^{omega T}). Needs lookahead_steps = 0.
+  int adapted_offset = 0;
 
   /// The released code's settings (H = 20, cold start, ||dv|| < 1, at most 101 QPs).
   static NmpcParameters reference_defaults();

@@ -27,6 +27,7 @@
     lookahead_capture_ankles = true  # its bound credits the later steps' ankles
     disturbance_stages = 0      # disturbance feedforward over the first K stages (consistent variant)
     disturbance_filter_time = 0.0  # with it: low-pass time constant of the estimate [s]
+    adapted_offset = 0          # delta b against the periodic gait's offset at T + delta T (1: stride, 2: speed)
     [controller.weights]        # optional: any NmpcWeights field (eq. (4), no factor 1/2)
     zmp_offset = [10.0, 50.0]
     [controller.limits]         # optional: any NmpcLimits field (eqs. (8)-(12)), SI units
@@ -144,6 +145,10 @@ KEYS = {
                                  "docs/formulation.md)", "", lo=0, hi=64),
     "disturbance_filter_time": Float(0.0, "disturbance feedforward: time constant of a first-order low-pass on its "
                                           "estimate (0 = none)", "s", lo=0.0, hi=1.0),
+    "adapted_offset": Int(0, "the end-of-step DCM offset delta b measured against the periodic gait's nominal "
+                             "offset at the adapted step duration (1: at the nominal stride, 2: the forward "
+                             "stride kept at the nominal walking speed; 0 = off; consistent variant, "
+                             "lookahead_steps = 0; docs/formulation.md)", "", lo=0, hi=2),
     "lookahead_steps": Int(0, "multi-step lookahead: every stage also plans the N steps after its phase (their "
                               "delta u and delta T; consistent variant; docs/formulation.md)", "", lo=0, hi=2),
     "lookahead_slack_at_end": Bool(False, "with the lookahead: the slack weight w_db only on each stage's last "
@@ -257,6 +262,8 @@ def parameters(params: Mapping[str, Any], robot: Any, settings: Any) -> Any:
         p.disturbance_stages = int(params["disturbance_stages"])
     if params.get("disturbance_filter_time") is not None:
         p.disturbance_filter_time = float(params["disturbance_filter_time"])
+    if params.get("adapted_offset") is not None:
+        p.adapted_offset = int(params["adapted_offset"])
     return p
 
 
@@ -291,6 +298,7 @@ def describe(p: Any) -> Dict[str, Any]:
         "lookahead_capture": p.lookahead_capture, "lookahead_capture_ankles": p.lookahead_capture_ankles,
         "disturbance_stages": p.disturbance_stages,
         "disturbance_filter_time": p.disturbance_filter_time,
+        "adapted_offset": p.adapted_offset,
     }
 
 
