@@ -536,6 +536,36 @@ TEST(NmpcController, ConsistentVariantWithDisturbanceFeedforwardIsTranslationInv
   }
 }
 
+// The same with the adapted nominal offset (adapted_offset 1 and 2; its stride u_next - u is a difference of
+// footholds), alone and with the disturbance feedforward (K = 1).
+TEST(NmpcController, ConsistentVariantWithAdaptedOffsetIsTranslationInvariant) {
+  for (const int mode : {1, 2})
+    for (const int K : {0, 1}) {
+      NmpcParameters p = consistent();
+      p.adapted_offset = mode;
+      p.disturbance_stages = K;
+      const PushParameters push = test::push(0.0, 400.0, 2, 0.4);  // a shortened pushed step: the term is non-zero
+      const Histories a = run_walk(p, Vec2(0.0, 0.0), QpBackend::kRiccati, GaitParameters{}, push);
+      const Histories b = run_walk(p, Vec2(1.0, 0.5), QpBackend::kRiccati, GaitParameters{}, push);
+      EXPECT_TRUE(a.recovered) << mode << " " << K;
+      EXPECT_EQ(a.recovered, b.recovered) << mode << " " << K;
+      const double worst = max_channel_difference(a, b, [&](const std::string& name) {
+        return name.rfind("hip_accel", 0) == 0 ? 1e-9 * p.limits.hip_accel_max[0] : 1e-9;
+      });
+      // the option changes the walk (it is not a no-op on this push)
+      NmpcParameters q = p;
+      q.adapted_offset = 0;
+      const Histories c = run_walk(q, Vec2(0.0, 0.0), QpBackend::kRiccati, GaitParameters{}, push);
+      double changed = 0.0;
+      for (size_t k = 0; k < a.channels.size(); ++k)
+        if (a.channels[k].size() == c.channels[k].size())
+          changed = std::max(changed, test::max_abs_diff(a.channels[k], c.channels[k]));
+      EXPECT_GT(changed, 1e-4) << mode << " " << K;
+      std::cout << "[ translation (+1, +0.5) ] consistent + adapted_offset " << mode << ", K = " << K << ": recovered "
+                << a.recovered << ", max |difference| " << worst << " (against adapted_offset 0: " << changed << ")\n";
+    }
+}
+
 // Replaying recorded problems (dcmpc bench, benchmarks/nmpc_replay_profile.cpp): with the recording's
 // estimate given back (set_disturbance_estimate) a replay of every call reproduces the walk's commands
 // bit for bit, and a replay of every 20th call plans with the recorded estimate, where the estimator

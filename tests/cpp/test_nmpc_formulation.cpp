@@ -147,8 +147,11 @@ TEST(NmpcFormulation, EndOfStepRelationIsTheExactClosedForm) {
 // (b) Jacobians of fill_equalities against central differences of residual().
 TEST(NmpcFormulation, JacobiansMatchCentralDifferences) {
   std::mt19937 rng(32);
-  for (const bool consistent : {true, false}) {
-    const NmpcParameters p = consistent ? consistent_params() : reference_params();
+  // consistent, reference, consistent with the adapted nominal offset (adapted_offset = 1 and 2)
+  for (const int variant : {0, 1, 2, 3}) {
+    const bool consistent = variant != 1;
+    NmpcParameters p = consistent ? consistent_params() : reference_params();
+    if (variant >= 2) p.adapted_offset = variant - 1;
     NmpcFormulation f(p);
     const int n = f.variables(), m = f.equalities(), H = f.horizon();
     DenseQp qp(n, m, 0);
@@ -174,12 +177,13 @@ TEST(NmpcFormulation, JacobiansMatchCentralDifferences) {
           const double fd = (Fp[r] - Fm[r]) / (2.0 * h);
           const double err = std::abs(fd - qp.A(r, j)) / std::max(1.0, std::abs(qp.A(r, j)));
           worst = std::max(worst, err);
-          if (err >= 1e-6) ADD_FAILURE() << (consistent ? "consistent" : "reference") << " rep " << rep << " row " << r
+          if (err >= 1e-6) ADD_FAILURE() << "variant " << variant << " rep " << rep << " row " << r
                                          << " col " << j << ": A " << qp.A(r, j) << " fd " << fd;
         }
       }
     }
-    std::cout << "[ jacobian ] " << (consistent ? "consistent" : "reference") << ": max relative error " << worst
+    std::cout << "[ jacobian ] " << (consistent ? "consistent" : "reference") << " adapted_offset "
+              << p.adapted_offset << ": max relative error " << worst
               << ", max |A v - F - b| (relative) " << worst_b << "\n";
     EXPECT_LT(worst, 1e-6);
     EXPECT_LT(worst_b, 1e-13);
@@ -244,12 +248,14 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
   // consistent, reference, consistent predicting the return PD, consistent with the terminal capture
   // condition (and the return PD)
   // (variant 4: consistent with the disturbance feedforward's shift on the first 4 stages)
-  for (const int variant : {0, 1, 2, 3, 4}) {
+  // (variant 5: consistent with the adapted nominal offset, adapted_offset = 2 at H = 15, else 1)
+  for (const int variant : {0, 1, 2, 3, 4, 5}) {
     const bool consistent = variant != 1;
     for (const int H : {15, 20, 6}) {
       NmpcParameters p = consistent ? consistent_params(H) : reference_params(H);
       if (variant == 4) p.disturbance_stages = 4;
-      if (variant >= 2) {
+      if (variant == 5) p.adapted_offset = H == 15 ? 2 : 1;
+      if (variant >= 2 && variant != 5) {
         p.return_kp = 6.0;
         p.return_kd = 4.0;
       }
@@ -270,7 +276,7 @@ TEST(NmpcFormulation, CondensedSubQpEqualsFullSubQp) {
         if (variant == 3 && rep == 0) pb.in.dcm_error = Vec2(0.3, 0.2);  // the terminal term active
         if (variant == 3) pb.in.swing_yaw = 0.15 * (rep % 3) - 0.1;  // delta u box in the landing foot's axes
         if (variant == 4) f.set_disturbance_shift(Vec2(0.3 * (rep - 2), -0.2 * rep));
-        if (variant >= 2) {  // a leaning torso: the return PD's CMP shift is part of the prediction
+        if (variant >= 2 && variant != 5) {  // a leaning torso: the return PD's CMP shift is part of the prediction
           pb.in.torso_angle = Vec2(0.3, -0.2);
           pb.in.torso_velocity = Vec2(0.5, 0.1);
         }
@@ -372,6 +378,70 @@ TEST(NmpcFormulation, DisturbanceShiftEntersTheRelationOverItsHoldTime) {
     }
   }
   std::cout << "[ disturbance shift ] max |relation - piecewise closed form| " << worst << "\n";
+}
+
+// The adapted nominal offset (NmpcParameters::adapted_offset, docs/formulation.md §12): the relation's right-hand
+// side less b(T + dT) - b(T), b the end-of-step offset of the periodic gait with the stage's nominal stride L =
+// u_next - u. Checked against the periodic gait itself, not the formula: b is the fixed point of one step of the
+// closed form, b = xi(T') - u_next with xi(0) = u + b_prev: forward b = -L + b e^{omega T'} (every stride L),
+// lateral b' = -b (alternating strides +-L_y) with -b = -L_y + b e^{omega T'}; mode 2 scales the forward stride
+// to L_x T'/T and moves the foothold by L_x dT / T. The stride is that of the stage's phase table.
+TEST(NmpcFormulation, AdaptedOffsetIsThePeriodicGaitsOffsetAtTheAdaptedDuration) {
+  std::mt19937 rng(43);
+  std::uniform_real_distribution<double> P(0.0, 1.0);
+  double worst = 0.0;
+  int checked = 0;
+  for (const int mode : {1, 2}) {
+    NmpcParameters off_p = consistent_params(15), on_p = off_p;
+    on_p.adapted_offset = mode;
+    NmpcFormulation off(off_p), on(on_p);
+    for (int rep = 0; rep < 60; ++rep) {
+      const double t_s = 0.05 + 0.4 * P(rng);
+      RandomProblem pb = test::walk_problem(2 + rep % 3, t_s, 15, 0.025);
+      pb.in.dcm_error = Vec2(0.2 * P(rng) - 0.1, 0.2 * P(rng) - 0.1);
+      off.set_input(pb.in);
+      on.set_input(pb.in);
+      const Vec2 L = pb.horizon.phase_foothold[1] - pb.horizon.foothold[0];
+      ASSERT_GT(L.norm(), 0.05);
+      EXPECT_LT((on.adapted_stride(0) - L).cwiseAbs().maxCoeff(), 1e-15);
+      const double T = on.phase_duration(0);
+      Eigen::VectorXd v = test::random_point(rng, 15, 1.0);
+      v[kTime] = std::max(-0.2 * P(rng), t_s - T);  // a delta T the bounds allow
+      const double Tp = T + v[kTime];
+      // the periodic offsets by their fixed-point property (bisection-free: solved, then checked)
+      auto forward = [&](double stride, double dur) {
+        const double b = stride / (std::exp(kOmega * dur) - 1.0);
+        EXPECT_NEAR(-stride + b * std::exp(kOmega * dur), b, 1e-14);  // one step of the closed form returns b
+        return b;
+      };
+      auto lateral = [&](double stride, double dur) {
+        const double b = -stride / (1.0 + std::exp(kOmega * dur));
+        EXPECT_NEAR(-(-stride) + b * std::exp(kOmega * dur), -b, 1e-14);  // the next stride is -L_y: b' = -b
+        return b;
+      };
+      const double dx = mode == 1 ? forward(L.x(), Tp) - forward(L.x(), T)
+                                  : L.x() * (Tp - T) / T + forward(L.x() * Tp / T, Tp) - forward(L.x(), T);
+      const double dy = lateral(L.y(), Tp) - lateral(L.y(), T);
+      for (int a = 0; a < 2; ++a) {
+        const double expected = off.linearise_relation(v, 0, a).rhs - (a == 0 ? dx : dy);
+        const double got = on.linearise_relation(v, 0, a).rhs;
+        worst = std::max(worst, std::abs(got - expected));
+        EXPECT_NEAR(got, expected, 1e-13) << "mode " << mode << " rep " << rep << " axis " << a;
+        ++checked;
+      }
+      // no term at delta T = 0 (the nominal gait), and none without a following single support
+      Eigen::VectorXd v0 = v;
+      v0[kTime] = 0.0;
+      for (int a = 0; a < 2; ++a)
+        EXPECT_NEAR(on.linearise_relation(v0, 0, a).rhs, off.linearise_relation(v0, 0, a).rhs, 1e-15);
+    }
+    // the last single support before the final double support: no stride, the relation unchanged
+    RandomProblem last = test::walk_problem(9, 0.2, 15, 0.025);
+    on.set_input(last.in);
+    EXPECT_EQ(on.adapted_stride(0), Vec2::Zero());
+  }
+  std::cout << "[ adapted offset ] " << checked << " relations: max |rhs - (rhs_off - (b(T + dT) - b(T)))| " << worst
+            << " m\n";
 }
 
 // ------------------------------------------------------------------------------------------------

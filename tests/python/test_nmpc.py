@@ -336,6 +336,24 @@ def test_disturbance_feedforward_keys_reach_the_parameters_and_are_off_by_defaul
         _params({"controller": {"type": "nmpc", "disturbance_filter_time": -0.1}})
 
 
+def test_adapted_offset_key_reaches_the_parameters_is_off_by_default_and_is_validated():
+    assert _params({"controller": {"type": "nmpc"}}).adapted_offset == 0
+    p = _params({"controller": {"type": "nmpc", "adapted_offset": 2}})
+    assert p.adapted_offset == 2 and p.validate() == ""
+    assert config.describe(p)["adapted_offset"] == 2
+    q = _core.NmpcParameters()
+    q.adapted_offset = 3
+    assert q.validate().startswith("controller.adapted_offset: must be in [0, 2]")
+    q.adapted_offset, q.lookahead_steps = 1, 1
+    assert q.validate().startswith("controller.adapted_offset: needs lookahead_steps = 0")
+    with pytest.raises(dcmpc.ScenarioError, match="adapted_offset"):
+        _params({"controller": {"type": "nmpc", "adapted_offset": -1}})
+    assert _params({"controller": {"type": "nmpc", "adapted_offset": 1, "lookahead_steps": 1}}).validate().startswith(
+        "controller.adapted_offset: needs lookahead_steps = 0")
+    r = simulate({**SHORT, "controller": {"type": "nmpc", "adapted_offset": 1}})
+    assert r.recovered
+
+
 def test_recorded_problems_carry_the_disturbance_estimate_and_solve_plans_with_it():
     """record_problems keeps the NMPC's disturbance estimate (disturbance_stages > 0) with each problem;
     NMPC.solve plans with it (the plan's first-stage command differs from the same problem without it)."""

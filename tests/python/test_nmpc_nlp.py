@@ -280,3 +280,75 @@ def test_disturbance_terms_change_the_nlp_solution(recorded_disturbance):
     ref = solver(x0=np.zeros(STEP * H), p=np.concatenate([parameters(problem, lev, p["cmp_per_hip_accel"], shift), zero]),
                  lbx=lower, ubx=upper, lbg=0, ubg=0)
     assert np.abs(np.asarray(ref["x"]).ravel()[COMMAND] - sol.vector[COMMAND]).max() > 1e-3
+
+
+ADAPTED_WALKS = [  # (adapted_offset, disturbance_stages K, push force [N], push time in step 1 [s])
+    (1, 0, [0.0, 300.0], 0.3),
+    (2, 0, [300.0, 0.0], 0.1),
+    (2, 1, [0.0, -220.0], 0.3),
+    (1, 1, [0.0, 300.0], 0.2),
+]
+
+
+@pytest.fixture(scope="module")
+def recorded_adapted():
+    """Every call of each walk recorded; kept: every 8th call in the 0.4 s from the push start and every 80th
+    of the others."""
+    out = []
+    for mode, K, force, time_s in ADAPTED_WALKS:
+        scenario = {"gait": GAIT, "push": {"force": force, "step": 1, "time": time_s, "duration": 0.05},
+                    "controller": {"type": "nmpc", "adapted_offset": mode, "disturbance_stages": K}}
+        problems, result, _ = record_problems(scenario, every=1)
+        assert result.recovered
+        start = result.summary()["push_start_time_s"]
+        near = [p for p in problems if start - 1e-9 <= p["time"] < start + 0.4]
+        others = [p for p in problems if not start - 1e-9 <= p["time"] < start + 0.4]
+        out.append((mode, K, force, near[::8] + others[::80]))
+    return out
+
+
+def test_adapted_offset_stage0_command_matches_ipopt(recorded_adapted):
+    """The adapted nominal offset (adapted_offset, docs/formulation.md §12) against IPOPT on the NLP written from
+    the documented equations (casadi_nlp.nlp(adapted=mode), the strides by casadi_nlp.adapted_strides from the
+    problem dict), with the disturbance feedforward's terms where K = 1: the stage-0 command to 1e-5."""
+    from dcmpc.controllers.nmpc.casadi_nlp import adapted_strides, adapted_term, disturbance_terms
+    count, worst, active = 0, 0.0, 0
+    opts = {"ipopt.tol": 1e-12, "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.bound_relax_factor": 0.0}
+    for mode, K, force, problems in recorded_adapted:
+        mpc = NMPC("flat-foot", adapted_offset=mode, disturbance_stages=K, max_sqp_iterations=50,
+                   sqp_tolerance=1e-12)
+        p = mpc.describe()
+        assert p["adapted_offset"] == mode
+        H, omega, delta = p["horizon"], p["omega_per_s"], p["stage_time_s"]
+        solver = ca.nlpsol(f"nmpc_nlp_adapted{mode}{K}", "ipopt",
+                           nlp(H, omega, p["weights"], disturbance=K > 0, adapted=mode), opts)
+        for problem in problems:
+            mpc.reset()
+            sol = mpc.solve(problem)
+            lev = levers(problem, "consistent", omega, delta)
+            lower, upper = bounds(problem, "consistent", p["limits"], H, delta, return_pd=(p["return_kp"], p["return_kd"]))
+            np.testing.assert_array_equal(sol.lower_vector, lower)
+            np.testing.assert_array_equal(sol.upper_vector, upper)
+            shift = known_cmp_shift(problem, H, delta, p["return_kp"], p["return_kd"], p["cmp_per_hip_accel"])
+            extra = []
+            if K:
+                S, SR = disturbance_terms(problem["disturbance_estimate"], K, H, omega, delta)
+                extra += [S.T.reshape(-1), SR.T.reshape(-1)]
+            L, T = adapted_strides(problem, H)
+            params = np.concatenate([parameters(problem, lev, p["cmp_per_hip_accel"], shift), *extra,
+                                     L.T.reshape(-1), T])
+            ref = solver(x0=np.zeros(STEP * H), p=params, lbx=lower, ubx=upper, lbg=0, ubg=0)
+            assert solver.stats()["return_status"] == "Solve_Succeeded", (mode, K, problem["time"])
+            v = np.asarray(ref["x"]).ravel()
+            diff = np.abs(v[COMMAND] - sol.vector[COMMAND]).max()
+            assert diff < 1e-5, (mode, K, force, problem["time"], v[COMMAND], sol.vector[COMMAND])
+            worst = max(worst, diff)
+            # the term matters in this problem: stage 0 has a stride and a delta T away from 0 (> 1 mm of offset)
+            dT = sol.step_time_change
+            term = max(abs(adapted_term(math.exp, mode, a, L[0, a], T[0], dT, omega)) for a in range(2))
+            active += term > 1e-3
+            count += 1
+    print(f"{count} problems ({active} with |b(T + dT) - b(T)| > 1 mm at stage 0), worst stage-0 difference "
+          f"{worst:.2e}")
+    assert count >= 200 and active >= 20, (count, active)

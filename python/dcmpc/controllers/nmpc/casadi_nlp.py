@@ -33,7 +33,8 @@ COMMAND = [2, 3, 4, 5, 8, 9, 10]   #: p_c, du, dT, hip (roll, pitch) within a st
 LATER = 5                          #: variables per later step: du (2), dT, db (2)
 
 
-def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0, disturbance: bool = False) -> Dict[str, Any]:
+def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0, disturbance: bool = False,
+        adapted: int = 0) -> Dict[str, Any]:
     """CasADi NLP dict over v (11 H, then 5 N H later-step variables) with parameters (xi_0, r (H x 2), E (H),
     alpha, beta, k_roll, k_pitch, d (H x 2)[, rho (H N x 2), E_later (H N), planned (H N), W_b (H x 2),
     W_later (H N x 2)]).
@@ -45,7 +46,11 @@ def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0, disturbance: boo
 
     ``disturbance`` (the disturbance feedforward, ``disturbance_stages`` = K, docs/formulation.md §11): two
     more parameters last, S (H x 2) and S_rel (H x 2) (:func:`disturbance_terms`): the dynamics
-    xi_{i+1} = alpha xi_i - beta (c_i + S_i) and the relation's (xi_i - c_i - S_rel,i) E_i e^{omega dT}."""
+    xi_{i+1} = alpha xi_i - beta (c_i + S_i) and the relation's (xi_i - c_i - S_rel,i) E_i e^{omega dT}.
+
+    ``adapted`` (``adapted_offset`` = 1 or 2, docs/formulation.md §12): two more parameters last, the strides
+    L (H x 2) and the phases' nominal durations T (H) (:func:`adapted_strides`): the relation's right-hand side
+    less b(T + dT) - b(T) of the periodic gait (:func:`adapted_term`)."""
     import casadi as ca
 
     v = ca.SX.sym("v", (STEP + LATER * N) * H)
@@ -54,6 +59,7 @@ def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0, disturbance: boo
     xi0, r, E = ca.SX.sym("xi0", 2), ca.SX.sym("r", H, 2), ca.SX.sym("E", H)
     alpha, beta, k, d = ca.SX.sym("alpha"), ca.SX.sym("beta"), ca.SX.sym("k", 2), ca.SX.sym("d", H, 2)
     S, SR = ca.SX.sym("S", H, 2), ca.SX.sym("SR", H, 2)
+    LS, TN = ca.SX.sym("LS", H, 2), ca.SX.sym("TN", H)
     cost, g, xi_prev = 0, [], xi0
     for i in range(H):
         s = v[STEP * i: STEP * (i + 1)]
@@ -64,7 +70,8 @@ def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0, disturbance: boo
         e = ca.exp(omega * dT)
         for a in range(2):
             sr = SR[i, a] if disturbance else 0
-            g.append(du[a] + db[a] - (r[i, a] * E[i] * (e - 1) + (xi_prev[a] - c[a] - sr) * E[i] * e + c[a]))
+            ad = adapted_term(ca.exp, adapted, a, LS[i, a], TN[i], dT, omega) if adapted else 0
+            g.append(du[a] + db[a] - (r[i, a] * E[i] * (e - 1) + (xi_prev[a] - c[a] - sr) * E[i] * e + c[a] - ad))
         q = [w["dcm_error"], w["zmp_offset"], w["step_position"], [WB[i, 0], WB[i, 1]] if N else w["dcm_offset"]]
         for weight, x in zip(q, (xi, pc, du, db)):
             cost += weight[0] * x[0] ** 2 + weight[1] * x[1] ** 2
@@ -83,7 +90,8 @@ def nlp(H: int, omega: float, w: Mapping[str, Any], N: int = 0, disturbance: boo
             du_prev, db_prev = duj, dbj
         xi_prev = xi
     p = [xi0, ca.vec(r), E, alpha, beta, k, ca.vec(d)] + ([ca.vec(rho), EL, planned, ca.vec(WB), ca.vec(WL)]
-                                                         if N else []) + ([ca.vec(S), ca.vec(SR)] if disturbance else [])
+                                                         if N else []) + ([ca.vec(S), ca.vec(SR)] if disturbance else []) \
+        + ([ca.vec(LS), TN] if adapted else [])
     return {"x": v, "p": ca.vertcat(*p), "f": cost, "g": ca.vertcat(*g)}
 
 
@@ -180,6 +188,44 @@ def disturbance_terms(shift, K: int, H: int, omega: float, delta: float) -> Tupl
         S[i] = shift
         SR[i] = np.asarray(shift, dtype=float) * (1.0 - math.exp(-omega * (K - i) * delta))
     return S, SR
+
+
+def adapted_term(exp, mode: int, axis: int, L, T, dT, omega: float):
+    """b(T + dT) - b(T) of the periodic gait with stride L on ``axis`` (docs/formulation.md §12): forward (0)
+    b = L / (e^{omega T} - 1) (mode 1, the stride kept) or, mode 2, the stride L T'/T with its foothold change
+    L dT / T; lateral (1) b = -L / (1 + e^{omega T}) (alternating strides). ``exp``: math.exp or casadi's."""
+    Tp = T + dT
+    E0, Ep = exp(omega * T), exp(omega * Tp)
+    if axis == 1:
+        return -L / (1 + Ep) + L / (1 + E0)
+    if mode == 1:
+        return L / (Ep - 1) - L / (E0 - 1)
+    return L * dT / T + (L * Tp / T) / (Ep - 1) - L / (E0 - 1)
+
+
+def adapted_strides(problem: Mapping[str, Any], H: int) -> Tuple[np.ndarray, np.ndarray]:
+    """(L (H, 2), T (H,)) of ``adapted_offset`` from a problem dict by the documented rule: stage i's stride
+    u_next - u_i when its phase p is a single support (1 <= p, p + 1 < the final phase, not an intermediate double
+    support) and the phase table's next phase is not an intermediate double support; else 0. T: the stage's
+    ``horizon_step_duration``."""
+    phases = np.asarray(problem["horizon_phase"])
+    feet = np.asarray(problem["horizon_foothold"], float)
+    table = np.asarray(problem.get("horizon_phase_foothold", np.zeros((0, 2))), float)
+    ds_table = np.asarray(problem.get("horizon_phase_double_support", np.zeros(len(table), bool)), bool)
+    ds = np.asarray(problem.get("horizon_double_support", np.zeros(H, bool)), bool)
+    last = problem["phase_count"] - 1
+    L = np.zeros((H, 2))
+    for i in range(H):
+        p = int(phases[i])
+        if p < 1 or p + 1 >= last or ds[i]:
+            continue
+        k = p - int(phases[0]) + 1
+        if len(table):
+            if 1 <= k < len(table) and not ds_table[k]:
+                L[i] = table[k] - feet[i]
+        elif p == problem["phase"] and not problem["double_support"]:
+            L[i] = np.asarray(problem["next_foothold"], float) - np.asarray(problem["support_foot"], float)
+    return L, np.asarray(problem["horizon_step_duration"], float)[:H]
 
 
 def levers(problem: Mapping[str, Any], variant: str, omega: float, delta: float
