@@ -120,6 +120,26 @@ TEST(NmpcController, ComputeDoesNotAllocateOnRecordedPushedWalk) {
   }
 }
 
+// The same with the adapted nominal offset (adapted_offset 1 and 2): no allocation per compute().
+TEST(NmpcController, ComputeWithAdaptedOffsetDoesNotAllocate) {
+  for (const int mode : {1, 2}) {
+    NmpcParameters p = consistent();
+    p.adapted_offset = mode;
+    RecordedWalk walk(kRobot, GaitParameters{}, {test::push(0.0, 400.0, 2, 0.4)}, p);
+    ASSERT_TRUE(walk.run().recovered()) << mode;
+    const std::vector<ControllerInput> inputs = test::replay_inputs(walk.recorder.records());
+    NmpcController c(p, QpBackend::kRiccati);
+    ControllerOutput out;
+    c.compute(inputs[0], out);  // not counted
+    test::AllocationGuard guard;
+    for (size_t k = 1; k < inputs.size(); ++k) c.compute(inputs[k], out);
+    const std::int64_t allocations = guard.allocations();
+    std::cout << "[ allocations per compute ] adapted_offset " << mode << ": " << allocations << " over "
+              << inputs.size() - 1 << " calls\n";
+    EXPECT_EQ(allocations, 0) << mode;
+  }
+}
+
 // The ProxQP backend's commands stay within the limits through a push; the allocations it makes
 // inside proxsuite (the header says "tens per call") are counted and printed.
 TEST(NmpcController, ProxQpBackendStaysWithinLimitsAndItsAllocationsAreCounted) {
@@ -557,9 +577,9 @@ TEST(NmpcController, ConsistentVariantWithAdaptedOffsetIsTranslationInvariant) {
       q.adapted_offset = 0;
       const Histories c = run_walk(q, Vec2(0.0, 0.0), QpBackend::kRiccati, GaitParameters{}, push);
       double changed = 0.0;
-      for (size_t k = 0; k < a.channels.size(); ++k)
-        if (a.channels[k].size() == c.channels[k].size())
-          changed = std::max(changed, test::max_abs_diff(a.channels[k], c.channels[k]));
+      for (size_t k = 0; k < a.channels.size(); ++k)  // over the ticks both walks have (their lengths may differ)
+        for (size_t t = 0; t < std::min(a.channels[k].size(), c.channels[k].size()); ++t)
+          changed = std::max(changed, std::abs(a.channels[k][t] - c.channels[k][t]));
       EXPECT_GT(changed, 1e-4) << mode << " " << K;
       std::cout << "[ translation (+1, +0.5) ] consistent + adapted_offset " << mode << ", K = " << K << ": recovered "
                 << a.recovered << ", max |difference| " << worst << " (against adapted_offset 0: " << changed << ")\n";

@@ -156,10 +156,18 @@ TEST(NmpcFormulation, JacobiansMatchCentralDifferences) {
     const int n = f.variables(), m = f.equalities(), H = f.horizon();
     DenseQp qp(n, m, 0);
     double worst = 0.0, worst_b = 0.0;
+    int slopes_changed = 0;  // adapted_offset: relations whose delta T slope the term changes (coverage)
+    NmpcParameters p_off = p;
+    p_off.adapted_offset = 0;
+    NmpcFormulation f_off(p_off);
     for (int rep = 0; rep < 8; ++rep) {
       const RandomProblem pb = test::random_problem(rng, H, p.stage_time);
       f.set_input(pb.in);
+      f_off.set_input(pb.in);
       const Eigen::VectorXd v = test::random_point(rng, H, rep == 0 ? 0.0 : 1.0);
+      for (int i = 0; i < H; ++i)
+        for (int a = 0; a < 2; ++a)
+          slopes_changed += std::abs(f.linearise_relation(v, i, a).gT - f_off.linearise_relation(v, i, a).gT) > 1e-3;
       f.fill_equalities(v, qp);
       Eigen::VectorXd F(m), Fp(m), Fm(m);
       f.residual(v, F);
@@ -187,6 +195,7 @@ TEST(NmpcFormulation, JacobiansMatchCentralDifferences) {
               << ", max |A v - F - b| (relative) " << worst_b << "\n";
     EXPECT_LT(worst, 1e-6);
     EXPECT_LT(worst_b, 1e-13);
+    if (variant >= 2) EXPECT_GT(slopes_changed, 20) << "adapted_offset " << p.adapted_offset;
   }
 }
 
