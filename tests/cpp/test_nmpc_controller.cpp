@@ -120,6 +120,26 @@ TEST(NmpcController, ComputeDoesNotAllocateOnRecordedPushedWalk) {
   }
 }
 
+// The same with the adapted nominal offset (adapted_offset 1 and 2): no allocation per compute().
+TEST(NmpcController, ComputeWithAdaptedOffsetDoesNotAllocate) {
+  for (const int mode : {1, 2}) {
+    NmpcParameters p = consistent();
+    p.adapted_offset = mode;
+    RecordedWalk walk(kRobot, GaitParameters{}, {test::push(0.0, 400.0, 2, 0.4)}, p);
+    ASSERT_TRUE(walk.run().recovered()) << mode;
+    const std::vector<ControllerInput> inputs = test::replay_inputs(walk.recorder.records());
+    NmpcController c(p, QpBackend::kRiccati);
+    ControllerOutput out;
+    c.compute(inputs[0], out);  // not counted
+    test::AllocationGuard guard;
+    for (size_t k = 1; k < inputs.size(); ++k) c.compute(inputs[k], out);
+    const std::int64_t allocations = guard.allocations();
+    std::cout << "[ allocations per compute ] adapted_offset " << mode << ": " << allocations << " over "
+              << inputs.size() - 1 << " calls\n";
+    EXPECT_EQ(allocations, 0) << mode;
+  }
+}
+
 // The ProxQP backend's commands stay within the limits through a push; the allocations it makes
 // inside proxsuite (the header says "tens per call") are counted and printed.
 TEST(NmpcController, ProxQpBackendStaysWithinLimitsAndItsAllocationsAreCounted) {
@@ -534,6 +554,36 @@ TEST(NmpcController, ConsistentVariantWithDisturbanceFeedforwardIsTranslationInv
     std::cout << "    disturbance estimate: largest |s| " << largest << " m, " << nonzero
               << " calls with |s| > 1 mm, max |difference| " << diff << " m\n";
   }
+}
+
+// The same with the adapted nominal offset (adapted_offset 1 and 2; its stride u_next - u is a difference of
+// footholds), alone and with the disturbance feedforward (K = 1).
+TEST(NmpcController, ConsistentVariantWithAdaptedOffsetIsTranslationInvariant) {
+  for (const int mode : {1, 2})
+    for (const int K : {0, 1}) {
+      NmpcParameters p = consistent();
+      p.adapted_offset = mode;
+      p.disturbance_stages = K;
+      const PushParameters push = test::push(0.0, 400.0, 2, 0.4);  // a shortened pushed step: the term is non-zero
+      const Histories a = run_walk(p, Vec2(0.0, 0.0), QpBackend::kRiccati, GaitParameters{}, push);
+      const Histories b = run_walk(p, Vec2(1.0, 0.5), QpBackend::kRiccati, GaitParameters{}, push);
+      EXPECT_TRUE(a.recovered) << mode << " " << K;
+      EXPECT_EQ(a.recovered, b.recovered) << mode << " " << K;
+      const double worst = max_channel_difference(a, b, [&](const std::string& name) {
+        return name.rfind("hip_accel", 0) == 0 ? 1e-9 * p.limits.hip_accel_max[0] : 1e-9;
+      });
+      // the option changes the walk (it is not a no-op on this push)
+      NmpcParameters q = p;
+      q.adapted_offset = 0;
+      const Histories c = run_walk(q, Vec2(0.0, 0.0), QpBackend::kRiccati, GaitParameters{}, push);
+      double changed = 0.0;
+      for (size_t k = 0; k < a.channels.size(); ++k)  // over the ticks both walks have (their lengths may differ)
+        for (size_t t = 0; t < std::min(a.channels[k].size(), c.channels[k].size()); ++t)
+          changed = std::max(changed, std::abs(a.channels[k][t] - c.channels[k][t]));
+      EXPECT_GT(changed, 1e-4) << mode << " " << K;
+      std::cout << "[ translation (+1, +0.5) ] consistent + adapted_offset " << mode << ", K = " << K << ": recovered "
+                << a.recovered << ", max |difference| " << worst << " (against adapted_offset 0: " << changed << ")\n";
+    }
 }
 
 // Replaying recorded problems (dcmpc bench, benchmarks/nmpc_replay_profile.cpp): with the recording's
