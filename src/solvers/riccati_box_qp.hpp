@@ -91,6 +91,18 @@ class RiccatiBoxQpSolver {
   /// ratio-test step followed), and the cost evaluations the projected step made (diagnostics).
   int projected_rejected() const { return projected_rejected_; }
   int cost_evaluations() const { return cost_evaluations_; }
+  /// The primal-dual warm-start phase (docs/solver.md): before the primal active set, at most `k`
+  /// primal-dual active-set iterations from the warm working set (each one subproblem; every
+  /// violated bound added and every wrong-sign bound released at once). If they reach the KKT
+  /// point, that is the unique optimum (the active set's own stop test); otherwise the active set
+  /// runs from the warm start as without the phase (so at most k more subproblems). The
+  /// iterations count in iterations() and in max_iterations. k in [0, 100] (clamped); 0 = off
+  /// (the default here; RiccatiSubQp sets kPrimalDualIterations).
+  void set_primal_dual_iterations(int k) noexcept { primal_dual_max_ = std::min(std::max(k, 0), 100); }
+  int primal_dual_iterations() const noexcept { return primal_dual_max_; }
+  /// Primal-dual iterations the last solve ran, and whether they reached the optimum.
+  int primal_dual_iterations_run() const noexcept { return primal_dual_iterations_; }
+  bool primal_dual_converged() const noexcept { return primal_dual_converged_; }
   /// The projected step (default on); off: one blocking bound per iteration, as before.
   void set_projected_add(bool on) noexcept { projected_add_ = on; }
   /// The projected step's smallest candidate s (candidates s = 1, 1/2, ... down to it; default
@@ -124,6 +136,14 @@ class RiccatiBoxQpSolver {
   // The fallback: interior-point pass and crossover (set_fallback_iterations); u_ holds the active
   // set's last (feasible) iterate on entry.
   StagewiseStatus fallback(const Problem& qp) noexcept;
+  // The primal-dual warm-start phase (set_primal_dual_iterations): at most that many iterations
+  // from the prepared first subproblem; kNotConverged restores the warm working set (u_ untouched).
+  enum class PrimalDual { kOptimal, kNotConverged, kTimeLimit, kFailed };
+  PrimalDual primal_dual_phase(const Problem& qp, int max_iterations, const Deadline* deadline) noexcept;
+  int primal_dual_max_ = 0;
+  int primal_dual_iterations_ = 0;
+  bool primal_dual_converged_ = false;
+  std::array<std::array<signed char, NU>, MaxStages> start_state_{};
   int fallback_iterations_ = 0;
   int ip_iterations_ = 0;
   StagewisePath path_ = StagewisePath::kActiveSet;
@@ -637,6 +657,76 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::fallback(const Problem& q
 }
 
 template <int NX, int NU, int MaxStages>
+typename RiccatiBoxQpSolver<NX, NU, MaxStages>::PrimalDual RiccatiBoxQpSolver<NX, NU, MaxStages>::primal_dual_phase(
+    const Problem& qp, int max_iterations, const Deadline* deadline) noexcept {
+  // Primal-dual active-set iterations (docs/solver.md, "The primal-dual warm-start phase"): from
+  // the warm working set, solve the subproblem, then fix every free input beyond a bound at that
+  // bound and free every fixed input whose multiplier has the wrong sign, all at once; stop when
+  // nothing changes, which is exactly the active set's own stop (every free input inside its
+  // bounds to 1e-12, every multiplier of the right sign to 1e-12 relative): the unique optimum.
+  // u_ (the feasible start) is not touched unless the phase converges; otherwise the working set
+  // is restored and the active set starts from it as without the phase.
+  const int H = qp.horizon;
+  const double tol = 1e-12;
+  start_state_ = state_;
+  int dirty = 0;  // prepare() ran stages H-1 .. 1 of the first subproblem
+  const int kmax = std::min(primal_dual_max_, max_iterations);
+  for (int k = 0; k < kmax; ++k) {
+    if (k > 0 && deadline && deadline->passed()) {
+      state_ = start_state_;
+      return PrimalDual::kTimeLimit;  // u_: the feasible start
+    }
+    iterations_ = k + 1;
+    primal_dual_iterations_ = k + 1;
+    if (!subproblem(qp, dirty)) return PrimalDual::kFailed;
+    // the fixed inputs' multipliers dJ/du_j = R_j. u + S_j. x + r_j + B_.j' lam (costate lam)
+    double scale = 0.0;
+    for (int i = 0; i < H; ++i) {
+      const StageFactor& f = factor_[static_cast<size_t>(i)];
+      if (f.m == NU) continue;
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      const VecX lam = P_[static_cast<size_t>(i + 1)] * xs_[static_cast<size_t>(i + 1)] + p_[static_cast<size_t>(i + 1)];
+      const VecU& u = us_[static_cast<size_t>(i)];
+      const VecX& x = xs_[static_cast<size_t>(i)];
+      VecU& g = g_[static_cast<size_t>(i)];
+      for (int j = 0; j < NU; ++j) {
+        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] == 0) continue;
+        g[j] = st.R.row(j).dot(u) + st.S.row(j).dot(x) + st.r[j] + st.B.col(j).dot(lam);
+        scale = std::max(scale, std::abs(g[j]));
+      }
+    }
+    const double release_tol = 1e-12 * (1.0 + scale);
+    dirty = -1;
+    for (int i = 0; i < H; ++i) {
+      const auto& st = qp.stage[static_cast<size_t>(i)];
+      const bool has_fixed = factor_[static_cast<size_t>(i)].m < NU;
+      for (int j = 0; j < NU; ++j) {
+        signed char& s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        if (st.lb[j] == st.ub[j]) continue;
+        const double v = us_[static_cast<size_t>(i)][j];
+        signed char n = s;
+        if (s == 0) n = v < st.lb[j] - tol ? -1 : (v > st.ub[j] + tol ? 1 : 0);
+        else if (has_fixed && (s < 0 ? -g_[static_cast<size_t>(i)][j] : g_[static_cast<size_t>(i)][j]) > release_tol) n = 0;
+        if (n != s) {
+          s = n;
+          dirty = i;
+        }
+      }
+    }
+    if (dirty < 0) {  // KKT: the optimum
+      for (int i = 0; i < H; ++i) {
+        const auto& st = qp.stage[static_cast<size_t>(i)];
+        u_[static_cast<size_t>(i)] = us_[static_cast<size_t>(i)].cwiseMax(st.lb).cwiseMin(st.ub);
+      }
+      primal_dual_converged_ = true;
+      return PrimalDual::kOptimal;
+    }
+  }
+  state_ = start_state_;
+  return PrimalDual::kNotConverged;
+}
+
+template <int NX, int NU, int MaxStages>
 StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, int max_iterations,
                                                               bool warm_start, const Deadline* deadline) noexcept {
   const StagewiseStatus s = prepare(qp, warm_start);
@@ -688,7 +778,21 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Prob
   const double tol = 1e-12;
   StagewiseStatus status = StagewiseStatus::kIterationCap;
   int dirty = 0;  // last stage whose data or working set changed since the last backward recursion
-  for (int it = 0; it < max_iterations; ++it) {
+  int first = 0;  // the active set's first iteration (after the primal-dual phase)
+  primal_dual_iterations_ = 0;
+  primal_dual_converged_ = false;
+  if (primal_dual_max_ > 0 && max_iterations > 0) {
+    switch (primal_dual_phase(qp, max_iterations, deadline)) {
+      case PrimalDual::kOptimal: status = StagewiseStatus::kSolved; first = max_iterations; break;
+      case PrimalDual::kFailed: have_state_ = false; return StagewiseStatus::kFailed;
+      case PrimalDual::kTimeLimit: status = StagewiseStatus::kTimeLimit; first = max_iterations; break;
+      case PrimalDual::kNotConverged:  // the active set from the warm start, as without the phase
+        first = iterations_;
+        dirty = qp.horizon - 1;
+        break;
+    }
+  }
+  for (int it = first; it < max_iterations; ++it) {
     if (it > 0 && deadline && deadline->passed()) {  // u_ is feasible after every iteration
       status = StagewiseStatus::kTimeLimit;
       break;

@@ -375,6 +375,78 @@ TEST(QpAgreement, ProjectedStepMatchesOneBoundPerIteration) {
   EXPECT_LT(worst, 1e-9);
 }
 
+// The primal-dual warm-start phase (docs/solver.md) against the primal active set alone, on the
+// sub-QPs of ProjectedStepMatchesOneBoundPerIteration (H = 30, walks pushed near the ceiling):
+//  - warm-started along each walk as in the controller (phase on: 10 iterations, the controller's
+//    setting): both solve every QP, the solutions agree to 1e-9 (the optimum is unique);
+//  - cold-started with a phase of 1 iteration: where it does not converge, the active set must
+//    run from the untouched start exactly as without the phase (bit-identical inputs, one
+//    iteration more); where it converges, that iteration is the only one.
+TEST(QpAgreement, PrimalDualPhaseMatchesActiveSet) {
+  const int every = every_from_env(20);
+  NmpcParameters p;
+  p.omega = RobotParameters{}.omega();
+  p.horizon = 30;
+  int qps = 0, converged = 0, restored = 0, converged1 = 0;
+  long long it_on = 0, it_off = 0;
+  int max_on = 0, max_off = 0;
+  double worst = 0.0, worst1 = 0.0;
+  struct Push { Vec2 force; int step; double time; };
+  for (const Push& w : {Push{Vec2(0, 0), 2, 0.0}, Push{Vec2(590, 0), 2, 0.0}, Push{Vec2(880, 0), 2, 0.4},
+                        Push{Vec2(0, 650), 2, 0.4}, Push{Vec2(0, -550), 2, 0.5}}) {
+    const std::vector<RecordedProblem> records = pushed_walk_problems(p, w.force, every, w.time, w.step);
+    NmpcController ctl(p);
+    NmpcFormulation f(p);
+    using Solver = RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon>;
+    auto on = std::make_unique<Solver>(), off = std::make_unique<Solver>();
+    auto one = std::make_unique<Solver>(), cold = std::make_unique<Solver>();
+    on->set_primal_dual_iterations(10);
+    one->set_primal_dual_iterations(1);
+    auto stage_qp = std::make_unique<NmpcStageQp>();
+    for (const RecordedProblem& r : records) {
+      replay(r, ctl, f);
+      f.fill_stagewise(ctl.solution(), *stage_qp);
+      ASSERT_EQ(on->solve(*stage_qp, 10000, true), StagewiseStatus::kSolved);
+      ASSERT_EQ(off->solve(*stage_qp, 10000, true), StagewiseStatus::kSolved);
+      EXPECT_EQ(off->primal_dual_iterations_run(), 0);
+      double d = 0.0;
+      for (int i = 0; i < f.horizon(); ++i) d = std::max(d, (on->u(i) - off->u(i)).cwiseAbs().maxCoeff());
+      worst = std::max(worst, d);
+      it_on += on->iterations();
+      it_off += off->iterations();
+      max_on = std::max(max_on, on->iterations());
+      max_off = std::max(max_off, off->iterations());
+      converged += on->primal_dual_converged() ? 1 : 0;
+      // cold, one primal-dual iteration
+      ASSERT_EQ(one->solve(*stage_qp, 10000, false), StagewiseStatus::kSolved);
+      ASSERT_EQ(cold->solve(*stage_qp, 10000, false), StagewiseStatus::kSolved);
+      EXPECT_EQ(one->primal_dual_iterations_run(), 1);
+      if (one->primal_dual_converged()) {
+        ++converged1;
+        EXPECT_EQ(one->iterations(), 1);
+        for (int i = 0; i < f.horizon(); ++i) worst1 = std::max(worst1, (one->u(i) - cold->u(i)).cwiseAbs().maxCoeff());
+      } else {
+        ++restored;
+        EXPECT_EQ(one->iterations(), cold->iterations() + 1);
+        for (int i = 0; i < f.horizon(); ++i) {
+          ASSERT_EQ(one->u(i), cold->u(i)) << "stage " << i;
+          for (int j = 0; j < kReducedStageSize; ++j) ASSERT_EQ(one->state(i, j), cold->state(i, j));
+        }
+      }
+      ++qps;
+    }
+  }
+  std::cout << "[primal-dual phase] QPs " << qps << " at H = 30: max |on - off| " << worst << "; QP iterations total "
+            << it_on << " (off " << it_off << "), max per QP " << max_on << " (off " << max_off << "), phase converged on "
+            << converged << "; cold with 1 phase iteration: converged " << converged1 << " (max |diff| " << worst1
+            << "), restored and finished by the active set " << restored << "\n";
+  EXPECT_GT(qps, 200);
+  EXPECT_GT(converged, qps / 2);
+  EXPECT_GT(restored, 0);
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_LT(worst1, 1e-9);
+}
+
 // The fallback with an a-priori iteration count (docs/solver.md, "The fallback"): sub-QPs recorded
 // from walks pushed near the ceiling, solved with a small active-set budget (cold start, so that
 // most of them reach it) and the fixed-count interior-point pass + crossover, against ProxQP on

@@ -34,11 +34,19 @@ double now_us() noexcept {
   return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+/// The primal-dual warm-start phase of the Riccati solvers (RiccatiBoxQpSolver::
+/// set_primal_dual_iterations, docs/solver.md): at most 10 primal-dual active-set iterations from
+/// the warm working set before the primal active set (measured on the replay sets: 10 and more
+/// give the same counts on the reference set, fewer leave more sub-QPs to the active set).
+constexpr int kPrimalDualIterations = 10;
+
 /// Stage-wise sub-QP (fill_stagewise) solved by the Riccati active set, warm-started from the
-/// previous working set.
+/// previous working set (with the primal-dual phase first).
 class RiccatiSubQp final : public SubQp {
  public:
-  explicit RiccatiSubQp(const NmpcFormulation& f) : z_(Eigen::VectorXd::Zero(f.reduced_variables())) {}
+  explicit RiccatiSubQp(const NmpcFormulation& f) : z_(Eigen::VectorXd::Zero(f.reduced_variables())) {
+    solver_.set_primal_dual_iterations(kPrimalDualIterations);
+  }
   QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                  int max_iterations) noexcept override {
     fill(f, v);
@@ -109,7 +117,9 @@ class RiccatiSubQp final : public SubQp {
 /// per stage: 7 + 3 kMaxLookaheadSteps inputs per stage), solved by the Riccati active set.
 class LookaheadRiccatiSubQp final : public SubQp {
  public:
-  explicit LookaheadRiccatiSubQp(const NmpcFormulation& f) : z_(Eigen::VectorXd::Zero(f.reduced_variables())) {}
+  explicit LookaheadRiccatiSubQp(const NmpcFormulation& f) : z_(Eigen::VectorXd::Zero(f.reduced_variables())) {
+    solver_.set_primal_dual_iterations(kPrimalDualIterations);
+  }
   QpStatus solve(const NmpcFormulation& f, const Eigen::VectorXd& v, Eigen::VectorXd& v_next,
                  int max_iterations) noexcept override {
     fill(f, v);
