@@ -19,7 +19,11 @@
 // whose multiplier has the wrong sign is released at once. Multipliers of the fixed inputs come
 // from the costate lambda_{i+1} = P_{i+1} x_{i+1} + p_{i+1}:
 //   dJ/du_i = R_i u_i + S_i x_i + r_i + B_i' lambda_{i+1}.
-// The working set is warm-started from the previous solve. Fixed-size storage, no allocation.
+// The working set is warm-started from the previous solve; with set_primal_dual_iterations(k) a
+// primal-dual active-set phase (at most k iterations, every violated bound added and every
+// wrong-sign bound released at once) runs first from that working set and, when it reaches the KKT
+// point, answers; otherwise the primal active set above runs from the untouched warm start.
+// Fixed-size storage, no allocation.
 // docs/solver.md has the details and the cost.
 #include "dcmpc/solvers/qp.hpp"
 #include "dcmpc/solvers/stagewise_qp.hpp"
