@@ -1061,6 +1061,38 @@ NB_MODULE(_core, m) {
       .def_prop_ro("step_duration", &Walker::step_duration)
       .def_prop_ro("max_ticks", &Walker::max_ticks)
       .def_prop_ro("finished", [](const Walker& w) { return w.stats().finished; })
+      .def(
+          "set_landed_foothold",
+          [](Walker& w, const Eigen::Vector2d& foothold) {
+            if (!std::isfinite(foothold.x()) || !std::isfinite(foothold.y()))
+              throw nb::value_error("Walker.set_landed_foothold: foothold must be finite (x, y) [m]");
+            const bool single = !w.stats().finished && w.phase() < w.plan().phase_count() - 1 &&
+                                w.plan().support(w.phase()) != Support::kDouble;
+            if (single && (foothold - w.targets().swing_target).norm() > Walker::kMaxLandingCorrection)
+              throw nb::value_error(("Walker.set_landed_foothold: foothold must be within " +
+                                     std::to_string(Walker::kMaxLandingCorrection) +
+                                     " m of the planned landing point (targets.swing_target)").c_str());
+            return w.set_landed_foothold(foothold) == Status::kOk;
+          },
+          "foothold"_a,
+          "The swing foot's landed foothold as measured (world xy [m]): at this single support's end it lands "
+          "there, and every later foothold and the COM reference shift by delta u + (foothold - planned), as a "
+          "delta u does. False (nothing changed) outside a single support before the final double support; "
+          "ValueError when not finite or farther than Walker.max_landing_correction from the planned point.")
+      .def(
+          "touch_down",
+          [](Walker& w, double min_share) {
+            if (!(min_share >= 0.0 && min_share <= 1.0))
+              throw nb::value_error("Walker.touch_down: min_share must be in [0, 1] (share of the step duration)");
+            return w.touch_down(min_share) == Status::kOk;
+          },
+          "min_share"_a = 0.5,
+          "Event-based touchdown (the swing foot's force sensor reports the landing): in a single support past "
+          "min_share of the adapted step duration the phase ends at the next tick. True when accepted; False "
+          "(nothing changed) in a double support, the final one, or before min_share of the step.")
+      .def_prop_ro("touchdown_pending", &Walker::touchdown_pending)
+      .def_prop_ro_static("max_landing_correction", [](nb::handle) { return Walker::kMaxLandingCorrection; },
+                          "The largest |measured - planned| landing set_landed_foothold accepts [m].")
       .def("hold_standing", &Walker::hold_standing, "acting"_a,
            "A push is still acting: the final double support does not end yet (up to standing_time_max).")
       .def_prop_ro("phase_count", [](const Walker& w) { return w.plan().phase_count(); })

@@ -112,6 +112,9 @@ void Walker::reset() {
   swing_start_yaw_ = left_yaw_;
   hold_ = false;
   at_rest_ = false;
+  landed_set_ = false;
+  landed_.setZero();
+  touchdown_requested_ = false;
   auto starts = std::move(stats_.phase_start_times);  // keep the reserved capacity
   stats_ = WalkerStats{};
   stats_.phase_start_times = std::move(starts);
@@ -175,6 +178,25 @@ void Walker::support_region(Vec2& lo, Vec2& hi) const {
   }
 }
 
+Status Walker::set_landed_foothold(const Vec2& foothold) noexcept {
+  if (stats_.finished || !finite2(foothold) || plan_.support(phase_) == Support::kDouble ||
+      phase_ >= plan_.phase_count() - 1)
+    return Status::kInvalidInput;
+  if ((foothold - swing_target_).norm() > kMaxLandingCorrection) return Status::kInvalidInput;
+  landed_ = foothold;
+  landed_set_ = true;
+  return Status::kOk;
+}
+
+Status Walker::touch_down(double min_share) noexcept {
+  if (!(min_share >= 0.0 && min_share <= 1.0)) return Status::kInvalidInput;  // NaN too
+  if (stats_.finished || plan_.support(phase_) == Support::kDouble || phase_ >= plan_.phase_count() - 1)
+    return Status::kInvalidInput;
+  if (time_in_phase_ + 1e-9 < min_share * step_duration_) return Status::kInvalidInput;
+  touchdown_requested_ = true;
+  return Status::kOk;
+}
+
 bool Walker::begin_tick() {
   if (stats_.finished) return false;
   const double tick = settings_.tick;
@@ -182,14 +204,21 @@ bool Walker::begin_tick() {
   const double over = time_in_phase_ + 0.5 * tick - step_duration_;  // > 0: past the phase's end
   if (last && over > 0.0 && (!at_rest_ || hold_) && over <= settings_.standing_time_max) {
     stats_.standing_time = time_in_phase_ + tick - step_duration_;  // standing on: one more tick
-  } else if (over > 0.0) {
+  } else if (over > 0.0 || touchdown_requested_) {  // the phase's end, or the swing foot touched down
     if (last) stats_.came_to_rest = at_rest_ && !hold_;
-    const Vec2 delta = applied_step_change_;
+    Vec2 delta = applied_step_change_;
     const Support s = plan_.support(phase_);
-    if (s != Support::kDouble) {  // the swing foot lands on the adapted foothold
-      Eigen::Vector3d land(swing_target_.x(), swing_target_.y(), 0.0);
+    if (s != Support::kDouble) {  // the swing foot lands on the adapted foothold, or where it was measured
+      Vec2 at = swing_target_;
+      if (landed_set_) {  // the later footholds move with the landed foot, as with a delta u
+        delta += landed_ - swing_target_;
+        at = landed_;
+      }
+      Eigen::Vector3d land(at.x(), at.y(), 0.0);
       (s == Support::kLeft ? right_foot_ : left_foot_) = land;
     }
+    landed_set_ = false;
+    touchdown_requested_ = false;
     if (s != Support::kDouble) (s == Support::kLeft ? right_yaw_ : left_yaw_) = plan_.swing_target_yaw(phase_);
     plan_.shift_from(phase_ + 1, delta);
     Vec2 shift = delta;

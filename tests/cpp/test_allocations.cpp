@@ -11,6 +11,8 @@
 #include "dcmpc/pattern/footstep_plan.hpp"
 #include "dcmpc/pattern/preview_control.hpp"
 #include "dcmpc/pattern/zmp_window.hpp"
+#include "dcmpc/simulation/plant.hpp"
+#include "dcmpc/simulation/walker.hpp"
 #include "dcmpc/simulation/walking_loop.hpp"
 
 #include <gtest/gtest.h>
@@ -381,6 +383,45 @@ TEST(Allocations, WalkingSimulationRunDoesNotAllocatePerTick) {
   EXPECT_EQ(long_walk.ticks_second, 0);
   EXPECT_EQ(long_walk.first_run, 0);
   EXPECT_EQ(long_walk.second_run, 0);
+}
+
+// A body's walk reports its measured landing and touchdown to the walker on every single-support tick
+// (Walker::set_landed_foothold, Walker::touch_down): the ticks allocate nothing (the walker is built
+// and reset outside the count; its phase_start_times capacity is reserved at construction).
+TEST(Allocations, WalkerLandedFootholdAndTouchDownDoNotAllocate) {
+  dcmpc::AnkleParameters ap;
+  ap.omega = kOmega;
+  dcmpc::AnkleController ankle(ap);
+  dcmpc::GaitParameters gait;
+  gait.number_of_steps = 4;
+  const dcmpc::LoopSettings settings;
+  dcmpc::Walker walker(kRobot, gait, settings, ankle);
+  dcmpc::LipfmPlant plant(kRobot);
+  plant.state().com = gait.origin;
+  long ticks = 0, accepted = 0, touchdowns = 0;
+  double sum = 0.0;
+  AllocationGuard g;
+  for (long k = 0; k < walker.max_ticks(); ++k) {
+    if (k > 0 && walker.set_landed_foothold(walker.targets().swing_target + Vec2(0.003, -0.002)) ==
+                     dcmpc::Status::kOk)
+      ++accepted;
+    if (k > 0 && walker.time_in_phase() >= 0.6 * walker.step_duration() &&
+        walker.touch_down(0.5) == dcmpc::Status::kOk)
+      ++touchdowns;
+    if (!walker.begin_tick()) break;
+    const dcmpc::WalkerTargets& w = walker.update(plant.dcm(), plant.state().torso_angle, plant.state().torso_velocity);
+    plant.step_com(w.cmp, settings.tick);
+    plant.step_torso(w.hip_accel, settings.tick);
+    sum += w.cmp.x();
+    ++ticks;
+  }
+  const std::int64_t n = g.allocations();
+  escape(&sum);
+  EXPECT_TRUE(walker.stats().finished);
+  EXPECT_GT(ticks, 1000);
+  EXPECT_GT(accepted, 100);
+  EXPECT_GE(touchdowns, 4);
+  EXPECT_EQ(n, 0);
 }
 
 }  // namespace

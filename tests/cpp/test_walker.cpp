@@ -3,6 +3,7 @@
 // simulation is built on the walker), the walk ends after the last phase, and bad parameters
 // are rejected with the field's name.
 #include "dcmpc/controllers/ankle.hpp"
+#include "dcmpc/controllers/no_reaction.hpp"
 #include "dcmpc/controllers/nmpc/nmpc_controller.hpp"
 #include "dcmpc/simulation/walker.hpp"
 #include "dcmpc/simulation/walking_loop.hpp"
@@ -12,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -237,4 +239,187 @@ TEST(Walker, FinalStanceIsCentredOnThePlacedFeet) {
       EXPECT_GT(std::abs(off_centre.y()), 0.003);  // measured 7.1 mm: half the last step's lateral change
     }
   }
+}
+
+// ---- Walker::set_landed_foothold / touch_down (a body's measured landing) ------------------------
+
+// A LIPFM walk driven by the walker, pushed +x at the 2nd step (the NMPC moves that step), that reports
+// at the end of single support `report_phase` a landing `offset` away from the planned point
+// (set_landed_foothold on every tick of that phase) and, when `touch_at` > 0, a touchdown once
+// time_in_phase >= touch_at (touch_down). Returns the walker after the walk (or after `stop_after`
+// ticks when > 0) with the plan before that phase's end.
+struct LandedRun {
+  std::vector<Vec2> footholds_before;  // plan footholds of every phase on the last tick of report_phase
+  std::vector<Vec2> footholds_after;   // ... on the first tick after it
+  Vec2 swing_target = Vec2::Zero();    // the planned (adapted) landing point on that last tick
+  Vec2 applied = Vec2::Zero();         // the delta u applied on that last tick
+  Vec2 landed_foot = Vec2::Zero();     // the walker's landed foot after the phase end
+  Vec2 support_after = Vec2::Zero();   // the next phase's support foothold (targets)
+  Vec2 controller_stance = Vec2::Zero();
+  double end_time_in_phase = 0.0;      // time_in_phase of the last tick of report_phase
+  double phase_start = 0.0;            // start of the next phase
+  double report_start = 0.0;           // start of report_phase
+  Status last_status = Status::kOk;
+  bool finished = false;
+  bool recovered = true;
+};
+
+class StanceSpy final : public Controller {
+ public:
+  explicit StanceSpy(Controller& inner) : inner_(inner) {}
+  const char* name() const noexcept override { return "stance-spy"; }
+  int horizon_length() const noexcept override { return inner_.horizon_length(); }
+  void reset() noexcept override { inner_.reset(); }
+  Status compute(const ControllerInput& in, ControllerOutput& out) noexcept override {
+    support_foot = in.support_foot;
+    phase = in.phase;
+    return inner_.compute(in, out);
+  }
+  Vec2 support_foot = Vec2::Zero();
+  int phase = -1;
+
+ private:
+  Controller& inner_;
+};
+
+LandedRun run_landed(int report_phase, const Vec2& offset, double touch_at, double push_x = 200.0) {
+  const RobotParameters robot;
+  const GaitParameters gait;
+  const LoopSettings settings;
+  NmpcController nmpc(test::nmpc_for(robot));
+  StanceSpy spy(nmpc);
+  Walker walker(robot, gait, settings, spy);
+  LipfmPlant plant(robot);
+  plant.state().com = gait.origin;
+  Disturbance dist({test::push(push_x, 0.0)}, settings.tick);
+  LandedRun r;
+  auto footholds = [&walker] {
+    std::vector<Vec2> f;
+    for (int j = 0; j < walker.plan().phase_count(); ++j) f.push_back(walker.plan().foothold(j));
+    return f;
+  };
+  bool was_in = false;
+  for (long k = 0; k < walker.max_ticks(); ++k) {
+    if (walker.phase() == report_phase && k > 0) {
+      r.last_status = walker.set_landed_foothold(walker.targets().swing_target + offset);
+      if (touch_at > 0.0 && walker.time_in_phase() >= touch_at) walker.touch_down(0.5);
+      r.footholds_before = footholds();
+      r.swing_target = walker.targets().swing_target;
+      r.applied = walker.targets().applied_step_change;
+      r.end_time_in_phase = walker.targets().time_in_phase;
+      was_in = true;
+    }
+    if (!walker.begin_tick()) break;
+    dist.set_time(walker.time());
+    const Vec2 f = dist.force(walker.phase(), walker.time_in_phase());
+    if (f.x() != 0.0 || f.y() != 0.0) plant.apply_push_increment(f, settings.tick);
+    const WalkerTargets& w = walker.update(plant.dcm(), plant.state().torso_angle, plant.state().torso_velocity);
+    if (was_in && walker.phase() == report_phase + 1 && w.time_in_phase == 0.0) {
+      r.footholds_after = footholds();
+      const bool left_landed = walker.plan().support(report_phase) == Support::kRight;
+      r.landed_foot = (left_landed ? w.left_foot : w.right_foot).head<2>();
+      r.support_after = w.support_foothold;
+      r.controller_stance = spy.support_foot;
+      r.phase_start = w.time;
+    }
+    plant.step_com(w.cmp, settings.tick);
+    plant.step_torso(w.hip_accel, settings.tick);
+    if (w.dcm_error.norm() > settings.fall_dcm_error) {
+      r.recovered = false;
+      break;
+    }
+  }
+  r.finished = walker.stats().finished;
+  r.report_start = walker.stats().phase_start_times.at(static_cast<size_t>(report_phase));
+  return r;
+}
+
+TEST(Walker, LandedFootholdShiftsTheLaterFootholdsLikeADeltaU) {
+  // phase 2: the pushed 2nd step's single support (the default gait has no intermediate double support)
+  const GaitParameters gait;
+  NoReactionController none;
+  ASSERT_NE(Walker(RobotParameters{}, gait, LoopSettings{}, none).plan().support(2), Support::kDouble);
+  const Vec2 offset(0.02, -0.015);
+  const LandedRun planned = run_landed(2, Vec2::Zero(), 0.0);
+  const LandedRun measured = run_landed(2, offset, 0.0);
+  ASSERT_EQ(measured.last_status, Status::kOk);
+  ASSERT_FALSE(measured.footholds_after.empty());
+  ASSERT_EQ(measured.footholds_before.size(), measured.footholds_after.size());
+  // the foot lands where it was measured; the next support, the controller's stance foot, every later
+  // foothold move by delta u + (measured - planned); the earlier ones stay
+  const Vec2 landed = measured.swing_target + offset;
+  EXPECT_LT((measured.landed_foot - landed).norm(), 1e-12);
+  EXPECT_LT((measured.support_after - landed).norm(), 1e-12);
+  EXPECT_LT((measured.controller_stance - landed).norm(), 1e-12);
+  const Vec2 shift = measured.applied + offset;
+  EXPECT_GT(measured.applied.norm(), 1e-3);  // the push moved the step
+  for (size_t j = 0; j < measured.footholds_before.size(); ++j) {
+    const Vec2 expected = j <= 2 ? measured.footholds_before[j] : Vec2(measured.footholds_before[j] + shift);
+    EXPECT_LT((measured.footholds_after[j] - expected).norm(), 1e-12) << "phase " << j;
+  }
+  // a zero offset is the planned landing: the same walk as without the call
+  EXPECT_LT((planned.landed_foot - planned.swing_target).norm(), 1e-12);
+  EXPECT_TRUE(planned.finished && measured.finished);
+  EXPECT_TRUE(measured.recovered);
+}
+
+TEST(Walker, LandedFootholdZeroOffsetIsTheWalkWithoutIt) {
+  NmpcController a(test::nmpc_for(RobotParameters{}));
+  const ExternalRun without = run_external(a, {test::push(200.0, 0.0)});
+  const LandedRun with = run_landed(2, Vec2::Zero(), 0.0);
+  ASSERT_TRUE(without.finished);
+  EXPECT_TRUE(with.finished);
+  EXPECT_DOUBLE_EQ(with.phase_start, without.phase_starts.at(3));
+}
+
+// A 50 N push at the 2nd step, its touchdown reported at 0.8 T (0.14 s early): the phase ends on the
+// next tick, the walk goes on and recovers. (Reported at 0.55 T, 0.32 s early, the LIPFM walk fell: a
+// step that short is outside what the NMPC's delta T range plans for; not a case the body produces.)
+TEST(Walker, TouchDownEndsTheStepWhenReported) {
+  const GaitParameters gait;
+  const double t_touch = 0.8 * gait.step_duration;  // past half the step, before its end
+  const LandedRun free = run_landed(2, Vec2::Zero(), 0.0, 50.0);
+  const LandedRun early = run_landed(2, Vec2::Zero(), t_touch, 50.0);
+  ASSERT_TRUE(free.finished);
+  // the phase ended on the tick after the report (the report is taken at time_in_phase >= t_touch)
+  EXPECT_LT(early.phase_start, free.phase_start - 0.01);
+  EXPECT_NEAR(early.end_time_in_phase, t_touch, 1.5e-3);
+  // the next phase starts one tick after the last tick of the shortened one
+  EXPECT_NEAR(early.phase_start, early.report_start + early.end_time_in_phase + 0.001, 1e-9);
+  EXPECT_TRUE(early.finished);
+  EXPECT_TRUE(early.recovered);
+}
+
+TEST(Walker, LandedFootholdAndTouchDownRejectInvalidInput) {
+  NmpcController nmpc(test::nmpc_for(RobotParameters{}));
+  Walker w(RobotParameters{}, GaitParameters{}, LoopSettings{}, nmpc);
+  LipfmPlant plant{RobotParameters{}};
+  plant.state().com = GaitParameters{}.origin;
+  // phase 0 (initial double support): neither applies
+  ASSERT_TRUE(w.begin_tick());
+  w.update(plant.dcm(), Vec2::Zero(), Vec2::Zero());
+  EXPECT_EQ(w.set_landed_foothold(Vec2::Zero()), Status::kInvalidInput);
+  EXPECT_EQ(w.touch_down(), Status::kInvalidInput);
+  while (w.phase() == 0) {
+    ASSERT_TRUE(w.begin_tick());
+    w.update(plant.dcm(), Vec2::Zero(), Vec2::Zero());
+  }
+  ASSERT_NE(w.plan().support(w.phase()), Support::kDouble);
+  const Vec2 target = w.targets().swing_target;
+  const double nan = std::nan("");
+  EXPECT_EQ(w.set_landed_foothold(Vec2(nan, 0.0)), Status::kInvalidInput);
+  EXPECT_EQ(w.set_landed_foothold(target + Vec2(Walker::kMaxLandingCorrection + 0.01, 0.0)), Status::kInvalidInput);
+  EXPECT_EQ(w.set_landed_foothold(target + Vec2(0.01, 0.0)), Status::kOk);
+  // too early in the swing, or a min_share out of [0, 1]
+  EXPECT_EQ(w.touch_down(0.5), Status::kInvalidInput);
+  EXPECT_FALSE(w.touchdown_pending());
+  EXPECT_EQ(w.touch_down(1.5), Status::kInvalidInput);
+  EXPECT_EQ(w.touch_down(nan), Status::kInvalidInput);
+  EXPECT_EQ(w.touch_down(0.0), Status::kOk);
+  EXPECT_TRUE(w.touchdown_pending());
+  ASSERT_TRUE(w.begin_tick());  // the phase ends now, the request is cleared
+  EXPECT_EQ(w.phase(), 2);
+  EXPECT_FALSE(w.touchdown_pending());
+  w.update(plant.dcm(), Vec2::Zero(), Vec2::Zero());
+  EXPECT_LT((w.targets().support_foothold - (target + Vec2(0.01, 0.0))).norm(), 1e-12);
 }

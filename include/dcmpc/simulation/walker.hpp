@@ -1,9 +1,10 @@
 #pragma once
 // The pattern/controller half of the walking loop, one call per tick, for any plant (the LIPFM
 // of WalkingSimulation or a multibody robot). Per tick the caller:
-//  1. begin_tick(): phase end (if t_s + tick/2 > T_step: the footholds of all later phases and
-//     the COM reference shift by the delta u applied on the previous tick, the swing foot lands,
-//     the next phase starts); returns false after the last phase (walk finished). The last phase
+//  1. begin_tick(): phase end (if t_s + tick/2 > T_step, or a touch_down() was reported: the
+//     footholds of all later phases and the COM reference shift by the delta u applied on the
+//     previous tick -- plus the measured landing's difference to the planned point when
+//     set_landed_foothold() was given --, the swing foot lands, the next phase starts); returns false after the last phase (walk finished). The last phase
 //     (final double support) is a standing phase: it ends at its nominal end only when the walk
 //     is at rest (|xi_err| <= rest_dcm_error and xi within rest_dcm_error of the support region
 //     spanned by both feet, i.e. capturable) and no push is acting (hold_standing), else it is
@@ -121,6 +122,32 @@ class Walker {
   void hold_standing(bool acting) { hold_ = acting; }
   /// The walk is at rest on the last updated tick (final double support, see the header comment).
   bool at_rest() const { return at_rest_; }
+
+  /// The landed foothold, measured. `foothold` [m, world]: where the swing foot of this single support
+  /// actually is (a body's sole point that the walker's footholds stand for, e.g. from its joint
+  /// encoders' kinematics); no default (without a call the foot lands on the planned point, the
+  /// adapted swing target); range: finite and within kMaxLandingCorrection of the planned point. At
+  /// this phase's end (the planned one or a touch_down()) the swing foot lands there instead of the
+  /// planned point, and every later foothold and the COM reference shift by the applied delta u plus
+  /// (foothold - planned point), as a delta u does: the next phase's support foothold, the controller's
+  /// stance foot and the later footholds' anchor are where the foot landed. The last call before the
+  /// phase end counts; every phase end clears it. Returns kOk, or kInvalidInput (not finite, too far
+  /// from the planned point, or not in a single support before the final double support): then nothing
+  /// changes. No allocation.
+  Status set_landed_foothold(const Vec2& foothold) noexcept;
+  /// Event-based touchdown: the swing foot's force sensor reports the landing. `min_share` [-]
+  /// (default 0.5, range [0, 1]): the share of the adapted step duration T_step that must have passed.
+  /// In a single support before the final double support, with time_in_phase >= min_share T_step, the
+  /// phase ends at the next begin_tick(), not at the planned time: the step took the time it took
+  /// (delta T = what happened), the swing foot lands on the planned point (or the measured one,
+  /// set_landed_foothold()). Returns kOk, or kInvalidInput (min_share not in [0, 1] or not finite, not
+  /// in such a single support, or too early): then nothing changes. Cleared at every phase end. No
+  /// allocation.
+  Status touch_down(double min_share = 0.5) noexcept;
+  /// A touch_down() is pending (the phase ends at the next begin_tick()).
+  bool touchdown_pending() const { return touchdown_requested_; }
+  /// The largest |measured - planned| landing correction set_landed_foothold() accepts [m].
+  static constexpr double kMaxLandingCorrection = 0.5;
   /// Steps 4-8 of a tick; then the tick clock advances. Call after begin_tick().
   const WalkerTargets& update(const Vec2& dcm, const Vec2& torso_angle, const Vec2& torso_velocity);
 
@@ -183,6 +210,9 @@ class Walker {
   ControllerOutput last_output_;
   bool hold_ = false;
   bool at_rest_ = false;
+  bool landed_set_ = false;          // set_landed_foothold() since the phase began
+  Vec2 landed_ = Vec2::Zero();       // its foothold [m]
+  bool touchdown_requested_ = false;  // touch_down() since the phase began
 };
 
 }  // namespace dcmpc
