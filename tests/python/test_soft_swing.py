@@ -54,3 +54,24 @@ def test_reset_starts_the_next_swing_from_its_lift_off_point():
     s.reset(0)
     p, v, a = s.update(0, np.array((0.3, 0.0, 0.0)), np.array((0.6, 0.0, 0.0)), 0.0, 0.0, 0.4, TICK)
     assert abs(p[0] - 0.3) < 1e-6 and abs(v[0]) < 0.01
+
+
+def test_target_feedforward_gives_the_velocity_of_a_moving_landing_point():
+    # the NMPC moves the landing point at 0.7 m/s (its foot_speed_max) from 0.1 s to the end of a 0.4 s step
+    tgt = lambda k: np.array((0.3 + 0.7 * TICK * max(0, k - 100), 0.0, 0.0))
+    errors = {}
+    for ff in (False, True):
+        r = fly(SoftSwing(0.09, target_feedforward=ff), np.array((0.0, 0.0, 0.035)), tgt, lambda k: 0.4)
+        fd = np.diff(r[:, 0]) / TICK  # the commanded point's own velocity
+        errors[ff] = np.abs(r[:-1, 3] - fd)[300:].max()  # the last 100 ms
+        if ff:
+            assert abs(r[-1, 3] - 0.7) < 0.01  # lands moving with the landing point (m(1) = 1)
+            np.testing.assert_allclose(r[-1, 0], tgt(len(r) - 1)[0], atol=1e-12)
+        else:
+            assert abs(r[-1, 3]) < 1e-9  # the profile's own velocity only: 0 at s = 1
+    assert errors[False] > 0.5 and errors[True] < 0.02, errors
+    # a jump of the landing point is not fed forward beyond TARGET_RATE_MAX
+    from dcmpc.fullbody.humanoid_walk import TARGET_RATE_MAX
+    jump = lambda k: np.array((0.2, 0.0, 0.0)) if k < 50 else np.array((0.45, 0.0, 0.0))
+    r = fly(SoftSwing(0.09, target_feedforward=True), np.array((0.0, 0.0, 0.035)), jump, lambda k: 0.4)
+    assert np.abs(r[:, 3]).max() < 1.875 * 0.45 / 0.399 + TARGET_RATE_MAX

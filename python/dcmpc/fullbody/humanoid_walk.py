@@ -98,6 +98,22 @@ class WalkGains:
     # (SOFT_SWING: G1 on, Talos off)
     soft_swing: Optional[bool] = None
     soft_swing_height: float = SWING_HEIGHT  # [m] apex above the floor (the walker's Bezier peak: 0.75 x 0.12 m)
+    # SoftSwing feeds the landing point's own motion forward (SoftSwing.target_feedforward). None: the robot's
+    # default (SWING_TARGET_FEEDFORWARD)
+    swing_target_feedforward: Optional[bool] = None
+    # the landed foothold, measured: on every single-support tick the walker is given where the swing
+    # sole's ZMP-region centre is (Pinocchio forward kinematics of the joint encoders and the floating-base
+    # estimate: _core.Walker.set_landed_foothold), so at touchdown the next support foothold, the NMPC's
+    # stance foot and the later footholds' anchor are where the foot landed, not the planned point (the
+    # walker shifts the later footholds by the difference, as by a delta u). None: the robot's default
+    # (MEASURED_LANDING)
+    measured_landing: Optional[bool] = None
+    # event-based touchdown: when the swing foot's force sensor carries event_touchdown_force m g past
+    # event_touchdown_min_share of the adapted step duration, the walker ends the single support on the
+    # next tick (_core.Walker.touch_down), not at the planned time. None: the robot's default (EVENT_TOUCHDOWN)
+    event_touchdown: Optional[bool] = None
+    event_touchdown_force: float = 0.1      # [-] share of m g, range (0, 2]
+    event_touchdown_min_share: float = 0.5  # [-] share of the adapted step duration, range [0, 1]
 
 
 #: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
@@ -108,6 +124,24 @@ PELVIS_KP = {"g1": 100.0, "talos": 0.0}
 JOINT_LIMIT_HORIZON = {"g1": 0.05, "talos": 0.0}
 #: WalkGains.soft_swing per robot when it is None
 SOFT_SWING = {"g1": "g1" in SOFT_SWING_ROBOTS, "talos": "talos" in SOFT_SWING_ROBOTS}
+#: WalkGains.measured_landing / event_touchdown per robot when they are None
+SWING_TARGET_FEEDFORWARD = {"g1": False, "talos": False}
+MEASURED_LANDING = {"g1": False, "talos": False}
+EVENT_TOUCHDOWN = {"g1": False, "talos": False}
+
+
+def landing_options(gk: "WalkGains", robot: str) -> tuple:
+    """(measured_landing, event_touchdown) of the gains for ``robot`` (its defaults where None); checks
+    the event touchdown's parameters (ScenarioError naming the field and its range)."""
+    measured = gk.measured_landing if gk.measured_landing is not None else MEASURED_LANDING.get(robot, False)
+    event = gk.event_touchdown if gk.event_touchdown is not None else EVENT_TOUCHDOWN.get(robot, False)
+    if event:
+        if not (0.0 < gk.event_touchdown_force <= 2.0):
+            raise ScenarioError("event_touchdown_force", f"must be in (0, 2] (share of m g), got {gk.event_touchdown_force}")
+        if not (0.0 <= gk.event_touchdown_min_share <= 1.0):
+            raise ScenarioError("event_touchdown_min_share",
+                                f"must be in [0, 1] (share of the step duration), got {gk.event_touchdown_min_share}")
+    return bool(measured), bool(event)
 
 
 def _min_jerk(s: float):
@@ -121,6 +155,10 @@ def _bump(s: float):
     return (64.0 * s ** 3 * u ** 3, 192.0 * s * s * u * u * (u - s), 384.0 * s * u * (u * u - 3.0 * s * u + s * s))
 
 
+#: [m/s] the largest landing-point rate SoftSwing feeds forward (a jump of the target is not fed forward)
+TARGET_RATE_MAX = 3.0
+
+
 class SoftSwing:
     """A swing-foot trajectory that lifts off and lands at rest: the ankle point moves from its lift-off
     point P0 to the walker's (adapted) landing point P3 along the min-jerk profile,
@@ -132,13 +170,19 @@ class SoftSwing:
     the walker's Bezier does (the NMPC's foot_speed_max bounds that rate). The velocity and acceleration
     fed forward are those of the profile at the current phase rate (the rate's own change not included)."""
 
-    def __init__(self, height: float) -> None:
+    def __init__(self, height: float, target_feedforward: bool = False) -> None:
         self.height = height
         self.phase = [0.0, 0.0]
         self.start = [None, None]
+        # the landing point's own motion fed forward (m(s) P3' in the velocity, 2 m'(s) s' P3' in the
+        # acceleration; P3' by finite difference, clipped to TARGET_RATE_MAX). Without it the foot's PD
+        # (kp 2500, kd 100) trails a foothold the NMPC moves at its foot_speed_max (0.7 m/s) by kd v / kp = 28 mm
+        self.target_feedforward = target_feedforward
+        self.prev_target = [None, None]
 
     def reset(self, side: int) -> None:
         self.start[side] = None
+        self.prev_target[side] = None
 
     def update(self, side: int, start: np.ndarray, target: np.ndarray, floor_z: float, time_in_phase: float,
                step_duration: float, tick: float):
@@ -158,6 +202,13 @@ class SoftSwing:
         p = np.array((p0[0] + d[0] * m, p0[1] + d[1] * m, floor_z + self.height * b))
         v = np.array((d[0] * dm * rate, d[1] * dm * rate, self.height * db * rate))
         a = np.array((d[0] * ddm, d[1] * ddm, self.height * ddb)) * rate * rate
+        if self.target_feedforward:
+            prev = self.prev_target[side]
+            tv = np.zeros(2) if prev is None else np.clip((target[0] - prev[0], target[1] - prev[1]), -TARGET_RATE_MAX * tick,
+                                                           TARGET_RATE_MAX * tick) / tick
+            self.prev_target[side] = (float(target[0]), float(target[1]))
+            v[:2] += m * tv
+            a[:2] += 2.0 * dm * rate * tv
         self.phase[side] = min(1.0, s + rate * tick) if tau > 0.5 * tick else 1.0
         return p, v, a
 
@@ -385,8 +436,13 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     foot_prev = [None, None]
     foot_vel = [np.zeros(3), np.zeros(3)]
     soft = gk.soft_swing if gk.soft_swing is not None else SOFT_SWING.get(robot, False)
-    soft_swing = SoftSwing(gk.soft_swing_height) if soft else None
+    target_ff = (gk.swing_target_feedforward if gk.swing_target_feedforward is not None
+                 else SWING_TARGET_FEEDFORWARD.get(robot, False))
+    soft_swing = SoftSwing(gk.soft_swing_height, target_ff) if soft else None
     touchdowns = TouchdownTracker()
+    measured_landing, event_touchdown = landing_options(gk, robot)
+    max_landing = _core.Walker.max_landing_correction
+    prev_support, prev_target, event_touchdowns = 0, np.zeros(2), 0
     heading_prev = yaw0
     yaw_prev, yaw_rate, yaw_accel = [lyaw0, ryaw0], [0.0, 0.0], [0.0, 0.0]
     zmp_err_ss = []
@@ -402,11 +458,21 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         cd = pd.vcom[0].copy()
         dcm = c[:2] + cd[:2] / omega
         walker.hold_standing(dist.acting())
+        pin.framesForwardKinematics(pm, pd, q)
+        sole_centres = [pd.oMf[f].act(cs) for f, cs in zip(h.foot_frames, centre_of)]
+        if (measured_landing or event_touchdown) and prev_support != 0:  # the swing foot of the current phase
+            k_sw = 1 if prev_support == 1 else 0
+            if measured_landing and np.hypot(*(sole_centres[k_sw][:2] - prev_target)) <= max_landing:
+                walker.set_landed_foothold(sole_centres[k_sw][:2])
+            if event_touchdown and forces[k_sw, 0] >= gk.event_touchdown_force * mg:
+                event_touchdowns += int(walker.touch_down(gk.event_touchdown_min_share))
         if not walker.tick(dcm, theta, rate, out):
             break
         t, phase, tis = out[ix["t"]], int(out[ix["phase"]]), out[ix["time_in_phase"]]
         push = dist.force(t, walker.push_phase(phase), tis)  # the step numbering of pushes
         support = int(out[ix["support"]])
+        prev_support = support
+        prev_target[:] = out[[ix["swing_target_x"], ix["swing_target_y"]]]
         walker_stance = (support != 2, support != 1)
         # late touchdown (foot force sensors, last tick): a foot the walker lands stays a swing foot
         # of the QP, moving down, until it carries load
@@ -430,9 +496,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
             yaw_accel[side] = (w - yaw_rate[side]) / tick
             yaw_rate[side] = w
             yaw_prev[side] = foot_yaw[side]
-        pin.framesForwardKinematics(pm, pd, q)
         # touchdown: the landed sole centre and heading against the walker's target of the last swing tick
-        sole_centres = [pd.oMf[f].act(cs) for f, cs in zip(h.foot_frames, centre_of)]
         sole_yaws = [float(np.arctan2(pd.oMf[f].rotation[1, 0], pd.oMf[f].rotation[0, 0])) for f in h.foot_frames]
         touchdowns.update(support, out[[ix["swing_target_x"], ix["swing_target_y"]]], foot_yaw, sole_centres, sole_yaws)
         swing = [None, None]
@@ -534,7 +598,8 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
         plant="mujoco whole body (torque QP)", model=robot, qp_failures=qp_fail, qp_soft_ticks=qp_soft,
         debris_count=debris.count, debris_seed=debris.seed, debris_height_m=debris.height,
         max_foot_force_N=float(np.nanmax(log[:rows, [ch["foot_force_left"], ch["foot_force_right"]]])) if rows else None,
-        **touchdowns.summary(),
+        **touchdowns.summary(), measured_landing=measured_landing, event_touchdown=event_touchdown,
+        event_touchdowns=event_touchdowns if event_touchdown else None,
         zmp_error_single_support_rms_m=float(np.sqrt(np.mean(np.square(zmp_err_ss)))) if zmp_err_ss else None,
         real_time_factor=sim_time / wall if wall > 0 else None,
         real_time_factor_cpu=sim_time / cpu if cpu > 0 else None,

@@ -173,7 +173,8 @@ class HumanoidPlant:
         import pinocchio as pin
 
         from ..fullbody.humanoid_model import Humanoid
-        from ..fullbody.humanoid_walk import JOINT_LIMIT_HORIZON, SETTLE_TIME, SOFT_SWING, SoftSwing, WalkGains
+        from ..fullbody.humanoid_walk import (JOINT_LIMIT_HORIZON, SETTLE_TIME, SOFT_SWING, SWING_TARGET_FEEDFORWARD,
+                                              SoftSwing, WalkGains)
         from ..fullbody.torque_qp import TorqueQp, TorqueQpSettings
 
         self.name = robot
@@ -198,7 +199,9 @@ class HumanoidPlant:
             qp_settings = TorqueQpSettings(joint_limit_horizon=JOINT_LIMIT_HORIZON.get(robot, 0.05))
         self._TorqueQp, self._qp_settings = TorqueQp, qp_settings
         soft = self.gk.soft_swing if self.gk.soft_swing is not None else SOFT_SWING.get(robot, False)
-        self._soft_swing = (lambda: SoftSwing(self.gk.soft_swing_height)) if soft else (lambda: None)
+        target_ff = (self.gk.swing_target_feedforward if self.gk.swing_target_feedforward is not None
+                     else SWING_TARGET_FEEDFORWARD.get(robot, False))
+        self._soft_swing = (lambda: SoftSwing(self.gk.soft_swing_height, target_ff)) if soft else (lambda: None)
         self.mg = self.h.mass * 9.81
         self.external = np.zeros((self.model.nbody, 6))
         self._settle_time = SETTLE_TIME
