@@ -75,3 +75,38 @@ def test_target_feedforward_gives_the_velocity_of_a_moving_landing_point():
     jump = lambda k: np.array((0.2, 0.0, 0.0)) if k < 50 else np.array((0.45, 0.0, 0.0))
     r = fly(SoftSwing(0.09, target_feedforward=True), np.array((0.0, 0.0, 0.035)), jump, lambda k: 0.4)
     assert np.abs(r[:, 3]).max() < 1.875 * 0.45 / 0.399 + TARGET_RATE_MAX
+
+
+def test_landing_options_defaults_and_their_checks():
+    import pytest
+
+    from dcmpc.errors import ScenarioError
+    from dcmpc.fullbody.humanoid_walk import WalkGains, landing_options
+
+    assert landing_options(WalkGains(), "g1") == (True, True)  # G1's defaults (docs/fullbody.md)
+    assert landing_options(WalkGains(), "talos") == (False, False)
+    assert landing_options(WalkGains(measured_landing=False, event_touchdown=False), "g1") == (False, False)
+    with pytest.raises(ScenarioError, match=r"event_touchdown_force: must be in \(0, 2\]"):
+        landing_options(WalkGains(event_touchdown_force=0.0), "g1")
+    with pytest.raises(ScenarioError, match=r"event_touchdown_min_share: must be in \[0, 1\]"):
+        landing_options(WalkGains(event_touchdown_min_share=1.5), "g1")
+    # an option off is not checked
+    assert landing_options(WalkGains(event_touchdown=False, event_touchdown_force=-1.0), "g1") == (True, False)
+
+
+def test_walker_binding_rejects_bad_landing_input():
+    import math
+
+    import pytest
+
+    from dcmpc import _core
+
+    w = _core.Walker(_core.RobotParameters(), _core.GaitParameters(), _core.LoopSettings(), _core.NoReactionController())
+    out = np.zeros(len(_core.Walker.target_names))
+    assert w.tick(np.zeros(2), np.zeros(2), np.zeros(2), out)
+    assert not w.set_landed_foothold(np.zeros(2))  # the initial double support: not applicable
+    assert not w.touch_down()
+    with pytest.raises(ValueError, match="foothold must be finite"):
+        w.set_landed_foothold(np.array((math.nan, 0.0)))
+    with pytest.raises(ValueError, match=r"min_share must be in \[0, 1\]"):
+        w.touch_down(2.0)

@@ -125,9 +125,9 @@ JOINT_LIMIT_HORIZON = {"g1": 0.05, "talos": 0.0}
 #: WalkGains.soft_swing per robot when it is None
 SOFT_SWING = {"g1": "g1" in SOFT_SWING_ROBOTS, "talos": "talos" in SOFT_SWING_ROBOTS}
 #: WalkGains.measured_landing / event_touchdown per robot when they are None
-SWING_TARGET_FEEDFORWARD = {"g1": False, "talos": False}
-MEASURED_LANDING = {"g1": False, "talos": False}
-EVENT_TOUCHDOWN = {"g1": False, "talos": False}
+SWING_TARGET_FEEDFORWARD = {"g1": True, "talos": False}
+MEASURED_LANDING = {"g1": True, "talos": False}
+EVENT_TOUCHDOWN = {"g1": True, "talos": False}
 
 
 def landing_options(gk: "WalkGains", robot: str) -> tuple:

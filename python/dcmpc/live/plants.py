@@ -202,6 +202,12 @@ class HumanoidPlant:
         target_ff = (self.gk.swing_target_feedforward if self.gk.swing_target_feedforward is not None
                      else SWING_TARGET_FEEDFORWARD.get(robot, False))
         self._soft_swing = (lambda: SoftSwing(self.gk.soft_swing_height, target_ff)) if soft else (lambda: None)
+        from ..fullbody.humanoid_walk import landing_options
+        from .. import _core
+
+        # the walk's measured landing and event-based touchdown (WalkGains; report_landing below)
+        self.measured_landing, self.event_touchdown = landing_options(self.gk, robot)
+        self._max_landing = _core.Walker.max_landing_correction
         self.mg = self.h.mass * 9.81
         self.external = np.zeros((self.model.nbody, 6))
         self._settle_time = SETTLE_TIME
@@ -265,6 +271,21 @@ class HumanoidPlant:
 
     def com(self) -> np.ndarray:
         return self._c.copy()
+
+    def report_landing(self, walker, support: int, swing_target) -> None:
+        """Before the walker's tick, as walk_humanoid does: the swing sole's measured ZMP-region centre
+        (Walker.set_landed_foothold) and its force sensor's touchdown (Walker.touch_down), when the
+        gains have them on. ``support``/``swing_target``: the walker's support and landing point of the
+        last tick. Call after measure()."""
+        if support == 0 or not (self.measured_landing or self.event_touchdown):
+            return
+        h, k = self.h, (1 if support == 1 else 0)  # the swing foot of the current single support
+        self._pin.framesForwardKinematics(h.pin_model, h.pin_data, self._q)
+        c = h.pin_data.oMf[h.foot_frames[k]].act(self.centre_of[k])
+        if self.measured_landing and np.hypot(c[0] - swing_target[0], c[1] - swing_target[1]) <= self._max_landing:
+            walker.set_landed_foothold(c[:2])
+        if self.event_touchdown and self.forces[k, 0] >= self.gk.event_touchdown_force * self.mg:
+            walker.touch_down(self.gk.event_touchdown_min_share)
 
     def control(self, t: Targets, push: np.ndarray, dcm_error: float = 0.0) -> None:
         import time

@@ -321,6 +321,9 @@ class LiveSession:
         if self.walker is not None:
             self._extend_plan()
             self.walker.hold_standing(bool(np.any(push != 0)))
+            report = getattr(self.plant, "report_landing", None)
+            if report is not None:  # the humanoid's measured landing / touchdown (r: the last tick's row)
+                report(self.walker, self._prev_support, r[[ix["swing_target_x"], ix["swing_target_y"]]])
             if self.walker.tick(dcm, theta, rate, r):
                 tg.support = int(r[ix["support"]])
                 tg.cmp = r[[ix["cmp_x"], ix["cmp_y"]]]
