@@ -15,6 +15,11 @@ flywheel angle (roll about -x, pitch about y); root link (pelvis) upright in rol
 feet's mean heading in yaw (G1; the QP also holds G1's joint ranges); swing foot: PD to the walker's swing-foot point with
 its finite-difference velocity/acceleration as feed-forward, sole kept flat.
 
+Landing (G1 defaults, WalkGains): the SoftSwing path feeds the landing point's own motion forward; the
+walker is given the swing sole's measured position every single-support tick (Walker.set_landed_foothold:
+the next support foothold and the later footholds are where the foot landed) and the force sensor's
+touchdown (Walker.touch_down: the step ends when the foot lands, past half of it).
+
 Turning (a footstep plan with headings): every foot follows the walker's heading (the swing foot
 turns from its lift-off heading to the landing one with the walker's smoothstep; the orientation
 task of a swing sole is Rz(yaw), a stance sole is held by its contact rows), the ankle is the
