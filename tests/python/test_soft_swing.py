@@ -83,15 +83,15 @@ def test_landing_options_defaults_and_their_checks():
     from dcmpc.errors import ScenarioError
     from dcmpc.fullbody.humanoid_walk import WalkGains, landing_options
 
-    assert landing_options(WalkGains(), "g1") == (True, True)  # G1's defaults (docs/fullbody.md)
+    assert landing_options(WalkGains(), "g1") == (False, False)  # off by default (docs/fullbody.md: measured)
     assert landing_options(WalkGains(), "talos") == (False, False)
-    assert landing_options(WalkGains(measured_landing=False, event_touchdown=False), "g1") == (False, False)
+    assert landing_options(WalkGains(measured_landing=True, event_touchdown=True), "g1") == (True, True)
     with pytest.raises(ScenarioError, match=r"event_touchdown_force: must be in \(0, 2\]"):
-        landing_options(WalkGains(event_touchdown_force=0.0), "g1")
+        landing_options(WalkGains(event_touchdown=True, event_touchdown_force=0.0), "g1")
     with pytest.raises(ScenarioError, match=r"event_touchdown_min_share: must be in \[0, 1\]"):
-        landing_options(WalkGains(event_touchdown_min_share=1.5), "g1")
+        landing_options(WalkGains(event_touchdown=True, event_touchdown_min_share=1.5), "g1")
     # an option off is not checked
-    assert landing_options(WalkGains(event_touchdown=False, event_touchdown_force=-1.0), "g1") == (True, False)
+    assert landing_options(WalkGains(measured_landing=True, event_touchdown_force=-1.0), "g1") == (True, False)
 
 
 def test_walker_binding_rejects_bad_landing_input():

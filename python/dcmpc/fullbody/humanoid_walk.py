@@ -15,10 +15,11 @@ flywheel angle (roll about -x, pitch about y); root link (pelvis) upright in rol
 feet's mean heading in yaw (G1; the QP also holds G1's joint ranges); swing foot: PD to the walker's swing-foot point with
 its finite-difference velocity/acceleration as feed-forward, sole kept flat.
 
-Landing (G1 defaults, WalkGains): the SoftSwing path feeds the landing point's own motion forward; the
-walker is given the swing sole's measured position every single-support tick (Walker.set_landed_foothold:
-the next support foothold and the later footholds are where the foot landed) and the force sensor's
-touchdown (Walker.touch_down: the step ends when the foot lands, past half of it).
+Landing (WalkGains): the SoftSwing path feeds the landing point's own motion forward (G1 default); as
+options (off by default: measured, they cost G1's forward push at t = 0.2 s), the walker is given the
+swing sole's measured position every single-support tick (Walker.set_landed_foothold: the next support
+foothold and the later footholds are where the foot landed) and the force sensor's touchdown
+(Walker.touch_down: the step ends when the foot lands, past half of it).
 
 Turning (a footstep plan with headings): every foot follows the walker's heading (the swing foot
 turns from its lift-off heading to the landing one with the walker's smoothstep; the orientation
@@ -131,8 +132,8 @@ JOINT_LIMIT_HORIZON = {"g1": 0.05, "talos": 0.0}
 SOFT_SWING = {"g1": "g1" in SOFT_SWING_ROBOTS, "talos": "talos" in SOFT_SWING_ROBOTS}
 #: WalkGains.measured_landing / event_touchdown per robot when they are None
 SWING_TARGET_FEEDFORWARD = {"g1": True, "talos": False}
-MEASURED_LANDING = {"g1": True, "talos": False}
-EVENT_TOUCHDOWN = {"g1": True, "talos": False}
+MEASURED_LANDING = {"g1": False, "talos": False}
+EVENT_TOUCHDOWN = {"g1": False, "talos": False}
 
 
 def landing_options(gk: "WalkGains", robot: str) -> tuple:
