@@ -147,14 +147,31 @@ class RiccatiBoxQpSolver {
   std::array<VecX, MaxStages + 1> p_{};
   // Per stage of the last backward recursion: the fixed inputs' values, the free indices, the
   // Cholesky factor of the free block of Quu and Y = L^{-1} [Qux_F  qu_F].
+  //
+  // NU <= kMaskedMaxNU (the NMPC's NU = 7): the masked layout. Row/column a of L and row a of Y
+  // belong to input a; a fixed input's row and column of Quu are those of the identity and its
+  // row of Y is zero (mask[a] = 0), so every loop has a compile-time trip count and is unrolled
+  // (masked pivots). Each free entry gets exactly the operations of the compact factorisation, in
+  // the same order: the extra terms are products with exact zeros, which leave a sum unchanged
+  // (results bit-identical to the compact layout). Larger NU (the lookahead's 13 inputs, most of
+  // them fixed when few later steps are planned): the compact layout, free_idx[a] = the a-th free
+  // input.
+  static constexpr int kMaskedMaxNU = 8;
+  static constexpr bool kMasked = NU <= kMaskedMaxNU;
   struct StageFactor {
     VecU ufix = VecU::Zero();
     int free_idx[NU] = {};
     int m = 0;
+    double mask[NU] = {};  // masked layout: 1 free, 0 fixed
     double L[NU][NU] = {};
     double inv_diag[NU] = {};
     double Y[NU][NX + 1] = {};
   };
+  // One stage of the backward recursion in the masked layout (kMasked): f from the working set s,
+  // P_i, p_i from P_{i+1}, p_{i+1}; false when a pivot is not positive.
+  static bool backward_stage_masked(const typename Problem::Stage& st, const std::array<signed char, NU>& s,
+                                    const Eigen::Matrix<double, NX, NX>& P, const VecX& p, StageFactor& f,
+                                    Eigen::Matrix<double, NX, NX>& P_out, VecX& p_out) noexcept;
   std::array<StageFactor, MaxStages> factor_{};
   std::array<VecU, MaxStages> g_{};  // gradient of the cost w.r.t. u_i at the subproblem optimum
 };
@@ -175,6 +192,10 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward(const Problem& qp, int from
     const auto& P = P_[static_cast<size_t>(i + 1)];
     const auto& p = p_[static_cast<size_t>(i + 1)];
     StageFactor& f = factor_[static_cast<size_t>(i)];
+    if constexpr (kMasked) {
+      if (!backward_stage_masked(st, s, P, p, f, P_[static_cast<size_t>(i)], p_[static_cast<size_t>(i)])) return false;
+      continue;
+    }
     VecU& ufix = f.ufix;
     int m = 0;
     for (int j = 0; j < NU; ++j) {
@@ -257,6 +278,98 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward(const Problem& qp, int from
 }
 
 template <int NX, int NU, int MaxStages>
+bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_stage_masked(const typename Problem::Stage& st,
+                                                                   const std::array<signed char, NU>& s,
+                                                                   const Eigen::Matrix<double, NX, NX>& P,
+                                                                   const VecX& p, StageFactor& f,
+                                                                   Eigen::Matrix<double, NX, NX>& P_out,
+                                                                   VecX& p_out) noexcept {
+  // The operations of the compact branch of backward(), in its order, over all NU rows with the
+  // fixed rows masked (StageFactor): see there for the formulas.
+  VecU& ufix = f.ufix;
+  int m = 0;
+#pragma GCC unroll 8
+  for (int j = 0; j < NU; ++j) {
+    const signed char sj = s[static_cast<size_t>(j)];
+    ufix[j] = sj < 0 ? st.lb[j] : (sj > 0 ? st.ub[j] : 0.0);
+    f.mask[j] = sj == 0 ? 1.0 : 0.0;
+    m += sj == 0 ? 1 : 0;
+  }
+  f.m = m;
+  const VecX cw = st.c + st.B * ufix;
+  const VecX lam = P * cw + p;
+  const Eigen::Matrix<double, NX, NU> PB = P * st.B;
+  const Eigen::Matrix<double, NX, NX> PA = P * st.A;
+  Eigen::Matrix<double, NX, NX> Pi = st.Q + st.A.transpose() * PA;
+  VecX pi = st.q + st.S.transpose() * ufix + st.A.transpose() * lam;
+  if (m > 0) {
+    auto& L = f.L;
+    auto& Y = f.Y;
+    const double* mask = f.mask;
+#pragma GCC unroll 8
+    for (int a = 0; a < NU; ++a) {
+#pragma GCC unroll 8
+      for (int b = 0; b < a; ++b) {
+        double v = st.R(a, b);
+        for (int r = 0; r < NX; ++r) v += st.B(r, a) * PB(r, b);
+        L[a][b] = v * (mask[a] * mask[b]);
+      }
+      double d = st.R(a, a);
+      for (int r = 0; r < NX; ++r) d += st.B(r, a) * PB(r, a);
+      L[a][a] = mask[a] != 0.0 ? d : 1.0;
+      for (int c = 0; c < NX; ++c) {
+        double v = st.S(a, c);
+        for (int r = 0; r < NX; ++r) v += PB(r, a) * st.A(r, c);
+        Y[a][c] = v * mask[a];
+      }
+      double v = st.r[a] + st.R.row(a).dot(ufix);
+      for (int r = 0; r < NX; ++r) v += st.B(r, a) * lam[r];
+      Y[a][NX] = v * mask[a];
+    }
+#pragma GCC unroll 8
+    for (int a = 0; a < NU; ++a) {
+#pragma GCC unroll 8
+      for (int b = 0; b < a; ++b) {
+        double v = L[a][b];
+#pragma GCC unroll 8
+        for (int c = 0; c < b; ++c) v -= L[a][c] * L[b][c];
+        L[a][b] = v * f.inv_diag[b];
+      }
+      double d = L[a][a];
+#pragma GCC unroll 8
+      for (int c = 0; c < a; ++c) d -= L[a][c] * L[a][c];
+      if (!(d > 1e-300)) return false;
+      L[a][a] = std::sqrt(d);
+      f.inv_diag[a] = 1.0 / L[a][a];
+      double y[NX + 1];
+      for (int col = 0; col <= NX; ++col) y[col] = Y[a][col];
+#pragma GCC unroll 8
+      for (int c = 0; c < a; ++c) {
+        const double l = L[a][c];
+        for (int col = 0; col <= NX; ++col) y[col] -= l * Y[c][col];
+      }
+      for (int col = 0; col <= NX; ++col) Y[a][col] = y[col] * f.inv_diag[a];
+    }
+    double acc[NX][NX + 1] = {};
+#pragma GCC unroll 8
+    for (int a = 0; a < NU; ++a)
+      for (int r = 0; r < NX; ++r) {
+        for (int c = 0; c <= r; ++c) acc[r][c] += Y[a][r] * Y[a][c];
+        acc[r][NX] += Y[a][r] * Y[a][NX];
+      }
+    for (int r = 0; r < NX; ++r) {
+      for (int c = 0; c <= r; ++c) Pi(r, c) -= acc[r][c];
+      pi[r] -= acc[r][NX];
+    }
+  }
+  for (int r = 0; r < NX; ++r)
+    for (int c = r + 1; c < NX; ++c) Pi(r, c) = Pi(c, r);
+  P_out = Pi;
+  p_out = pi;
+  return true;
+}
+
+template <int NX, int NU, int MaxStages>
 void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept {
   const int H = qp.horizon;
   xs_[0] = qp.x0;
@@ -266,7 +379,25 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept 
     VecU& u = us_[static_cast<size_t>(i)];
     const VecX& x = xs_[static_cast<size_t>(i)];
     u = f.ufix;
-    if (f.m > 0) {
+    if constexpr (kMasked) {
+      if (f.m > 0) {  // the compact branch's operations over all rows (fixed rows: w = 0)
+        double w[NU];
+#pragma GCC unroll 8
+        for (int a = 0; a < NU; ++a) {
+          double v = f.Y[a][NX];
+          for (int c = 0; c < NX; ++c) v += f.Y[a][c] * x[c];
+          w[a] = v;
+        }
+#pragma GCC unroll 8
+        for (int a = NU - 1; a >= 0; --a) {
+          double v = w[a];
+#pragma GCC unroll 8
+          for (int c = a + 1; c < NU; ++c) v -= f.L[c][a] * w[c];
+          w[a] = v * f.inv_diag[a];
+          u[a] = f.mask[a] != 0.0 ? -w[a] : u[a];
+        }
+      }
+    } else if (f.m > 0) {
       double w[NU];
       for (int a = 0; a < f.m; ++a) {
         double v = f.Y[a][NX];
@@ -358,6 +489,19 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_rhs(const Problem& qp) noex
     const VecX cw = st.c + st.B * f.ufix;
     const VecX lam = P_[static_cast<size_t>(i + 1)] * cw + p_[static_cast<size_t>(i + 1)];
     VecX pi = st.q + st.S.transpose() * f.ufix + st.A.transpose() * lam;
+    if constexpr (kMasked) {  // all rows, the fixed ones masked (StageFactor)
+      if (f.m > 0)
+        for (int a = 0; a < NU; ++a) {
+          double v = st.r[a] + st.R.row(a).dot(f.ufix);
+          for (int r = 0; r < NX; ++r) v += st.B(r, a) * lam[r];
+          v *= f.mask[a];
+          for (int c = 0; c < a; ++c) v -= f.L[a][c] * f.Y[c][NX];
+          f.Y[a][NX] = v * f.inv_diag[a];
+          for (int r = 0; r < NX; ++r) pi[r] -= f.Y[a][r] * f.Y[a][NX];
+        }
+      p_[static_cast<size_t>(i)] = pi;
+      continue;
+    }
     for (int a = 0; a < f.m; ++a) {
       const int ja = f.free_idx[a];
       double v = st.r[ja] + st.R.row(ja).dot(f.ufix);
