@@ -34,7 +34,12 @@
 namespace dcmpc {
 
 
-template <int NX, int NU, int MaxStages = 64>
+// BCols: bit j set when column j of the stages' B may be nonzero (default: all). A compile-time
+// fact of a formulation (the NMPC: only the CMP offset and the hip inputs enter the dynamics):
+// the stage kernel skips the products with the other columns, which are exact zeros, so the
+// results do not change; prepare() returns kFailed when a stage's B has a nonzero entry in a
+// column outside BCols.
+template <int NX, int NU, int MaxStages = 64, unsigned BCols = ~0u>
 class RiccatiBoxQpSolver {
  public:
   using Problem = StagewiseQp<NX, NU, MaxStages>;
@@ -157,6 +162,7 @@ class RiccatiBoxQpSolver {
   // them fixed when few later steps are planned): the compact layout, free_idx[a] = the a-th free
   // input.
   static constexpr int kMaskedMaxNU = 8;
+  static constexpr bool bcol(int j) noexcept { return ((BCols >> j) & 1u) != 0u; }
   static constexpr bool kMasked = NU <= kMaskedMaxNU;
   struct StageFactor {
     VecU ufix = VecU::Zero();
@@ -178,8 +184,8 @@ class RiccatiBoxQpSolver {
 
 // ------------------------------------------------------------------------------------------------
 
-template <int NX, int NU, int MaxStages>
-bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward(const Problem& qp, int from, int to) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward(const Problem& qp, int from, int to) noexcept {
   const int H = qp.horizon;
   if (from >= H - 1) {
     from = H - 1;
@@ -277,8 +283,8 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward(const Problem& qp, int from
   return true;
 }
 
-template <int NX, int NU, int MaxStages>
-bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_stage_masked(const typename Problem::Stage& st,
+template <int NX, int NU, int MaxStages, unsigned BCols>
+bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_stage_masked(const typename Problem::Stage& st,
                                                                    const std::array<signed char, NU>& s,
                                                                    const Eigen::Matrix<double, NX, NX>& P,
                                                                    const VecX& p, StageFactor& f,
@@ -298,7 +304,6 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_stage_masked(const typename
   f.m = m;
   const VecX cw = st.c + st.B * ufix;
   const VecX lam = P * cw + p;
-  const Eigen::Matrix<double, NX, NU> PB = P * st.B;
   const Eigen::Matrix<double, NX, NX> PA = P * st.A;
   Eigen::Matrix<double, NX, NX> Pi = st.Q + st.A.transpose() * PA;
   VecX pi = st.q + st.S.transpose() * ufix + st.A.transpose() * lam;
@@ -306,24 +311,39 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_stage_masked(const typename
     auto& L = f.L;
     auto& Y = f.Y;
     const double* mask = f.mask;
+    // P B, the columns in BCols only (the others are zero); the sums of Eigen's P * B, in its order
+    double PB[NX][NU];
+#pragma GCC unroll 8
+    for (int j = 0; j < NU; ++j) {
+      if (!bcol(j)) continue;
+      for (int r = 0; r < NX; ++r) {
+        double v = P(r, 0) * st.B(0, j);
+        for (int k = 1; k < NX; ++k) v += P(r, k) * st.B(k, j);
+        PB[r][j] = v;
+      }
+    }
 #pragma GCC unroll 8
     for (int a = 0; a < NU; ++a) {
 #pragma GCC unroll 8
       for (int b = 0; b < a; ++b) {
         double v = st.R(a, b);
-        for (int r = 0; r < NX; ++r) v += st.B(r, a) * PB(r, b);
+        if (bcol(a) && bcol(b))
+          for (int r = 0; r < NX; ++r) v += st.B(r, a) * PB[r][b];
         L[a][b] = v * (mask[a] * mask[b]);
       }
       double d = st.R(a, a);
-      for (int r = 0; r < NX; ++r) d += st.B(r, a) * PB(r, a);
+      if (bcol(a))
+        for (int r = 0; r < NX; ++r) d += st.B(r, a) * PB[r][a];
       L[a][a] = mask[a] != 0.0 ? d : 1.0;
       for (int c = 0; c < NX; ++c) {
         double v = st.S(a, c);
-        for (int r = 0; r < NX; ++r) v += PB(r, a) * st.A(r, c);
+        if (bcol(a))
+          for (int r = 0; r < NX; ++r) v += PB[r][a] * st.A(r, c);
         Y[a][c] = v * mask[a];
       }
       double v = st.r[a] + st.R.row(a).dot(ufix);
-      for (int r = 0; r < NX; ++r) v += st.B(r, a) * lam[r];
+      if (bcol(a))
+        for (int r = 0; r < NX; ++r) v += st.B(r, a) * lam[r];
       Y[a][NX] = v * mask[a];
     }
 #pragma GCC unroll 8
@@ -369,8 +389,8 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_stage_masked(const typename
   return true;
 }
 
-template <int NX, int NU, int MaxStages>
-void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+void RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::forward(const Problem& qp) noexcept {
   const int H = qp.horizon;
   xs_[0] = qp.x0;
   for (int i = 0; i < H; ++i) {
@@ -415,8 +435,8 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept 
   }
 }
 
-template <int NX, int NU, int MaxStages>
-double RiccatiBoxQpSolver<NX, NU, MaxStages>::cost(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+double RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::cost(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept {
   const int H = qp.horizon;
   ++cost_evaluations_;
   VecX x = qp.x0;
@@ -430,8 +450,8 @@ double RiccatiBoxQpSolver<NX, NU, MaxStages>::cost(const Problem& qp, const std:
   return J + 0.5 * x.dot(qp.QN * x) + qp.qN.dot(x);
 }
 
-template <int NX, int NU, int MaxStages>
-bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, double t, int& dirty) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::projected_step(const Problem& qp, double t, int& dirty) noexcept {
   // u_ and us_ lie on the same face (the fixed inputs at the same bounds) and us_ minimises the
   // cost there, so along the segment J(u + s d) = J(u) - (2 s - s^2) (J(u) - J(us)), d = us - u.
   // Candidates: the projections P(u + s d) for s = 1, 1/2, 1/4 (while s > t), the first whose
@@ -479,8 +499,8 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, do
   return false;
 }
 
-template <int NX, int NU, int MaxStages>
-void RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_rhs(const Problem& qp) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+void RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_rhs(const Problem& qp) noexcept {
   const int H = qp.horizon;
   p_[static_cast<size_t>(H)] = qp.qN;
   for (int i = H - 1; i >= 0; --i) {
@@ -514,8 +534,8 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_rhs(const Problem& qp) noex
   }
 }
 
-template <int NX, int NU, int MaxStages>
-void RiccatiBoxQpSolver<NX, NU, MaxStages>::gradient(const Problem& qp, const std::array<VecU, MaxStages>& u) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+void RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::gradient(const Problem& qp, const std::array<VecU, MaxStages>& u) noexcept {
   const int H = qp.horizon;
   xg_[0] = qp.x0;
   for (int i = 0; i < H; ++i) {
@@ -532,8 +552,8 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::gradient(const Problem& qp, const st
   }
 }
 
-template <int NX, int NU, int MaxStages>
-double RiccatiBoxQpSolver<NX, NU, MaxStages>::natural_residual(const Problem& qp,
+template <int NX, int NU, int MaxStages, unsigned BCols>
+double RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::natural_residual(const Problem& qp,
                                                                 const std::array<VecU, MaxStages>& u) const noexcept {
   double r = 0.0;
   for (int i = 0; i < qp.horizon; ++i) {
@@ -547,8 +567,8 @@ double RiccatiBoxQpSolver<NX, NU, MaxStages>::natural_residual(const Problem& qp
   return std::isfinite(r) ? r : std::numeric_limits<double>::infinity();
 }
 
-template <int NX, int NU, int MaxStages>
-StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::fallback(const Problem& qp) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::fallback(const Problem& qp) noexcept {
   // Primal-dual interior point on  min J(u)  s.t.  lb <= u <= ub  (the inputs with lb = ub stay
   // fixed), slacks sl = u - lb, su = ub - u kept positive by the fraction-to-boundary rule, so
   // every iterate is strictly feasible. The Newton step of the perturbed KKT conditions
@@ -780,15 +800,15 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::fallback(const Problem& q
   return status;
 }
 
-template <int NX, int NU, int MaxStages>
-StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, int max_iterations,
+template <int NX, int NU, int MaxStages, unsigned BCols>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::solve(const Problem& qp, int max_iterations,
                                                               bool warm_start, const Deadline* deadline) noexcept {
   const StagewiseStatus s = prepare(qp, warm_start);
   return s == StagewiseStatus::kSolved ? solve_prepared(qp, max_iterations, deadline) : s;
 }
 
-template <int NX, int NU, int MaxStages>
-StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::prepare(const Problem& qp, bool warm_start) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::prepare(const Problem& qp, bool warm_start) noexcept {
   const int H = qp.horizon;
   iterations_ = 0;
   prepared_ = StagewiseStatus::kFailed;
@@ -797,6 +817,13 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::prepare(const Problem& qp
     for (int j = 0; j < NU; ++j)
       if (!(qp.stage[static_cast<size_t>(i)].lb[j] <= qp.stage[static_cast<size_t>(i)].ub[j]))
         return prepared_ = StagewiseStatus::kInfeasible;
+  if constexpr (kMasked && (BCols & ((1u << NU) - 1u)) != ((1u << NU) - 1u)) {  // B outside BCols: not this solver's problem
+    for (int i = 0; i < H; ++i)
+      for (int j = 0; j < NU; ++j)
+        if (!bcol(j))
+          for (int r = 0; r < NX; ++r)
+            if (qp.stage[static_cast<size_t>(i)].B(r, j) != 0.0) return prepared_ = StagewiseStatus::kFailed;
+  }
   const bool warm = warm_start && have_state_;
   // Initial feasible point: the working set's bound values, free inputs at the clamped
   // previous solution.
@@ -818,8 +845,8 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::prepare(const Problem& qp
   return prepared_ = StagewiseStatus::kSolved;
 }
 
-template <int NX, int NU, int MaxStages>
-StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Problem& qp, int max_iterations,
+template <int NX, int NU, int MaxStages, unsigned BCols>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::solve_prepared(const Problem& qp, int max_iterations,
                                                                        const Deadline* deadline) noexcept {
   const int H = qp.horizon;
   iterations_ = 0;

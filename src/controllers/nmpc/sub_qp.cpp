@@ -101,7 +101,7 @@ class RiccatiSubQp final : public SubQp {
   NmpcStageQp qp_;
   StageRelations lin_{};  // the relations qp_ was linearised with (fill_stagewise), for expand()
   unsigned long long filled_generation_ = 0;  // input_generation() of qp_'s constant stage data
-  RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> solver_;
+  RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon, kReducedDynamicsInputs> solver_;
   Eigen::VectorXd z_;
 };
 

@@ -72,6 +72,10 @@ inline constexpr int kReducedStageSize = 7;
 inline constexpr int kRZmpX = 0, kRZmpY = 1, kRStepX = 2, kRStepY = 3, kRTime = 4, kRHipRoll = 5, kRHipPitch = 6;
 /// Full-layout index of each reduced variable.
 inline constexpr int kReducedToFull[kReducedStageSize] = {kZmpX, kZmpY, kStepX, kStepY, kTime, kHipRoll, kHipPitch};
+/// The reduced variables that enter the stage dynamics x_{i+1} = alpha x_i - beta c_i (the CMP
+/// c_i = p_c + k hip''; delta u and delta T do not): bit j set for reduced variable j. Only these
+/// columns of fill_stagewise's B can be nonzero (the Riccati kernel skips the others).
+inline constexpr unsigned kReducedDynamicsInputs = (1u << kRZmpX) | (1u << kRZmpY) | (1u << kRHipRoll) | (1u << kRHipPitch);
 // multi-step lookahead (NmpcParameters::lookahead_steps = N > 0): after the H stage blocks, per stage i
 // and later step j = 0..N-1 one block, stage-major (block index N i + j):
 //   full layout    [ delta_u^j (2) | delta_T^j | delta_b^j (2) ]   (5 per step)
