@@ -156,7 +156,7 @@ class RiccatiBoxQpSolver {
   // NU <= kMaskedMaxNU (the NMPC's NU = 7): the masked layout. Row/column a of L and row a of Y
   // belong to input a; a fixed input's row and column of Quu are those of the identity and its
   // row of Y is zero (mask[a] = 0), so every loop has a compile-time trip count and is unrolled
-  // (masked pivots). Each free entry gets exactly the operations of the compact factorisation, in
+  // (masked pivots); L is stored by columns there (L[b][a] = entry (a, b)). Each free entry gets exactly the operations of the compact factorisation, in
   // the same order: the extra terms are products with exact zeros, which leave a sum unchanged
   // (results bit-identical to the compact layout). Larger NU (the lookahead's 13 inputs, most of
   // them fixed when few later steps are planned): the compact layout, free_idx[a] = the a-th free
@@ -322,6 +322,18 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_stage_masked(const t
         PB[r][j] = v;
       }
     }
+    // R ufix from the nonzero fixed values only (the free inputs' ufix are 0), summed in column
+    // order; the compact branch's R.row(a).dot(ufix) sums the same terms in Eigen's order, which
+    // can differ by round-off when three or more fixed values are nonzero
+    double Ru[NU] = {};
+#pragma GCC unroll 8
+    for (int j = 0; j < NU; ++j) {
+      const double uj = ufix[j];
+      if (uj == 0.0) continue;
+#pragma GCC unroll 8
+      for (int a = 0; a < NU; ++a) Ru[a] += st.R(a, j) * uj;
+    }
+    // (masked layout: L is stored by columns, L[b][a] = the factor's entry (a, b), a >= b)
 #pragma GCC unroll 8
     for (int a = 0; a < NU; ++a) {
 #pragma GCC unroll 8
@@ -329,7 +341,7 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_stage_masked(const t
         double v = st.R(a, b);
         if (bcol(a) && bcol(b))
           for (int r = 0; r < NX; ++r) v += st.B(r, a) * PB[r][b];
-        L[a][b] = v * (mask[a] * mask[b]);
+        L[b][a] = v * (mask[a] * mask[b]);
       }
       double d = st.R(a, a);
       if (bcol(a))
@@ -341,34 +353,39 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_stage_masked(const t
           for (int r = 0; r < NX; ++r) v += PB[r][a] * st.A(r, c);
         Y[a][c] = v * mask[a];
       }
-      double v = st.r[a] + st.R.row(a).dot(ufix);
+      double v = st.r[a] + Ru[a];
       if (bcol(a))
         for (int r = 0; r < NX; ++r) v += st.B(r, a) * lam[r];
       Y[a][NX] = v * mask[a];
     }
+    // Column by column (left-looking): column b's pivot from row b's entries left of it, then Y's
+    // row b, then the entries below the pivot; per entry the subtractions of the row-by-row
+    // factorisation, in the same order (c = 0, 1, ...), so the same values; the entries below a
+    // pivot are contiguous (vectorisable across rows).
 #pragma GCC unroll 8
-    for (int a = 0; a < NU; ++a) {
+    for (int b = 0; b < NU; ++b) {
+      double d = L[b][b];
 #pragma GCC unroll 8
-      for (int b = 0; b < a; ++b) {
-        double v = L[a][b];
-#pragma GCC unroll 8
-        for (int c = 0; c < b; ++c) v -= L[a][c] * L[b][c];
-        L[a][b] = v * f.inv_diag[b];
-      }
-      double d = L[a][a];
-#pragma GCC unroll 8
-      for (int c = 0; c < a; ++c) d -= L[a][c] * L[a][c];
+      for (int c = 0; c < b; ++c) d -= L[c][b] * L[c][b];
       if (!(d > 1e-300)) return false;
-      L[a][a] = std::sqrt(d);
-      f.inv_diag[a] = 1.0 / L[a][a];
+      L[b][b] = std::sqrt(d);
+      const double inv = 1.0 / L[b][b];
+      f.inv_diag[b] = inv;
       double y[NX + 1];
-      for (int col = 0; col <= NX; ++col) y[col] = Y[a][col];
+      for (int col = 0; col <= NX; ++col) y[col] = Y[b][col];
 #pragma GCC unroll 8
-      for (int c = 0; c < a; ++c) {
-        const double l = L[a][c];
+      for (int c = 0; c < b; ++c) {
+        const double l = L[c][b];
         for (int col = 0; col <= NX; ++col) y[col] -= l * Y[c][col];
       }
-      for (int col = 0; col <= NX; ++col) Y[a][col] = y[col] * f.inv_diag[a];
+      for (int col = 0; col <= NX; ++col) Y[b][col] = y[col] * inv;
+#pragma GCC unroll 8
+      for (int a = b + 1; a < NU; ++a) {
+        double v = L[b][a];
+#pragma GCC unroll 8
+        for (int c = 0; c < b; ++c) v -= L[c][a] * L[c][b];
+        L[b][a] = v * inv;
+      }
     }
     double acc[NX][NX + 1] = {};
 #pragma GCC unroll 8
@@ -412,7 +429,7 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::forward(const Problem& qp) no
         for (int a = NU - 1; a >= 0; --a) {
           double v = w[a];
 #pragma GCC unroll 8
-          for (int c = a + 1; c < NU; ++c) v -= f.L[c][a] * w[c];
+          for (int c = a + 1; c < NU; ++c) v -= f.L[a][c] * w[c];  // (by columns: entry (c, a))
           w[a] = v * f.inv_diag[a];
           u[a] = f.mask[a] != 0.0 ? -w[a] : u[a];
         }
@@ -515,7 +532,7 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_rhs(const Problem& q
           double v = st.r[a] + st.R.row(a).dot(f.ufix);
           for (int r = 0; r < NX; ++r) v += st.B(r, a) * lam[r];
           v *= f.mask[a];
-          for (int c = 0; c < a; ++c) v -= f.L[a][c] * f.Y[c][NX];
+          for (int c = 0; c < a; ++c) v -= f.L[c][a] * f.Y[c][NX];  // (by columns: entry (a, c))
           f.Y[a][NX] = v * f.inv_diag[a];
           for (int r = 0; r < NX; ++r) pi[r] -= f.Y[a][r] * f.Y[a][NX];
         }
