@@ -153,7 +153,7 @@ class RiccatiBoxQpSolver {
   // Per stage of the last backward recursion: the fixed inputs' values, the free indices, the
   // Cholesky factor of the free block of Quu and Y = L^{-1} [Qux_F  qu_F].
   //
-  // NU <= kMaskedMaxNU (the NMPC's NU = 7): the masked layout. Row/column a of L and row a of Y
+  // NU <= kMaskedMaxNU (the NMPC's NU = 7) and at least kMaskedMinFree free inputs: the masked layout. Row/column a of L and row a of Y
   // belong to input a; a fixed input's row and column of Quu are those of the identity and its
   // row of Y is zero (mask[a] = 0), so every loop has a compile-time trip count and is unrolled
   // (masked pivots); L is stored by columns there (L[b][a] = entry (a, b)). Each free entry gets exactly the operations of the compact factorisation, in
@@ -164,10 +164,14 @@ class RiccatiBoxQpSolver {
   static constexpr int kMaskedMaxNU = 8;
   static constexpr bool bcol(int j) noexcept { return ((BCols >> j) & 1u) != 0u; }
   static constexpr bool kMasked = NU <= kMaskedMaxNU;
+  // The masked layout costs the same for every working set, the compact one shrinks with the free
+  // inputs: a stage with fewer free inputs than this is factorised in the compact layout.
+  static constexpr int kMaskedMinFree = 5;
   struct StageFactor {
     VecU ufix = VecU::Zero();
     int free_idx[NU] = {};
     int m = 0;
+    bool masked = false;   // this stage's factor is in the masked layout
     double mask[NU] = {};  // masked layout: 1 free, 0 fixed
     double L[NU][NU] = {};
     double inv_diag[NU] = {};
@@ -199,8 +203,14 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward(const Problem& qp, i
     const auto& p = p_[static_cast<size_t>(i + 1)];
     StageFactor& f = factor_[static_cast<size_t>(i)];
     if constexpr (kMasked) {
-      if (!backward_stage_masked(st, s, P, p, f, P_[static_cast<size_t>(i)], p_[static_cast<size_t>(i)])) return false;
-      continue;
+      int free = 0;
+#pragma GCC unroll 8
+      for (int j = 0; j < NU; ++j) free += s[static_cast<size_t>(j)] == 0 ? 1 : 0;
+      f.masked = free >= kMaskedMinFree;
+      if (f.masked) {
+        if (!backward_stage_masked(st, s, P, p, f, P_[static_cast<size_t>(i)], p_[static_cast<size_t>(i)])) return false;
+        continue;
+      }
     }
     VecU& ufix = f.ufix;
     int m = 0;
@@ -371,14 +381,20 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_stage_masked(const t
       L[b][b] = std::sqrt(d);
       const double inv = 1.0 / L[b][b];
       f.inv_diag[b] = inv;
-      double y[NX + 1];
-      for (int col = 0; col <= NX; ++col) y[col] = Y[b][col];
+      // Y's row b: its NX state columns as one fixed-size vector (SIMD packets; per element the
+      // same operations), the y_u column as a scalar
+      using RowX = Eigen::Map<VecX, Eigen::Unaligned>;
+      VecX yx = RowX(Y[b]);
+      double yu = Y[b][NX];
 #pragma GCC unroll 8
       for (int c = 0; c < b; ++c) {
         const double l = L[c][b];
-        for (int col = 0; col <= NX; ++col) y[col] -= l * Y[c][col];
+        yx -= l * RowX(Y[c]);
+        yu -= l * Y[c][NX];
       }
-      for (int col = 0; col <= NX; ++col) Y[b][col] = y[col] * inv;
+      RowX yb(Y[b]);
+      yb = yx * inv;
+      Y[b][NX] = yu * inv;
 #pragma GCC unroll 8
       for (int a = b + 1; a < NU; ++a) {
         double v = L[b][a];
@@ -387,17 +403,18 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_stage_masked(const t
         L[b][a] = v * inv;
       }
     }
-    double acc[NX][NX + 1] = {};
+    // P -= Y_x' Y_x, p -= Y_x' y_u, the sums over the inputs in order, a column of Y_x' Y_x at a
+    // time (SIMD packets; the entries above the diagonal are overwritten by the mirror below)
+    Eigen::Matrix<double, NX, NX> acc = Eigen::Matrix<double, NX, NX>::Zero();
+    VecX accp = VecX::Zero();
 #pragma GCC unroll 8
-    for (int a = 0; a < NU; ++a)
-      for (int r = 0; r < NX; ++r) {
-        for (int c = 0; c <= r; ++c) acc[r][c] += Y[a][r] * Y[a][c];
-        acc[r][NX] += Y[a][r] * Y[a][NX];
-      }
-    for (int r = 0; r < NX; ++r) {
-      for (int c = 0; c <= r; ++c) Pi(r, c) -= acc[r][c];
-      pi[r] -= acc[r][NX];
+    for (int a = 0; a < NU; ++a) {
+      const Eigen::Map<const VecX, Eigen::Unaligned> yx(Y[a]);
+      for (int c = 0; c < NX; ++c) acc.col(c) += yx * Y[a][c];
+      accp += yx * Y[a][NX];
     }
+    Pi -= acc;
+    pi -= accp;
   }
   for (int r = 0; r < NX; ++r)
     for (int c = r + 1; c < NX; ++c) Pi(r, c) = Pi(c, r);
@@ -416,7 +433,7 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::forward(const Problem& qp) no
     VecU& u = us_[static_cast<size_t>(i)];
     const VecX& x = xs_[static_cast<size_t>(i)];
     u = f.ufix;
-    if constexpr (kMasked) {
+    if (kMasked && f.masked) {
       if (f.m > 0) {  // the compact branch's operations over all rows (fixed rows: w = 0)
         double w[NU];
 #pragma GCC unroll 8
@@ -526,7 +543,7 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_rhs(const Problem& q
     const VecX cw = st.c + st.B * f.ufix;
     const VecX lam = P_[static_cast<size_t>(i + 1)] * cw + p_[static_cast<size_t>(i + 1)];
     VecX pi = st.q + st.S.transpose() * f.ufix + st.A.transpose() * lam;
-    if constexpr (kMasked) {  // all rows, the fixed ones masked (StageFactor)
+    if (kMasked && f.masked) {  // all rows, the fixed ones masked (StageFactor)
       if (f.m > 0)
         for (int a = 0; a < NU; ++a) {
           double v = st.r[a] + st.R.row(a).dot(f.ufix);
