@@ -15,6 +15,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -1252,4 +1253,80 @@ TEST(NmpcFormulation, StageDataReuseAcrossSqpIterationsIsExact) {
       v = w;
     }
   }
+}
+
+// The Riccati stage kernel (docs/solver.md, "the stage kernel"): the NMPC's solver (NU = 7, the
+// masked layout on stages with >= 5 free inputs, the products with B's zero columns skipped) and the
+// same sub-QPs padded with two inputs fixed at 0 (NU = 9: the compact layout on every stage, all of
+// B) give the same solution, status and iteration count; a B entry outside the declared columns is
+// refused by prepare().
+TEST(RiccatiStageKernel, MaskedLayoutAndBColumnsEqualTheCompactLayout) {
+  using Padded = StagewiseQp<2, kReducedStageSize + 2, kMaxHorizon>;
+  std::mt19937 rng(71);
+  double worst = 0.0;
+  int solved = 0, iterations = 0, few_free = 0;
+  for (const int H : {15, 30}) {
+    const NmpcParameters p = consistent_params(H);
+    NmpcFormulation f(p);
+    NmpcStageQp qp;
+    Padded big;
+    auto masked = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon, kReducedDynamicsInputs>>();
+    auto compact = std::make_unique<RiccatiBoxQpSolver<2, kReducedStageSize + 2, kMaxHorizon>>();
+    for (int rep = 0; rep < 12; ++rep) {
+      RandomProblem pb = test::random_problem(rng, H, p.stage_time);
+      if (rep % 3 == 1) pb.in.dcm_error = Vec2(0.25, -0.15);  // a large push: many bounds active
+      if (rep % 3 == 2) pb.in.dcm_error = Vec2(-0.2, 0.3);
+      f.set_input(pb.in);
+      const Eigen::VectorXd v = test::random_point(rng, H);
+      f.fill_stagewise(v, qp);
+      big.horizon = qp.horizon;
+      big.x0 = qp.x0;
+      big.QN = qp.QN;
+      big.qN = qp.qN;
+      for (int i = 0; i < H; ++i) {
+        const auto& s = qp.stage[static_cast<size_t>(i)];
+        auto& b = big.stage[static_cast<size_t>(i)];
+        b.Q = s.Q;
+        b.A = s.A;
+        b.q = s.q;
+        b.c = s.c;
+        b.B.setZero();
+        b.B.leftCols<kReducedStageSize>() = s.B;
+        b.S.setZero();
+        b.S.topRows<kReducedStageSize>() = s.S;
+        b.R.setIdentity();
+        b.R.topLeftCorner<kReducedStageSize, kReducedStageSize>() = s.R;
+        b.r.setZero();
+        b.r.head<kReducedStageSize>() = s.r;
+        b.lb.setZero();
+        b.ub.setZero();
+        b.lb.head<kReducedStageSize>() = s.lb;
+        b.ub.head<kReducedStageSize>() = s.ub;
+      }
+      const StagewiseStatus sm = masked->solve(qp, 200, false);
+      const StagewiseStatus sc = compact->solve(big, 200, false);
+      ASSERT_EQ(static_cast<int>(sm), static_cast<int>(sc)) << "H " << H << " rep " << rep;
+      ASSERT_EQ(masked->iterations(), compact->iterations()) << "H " << H << " rep " << rep;
+      if (sm == StagewiseStatus::kSolved) ++solved;
+      iterations += masked->iterations();
+      for (int i = 0; i < H; ++i) {
+        int free = 0;
+        for (int j = 0; j < kReducedStageSize; ++j) {
+          free += masked->state(i, j) == 0 ? 1 : 0;
+          worst = std::max(worst, std::abs(masked->u(i)[j] - compact->u(i)[j]) / (1.0 + std::abs(compact->u(i)[j])));
+        }
+        few_free += free < 5 ? 1 : 0;
+      }
+    }
+    // B outside the declared columns (delta T's): refused by the NMPC's solver, solved by a general one
+    qp.stage[3].B(0, kRTime) = 0.1;
+    EXPECT_EQ(static_cast<int>(masked->solve(qp, 200, false)), static_cast<int>(StagewiseStatus::kFailed));
+    RiccatiBoxQpSolver<2, kReducedStageSize, kMaxHorizon> general;
+    EXPECT_EQ(static_cast<int>(general.solve(qp, 200, false)), static_cast<int>(StagewiseStatus::kSolved));
+  }
+  std::cout << "[ stage kernel ] " << solved << " of 24 sub-QPs solved, " << iterations << " QP iterations, " << few_free
+            << " stages with < 5 free inputs at the optimum, max relative |masked - compact| " << worst << "\n";
+  EXPECT_EQ(solved, 24);
+  EXPECT_GT(iterations, 24);  // the working sets change: more than one subproblem per QP
+  EXPECT_LT(worst, 1e-12);
 }
