@@ -38,7 +38,12 @@
 namespace dcmpc {
 
 
-template <int NX, int NU, int MaxStages = 64>
+// BCols: bit j set when column j of the stages' B may be nonzero (default: all). A compile-time
+// fact of a formulation (the NMPC: only the CMP offset and the hip inputs enter the dynamics):
+// the stage kernel skips the products with the other columns, which are exact zeros, so the
+// results do not change; prepare() returns kFailed when a stage's B has a nonzero entry in a
+// column outside BCols.
+template <int NX, int NU, int MaxStages = 64, unsigned BCols = ~0u>
 class RiccatiBoxQpSolver {
  public:
   using Problem = StagewiseQp<NX, NU, MaxStages>;
@@ -171,22 +176,44 @@ class RiccatiBoxQpSolver {
   std::array<VecX, MaxStages + 1> p_{};
   // Per stage of the last backward recursion: the fixed inputs' values, the free indices, the
   // Cholesky factor of the free block of Quu and Y = L^{-1} [Qux_F  qu_F].
+  //
+  // NU <= kMaskedMaxNU (the NMPC's NU = 7) and at least kMaskedMinFree free inputs: the masked layout. Row/column a of L and row a of Y
+  // belong to input a; a fixed input's row and column of Quu are those of the identity and its
+  // row of Y is zero (mask[a] = 0), so every loop has a compile-time trip count and is unrolled
+  // (masked pivots); L is stored by columns there (L[b][a] = entry (a, b)). Each free entry gets exactly the operations of the compact factorisation, in
+  // the same order: the extra terms are products with exact zeros, which leave a sum unchanged
+  // (results bit-identical to the compact layout). Larger NU (the lookahead's 13 inputs, most of
+  // them fixed when few later steps are planned): the compact layout, free_idx[a] = the a-th free
+  // input.
+  static constexpr int kMaskedMaxNU = 8;
+  static constexpr bool bcol(int j) noexcept { return ((BCols >> j) & 1u) != 0u; }
+  static constexpr bool kMasked = NU <= kMaskedMaxNU;
+  // The masked layout costs the same for every working set, the compact one shrinks with the free
+  // inputs: a stage with fewer free inputs than this is factorised in the compact layout.
+  static constexpr int kMaskedMinFree = 5;
   struct StageFactor {
     VecU ufix = VecU::Zero();
     int free_idx[NU] = {};
     int m = 0;
+    bool masked = false;   // this stage's factor is in the masked layout
+    double mask[NU] = {};  // masked layout: 1 free, 0 fixed
     double L[NU][NU] = {};
     double inv_diag[NU] = {};
     double Y[NU][NX + 1] = {};
   };
+  // One stage of the backward recursion in the masked layout (kMasked): f from the working set s,
+  // P_i, p_i from P_{i+1}, p_{i+1}; false when a pivot is not positive.
+  static bool backward_stage_masked(const typename Problem::Stage& st, const std::array<signed char, NU>& s,
+                                    const Eigen::Matrix<double, NX, NX>& P, const VecX& p, StageFactor& f,
+                                    Eigen::Matrix<double, NX, NX>& P_out, VecX& p_out) noexcept;
   std::array<StageFactor, MaxStages> factor_{};
   std::array<VecU, MaxStages> g_{};  // gradient of the cost w.r.t. u_i at the subproblem optimum
 };
 
 // ------------------------------------------------------------------------------------------------
 
-template <int NX, int NU, int MaxStages>
-bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward(const Problem& qp, int from, int to) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward(const Problem& qp, int from, int to) noexcept {
   const int H = qp.horizon;
   if (from >= H - 1) {
     from = H - 1;
@@ -199,6 +226,16 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward(const Problem& qp, int from
     const auto& P = P_[static_cast<size_t>(i + 1)];
     const auto& p = p_[static_cast<size_t>(i + 1)];
     StageFactor& f = factor_[static_cast<size_t>(i)];
+    if constexpr (kMasked) {
+      int free = 0;
+#pragma GCC unroll 8
+      for (int j = 0; j < NU; ++j) free += s[static_cast<size_t>(j)] == 0 ? 1 : 0;
+      f.masked = free >= kMaskedMinFree;
+      if (f.masked) {
+        if (!backward_stage_masked(st, s, P, p, f, P_[static_cast<size_t>(i)], p_[static_cast<size_t>(i)])) return false;
+        continue;
+      }
+    }
     VecU& ufix = f.ufix;
     int m = 0;
     for (int j = 0; j < NU; ++j) {
@@ -280,8 +317,138 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::backward(const Problem& qp, int from
   return true;
 }
 
-template <int NX, int NU, int MaxStages>
-void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_stage_masked(const typename Problem::Stage& st,
+                                                                   const std::array<signed char, NU>& s,
+                                                                   const Eigen::Matrix<double, NX, NX>& P,
+                                                                   const VecX& p, StageFactor& f,
+                                                                   Eigen::Matrix<double, NX, NX>& P_out,
+                                                                   VecX& p_out) noexcept {
+  // The operations of the compact branch of backward(), in its order, over all NU rows with the
+  // fixed rows masked (StageFactor): see there for the formulas.
+  VecU& ufix = f.ufix;
+  int m = 0;
+#pragma GCC unroll 8
+  for (int j = 0; j < NU; ++j) {
+    const signed char sj = s[static_cast<size_t>(j)];
+    ufix[j] = sj < 0 ? st.lb[j] : (sj > 0 ? st.ub[j] : 0.0);
+    f.mask[j] = sj == 0 ? 1.0 : 0.0;
+    m += sj == 0 ? 1 : 0;
+  }
+  f.m = m;
+  const VecX cw = st.c + st.B * ufix;
+  const VecX lam = P * cw + p;
+  const Eigen::Matrix<double, NX, NX> PA = P * st.A;
+  Eigen::Matrix<double, NX, NX> Pi = st.Q + st.A.transpose() * PA;
+  VecX pi = st.q + st.S.transpose() * ufix + st.A.transpose() * lam;
+  if (m > 0) {
+    auto& L = f.L;
+    auto& Y = f.Y;
+    const double* mask = f.mask;
+    // P B, the columns in BCols only (the others are zero); the sums of Eigen's P * B, in its order
+    double PB[NX][NU];
+#pragma GCC unroll 8
+    for (int j = 0; j < NU; ++j) {
+      if (!bcol(j)) continue;
+      for (int r = 0; r < NX; ++r) {
+        double v = P(r, 0) * st.B(0, j);
+        for (int k = 1; k < NX; ++k) v += P(r, k) * st.B(k, j);
+        PB[r][j] = v;
+      }
+    }
+    // R ufix from the nonzero fixed values only (the free inputs' ufix are 0), summed in column
+    // order; the compact branch's R.row(a).dot(ufix) sums the same terms in Eigen's order, which
+    // can differ by round-off when three or more fixed values are nonzero
+    double Ru[NU] = {};
+#pragma GCC unroll 8
+    for (int j = 0; j < NU; ++j) {
+      const double uj = ufix[j];
+      if (uj == 0.0) continue;
+#pragma GCC unroll 8
+      for (int a = 0; a < NU; ++a) Ru[a] += st.R(a, j) * uj;
+    }
+    // (masked layout: L is stored by columns, L[b][a] = the factor's entry (a, b), a >= b)
+#pragma GCC unroll 8
+    for (int a = 0; a < NU; ++a) {
+#pragma GCC unroll 8
+      for (int b = 0; b < a; ++b) {
+        double v = st.R(a, b);
+        if (bcol(a) && bcol(b))
+          for (int r = 0; r < NX; ++r) v += st.B(r, a) * PB[r][b];
+        L[b][a] = v * (mask[a] * mask[b]);
+      }
+      double d = st.R(a, a);
+      if (bcol(a))
+        for (int r = 0; r < NX; ++r) d += st.B(r, a) * PB[r][a];
+      L[a][a] = mask[a] != 0.0 ? d : 1.0;
+      for (int c = 0; c < NX; ++c) {
+        double v = st.S(a, c);
+        if (bcol(a))
+          for (int r = 0; r < NX; ++r) v += PB[r][a] * st.A(r, c);
+        Y[a][c] = v * mask[a];
+      }
+      double v = st.r[a] + Ru[a];
+      if (bcol(a))
+        for (int r = 0; r < NX; ++r) v += st.B(r, a) * lam[r];
+      Y[a][NX] = v * mask[a];
+    }
+    // Column by column (left-looking): column b's pivot from row b's entries left of it, then Y's
+    // row b, then the entries below the pivot; per entry the subtractions of the row-by-row
+    // factorisation, in the same order (c = 0, 1, ...), so the same values; the entries below a
+    // pivot are contiguous (vectorisable across rows).
+#pragma GCC unroll 8
+    for (int b = 0; b < NU; ++b) {
+      double d = L[b][b];
+#pragma GCC unroll 8
+      for (int c = 0; c < b; ++c) d -= L[c][b] * L[c][b];
+      if (!(d > 1e-300)) return false;
+      L[b][b] = std::sqrt(d);
+      const double inv = 1.0 / L[b][b];
+      f.inv_diag[b] = inv;
+      // Y's row b: its NX state columns as one fixed-size vector (SIMD packets; per element the
+      // same operations), the y_u column as a scalar
+      using RowX = Eigen::Map<VecX, Eigen::Unaligned>;
+      VecX yx = RowX(Y[b]);
+      double yu = Y[b][NX];
+#pragma GCC unroll 8
+      for (int c = 0; c < b; ++c) {
+        const double l = L[c][b];
+        yx -= l * RowX(Y[c]);
+        yu -= l * Y[c][NX];
+      }
+      RowX yb(Y[b]);
+      yb = yx * inv;
+      Y[b][NX] = yu * inv;
+#pragma GCC unroll 8
+      for (int a = b + 1; a < NU; ++a) {
+        double v = L[b][a];
+#pragma GCC unroll 8
+        for (int c = 0; c < b; ++c) v -= L[c][a] * L[c][b];
+        L[b][a] = v * inv;
+      }
+    }
+    // P -= Y_x' Y_x, p -= Y_x' y_u, the sums over the inputs in order, a column of Y_x' Y_x at a
+    // time (SIMD packets; the entries above the diagonal are overwritten by the mirror below)
+    Eigen::Matrix<double, NX, NX> acc = Eigen::Matrix<double, NX, NX>::Zero();
+    VecX accp = VecX::Zero();
+#pragma GCC unroll 8
+    for (int a = 0; a < NU; ++a) {
+      const Eigen::Map<const VecX, Eigen::Unaligned> yx(Y[a]);
+      for (int c = 0; c < NX; ++c) acc.col(c) += yx * Y[a][c];
+      accp += yx * Y[a][NX];
+    }
+    Pi -= acc;
+    pi -= accp;
+  }
+  for (int r = 0; r < NX; ++r)
+    for (int c = r + 1; c < NX; ++c) Pi(r, c) = Pi(c, r);
+  P_out = Pi;
+  p_out = pi;
+  return true;
+}
+
+template <int NX, int NU, int MaxStages, unsigned BCols>
+void RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::forward(const Problem& qp) noexcept {
   const int H = qp.horizon;
   xs_[0] = qp.x0;
   for (int i = 0; i < H; ++i) {
@@ -290,7 +457,25 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept 
     VecU& u = us_[static_cast<size_t>(i)];
     const VecX& x = xs_[static_cast<size_t>(i)];
     u = f.ufix;
-    if (f.m > 0) {
+    if (kMasked && f.masked) {
+      if (f.m > 0) {  // the compact branch's operations over all rows (fixed rows: w = 0)
+        double w[NU];
+#pragma GCC unroll 8
+        for (int a = 0; a < NU; ++a) {
+          double v = f.Y[a][NX];
+          for (int c = 0; c < NX; ++c) v += f.Y[a][c] * x[c];
+          w[a] = v;
+        }
+#pragma GCC unroll 8
+        for (int a = NU - 1; a >= 0; --a) {
+          double v = w[a];
+#pragma GCC unroll 8
+          for (int c = a + 1; c < NU; ++c) v -= f.L[a][c] * w[c];  // (by columns: entry (c, a))
+          w[a] = v * f.inv_diag[a];
+          u[a] = f.mask[a] != 0.0 ? -w[a] : u[a];
+        }
+      }
+    } else if (f.m > 0) {
       double w[NU];
       for (int a = 0; a < f.m; ++a) {
         double v = f.Y[a][NX];
@@ -308,8 +493,8 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::forward(const Problem& qp) noexcept 
   }
 }
 
-template <int NX, int NU, int MaxStages>
-double RiccatiBoxQpSolver<NX, NU, MaxStages>::cost(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+double RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::cost(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept {
   const int H = qp.horizon;
   ++cost_evaluations_;
   VecX x = qp.x0;
@@ -323,8 +508,8 @@ double RiccatiBoxQpSolver<NX, NU, MaxStages>::cost(const Problem& qp, const std:
   return J + 0.5 * x.dot(qp.QN * x) + qp.qN.dot(x);
 }
 
-template <int NX, int NU, int MaxStages>
-bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, double t, int& dirty) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+bool RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::projected_step(const Problem& qp, double t, int& dirty) noexcept {
   // u_ and us_ lie on the same face (the fixed inputs at the same bounds) and us_ minimises the
   // cost there, so along the segment J(u + s d) = J(u) - (2 s - s^2) (J(u) - J(us)), d = us - u.
   // Candidates: the projections P(u + s d) for s = 1, 1/2, 1/4 (while s > t), the first whose
@@ -372,8 +557,8 @@ bool RiccatiBoxQpSolver<NX, NU, MaxStages>::projected_step(const Problem& qp, do
   return false;
 }
 
-template <int NX, int NU, int MaxStages>
-void RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_rhs(const Problem& qp) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+void RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::backward_rhs(const Problem& qp) noexcept {
   const int H = qp.horizon;
   p_[static_cast<size_t>(H)] = qp.qN;
   for (int i = H - 1; i >= 0; --i) {
@@ -382,6 +567,19 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_rhs(const Problem& qp) noex
     const VecX cw = st.c + st.B * f.ufix;
     const VecX lam = P_[static_cast<size_t>(i + 1)] * cw + p_[static_cast<size_t>(i + 1)];
     VecX pi = st.q + st.S.transpose() * f.ufix + st.A.transpose() * lam;
+    if (kMasked && f.masked) {  // all rows, the fixed ones masked (StageFactor)
+      if (f.m > 0)
+        for (int a = 0; a < NU; ++a) {
+          double v = st.r[a] + st.R.row(a).dot(f.ufix);
+          for (int r = 0; r < NX; ++r) v += st.B(r, a) * lam[r];
+          v *= f.mask[a];
+          for (int c = 0; c < a; ++c) v -= f.L[c][a] * f.Y[c][NX];  // (by columns: entry (a, c))
+          f.Y[a][NX] = v * f.inv_diag[a];
+          for (int r = 0; r < NX; ++r) pi[r] -= f.Y[a][r] * f.Y[a][NX];
+        }
+      p_[static_cast<size_t>(i)] = pi;
+      continue;
+    }
     for (int a = 0; a < f.m; ++a) {
       const int ja = f.free_idx[a];
       double v = st.r[ja] + st.R.row(ja).dot(f.ufix);
@@ -394,8 +592,8 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::backward_rhs(const Problem& qp) noex
   }
 }
 
-template <int NX, int NU, int MaxStages>
-void RiccatiBoxQpSolver<NX, NU, MaxStages>::gradient(const Problem& qp, const std::array<VecU, MaxStages>& u) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+void RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::gradient(const Problem& qp, const std::array<VecU, MaxStages>& u) noexcept {
   const int H = qp.horizon;
   xg_[0] = qp.x0;
   for (int i = 0; i < H; ++i) {
@@ -412,8 +610,8 @@ void RiccatiBoxQpSolver<NX, NU, MaxStages>::gradient(const Problem& qp, const st
   }
 }
 
-template <int NX, int NU, int MaxStages>
-double RiccatiBoxQpSolver<NX, NU, MaxStages>::natural_residual(const Problem& qp,
+template <int NX, int NU, int MaxStages, unsigned BCols>
+double RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::natural_residual(const Problem& qp,
                                                                 const std::array<VecU, MaxStages>& u) const noexcept {
   double r = 0.0;
   for (int i = 0; i < qp.horizon; ++i) {
@@ -427,8 +625,8 @@ double RiccatiBoxQpSolver<NX, NU, MaxStages>::natural_residual(const Problem& qp
   return std::isfinite(r) ? r : std::numeric_limits<double>::infinity();
 }
 
-template <int NX, int NU, int MaxStages>
-StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::fallback(const Problem& qp) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::fallback(const Problem& qp) noexcept {
   // Primal-dual interior point on  min J(u)  s.t.  lb <= u <= ub  (the inputs with lb = ub stay
   // fixed), slacks sl = u - lb, su = ub - u kept positive by the fraction-to-boundary rule, so
   // every iterate is strictly feasible. The Newton step of the perturbed KKT conditions
@@ -660,8 +858,8 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::fallback(const Problem& q
   return status;
 }
 
-template <int NX, int NU, int MaxStages>
-typename RiccatiBoxQpSolver<NX, NU, MaxStages>::PrimalDual RiccatiBoxQpSolver<NX, NU, MaxStages>::primal_dual_phase(
+template <int NX, int NU, int MaxStages, unsigned BCols>
+typename RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::PrimalDual RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::primal_dual_phase(
     const Problem& qp, int max_iterations, const Deadline* deadline) noexcept {
   // Primal-dual active-set iterations (docs/solver.md, "The primal-dual warm-start phase"): from
   // the warm working set, solve the subproblem, then fix every free input beyond a bound at that
@@ -730,15 +928,15 @@ typename RiccatiBoxQpSolver<NX, NU, MaxStages>::PrimalDual RiccatiBoxQpSolver<NX
   return PrimalDual::kNotConverged;
 }
 
-template <int NX, int NU, int MaxStages>
-StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve(const Problem& qp, int max_iterations,
+template <int NX, int NU, int MaxStages, unsigned BCols>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::solve(const Problem& qp, int max_iterations,
                                                               bool warm_start, const Deadline* deadline) noexcept {
   const StagewiseStatus s = prepare(qp, warm_start);
   return s == StagewiseStatus::kSolved ? solve_prepared(qp, max_iterations, deadline) : s;
 }
 
-template <int NX, int NU, int MaxStages>
-StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::prepare(const Problem& qp, bool warm_start) noexcept {
+template <int NX, int NU, int MaxStages, unsigned BCols>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::prepare(const Problem& qp, bool warm_start) noexcept {
   const int H = qp.horizon;
   iterations_ = 0;
   prepared_ = StagewiseStatus::kFailed;
@@ -747,6 +945,13 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::prepare(const Problem& qp
     for (int j = 0; j < NU; ++j)
       if (!(qp.stage[static_cast<size_t>(i)].lb[j] <= qp.stage[static_cast<size_t>(i)].ub[j]))
         return prepared_ = StagewiseStatus::kInfeasible;
+  if constexpr (kMasked && (BCols & ((1u << NU) - 1u)) != ((1u << NU) - 1u)) {  // B outside BCols: not this solver's problem
+    for (int i = 0; i < H; ++i)
+      for (int j = 0; j < NU; ++j)
+        if (!bcol(j))
+          for (int r = 0; r < NX; ++r)
+            if (qp.stage[static_cast<size_t>(i)].B(r, j) != 0.0) return prepared_ = StagewiseStatus::kFailed;
+  }
   const bool warm = warm_start && have_state_;
   // Initial feasible point: the working set's bound values, free inputs at the clamped
   // previous solution.
@@ -768,8 +973,8 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::prepare(const Problem& qp
   return prepared_ = StagewiseStatus::kSolved;
 }
 
-template <int NX, int NU, int MaxStages>
-StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages>::solve_prepared(const Problem& qp, int max_iterations,
+template <int NX, int NU, int MaxStages, unsigned BCols>
+StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::solve_prepared(const Problem& qp, int max_iterations,
                                                                        const Deadline* deadline) noexcept {
   const int H = qp.horizon;
   iterations_ = 0;
