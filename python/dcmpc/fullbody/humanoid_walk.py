@@ -98,6 +98,13 @@ class WalkGains:
     # (SOFT_SWING: G1 on, Talos off)
     soft_swing: Optional[bool] = None
     soft_swing_height: float = SWING_HEIGHT  # [m] apex above the floor (the walker's Bezier peak: 0.75 x 0.12 m)
+    # SoftSwing feeds the moving target's velocity forward (m(s) dP3/dt, each axis clipped to
+    # soft_swing_target_speed_max: a faster change is a jump of the target, e.g. the walker's step interval,
+    # not a motion to follow); False: the profile's own velocity only (the code before: a ramp lag kd v / kp,
+    # 2.8 cm at 0.7 m/s)
+    soft_swing_target_velocity: bool = True
+    # [m/s] (x, y), default the NMPC's default foot_speed_max (the rate at which it moves delta u), range > 0
+    soft_swing_target_speed_max: tuple = tuple(float(x) for x in _core.NmpcLimits().foot_speed_max)
 
 
 #: the pelvis task's kp [1/s^2] per robot when WalkGains.kp_pelvis is None (0: off)
@@ -130,15 +137,23 @@ class SoftSwing:
     the walker's own phase; when the NMPC shortens the step s speeds up instead of jumping (the walker's
     Bezier jumps with s = t / (T - tick)). A moved foothold moves the point by m(s) times the change, as
     the walker's Bezier does (the NMPC's foot_speed_max bounds that rate). The velocity and acceleration
-    fed forward are those of the profile at the current phase rate (the rate's own change not included)."""
+    fed forward are those of the profile at the current phase rate (the rate's own change not included),
+    and the velocity also m(s) times the target's own velocity (its change over the last tick, each axis
+    clipped to ``target_speed_max``, m/s; default no clip): without that term a target moving at v left
+    the PD a ramp error kd v / kp (100 x 0.7 / 2500 = 2.8 cm at the NMPC's foot speed bound; measured on
+    G1: every pushed step landed 2.8-3.7 cm behind its target)."""
 
-    def __init__(self, height: float) -> None:
+    def __init__(self, height: float, target_speed_max=(np.inf, np.inf), target_velocity: bool = True) -> None:
         self.height = height
         self.phase = [0.0, 0.0]
         self.start = [None, None]
+        self.previous_target = [None, None]
+        self.target_speed_max = np.asarray(target_speed_max, float)
+        self.target_velocity = target_velocity
 
     def reset(self, side: int) -> None:
         self.start[side] = None
+        self.previous_target[side] = None
 
     def update(self, side: int, start: np.ndarray, target: np.ndarray, floor_z: float, time_in_phase: float,
                step_duration: float, tick: float):
@@ -157,6 +172,11 @@ class SoftSwing:
         d = np.array((target[0] - p0[0], target[1] - p0[1]))
         p = np.array((p0[0] + d[0] * m, p0[1] + d[1] * m, floor_z + self.height * b))
         v = np.array((d[0] * dm * rate, d[1] * dm * rate, self.height * db * rate))
+        prev = self.previous_target[side]
+        if self.target_velocity and prev is not None:  # the moving target's share m(s) dP3/dt
+            vt = np.clip((np.asarray(target[:2], float) - prev) / tick, -self.target_speed_max, self.target_speed_max)
+            v[:2] += m * vt
+        self.previous_target[side] = np.array(target[:2], float)
         a = np.array((d[0] * ddm, d[1] * ddm, self.height * ddb)) * rate * rate
         self.phase[side] = min(1.0, s + rate * tick) if tau > 0.5 * tick else 1.0
         return p, v, a
@@ -385,7 +405,7 @@ def _walk_humanoid(robot: str, scenario, overrides: Optional[Mapping[str, Any]],
     foot_prev = [None, None]
     foot_vel = [np.zeros(3), np.zeros(3)]
     soft = gk.soft_swing if gk.soft_swing is not None else SOFT_SWING.get(robot, False)
-    soft_swing = SoftSwing(gk.soft_swing_height) if soft else None
+    soft_swing = SoftSwing(gk.soft_swing_height, gk.soft_swing_target_speed_max, bool(gk.soft_swing_target_velocity)) if soft else None
     touchdowns = TouchdownTracker()
     heading_prev = yaw0
     yaw_prev, yaw_rate, yaw_accel = [lyaw0, ryaw0], [0.0, 0.0], [0.0, 0.0]

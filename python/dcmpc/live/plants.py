@@ -198,7 +198,8 @@ class HumanoidPlant:
             qp_settings = TorqueQpSettings(joint_limit_horizon=JOINT_LIMIT_HORIZON.get(robot, 0.05))
         self._TorqueQp, self._qp_settings = TorqueQp, qp_settings
         soft = self.gk.soft_swing if self.gk.soft_swing is not None else SOFT_SWING.get(robot, False)
-        self._soft_swing = (lambda: SoftSwing(self.gk.soft_swing_height)) if soft else (lambda: None)
+        self._soft_swing = ((lambda: SoftSwing(self.gk.soft_swing_height, self.gk.soft_swing_target_speed_max,
+                                               bool(self.gk.soft_swing_target_velocity))) if soft else (lambda: None))
         self.mg = self.h.mass * 9.81
         self.external = np.zeros((self.model.nbody, 6))
         self._settle_time = SETTLE_TIME
