@@ -414,6 +414,8 @@ TEST(Walker, RetimedReferenceAfterAReplacedStepIsStillTheOnTimeWalks) {
     moved = std::max(moved, (nominal.dcm_ref[b] - unreplaced.dcm_ref[b]).cwiseAbs().maxCoeff());
   }
   EXPECT_GT(moved, 1e-3) << "the replaced step must change the reference, or the test shows nothing";
+}
+
 // ---- Walker::set_landed_foothold / touch_down (a body's measured landing) ------------------------
 
 // A LIPFM walk driven by the walker, pushed +x at the 2nd step (the NMPC moves that step), that reports
