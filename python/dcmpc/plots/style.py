@@ -38,7 +38,7 @@ def foot_color(support_value: float):
 CEILING = "#222222"
 CEILING_BAND = "#9fb3c8"
 #: fixed colours for the controllers the paper compares; any other label gets the next free colour
-CONTROLLER_COLOURS = {"nmpc": DCM, "nmpc-consistent": DCM, "nmpc-dominant": "#17becf", "nmpc-reference": "#8e44ad",
+CONTROLLER_COLOURS = {"nmpc": DCM, "nmpc-consistent": DCM, "nmpc-dominant": "#c0392b", "nmpc-reference": "#8e44ad",
                       "baseline": "#e67e22", "baseline-retimed": "#f5b041",
                       "ankle": COM}
 _CYCLE = ("#17becf", "#bcbd22", "#7f7f7f", "#e377c2", "#8c564b", "#9467bd", "#ff7f0e", "#2ca02c")
