@@ -142,6 +142,9 @@ class RiccatiBoxQpSolver {
   // dJ/du at the inputs u (states from the dynamics, costates backwards) into gu_.
   void gradient(const Problem& qp, const std::array<VecU, MaxStages>& u) noexcept;
   double natural_residual(const Problem& qp, const std::array<VecU, MaxStages>& u) const noexcept;
+  // At the subproblem optimum (us_, xs_, costate P x + p): dJ/du_j of every fixed input into g_ (the
+  // multipliers of the working set); returns the largest |dJ/du_j| (the scale of the release tolerance).
+  double fixed_input_gradients(const Problem& qp) noexcept;
   // The fallback: interior-point pass and crossover (set_fallback_iterations); u_ holds the active
   // set's last (feasible) iterate on entry.
   StagewiseStatus fallback(const Problem& qp) noexcept;
@@ -859,6 +862,26 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::fallback(const Pro
 }
 
 template <int NX, int NU, int MaxStages, unsigned BCols>
+double RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::fixed_input_gradients(const Problem& qp) noexcept {
+  double scale = 0.0;
+  for (int i = 0; i < qp.horizon; ++i) {
+    if (factor_[static_cast<size_t>(i)].m == NU) continue;  // no fixed input (the free rows of dJ/du are zero)
+    const auto& st = qp.stage[static_cast<size_t>(i)];
+    const VecX lam = P_[static_cast<size_t>(i + 1)] * xs_[static_cast<size_t>(i + 1)] + p_[static_cast<size_t>(i + 1)];
+    const VecU& u = us_[static_cast<size_t>(i)];
+    const VecX& x = xs_[static_cast<size_t>(i)];
+    VecU& g = g_[static_cast<size_t>(i)];
+    for (int j = 0; j < NU; ++j) {
+      if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] == 0) continue;
+      // dJ/du_j = R_j. u + S_j. x + r_j + B_.j' lam  (costate lam)
+      g[j] = st.R.row(j).dot(u) + st.S.row(j).dot(x) + st.r[j] + st.B.col(j).dot(lam);
+      scale = std::max(scale, std::abs(g[j]));
+    }
+  }
+  return scale;
+}
+
+template <int NX, int NU, int MaxStages, unsigned BCols>
 typename RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::PrimalDual RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::primal_dual_phase(
     const Problem& qp, int max_iterations, const Deadline* deadline) noexcept {
   // Primal-dual active-set iterations (docs/solver.md, "The primal-dual warm-start phase"): from
@@ -881,23 +904,7 @@ typename RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::PrimalDual RiccatiBoxQpSo
     iterations_ = k + 1;
     primal_dual_iterations_ = k + 1;
     if (!subproblem(qp, dirty)) return PrimalDual::kFailed;
-    // the fixed inputs' multipliers dJ/du_j = R_j. u + S_j. x + r_j + B_.j' lam (costate lam)
-    double scale = 0.0;
-    for (int i = 0; i < H; ++i) {
-      const StageFactor& f = factor_[static_cast<size_t>(i)];
-      if (f.m == NU) continue;
-      const auto& st = qp.stage[static_cast<size_t>(i)];
-      const VecX lam = P_[static_cast<size_t>(i + 1)] * xs_[static_cast<size_t>(i + 1)] + p_[static_cast<size_t>(i + 1)];
-      const VecU& u = us_[static_cast<size_t>(i)];
-      const VecX& x = xs_[static_cast<size_t>(i)];
-      VecU& g = g_[static_cast<size_t>(i)];
-      for (int j = 0; j < NU; ++j) {
-        if (state_[static_cast<size_t>(i)][static_cast<size_t>(j)] == 0) continue;
-        g[j] = st.R.row(j).dot(u) + st.S.row(j).dot(x) + st.r[j] + st.B.col(j).dot(lam);
-        scale = std::max(scale, std::abs(g[j]));
-      }
-    }
-    const double release_tol = 1e-12 * (1.0 + scale);
+    const double release_tol = 1e-12 * (1.0 + fixed_input_gradients(qp));
     dirty = -1;
     for (int i = 0; i < H; ++i) {
       const auto& st = qp.stage[static_cast<size_t>(i)];
@@ -1055,29 +1062,20 @@ StagewiseStatus RiccatiBoxQpSolver<NX, NU, MaxStages, BCols>::solve_prepared(con
       continue;
     }
     // subproblem optimum: u_ == us_; multipliers of the fixed inputs from the costate
+    const double release_tol = 1e-12 * (1.0 + fixed_input_gradients(qp));
     int ri = -1;
-    double worst = 0.0, scale = 0.0;
+    double worst = 0.0;
     for (int i = 0; i < H; ++i) {
-      const StageFactor& f = factor_[static_cast<size_t>(i)];
-      if (f.m == NU) continue;  // no fixed input (the free rows of dJ/du are zero)
+      if (factor_[static_cast<size_t>(i)].m == NU) continue;  // no fixed input
       const auto& st = qp.stage[static_cast<size_t>(i)];
-      const VecX lam = P_[static_cast<size_t>(i + 1)] * xs_[static_cast<size_t>(i + 1)] + p_[static_cast<size_t>(i + 1)];
-      const VecU& u = us_[static_cast<size_t>(i)];
-      const VecX& x = xs_[static_cast<size_t>(i)];
-      VecU& g = g_[static_cast<size_t>(i)];
+      const VecU& g = g_[static_cast<size_t>(i)];
       for (int j = 0; j < NU; ++j) {
         const signed char s = state_[static_cast<size_t>(i)][static_cast<size_t>(j)];
-        if (s == 0) continue;
-        // dJ/du_j = R_j. u + S_j. x + r_j + B_.j' lam  (fixed rows only)
-        const double gj = st.R.row(j).dot(u) + st.S.row(j).dot(x) + st.r[j] + st.B.col(j).dot(lam);
-        g[j] = gj;
-        scale = std::max(scale, std::abs(gj));
-        if (st.lb[j] == st.ub[j]) continue;
-        const double viol = s < 0 ? -gj : gj;
+        if (s == 0 || st.lb[j] == st.ub[j]) continue;
+        const double viol = s < 0 ? -g[j] : g[j];
         if (viol > worst) { worst = viol; ri = i; }
       }
     }
-    const double release_tol = 1e-12 * (1.0 + scale);
     if (ri < 0 || worst <= release_tol) {
       status = StagewiseStatus::kSolved;
       break;
